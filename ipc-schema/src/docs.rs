@@ -1,0 +1,180 @@
+//! Cold-path documents that cross processes as postcard-encoded byte slices:
+//! scenario and action definitions from long-term memory (`ltm/query`), symbol and
+//! action definitions from the planner (`plan/definitions`). Variable-size by
+//! nature, so they are serde types rather than shared-memory layouts; the loop
+//! never touches them.
+
+use serde::{Deserialize, Serialize};
+
+/// Version of the byte-encoded documents; bump on any change of the types below.
+pub const DOCS_VERSION: u32 = 1;
+
+/// The planner's view of an OAC (thesis 4.6.6 getAction): name, parameters and
+/// the PKS precondition and effect text. OACs without a planning definition
+/// (`look-around`) have empty `precondition` and `effect` and `plannable == false`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ActionDefinition {
+    /// OAC name (`grasp`).
+    pub name: String,
+    /// Parameter names without `?` (`["x", "l", "h"]`).
+    pub params: Vec<String>,
+    /// PKS precondition formula.
+    pub precondition: String,
+    /// PKS effect list.
+    pub effect: String,
+    /// Whether the planner may use the OAC.
+    pub plannable: bool,
+}
+
+/// A goal the scenario predefines, with placeholders such as `$CUP`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GoalTemplate {
+    /// Goal name (`make-drink`).
+    pub name: String,
+    /// PKS goal formula with `$PLACEHOLDER`s.
+    pub formula: String,
+    /// The placeholders it uses, without `$` (`["CUP", "JUICE"]`).
+    pub placeholders: Vec<String>,
+}
+
+/// A scenario (thesis 4.4, 5.3): how to set up the executive and what the planner sees.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScenarioDefinition {
+    /// Scenario name (`make-drink`).
+    pub name: String,
+    /// Activity controllers the executive enables.
+    pub activity_controllers: Vec<String>,
+    /// Perception handlers the executive chains, in order.
+    pub perception_handlers: Vec<String>,
+    /// STM properties exposed to the planner as predicates, with arity.
+    pub predicates: Vec<SymbolArity>,
+    /// STM properties exposed to the planner as functions, with arity.
+    pub functions: Vec<SymbolArity>,
+    /// OACs available in this scenario.
+    pub oacs: Vec<String>,
+    /// Predefined goals.
+    pub goals: Vec<GoalTemplate>,
+    /// Domain-specific update rules (PKS effect text), if any.
+    pub update_rules: Vec<String>,
+}
+
+/// A predicate or function name with its arity.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SymbolArity {
+    /// Name (`onTopOf`).
+    pub name: String,
+    /// Number of arguments.
+    pub arity: u8,
+}
+
+/// A request on `ltm/query`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LtmRequest {
+    /// getScenario(name).
+    GetScenario(String),
+    /// getAction(oac).
+    GetAction(String),
+    /// Every OAC's definition of a scenario, in scenario order.
+    GetScenarioActions(String),
+    /// Names of every scenario and OAC in the library.
+    ListLibrary,
+}
+
+/// The answer on `ltm/query`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LtmResponse {
+    /// A scenario.
+    Scenario(ScenarioDefinition),
+    /// One action definition.
+    Action(ActionDefinition),
+    /// Several action definitions.
+    Actions(Vec<ActionDefinition>),
+    /// Library contents.
+    Library {
+        /// Scenario names.
+        scenarios: Vec<String>,
+        /// OAC names.
+        oacs: Vec<String>,
+    },
+    /// Nothing of that name: says what was looked for.
+    NotFound(String),
+    /// The request could not be decoded or served.
+    Error(String),
+}
+
+/// Symbols the planner currently uses (thesis 4.6.5 getSymbols).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SymbolDefinitions {
+    /// Predicates with arity.
+    pub predicates: Vec<SymbolArity>,
+    /// Functions with arity.
+    pub functions: Vec<SymbolArity>,
+    /// Constants (STM object ids).
+    pub constants: Vec<String>,
+}
+
+/// A request on `plan/definitions`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PlannerDefinitionsRequest {
+    /// getActionDefinitions.
+    ActionDefinitions,
+    /// getSymbols.
+    Symbols,
+}
+
+/// The answer on `plan/definitions`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PlannerDefinitionsResponse {
+    /// Action definitions in use.
+    ActionDefinitions(Vec<ActionDefinition>),
+    /// Symbols in use.
+    Symbols(SymbolDefinitions),
+    /// Not configured yet, or undecodable request.
+    Error(String),
+}
+
+/// A postcard-encoded document failed to encode or decode.
+#[derive(Debug, thiserror::Error)]
+#[error("postcard {what} failed: {source}")]
+pub struct CodecError {
+    /// "encode" or "decode".
+    pub what: &'static str,
+    /// The underlying error.
+    #[source]
+    pub source: postcard::Error,
+}
+
+/// Encodes a document with postcard.
+pub fn encode<T: Serialize>(value: &T) -> Result<Vec<u8>, CodecError> {
+    postcard::to_allocvec(value).map_err(|source| CodecError { what: "encode", source })
+}
+
+/// Decodes a document with postcard.
+pub fn decode<'a, T: Deserialize<'a>>(bytes: &'a [u8]) -> Result<T, CodecError> {
+    postcard::from_bytes(bytes).map_err(|source| CodecError { what: "decode", source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ltm_documents_round_trip_through_postcard() {
+        let response = LtmResponse::Action(ActionDefinition {
+            name: "move".into(),
+            params: vec!["l1".into(), "l2".into()],
+            precondition: "K(isLocation(?l1)) & K(isLocation(?l2))".into(),
+            effect: "add(Kf, robotLocation = ?l2)".into(),
+            plannable: true,
+        });
+        let bytes = encode(&response).unwrap();
+        assert_eq!(decode::<LtmResponse>(&bytes).unwrap(), response);
+    }
+
+    #[test]
+    fn truncated_bytes_fail_to_decode_with_a_message() {
+        let bytes = encode(&LtmRequest::GetScenario("make-drink".into())).unwrap();
+        let err = decode::<LtmRequest>(&bytes[..bytes.len() - 3]).unwrap_err();
+        assert!(err.to_string().contains("decode"), "{err}");
+    }
+}

@@ -1,0 +1,64 @@
+//! # spoac-ipc-schema
+//!
+//! The contracts between the processes of a SPOAC group: every message type, its
+//! capacity constants, every service (name, pattern, QoS), and a thin iceoryx2
+//! transport that opens ports by role.
+//!
+//! * Shared-memory payloads ([`StmSnapshot`], [`CeaCommand`], [`CeaEvent`],
+//!   [`SensorFrame`], [`MotorCommand`], [`ActionConfigRequest`], …) are
+//!   `#[repr(C)]` [`ZeroCopySend`](iceoryx2::prelude::ZeroCopySend) types of fixed
+//!   size, with compile-time layout assertions and a schema version in their type
+//!   name (`spoac.v1.StmSnapshot`). Their containers return [`CapacityError`]
+//!   instead of growing.
+//! * Cold-path documents ([`docs`]) are serde types sent as postcard bytes.
+//! * [`services`] defines each service once; [`Transport`] opens them.
+//!
+//! ```
+//! use spoac_ipc_schema::{Name, StmSnapshot, Value};
+//!
+//! let mut snapshot = StmSnapshot::new_boxed();
+//! let cup = snapshot.push_object(Name::new("cup1")?)?;
+//! cup.set(Name::new("isObject")?, Value::Bool(true), 0, 0)?;
+//! assert_eq!(snapshot.object("cup1").unwrap().value("isObject"), Some(Value::Bool(true)));
+//! # Ok::<(), spoac_ipc_schema::CapacityError>(())
+//! ```
+
+#![warn(missing_docs)]
+
+pub mod alloc_audit;
+mod capacity;
+mod cea;
+mod config;
+pub mod docs;
+mod name;
+mod oac;
+mod plan;
+mod robot;
+pub mod services;
+mod stm;
+mod transport;
+
+pub use capacity::*;
+pub use cea::{
+    CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, LoopStats,
+};
+pub use config::{ActionConfigRequest, ActionConfigResponse, ConfigEntry, ConfigStatus};
+pub use name::{Name, Text};
+pub use oac::{ActionOutcome, FailureReason, OacInstance};
+pub use plan::{PlanCommand, PlanCommandKind, PlannerInfoQuery, PlannerInfoRequest, PlannerInfoResponse, PlannerState};
+pub use robot::{
+    ArmMode, BaseCommand, BaseMode, BaseState, Detection, DoorState, GripCommand, GripState, HandCommand, HandState,
+    LEFT_HAND, MotorCommand, RIGHT_HAND, SensorFrame,
+};
+pub use stm::{Property, StmObject, StmSnapshot, Value};
+pub use transport::{
+    CleanupReport, GROUP_NAME_CAPACITY, InPlace, Ipc, PortError, Role, RpcClient, RpcServer, TopicPublisher,
+    TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place, validate_group, wait_response,
+    wait_response_bytes,
+};
+
+/// The schema version every payload type name carries (`spoac.v1.*`).
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Re-exported so that dependants derive and name the same iceoryx2 traits.
+pub use iceoryx2;

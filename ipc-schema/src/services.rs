@@ -1,0 +1,169 @@
+//! Every service of a SPOAC process group, defined once: its name under the group
+//! prefix, its messaging pattern (by the type of the constant), its payload types
+//! and its QoS. Processes open ports only through these constants, so two ends of
+//! a service can never disagree on anything but the build they come from — and
+//! that is caught by the payload type names, which carry the schema version.
+//!
+//! | constant | name under `spoac/<group>/` | pattern |
+//! |---|---|---|
+//! | [`CEA_SNAPSHOT`] | `cea/snapshot` | pub/sub, history 1 |
+//! | [`CEA_EVENTS`] | `cea/events` | pub/sub, buffered |
+//! | [`CEA_COMMANDS`] | `cea/commands` | pub/sub |
+//! | [`CEA_STATS`] | `cea/stats` | pub/sub, history 1 |
+//! | [`CEA_INFO`] | `cea/info` | request/response |
+//! | [`PLAN_COMMANDS`] | `plan/commands` | pub/sub |
+//! | [`PLAN_INFO`] | `plan/info` | request/response |
+//! | [`PLAN_DEFINITIONS`] | `plan/definitions` | request/response, bytes |
+//! | [`LTM_QUERY`] | `ltm/query` | request/response, bytes |
+//! | [`LTM_ACTION_CONFIG`] | `ltm/action-config` | request/response |
+//! | [`ROBOT_SENSORS`] | `robot/sensors` | pub/sub, history 1 |
+//! | [`ROBOT_COMMANDS`] | `robot/commands` | pub/sub, history 1 |
+//!
+//! Each service has a wake-up event service of the same name: publishers and
+//! clients notify it after sending, so readers that are not the 30 Hz loop can
+//! sleep on it instead of polling.
+
+use core::marker::PhantomData;
+
+use crate::cea::{CeaCommand, CeaEvent, CeaInfoRequest, CeaInfoResponse, LoopStats};
+use crate::config::{ActionConfigRequest, ActionConfigResponse};
+use crate::plan::{PlanCommand, PlannerInfoRequest, PlannerInfoResponse};
+use crate::robot::{MotorCommand, SensorFrame};
+use crate::stm::StmSnapshot;
+
+/// Nodes (processes and tools) that may open one service.
+pub const MAX_NODES_PER_SERVICE: usize = 32;
+
+/// A publish/subscribe service carrying `T`.
+#[derive(Debug)]
+pub struct Topic<T: ?Sized> {
+    /// Name under the group prefix (`cea/snapshot`).
+    pub path: &'static str,
+    /// Samples a late subscriber receives on connect.
+    pub history: usize,
+    /// Samples each subscriber buffers; with safe overflow the oldest is replaced.
+    pub subscriber_buffer: usize,
+    /// Publishers allowed.
+    pub max_publishers: usize,
+    /// Subscribers allowed.
+    pub max_subscribers: usize,
+    /// A full subscriber buffer drops its oldest sample instead of refusing the new
+    /// one (the publisher never blocks; receivers see gaps in sequence numbers).
+    pub safe_overflow: bool,
+    _payload: PhantomData<fn() -> T>,
+}
+
+/// A request/response service.
+#[derive(Debug)]
+pub struct Rpc<Req: ?Sized, Resp: ?Sized> {
+    /// Name under the group prefix (`cea/info`).
+    pub path: &'static str,
+    /// Clients allowed.
+    pub max_clients: usize,
+    /// Servers allowed.
+    pub max_servers: usize,
+    /// Requests one client may have in flight.
+    pub max_active_requests_per_client: usize,
+    /// Responses buffered per request.
+    pub max_response_buffer: usize,
+    _payload: PhantomData<fn() -> (Box<Req>, Box<Resp>)>,
+}
+
+impl<T: ?Sized> Topic<T> {
+    const fn new(
+        path: &'static str,
+        history: usize,
+        subscriber_buffer: usize,
+        max_publishers: usize,
+        max_subscribers: usize,
+    ) -> Self {
+        Topic {
+            path,
+            history,
+            subscriber_buffer,
+            max_publishers,
+            max_subscribers,
+            safe_overflow: true,
+            _payload: PhantomData,
+        }
+    }
+}
+
+impl<Req: ?Sized, Resp: ?Sized> Rpc<Req, Resp> {
+    const fn new(path: &'static str, max_clients: usize, max_active_requests_per_client: usize) -> Self {
+        Rpc {
+            path,
+            max_clients,
+            max_servers: 1,
+            max_active_requests_per_client,
+            max_response_buffer: 2,
+            _payload: PhantomData,
+        }
+    }
+}
+
+/// STM snapshot, every tick: executive → planner, monitor, LTM.
+pub const CEA_SNAPSHOT: Topic<StmSnapshot> = Topic::new("cea/snapshot", 1, 2, 1, 16);
+/// CEAInfoTopic: executive → planner, monitor, LTM. Deep buffer so that a
+/// reader that sleeps between snapshots loses nothing in a burst.
+pub const CEA_EVENTS: Topic<CeaEvent> = Topic::new("cea/events", 0, 256, 1, 16);
+/// CEAControllerTopic: planner, CLI, controllers → executive.
+pub const CEA_COMMANDS: Topic<CeaCommand> = Topic::new("cea/commands", 0, 64, 16, 2);
+/// Loop statistics, once a second.
+pub const CEA_STATS: Topic<LoopStats> = Topic::new("cea/stats", 1, 4, 1, 16);
+/// CEAInfo.
+pub const CEA_INFO: Rpc<CeaInfoRequest, CeaInfoResponse> = Rpc::new("cea/info", 16, 2);
+/// PlanControllerTopic: CLI, executive bridge → planner.
+pub const PLAN_COMMANDS: Topic<PlanCommand> = Topic::new("plan/commands", 0, 64, 16, 4);
+/// PlannerInfo (fixed-size part).
+pub const PLAN_INFO: Rpc<PlannerInfoRequest, PlannerInfoResponse> = Rpc::new("plan/info", 16, 2);
+/// PlannerInfo getActionDefinitions / getSymbols, postcard bytes.
+pub const PLAN_DEFINITIONS: Rpc<[u8], [u8]> = Rpc::new("plan/definitions", 16, 2);
+/// LTM getScenario / getAction, postcard bytes.
+pub const LTM_QUERY: Rpc<[u8], [u8]> = Rpc::new("ltm/query", 16, 4);
+/// LTM getActionConfig, fixed size (asked from the executive's loop).
+pub const LTM_ACTION_CONFIG: Rpc<ActionConfigRequest, ActionConfigResponse> = Rpc::new("ltm/action-config", 8, 4);
+/// Robot sensors: sim (or robot) → executive.
+pub const ROBOT_SENSORS: Topic<SensorFrame> = Topic::new("robot/sensors", 1, 2, 1, 8);
+/// Robot commands: executive → sim (or robot). History 1: a restarted simulator
+/// gets the last command.
+pub const ROBOT_COMMANDS: Topic<MotorCommand> = Topic::new("robot/commands", 1, 2, 1, 8);
+
+/// Every service path, for tools that list or clean a group.
+pub const ALL_PATHS: [&str; 12] = [
+    CEA_SNAPSHOT.path,
+    CEA_EVENTS.path,
+    CEA_COMMANDS.path,
+    CEA_STATS.path,
+    CEA_INFO.path,
+    PLAN_COMMANDS.path,
+    PLAN_INFO.path,
+    PLAN_DEFINITIONS.path,
+    LTM_QUERY.path,
+    LTM_ACTION_CONFIG.path,
+    ROBOT_SENSORS.path,
+    ROBOT_COMMANDS.path,
+];
+
+/// The full iceoryx2 service name of `path` in `group`: `spoac/<group>/<path>`.
+pub fn service_name(group: &str, path: &str) -> String {
+    format!("spoac/{group}/{path}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn service_paths_are_unique() {
+        let mut paths = ALL_PATHS.to_vec();
+        paths.sort_unstable();
+        paths.dedup();
+        assert_eq!(paths.len(), ALL_PATHS.len());
+    }
+
+    #[test]
+    fn names_carry_the_group_prefix() {
+        assert_eq!(service_name("default", CEA_SNAPSHOT.path), "spoac/default/cea/snapshot");
+    }
+}

@@ -1,0 +1,772 @@
+//! A thin layer over iceoryx2 0.10 that opens SPOAC ports by role.
+//!
+//! [`Transport::open`] creates the process's node (`spoac/<group>/<role>`), removes
+//! the stale resources of dead nodes first (a crashed peer must not block a
+//! restart), and hands out typed ports for the services of [`crate::services`].
+//! Opening a service whose payload type name differs (another schema version)
+//! fails with [`TransportError::SchemaMismatch`] naming the service and both
+//! versions.
+//!
+//! Port operations on the hot path (`loan`, `send`, `receive`, `notify`) return
+//! [`PortError`], which is `Copy` and never allocates. Everything that allocates
+//! (node and port creation, error messages) happens before a loop starts.
+
+use core::fmt::{self, Debug};
+use core::mem::MaybeUninit;
+use core::time::Duration;
+
+use iceoryx2::active_request::ActiveRequest;
+use iceoryx2::pending_response::PendingResponse;
+use iceoryx2::port::client::Client;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::server::Server;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::response::Response;
+use iceoryx2::sample::Sample;
+use iceoryx2::service::static_config::message_type_details::TypeVariant;
+use iceoryx2_bb_container::string::String as _;
+
+use crate::services::{MAX_NODES_PER_SERVICE, Rpc, Topic, service_name};
+
+/// The iceoryx2 service variant SPOAC uses between processes.
+pub type Ipc = ipc::Service;
+
+/// Longest process-group name.
+pub const GROUP_NAME_CAPACITY: usize = 32;
+
+/// Which process opens the transport; names the node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Role {
+    /// The Central Executive Agent.
+    Executive,
+    /// The planner and plan execution monitor.
+    Planner,
+    /// Long-term memory.
+    Ltm,
+    /// The simulated robot.
+    Sim,
+    /// A command-line tool (`spoac goal`, `spoac status`).
+    Cli,
+    /// The terminal monitor.
+    Monitor,
+    /// A benchmark or test process.
+    Bench,
+}
+
+impl Role {
+    /// Lower-case name (`executive`).
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Role::Executive => "executive",
+            Role::Planner => "planner",
+            Role::Ltm => "ltm",
+            Role::Sim => "sim",
+            Role::Cli => "cli",
+            Role::Monitor => "monitor",
+            Role::Bench => "bench",
+        }
+    }
+}
+
+impl fmt::Display for Role {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Opening the transport or one of its ports failed. Cold path: may allocate.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TransportError {
+    /// The group name is empty, too long or has characters other than
+    /// `[A-Za-z0-9_-]`.
+    #[error("invalid process-group name {group:?}: {reason}")]
+    InvalidGroup {
+        /// The rejected name.
+        group: String,
+        /// What is wrong with it.
+        reason: &'static str,
+    },
+    /// iceoryx2 could not create the node.
+    #[error("cannot create the iceoryx2 node for role {role} in group {group}: {message}")]
+    Node {
+        /// Role.
+        role: Role,
+        /// Group.
+        group: String,
+        /// iceoryx2's error.
+        message: String,
+    },
+    /// The service exists with a payload type of another schema version.
+    #[error(
+        "service {service} carries {found} but this process was built for {expected}: \
+         every process of the group must be built from the same SPOAC schema"
+    )]
+    SchemaMismatch {
+        /// Full service name.
+        service: String,
+        /// The type name this process uses (`spoac.v1.StmSnapshot`).
+        expected: String,
+        /// The type name the existing service uses.
+        found: String,
+    },
+    /// Opening or creating the service failed for another reason.
+    #[error("cannot open service {service}: {message}")]
+    Open {
+        /// Full service name.
+        service: String,
+        /// iceoryx2's error.
+        message: String,
+    },
+    /// Creating a port on an open service failed (e.g. too many publishers).
+    #[error("cannot create a {port} on service {service}: {message}")]
+    Port {
+        /// Full service name.
+        service: String,
+        /// "publisher", "subscriber", "server", …
+        port: &'static str,
+        /// iceoryx2's error.
+        message: String,
+    },
+}
+
+/// A hot-path port operation failed. `Copy`, never allocates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PortError {
+    /// No sample or request could be loaned (all in flight).
+    #[error("loan failed: {0:?}")]
+    Loan(iceoryx2::port::LoanError),
+    /// A sample or response could not be delivered.
+    #[error("send failed: {0:?}")]
+    Send(iceoryx2::port::SendError),
+    /// A request could not be sent.
+    #[error("request send failed: {0:?}")]
+    RequestSend(iceoryx2::port::client::RequestSendError),
+    /// Receiving failed.
+    #[error("receive failed: {0:?}")]
+    Receive(iceoryx2::port::ReceiveError),
+    /// The wake-up notification failed.
+    #[error("notify failed: {0:?}")]
+    Notify(iceoryx2::port::notifier::NotifierNotifyError),
+    /// Waiting for a wake-up failed (e.g. interrupted by a signal).
+    #[error("wait failed: {0:?}")]
+    Wait(iceoryx2::port::listener::ListenerWaitError),
+}
+
+/// What [`Transport::open`] found and removed of dead nodes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CleanupReport {
+    /// Dead nodes whose resources were removed.
+    pub cleaned: u64,
+    /// Dead nodes that could not be cleaned (permissions, busy).
+    pub failed: u64,
+}
+
+/// Checks a process-group name.
+pub fn validate_group(group: &str) -> Result<(), TransportError> {
+    let reason = if group.is_empty() {
+        Some("it is empty")
+    } else if group.len() > GROUP_NAME_CAPACITY {
+        Some("it is longer than 32 bytes")
+    } else if !group.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_') {
+        Some("only letters, digits, '-' and '_' are allowed")
+    } else {
+        None
+    };
+    match reason {
+        Some(reason) => Err(TransportError::InvalidGroup { group: group.to_owned(), reason }),
+        None => Ok(()),
+    }
+}
+
+/// One process's connection to its group: an iceoryx2 node and typed port factories.
+pub struct Transport {
+    node: Node<Ipc>,
+    group: String,
+    role: Role,
+    cleanup: CleanupReport,
+}
+
+impl Debug for Transport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Transport").field("group", &self.group).field("role", &self.role).finish()
+    }
+}
+
+impl Transport {
+    /// Creates the node `spoac/<group>/<role>` and removes the resources of dead nodes.
+    pub fn open(group: &str, role: Role) -> Result<Transport, TransportError> {
+        validate_group(group)?;
+        let node_error = |message: String| TransportError::Node { role, group: group.to_owned(), message };
+        let node_name = NodeName::new(&format!("spoac/{group}/{role}")).map_err(|e| node_error(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            // The launcher and the processes handle SIGINT/SIGTERM themselves.
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .name(&node_name)
+            .create::<Ipc>()
+            .map_err(|e| node_error(format!("{e:?}")))?;
+        let state = node.try_cleanup_dead_nodes();
+        let cleanup = CleanupReport { cleaned: state.cleanups, failed: state.failed_cleanups };
+        Ok(Transport { node, group: group.to_owned(), role, cleanup })
+    }
+
+    /// The group.
+    pub fn group(&self) -> &str {
+        &self.group
+    }
+
+    /// The role.
+    pub fn role(&self) -> Role {
+        self.role
+    }
+
+    /// What was cleaned of dead nodes when the transport opened.
+    pub fn cleanup_report(&self) -> CleanupReport {
+        self.cleanup
+    }
+
+    /// Removes the stale resources of dead nodes now (e.g. after a peer crashed).
+    pub fn cleanup_dead_nodes(&self) -> CleanupReport {
+        let state = self.node.try_cleanup_dead_nodes();
+        CleanupReport { cleaned: state.cleanups, failed: state.failed_cleanups }
+    }
+
+    /// The underlying iceoryx2 node (for waitsets and tools).
+    pub fn node(&self) -> &Node<Ipc> {
+        &self.node
+    }
+
+    fn name(&self, path: &str) -> Result<(String, ServiceName), TransportError> {
+        let full = service_name(&self.group, path);
+        let name = ServiceName::new(&full)
+            .map_err(|e| TransportError::Open { service: full.clone(), message: format!("invalid name: {e:?}") })?;
+        Ok((full, name))
+    }
+
+    fn wake_service(
+        &self,
+        full: &str,
+        name: &ServiceName,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, TransportError> {
+        self.node
+            .service_builder(name)
+            .event()
+            .max_nodes(MAX_NODES_PER_SERVICE)
+            .max_notifiers(MAX_NODES_PER_SERVICE)
+            .max_listeners(MAX_NODES_PER_SERVICE)
+            .open_or_create()
+            .map_err(|e| TransportError::Open { service: format!("{full} (wake event)"), message: format!("{e:?}") })
+    }
+
+    fn pubsub<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic<T>,
+    ) -> Result<
+        (String, ServiceName, iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>),
+        TransportError,
+    > {
+        let (full, name) = self.name(topic.path)?;
+        let result = self
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .history_size(topic.history)
+            .subscriber_max_buffer_size(topic.subscriber_buffer)
+            .max_publishers(topic.max_publishers)
+            .max_subscribers(topic.max_subscribers)
+            .max_nodes(MAX_NODES_PER_SERVICE)
+            .enable_safe_overflow(topic.safe_overflow)
+            .open_or_create();
+        match result {
+            Ok(factory) => Ok((full, name, factory)),
+            Err(e) => Err(self.open_error(
+                &full,
+                &name,
+                MessagingPattern::PublishSubscribe,
+                type_name_of::<T>(),
+                format!("{e:?}"),
+            )),
+        }
+    }
+
+    fn rpc_factory<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static>(
+        &self,
+        rpc: &Rpc<Req, Resp>,
+    ) -> Result<
+        (String, ServiceName, iceoryx2::service::port_factory::request_response::PortFactory<Ipc, Req, (), Resp, ()>),
+        TransportError,
+    > {
+        let (full, name) = self.name(rpc.path)?;
+        let result = self
+            .node
+            .service_builder(&name)
+            .request_response::<Req, Resp>()
+            .max_clients(rpc.max_clients)
+            .max_servers(rpc.max_servers)
+            .max_active_requests_per_client(rpc.max_active_requests_per_client)
+            .max_response_buffer_size(rpc.max_response_buffer)
+            .max_nodes(MAX_NODES_PER_SERVICE)
+            .open_or_create();
+        match result {
+            Ok(factory) => Ok((full, name, factory)),
+            Err(e) => Err(self.open_error(
+                &full,
+                &name,
+                MessagingPattern::RequestResponse,
+                format!("{} -> {}", type_name_of::<Req>(), type_name_of::<Resp>()),
+                format!("{e:?}"),
+            )),
+        }
+    }
+
+    fn byte_rpc_factory(
+        &self,
+        rpc: &Rpc<[u8], [u8]>,
+    ) -> Result<
+        (String, ServiceName, iceoryx2::service::port_factory::request_response::PortFactory<Ipc, [u8], (), [u8], ()>),
+        TransportError,
+    > {
+        let (full, name) = self.name(rpc.path)?;
+        let result = self
+            .node
+            .service_builder(&name)
+            .request_response::<[u8], [u8]>()
+            .max_clients(rpc.max_clients)
+            .max_servers(rpc.max_servers)
+            .max_active_requests_per_client(rpc.max_active_requests_per_client)
+            .max_response_buffer_size(rpc.max_response_buffer)
+            .max_nodes(MAX_NODES_PER_SERVICE)
+            .open_or_create();
+        match result {
+            Ok(factory) => Ok((full, name, factory)),
+            Err(e) => Err(self.open_error(
+                &full,
+                &name,
+                MessagingPattern::RequestResponse,
+                "[u8] -> [u8]".to_owned(),
+                format!("{e:?}"),
+            )),
+        }
+    }
+
+    /// Turns an open failure into [`TransportError::SchemaMismatch`] when the
+    /// existing service's payload types differ from ours.
+    fn open_error(
+        &self,
+        full: &str,
+        name: &ServiceName,
+        pattern: MessagingPattern,
+        expected: String,
+        message: String,
+    ) -> TransportError {
+        if message.contains("IncompatibleTypes") {
+            let found = Ipc::details(name, self.node.config(), pattern)
+                .ok()
+                .flatten()
+                .map(|details| describe_types(&details.static_details, pattern))
+                .unwrap_or_else(|| "an unknown payload type".to_owned());
+            return TransportError::SchemaMismatch { service: full.to_owned(), expected, found };
+        }
+        TransportError::Open { service: full.to_owned(), message }
+    }
+
+    /// A publisher on `topic`, with its wake-up notifier.
+    pub fn publisher<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic<T>,
+    ) -> Result<TopicPublisher<T>, TransportError> {
+        let (full, name, factory) = self.pubsub(topic)?;
+        let port_error = |port, e: String| TransportError::Port { service: full.clone(), port, message: e };
+        let publisher = factory.publisher_builder().create().map_err(|e| port_error("publisher", format!("{e:?}")))?;
+        let notifier = self
+            .wake_service(&full, &name)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_error("notifier", format!("{e:?}")))?;
+        Ok(TopicPublisher { publisher, notifier, service: full })
+    }
+
+    /// A subscriber on `topic`, with its wake-up listener.
+    pub fn subscriber<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic<T>,
+    ) -> Result<TopicSubscriber<T>, TransportError> {
+        let (full, name, factory) = self.pubsub(topic)?;
+        let port_error = |port, e: String| TransportError::Port { service: full.clone(), port, message: e };
+        let subscriber =
+            factory.subscriber_builder().create().map_err(|e| port_error("subscriber", format!("{e:?}")))?;
+        let listener = self
+            .wake_service(&full, &name)?
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error("listener", format!("{e:?}")))?;
+        Ok(TopicSubscriber { subscriber, listener, service: full })
+    }
+
+    /// The server of `rpc`, with the listener that clients wake.
+    pub fn server<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static>(
+        &self,
+        rpc: &Rpc<Req, Resp>,
+    ) -> Result<RpcServer<Req, Resp>, TransportError> {
+        let (full, name, factory) = self.rpc_factory(rpc)?;
+        let port_error = |port, e: String| TransportError::Port { service: full.clone(), port, message: e };
+        let server = factory.server_builder().create().map_err(|e| port_error("server", format!("{e:?}")))?;
+        let listener = self
+            .wake_service(&full, &name)?
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error("listener", format!("{e:?}")))?;
+        Ok(RpcServer { server, listener, service: full })
+    }
+
+    /// A client of `rpc`, with the notifier that wakes the server.
+    pub fn client<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static>(
+        &self,
+        rpc: &Rpc<Req, Resp>,
+    ) -> Result<RpcClient<Req, Resp>, TransportError> {
+        let (full, name, factory) = self.rpc_factory(rpc)?;
+        let port_error = |port, e: String| TransportError::Port { service: full.clone(), port, message: e };
+        let client = factory.client_builder().create().map_err(|e| port_error("client", format!("{e:?}")))?;
+        let notifier = self
+            .wake_service(&full, &name)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_error("notifier", format!("{e:?}")))?;
+        Ok(RpcClient { client, notifier, service: full })
+    }
+
+    /// The server of a byte-slice `rpc` (postcard documents), with the listener that clients wake.
+    pub fn byte_server(&self, rpc: &Rpc<[u8], [u8]>) -> Result<RpcServer<[u8], [u8]>, TransportError> {
+        let (full, name, factory) = self.byte_rpc_factory(rpc)?;
+        let port_error = |port, e: String| TransportError::Port { service: full.clone(), port, message: e };
+        let server = factory
+            .server_builder()
+            .initial_max_slice_len(4096)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| port_error("server", format!("{e:?}")))?;
+        let listener = self
+            .wake_service(&full, &name)?
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error("listener", format!("{e:?}")))?;
+        Ok(RpcServer { server, listener, service: full })
+    }
+
+    /// A client of a byte-slice `rpc`, with the notifier that wakes the server.
+    pub fn byte_client(&self, rpc: &Rpc<[u8], [u8]>) -> Result<RpcClient<[u8], [u8]>, TransportError> {
+        let (full, name, factory) = self.byte_rpc_factory(rpc)?;
+        let port_error = |port, e: String| TransportError::Port { service: full.clone(), port, message: e };
+        let client = factory
+            .client_builder()
+            .initial_max_slice_len(4096)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| port_error("client", format!("{e:?}")))?;
+        let notifier = self
+            .wake_service(&full, &name)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_error("notifier", format!("{e:?}")))?;
+        Ok(RpcClient { client, notifier, service: full })
+    }
+}
+
+fn type_name_of<T: ZeroCopySend + ?Sized>() -> String {
+    // SAFETY: `type_name` is unsafe only because implementors promise its uniqueness.
+    unsafe { <T as ZeroCopySend>::type_name() }.to_owned()
+}
+
+fn describe_types(config: &iceoryx2::service::static_config::StaticConfig, pattern: MessagingPattern) -> String {
+    let slice = |variant: TypeVariant| if matches!(variant, TypeVariant::Dynamic) { "[]" } else { "" };
+    match pattern {
+        MessagingPattern::PublishSubscribe => {
+            let details = &config.publish_subscribe().message_type_details().payload;
+            format!("{}{}", details.type_name().as_str(), slice(details.variant()))
+        }
+        MessagingPattern::RequestResponse => {
+            let rr = config.request_response();
+            format!(
+                "{} -> {}",
+                rr.request_message_type_details().payload.type_name().as_str(),
+                rr.response_message_type_details().payload.type_name().as_str()
+            )
+        }
+        _ => "another messaging pattern".to_owned(),
+    }
+}
+
+/// A publisher that wakes sleeping subscribers after each send.
+pub struct TopicPublisher<T: Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<Ipc, T, ()>,
+    notifier: Notifier<Ipc>,
+    service: String,
+}
+
+impl<T: Debug + ZeroCopySend + 'static> TopicPublisher<T> {
+    /// Loans a sample, lets `write` initialise it in place, sends it and wakes the
+    /// subscribers. `write` must initialise every field that is not `MaybeUninit`
+    /// (the payload types' `init` functions do). Returns the number of receivers.
+    ///
+    /// # Safety contract of `write`
+    /// After `write` returns, the payload is treated as initialised; use the
+    /// payload's `init` constructor (e.g. [`crate::StmSnapshot::init`]) or write the
+    /// whole value.
+    pub fn publish_in_place(&self, write: impl FnOnce(&mut MaybeUninit<T>) -> InPlace) -> Result<usize, PortError> {
+        let mut sample = self.publisher.loan_uninit().map_err(PortError::Loan)?;
+        let InPlace(()) = write(sample.payload_mut());
+        // SAFETY: `write` returned an `InPlace` token, which only the payload
+        // types' in-place constructors and `InPlace::written` hand out.
+        let sample = unsafe { sample.assume_init() };
+        let receivers = sample.send().map_err(PortError::Send)?;
+        self.notifier.notify().map_err(PortError::Notify)?;
+        Ok(receivers)
+    }
+
+    /// Sends a copy of `value` (for small payloads) and wakes the subscribers.
+    pub fn publish(&self, value: T) -> Result<usize, PortError> {
+        let sample = self.publisher.loan_uninit().map_err(PortError::Loan)?;
+        let receivers = sample.write_payload(value).send().map_err(PortError::Send)?;
+        self.notifier.notify().map_err(PortError::Notify)?;
+        Ok(receivers)
+    }
+
+    /// The full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+/// Proof that an in-place writer initialised its payload; see
+/// [`TopicPublisher::publish_in_place`].
+#[derive(Debug)]
+pub struct InPlace(());
+
+impl InPlace {
+    /// Asserts that the payload was fully initialised.
+    ///
+    /// # Safety
+    /// Every field of the payload that is not `MaybeUninit` must have been written.
+    pub unsafe fn written() -> InPlace {
+        InPlace(())
+    }
+}
+
+/// A subscriber with the listener its publishers notify.
+pub struct TopicSubscriber<T: Debug + ZeroCopySend + 'static> {
+    subscriber: Subscriber<Ipc, T, ()>,
+    listener: Listener<Ipc>,
+    service: String,
+}
+
+impl<T: Debug + ZeroCopySend + 'static> TopicSubscriber<T> {
+    /// The next sample, if any (non-blocking).
+    pub fn receive(&self) -> Result<Option<Sample<Ipc, T, ()>>, PortError> {
+        self.subscriber.receive().map_err(PortError::Receive)
+    }
+
+    /// Drains the buffer and returns the newest sample, if any (non-blocking).
+    pub fn latest(&self) -> Result<Option<Sample<Ipc, T, ()>>, PortError> {
+        let mut newest = None;
+        while let Some(sample) = self.receive()? {
+            newest = Some(sample);
+        }
+        Ok(newest)
+    }
+
+    /// Sleeps until a publisher notifies or `timeout` passes; returns whether it
+    /// was woken. Not for the executive's loop.
+    pub fn wait(&self, timeout: Duration) -> Result<bool, PortError> {
+        let woken = self.listener.timed_wait(|_| {}, timeout).map_err(PortError::Wait)?;
+        Ok(woken > 0)
+    }
+
+    /// Drops pending wake-ups without sleeping.
+    pub fn clear_wakeups(&self) -> Result<(), PortError> {
+        self.listener.try_wait(|_| {}).map_err(PortError::Wait).map(|_| ())
+    }
+
+    /// The wake-up listener, for attaching to a waitset.
+    pub fn listener(&self) -> &Listener<Ipc> {
+        &self.listener
+    }
+
+    /// The full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+/// A request/response server with the listener that clients wake.
+pub struct RpcServer<
+    Req: Debug + ZeroCopySend + IceoryxSend + ?Sized + 'static,
+    Resp: Debug + ZeroCopySend + IceoryxSend + ?Sized + 'static,
+> {
+    server: Server<Ipc, Req, (), Resp, ()>,
+    listener: Listener<Ipc>,
+    service: String,
+}
+
+impl<
+    Req: Debug + ZeroCopySend + IceoryxSend + ?Sized + 'static,
+    Resp: Debug + ZeroCopySend + IceoryxSend + ?Sized + 'static,
+> RpcServer<Req, Resp>
+{
+    /// Sleeps until a client notifies or `timeout` passes; returns whether it was woken.
+    pub fn wait(&self, timeout: Duration) -> Result<bool, PortError> {
+        let woken = self.listener.timed_wait(|_| {}, timeout).map_err(PortError::Wait)?;
+        Ok(woken > 0)
+    }
+
+    /// The wake-up listener, for attaching to a waitset.
+    pub fn listener(&self) -> &Listener<Ipc> {
+        &self.listener
+    }
+
+    /// The full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+impl<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static> RpcServer<Req, Resp> {
+    /// The next request, if any (non-blocking).
+    pub fn receive(&self) -> Result<Option<ActiveRequest<Ipc, Req, (), Resp, ()>>, PortError> {
+        self.server.receive().map_err(PortError::Receive)
+    }
+}
+
+impl RpcServer<[u8], [u8]> {
+    /// The next byte request, if any (non-blocking).
+    pub fn receive_bytes(&self) -> Result<Option<ActiveRequest<Ipc, [u8], (), [u8], ()>>, PortError> {
+        self.server.receive().map_err(PortError::Receive)
+    }
+}
+
+/// Answers a fixed-size request with a response written in place by `write`.
+pub fn respond_in_place<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static>(
+    request: &ActiveRequest<Ipc, Req, (), Resp, ()>,
+    write: impl FnOnce(&mut MaybeUninit<Resp>) -> InPlace,
+) -> Result<(), PortError> {
+    let mut response = request.loan_uninit().map_err(PortError::Loan)?;
+    let InPlace(()) = write(response.payload_mut());
+    // SAFETY: `write` returned an `InPlace` token (see `InPlace::written`).
+    let response = unsafe { response.assume_init() };
+    response.send().map_err(PortError::Send)
+}
+
+/// Answers a byte request with `bytes`.
+pub fn respond_bytes(request: &ActiveRequest<Ipc, [u8], (), [u8], ()>, bytes: &[u8]) -> Result<(), PortError> {
+    let response = request.loan_slice_uninit(bytes.len()).map_err(PortError::Loan)?;
+    response.write_from_slice(bytes).send().map_err(PortError::Send)
+}
+
+/// A request/response client with the notifier that wakes the server.
+pub struct RpcClient<
+    Req: Debug + ZeroCopySend + IceoryxSend + ?Sized + 'static,
+    Resp: Debug + ZeroCopySend + IceoryxSend + ?Sized + 'static,
+> {
+    client: Client<Ipc, Req, (), Resp, ()>,
+    notifier: Notifier<Ipc>,
+    service: String,
+}
+
+impl<
+    Req: Debug + ZeroCopySend + IceoryxSend + ?Sized + 'static,
+    Resp: Debug + ZeroCopySend + IceoryxSend + ?Sized + 'static,
+> RpcClient<Req, Resp>
+{
+    /// The full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+impl<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static> RpcClient<Req, Resp> {
+    /// Sends a request written in place by `write` and wakes the server. Poll the
+    /// returned [`PendingResponse`] with `receive()` on later ticks.
+    pub fn request_in_place(
+        &self,
+        write: impl FnOnce(&mut MaybeUninit<Req>) -> InPlace,
+    ) -> Result<PendingResponse<Ipc, Req, (), Resp, ()>, PortError> {
+        let mut request = self.client.loan_uninit().map_err(PortError::Loan)?;
+        let InPlace(()) = write(request.payload_mut());
+        // SAFETY: `write` returned an `InPlace` token (see `InPlace::written`).
+        let request = unsafe { request.assume_init() };
+        let pending = request.send().map_err(PortError::RequestSend)?;
+        self.notifier.notify().map_err(PortError::Notify)?;
+        Ok(pending)
+    }
+
+    /// Sends a copy of `value` and wakes the server.
+    pub fn request(&self, value: Req) -> Result<PendingResponse<Ipc, Req, (), Resp, ()>, PortError> {
+        let pending = self.client.send_copy(value).map_err(PortError::RequestSend)?;
+        self.notifier.notify().map_err(PortError::Notify)?;
+        Ok(pending)
+    }
+}
+
+impl RpcClient<[u8], [u8]> {
+    /// Sends `bytes` and wakes the server.
+    pub fn request_bytes(&self, bytes: &[u8]) -> Result<PendingResponse<Ipc, [u8], (), [u8], ()>, PortError> {
+        let request = self.client.loan_slice_uninit(bytes.len()).map_err(PortError::Loan)?;
+        let pending = request.write_from_slice(bytes).send().map_err(PortError::RequestSend)?;
+        self.notifier.notify().map_err(PortError::Notify)?;
+        Ok(pending)
+    }
+}
+
+/// Waits for the first response to `pending`, sleeping `poll` between checks, for
+/// at most `timeout`. For tools and non-real-time processes only.
+pub fn wait_response<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static>(
+    pending: &PendingResponse<Ipc, Req, (), Resp, ()>,
+    timeout: Duration,
+) -> Result<Option<Response<Ipc, Resp, ()>>, PortError> {
+    let deadline = std::time::Instant::now() + timeout;
+    loop {
+        if let Some(response) = pending.receive().map_err(PortError::Receive)? {
+            return Ok(Some(response));
+        }
+        if std::time::Instant::now() >= deadline {
+            return Ok(None);
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+/// Waits for the first byte response to `pending`, sleeping `poll` between checks, for
+/// at most `timeout`. For tools and non-real-time processes only.
+pub fn wait_response_bytes(
+    pending: &PendingResponse<Ipc, [u8], (), [u8], ()>,
+    timeout: Duration,
+) -> Result<Option<Response<Ipc, [u8], ()>>, PortError> {
+    let deadline = std::time::Instant::now() + timeout;
+    loop {
+        if let Some(response) = pending.receive().map_err(PortError::Receive)? {
+            return Ok(Some(response));
+        }
+        if std::time::Instant::now() >= deadline {
+            return Ok(None);
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn group_names_are_validated() {
+        assert!(validate_group("default").is_ok());
+        assert!(validate_group("ci-42_a").is_ok());
+        for bad in ["", "a/b", "with space", &"x".repeat(33)] {
+            let err = validate_group(bad).unwrap_err();
+            assert!(err.to_string().contains("invalid process-group name"), "{err}");
+        }
+    }
+}

@@ -256,6 +256,18 @@ impl StmSnapshot {
         push_object(&mut self.objects, &mut self.object_count, id, "STM objects")
     }
 
+    /// Removes the object with `id`, keeping the order of the others; returns
+    /// whether it was there.
+    pub fn remove_object(&mut self, id: &str) -> bool {
+        let count = self.objects().len();
+        let Some(index) = self.objects().iter().position(|o| o.id == id) else {
+            return false;
+        };
+        self.objects.copy_within(index + 1..count, index);
+        self.object_count = count as u32 - 1;
+        true
+    }
+
     /// Removes every object.
     pub fn clear_objects(&mut self) {
         self.object_count = 0;

@@ -21,6 +21,14 @@ pub struct Cli {
 /// Every subcommand of `spoac`.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run the make-drink scenario end to end in the simulated kitchen.
+    Run(commands::run::RunArgs),
     /// Plan a PDDL domain + problem (or a PKS scenario) offline and print the plan.
     Plan(commands::plan::PlanArgs),
+    /// Validate a long-term-memory library directory (OACs and scenarios).
+    Validate(commands::validate::ValidateArgs),
+    /// Role: the long-term-memory process (serves OACs and scenarios).
+    Ltm(commands::ltm::LtmArgs),
+    /// Role: the simulated ARMAR-III kitchen (rapier3d).
+    Sim(commands::sim::SimArgs),
 }

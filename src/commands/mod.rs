@@ -1,6 +1,10 @@
 //! One module per subcommand. Each exposes an `Args` struct and a `run` function.
 
+pub mod ltm;
 pub mod plan;
+pub mod run;
+pub mod sim;
+pub mod validate;
 
 use std::process::ExitCode;
 
@@ -9,6 +13,18 @@ use crate::cli::Command;
 /// Runs the chosen subcommand and returns the process exit code.
 pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
     match command {
+        Command::Run(args) => run::run(args),
         Command::Plan(args) => plan::run(args),
+        Command::Validate(args) => validate::run(args),
+        Command::Ltm(args) => ltm::run(args),
+        Command::Sim(args) => sim::run(args),
     }
+}
+
+/// `--group` of every role and tool: the process group whose services to use.
+#[derive(Debug, Clone, clap::Args)]
+pub struct GroupArg {
+    /// Process group (service prefix `spoac/<group>/`).
+    #[arg(long, env = "SPOAC_GROUP", default_value = "default")]
+    pub group: String,
 }

@@ -1,1 +1,54 @@
-//! placeholder
+//! # spoac-planner
+//!
+//! A knowledge-level task planner in the spirit of PKS (Petrick & Bacchus) for
+//! the SPOAC stack, with a PDDL front end and a plan validator.
+//!
+//! * [`pks`]: the PKS notation of the thesis — [`pks::parse_formula`],
+//!   [`pks::parse_effects`] (errors with line:column), `Display` printing that
+//!   parses back, the [`pks::KnowledgeState`] (Kf, Kw, Kv, Kx, LCW) with
+//!   open-world query evaluation, [`pks::Domain`] built from action text or a
+//!   domain file, and [`pks::plan`], [`pks::replay`],
+//!   [`pks::check_preconditions`], [`pks::apply_step_to`].
+//! * [`pddl`]: STRIPS, typing with hierarchies, negative preconditions,
+//!   equality, `forall`/`exists`, `when`, action costs; [`pddl::plan`] and
+//!   [`pddl::validate`] (names the first failing precondition or unmet goal).
+//! * Search ([`SearchConfig`]): optimal A* with h^max, or satisficing lazy
+//!   greedy best-first search with FF and preferred operators; sensing (`Kw`)
+//!   effects give branching plans via AND-OR search. Every run is bounded by
+//!   time, node and memory limits and returns a [`PlanOutcome`]: solved,
+//!   unsolvable, or limit reached.
+//!
+//! Internally both front ends compile to one lifted task (PKS knowledge becomes
+//! plain atoms: `K(p)`, `K(!p)`, `Kw(p)`, function values), which is grounded by
+//! relaxed reachability into bitset states.
+//!
+//! ```
+//! use spoac_planner::pks::{ActionDef, Domain, KnowledgeState, parse_formula, plan};
+//! use spoac_planner::{PlanOutcome, SearchConfig};
+//!
+//! let mut domain = Domain::new("doors");
+//! domain.add_action(
+//!     ActionDef::parse("open", &["d"], "K(isDoor(?d)) & !K(open(?d))", "add(Kf, open(?d))").unwrap(),
+//! );
+//! let mut state = KnowledgeState::new();
+//! state.set_fact("isDoor", &["fridge"], true);
+//! let goal = parse_formula("K(open(fridge))").unwrap();
+//! match plan(&domain, &state, &goal, &SearchConfig::default()).unwrap() {
+//!     PlanOutcome::Solved { plan, .. } => assert_eq!(plan.steps[0].to_string(), "open(fridge)"),
+//!     other => panic!("{other:?}"),
+//! }
+//! ```
+#![warn(missing_docs)]
+
+mod ground;
+mod ir;
+pub mod pddl;
+pub mod pks;
+mod plan;
+mod search;
+mod validate;
+
+pub use ground::GroundError;
+pub use plan::{Plan, PlanBranch, PlanOutcome, PlanParseError, PlanStep, SensedFact, parse_plan};
+pub use search::{Limit, SearchConfig, SearchMode, SearchStats};
+pub use validate::ValidationError;

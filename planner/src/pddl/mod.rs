@@ -1,0 +1,1 @@
+//! PDDL front end (in progress).

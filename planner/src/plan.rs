@@ -1,0 +1,266 @@
+//! Plans, planning outcomes and the planning entry points shared by the PKS and
+//! PDDL front ends.
+
+use crate::ground::{GroundError, GroundTask, ground};
+use crate::ir::{Dialect, Task};
+use crate::search::{Limit, RawOutcome, RawPlan, SearchConfig, SearchStats, search};
+use std::fmt;
+use std::time::Instant;
+
+/// One plan step: an action and its constant arguments.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct PlanStep {
+    /// Action name.
+    pub action: String,
+    /// Arguments.
+    pub args: Vec<String>,
+}
+
+impl PlanStep {
+    /// Builds a step.
+    pub fn new(action: &str, args: &[&str]) -> Self {
+        PlanStep { action: action.to_string(), args: args.iter().map(|a| a.to_string()).collect() }
+    }
+
+    /// PDDL form `(name a b)`.
+    pub fn to_pddl(&self) -> String {
+        if self.args.is_empty() {
+            format!("({})", self.action)
+        } else {
+            format!("({} {})", self.action, self.args.join(" "))
+        }
+    }
+}
+
+impl fmt::Display for PlanStep {
+    /// PKS form `name(a, b)`, as the thesis prints plans.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}({})", self.action, self.args.join(", "))
+    }
+}
+
+/// A sensed fact a contingent plan branches on.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SensedFact {
+    /// Predicate.
+    pub pred: String,
+    /// Arguments.
+    pub args: Vec<String>,
+}
+
+impl fmt::Display for SensedFact {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.args.is_empty() {
+            f.write_str(&self.pred)
+        } else {
+            write!(f, "{}({})", self.pred, self.args.join(", "))
+        }
+    }
+}
+
+/// The two continuations after a sensing action.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlanBranch {
+    /// The fact whose value the last step sensed.
+    pub sensed: SensedFact,
+    /// Continuation when the fact turns out true.
+    pub if_true: Plan,
+    /// Continuation when it turns out false.
+    pub if_false: Plan,
+}
+
+/// A plan: a sequence of steps, optionally followed by a branch on a sensed
+/// fact (contingent plans from `Kw` effects).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Plan {
+    /// Steps in order.
+    pub steps: Vec<PlanStep>,
+    /// Branch after the last step, if any.
+    pub branch: Option<Box<PlanBranch>>,
+}
+
+impl Plan {
+    /// A linear plan.
+    pub fn linear(steps: Vec<PlanStep>) -> Self {
+        Plan { steps, branch: None }
+    }
+
+    /// Whether the plan has no branches.
+    pub fn is_linear(&self) -> bool {
+        self.branch.is_none()
+    }
+
+    /// Number of steps on the longest branch.
+    pub fn depth(&self) -> usize {
+        self.steps.len() + self.branch.as_ref().map_or(0, |b| b.if_true.depth().max(b.if_false.depth()))
+    }
+
+    fn write_indented(&self, f: &mut fmt::Formatter<'_>, indent: usize) -> fmt::Result {
+        for s in &self.steps {
+            writeln!(f, "{:indent$}{s}", "")?;
+        }
+        if let Some(b) = &self.branch {
+            writeln!(f, "{:indent$}branch on {}:", "", b.sensed)?;
+            writeln!(f, "{:indent$}  true:", "")?;
+            b.if_true.write_indented(f, indent + 4)?;
+            writeln!(f, "{:indent$}  false:", "")?;
+            b.if_false.write_indented(f, indent + 4)?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for Plan {
+    /// One step a line, in PKS form; branches indented.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.write_indented(f, 0)
+    }
+}
+
+/// The result of planning.
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum PlanOutcome {
+    /// A plan reaching the goal.
+    Solved {
+        /// The plan.
+        plan: Plan,
+        /// Its cost (steps for unit-cost tasks; worst branch for contingent plans).
+        cost: i64,
+        /// Statistics.
+        stats: SearchStats,
+    },
+    /// The search space was exhausted (or reachability proved the goal impossible).
+    Unsolvable {
+        /// Statistics.
+        stats: SearchStats,
+    },
+    /// A limit stopped the search before an answer.
+    LimitReached {
+        /// Which limit.
+        limit: Limit,
+        /// Statistics.
+        stats: SearchStats,
+    },
+}
+
+impl PlanOutcome {
+    /// The plan, if solved.
+    pub fn plan(&self) -> Option<&Plan> {
+        match self {
+            PlanOutcome::Solved { plan, .. } => Some(plan),
+            _ => None,
+        }
+    }
+
+    /// Statistics of the run.
+    pub fn stats(&self) -> &SearchStats {
+        match self {
+            PlanOutcome::Solved { stats, .. }
+            | PlanOutcome::Unsolvable { stats }
+            | PlanOutcome::LimitReached { stats, .. } => stats,
+        }
+    }
+}
+
+pub(crate) fn to_plan(task: &Task, gt: &GroundTask, raw: &RawPlan) -> (Plan, i64) {
+    let mut plan = Plan::default();
+    let mut cost = 0;
+    for &o in &raw.steps {
+        let op = &gt.ops[o as usize];
+        if op.schema == u32::MAX {
+            continue;
+        }
+        cost += op.cost;
+        let schema = &task.schemas[op.schema as usize];
+        plan.steps.push(PlanStep {
+            action: schema.name.clone(),
+            args: op.args.iter().map(|&a| task.objects[a as usize].clone()).collect(),
+        });
+    }
+    if let Some((atom, t, f)) = &raw.branch {
+        let a = &gt.atoms[*atom as usize];
+        let info = &task.preds[a.pred as usize];
+        let (pt, ct) = to_plan(task, gt, t);
+        let (pf, cf) = to_plan(task, gt, f);
+        cost += ct.max(cf);
+        plan.branch = Some(Box::new(PlanBranch {
+            sensed: SensedFact {
+                pred: info.name.clone(),
+                args: a.args.iter().map(|&o| task.objects[o as usize].clone()).collect(),
+            },
+            if_true: pt,
+            if_false: pf,
+        }));
+    }
+    (plan, cost)
+}
+
+/// Grounds and searches a compiled task.
+pub(crate) fn plan_task(task: &Task, config: &SearchConfig) -> Result<PlanOutcome, GroundError> {
+    let started = Instant::now();
+    let gt = ground(task)?;
+    let mut stats = SearchStats {
+        atoms: gt.atoms.len(),
+        operators: gt.ops.len(),
+        grounding_time: started.elapsed(),
+        ..Default::default()
+    };
+    let _ = Dialect::Pks;
+    Ok(match search(&gt, config, started, &mut stats) {
+        RawOutcome::Plan(raw) => {
+            let (plan, cost) = to_plan(task, &gt, &raw);
+            PlanOutcome::Solved { plan, cost, stats }
+        }
+        RawOutcome::Unsolvable => PlanOutcome::Unsolvable { stats },
+        RawOutcome::Limit(limit) => PlanOutcome::LimitReached { limit, stats },
+    })
+}
+
+/// A plan text line is malformed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{line}:{column}: {message}")]
+pub struct PlanParseError {
+    /// 1-based line.
+    pub line: u32,
+    /// 1-based column.
+    pub column: u32,
+    /// What was expected.
+    pub message: String,
+}
+
+/// Reads a linear plan, one step a line, in PKS form `name(a, b)` or PDDL form
+/// `(name a b)`. Blank lines and `;`/`#` comments are skipped (so the output of
+/// `spoac plan` reads back).
+pub fn parse_plan(text: &str) -> Result<Vec<PlanStep>, PlanParseError> {
+    let mut steps = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.split([';', '#']).next().unwrap_or("");
+        let t = line.trim();
+        if t.is_empty() {
+            continue;
+        }
+        let column = (line.len() - line.trim_start().len()) as u32 + 1;
+        let err = |m: &str| PlanParseError { line: i as u32 + 1, column, message: m.to_string() };
+        let step = if let Some(inner) = t.strip_prefix('(') {
+            let inner = inner.strip_suffix(')').ok_or_else(|| err("expected ')' at the end of a PDDL step"))?;
+            let mut words = inner.split_whitespace();
+            let name = words.next().ok_or_else(|| err("expected an action name after '('"))?;
+            PlanStep { action: name.to_string(), args: words.map(str::to_string).collect() }
+        } else {
+            let open = t.find('(');
+            match open {
+                None => PlanStep { action: t.to_string(), args: vec![] },
+                Some(p) => {
+                    let inner =
+                        t[p + 1..].strip_suffix(')').ok_or_else(|| err("expected ')' at the end of the step"))?;
+                    let args: Vec<String> =
+                        inner.split(',').map(|a| a.trim().to_string()).filter(|a| !a.is_empty()).collect();
+                    PlanStep { action: t[..p].trim().to_string(), args }
+                }
+            }
+        };
+        steps.push(step);
+    }
+    Ok(steps)
+}

@@ -56,6 +56,17 @@ pub struct ScenarioDefinition {
     pub goals: Vec<GoalTemplate>,
     /// Domain-specific update rules (PKS effect text), if any.
     pub update_rules: Vec<String>,
+    /// Decay horizon per STM key for this scenario (keys not listed never decay).
+    pub decay_horizons: Vec<DecayHorizon>,
+}
+
+/// How long an STM property stays valid without being re-perceived.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DecayHorizon {
+    /// STM key (`ivt.seen`, `objLocation`).
+    pub key: String,
+    /// Horizon in ms; 0 = never decays.
+    pub horizon_ms: u32,
 }
 
 /// A predicate or function name with its arity.

@@ -128,7 +128,7 @@ impl Stm {
     /// The object with `id`, created empty when missing; fails when the STM is full
     /// or the id is too long.
     pub fn ensure_object(&mut self, id: &str) -> Result<&mut StmObject, StmError> {
-        if let Some(index) = self.store.objects().iter().position(|o| o.id() == &id) {
+        if let Some(index) = self.store.objects().iter().position(|o| *o.id() == id) {
             return Ok(&mut self.store.objects_mut()[index]);
         }
         let name = Name::new(id)?;

@@ -1,0 +1,256 @@
+//! What every skill shares: resolving parameters (hands, known objects), reading
+//! the robot's own state (STM keys of stm-keys.md first, the raw [`SensorFrame`]
+//! when the SelfPerceptor has not written them), reading perceived geometry with
+//! its age, writing motor commands and assumption effects.
+//!
+//! All of it is allocation-free and loop-free except over fixed small arrays.
+
+use spoac_ipc_schema::{
+    ArmMode, BaseMode, FailureReason, GripCommand, GripState, HandCommand, LEFT_HAND, Name, OacInstance, RIGHT_HAND,
+    Value,
+};
+use spoac_memory::{SELF_ID, Stm, StmError};
+
+use crate::action::ActionContext;
+use crate::geom::{self, Vec3};
+
+/// STM id of the right hand.
+pub const RIGHT_HAND_ID: &str = "rightHand";
+/// STM id of the left hand.
+pub const LEFT_HAND_ID: &str = "leftHand";
+
+/// Executive ticks per second.
+pub const TICK_HZ: u32 = 30;
+/// Nanoseconds per executive tick.
+pub const TICK_NS: u64 = 1_000_000_000 / TICK_HZ as u64;
+
+/// Arm speed for transfers (m/s).
+pub const ARM_SPEED_M_S: f32 = 0.25;
+/// Arm speed for the last centimetres before contact (m/s).
+pub const FINE_SPEED_M_S: f32 = 0.08;
+/// A hand is at its target within this distance (m).
+pub const REACH_TOLERANCE_M: f32 = 0.02;
+/// Ticks a single arm motion may take before the skill gives up (8 s).
+pub const REACH_TIMEOUT_TICKS: u32 = 8 * TICK_HZ;
+/// Ticks the fingers may take to open or close (3 s).
+pub const GRIP_TIMEOUT_TICKS: u32 = 3 * TICK_HZ;
+
+/// The hand index of a hand parameter: `rightHand` → [`RIGHT_HAND`], `leftHand` →
+/// [`LEFT_HAND`] (ASCII case ignored, since the thesis's plans write `lefthand`).
+pub fn hand_index(param: &Name) -> Option<usize> {
+    let s = param.as_str();
+    if s.eq_ignore_ascii_case(RIGHT_HAND_ID) {
+        Some(RIGHT_HAND)
+    } else if s.eq_ignore_ascii_case(LEFT_HAND_ID) {
+        Some(LEFT_HAND)
+    } else {
+        None
+    }
+}
+
+/// The canonical STM id of a hand index.
+pub fn hand_id(hand: usize) -> &'static str {
+    if hand == LEFT_HAND { LEFT_HAND_ID } else { RIGHT_HAND_ID }
+}
+
+/// The other hand.
+pub fn other_hand(hand: usize) -> usize {
+    if hand == LEFT_HAND { RIGHT_HAND } else { LEFT_HAND }
+}
+
+/// The OAC's parameters if there are exactly `N`.
+pub fn params<const N: usize>(oac: &OacInstance) -> Result<[Name; N], FailureReason> {
+    let p = oac.params();
+    if p.len() != N {
+        return Err(FailureReason::WrongArity);
+    }
+    let mut out = [Name::EMPTY; N];
+    out.copy_from_slice(p);
+    Ok(out)
+}
+
+/// A hand parameter as a hand index; an unknown hand is an unknown object.
+pub fn require_hand(param: &Name) -> Result<usize, FailureReason> {
+    hand_index(param).ok_or(FailureReason::UnknownObject)
+}
+
+/// Fails with `UnknownObject` when `id` is not in STM.
+pub fn require_object(stm: &Stm, id: &Name) -> Result<(), FailureReason> {
+    if stm.contains(id.as_str()) { Ok(()) } else { Err(FailureReason::UnknownObject) }
+}
+
+/// Fails with `WrongLocation` unless `self.robotLocation` is `location`.
+pub fn require_robot_at(stm: &Stm, location: &Name) -> Result<(), FailureReason> {
+    match stm.reference(SELF_ID, "robotLocation") {
+        Some(at) if at.as_str() == location.as_str() => Ok(()),
+        _ => Err(FailureReason::WrongLocation),
+    }
+}
+
+/// Base pose (x, y, heading): `self.base.pose`, else the sensed pose.
+pub fn base_pose(ctx: &ActionContext<'_>) -> Vec3 {
+    ctx.stm.vec3(SELF_ID, "base.pose").unwrap_or(ctx.sensors.base.pose)
+}
+
+/// Base position as a point on the floor.
+pub fn base_point(ctx: &ActionContext<'_>) -> Vec3 {
+    let p = base_pose(ctx);
+    [p[0], p[1], 0.0]
+}
+
+/// Hand tool-centre point: `<hand>.hand.position`, else sensed.
+pub fn hand_position(ctx: &ActionContext<'_>, hand: usize) -> Vec3 {
+    ctx.stm.vec3(hand_id(hand), "hand.position").unwrap_or(ctx.sensors.hands[hand].position)
+}
+
+/// Finger state: `<hand>.hand.grip`, else sensed.
+pub fn hand_grip(ctx: &ActionContext<'_>, hand: usize) -> GripState {
+    match ctx.stm.reference(hand_id(hand), "hand.grip") {
+        Some(symbol) => grip_from_symbol(symbol.as_str()).unwrap_or(ctx.sensors.hands[hand].grip),
+        None => ctx.sensors.hands[hand].grip,
+    }
+}
+
+/// Wrist force (N): `<hand>.hand.force`, else sensed.
+pub fn hand_force(ctx: &ActionContext<'_>, hand: usize) -> f32 {
+    ctx.stm.float(hand_id(hand), "hand.force").map_or(ctx.sensors.hands[hand].wrist_force_n, |f| f as f32)
+}
+
+/// The `hand.grip` symbols of stm-keys.md.
+pub fn grip_from_symbol(symbol: &str) -> Option<GripState> {
+    match symbol {
+        "open" => Some(GripState::Open),
+        "moving" => Some(GripState::Moving),
+        "closed-empty" => Some(GripState::ClosedEmpty),
+        "closed-on-object" => Some(GripState::ClosedOnObject),
+        _ => None,
+    }
+}
+
+/// Whether STM believes `hand` holds something: `handEmpty` = false, or the
+/// fingers are closed on an object.
+pub fn hand_busy(ctx: &ActionContext<'_>, hand: usize) -> bool {
+    ctx.stm.bool(hand_id(hand), "handEmpty") == Some(false) || hand_grip(ctx, hand) == GripState::ClosedOnObject
+}
+
+/// A perceived `Vec3` key with the age of its last write (ns), if it is within its
+/// STM decay horizon.
+pub fn perceived_vec3(ctx: &ActionContext<'_>, id: &str, key: &str) -> Option<(Vec3, u64)> {
+    let property = ctx.stm.object(id)?.get(key)?;
+    if !property.is_fresh(ctx.now_ns) {
+        return None;
+    }
+    match property.value {
+        Value::Vec3(v) => Some((v, ctx.now_ns.saturating_sub(property.stamp_ns))),
+        _ => None,
+    }
+}
+
+/// The point `key` of `id` if it was written less than `max_age_ns` ago.
+pub fn fresh_vec3(ctx: &ActionContext<'_>, id: &str, key: &str, max_age_ns: u64) -> Option<Vec3> {
+    perceived_vec3(ctx, id, key).and_then(|(v, age)| (age <= max_age_ns).then_some(v))
+}
+
+/// The unit horizontal direction from the base toward `target` (the base heading
+/// when the target is straight above the base).
+pub fn direction_from_base(ctx: &ActionContext<'_>, target: Vec3) -> Vec3 {
+    let pose = base_pose(ctx);
+    geom::unit_xy(geom::sub(target, [pose[0], pose[1], target[2]])).unwrap_or_else(|| geom::heading_dir(pose[2]))
+}
+
+/// Command one arm to reach `target` at `speed` with `grip`.
+pub fn reach(ctx: &mut ActionContext<'_>, hand: usize, target: Vec3, speed: f32, grip: GripCommand) {
+    ctx.motor.hands[hand] = HandCommand { mode: ArmMode::Reach, grip, target, max_speed: speed };
+}
+
+/// Command one arm to keep its pose (fingers as they are: a held object stays held).
+pub fn hold_arm(ctx: &mut ActionContext<'_>, hand: usize) {
+    let target = hand_position(ctx, hand);
+    ctx.motor.hands[hand] = HandCommand { mode: ArmMode::Hold, grip: GripCommand::Keep, target, max_speed: 0.0 };
+}
+
+/// Command one arm to keep its pose while the fingers do `grip`.
+pub fn hold_arm_grip(ctx: &mut ActionContext<'_>, hand: usize, grip: GripCommand) {
+    hold_arm(ctx, hand);
+    ctx.motor.hands[hand].grip = grip;
+}
+
+/// Command one arm to its rest pose beside the body (fingers as they are).
+pub fn rest_arm(ctx: &mut ActionContext<'_>, hand: usize) {
+    let target = hand_position(ctx, hand);
+    ctx.motor.hands[hand] =
+        HandCommand { mode: ArmMode::Rest, grip: GripCommand::Keep, target, max_speed: ARM_SPEED_M_S };
+}
+
+/// Command the base to stand still where it is.
+pub fn hold_base(ctx: &mut ActionContext<'_>) {
+    let target = base_pose(ctx);
+    ctx.motor.base.mode = BaseMode::Hold;
+    ctx.motor.base.target = target;
+    ctx.motor.base.max_speed = 0.0;
+}
+
+/// Command the head to stay where it is.
+pub fn hold_head(ctx: &mut ActionContext<'_>) {
+    ctx.motor.head = ctx.sensors.head;
+}
+
+/// The safe command: base stopped, both arms held, head still.
+pub fn hold_all(ctx: &mut ActionContext<'_>) {
+    hold_base(ctx);
+    hold_arm(ctx, RIGHT_HAND);
+    hold_arm(ctx, LEFT_HAND);
+    hold_head(ctx);
+}
+
+/// Height of the head camera above the floor (m), for aiming the gaze.
+pub const HEAD_HEIGHT_M: f32 = 1.6;
+
+/// Head pan/tilt that looks at `target`: pan relative to the base heading
+/// (positive = counter-clockwise, to the left), tilt positive = up.
+pub fn gaze_at(ctx: &ActionContext<'_>, target: Vec3) -> [f32; 2] {
+    let pose = base_pose(ctx);
+    let dx = target[0] - pose[0];
+    let dy = target[1] - pose[1];
+    let pan = geom::wrap_angle(dy.atan2(dx) - pose[2]);
+    let tilt = (target[2] - HEAD_HEIGHT_M).atan2(dx.hypot(dy).max(0.05));
+    [pan, tilt]
+}
+
+/// Point the head at `target`.
+pub fn look_at(ctx: &mut ActionContext<'_>, target: Vec3) {
+    ctx.motor.head = gaze_at(ctx, target);
+}
+
+/// A phase timer in ticks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Ticks(pub u32);
+
+impl Ticks {
+    /// Counts one tick and returns the count.
+    pub fn bump(&mut self) -> u32 {
+        self.0 = self.0.saturating_add(1);
+        self.0
+    }
+}
+
+/// One assumption-effect write; folds STM errors into a failure reason.
+///
+/// A capacity error (the object already has all its properties) has no reason code
+/// of its own; it reports `InvalidCommand` (see the crate docs).
+pub fn write(stm: &mut Stm, id: &str, key: &str, value: Value, now_ns: u64) -> Result<(), FailureReason> {
+    stm.set(id, key, value, now_ns).map_err(stm_error)
+}
+
+/// The failure reason of an STM error.
+pub fn stm_error(error: StmError) -> FailureReason {
+    match error {
+        StmError::UnknownObject(_) => FailureReason::UnknownObject,
+        _ => FailureReason::InvalidCommand,
+    }
+}
+
+/// `Value::Ref` of a hand.
+pub fn hand_ref(hand: usize) -> Value {
+    Value::Ref(Name::from_static(hand_id(hand)))
+}

@@ -1,0 +1,556 @@
+//! `OpenDoor` (OACs `open-partial`, `open-complete-not-looking`) and `CloseDoor`
+//! (`close`): one hand moves the fridge door along its arc around the vertical
+//! hinge axis `l.door.hinge`, closed-loop on the perceived opening `l.door.angle`.
+//!
+//! The arc ([`DoorArc`]) is built at start from the hinge, the handle `l.door.handle`
+//! and the angle; the sense of rotation is the one that swings the handle toward the
+//! robot (a fridge door opens outward), unless LTM configuration `sense` (±1) says.
+//!
+//! * OpenDoor `partial` (right hand, thesis 5): `Approach` (in front of the handle,
+//!   fingers open) → `Contact` (onto the handle) → `Grip` (close on it) → `Move`
+//!   (pull along the arc, leading the door by [`DOOR_LEAD_RAD`], until
+//!   `door.angle` ≥ [`PARTIAL_OPEN_RAD`]) → `Release` → `BackOff` → success if the
+//!   angle holds, writing `objPartialOpen(l)`.
+//! * OpenDoor `complete` (left hand): `Approach` (outside the gap between door and
+//!   fridge) → `Contact` (into the gap, on the door's inner side) → `Move` (push
+//!   along the arc until `door.angle` ≥ [`COMPLETE_OPEN_RAD`]) → `BackOff` (away
+//!   from the door) → `Clear` (out of the gap) → success, writing `objOpen(l)` and
+//!   `objPartialOpen(l)` = false.
+//! * CloseDoor (right hand): `Approach` (outside the door's outer face) → `Move`
+//!   (push it closed until `door.angle` < [`CLOSED_RAD`]) → `BackOff` → success,
+//!   writing `objOpen(l)` = `objPartialOpen(l)` = false.
+//!
+//! A door that stops following for [`DOOR_STALL_TICKS`] (blocked) ends the move: the
+//! hand lets go and backs off, then the skill reports `DoorDidNotOpen` /
+//! `DoorDidNotClose`, leaving the arm free for the planner's next attempt.
+
+use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
+
+use crate::action::{Action, ActionContext, Status};
+use crate::body::{self, ARM_SPEED_M_S, FINE_SPEED_M_S, GRIP_TIMEOUT_TICKS, REACH_TIMEOUT_TICKS, TICK_HZ, Ticks};
+use crate::geom::{self, Vec3};
+
+/// Partial opening goal (rad): room for the left hand to get behind the door.
+pub const PARTIAL_OPEN_RAD: f32 = 0.5;
+/// Complete opening goal (rad).
+pub const COMPLETE_OPEN_RAD: f32 = 1.4;
+/// The door counts as closed below this angle (rad).
+pub const CLOSED_RAD: f32 = 0.05;
+/// Smallest opening at which the left hand can get behind the door (rad).
+pub const COMPLETE_MIN_START_RAD: f32 = 0.3;
+/// How far the commanded hand point leads the door along the arc (rad).
+pub const DOOR_LEAD_RAD: f32 = 0.12;
+/// Overshoot of the commanded angle past the goal (rad), so the door reaches it.
+pub const DOOR_OVERSHOOT_RAD: f32 = 0.08;
+/// Progress that counts as the door following (rad).
+pub const DOOR_PROGRESS_RAD: f32 = 0.01;
+/// Ticks without progress before the door counts as blocked (1.5 s).
+pub const DOOR_STALL_TICKS: u32 = TICK_HZ * 3 / 2;
+/// Budget of the whole arc motion (ticks, 20 s).
+pub const DOOR_MOVE_TIMEOUT_TICKS: u32 = 20 * TICK_HZ;
+/// Distance of the pre-contact point from the door or handle (m).
+pub const DOOR_PRE_CONTACT_M: f32 = 0.10;
+/// Distance the hand backs off from the door after the motion (m).
+pub const DOOR_BACK_OFF_M: f32 = 0.12;
+/// Radius of the pushing contact as a fraction of the handle's radius.
+pub const PUSH_RADIUS_FRACTION: f32 = 0.8;
+/// How far beyond the door's free edge the left hand enters the gap (m).
+pub const GAP_ENTRY_MARGIN_M: f32 = 0.10;
+/// Angle the left hand backs off from the door inside the gap (rad).
+pub const GAP_BACK_OFF_RAD: f32 = 0.3;
+
+/// A hinged door's arc in the horizontal plane.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DoorArc {
+    hinge: Vec3,
+    radius: f32,
+    closed_phase: f32,
+    sense: f32,
+    height: f32,
+}
+
+impl DoorArc {
+    /// The arc through `handle` at opening `angle` around the vertical axis through
+    /// `hinge`. `sense` = ±1 is the rotation of opening (counter-clockwise = +1);
+    /// `None` picks the one that moves the handle toward `robot`. `None` when the
+    /// handle sits on the axis.
+    pub fn new(hinge: Vec3, handle: Vec3, angle: f32, robot: Vec3, sense: Option<f32>) -> Option<DoorArc> {
+        let radius = geom::dist_xy(handle, hinge);
+        if radius < 0.05 {
+            return None;
+        }
+        let rel = geom::sub(handle, hinge);
+        let phase = rel[1].atan2(rel[0]);
+        let sense = sense.unwrap_or_else(|| {
+            let ccw = [-rel[1], rel[0], 0.0];
+            let toward = geom::sub(robot, handle);
+            if ccw[0] * toward[0] + ccw[1] * toward[1] >= 0.0 { 1.0 } else { -1.0 }
+        });
+        Some(DoorArc { hinge, radius, closed_phase: phase - sense * angle, sense, height: handle[2] })
+    }
+
+    /// Radius of the handle (m).
+    pub fn radius(&self) -> f32 {
+        self.radius
+    }
+
+    /// The sense of opening (+1 counter-clockwise).
+    pub fn sense(&self) -> f32 {
+        self.sense
+    }
+
+    /// The point at door `angle`, distance `radius` from the axis, at handle height.
+    pub fn point(&self, angle: f32, radius: f32) -> Vec3 {
+        let phase = self.closed_phase + self.sense * angle;
+        [self.hinge[0] + radius * phase.cos(), self.hinge[1] + radius * phase.sin(), self.height]
+    }
+
+    /// The unit direction in which the door at `angle` moves when opening.
+    pub fn tangent(&self, angle: f32) -> Vec3 {
+        let phase = self.closed_phase + self.sense * angle;
+        [-self.sense * phase.sin(), self.sense * phase.cos(), 0.0]
+    }
+
+    /// The door angle of the radial line through `p`.
+    pub fn angle_of(&self, p: Vec3) -> f32 {
+        let rel = geom::sub(p, self.hinge);
+        self.sense * geom::wrap_angle(rel[1].atan2(rel[0]) - self.closed_phase)
+    }
+}
+
+/// Where a door motion is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DoorPhase {
+    /// Not started.
+    #[default]
+    Idle,
+    /// To the pre-contact point.
+    Approach,
+    /// Onto the contact point.
+    Contact,
+    /// Fingers closing on the handle (partial only).
+    Grip,
+    /// Moving the door along its arc.
+    Move,
+    /// Fingers opening (partial only).
+    Release,
+    /// Away from the door.
+    BackOff,
+    /// Out of the gap (complete only).
+    Clear,
+    /// Finished.
+    Done,
+}
+
+/// Which door motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DoorMode {
+    /// Right hand pulls the handle to [`PARTIAL_OPEN_RAD`].
+    #[default]
+    Partial,
+    /// Left hand pushes from the inner side to [`COMPLETE_OPEN_RAD`].
+    Complete,
+    /// Right hand pushes the door closed.
+    Close,
+}
+
+/// The door state machine shared by [`OpenDoor`] and [`CloseDoor`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DoorMotion {
+    location: Name,
+    hand: usize,
+    mode: DoorMode,
+    arc: DoorArc,
+    start_angle: f32,
+    best_angle: f32,
+    phase: DoorPhase,
+    phase_ticks: Ticks,
+    stalled: Ticks,
+    pending_failure: Option<FailureReason>,
+}
+
+impl DoorMotion {
+    const fn new() -> DoorMotion {
+        DoorMotion {
+            location: Name::EMPTY,
+            hand: 0,
+            mode: DoorMode::Partial,
+            arc: DoorArc { hinge: [0.0; 3], radius: 0.0, closed_phase: 0.0, sense: 1.0, height: 0.0 },
+            start_angle: 0.0,
+            best_angle: 0.0,
+            phase: DoorPhase::Idle,
+            phase_ticks: Ticks(0),
+            stalled: Ticks(0),
+            pending_failure: None,
+        }
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> DoorPhase {
+        self.phase
+    }
+
+    /// The mode.
+    pub fn mode(&self) -> DoorMode {
+        self.mode
+    }
+
+    /// The door's arc.
+    pub fn arc(&self) -> &DoorArc {
+        &self.arc
+    }
+
+    fn failure(&self) -> FailureReason {
+        if self.mode == DoorMode::Close { FailureReason::DoorDidNotClose } else { FailureReason::DoorDidNotOpen }
+    }
+
+    fn reached(&self, angle: f32) -> bool {
+        match self.mode {
+            DoorMode::Partial => angle >= PARTIAL_OPEN_RAD,
+            DoorMode::Complete => angle >= COMPLETE_OPEN_RAD,
+            DoorMode::Close => angle < CLOSED_RAD,
+        }
+    }
+
+    fn push_radius(&self) -> f32 {
+        self.arc.radius * PUSH_RADIUS_FRACTION
+    }
+
+    fn start(
+        &mut self,
+        oac: &OacInstance,
+        config: &ActionConfigResponse,
+        ctx: &mut ActionContext<'_>,
+        mode: DoorMode,
+    ) -> Result<(), FailureReason> {
+        let [location, hand] = body::params::<2>(oac)?;
+        let hand = body::require_hand(&hand)?;
+        body::require_object(ctx.stm, &location)?;
+        body::require_robot_at(ctx.stm, &location)?;
+        if body::hand_busy(ctx, hand) {
+            return Err(FailureReason::HandNotEmpty);
+        }
+        let l = location.as_str();
+        let hinge = ctx.stm.vec3(l, "door.hinge").ok_or(FailureReason::WrongLocation)?;
+        let handle = door_handle(ctx, l).ok_or(FailureReason::WrongLocation)?;
+        let angle = door_angle(ctx, l).ok_or(FailureReason::WrongLocation)?;
+        let sense = match config.config_value("sense") {
+            Some(Value::Int(s)) if s != 0 => Some(s.signum() as f32),
+            Some(Value::Float(s)) if s != 0.0 => Some(s.signum() as f32),
+            _ => None,
+        };
+        let arc =
+            DoorArc::new(hinge, handle, angle, body::base_point(ctx), sense).ok_or(FailureReason::WrongLocation)?;
+        if mode == DoorMode::Complete && angle < COMPLETE_MIN_START_RAD {
+            // The left hand cannot get behind a door that is not partly open.
+            return Err(FailureReason::DoorDidNotOpen);
+        }
+        *self = DoorMotion {
+            location,
+            hand,
+            mode,
+            arc,
+            start_angle: angle,
+            best_angle: angle,
+            phase: DoorPhase::Approach,
+            ..DoorMotion::new()
+        };
+        Ok(())
+    }
+
+    fn enter(&mut self, phase: DoorPhase) {
+        self.phase = phase;
+        self.phase_ticks = Ticks(0);
+    }
+
+    fn finish(&mut self, ctx: &mut ActionContext<'_>, angle: f32) -> Status {
+        body::hold_arm(ctx, self.hand);
+        self.phase = DoorPhase::Done;
+        if let Some(reason) = self.pending_failure {
+            return Status::Failed(reason);
+        }
+        if !self.reached(angle) {
+            return Status::Failed(self.failure());
+        }
+        let l = self.location.as_str();
+        let now = ctx.now_ns;
+        let written = match self.mode {
+            DoorMode::Partial => body::write(ctx.stm, l, "objPartialOpen", Value::Bool(true), now),
+            DoorMode::Complete => body::write(ctx.stm, l, "objOpen", Value::Bool(true), now)
+                .and_then(|()| body::write(ctx.stm, l, "objPartialOpen", Value::Bool(false), now)),
+            DoorMode::Close => body::write(ctx.stm, l, "objOpen", Value::Bool(false), now)
+                .and_then(|()| body::write(ctx.stm, l, "objPartialOpen", Value::Bool(false), now)),
+        };
+        match written {
+            Ok(()) => Status::Succeeded,
+            Err(reason) => Status::Failed(reason),
+        }
+    }
+
+    /// The pre-contact and contact points of the current mode.
+    fn approach_goal(&self, ctx: &ActionContext<'_>, angle: f32) -> Vec3 {
+        match self.mode {
+            DoorMode::Partial => {
+                let handle = door_handle(ctx, self.location.as_str()).unwrap_or(self.arc.point(angle, self.arc.radius));
+                geom::add_scaled(handle, self.arc.tangent(angle), DOOR_PRE_CONTACT_M)
+            }
+            DoorMode::Complete => self.arc.point(self.start_angle * 0.5, self.arc.radius + GAP_ENTRY_MARGIN_M),
+            DoorMode::Close => {
+                geom::add_scaled(self.arc.point(angle, self.push_radius()), self.arc.tangent(angle), DOOR_PRE_CONTACT_M)
+            }
+        }
+    }
+
+    fn contact_goal(&self, ctx: &ActionContext<'_>, angle: f32) -> Vec3 {
+        match self.mode {
+            DoorMode::Partial => {
+                door_handle(ctx, self.location.as_str()).unwrap_or(self.arc.point(angle, self.arc.radius))
+            }
+            DoorMode::Complete => self.arc.point(self.start_angle * 0.5, self.push_radius()),
+            DoorMode::Close => self.arc.point(angle, self.push_radius()),
+        }
+    }
+
+    /// The hand point that leads the door along its arc toward the goal.
+    fn move_goal(&self, angle: f32) -> Vec3 {
+        match self.mode {
+            DoorMode::Partial => {
+                let commanded = (angle + DOOR_LEAD_RAD).min(PARTIAL_OPEN_RAD + DOOR_OVERSHOOT_RAD);
+                self.arc.point(commanded, self.arc.radius)
+            }
+            DoorMode::Complete => {
+                let commanded = (angle + DOOR_LEAD_RAD).min(COMPLETE_OPEN_RAD + DOOR_OVERSHOOT_RAD);
+                self.arc.point(commanded, self.push_radius())
+            }
+            DoorMode::Close => {
+                let commanded = (angle - DOOR_LEAD_RAD).max(-DOOR_OVERSHOOT_RAD);
+                self.arc.point(commanded, self.push_radius())
+            }
+        }
+    }
+
+    fn tick(&mut self, ctx: &mut ActionContext<'_>) -> Status {
+        let hand = self.hand;
+        body::hold_base(ctx);
+        body::hold_arm(ctx, body::other_hand(hand));
+        let elapsed = self.phase_ticks.bump();
+        let Some(angle) = door_angle(ctx, self.location.as_str()) else {
+            body::hold_all(ctx);
+            self.phase = DoorPhase::Done;
+            return Status::Failed(self.failure());
+        };
+        let at = body::hand_position(ctx, hand);
+        let grip = body::hand_grip(ctx, hand);
+        body::look_at(ctx, self.arc.point(angle, self.arc.radius));
+        let budget = match self.phase {
+            DoorPhase::Move => DOOR_MOVE_TIMEOUT_TICKS,
+            DoorPhase::Grip | DoorPhase::Release => GRIP_TIMEOUT_TICKS,
+            _ => REACH_TIMEOUT_TICKS,
+        };
+        if elapsed > budget {
+            if self.phase == DoorPhase::Move {
+                // Out of time with the hand on the door: let go first, then report.
+                self.pending_failure = Some(self.failure());
+                self.enter(if self.mode == DoorMode::Partial { DoorPhase::Release } else { DoorPhase::BackOff });
+                return Status::Running;
+            }
+            body::hold_arm(ctx, hand);
+            self.phase = DoorPhase::Done;
+            return Status::Failed(self.pending_failure.unwrap_or(FailureReason::Timeout));
+        }
+        let grip_cmd = if self.mode == DoorMode::Partial && matches!(self.phase, DoorPhase::Grip | DoorPhase::Move) {
+            GripCommand::Close
+        } else {
+            GripCommand::Open
+        };
+        match self.phase {
+            DoorPhase::Idle | DoorPhase::Done => {
+                body::hold_all(ctx);
+                return Status::Failed(FailureReason::InvalidCommand);
+            }
+            DoorPhase::Approach => {
+                let goal = self.approach_goal(ctx, angle);
+                body::reach(ctx, hand, goal, ARM_SPEED_M_S, grip_cmd);
+                if geom::dist(at, goal) <= body::REACH_TOLERANCE_M && grip == GripState::Open {
+                    self.enter(if self.mode == DoorMode::Close { DoorPhase::Move } else { DoorPhase::Contact });
+                }
+            }
+            DoorPhase::Contact => {
+                let goal = self.contact_goal(ctx, angle);
+                body::reach(ctx, hand, goal, FINE_SPEED_M_S, grip_cmd);
+                if geom::dist(at, goal) <= body::REACH_TOLERANCE_M {
+                    self.enter(if self.mode == DoorMode::Partial { DoorPhase::Grip } else { DoorPhase::Move });
+                }
+            }
+            DoorPhase::Grip => {
+                body::hold_arm_grip(ctx, hand, grip_cmd);
+                // Whether the fingers report the handle as an object or not, the pull
+                // itself tells whether the door follows (checked on door.angle).
+                if matches!(grip, GripState::ClosedOnObject | GripState::ClosedEmpty) {
+                    self.best_angle = angle;
+                    self.enter(DoorPhase::Move);
+                }
+            }
+            DoorPhase::Move => {
+                if self.reached(angle) {
+                    self.enter(if self.mode == DoorMode::Partial { DoorPhase::Release } else { DoorPhase::BackOff });
+                    return self.tick_hold(ctx);
+                }
+                let progressed = match self.mode {
+                    DoorMode::Close => angle < self.best_angle - DOOR_PROGRESS_RAD,
+                    DoorMode::Partial | DoorMode::Complete => angle > self.best_angle + DOOR_PROGRESS_RAD,
+                };
+                if progressed {
+                    self.best_angle = angle;
+                    self.stalled = Ticks(0);
+                } else if self.stalled.bump() > DOOR_STALL_TICKS {
+                    self.pending_failure = Some(self.failure());
+                    self.enter(if self.mode == DoorMode::Partial { DoorPhase::Release } else { DoorPhase::BackOff });
+                    return self.tick_hold(ctx);
+                }
+                let speed = if self.mode == DoorMode::Partial { FINE_SPEED_M_S * 2.0 } else { ARM_SPEED_M_S * 0.6 };
+                body::reach(ctx, hand, self.move_goal(angle), speed, grip_cmd);
+            }
+            DoorPhase::Release => {
+                body::hold_arm_grip(ctx, hand, GripCommand::Open);
+                if grip == GripState::Open {
+                    self.enter(DoorPhase::BackOff);
+                }
+            }
+            DoorPhase::BackOff => {
+                let goal = match self.mode {
+                    DoorMode::Complete => self.arc.point(angle - GAP_BACK_OFF_RAD, self.push_radius()),
+                    DoorMode::Partial | DoorMode::Close => geom::add_scaled(
+                        self.arc.point(angle, self.arc.radius),
+                        self.arc.tangent(angle),
+                        DOOR_BACK_OFF_M,
+                    ),
+                };
+                body::reach(ctx, hand, goal, ARM_SPEED_M_S, GripCommand::Open);
+                if geom::dist(at, goal) <= body::REACH_TOLERANCE_M * 2.0 {
+                    if self.mode == DoorMode::Complete {
+                        self.enter(DoorPhase::Clear);
+                    } else {
+                        return self.finish(ctx, angle);
+                    }
+                }
+            }
+            DoorPhase::Clear => {
+                let goal =
+                    self.arc.point(angle - GAP_BACK_OFF_RAD, self.arc.radius + GAP_ENTRY_MARGIN_M + DOOR_BACK_OFF_M);
+                body::reach(ctx, hand, goal, ARM_SPEED_M_S, GripCommand::Open);
+                if geom::dist(at, goal) <= body::REACH_TOLERANCE_M * 2.0 {
+                    return self.finish(ctx, angle);
+                }
+            }
+        }
+        Status::Running
+    }
+
+    /// Keeps the arm where it is for the tick in which the phase changed.
+    fn tick_hold(&mut self, ctx: &mut ActionContext<'_>) -> Status {
+        body::hold_arm(ctx, self.hand);
+        Status::Running
+    }
+}
+
+/// `l.door.angle`, else the sensed door of that name.
+pub fn door_angle(ctx: &ActionContext<'_>, location: &str) -> Option<f32> {
+    ctx.stm.float(location, "door.angle").map(|a| a as f32).or_else(|| ctx.sensors.door(location).map(|d| d.angle_rad))
+}
+
+/// `l.door.handle`, else the sensed door of that name.
+pub fn door_handle(ctx: &ActionContext<'_>, location: &str) -> Option<Vec3> {
+    ctx.stm.vec3(location, "door.handle").or_else(|| ctx.sensors.door(location).map(|d| d.handle))
+}
+
+/// Opens a door partially (right hand pulls the handle) or completely (left hand
+/// pushes from inside); LTM configuration `mode` = `partial` / `complete`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OpenDoor {
+    motion: DoorMotion,
+}
+
+impl OpenDoor {
+    /// An unstarted OpenDoor.
+    pub const fn new() -> OpenDoor {
+        OpenDoor { motion: DoorMotion::new() }
+    }
+
+    /// The shared state machine.
+    pub fn motion(&self) -> &DoorMotion {
+        &self.motion
+    }
+}
+
+impl Action for OpenDoor {
+    fn start(
+        &mut self,
+        oac: &OacInstance,
+        config: &ActionConfigResponse,
+        ctx: &mut ActionContext<'_>,
+    ) -> Result<(), FailureReason> {
+        let mode = match config.config_value("mode") {
+            Some(Value::Symbol(s)) if s == "partial" => DoorMode::Partial,
+            Some(Value::Symbol(s)) if s == "complete" => DoorMode::Complete,
+            Some(_) => return Err(FailureReason::InvalidCommand),
+            // No configuration: the OAC's name says it (thesis 5.2 names).
+            None if oac.name == "open-partial" => DoorMode::Partial,
+            None => DoorMode::Complete,
+        };
+        self.motion.start(oac, config, ctx, mode)
+    }
+
+    fn tick(&mut self, ctx: &mut ActionContext<'_>) -> Status {
+        self.motion.tick(ctx)
+    }
+
+    fn pause(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+
+    fn abort(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+}
+
+/// Pushes a door closed with the right hand.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CloseDoor {
+    motion: DoorMotion,
+}
+
+impl CloseDoor {
+    /// An unstarted CloseDoor.
+    pub const fn new() -> CloseDoor {
+        CloseDoor { motion: DoorMotion::new() }
+    }
+
+    /// The shared state machine.
+    pub fn motion(&self) -> &DoorMotion {
+        &self.motion
+    }
+}
+
+impl Action for CloseDoor {
+    fn start(
+        &mut self,
+        oac: &OacInstance,
+        config: &ActionConfigResponse,
+        ctx: &mut ActionContext<'_>,
+    ) -> Result<(), FailureReason> {
+        self.motion.start(oac, config, ctx, DoorMode::Close)
+    }
+
+    fn tick(&mut self, ctx: &mut ActionContext<'_>) -> Status {
+        self.motion.tick(ctx)
+    }
+
+    fn pause(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+
+    fn abort(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+}

@@ -1,0 +1,245 @@
+//! `HandOverObject` (OAC `hand-over(x, l, h)`, at DeliverNode): hold the object out
+//! toward the operator and let go when the operator pulls (thesis 5.2: the
+//! HandOverSkill measures wrist forces).
+//!
+//! State machine: `Extend` (hand to the hand-over point [`HANDOVER_REACH_M`] in
+//! front of the base) → `Settle` (measure the resting wrist force, the object's
+//! weight, over [`HANDOVER_BASELINE_TICKS`]) → `Wait` (wrist force above the
+//! baseline by [`HANDOVER_PULL_N`] for [`HANDOVER_PULL_TICKS`] = the operator pulls;
+//! none within [`HANDOVER_WAIT_TICKS`] → `NotTakenOver`, still holding) → `Release`
+//! (fingers open) → `Withdraw` → success, writing `handedOver(x)`,
+//! `handEmpty(h)` and removing `inHand(x)`.
+
+use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
+
+use crate::action::{Action, ActionContext, Status};
+use crate::body::{self, ARM_SPEED_M_S, GRIP_TIMEOUT_TICKS, REACH_TIMEOUT_TICKS, TICK_HZ, Ticks};
+use crate::geom::{self, Vec3};
+
+/// Hand-over point distance in front of the base (m).
+pub const HANDOVER_REACH_M: f32 = 0.55;
+/// Hand-over point height above the floor (m).
+pub const HANDOVER_HEIGHT_M: f32 = 1.1;
+/// Hand-over point shift toward the hand's own side (m).
+pub const HANDOVER_SIDE_M: f32 = 0.15;
+/// Change of the wrist force from the resting force that counts as a pull (N).
+pub const HANDOVER_PULL_N: f32 = 4.0;
+/// Consecutive ticks of pull before letting go.
+pub const HANDOVER_PULL_TICKS: u32 = 3;
+/// Ticks over which the resting wrist force is averaged.
+pub const HANDOVER_BASELINE_TICKS: u32 = 10;
+/// Ticks to wait for the operator (20 s).
+pub const HANDOVER_WAIT_TICKS: u32 = 20 * TICK_HZ;
+/// Withdraw distance toward the body after letting go (m).
+pub const HANDOVER_WITHDRAW_M: f32 = 0.25;
+
+/// Where a hand-over is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum HandOverPhase {
+    /// Not started.
+    #[default]
+    Idle,
+    /// Holding the object out.
+    Extend,
+    /// Measuring the resting wrist force.
+    Settle,
+    /// Waiting for the operator's pull.
+    Wait,
+    /// Fingers opening.
+    Release,
+    /// Hand back toward the body.
+    Withdraw,
+    /// Finished.
+    Done,
+}
+
+/// Hands a held object to the operator.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct HandOverObject {
+    object: Name,
+    hand: usize,
+    offer: Vec3,
+    withdraw: Vec3,
+    force_sum: f32,
+    baseline_n: f32,
+    pulled: Ticks,
+    phase: HandOverPhase,
+    phase_ticks: Ticks,
+}
+
+impl HandOverObject {
+    /// An unstarted HandOverObject.
+    pub const fn new() -> HandOverObject {
+        HandOverObject {
+            object: Name::EMPTY,
+            hand: 0,
+            offer: [0.0; 3],
+            withdraw: [0.0; 3],
+            force_sum: 0.0,
+            baseline_n: 0.0,
+            pulled: Ticks(0),
+            phase: HandOverPhase::Idle,
+            phase_ticks: Ticks(0),
+        }
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> HandOverPhase {
+        self.phase
+    }
+
+    /// The resting wrist force measured before waiting (N).
+    pub fn baseline_n(&self) -> f32 {
+        self.baseline_n
+    }
+
+    fn enter(&mut self, phase: HandOverPhase) {
+        self.phase = phase;
+        self.phase_ticks = Ticks(0);
+    }
+
+    fn fail(&mut self, ctx: &mut ActionContext<'_>, reason: FailureReason) -> Status {
+        body::hold_arm(ctx, self.hand);
+        self.phase = HandOverPhase::Done;
+        Status::Failed(reason)
+    }
+
+    fn write_effects(&self, ctx: &mut ActionContext<'_>) -> Result<(), FailureReason> {
+        let x = self.object.as_str();
+        body::write(ctx.stm, x, "handedOver", Value::Bool(true), ctx.now_ns)?;
+        ctx.stm.unset(x, "inHand");
+        body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(true), ctx.now_ns)
+    }
+}
+
+impl Action for HandOverObject {
+    fn start(
+        &mut self,
+        oac: &OacInstance,
+        _config: &ActionConfigResponse,
+        ctx: &mut ActionContext<'_>,
+    ) -> Result<(), FailureReason> {
+        let [object, location, hand] = body::params::<3>(oac)?;
+        let hand = body::require_hand(&hand)?;
+        body::require_object(ctx.stm, &object)?;
+        body::require_object(ctx.stm, &location)?;
+        body::require_robot_at(ctx.stm, &location)?;
+        let believed = ctx.stm.reference(object.as_str(), "inHand");
+        if believed.is_none_or(|h| body::hand_index(&h) != Some(hand))
+            || body::hand_grip(ctx, hand) != GripState::ClosedOnObject
+        {
+            return Err(FailureReason::NotHolding);
+        }
+        let pose = body::base_pose(ctx);
+        let forward = geom::heading_dir(pose[2]);
+        let right = geom::right_of(forward);
+        let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
+        let front = geom::add_scaled([pose[0], pose[1], HANDOVER_HEIGHT_M], forward, HANDOVER_REACH_M);
+        let offer = geom::add_scaled(front, right, side * HANDOVER_SIDE_M);
+        *self = HandOverObject {
+            object,
+            hand,
+            offer,
+            withdraw: geom::add_scaled(offer, forward, -HANDOVER_WITHDRAW_M),
+            phase: HandOverPhase::Extend,
+            ..HandOverObject::new()
+        };
+        Ok(())
+    }
+
+    fn tick(&mut self, ctx: &mut ActionContext<'_>) -> Status {
+        let hand = self.hand;
+        body::hold_base(ctx);
+        body::hold_arm(ctx, body::other_hand(hand));
+        body::look_at(ctx, self.offer);
+        let elapsed = self.phase_ticks.bump();
+        let at = body::hand_position(ctx, hand);
+        let grip = body::hand_grip(ctx, hand);
+        let force = body::hand_force(ctx, hand);
+        if matches!(self.phase, HandOverPhase::Extend | HandOverPhase::Settle) && grip != GripState::ClosedOnObject {
+            return self.fail(ctx, FailureReason::ObjectSlipped);
+        }
+        match self.phase {
+            HandOverPhase::Idle | HandOverPhase::Done => {
+                body::hold_all(ctx);
+                return Status::Failed(FailureReason::InvalidCommand);
+            }
+            HandOverPhase::Extend => {
+                if elapsed > REACH_TIMEOUT_TICKS {
+                    return self.fail(ctx, FailureReason::Timeout);
+                }
+                body::reach(ctx, hand, self.offer, ARM_SPEED_M_S, GripCommand::Close);
+                if geom::dist(at, self.offer) <= body::REACH_TOLERANCE_M {
+                    self.force_sum = 0.0;
+                    self.enter(HandOverPhase::Settle);
+                }
+            }
+            HandOverPhase::Settle => {
+                body::hold_arm_grip(ctx, hand, GripCommand::Close);
+                self.force_sum += force;
+                if elapsed >= HANDOVER_BASELINE_TICKS {
+                    self.baseline_n = self.force_sum / elapsed as f32;
+                    self.pulled = Ticks(0);
+                    self.enter(HandOverPhase::Wait);
+                }
+            }
+            HandOverPhase::Wait => {
+                body::hold_arm_grip(ctx, hand, GripCommand::Close);
+                if grip == GripState::ClosedEmpty || grip == GripState::Open {
+                    // Gone without a pull that we felt: taken or dropped, we cannot tell.
+                    return self.fail(ctx, FailureReason::ObjectSlipped);
+                }
+                if (force - self.baseline_n).abs() >= HANDOVER_PULL_N {
+                    if self.pulled.bump() >= HANDOVER_PULL_TICKS {
+                        self.enter(HandOverPhase::Release);
+                    }
+                } else {
+                    self.pulled = Ticks(0);
+                }
+                if self.phase == HandOverPhase::Wait && elapsed > HANDOVER_WAIT_TICKS {
+                    return self.fail(ctx, FailureReason::NotTakenOver);
+                }
+            }
+            HandOverPhase::Release => {
+                if elapsed > GRIP_TIMEOUT_TICKS {
+                    return self.fail(ctx, FailureReason::Timeout);
+                }
+                body::hold_arm_grip(ctx, hand, GripCommand::Open);
+                if grip == GripState::Open {
+                    self.enter(HandOverPhase::Withdraw);
+                }
+            }
+            HandOverPhase::Withdraw => {
+                if elapsed > REACH_TIMEOUT_TICKS {
+                    return self.fail(ctx, FailureReason::Timeout);
+                }
+                body::reach(ctx, hand, self.withdraw, ARM_SPEED_M_S, GripCommand::Open);
+                if geom::dist(at, self.withdraw) <= body::REACH_TOLERANCE_M {
+                    body::hold_arm(ctx, hand);
+                    self.phase = HandOverPhase::Done;
+                    return match self.write_effects(ctx) {
+                        Ok(()) => Status::Succeeded,
+                        Err(reason) => Status::Failed(reason),
+                    };
+                }
+            }
+        }
+        Status::Running
+    }
+
+    fn pause(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+
+    fn resume(&mut self, _ctx: &mut ActionContext<'_>) {
+        // The operator may have stepped away: measure the resting force again.
+        if matches!(self.phase, HandOverPhase::Wait | HandOverPhase::Settle) {
+            self.force_sum = 0.0;
+            self.enter(HandOverPhase::Settle);
+        }
+    }
+
+    fn abort(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+}

@@ -1,0 +1,134 @@
+//! `LookAround` (OAC `look-around()`): sweep the head over the workspace so the
+//! camera sees everything reachable there (thesis 5.2; injected after each move
+//! and after opening the fridge).
+//!
+//! State machine: for each of the [`SWEEP_POINTS`] (pan, tilt) waypoints, `Turn`
+//! (head toward it until within [`HEAD_TOLERANCE_RAD`] and still) → `Dwell`
+//! ([`DWELL_TICKS`], so perception gets frames) → next; after the last, the head
+//! returns to the centre → success. A waypoint not reached within
+//! [`HEAD_TURN_TIMEOUT_TICKS`] → `Timeout`. LTM configuration `pan` and `tilt`
+//! (Float, rad) scale the sweep (a developer tunes the trajectory, thesis 3.2.2).
+
+use spoac_ipc_schema::{ActionConfigResponse, FailureReason, OacInstance, Value};
+
+use crate::action::{Action, ActionContext, Status};
+use crate::body::{self, TICK_HZ, Ticks};
+
+/// Default pan amplitude of the sweep (rad).
+pub const DEFAULT_PAN_RAD: f32 = 0.6;
+/// Default (downward) tilt of the sweep's lower row (rad; negative is down).
+pub const DEFAULT_TILT_RAD: f32 = -0.5;
+/// Sweep waypoints as fractions of (pan amplitude, tilt): lower row right to
+/// left, upper row left to right, centre.
+pub const SWEEP_POINTS: [[f32; 2]; 7] =
+    [[0.0, 1.0], [-1.0, 1.0], [1.0, 1.0], [1.0, 0.5], [0.0, 0.5], [-1.0, 0.5], [0.0, 0.6]];
+/// A waypoint is reached within this angle (rad).
+pub const HEAD_TOLERANCE_RAD: f32 = 0.03;
+/// Ticks to hold still at each waypoint (0.4 s).
+pub const DWELL_TICKS: u32 = 12;
+/// Ticks to reach one waypoint (3 s).
+pub const HEAD_TURN_TIMEOUT_TICKS: u32 = 3 * TICK_HZ;
+
+/// Sweeps the head over the workspace.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LookAround {
+    pan_rad: f32,
+    tilt_rad: f32,
+    index: usize,
+    dwelling: bool,
+    phase_ticks: Ticks,
+    started: bool,
+}
+
+impl LookAround {
+    /// An unstarted LookAround.
+    pub const fn new() -> LookAround {
+        LookAround { pan_rad: 0.0, tilt_rad: 0.0, index: 0, dwelling: false, phase_ticks: Ticks(0), started: false }
+    }
+
+    /// The head target of waypoint `i`.
+    pub fn waypoint(&self, i: usize) -> [f32; 2] {
+        let [p, t] = SWEEP_POINTS[i.min(SWEEP_POINTS.len() - 1)];
+        [p * self.pan_rad, t * self.tilt_rad]
+    }
+
+    /// Index of the waypoint being approached.
+    pub fn index(&self) -> usize {
+        self.index
+    }
+}
+
+fn config_angle(config: &ActionConfigResponse, key: &str, default: f32) -> f32 {
+    match config.config_value(key) {
+        Some(Value::Float(v)) => v as f32,
+        Some(Value::Int(v)) => v as f32,
+        _ => default,
+    }
+}
+
+impl Action for LookAround {
+    fn start(
+        &mut self,
+        oac: &OacInstance,
+        config: &ActionConfigResponse,
+        _ctx: &mut ActionContext<'_>,
+    ) -> Result<(), FailureReason> {
+        body::params::<0>(oac)?;
+        *self = LookAround {
+            pan_rad: config_angle(config, "pan", DEFAULT_PAN_RAD),
+            tilt_rad: config_angle(config, "tilt", DEFAULT_TILT_RAD),
+            started: true,
+            ..LookAround::new()
+        };
+        Ok(())
+    }
+
+    fn tick(&mut self, ctx: &mut ActionContext<'_>) -> Status {
+        body::hold_base(ctx);
+        body::hold_arm(ctx, spoac_ipc_schema::RIGHT_HAND);
+        body::hold_arm(ctx, spoac_ipc_schema::LEFT_HAND);
+        if !self.started || self.index >= SWEEP_POINTS.len() {
+            body::hold_head(ctx);
+            return Status::Failed(FailureReason::InvalidCommand);
+        }
+        let goal = self.waypoint(self.index);
+        ctx.motor.head = goal;
+        let elapsed = self.phase_ticks.bump();
+        if self.dwelling {
+            if elapsed >= DWELL_TICKS {
+                self.index += 1;
+                self.dwelling = false;
+                self.phase_ticks = Ticks(0);
+                if self.index == SWEEP_POINTS.len() {
+                    return Status::Succeeded;
+                }
+                ctx.motor.head = self.waypoint(self.index);
+            }
+            return Status::Running;
+        }
+        let head = ctx.sensors.head;
+        let close = (head[0] - goal[0]).abs() <= HEAD_TOLERANCE_RAD && (head[1] - goal[1]).abs() <= HEAD_TOLERANCE_RAD;
+        if close && !ctx.sensors.head_moving {
+            self.dwelling = true;
+            self.phase_ticks = Ticks(0);
+        } else if elapsed > HEAD_TURN_TIMEOUT_TICKS {
+            body::hold_head(ctx);
+            return Status::Failed(FailureReason::Timeout);
+        }
+        Status::Running
+    }
+
+    fn pause(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+
+    fn resume(&mut self, _ctx: &mut ActionContext<'_>) {
+        // Turn to the current waypoint again with a fresh budget.
+        self.dwelling = false;
+        self.phase_ticks = Ticks(0);
+    }
+
+    fn abort(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+}

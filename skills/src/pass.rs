@@ -1,0 +1,238 @@
+//! `PassObject` (OAC `pass-object(x, h1, h2)`): pass the object held in `h1` to
+//! `h2` in front of the body.
+//!
+//! State machine: `Meet` (giving hand carries the object to the meeting point
+//! [`PASS_REACH_M`] in front of the base; receiving hand opens and waits beside it)
+//! → `Receive` (receiving hand onto the object from its own side) → `Close`
+//! (receiving hand closes: `closed-on-object` → on, `closed-empty` → `GraspMissed`)
+//! → `Release` (giving hand opens) → `Withdraw` (giving hand moves away; the
+//! receiver must still hold, else `ObjectSlipped`) → success, writing
+//! `inHand(x) = h2`, `handEmpty(h1)`, `handEmpty(h2)` = false.
+
+use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
+
+use crate::action::{Action, ActionContext, Status};
+use crate::body::{self, ARM_SPEED_M_S, FINE_SPEED_M_S, GRIP_TIMEOUT_TICKS, REACH_TIMEOUT_TICKS, TICK_NS, Ticks};
+use crate::geom::{self, Vec3};
+
+/// Meeting point distance in front of the base (m).
+pub const PASS_REACH_M: f32 = 0.40;
+/// Meeting point height above the floor (m).
+pub const PASS_HEIGHT_M: f32 = 1.0;
+/// Receiving hand waits this far to its own side of the object (m).
+pub const PASS_WAIT_SIDE_M: f32 = 0.12;
+/// Receiving hand grips this far to its own side of the object centre (m).
+pub const PASS_GRIP_SIDE_M: f32 = 0.02;
+/// Giving hand withdraws this far to its own side (m).
+pub const PASS_WITHDRAW_M: f32 = 0.15;
+
+/// Where a pass is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PassPhase {
+    /// Not started.
+    #[default]
+    Idle,
+    /// Both hands to the meeting point.
+    Meet,
+    /// Receiving hand onto the object.
+    Receive,
+    /// Receiving hand closing.
+    Close,
+    /// Giving hand opening.
+    Release,
+    /// Giving hand away.
+    Withdraw,
+    /// Finished.
+    Done,
+}
+
+/// Passes an object from one hand to the other.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PassObject {
+    object: Name,
+    giver: usize,
+    receiver: usize,
+    meet: Vec3,
+    /// The giver's side (toward its own shoulder).
+    giver_side: Vec3,
+    withdraw: Vec3,
+    phase: PassPhase,
+    phase_ticks: Ticks,
+}
+
+impl PassObject {
+    /// An unstarted PassObject.
+    pub const fn new() -> PassObject {
+        PassObject {
+            object: Name::EMPTY,
+            giver: 0,
+            receiver: 1,
+            meet: [0.0; 3],
+            giver_side: [0.0; 3],
+            withdraw: [0.0; 3],
+            phase: PassPhase::Idle,
+            phase_ticks: Ticks(0),
+        }
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> PassPhase {
+        self.phase
+    }
+
+    fn enter(&mut self, phase: PassPhase) {
+        self.phase = phase;
+        self.phase_ticks = Ticks(0);
+    }
+
+    fn fail(&mut self, ctx: &mut ActionContext<'_>, reason: FailureReason) -> Status {
+        body::hold_arm(ctx, self.giver);
+        body::hold_arm(ctx, self.receiver);
+        self.phase = PassPhase::Done;
+        Status::Failed(reason)
+    }
+
+    /// The object's centre: seen recently, else where the giving hand is.
+    fn object_point(&self, ctx: &ActionContext<'_>) -> Vec3 {
+        body::fresh_vec3(ctx, self.object.as_str(), "ivt.world_point", 3 * TICK_NS)
+            .filter(|p| geom::dist(*p, body::hand_position(ctx, self.giver)) < 0.15)
+            .unwrap_or_else(|| body::hand_position(ctx, self.giver))
+    }
+
+    fn write_effects(&self, ctx: &mut ActionContext<'_>) -> Result<(), FailureReason> {
+        let now = ctx.now_ns;
+        body::write(ctx.stm, self.object.as_str(), "inHand", body::hand_ref(self.receiver), now)?;
+        body::write(ctx.stm, body::hand_id(self.giver), "handEmpty", Value::Bool(true), now)?;
+        body::write(ctx.stm, body::hand_id(self.receiver), "handEmpty", Value::Bool(false), now)
+    }
+}
+
+impl Action for PassObject {
+    fn start(
+        &mut self,
+        oac: &OacInstance,
+        _config: &ActionConfigResponse,
+        ctx: &mut ActionContext<'_>,
+    ) -> Result<(), FailureReason> {
+        let [object, giver, receiver] = body::params::<3>(oac)?;
+        let giver = body::require_hand(&giver)?;
+        let receiver = body::require_hand(&receiver)?;
+        body::require_object(ctx.stm, &object)?;
+        let believed = ctx.stm.reference(object.as_str(), "inHand");
+        if believed.is_none_or(|h| body::hand_index(&h) != Some(giver))
+            || body::hand_grip(ctx, giver) != GripState::ClosedOnObject
+        {
+            return Err(FailureReason::NotHolding);
+        }
+        if giver == receiver || body::hand_busy(ctx, receiver) {
+            return Err(FailureReason::HandNotEmpty);
+        }
+        let pose = body::base_pose(ctx);
+        let forward = geom::heading_dir(pose[2]);
+        let right = geom::right_of(forward);
+        let giver_side = if giver == spoac_ipc_schema::LEFT_HAND { geom::scale(right, -1.0) } else { right };
+        let meet = geom::add_scaled([pose[0], pose[1], PASS_HEIGHT_M], forward, PASS_REACH_M);
+        *self = PassObject {
+            object,
+            giver,
+            receiver,
+            meet,
+            giver_side,
+            withdraw: geom::add_scaled(meet, giver_side, PASS_WITHDRAW_M),
+            phase: PassPhase::Meet,
+            ..PassObject::new()
+        };
+        Ok(())
+    }
+
+    fn tick(&mut self, ctx: &mut ActionContext<'_>) -> Status {
+        body::hold_base(ctx);
+        body::look_at(ctx, self.meet);
+        let elapsed = self.phase_ticks.bump();
+        let (giver, receiver) = (self.giver, self.receiver);
+        let giver_at = body::hand_position(ctx, giver);
+        let receiver_at = body::hand_position(ctx, receiver);
+        let giver_grip = body::hand_grip(ctx, giver);
+        let receiver_grip = body::hand_grip(ctx, receiver);
+        // The receiver comes from the side opposite the giver's.
+        let receiver_side = geom::scale(self.giver_side, -1.0);
+        let timeout = if matches!(self.phase, PassPhase::Close | PassPhase::Release) {
+            GRIP_TIMEOUT_TICKS
+        } else {
+            REACH_TIMEOUT_TICKS
+        };
+        if elapsed > timeout {
+            return self.fail(ctx, FailureReason::Timeout);
+        }
+        if matches!(self.phase, PassPhase::Meet | PassPhase::Receive | PassPhase::Close)
+            && giver_grip != GripState::ClosedOnObject
+        {
+            return self.fail(ctx, FailureReason::ObjectSlipped);
+        }
+        match self.phase {
+            PassPhase::Idle | PassPhase::Done => {
+                body::hold_all(ctx);
+                return Status::Failed(FailureReason::InvalidCommand);
+            }
+            PassPhase::Meet => {
+                let wait = geom::add_scaled(self.meet, receiver_side, PASS_WAIT_SIDE_M);
+                body::reach(ctx, giver, self.meet, ARM_SPEED_M_S, GripCommand::Close);
+                body::reach(ctx, receiver, wait, ARM_SPEED_M_S, GripCommand::Open);
+                if geom::dist(giver_at, self.meet) <= body::REACH_TOLERANCE_M
+                    && geom::dist(receiver_at, wait) <= body::REACH_TOLERANCE_M
+                    && receiver_grip == GripState::Open
+                {
+                    self.enter(PassPhase::Receive);
+                }
+            }
+            PassPhase::Receive => {
+                let goal = geom::add_scaled(self.object_point(ctx), receiver_side, PASS_GRIP_SIDE_M);
+                body::hold_arm_grip(ctx, giver, GripCommand::Close);
+                body::reach(ctx, receiver, goal, FINE_SPEED_M_S, GripCommand::Open);
+                if geom::dist(receiver_at, goal) <= body::REACH_TOLERANCE_M * 0.75 {
+                    self.enter(PassPhase::Close);
+                }
+            }
+            PassPhase::Close => {
+                body::hold_arm_grip(ctx, giver, GripCommand::Close);
+                body::hold_arm_grip(ctx, receiver, GripCommand::Close);
+                match receiver_grip {
+                    GripState::ClosedOnObject => self.enter(PassPhase::Release),
+                    GripState::ClosedEmpty => return self.fail(ctx, FailureReason::GraspMissed),
+                    GripState::Open | GripState::Moving => {}
+                }
+            }
+            PassPhase::Release | PassPhase::Withdraw => {
+                if receiver_grip != GripState::ClosedOnObject {
+                    return self.fail(ctx, FailureReason::ObjectSlipped);
+                }
+                body::hold_arm_grip(ctx, receiver, GripCommand::Close);
+                if self.phase == PassPhase::Release {
+                    body::hold_arm_grip(ctx, giver, GripCommand::Open);
+                    if giver_grip == GripState::Open {
+                        self.enter(PassPhase::Withdraw);
+                    }
+                } else {
+                    body::reach(ctx, giver, self.withdraw, ARM_SPEED_M_S, GripCommand::Open);
+                    if geom::dist(giver_at, self.withdraw) <= body::REACH_TOLERANCE_M {
+                        body::hold_arm(ctx, giver);
+                        self.phase = PassPhase::Done;
+                        return match self.write_effects(ctx) {
+                            Ok(()) => Status::Succeeded,
+                            Err(reason) => Status::Failed(reason),
+                        };
+                    }
+                }
+            }
+        }
+        Status::Running
+    }
+
+    fn pause(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+
+    fn abort(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+}

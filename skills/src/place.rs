@@ -1,0 +1,208 @@
+//! `Place` (OAC `put-down(x, l, h)`): put the object held in hand `h` on the free
+//! placing area `l.surface.place`, shifted sideways toward the hand's own side by
+//! [`PLACE_LATERAL_OFFSET_M`] so that the two hands' objects do not collide.
+//!
+//! State machine: `Carry` (hand above the place point) → `Lower` (slowly down until
+//! the object's bottom is at the surface) → `Release` (fingers open) → `Retract`
+//! (back and up) → success, writing `handEmpty(h)`, `objLocation(x) = l`,
+//! `onSurface(x)` and removing `inHand(x)`. Not holding at start → `NotHolding`;
+//! the object leaving the fingers before `Release` → `ObjectSlipped`.
+
+use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
+
+use crate::action::{Action, ActionContext, Status};
+use crate::body::{self, ARM_SPEED_M_S, FINE_SPEED_M_S, GRIP_TIMEOUT_TICKS, REACH_TIMEOUT_TICKS, Ticks};
+use crate::geom::{self, UP, Vec3};
+
+/// Sideways shift of the place point per hand (m): right hand to the right, left to the left.
+pub const PLACE_LATERAL_OFFSET_M: f32 = 0.12;
+/// Height above the final pose from which the object is lowered (m).
+pub const PLACE_ABOVE_M: f32 = 0.08;
+/// Gap left between the object's bottom and the surface at release (m).
+pub const PLACE_CLEARANCE_M: f32 = 0.005;
+/// Retract back toward the body (m) and up (m) after releasing.
+pub const PLACE_RETRACT_BACK_M: f32 = 0.15;
+/// See [`PLACE_RETRACT_BACK_M`].
+pub const PLACE_RETRACT_UP_M: f32 = 0.06;
+
+/// Where a place is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlacePhase {
+    /// Not started.
+    #[default]
+    Idle,
+    /// Hand above the place point.
+    Carry,
+    /// Lowering onto the surface.
+    Lower,
+    /// Fingers opening.
+    Release,
+    /// Hand back and up.
+    Retract,
+    /// Finished.
+    Done,
+}
+
+/// Puts a held object down on a workspace surface.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Place {
+    object: Name,
+    location: Name,
+    hand: usize,
+    /// Hand pose at release.
+    release_at: Vec3,
+    dir: Vec3,
+    phase: PlacePhase,
+    phase_ticks: Ticks,
+}
+
+impl Place {
+    /// An unstarted Place.
+    pub const fn new() -> Place {
+        Place {
+            object: Name::EMPTY,
+            location: Name::EMPTY,
+            hand: 0,
+            release_at: [0.0; 3],
+            dir: [1.0, 0.0, 0.0],
+            phase: PlacePhase::Idle,
+            phase_ticks: Ticks(0),
+        }
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> PlacePhase {
+        self.phase
+    }
+
+    /// Where the hand releases the object.
+    pub fn release_point(&self) -> Vec3 {
+        self.release_at
+    }
+
+    fn enter(&mut self, phase: PlacePhase) {
+        self.phase = phase;
+        self.phase_ticks = Ticks(0);
+    }
+
+    fn fail(&mut self, ctx: &mut ActionContext<'_>, reason: FailureReason) -> Status {
+        body::hold_arm(ctx, self.hand);
+        self.phase = PlacePhase::Done;
+        Status::Failed(reason)
+    }
+
+    fn write_effects(&self, ctx: &mut ActionContext<'_>) -> Result<(), FailureReason> {
+        let x = self.object.as_str();
+        ctx.stm.unset(x, "inHand");
+        body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(true), ctx.now_ns)?;
+        body::write(ctx.stm, x, "objLocation", Value::Ref(self.location), ctx.now_ns)?;
+        body::write(ctx.stm, x, "onSurface", Value::Bool(true), ctx.now_ns)
+    }
+}
+
+impl Action for Place {
+    fn start(
+        &mut self,
+        oac: &OacInstance,
+        _config: &ActionConfigResponse,
+        ctx: &mut ActionContext<'_>,
+    ) -> Result<(), FailureReason> {
+        let [object, location, hand] = body::params::<3>(oac)?;
+        let hand = body::require_hand(&hand)?;
+        body::require_object(ctx.stm, &object)?;
+        body::require_object(ctx.stm, &location)?;
+        body::require_robot_at(ctx.stm, &location)?;
+        let believed = ctx.stm.reference(object.as_str(), "inHand");
+        if believed.is_none_or(|h| body::hand_index(&h) != Some(hand))
+            || body::hand_grip(ctx, hand) != GripState::ClosedOnObject
+        {
+            return Err(FailureReason::NotHolding);
+        }
+        let place = ctx.stm.vec3(location.as_str(), "surface.place").ok_or(FailureReason::WrongLocation)?;
+        let surface_z = ctx.stm.float(location.as_str(), "surface.height").map_or(place[2], |h| h as f32);
+        let hand_at = body::hand_position(ctx, hand);
+        // Where in the hand the object sits: from the last sighting if there is one,
+        // else the hand holds it at its centre.
+        let centre = ctx.stm.vec3(object.as_str(), "ivt.world_point").unwrap_or(hand_at);
+        let grip_offset = if geom::dist(centre, hand_at) < 0.15 { geom::sub(hand_at, centre) } else { [0.0; 3] };
+        let half_height = ctx.stm.vec3(object.as_str(), "ivt.size").map_or(0.0, |s| s[2] * 0.5);
+        let dir = body::direction_from_base(ctx, place);
+        let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
+        let object_goal = [place[0], place[1], surface_z + half_height + PLACE_CLEARANCE_M];
+        let object_goal = geom::add_scaled(object_goal, geom::right_of(dir), side * PLACE_LATERAL_OFFSET_M);
+        *self = Place {
+            object,
+            location,
+            hand,
+            release_at: geom::add(object_goal, grip_offset),
+            dir,
+            phase: PlacePhase::Carry,
+            ..Place::new()
+        };
+        Ok(())
+    }
+
+    fn tick(&mut self, ctx: &mut ActionContext<'_>) -> Status {
+        let hand = self.hand;
+        body::hold_base(ctx);
+        body::hold_arm(ctx, body::other_hand(hand));
+        body::look_at(ctx, self.release_at);
+        let elapsed = self.phase_ticks.bump();
+        let at = body::hand_position(ctx, hand);
+        let grip = body::hand_grip(ctx, hand);
+        if matches!(self.phase, PlacePhase::Carry | PlacePhase::Lower) && grip != GripState::ClosedOnObject {
+            return self.fail(ctx, FailureReason::ObjectSlipped);
+        }
+        let timeout = if self.phase == PlacePhase::Release { GRIP_TIMEOUT_TICKS } else { REACH_TIMEOUT_TICKS };
+        if elapsed > timeout {
+            return self.fail(ctx, FailureReason::Timeout);
+        }
+        match self.phase {
+            PlacePhase::Idle | PlacePhase::Done => {
+                body::hold_all(ctx);
+                return Status::Failed(FailureReason::InvalidCommand);
+            }
+            PlacePhase::Carry => {
+                let goal = geom::add_scaled(self.release_at, UP, PLACE_ABOVE_M);
+                body::reach(ctx, hand, goal, ARM_SPEED_M_S, GripCommand::Close);
+                if geom::dist(at, goal) <= body::REACH_TOLERANCE_M {
+                    self.enter(PlacePhase::Lower);
+                }
+            }
+            PlacePhase::Lower => {
+                body::reach(ctx, hand, self.release_at, FINE_SPEED_M_S, GripCommand::Close);
+                if geom::dist(at, self.release_at) <= body::REACH_TOLERANCE_M * 0.5 {
+                    self.enter(PlacePhase::Release);
+                }
+            }
+            PlacePhase::Release => {
+                body::hold_arm_grip(ctx, hand, GripCommand::Open);
+                if grip == GripState::Open {
+                    self.enter(PlacePhase::Retract);
+                }
+            }
+            PlacePhase::Retract => {
+                let back = geom::add_scaled(self.release_at, self.dir, -PLACE_RETRACT_BACK_M);
+                let goal = geom::add_scaled(back, UP, PLACE_RETRACT_UP_M);
+                body::reach(ctx, hand, goal, ARM_SPEED_M_S, GripCommand::Open);
+                if geom::dist(at, goal) <= body::REACH_TOLERANCE_M {
+                    body::hold_arm(ctx, hand);
+                    self.phase = PlacePhase::Done;
+                    return match self.write_effects(ctx) {
+                        Ok(()) => Status::Succeeded,
+                        Err(reason) => Status::Failed(reason),
+                    };
+                }
+            }
+        }
+        Status::Running
+    }
+
+    fn pause(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+
+    fn abort(&mut self, ctx: &mut ActionContext<'_>) {
+        body::hold_all(ctx);
+    }
+}

@@ -1,0 +1,147 @@
+//! [`Skill`]: every action of the ARMAR-III library (thesis 5.2) in one enum, so
+//! the executive can hold the running action in place — enum dispatch, no `Box`,
+//! no allocation when an OAC starts.
+
+use spoac_ipc_schema::{ActionConfigResponse, ActionOutcome, FailureReason, OacInstance};
+
+use crate::action::{Action, ActionContext, Status};
+use crate::{BoxGrasp, CloseDoor, GoTo, Grasp, HandOverObject, LookAround, OpenDoor, PassObject, Place, SuperOac};
+
+/// The LTM action names the skills implement, in [`Skill`] order.
+pub const ACTION_NAMES: [&str; 10] = [
+    "GoTo",
+    "Grasp",
+    "BoxGrasp",
+    "Place",
+    "OpenDoor",
+    "CloseDoor",
+    "PassObject",
+    "HandOverObject",
+    "LookAround",
+    "SuperOAC",
+];
+
+/// One of the ten skills, ready to start.
+#[derive(Debug, Clone, Copy)]
+#[allow(clippy::large_enum_variant)] // held in place by the executive, never moved per tick
+pub enum Skill {
+    /// `move(l1, l2)`.
+    GoTo(GoTo),
+    /// `grasp`, `grasp-from`, `remove-from`.
+    Grasp(Grasp),
+    /// `grasp` of boxes.
+    BoxGrasp(BoxGrasp),
+    /// `put-down(x, l, h)`.
+    Place(Place),
+    /// `open-partial(l, h)`, `open-complete-not-looking(l, h)`.
+    OpenDoor(OpenDoor),
+    /// `close(l, h)`.
+    CloseDoor(CloseDoor),
+    /// `pass-object(x, h1, h2)`.
+    PassObject(PassObject),
+    /// `hand-over(x, l, h)`.
+    HandOverObject(HandOverObject),
+    /// `look-around()`.
+    LookAround(LookAround),
+    /// `open-complete(l, h)` and any other super-OAC.
+    SuperOac(SuperOac),
+}
+
+impl Skill {
+    /// The unstarted skill for an LTM action name (`"GoTo"`, `"BoxGrasp"`,
+    /// `"SuperOAC"`, …); `None` for a name no skill implements.
+    pub fn for_action(name: &str) -> Option<Skill> {
+        Some(match name {
+            "GoTo" => Skill::GoTo(GoTo::new()),
+            "Grasp" => Skill::Grasp(Grasp::new()),
+            "BoxGrasp" => Skill::BoxGrasp(BoxGrasp::new()),
+            "Place" => Skill::Place(Place::new()),
+            "OpenDoor" => Skill::OpenDoor(OpenDoor::new()),
+            "CloseDoor" => Skill::CloseDoor(CloseDoor::new()),
+            "PassObject" => Skill::PassObject(PassObject::new()),
+            "HandOverObject" => Skill::HandOverObject(HandOverObject::new()),
+            "LookAround" => Skill::LookAround(LookAround::new()),
+            "SuperOAC" => Skill::SuperOac(SuperOac::new()),
+            _ => return None,
+        })
+    }
+
+    /// The LTM action name of this skill.
+    pub fn action_name(&self) -> &'static str {
+        ACTION_NAMES[match self {
+            Skill::GoTo(_) => 0,
+            Skill::Grasp(_) => 1,
+            Skill::BoxGrasp(_) => 2,
+            Skill::Place(_) => 3,
+            Skill::OpenDoor(_) => 4,
+            Skill::CloseDoor(_) => 5,
+            Skill::PassObject(_) => 6,
+            Skill::HandOverObject(_) => 7,
+            Skill::LookAround(_) => 8,
+            Skill::SuperOac(_) => 9,
+        }]
+    }
+}
+
+macro_rules! delegate {
+    ($self:ident, $skill:ident => $call:expr) => {
+        match $self {
+            Skill::GoTo($skill) => $call,
+            Skill::Grasp($skill) => $call,
+            Skill::BoxGrasp($skill) => $call,
+            Skill::Place($skill) => $call,
+            Skill::OpenDoor($skill) => $call,
+            Skill::CloseDoor($skill) => $call,
+            Skill::PassObject($skill) => $call,
+            Skill::HandOverObject($skill) => $call,
+            Skill::LookAround($skill) => $call,
+            Skill::SuperOac($skill) => $call,
+        }
+    };
+}
+
+impl Action for Skill {
+    fn start(
+        &mut self,
+        oac: &OacInstance,
+        config: &ActionConfigResponse,
+        ctx: &mut ActionContext<'_>,
+    ) -> Result<(), FailureReason> {
+        delegate!(self, s => s.start(oac, config, ctx))
+    }
+
+    fn tick(&mut self, ctx: &mut ActionContext<'_>) -> Status {
+        delegate!(self, s => s.tick(ctx))
+    }
+
+    fn pause(&mut self, ctx: &mut ActionContext<'_>) {
+        delegate!(self, s => s.pause(ctx))
+    }
+
+    fn resume(&mut self, ctx: &mut ActionContext<'_>) {
+        delegate!(self, s => s.resume(ctx))
+    }
+
+    fn abort(&mut self, ctx: &mut ActionContext<'_>) {
+        delegate!(self, s => s.abort(ctx))
+    }
+
+    fn sub_oac_finished(&mut self, outcome: ActionOutcome, reason: FailureReason) {
+        delegate!(self, s => s.sub_oac_finished(outcome, reason))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_action_name_has_a_skill_that_reports_the_same_name() {
+        for name in ACTION_NAMES {
+            let skill = Skill::for_action(name).unwrap_or_else(|| panic!("no skill for {name}"));
+            assert_eq!(skill.action_name(), name);
+        }
+        assert!(Skill::for_action("Teleport").is_none());
+        assert!(Skill::for_action("goto").is_none(), "LTM action names are case-sensitive");
+    }
+}

@@ -38,6 +38,7 @@
 #![warn(missing_docs)]
 
 mod ltm;
+pub mod service;
 
 mod stm;
 

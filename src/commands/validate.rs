@@ -1,16 +1,62 @@
-//! `spoac validate [DIR]`: checks a long-term-memory library and reports every problem.
+//! `spoac validate [PATH]`: checks what PATH is and reports every problem in it.
+//!
+//! Today PATH is a long-term-memory library directory (`oacs/`, `scenarios/`);
+//! the default is the shipped library (`SPOAC_LIBRARY` overrides it). Other kinds
+//! of input (launch files) get their own [`Target`] variant.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use anyhow::Context as _;
 
 /// Arguments of `spoac validate`.
 #[derive(Debug, clap::Args)]
 pub struct ValidateArgs {
-    /// Library directory (default: the shipped library).
+    /// Library directory (default: the shipped library, or `$SPOAC_LIBRARY`).
     pub dir: Option<PathBuf>,
 }
 
-/// Runs `spoac validate`.
-pub fn run(_args: ValidateArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`spoac validate` is not implemented yet (issue 4)")
+/// What a path to validate is.
+#[derive(Debug)]
+enum Target {
+    /// An LTM library directory.
+    Library(PathBuf),
+}
+
+fn classify(path: &Path) -> anyhow::Result<Target> {
+    if path.is_dir() {
+        return Ok(Target::Library(path.to_owned()));
+    }
+    if path.exists() {
+        anyhow::bail!(
+            "{}: don't know how to validate this file; `spoac validate` takes an LTM library directory \
+             (with oacs/ and scenarios/)",
+            path.display()
+        );
+    }
+    anyhow::bail!("{}: no such file or directory", path.display())
+}
+
+/// Runs `spoac validate`: exit 0 and a one-line summary when clean, exit 1 and one
+/// `file:line:col: message` line per problem otherwise.
+pub fn run(args: ValidateArgs) -> anyhow::Result<ExitCode> {
+    let path = args.dir.unwrap_or_else(spoac_memory::default_library_dir);
+    match classify(&path)? {
+        Target::Library(dir) => validate_library(&dir),
+    }
+}
+
+fn validate_library(dir: &Path) -> anyhow::Result<ExitCode> {
+    let loaded = spoac_memory::Library::load(dir).with_context(|| format!("validating {}", dir.display()))?;
+    let report = loaded.report;
+    for problem in &report.problems {
+        println!("{problem}");
+    }
+    if report.is_clean() {
+        println!("{}", report.summary());
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!("{}", report.summary());
+        Ok(ExitCode::from(1))
+    }
 }

@@ -1,0 +1,246 @@
+//! The long-term memory as a real process: `spoac ltm` serving the shipped
+//! library over iceoryx2, asked by this test process as a client.
+//!
+//! Each test starts its own `spoac ltm` in its own process group, so tests run in
+//! parallel without seeing each other. Every wait fails the test loudly after
+//! [`HANG_GUARD`]; nothing here asserts how fast anything is.
+
+use std::io::{BufRead, BufReader};
+use std::mem::MaybeUninit;
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+use spoac_ipc_schema::docs::{LtmRequest, LtmResponse, decode, encode};
+use spoac_ipc_schema::services::{LTM_ACTION_CONFIG, LTM_QUERY};
+use spoac_ipc_schema::{
+    ActionConfigRequest, ActionConfigResponse, ConfigStatus, InPlace, Name, OacInstance, Role, RpcClient, Transport,
+    Value, wait_response, wait_response_bytes,
+};
+
+/// Every wait gives up (and fails the test) after this long.
+const HANG_GUARD: Duration = Duration::from_secs(20);
+
+fn unique_group(tag: &str) -> String {
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    format!("t-ltm-{tag}-{}-{}", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed))
+}
+
+/// A `spoac ltm` child process; killed (and reaped) on drop, also when a test panics.
+struct LtmProcess {
+    child: Child,
+    stdout: Receiver<String>,
+}
+
+impl LtmProcess {
+    fn spawn(args: &[&str]) -> LtmProcess {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_spoac"))
+            .arg("ltm")
+            .args(args)
+            .env_remove("SPOAC_LIBRARY")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn `spoac ltm`");
+        let (sender, stdout) = channel();
+        let pipe = child.stdout.take().unwrap();
+        std::thread::spawn(move || {
+            for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+                if sender.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        LtmProcess { child, stdout }
+    }
+
+    /// Starts `spoac ltm --group GROUP` and waits for its readiness line.
+    fn serving(group: &str) -> LtmProcess {
+        let mut process = LtmProcess::spawn(&["--group", group]);
+        let line = match process.stdout.recv_timeout(HANG_GUARD) {
+            Ok(line) => line,
+            Err(e) => {
+                let status = process.child.try_wait().ok().flatten();
+                panic!("`spoac ltm` printed no readiness line within {HANG_GUARD:?} ({e}); exit status: {status:?}")
+            }
+        };
+        assert!(line.starts_with("ltm ready: group "), "unexpected first line {line:?}");
+        process
+    }
+
+    /// Waits for the process to exit, failing the test after [`HANG_GUARD`].
+    fn wait_exit(&mut self) -> ExitStatus {
+        let deadline = Instant::now() + HANG_GUARD;
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status;
+            }
+            assert!(Instant::now() < deadline, "`spoac ltm` did not exit within {HANG_GUARD:?}");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+impl Drop for LtmProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+struct Client {
+    _transport: Transport,
+    query: RpcClient<[u8], [u8]>,
+    config: RpcClient<ActionConfigRequest, ActionConfigResponse>,
+}
+
+impl Client {
+    fn open(group: &str) -> Client {
+        let transport = Transport::open(group, Role::Cli).unwrap();
+        let query = transport.byte_client(&LTM_QUERY).unwrap();
+        let config = transport.client(&LTM_ACTION_CONFIG).unwrap();
+        Client { _transport: transport, query, config }
+    }
+
+    fn ask_bytes(&self, bytes: &[u8]) -> LtmResponse {
+        let pending = self.query.request_bytes(bytes).unwrap();
+        let response = wait_response_bytes(&pending, HANG_GUARD)
+            .unwrap()
+            .unwrap_or_else(|| panic!("no ltm/query answer within {HANG_GUARD:?}"));
+        decode(response.payload()).expect("the LTM answers postcard LtmResponse bytes")
+    }
+
+    fn ask(&self, request: &LtmRequest) -> LtmResponse {
+        self.ask_bytes(&encode(request).unwrap())
+    }
+
+    /// getActionConfig for `oac(params)` with the given objects' properties.
+    fn configure(&self, oac: &str, params: &[&str], objects: &[(&str, &[(&str, Value)])]) -> ActionConfigResponse {
+        let instance = OacInstance::new(77, oac, params).unwrap();
+        let pending = self
+            .config
+            .request_in_place(|slot| {
+                let request = ActionConfigRequest::init(slot, 5, instance);
+                for (id, props) in objects {
+                    let object = request.push_object(Name::new(id).unwrap()).unwrap();
+                    for (key, value) in *props {
+                        object.set(Name::new(key).unwrap(), *value, 0, 0).unwrap();
+                    }
+                }
+                // SAFETY: `init` wrote every field that is not MaybeUninit.
+                unsafe { InPlace::written() }
+            })
+            .unwrap();
+        let response = wait_response(&pending, HANG_GUARD)
+            .unwrap()
+            .unwrap_or_else(|| panic!("no ltm/action-config answer within {HANG_GUARD:?}"));
+        let mut copy = MaybeUninit::<ActionConfigResponse>::uninit();
+        copy.write(*response.payload());
+        // SAFETY: written on the line above.
+        unsafe { copy.assume_init() }
+    }
+}
+
+fn sym(s: &str) -> Value {
+    Value::Symbol(Name::new(s).unwrap())
+}
+
+#[test]
+fn get_scenario_and_get_action_answer_from_the_shipped_library() {
+    let group = unique_group("docs");
+    let _ltm = LtmProcess::serving(&group);
+    let client = Client::open(&group);
+
+    match client.ask(&LtmRequest::GetScenario("make-drink".into())) {
+        LtmResponse::Scenario(scenario) => {
+            assert_eq!(scenario.name, "make-drink");
+            assert_eq!(scenario.activity_controllers, ["PlannerBridge", "SearchObjectsController"]);
+            assert_eq!(scenario.goals[0].placeholders, ["CUP", "JUICE"]);
+        }
+        other => panic!("getScenario(make-drink) answered {other:?}"),
+    }
+    match client.ask(&LtmRequest::GetAction("grasp".into())) {
+        LtmResponse::Action(action) => {
+            assert_eq!(action.params, ["x", "l", "h"]);
+            assert!(action.plannable);
+            assert!(action.precondition.contains("(K(?l = Sideboard) | K(?l = Stove))"), "{}", action.precondition);
+            assert!(action.effect.starts_with("add(Kf, inHand(?x, ?h))"), "{}", action.effect);
+        }
+        other => panic!("getAction(grasp) answered {other:?}"),
+    }
+    match client.ask(&LtmRequest::GetAction("look-around".into())) {
+        LtmResponse::Action(action) => assert!(!action.plannable),
+        other => panic!("getAction(look-around) answered {other:?}"),
+    }
+    assert!(matches!(client.ask(&LtmRequest::GetAction("fly".into())), LtmResponse::NotFound(_)));
+}
+
+#[test]
+fn garbage_bytes_get_an_error_response_and_the_service_keeps_serving() {
+    let group = unique_group("garbage");
+    let _ltm = LtmProcess::serving(&group);
+    let client = Client::open(&group);
+    match client.ask_bytes(&[0xde, 0xad, 0xbe, 0xef, 0xff]) {
+        LtmResponse::Error(message) => assert!(message.contains("not a postcard LtmRequest"), "{message}"),
+        other => panic!("garbage answered {other:?}"),
+    }
+    assert!(matches!(client.ask(&LtmRequest::ListLibrary), LtmResponse::Library { .. }));
+}
+
+#[test]
+fn get_action_config_runs_the_match_rules_on_the_objects_in_the_request() {
+    let group = unique_group("config");
+    let _ltm = LtmProcess::serving(&group);
+    let client = Client::open(&group);
+
+    let burti =
+        client.configure("grasp", &["burti1", "Stove", "rightHand"], &[("burti1", &[("ivt.name", sym("burti"))])]);
+    assert_eq!((burti.request_id, burti.status, burti.action.as_str()), (5, ConfigStatus::Matched, "BoxGrasp"));
+
+    let cup = client.configure("grasp", &["cup1", "Stove", "rightHand"], &[("cup1", &[("ivt.name", sym("cup"))])]);
+    assert_eq!((cup.status, cup.action.as_str()), (ConfigStatus::Default, "Grasp"));
+
+    let partial = client.configure("open-partial", &["Fridge", "rightHand"], &[]);
+    assert_eq!(partial.action.as_str(), "OpenDoor");
+    assert_eq!(partial.config_value("mode"), Some(sym("partial")));
+
+    let complete = client.configure("open-complete", &["Fridge", "leftHand"], &[]);
+    assert_eq!(complete.action.as_str(), "SuperOAC");
+    let subs: Vec<String> = complete.sub_oacs().iter().map(|s| s.to_string()).collect();
+    assert_eq!(subs, ["open-complete-not-looking(Fridge, leftHand)#0", "look-around()#0"]);
+
+    let unknown = client.configure("teleport", &["Fridge"], &[]);
+    assert_eq!(unknown.status, ConfigStatus::UnknownOac);
+    let arity = client.configure("move", &["Fridge"], &[]);
+    assert_eq!(arity.status, ConfigStatus::WrongArity);
+}
+
+#[test]
+fn sigterm_stops_the_service_cleanly() {
+    let group = unique_group("sigterm");
+    let mut ltm = LtmProcess::serving(&group);
+    let pid = ltm.child.id().to_string();
+    let kill = Command::new("kill").args(["-TERM", &pid]).status().expect("run kill");
+    assert!(kill.success());
+    let status = ltm.wait_exit();
+    assert!(status.success(), "`spoac ltm` exited with {status:?} on SIGTERM");
+}
+
+#[test]
+fn a_library_with_problems_is_refused_with_the_report() {
+    let dir = std::env::temp_dir().join(format!("spoac-ltm-bad-{}", std::process::id()));
+    let oacs: PathBuf = dir.join("oacs");
+    std::fs::create_dir_all(&oacs).unwrap();
+    std::fs::write(oacs.join("fly.json"), "{\"name\": \"fly\", \"params\": [], \"action\": \"Fly\"}\n").unwrap();
+    let group = unique_group("refuse");
+    let mut ltm = LtmProcess::spawn(&["--group", &group, "--library", dir.to_str().unwrap()]);
+    let status = ltm.wait_exit();
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut ltm.child.stderr.take().unwrap(), &mut stderr).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("oacs/fly.json:1:41: unknown action \"Fly\""), "{stderr}");
+    assert!(stderr.contains("not starting"), "{stderr}");
+}

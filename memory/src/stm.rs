@@ -265,6 +265,43 @@ mod tests {
     }
 
     #[test]
+    fn thirty_third_property_is_an_error_and_overwriting_still_works() {
+        let mut stm = Stm::new(DecayTable::default());
+        for i in 0..spoac_ipc_schema::STM_MAX_PROPERTIES {
+            stm.set("cup1", &format!("k{i}"), Value::Int(i as i64), 0).unwrap();
+        }
+        let err = stm.set("cup1", "one-too-many", Value::Bool(true), 0).unwrap_err();
+        assert!(matches!(err, StmError::Capacity(CapacityError::Full { what: "object properties", .. })));
+        stm.set("cup1", "k3", Value::Int(33), 1).unwrap();
+        assert_eq!(stm.value("cup1", "k3"), Some(Value::Int(33)));
+        assert_eq!(stm.object("cup1").unwrap().properties().len(), spoac_ipc_schema::STM_MAX_PROPERTIES);
+    }
+
+    #[test]
+    fn names_over_31_bytes_are_rejected_without_creating_anything() {
+        let mut stm = Stm::new(DecayTable::default());
+        let long = "x".repeat(32);
+        assert!(matches!(
+            stm.set(&long, "k", Value::Int(0), 0),
+            Err(StmError::Capacity(CapacityError::NameTooLong { .. }))
+        ));
+        assert!(matches!(stm.set("cup1", &long, Value::Int(0), 0), Err(StmError::Capacity(_))));
+        assert!(stm.objects().is_empty(), "a bad key is rejected before the object is created");
+    }
+
+    #[test]
+    fn decay_table_overflow_is_an_error_and_keeps_the_entries() {
+        let mut table = DecayTable::new(7);
+        for i in 0..DECAY_TABLE_CAPACITY {
+            table.set(&format!("k{i}"), i as u32).unwrap();
+        }
+        assert!(matches!(table.set("extra", 1), Err(CapacityError::Full { what: "decay table", .. })));
+        table.set("k2", 99).unwrap();
+        assert_eq!(table.horizon_ms(&Name::new("k2").unwrap()), 99);
+        assert_eq!(table.horizon_ms(&Name::new("extra").unwrap()), 7, "unknown keys get the default");
+    }
+
+    #[test]
     fn remove_object_keeps_the_others_in_order() {
         let mut stm = Stm::new(DecayTable::default());
         for id in ["a", "b", "c"] {

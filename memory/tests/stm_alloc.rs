@@ -2,8 +2,6 @@
 //! loop writes and reads it every tick (DESIGN 4, 6). Proven with the counting
 //! global allocator of `spoac_ipc_schema::alloc_audit`.
 
-use core::mem::MaybeUninit;
-
 use spoac_ipc_schema::alloc_audit::{self, CountingAllocator};
 use spoac_ipc_schema::{Name, StmSnapshot, Value};
 use spoac_memory::{DecayTable, SELF_ID, Stm};

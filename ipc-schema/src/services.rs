@@ -89,6 +89,23 @@ impl<T: ?Sized> Topic<T> {
     }
 }
 
+impl<T: ?Sized> Topic<T> {
+    /// The same service (path and QoS) seen with another payload type: how a build
+    /// of another schema version would open it. For tools and tests that probe
+    /// compatibility.
+    pub const fn retyped<U: ?Sized>(&self) -> Topic<U> {
+        Topic {
+            path: self.path,
+            history: self.history,
+            subscriber_buffer: self.subscriber_buffer,
+            max_publishers: self.max_publishers,
+            max_subscribers: self.max_subscribers,
+            safe_overflow: self.safe_overflow,
+            _payload: PhantomData,
+        }
+    }
+}
+
 impl<Req: ?Sized, Resp: ?Sized> Rpc<Req, Resp> {
     const fn new(path: &'static str, max_clients: usize, max_active_requests_per_client: usize) -> Self {
         Rpc {

@@ -155,6 +155,9 @@ pub enum PortError {
     /// Waiting for a wake-up failed (e.g. interrupted by a signal).
     #[error("wait failed: {0:?}")]
     Wait(iceoryx2::port::listener::ListenerWaitError),
+    /// Connecting to new peers failed.
+    #[error("connection update failed: {0:?}")]
+    Connection(iceoryx2::port::update_connections::ConnectionFailure),
 }
 
 /// What [`Transport::open`] found and removed of dead nodes.
@@ -525,6 +528,13 @@ impl<T: Debug + ZeroCopySend + 'static> TopicPublisher<T> {
         let receivers = sample.send().map_err(PortError::Send)?;
         self.notifier.notify().map_err(PortError::Notify)?;
         Ok(receivers)
+    }
+
+    /// Connects subscribers that joined since the last send and delivers their
+    /// history. Sending does this implicitly; call it when idle.
+    pub fn update_connections(&self) -> Result<(), PortError> {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        self.publisher.update_connections().map_err(PortError::Connection)
     }
 
     /// Sends a copy of `value` (for small payloads) and wakes the subscribers.

@@ -1,1 +1,74 @@
-//! placeholder
+//! # spoac-perception
+//!
+//! The robot side of SPOAC's perception (thesis 3.2.3, 4.3, 5.1) and the simulated
+//! ARMAR-III kitchen that stands in for the robot (DESIGN.md section 7).
+//!
+//! * [`World`] — the kitchen in rapier3d, stepped at 30 Hz: `World::new(config)`,
+//!   [`World::step`]`(&MotorCommand)` (one tick, 1/30 s), [`World::sense`]`(&mut
+//!   SensorFrame)` (writes the tick's frame in place), [`World::inject`]`(Fault)`,
+//!   and ground-truth queries for tests and goal checks ([`World::object_position`],
+//!   [`World::object_on`], [`World::object_workspace`], [`World::object_on_top_of`],
+//!   [`World::door_angle`], [`World::held_by`], [`World::truth`]).
+//! * [`Layout`] — initial layouts: the presets `make-drink`, `holding-cup`,
+//!   `stacked`, `combined` (thesis 5.4), and [`Layout::jittered`] for soak tests.
+//! * [`Fault`] / [`FaultSchedule`] — slips, objects moved by a person, hidden
+//!   detections, a blocked door; parsed from `spoac sim --faults` specs.
+//! * [`kitchen`] — the map (below), shared by the world and the perceptors.
+//!
+//! ## The kitchen map
+//!
+//! x right, y forward (from the operator toward the counters), z up; metres,
+//! radians, headings counter-clockwise from +x.
+//!
+//! | workspace | surface | standing pose (x, y, heading) |
+//! |---|---|---|
+//! | `Sideboard` | counter x −0.6..0.6, y 1.7..2.3, top 0.90; place point (0, 1.85) | (0, 1.3, π/2) |
+//! | `Stove` | counter x 1.5..2.5, y 1.7..2.3, top 0.90; place point (2, 1.85) | (2, 1.3, π/2) |
+//! | `Fridge` | cabinet x 3.7..4.3, y 2.0..2.6, 1.8 high; shelf top 1.00, shelf point (3.95, 2.08) | (3.7, 1.3, π/2) |
+//! | `DeliverNode` | none; the operator stands at (2, −1) | (2, −0.4, −π/2) |
+//!
+//! The fridge door is hinged on the cabinet's right front edge at (4.3, 1.975),
+//! 0.6 m wide, and opens toward the right and the robot (0 = closed, up to 1.65
+//! rad). A wall at x = 4.45 keeps the robot from stepping right, so the right arm
+//! only pulls the door to 0.65 rad; the left hand pushes it fully open. The
+//! handle is 0.55 m from the hinge at height 1.05.
+//!
+//! ## Example
+//!
+//! ```
+//! use spoac_ipc_schema::{ArmMode, BaseMode, MotorCommand, SensorFrame};
+//! use spoac_perception::{Layout, Surface, World, WorldConfig, Workspace};
+//!
+//! let mut world = World::new(WorldConfig::with_layout(Layout::preset("make-drink")?))?;
+//! assert_eq!(world.object_on("cup1"), Some(Surface::Stove));
+//!
+//! // Drive toward the stove for one second.
+//! let mut command = MotorCommand::HOLD;
+//! command.base.mode = BaseMode::GoTo;
+//! command.base.target = Workspace::Stove.standing_pose();
+//! for _ in 0..30 {
+//!     world.step(&command);
+//! }
+//! let mut frame = SensorFrame::EMPTY;
+//! world.sense(&mut frame);
+//! assert!(frame.base.moving && frame.base.pose[0] > 0.3);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+#![warn(missing_docs)]
+
+mod fault;
+pub mod kitchen;
+mod layout;
+mod rng;
+mod truth;
+mod world;
+
+pub use fault::{DEFAULT_BLOCKED_DOOR_ANGLE, Fault, FaultSchedule, FaultSpecError, FaultSpecErrorKind, ScheduledFault};
+pub use kitchen::{Surface, Workspace};
+pub use layout::{
+    Layout, LayoutError, MAX_OBJECTS, ObjectSpec, PRESET_NAMES, Placement, Shape, applejuice, cup1, cup2,
+};
+pub use rng::SplitMix64;
+pub use truth::{GroundTruth, HandTruth, ObjectTruth};
+pub use world::*;

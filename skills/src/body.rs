@@ -203,17 +203,21 @@ pub fn hold_all(ctx: &mut ActionContext<'_>) {
     hold_head(ctx);
 }
 
-/// Height of the head camera above the floor (m), for aiming the gaze.
-pub const HEAD_HEIGHT_M: f32 = 1.6;
+/// Head camera: distance in front of the base centre (m).
+pub const CAMERA_FORWARD_M: f32 = 0.05;
+/// Head camera: height above the floor (m).
+pub const CAMERA_HEIGHT_M: f32 = 1.55;
 
-/// Head pan/tilt that looks at `target`: pan relative to the base heading
-/// (positive = counter-clockwise, to the left), tilt positive = up.
+/// Head pan/tilt that points the camera at `target`: pan relative to the base
+/// heading, positive = counter-clockwise (to the left); tilt positive = down
+/// (ARMAR-III's head convention, as the simulator's).
 pub fn gaze_at(ctx: &ActionContext<'_>, target: Vec3) -> [f32; 2] {
     let pose = base_pose(ctx);
-    let dx = target[0] - pose[0];
-    let dy = target[1] - pose[1];
+    let camera = geom::add_scaled([pose[0], pose[1], CAMERA_HEIGHT_M], geom::heading_dir(pose[2]), CAMERA_FORWARD_M);
+    let dx = target[0] - camera[0];
+    let dy = target[1] - camera[1];
     let pan = geom::wrap_angle(dy.atan2(dx) - pose[2]);
-    let tilt = (target[2] - HEAD_HEIGHT_M).atan2(dx.hypot(dy).max(0.05));
+    let tilt = (camera[2] - target[2]).atan2(dx.hypot(dy).max(0.05));
     [pan, tilt]
 }
 
@@ -248,6 +252,18 @@ pub fn stm_error(error: StmError) -> FailureReason {
         StmError::UnknownObject(_) => FailureReason::UnknownObject,
         _ => FailureReason::InvalidCommand,
     }
+}
+
+/// Private STM key (on a held object): where the hand holds it, as the hand's tool
+/// point minus the object's centre (m), written by the grasping skills so that
+/// Place and PassObject know where the object is while the camera cannot see it
+/// in the hand.
+pub const GRASP_OFFSET_KEY: &str = "grasp.offset";
+
+/// The held object's centre: the hand's tool point minus its `grasp.offset`.
+pub fn held_object_centre(ctx: &ActionContext<'_>, object: &str, hand: usize) -> Vec3 {
+    let offset = ctx.stm.vec3(object, GRASP_OFFSET_KEY).unwrap_or([0.0; 3]);
+    geom::sub(hand_position(ctx, hand), offset)
 }
 
 /// `Value::Ref` of a hand.

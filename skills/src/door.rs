@@ -3,8 +3,9 @@
 //! hinge axis `l.door.hinge`, closed-loop on the perceived opening `l.door.angle`.
 //!
 //! The arc ([`DoorArc`]) is built at start from the hinge, the handle `l.door.handle`
-//! and the angle; the sense of rotation is the one that swings the handle toward the
-//! robot (a fridge door opens outward), unless LTM configuration `sense` (±1) says.
+//! and the angle; the sense of rotation is the one in which the closed door faces the
+//! robot (a fridge door opens outward, toward whoever stands in front of it), unless
+//! LTM configuration `sense` (±1, +1 = counter-clockwise seen from above) says.
 //!
 //! * OpenDoor `partial` (right hand, thesis 5): `Approach` (in front of the handle,
 //!   fingers open) → `Contact` (onto the handle) → `Grip` (close on it) → `Move`
@@ -38,8 +39,12 @@ pub const COMPLETE_OPEN_RAD: f32 = 1.4;
 pub const CLOSED_RAD: f32 = 0.05;
 /// Smallest opening at which the left hand can get behind the door (rad).
 pub const COMPLETE_MIN_START_RAD: f32 = 0.3;
-/// How far the commanded hand point leads the door along the arc (rad).
+/// How far the commanded hand point leads the door along the arc when pulling the
+/// handle (rad).
 pub const DOOR_LEAD_RAD: f32 = 0.12;
+/// How far the commanded hand point leads the door when pushing it (rad): more,
+/// because the hand is stopped by the door slab it pushes.
+pub const DOOR_PUSH_LEAD_RAD: f32 = 0.25;
 /// Overshoot of the commanded angle past the goal (rad), so the door reaches it.
 pub const DOOR_OVERSHOOT_RAD: f32 = 0.08;
 /// Progress that counts as the door following (rad).
@@ -54,6 +59,10 @@ pub const DOOR_PRE_CONTACT_M: f32 = 0.10;
 pub const DOOR_BACK_OFF_M: f32 = 0.12;
 /// Radius of the pushing contact as a fraction of the handle's radius.
 pub const PUSH_RADIUS_FRACTION: f32 = 0.8;
+/// Where in the gap between fridge and door the left hand goes in, as a fraction
+/// of the door's opening angle (nearer the fridge than the door: the handle, which
+/// the arc is built on, stands off the door's outer face).
+pub const GAP_ENTRY_FRACTION: f32 = 0.3;
 /// How far beyond the door's free edge the left hand enters the gap (m).
 pub const GAP_ENTRY_MARGIN_M: f32 = 0.10;
 /// Angle the left hand backs off from the door inside the gap (rad).
@@ -72,8 +81,14 @@ pub struct DoorArc {
 impl DoorArc {
     /// The arc through `handle` at opening `angle` around the vertical axis through
     /// `hinge`. `sense` = ±1 is the rotation of opening (counter-clockwise = +1);
-    /// `None` picks the one that moves the handle toward `robot`. `None` when the
-    /// handle sits on the axis.
+    /// `None` picks the one whose closed door faces `robot` best (see below). `None`
+    /// when the handle sits on the axis.
+    ///
+    /// Choosing the sense: turning the handle back by `angle` either way gives two
+    /// candidate closed positions; at the true one the door's outward direction of
+    /// motion points at the robot standing in front of it. The robot-facing score
+    /// is compared, not just its sign, because a door open near 90° passes the sign
+    /// test both ways.
     pub fn new(hinge: Vec3, handle: Vec3, angle: f32, robot: Vec3, sense: Option<f32>) -> Option<DoorArc> {
         let radius = geom::dist_xy(handle, hinge);
         if radius < 0.05 {
@@ -81,12 +96,14 @@ impl DoorArc {
         }
         let rel = geom::sub(handle, hinge);
         let phase = rel[1].atan2(rel[0]);
-        let sense = sense.unwrap_or_else(|| {
-            let ccw = [-rel[1], rel[0], 0.0];
-            let toward = geom::sub(robot, handle);
-            if ccw[0] * toward[0] + ccw[1] * toward[1] >= 0.0 { 1.0 } else { -1.0 }
-        });
-        Some(DoorArc { hinge, radius, closed_phase: phase - sense * angle, sense, height: handle[2] })
+        let arc = |sense: f32| DoorArc { hinge, radius, closed_phase: phase - sense * angle, sense, height: handle[2] };
+        let facing = |arc: &DoorArc| {
+            let closed = arc.point(0.0, radius);
+            let toward = geom::unit_xy(geom::sub(robot, closed)).unwrap_or([0.0; 3]);
+            geom::dot(arc.tangent(0.0), toward)
+        };
+        let sense = sense.unwrap_or_else(|| if facing(&arc(1.0)) >= facing(&arc(-1.0)) { 1.0 } else { -1.0 });
+        Some(arc(sense))
     }
 
     /// Radius of the handle (m).
@@ -294,7 +311,9 @@ impl DoorMotion {
                 let handle = door_handle(ctx, self.location.as_str()).unwrap_or(self.arc.point(angle, self.arc.radius));
                 geom::add_scaled(handle, self.arc.tangent(angle), DOOR_PRE_CONTACT_M)
             }
-            DoorMode::Complete => self.arc.point(self.start_angle * 0.5, self.arc.radius + GAP_ENTRY_MARGIN_M),
+            DoorMode::Complete => {
+                self.arc.point(self.start_angle * GAP_ENTRY_FRACTION, self.arc.radius + GAP_ENTRY_MARGIN_M)
+            }
             DoorMode::Close => {
                 geom::add_scaled(self.arc.point(angle, self.push_radius()), self.arc.tangent(angle), DOOR_PRE_CONTACT_M)
             }
@@ -306,7 +325,7 @@ impl DoorMotion {
             DoorMode::Partial => {
                 door_handle(ctx, self.location.as_str()).unwrap_or(self.arc.point(angle, self.arc.radius))
             }
-            DoorMode::Complete => self.arc.point(self.start_angle * 0.5, self.push_radius()),
+            DoorMode::Complete => self.arc.point(self.start_angle * GAP_ENTRY_FRACTION, self.push_radius()),
             DoorMode::Close => self.arc.point(angle, self.push_radius()),
         }
     }
@@ -319,11 +338,11 @@ impl DoorMotion {
                 self.arc.point(commanded, self.arc.radius)
             }
             DoorMode::Complete => {
-                let commanded = (angle + DOOR_LEAD_RAD).min(COMPLETE_OPEN_RAD + DOOR_OVERSHOOT_RAD);
+                let commanded = (angle + DOOR_PUSH_LEAD_RAD).min(COMPLETE_OPEN_RAD + DOOR_OVERSHOOT_RAD);
                 self.arc.point(commanded, self.push_radius())
             }
             DoorMode::Close => {
-                let commanded = (angle - DOOR_LEAD_RAD).max(-DOOR_OVERSHOOT_RAD);
+                let commanded = (angle - DOOR_PUSH_LEAD_RAD).max(-DOOR_OVERSHOOT_RAD);
                 self.arc.point(commanded, self.push_radius())
             }
         }
@@ -552,5 +571,147 @@ impl Action for CloseDoor {
 
     fn abort(&mut self, ctx: &mut ActionContext<'_>) {
         body::hold_all(ctx);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::{FRIDGE_HANDLE_CLOSED, FRIDGE_HINGE, Rig, config, config_with, oac, sym};
+    use spoac_ipc_schema::{LEFT_HAND, RIGHT_HAND};
+
+    fn open_partial(rig: &mut Rig) -> (Status, u32) {
+        let mut open = OpenDoor::new();
+        let cfg = config_with("mode", sym("partial"));
+        rig.start(&mut open, &oac("open-partial", &["Fridge", "rightHand"]), &cfg).unwrap();
+        rig.run(&mut open, 3000)
+    }
+
+    #[test]
+    fn the_arc_round_trips_and_opens_toward_the_robot() {
+        let arc = DoorArc::new(FRIDGE_HINGE, FRIDGE_HANDLE_CLOSED, 0.0, [0.0; 3], None).unwrap();
+        assert_eq!(arc.sense(), 1.0);
+        let p = arc.point(0.7, 0.3);
+        assert!((arc.angle_of(p) - 0.7).abs() < 1e-5);
+        assert!(geom::dist(arc.point(0.0, arc.radius()), FRIDGE_HANDLE_CLOSED) < 1e-5);
+        assert!(arc.tangent(0.0)[0] < -0.99, "the handle first moves toward the robot (-x)");
+        let opened = arc.point(0.5, arc.radius());
+        assert!(opened[0] < FRIDGE_HANDLE_CLOSED[0]);
+        // Built from a door already open, the arc is the same.
+        let again = DoorArc::new(FRIDGE_HINGE, opened, 0.5, [0.0; 3], None).unwrap();
+        assert!(geom::dist(again.point(0.0, again.radius()), FRIDGE_HANDLE_CLOSED) < 1e-4);
+        assert!(DoorArc::new(FRIDGE_HINGE, FRIDGE_HINGE, 0.0, [0.0; 3], None).is_none());
+        // Near 90° the handle's motion is parallel to the fridge front; the sense
+        // must still come out right (regression: CloseDoor pushed the wrong way).
+        let wide = arc.point(1.45, arc.radius());
+        let from_wide = DoorArc::new(FRIDGE_HINGE, wide, 1.45, [0.0; 3], None).unwrap();
+        assert_eq!(from_wide.sense(), 1.0);
+        // The simulator's kitchen: hinge right of the door, robot in front and left.
+        let (hinge, robot) = ([4.3, 1.975, 1.05], [3.7, 1.3, 0.0]);
+        let closed = [3.75, 1.89, 1.05];
+        let sim = DoorArc::new(hinge, closed, 0.0, robot, None).unwrap();
+        let sim_wide = DoorArc::new(hinge, sim.point(1.45, sim.radius()), 1.45, robot, None).unwrap();
+        assert_eq!((sim.sense(), sim_wide.sense()), (1.0, 1.0));
+    }
+
+    #[test]
+    fn open_partial_pulls_the_handle_to_half_a_radian_and_lets_go() {
+        let mut rig = Rig::kitchen().with_fridge();
+        let (status, ticks) = open_partial(&mut rig);
+        assert_eq!(status, Status::Succeeded, "after {ticks} ticks");
+        assert!(rig.door_angle() >= PARTIAL_OPEN_RAD, "{}", rig.door_angle());
+        assert!(rig.door_angle() < COMPLETE_OPEN_RAD);
+        assert_eq!(rig.stm.bool("Fridge", "objPartialOpen"), Some(true));
+        assert_eq!(rig.stm.value("Fridge", "objOpen"), None);
+        assert_eq!(rig.sensors.hands[RIGHT_HAND].grip, GripState::Open, "handle released");
+        assert_eq!(rig.held[RIGHT_HAND], None);
+    }
+
+    #[test]
+    fn a_blocked_door_fails_with_door_did_not_open_after_letting_go() {
+        let mut rig = Rig::kitchen().with_fridge();
+        rig.door.as_mut().unwrap().max_angle = 0.2;
+        let (status, _) = open_partial(&mut rig);
+        assert_eq!(status, Status::Failed(FailureReason::DoorDidNotOpen));
+        assert_eq!(rig.stm.value("Fridge", "objPartialOpen"), None);
+        assert_eq!(rig.sensors.hands[RIGHT_HAND].grip, GripState::Open, "the hand is free again");
+    }
+
+    #[test]
+    fn open_complete_pushes_from_inside_to_fully_open() {
+        let mut rig = Rig::kitchen().with_fridge();
+        assert_eq!(open_partial(&mut rig).0, Status::Succeeded);
+        let mut open = OpenDoor::new();
+        let cfg = config_with("mode", sym("complete"));
+        rig.start(&mut open, &oac("open-complete-not-looking", &["Fridge", "leftHand"]), &cfg).unwrap();
+        assert_eq!(open.motion().mode(), DoorMode::Complete);
+        let (status, ticks) = rig.run(&mut open, 3000);
+        assert_eq!(status, Status::Succeeded, "after {ticks} ticks at {}", rig.door_angle());
+        assert!(rig.door_angle() >= COMPLETE_OPEN_RAD);
+        assert_eq!(rig.stm.bool("Fridge", "objOpen"), Some(true));
+        assert_eq!(rig.stm.bool("Fridge", "objPartialOpen"), Some(false));
+        let hand = rig.sensors.hands[LEFT_HAND].position;
+        assert!(geom::dist_xy(hand, FRIDGE_HINGE) > open.motion().arc().radius(), "out of the gap: {hand:?}");
+    }
+
+    #[test]
+    fn open_complete_needs_a_partly_open_door_and_fails_when_it_sticks() {
+        let mut rig = Rig::kitchen().with_fridge();
+        let mut open = OpenDoor::new();
+        let cfg = config_with("mode", sym("complete"));
+        let oac = oac("open-complete-not-looking", &["Fridge", "leftHand"]);
+        assert_eq!(rig.start(&mut open, &oac, &cfg), Err(FailureReason::DoorDidNotOpen), "closed door");
+        rig.set_door(0.55);
+        rig.door.as_mut().unwrap().max_angle = 0.8;
+        rig.start(&mut open, &oac, &cfg).unwrap();
+        assert_eq!(rig.run(&mut open, 3000).0, Status::Failed(FailureReason::DoorDidNotOpen));
+        assert_eq!(rig.stm.value("Fridge", "objOpen"), None);
+    }
+
+    #[test]
+    fn close_pushes_the_door_shut_and_clears_both_flags() {
+        let mut rig = Rig::kitchen().with_fridge();
+        rig.set_door(1.45);
+        rig.stm.set("Fridge", "objOpen", Value::Bool(true), 0).unwrap();
+        let mut close = CloseDoor::new();
+        rig.start(&mut close, &oac("close", &["Fridge", "rightHand"]), &config()).unwrap();
+        let (status, ticks) = rig.run(&mut close, 3000);
+        assert_eq!(status, Status::Succeeded, "after {ticks} ticks at {}", rig.door_angle());
+        assert!(rig.door_angle() < CLOSED_RAD);
+        assert_eq!(rig.stm.bool("Fridge", "objOpen"), Some(false));
+        assert_eq!(rig.stm.bool("Fridge", "objPartialOpen"), Some(false));
+    }
+
+    #[test]
+    fn a_stuck_door_fails_with_door_did_not_close() {
+        let mut rig = Rig::kitchen().with_fridge();
+        rig.set_door(0.5);
+        rig.door.as_mut().unwrap().stuck = true;
+        let mut close = CloseDoor::new();
+        rig.start(&mut close, &oac("close", &["Fridge", "rightHand"]), &config()).unwrap();
+        assert_eq!(rig.run(&mut close, 3000).0, Status::Failed(FailureReason::DoorDidNotClose));
+        assert_eq!(rig.stm.value("Fridge", "objOpen"), None, "nothing written");
+    }
+
+    #[test]
+    fn door_skills_check_hand_location_and_configuration() {
+        let mut rig = Rig::kitchen().with_fridge();
+        let cup = rig.add_object("cup1", [0.0; 3], [0.08, 0.08, 0.1]);
+        rig.give(cup, RIGHT_HAND);
+        let mut close = CloseDoor::new();
+        let oac_close = oac("close", &["Fridge", "rightHand"]);
+        assert_eq!(rig.start(&mut close, &oac_close, &config()), Err(FailureReason::HandNotEmpty));
+        let mut open = OpenDoor::new();
+        let odd = config_with("mode", sym("sideways"));
+        let oac_open = oac("open-partial", &["Fridge", "leftHand"]);
+        assert_eq!(rig.start(&mut open, &oac_open, &odd), Err(FailureReason::InvalidCommand));
+        // Without configuration the OAC name decides.
+        rig.start(&mut open, &oac_open, &config()).unwrap();
+        assert_eq!(open.motion().mode(), DoorMode::Partial);
+        rig.stm.unset("Fridge", "door.hinge");
+        assert_eq!(rig.start(&mut open, &oac_open, &config()), Err(FailureReason::WrongLocation));
+        let mut at_stove = Rig::kitchen();
+        at_stove.stm.set("Fridge", "isLocation", Value::Bool(true), 0).unwrap();
+        assert_eq!(at_stove.start(&mut open, &oac_open, &config()), Err(FailureReason::WrongLocation));
     }
 }

@@ -23,6 +23,9 @@ pub const GOTO_BASE_TIMEOUT_TICKS: u32 = 10 * TICK_HZ;
 /// Budget per metre of distance, as a multiple of the time at full speed.
 pub const GOTO_TIMEOUT_SLACK: f32 = 2.0;
 
+/// Head pan/tilt while driving (rad): ahead, toward counter height.
+pub const GOTO_HEAD: [f32; 2] = [0.0, 0.4];
+
 /// Drives the base to a workspace's standing pose.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct GoTo {
@@ -84,8 +87,8 @@ impl Action for GoTo {
         ctx.motor.base.max_speed = BASE_SPEED_M_S;
         body::rest_arm(ctx, RIGHT_HAND);
         body::rest_arm(ctx, LEFT_HAND);
-        // Look ahead and a little down, where the next workspace will be.
-        ctx.motor.head = [0.0, -0.3];
+        // Look ahead and down (tilt positive = down), where the next workspace will be.
+        ctx.motor.head = GOTO_HEAD;
         Status::Running
     }
 

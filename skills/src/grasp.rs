@@ -8,7 +8,8 @@
 //! the grasp point) → `Close` (`closed-on-object` → on, `closed-empty` →
 //! `GraspMissed`) → `Lift` → `Retract` (fingers must stay on the object, else
 //! `ObjectSlipped`) → success, writing `inHand`/`handEmpty` and removing
-//! `objLocation`, `onSurface`, `onTopOf`. While servoing, a target not seen for
+//! `objLocation`, `onSurface`, `onTopOf` (and the private `grasp.offset`, where in
+//! the hand the object sits). While servoing, a target not seen for
 //! [`TARGET_LOST_TICKS`] → `TargetNotSeen`.
 //!
 //! Approaches ([`Approach`]): `front` (Grasp on a surface: pre-grasp in front of and
@@ -46,6 +47,9 @@ pub const FRIDGE_RETRACT_M: f32 = 0.25;
 pub const BOX_PREGRASP_HEIGHT_M: f32 = 0.15;
 /// Top-down approach: how far below the box's top the fingers close (m).
 pub const BOX_GRIP_DEPTH_M: f32 = 0.04;
+/// Top-down approach: the fingers close at most this far above the box's centre
+/// (m), so the grip holds its centre of mass (the hand's capture radius is 4 cm).
+pub const BOX_GRIP_ABOVE_CENTRE_MAX_M: f32 = 0.02;
 /// Lift after closing (m).
 pub const LIFT_M: f32 = 0.08;
 /// Retract toward the body after lifting (m).
@@ -76,7 +80,7 @@ impl Approach {
 }
 
 /// Where a grasp is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
 pub enum GraspPhase {
     /// Not started.
     #[default]
@@ -108,6 +112,8 @@ pub struct GraspCore {
     target: Vec3,
     lift_goal: Vec3,
     retract_goal: Vec3,
+    /// Hand tool point minus object centre when the fingers closed.
+    grip_offset: Vec3,
     unseen: Ticks,
     phase: GraspPhase,
     phase_ticks: Ticks,
@@ -124,6 +130,7 @@ impl GraspCore {
             target: [0.0; 3],
             lift_goal: [0.0; 3],
             retract_goal: [0.0; 3],
+            grip_offset: [0.0; 3],
             unseen: Ticks(0),
             phase: GraspPhase::Idle,
             phase_ticks: Ticks(0),
@@ -177,7 +184,10 @@ impl GraspCore {
     fn grasp_point(&self) -> Vec3 {
         match self.approach {
             Approach::Front | Approach::Horizontal => self.target,
-            Approach::TopDown => geom::add_scaled(self.target, UP, (self.size[2] * 0.5 - BOX_GRIP_DEPTH_M).max(0.0)),
+            Approach::TopDown => {
+                let above = (self.size[2] * 0.5 - BOX_GRIP_DEPTH_M).clamp(0.0, BOX_GRIP_ABOVE_CENTRE_MAX_M);
+                geom::add_scaled(self.target, UP, above)
+            }
         }
     }
 
@@ -219,6 +229,7 @@ impl GraspCore {
         let x = self.object.as_str();
         body::write(ctx.stm, x, "inHand", body::hand_ref(self.hand), ctx.now_ns)?;
         body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(false), ctx.now_ns)?;
+        body::write(ctx.stm, x, body::GRASP_OFFSET_KEY, Value::Vec3(self.grip_offset), ctx.now_ns)?;
         ctx.stm.unset(x, "objLocation");
         ctx.stm.unset(x, "onSurface");
         ctx.stm.unset(x, "onTopOf");
@@ -264,6 +275,7 @@ impl GraspCore {
                 body::hold_arm_grip(ctx, hand, GripCommand::Close);
                 match grip {
                     GripState::ClosedOnObject => {
+                        self.grip_offset = geom::sub(at, self.target);
                         self.lift_goal = match self.approach {
                             Approach::Horizontal => geom::add_scaled(at, UP, FRIDGE_LIFT_M),
                             Approach::Front | Approach::TopDown => geom::add_scaled(at, UP, LIFT_M),
@@ -388,5 +400,187 @@ impl Action for BoxGrasp {
 
     fn abort(&mut self, ctx: &mut ActionContext<'_>) {
         body::hold_all(ctx);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::{Rig, config, config_with, oac, sym};
+    use spoac_ipc_schema::{LEFT_HAND, RIGHT_HAND};
+
+    const CUP: Vec3 = [0.55, -0.15, 0.95];
+    const CUP_SIZE: Vec3 = [0.08, 0.08, 0.10];
+
+    fn rig_with_cup() -> (Rig, usize) {
+        let mut rig = Rig::kitchen();
+        let cup = rig.add_object("cup1", CUP, CUP_SIZE);
+        rig.stm.set("cup1", "objLocation", Value::Ref(Name::new("Stove").unwrap()), 0).unwrap();
+        rig.stm.set("cup1", "onSurface", Value::Bool(true), 0).unwrap();
+        (rig, cup)
+    }
+
+    fn run_until_phase(rig: &mut Rig, grasp: &mut Grasp, phase: GraspPhase) {
+        for _ in 0..2000 {
+            if grasp.core().phase() == phase {
+                return;
+            }
+            assert_eq!(rig.run(grasp, 1).0, Status::Running);
+        }
+        panic!("never reached {phase:?}");
+    }
+
+    #[test]
+    fn grasp_servos_onto_the_cup_closes_and_writes_in_hand() {
+        let (mut rig, cup) = rig_with_cup();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        assert_eq!(grasp.core().approach(), Approach::Front);
+        let (status, ticks) = rig.run(&mut grasp, 2000);
+        assert_eq!(status, Status::Succeeded, "after {ticks} ticks");
+        assert_eq!(rig.stm.reference("cup1", "inHand").unwrap().as_str(), "rightHand");
+        assert_eq!(rig.stm.bool("rightHand", "handEmpty"), Some(false));
+        assert_eq!(rig.stm.value("cup1", "objLocation"), None);
+        assert_eq!(rig.stm.value("cup1", "onSurface"), None);
+        assert_eq!(rig.sensors.hands[RIGHT_HAND].grip, GripState::ClosedOnObject);
+        assert!(rig.objects[cup].pos[2] > CUP[2] + LIFT_M * 0.8, "lifted: {:?}", rig.objects[cup].pos);
+        assert_eq!(rig.stm.bool("leftHand", "handEmpty"), Some(true), "the other hand is untouched");
+    }
+
+    #[test]
+    fn the_servo_follows_an_object_that_moves_while_seen() {
+        let (mut rig, cup) = rig_with_cup();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "leftHand"]), &config()).unwrap();
+        run_until_phase(&mut rig, &mut grasp, GraspPhase::Approach);
+        rig.objects[cup].pos = geom::add(CUP, [0.0, 0.05, 0.0]);
+        assert_eq!(rig.run(&mut grasp, 2000).0, Status::Succeeded);
+        assert_eq!(rig.stm.reference("cup1", "inHand").unwrap().as_str(), "leftHand");
+    }
+
+    #[test]
+    fn a_target_that_is_no_longer_seen_fails_with_target_not_seen() {
+        let (mut rig, cup) = rig_with_cup();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        rig.objects[cup].visible = false;
+        let (status, ticks) = rig.run(&mut grasp, 2000);
+        assert_eq!(status, Status::Failed(FailureReason::TargetNotSeen));
+        assert!(ticks > TARGET_LOST_TICKS, "a short dropout is tolerated ({ticks} ticks)");
+        assert_eq!(rig.stm.bool("rightHand", "handEmpty"), Some(true), "no effect written");
+    }
+
+    #[test]
+    fn an_object_never_seen_is_refused_at_start() {
+        let mut rig = Rig::kitchen();
+        rig.stm.set("cup9", "isObject", Value::Bool(true), 0).unwrap();
+        let mut grasp = Grasp::new();
+        let oac = oac("grasp", &["cup9", "Stove", "rightHand"]);
+        assert_eq!(rig.start(&mut grasp, &oac, &config()), Err(FailureReason::TargetNotSeen));
+    }
+
+    #[test]
+    fn closing_on_nothing_fails_with_grasp_missed() {
+        let (mut rig, cup) = rig_with_cup();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        run_until_phase(&mut rig, &mut grasp, GraspPhase::Close);
+        // A person takes the cup away just as the fingers close.
+        rig.objects[cup].pos = [2.0, 2.0, 0.9];
+        rig.objects[cup].visible = false;
+        assert_eq!(rig.run(&mut grasp, 200).0, Status::Failed(FailureReason::GraspMissed));
+        assert_eq!(rig.stm.value("cup1", "inHand"), None);
+    }
+
+    #[test]
+    fn an_object_slipping_while_lifting_fails_with_object_slipped() {
+        let (mut rig, _) = rig_with_cup();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        run_until_phase(&mut rig, &mut grasp, GraspPhase::Lift);
+        rig.slip_at_tick = Some(rig.tick + 3);
+        assert_eq!(rig.run(&mut grasp, 200).0, Status::Failed(FailureReason::ObjectSlipped));
+        assert_eq!(rig.stm.value("cup1", "inHand"), None);
+    }
+
+    #[test]
+    fn a_busy_hand_or_the_wrong_place_is_refused() {
+        let (mut rig, _) = rig_with_cup();
+        let other = rig.add_object("cup2", [0.1, -0.25, 0.9], CUP_SIZE);
+        rig.give(other, RIGHT_HAND);
+        let mut grasp = Grasp::new();
+        let right = oac("grasp", &["cup1", "Stove", "rightHand"]);
+        assert_eq!(rig.start(&mut grasp, &right, &config()), Err(FailureReason::HandNotEmpty));
+        let sideboard = oac("grasp", &["cup1", "Sideboard", "leftHand"]);
+        assert_eq!(rig.start(&mut grasp, &sideboard, &config()), Err(FailureReason::WrongLocation));
+        let no_hand = oac("grasp", &["cup1", "Stove", "cup2"]);
+        assert_eq!(rig.start(&mut grasp, &no_hand, &config()), Err(FailureReason::UnknownObject));
+        assert_eq!(rig.sensors.hands[LEFT_HAND].grip, GripState::Open);
+    }
+
+    #[test]
+    fn grasp_from_a_stack_removes_on_top_of() {
+        let (mut rig, _) = rig_with_cup();
+        rig.stm.set("cup1", "onTopOf", Value::Ref(Name::new("cup0").unwrap()), 0).unwrap();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp-from", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        assert_eq!(rig.run(&mut grasp, 2000).0, Status::Succeeded);
+        assert_eq!(rig.stm.value("cup1", "onTopOf"), None);
+    }
+
+    #[test]
+    fn remove_from_approaches_horizontally_at_the_object_height() {
+        let (mut rig, _) = rig_with_cup();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("remove-from", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        assert_eq!(grasp.core().approach(), Approach::Horizontal);
+        let mut max_z: f32 = 0.0;
+        for _ in 0..2000 {
+            let (status, _) = rig.run(&mut grasp, 1);
+            if grasp.core().phase() <= GraspPhase::Approach {
+                max_z = max_z.max(rig.motor.hands[RIGHT_HAND].target[2]);
+            }
+            if status != Status::Running {
+                assert_eq!(status, Status::Succeeded);
+                break;
+            }
+        }
+        assert!((max_z - CUP[2]).abs() < 0.005, "never above the object inside the fridge: {max_z}");
+    }
+
+    #[test]
+    fn box_grasp_comes_from_above_and_config_can_override_the_approach() {
+        let mut rig = Rig::kitchen();
+        rig.add_object("burti", [0.55, 0.1, 1.0], [0.07, 0.07, 0.20]);
+        let mut grasp = BoxGrasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["burti", "Stove", "leftHand"]), &config()).unwrap();
+        assert_eq!(grasp.core().approach(), Approach::TopDown);
+        rig.run(&mut grasp, 1);
+        let target = rig.motor.hands[LEFT_HAND].target;
+        let grasp_z = 1.0 + BOX_GRIP_ABOVE_CENTRE_MAX_M;
+        assert!((target[2] - (grasp_z + BOX_PREGRASP_HEIGHT_M)).abs() < 1e-3, "pre-grasp above the box: {target:?}");
+        assert!(geom::dist_xy(target, [0.55, 0.1, 0.0]) < 0.01, "straight above it");
+        assert_eq!(rig.run(&mut grasp, 2000).0, Status::Succeeded);
+
+        let mut other = BoxGrasp::new();
+        let (mut rig, _) = rig_with_cup();
+        let cfg = config_with("approach", sym("front"));
+        rig.start(&mut other, &oac("grasp", &["cup1", "Stove", "rightHand"]), &cfg).unwrap();
+        assert_eq!(other.core().approach(), Approach::Front);
+    }
+
+    #[test]
+    fn abort_holds_the_arm_without_opening_the_fingers() {
+        let (mut rig, _) = rig_with_cup();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        run_until_phase(&mut rig, &mut grasp, GraspPhase::Lift);
+        grasp.abort(&mut rig.ctx());
+        let cmd = rig.motor.hands[RIGHT_HAND];
+        assert_eq!((cmd.mode, cmd.grip), (spoac_ipc_schema::ArmMode::Hold, GripCommand::Keep));
+        for _ in 0..10 {
+            rig.step();
+        }
+        assert_eq!(rig.sensors.hands[RIGHT_HAND].grip, GripState::ClosedOnObject, "object not dropped");
     }
 }

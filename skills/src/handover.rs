@@ -2,10 +2,11 @@
 //! toward the operator and let go when the operator pulls (thesis 5.2: the
 //! HandOverSkill measures wrist forces).
 //!
-//! State machine: `Extend` (hand to the hand-over point [`HANDOVER_REACH_M`] in
-//! front of the base) → `Settle` (measure the resting wrist force, the object's
-//! weight, over [`HANDOVER_BASELINE_TICKS`]) → `Wait` (wrist force above the
-//! baseline by [`HANDOVER_PULL_N`] for [`HANDOVER_PULL_TICKS`] = the operator pulls;
+//! State machine: `Settle` (arm still: measure the resting wrist force, the
+//! object's weight, over [`HANDOVER_BASELINE_TICKS`], before anyone can touch it) →
+//! `Extend` (hand to the hand-over point [`HANDOVER_REACH_M`] in front of the base)
+//! → `Wait` (wrist force off the resting force by [`HANDOVER_PULL_N`] for
+//! [`HANDOVER_PULL_TICKS`] = the operator pulls;
 //! none within [`HANDOVER_WAIT_TICKS`] → `NotTakenOver`, still holding) → `Release`
 //! (fingers open) → `Withdraw` → success, writing `handedOver(x)`,
 //! `handEmpty(h)` and removing `inHand(x)`.
@@ -39,10 +40,10 @@ pub enum HandOverPhase {
     /// Not started.
     #[default]
     Idle,
-    /// Holding the object out.
-    Extend,
     /// Measuring the resting wrist force.
     Settle,
+    /// Holding the object out.
+    Extend,
     /// Waiting for the operator's pull.
     Wait,
     /// Fingers opening.
@@ -141,7 +142,7 @@ impl Action for HandOverObject {
             hand,
             offer,
             withdraw: geom::add_scaled(offer, forward, -HANDOVER_WITHDRAW_M),
-            phase: HandOverPhase::Extend,
+            phase: HandOverPhase::Settle,
             ..HandOverObject::new()
         };
         Ok(())
@@ -164,21 +165,20 @@ impl Action for HandOverObject {
                 body::hold_all(ctx);
                 return Status::Failed(FailureReason::InvalidCommand);
             }
+            HandOverPhase::Settle => {
+                body::hold_arm_grip(ctx, hand, GripCommand::Close);
+                self.force_sum += force;
+                if elapsed >= HANDOVER_BASELINE_TICKS {
+                    self.baseline_n = self.force_sum / elapsed as f32;
+                    self.enter(HandOverPhase::Extend);
+                }
+            }
             HandOverPhase::Extend => {
                 if elapsed > REACH_TIMEOUT_TICKS {
                     return self.fail(ctx, FailureReason::Timeout);
                 }
                 body::reach(ctx, hand, self.offer, ARM_SPEED_M_S, GripCommand::Close);
                 if geom::dist(at, self.offer) <= body::REACH_TOLERANCE_M {
-                    self.force_sum = 0.0;
-                    self.enter(HandOverPhase::Settle);
-                }
-            }
-            HandOverPhase::Settle => {
-                body::hold_arm_grip(ctx, hand, GripCommand::Close);
-                self.force_sum += force;
-                if elapsed >= HANDOVER_BASELINE_TICKS {
-                    self.baseline_n = self.force_sum / elapsed as f32;
                     self.pulled = Ticks(0);
                     self.enter(HandOverPhase::Wait);
                 }
@@ -232,10 +232,11 @@ impl Action for HandOverObject {
     }
 
     fn resume(&mut self, _ctx: &mut ActionContext<'_>) {
-        // The operator may have stepped away: measure the resting force again.
-        if matches!(self.phase, HandOverPhase::Wait | HandOverPhase::Settle) {
+        // Count the pull afresh: a pull before the pause is not one now.
+        self.pulled = Ticks(0);
+        if self.phase == HandOverPhase::Settle {
             self.force_sum = 0.0;
-            self.enter(HandOverPhase::Settle);
+            self.phase_ticks = Ticks(0);
         }
     }
 

@@ -16,8 +16,9 @@ use crate::body::{self, TICK_HZ, Ticks};
 
 /// Default pan amplitude of the sweep (rad).
 pub const DEFAULT_PAN_RAD: f32 = 0.6;
-/// Default (downward) tilt of the sweep's lower row (rad; negative is down).
-pub const DEFAULT_TILT_RAD: f32 = -0.5;
+/// Default tilt of the sweep's lower row (rad; positive is down): the front of a
+/// counter seen from the standing pose.
+pub const DEFAULT_TILT_RAD: f32 = 0.8;
 /// Sweep waypoints as fractions of (pan amplitude, tilt): lower row right to
 /// left, upper row left to right, centre.
 pub const SWEEP_POINTS: [[f32; 2]; 7] =

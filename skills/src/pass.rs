@@ -12,7 +12,7 @@
 use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
 
 use crate::action::{Action, ActionContext, Status};
-use crate::body::{self, ARM_SPEED_M_S, FINE_SPEED_M_S, GRIP_TIMEOUT_TICKS, REACH_TIMEOUT_TICKS, TICK_NS, Ticks};
+use crate::body::{self, ARM_SPEED_M_S, FINE_SPEED_M_S, GRIP_TIMEOUT_TICKS, REACH_TIMEOUT_TICKS, Ticks};
 use crate::geom::{self, Vec3};
 
 /// Meeting point distance in front of the base (m).
@@ -56,6 +56,8 @@ pub struct PassObject {
     /// The giver's side (toward its own shoulder).
     giver_side: Vec3,
     withdraw: Vec3,
+    /// Receiving hand tool point minus object centre when it closed.
+    receiver_offset: Vec3,
     phase: PassPhase,
     phase_ticks: Ticks,
 }
@@ -70,6 +72,7 @@ impl PassObject {
             meet: [0.0; 3],
             giver_side: [0.0; 3],
             withdraw: [0.0; 3],
+            receiver_offset: [0.0; 3],
             phase: PassPhase::Idle,
             phase_ticks: Ticks(0),
         }
@@ -92,16 +95,16 @@ impl PassObject {
         Status::Failed(reason)
     }
 
-    /// The object's centre: seen recently, else where the giving hand is.
+    /// The object's centre, from the giving hand and where that hand holds it.
     fn object_point(&self, ctx: &ActionContext<'_>) -> Vec3 {
-        body::fresh_vec3(ctx, self.object.as_str(), "ivt.world_point", 3 * TICK_NS)
-            .filter(|p| geom::dist(*p, body::hand_position(ctx, self.giver)) < 0.15)
-            .unwrap_or_else(|| body::hand_position(ctx, self.giver))
+        body::held_object_centre(ctx, self.object.as_str(), self.giver)
     }
 
     fn write_effects(&self, ctx: &mut ActionContext<'_>) -> Result<(), FailureReason> {
         let now = ctx.now_ns;
-        body::write(ctx.stm, self.object.as_str(), "inHand", body::hand_ref(self.receiver), now)?;
+        let x = self.object.as_str();
+        body::write(ctx.stm, x, "inHand", body::hand_ref(self.receiver), now)?;
+        body::write(ctx.stm, x, body::GRASP_OFFSET_KEY, Value::Vec3(self.receiver_offset), now)?;
         body::write(ctx.stm, body::hand_id(self.giver), "handEmpty", Value::Bool(true), now)?;
         body::write(ctx.stm, body::hand_id(self.receiver), "handEmpty", Value::Bool(false), now)
     }
@@ -197,7 +200,10 @@ impl Action for PassObject {
                 body::hold_arm_grip(ctx, giver, GripCommand::Close);
                 body::hold_arm_grip(ctx, receiver, GripCommand::Close);
                 match receiver_grip {
-                    GripState::ClosedOnObject => self.enter(PassPhase::Release),
+                    GripState::ClosedOnObject => {
+                        self.receiver_offset = geom::sub(receiver_at, self.object_point(ctx));
+                        self.enter(PassPhase::Release);
+                    }
                     GripState::ClosedEmpty => return self.fail(ctx, FailureReason::GraspMissed),
                     GripState::Open | GripState::Moving => {}
                 }

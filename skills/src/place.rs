@@ -20,6 +20,8 @@ pub const PLACE_LATERAL_OFFSET_M: f32 = 0.12;
 pub const PLACE_ABOVE_M: f32 = 0.08;
 /// Gap left between the object's bottom and the surface at release (m).
 pub const PLACE_CLEARANCE_M: f32 = 0.005;
+/// The object is released when the hand is this close to the release pose (m).
+pub const PLACE_LOWER_TOLERANCE_M: f32 = 0.005;
 /// Retract back toward the body (m) and up (m) after releasing.
 pub const PLACE_RETRACT_BACK_M: f32 = 0.15;
 /// See [`PLACE_RETRACT_BACK_M`].
@@ -94,6 +96,7 @@ impl Place {
     fn write_effects(&self, ctx: &mut ActionContext<'_>) -> Result<(), FailureReason> {
         let x = self.object.as_str();
         ctx.stm.unset(x, "inHand");
+        ctx.stm.unset(x, body::GRASP_OFFSET_KEY);
         body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(true), ctx.now_ns)?;
         body::write(ctx.stm, x, "objLocation", Value::Ref(self.location), ctx.now_ns)?;
         body::write(ctx.stm, x, "onSurface", Value::Bool(true), ctx.now_ns)
@@ -120,11 +123,8 @@ impl Action for Place {
         }
         let place = ctx.stm.vec3(location.as_str(), "surface.place").ok_or(FailureReason::WrongLocation)?;
         let surface_z = ctx.stm.float(location.as_str(), "surface.height").map_or(place[2], |h| h as f32);
-        let hand_at = body::hand_position(ctx, hand);
-        // Where in the hand the object sits: from the last sighting if there is one,
-        // else the hand holds it at its centre.
-        let centre = ctx.stm.vec3(object.as_str(), "ivt.world_point").unwrap_or(hand_at);
-        let grip_offset = if geom::dist(centre, hand_at) < 0.15 { geom::sub(hand_at, centre) } else { [0.0; 3] };
+        // Where in the hand the object sits (the camera does not see it there).
+        let grip_offset = ctx.stm.vec3(object.as_str(), body::GRASP_OFFSET_KEY).unwrap_or([0.0; 3]);
         let half_height = ctx.stm.vec3(object.as_str(), "ivt.size").map_or(0.0, |s| s[2] * 0.5);
         let dir = body::direction_from_base(ctx, place);
         let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
@@ -171,7 +171,7 @@ impl Action for Place {
             }
             PlacePhase::Lower => {
                 body::reach(ctx, hand, self.release_at, FINE_SPEED_M_S, GripCommand::Close);
-                if geom::dist(at, self.release_at) <= body::REACH_TOLERANCE_M * 0.5 {
+                if geom::dist(at, self.release_at) <= PLACE_LOWER_TOLERANCE_M {
                     self.enter(PlacePhase::Release);
                 }
             }
@@ -204,5 +204,84 @@ impl Action for Place {
 
     fn abort(&mut self, ctx: &mut ActionContext<'_>) {
         body::hold_all(ctx);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::{Rig, STOVE_PLACE, config, oac};
+    use spoac_ipc_schema::{LEFT_HAND, RIGHT_HAND};
+
+    fn rig_holding(hand: usize) -> (Rig, usize) {
+        let mut rig = Rig::kitchen();
+        let cup = rig.add_object("cup1", [0.0; 3], [0.08, 0.08, 0.10]);
+        rig.give(cup, hand);
+        (rig, cup)
+    }
+
+    #[test]
+    fn place_puts_the_cup_on_the_surface_beside_the_place_point_and_lets_go() {
+        let (mut rig, cup) = rig_holding(RIGHT_HAND);
+        let mut place = Place::new();
+        rig.start(&mut place, &oac("put-down", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        let (status, ticks) = rig.run(&mut place, 2000);
+        assert_eq!(status, Status::Succeeded, "after {ticks} ticks");
+        let at = rig.objects[cup].pos;
+        assert!((at[2] - (0.9 + 0.05)).abs() < 0.01, "standing on the stove: {at:?}");
+        assert!((at[1] + PLACE_LATERAL_OFFSET_M).abs() < 0.01, "right of the place point: {at:?}");
+        assert!((at[0] - STOVE_PLACE[0]).abs() < 0.01);
+        assert_eq!(rig.sensors.hands[RIGHT_HAND].grip, GripState::Open);
+        assert_eq!(rig.stm.value("cup1", "inHand"), None);
+        assert_eq!(rig.stm.bool("rightHand", "handEmpty"), Some(true));
+        assert_eq!(rig.stm.reference("cup1", "objLocation").unwrap().as_str(), "Stove");
+        assert_eq!(rig.stm.bool("cup1", "onSurface"), Some(true));
+        assert!(geom::dist(rig.sensors.hands[RIGHT_HAND].position, at) > 0.1, "hand retracted");
+    }
+
+    #[test]
+    fn the_two_hands_place_on_opposite_sides() {
+        let (mut rig, _) = rig_holding(LEFT_HAND);
+        let mut left = Place::new();
+        rig.start(&mut left, &oac("put-down", &["cup1", "Stove", "leftHand"]), &config()).unwrap();
+        let (mut rig2, _) = rig_holding(RIGHT_HAND);
+        let mut right = Place::new();
+        rig2.start(&mut right, &oac("put-down", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        let gap = geom::dist(left.release_point(), right.release_point());
+        assert!((gap - 2.0 * PLACE_LATERAL_OFFSET_M).abs() < 1e-3, "{gap}");
+        assert_eq!(rig.run(&mut left, 2000).0, Status::Succeeded);
+    }
+
+    #[test]
+    fn placing_without_holding_is_refused_with_not_holding() {
+        let (mut rig, _) = rig_holding(RIGHT_HAND);
+        let mut place = Place::new();
+        let wrong_hand = oac("put-down", &["cup1", "Stove", "leftHand"]);
+        assert_eq!(rig.start(&mut place, &wrong_hand, &config()), Err(FailureReason::NotHolding));
+        // Believed in hand, but the fingers are empty (it slipped unnoticed).
+        rig.slip_at_tick = Some(rig.tick + 1);
+        rig.step();
+        let believed = oac("put-down", &["cup1", "Stove", "rightHand"]);
+        assert_eq!(rig.start(&mut place, &believed, &config()), Err(FailureReason::NotHolding));
+    }
+
+    #[test]
+    fn a_slip_while_carrying_fails_with_object_slipped_and_writes_nothing() {
+        let (mut rig, _) = rig_holding(RIGHT_HAND);
+        let mut place = Place::new();
+        rig.start(&mut place, &oac("put-down", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        rig.slip_at_tick = Some(rig.tick + 10);
+        assert_eq!(rig.run(&mut place, 2000).0, Status::Failed(FailureReason::ObjectSlipped));
+        assert_eq!(rig.stm.reference("cup1", "inHand").unwrap().as_str(), "rightHand", "belief untouched");
+        assert_eq!(rig.stm.value("cup1", "objLocation"), None);
+    }
+
+    #[test]
+    fn a_workspace_without_a_surface_is_the_wrong_location() {
+        let (mut rig, _) = rig_holding(RIGHT_HAND);
+        rig.stm.unset("Stove", "surface.place");
+        let mut place = Place::new();
+        let oac = oac("put-down", &["cup1", "Stove", "rightHand"]);
+        assert_eq!(rig.start(&mut place, &oac, &config()), Err(FailureReason::WrongLocation));
     }
 }

@@ -47,7 +47,7 @@ pub struct SimDoor {
     pub max_angle: f32,
     /// Fault: the door does not move at all.
     pub stuck: bool,
-    prev_alpha: [f32; 2],
+    side: [f32; 2],
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -132,7 +132,7 @@ impl Rig {
         self.stm.set("Fridge", "door.hinge", Value::Vec3(FRIDGE_HINGE), 0).unwrap();
         let arc = DoorArc::new(FRIDGE_HINGE, FRIDGE_HANDLE_CLOSED, 0.0, [0.0; 3], None).unwrap();
         self.door =
-            Some(SimDoor { arc, hinge: FRIDGE_HINGE, angle: 0.0, max_angle: 1.7, stuck: false, prev_alpha: [0.0; 2] });
+            Some(SimDoor { arc, hinge: FRIDGE_HINGE, angle: 0.0, max_angle: 1.7, stuck: false, side: [0.0; 2] });
         self.perceive();
         self
     }
@@ -150,6 +150,7 @@ impl Rig {
         self.objects[i].pos = at;
         self.held[hand] = Some(Held::Object(i, [0.0; 3]));
         self.fingers[hand] = Finger::Still(GripState::ClosedOnObject);
+        self.sensors.hands[hand].grip = GripState::ClosedOnObject;
         self.stm.set(self.objects[i].id, "inHand", Value::Ref(Name::new(hand_id(hand)).unwrap()), 0).unwrap();
         self.stm.set(hand_id(hand), "handEmpty", Value::Bool(false), 0).unwrap();
         self.perceive();
@@ -216,6 +217,7 @@ impl Rig {
                 if let Some(Held::Object(..)) = self.held[hand] {
                     self.held[hand] = None;
                     self.fingers[hand] = Finger::Still(GripState::ClosedEmpty);
+                    self.sensors.hands[hand].grip = GripState::ClosedEmpty;
                 }
             }
         }
@@ -366,6 +368,12 @@ impl Rig {
     }
 
     fn step_door(&mut self) {
+        // One-sided contact as in the simulator: a hand within CONTACT of the slab
+        // pushes it away from the side it came from.
+        const CONTACT: f32 = 0.03;
+        // The handle stands off the slab's outer face: the slab's line is this far
+        // behind the handle's radial line (rad), as in the simulator.
+        const HANDLE_OFFSET: f32 = 0.15;
         let Some(d) = self.door.as_mut() else { return };
         let mut angle = d.angle;
         for hand in [RIGHT_HAND, LEFT_HAND] {
@@ -374,15 +382,19 @@ impl Rig {
             let rho = geom::dist_xy(at, d.hinge);
             if self.held[hand] == Some(Held::Handle) {
                 angle = alpha.clamp(0.0, d.max_angle);
-            } else if rho < d.arc.radius() + 0.03 && (alpha - angle).abs() < 0.4 {
-                let prev = d.prev_alpha[hand];
-                if prev < angle && alpha > angle {
-                    angle = alpha.min(d.max_angle);
-                } else if prev > angle && alpha < angle {
-                    angle = alpha.max(0.0);
-                }
+                continue;
             }
-            d.prev_alpha[hand] = alpha;
+            let s = rho * (angle - HANDLE_OFFSET - alpha).sin();
+            if s.abs() >= CONTACT || rho > d.arc.radius() + 0.03 {
+                d.side[hand] = s.signum();
+                continue;
+            }
+            let delta = (CONTACT / rho.max(CONTACT)).min(1.0).asin();
+            if d.side[hand] > 0.0 {
+                angle = angle.max((alpha + delta + HANDLE_OFFSET).min(d.max_angle));
+            } else if d.side[hand] < 0.0 {
+                angle = angle.min((alpha - delta + HANDLE_OFFSET).max(0.0));
+            }
         }
         if !d.stuck {
             d.angle = angle;

@@ -244,3 +244,68 @@ impl Action for HandOverObject {
         body::hold_all(ctx);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::{Rig, config, oac};
+    use spoac_ipc_schema::RIGHT_HAND;
+
+    fn rig_at_deliver_node() -> (Rig, usize) {
+        let mut rig = Rig::kitchen().standing_at("DeliverNode");
+        let cup = rig.add_object("cup1", [0.0; 3], [0.08, 0.08, 0.1]);
+        rig.give(cup, RIGHT_HAND);
+        (rig, cup)
+    }
+
+    #[test]
+    fn hand_over_lets_go_when_the_operator_pulls() {
+        let (mut rig, cup) = rig_at_deliver_node();
+        rig.operator_pulls_after = Some(15);
+        let mut hand_over = HandOverObject::new();
+        rig.start(&mut hand_over, &oac("hand-over", &["cup1", "DeliverNode", "rightHand"]), &config()).unwrap();
+        let (status, ticks) = rig.run(&mut hand_over, 2000);
+        assert_eq!(status, Status::Succeeded, "after {ticks} ticks");
+        assert!((hand_over.baseline_n() - crate::rig::OBJECT_WEIGHT_N).abs() < 0.01, "weight measured first");
+        assert!(rig.objects[cup].taken, "the operator has it");
+        assert_eq!(rig.stm.bool("cup1", "handedOver"), Some(true));
+        assert_eq!(rig.stm.value("cup1", "inHand"), None);
+        assert_eq!(rig.stm.bool("rightHand", "handEmpty"), Some(true));
+    }
+
+    #[test]
+    fn an_operator_who_does_not_pull_means_not_taken_over_and_the_robot_keeps_the_object() {
+        let (mut rig, _) = rig_at_deliver_node();
+        let mut hand_over = HandOverObject::new();
+        rig.start(&mut hand_over, &oac("hand-over", &["cup1", "DeliverNode", "rightHand"]), &config()).unwrap();
+        let (status, ticks) = rig.run(&mut hand_over, 2000);
+        assert_eq!(status, Status::Failed(FailureReason::NotTakenOver));
+        assert!(ticks > HANDOVER_WAIT_TICKS, "waited {ticks} ticks");
+        assert_eq!(rig.sensors.hands[RIGHT_HAND].grip, GripState::ClosedOnObject);
+        assert_eq!(rig.stm.value("cup1", "handedOver"), None);
+    }
+
+    #[test]
+    fn hand_over_needs_the_object_in_that_hand_at_the_deliver_node() {
+        let (mut rig, _) = rig_at_deliver_node();
+        let mut hand_over = HandOverObject::new();
+        let left = oac("hand-over", &["cup1", "DeliverNode", "leftHand"]);
+        assert_eq!(rig.start(&mut hand_over, &left, &config()), Err(FailureReason::NotHolding));
+        let elsewhere = oac("hand-over", &["cup1", "Sideboard", "rightHand"]);
+        assert_eq!(rig.start(&mut hand_over, &elsewhere, &config()), Err(FailureReason::WrongLocation));
+    }
+
+    #[test]
+    fn a_pull_during_a_pause_does_not_count_after_resume() {
+        let (mut rig, _) = rig_at_deliver_node();
+        let mut hand_over = HandOverObject::new();
+        rig.start(&mut hand_over, &oac("hand-over", &["cup1", "DeliverNode", "rightHand"]), &config()).unwrap();
+        while hand_over.phase() != HandOverPhase::Wait {
+            assert_eq!(rig.run(&mut hand_over, 1).0, Status::Running);
+        }
+        hand_over.pause(&mut rig.ctx());
+        hand_over.resume(&mut rig.ctx());
+        assert_eq!(rig.run(&mut hand_over, 5).0, Status::Running);
+        assert_eq!(hand_over.phase(), HandOverPhase::Wait);
+    }
+}

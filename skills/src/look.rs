@@ -133,3 +133,44 @@ impl Action for LookAround {
         body::hold_all(ctx);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::{Rig, config, config_with, oac};
+
+    #[test]
+    fn look_around_visits_every_waypoint_and_ends_centred() {
+        let mut rig = Rig::kitchen();
+        let mut look = LookAround::new();
+        rig.start(&mut look, &oac("look-around", &[]), &config()).unwrap();
+        let (mut min_pan, mut max_pan) = (0.0f32, 0.0f32);
+        let mut ticks = 0;
+        loop {
+            let (status, _) = rig.run(&mut look, 1);
+            ticks += 1;
+            min_pan = min_pan.min(rig.sensors.head[0]);
+            max_pan = max_pan.max(rig.sensors.head[0]);
+            if status != Status::Running {
+                assert_eq!(status, Status::Succeeded);
+                break;
+            }
+            assert!(ticks < 1000, "sweep does not end");
+        }
+        assert!(min_pan <= -DEFAULT_PAN_RAD + HEAD_TOLERANCE_RAD && max_pan >= DEFAULT_PAN_RAD - HEAD_TOLERANCE_RAD);
+        assert!(ticks >= (SWEEP_POINTS.len() as u32) * DWELL_TICKS, "dwelled at each waypoint");
+        assert!(ticks < 15 * TICK_HZ, "a few seconds, not {ticks} ticks");
+    }
+
+    #[test]
+    fn configuration_scales_the_sweep_and_a_stuck_head_times_out() {
+        let mut rig = Rig::kitchen();
+        let mut look = LookAround::new();
+        rig.start(&mut look, &oac("look-around", &[]), &config_with("pan", Value::Float(0.3))).unwrap();
+        assert_eq!(look.waypoint(1), [-0.3, DEFAULT_TILT_RAD]);
+        rig.head_frozen = true;
+        rig.sensors.head = [0.0, 0.0];
+        assert_eq!(rig.run(&mut look, 1000).0, Status::Failed(FailureReason::Timeout));
+        assert_eq!(rig.start(&mut look, &oac("look-around", &["Stove"]), &config()), Err(FailureReason::WrongArity));
+    }
+}

@@ -242,3 +242,69 @@ impl Action for PassObject {
         body::hold_all(ctx);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::{Held, Rig, config, oac};
+    use spoac_ipc_schema::{LEFT_HAND, RIGHT_HAND};
+
+    fn rig_holding_right() -> (Rig, usize) {
+        let mut rig = Rig::kitchen();
+        let juice = rig.add_object("applejuice", [0.0; 3], [0.07, 0.07, 0.2]);
+        rig.give(juice, RIGHT_HAND);
+        (rig, juice)
+    }
+
+    #[test]
+    fn pass_moves_the_object_to_the_other_hand_in_front_of_the_body() {
+        let (mut rig, juice) = rig_holding_right();
+        let mut pass = PassObject::new();
+        rig.start(&mut pass, &oac("pass-object", &["applejuice", "rightHand", "leftHand"]), &config()).unwrap();
+        let (status, ticks) = rig.run(&mut pass, 2000);
+        assert_eq!(status, Status::Succeeded, "after {ticks} ticks");
+        assert!(matches!(rig.held[LEFT_HAND], Some(Held::Object(i, _)) if i == juice));
+        assert_eq!(rig.held[RIGHT_HAND], None);
+        assert_eq!(rig.sensors.hands[RIGHT_HAND].grip, GripState::Open);
+        assert_eq!(rig.stm.reference("applejuice", "inHand").unwrap().as_str(), "leftHand");
+        assert_eq!(rig.stm.bool("rightHand", "handEmpty"), Some(true));
+        assert_eq!(rig.stm.bool("leftHand", "handEmpty"), Some(false));
+        let at = rig.objects[juice].pos;
+        assert!(geom::dist_xy(at, [PASS_REACH_M, 0.0, 0.0]) < 0.1, "passed in front of the body: {at:?}");
+    }
+
+    #[test]
+    fn pass_needs_the_object_in_the_giving_hand_and_a_free_receiving_hand() {
+        let (mut rig, _) = rig_holding_right();
+        let mut pass = PassObject::new();
+        let backwards = oac("pass-object", &["applejuice", "leftHand", "rightHand"]);
+        assert_eq!(rig.start(&mut pass, &backwards, &config()), Err(FailureReason::NotHolding));
+        let same = oac("pass-object", &["applejuice", "rightHand", "rightHand"]);
+        assert_eq!(rig.start(&mut pass, &same, &config()), Err(FailureReason::HandNotEmpty));
+        let cup = rig.add_object("cup1", [0.0; 3], [0.08, 0.08, 0.1]);
+        rig.give(cup, LEFT_HAND);
+        let full = oac("pass-object", &["applejuice", "rightHand", "leftHand"]);
+        assert_eq!(rig.start(&mut pass, &full, &config()), Err(FailureReason::HandNotEmpty));
+    }
+
+    #[test]
+    fn a_slip_before_the_receiver_holds_fails_with_object_slipped() {
+        let (mut rig, _) = rig_holding_right();
+        let mut pass = PassObject::new();
+        rig.start(&mut pass, &oac("pass-object", &["applejuice", "rightHand", "leftHand"]), &config()).unwrap();
+        rig.slip_at_tick = Some(rig.tick + 20);
+        assert_eq!(rig.run(&mut pass, 2000).0, Status::Failed(FailureReason::ObjectSlipped));
+        assert_eq!(rig.stm.reference("applejuice", "inHand").unwrap().as_str(), "rightHand");
+    }
+
+    #[test]
+    fn a_receiver_that_closes_beside_the_object_fails_with_grasp_missed() {
+        let (mut rig, _) = rig_holding_right();
+        // The believed grip is 10 cm off: the receiver reaches where the object is not.
+        rig.stm.set("applejuice", "grasp.offset", Value::Vec3([0.0, 0.0, 0.10]), 0).unwrap();
+        let mut pass = PassObject::new();
+        rig.start(&mut pass, &oac("pass-object", &["applejuice", "rightHand", "leftHand"]), &config()).unwrap();
+        assert_eq!(rig.run(&mut pass, 2000).0, Status::Failed(FailureReason::GraspMissed));
+        assert_eq!(rig.sensors.hands[RIGHT_HAND].grip, GripState::ClosedOnObject, "the giver still holds it");
+    }
+}

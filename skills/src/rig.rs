@@ -137,6 +137,15 @@ impl Rig {
         self
     }
 
+    /// The robot stands at workspace `id` (instead of the Stove).
+    pub fn standing_at(mut self, id: &'static str) -> Rig {
+        self.workspaces[0].0 = id;
+        self.stm.set(id, "isLocation", Value::Bool(true), 0).unwrap();
+        self.stm.set(id, "base.pose", Value::Vec3([0.0; 3]), 0).unwrap();
+        self.perceive();
+        self
+    }
+
     pub fn add_object(&mut self, id: &'static str, pos: Vec3, size: Vec3) -> usize {
         self.objects.push(SimObject { id, pos, size, visible: true, taken: false });
         self.stm.set(id, "isObject", Value::Bool(true), self.now_ns).unwrap();
@@ -151,6 +160,7 @@ impl Rig {
         self.held[hand] = Some(Held::Object(i, [0.0; 3]));
         self.fingers[hand] = Finger::Still(GripState::ClosedOnObject);
         self.sensors.hands[hand].grip = GripState::ClosedOnObject;
+        self.sensors.hands[hand].wrist_force_n = OBJECT_WEIGHT_N;
         self.stm.set(self.objects[i].id, "inHand", Value::Ref(Name::new(hand_id(hand)).unwrap()), 0).unwrap();
         self.stm.set(hand_id(hand), "handEmpty", Value::Bool(false), 0).unwrap();
         self.perceive();
@@ -321,7 +331,7 @@ impl Rig {
             .map(|(i, o)| (i, geom::dist(o.pos, at)))
             .min_by(|a, b| a.1.total_cmp(&b.1));
         if let Some((i, d)) = nearest
-            && d <= GRASP_RADIUS_M + self.objects[i].size[2] * 0.5
+            && d <= GRASP_RADIUS_M
         {
             self.held[hand] = Some(Held::Object(i, geom::sub(self.objects[i].pos, at)));
             return GripState::ClosedOnObject;
@@ -347,7 +357,9 @@ impl Rig {
                     self.objects[i].pos = geom::add(at, offset);
                 }
                 force = OBJECT_WEIGHT_N;
-                if self.operator_pulls_after.is_some_and(|n| self.still_ticks[hand] > n) {
+                // The operator takes hold of an object held out to them, still.
+                let held_out = geom::dist_xy(at, self.sensors.base.pose) >= 0.45;
+                if held_out && self.operator_pulls_after.is_some_and(|n| self.still_ticks[hand] > n) {
                     force += 10.0;
                 }
             }

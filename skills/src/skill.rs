@@ -145,3 +145,24 @@ mod tests {
         assert!(Skill::for_action("goto").is_none(), "LTM action names are case-sensitive");
     }
 }
+
+#[cfg(test)]
+mod delegation_tests {
+    use super::*;
+    use crate::rig::{Rig, config, oac};
+
+    #[test]
+    fn skill_delegates_the_whole_lifecycle_to_its_variant() {
+        let mut rig = Rig::kitchen();
+        let mut skill = Skill::for_action("GoTo").unwrap();
+        rig.start(&mut skill, &oac("move", &["Stove", "Sideboard"]), &config()).unwrap();
+        assert_eq!(rig.run(&mut skill, 10).0, Status::Running);
+        skill.pause(&mut rig.ctx());
+        assert_eq!(rig.motor.base.mode, spoac_ipc_schema::BaseMode::Hold);
+        skill.resume(&mut rig.ctx());
+        assert_eq!(rig.run(&mut skill, 3000).0, Status::Succeeded);
+        let mut bad = Skill::for_action("Grasp").unwrap();
+        assert_eq!(rig.start(&mut bad, &oac("grasp", &["cup1"]), &config()), Err(FailureReason::WrongArity));
+        assert!(core::mem::size_of::<Skill>() < 4096, "held in place, small enough to copy at start");
+    }
+}

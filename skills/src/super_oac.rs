@@ -116,3 +116,58 @@ impl Action for SuperOac {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::{Rig, config, oac};
+    use spoac_ipc_schema::ConfigStatus;
+
+    fn open_complete_config() -> ActionConfigResponse {
+        let mut c = ActionConfigResponse::empty(1, ConfigStatus::Matched);
+        c.push_sub_oac(oac("open-complete-not-looking", &["Fridge", "leftHand"])).unwrap();
+        c.push_sub_oac(oac("look-around", &[])).unwrap();
+        c
+    }
+
+    #[test]
+    fn super_oac_yields_its_sub_oacs_in_order_then_succeeds() {
+        let mut rig = Rig::kitchen();
+        let mut sup = SuperOac::new();
+        rig.start(&mut sup, &oac("open-complete", &["Fridge", "leftHand"]), &open_complete_config()).unwrap();
+        let first = match rig.run(&mut sup, 1).0 {
+            Status::Yield(sub) => sub,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(first.name, "open-complete-not-looking");
+        assert_eq!(rig.run(&mut sup, 1).0, Status::Running, "waits while the sub-OAC runs");
+        sup.sub_oac_finished(ActionOutcome::Succeeded, FailureReason::None);
+        let second = match rig.run(&mut sup, 1).0 {
+            Status::Yield(sub) => sub,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(second.name, "look-around");
+        sup.sub_oac_finished(ActionOutcome::Succeeded, FailureReason::None);
+        assert_eq!(rig.run(&mut sup, 1).0, Status::Succeeded);
+    }
+
+    #[test]
+    fn a_failed_sub_oac_fails_the_super_oac() {
+        let mut rig = Rig::kitchen();
+        let mut sup = SuperOac::new();
+        rig.start(&mut sup, &oac("open-complete", &["Fridge", "leftHand"]), &open_complete_config()).unwrap();
+        assert!(matches!(rig.run(&mut sup, 1).0, Status::Yield(_)));
+        sup.sub_oac_finished(ActionOutcome::Failed, FailureReason::DoorDidNotOpen);
+        assert_eq!(rig.run(&mut sup, 1).0, Status::Failed(FailureReason::SubOacFailed));
+        assert_eq!(sup.sub_failure(), Some(FailureReason::DoorDidNotOpen));
+        assert_eq!(sup.yielded(), 1, "look-around never ran");
+    }
+
+    #[test]
+    fn a_super_oac_without_sub_oacs_succeeds_at_once() {
+        let mut rig = Rig::kitchen();
+        let mut sup = SuperOac::new();
+        rig.start(&mut sup, &oac("nothing", &[]), &config()).unwrap();
+        assert_eq!(rig.run(&mut sup, 1).0, Status::Succeeded);
+    }
+}

@@ -1,0 +1,341 @@
+//! Activity controllers (thesis 3.2.3, 4.5): they are told of every state change
+//! of the executive, may veto or replace an OAC at `actionStarting`, inject or
+//! enqueue OACs, and are asked for instructions when the queue runs empty.
+//!
+//! * [`PlannerBridge`] — the planner's side of the executive: it turns the CEA's
+//!   state changes into `PlanCommand`s (`actionFinished`, `resetState`) for the
+//!   planner (the planner's OACs arrive as `CeaCommand`s).
+//! * [`SearchObjectsController`] — injects `look-around` after the robot reaches a
+//!   new workspace, and explores the workspaces when nothing graspable is known.
+//! * [`DropRecoveryController`] — an instinct: a held object that the hand no
+//!   longer holds (the fingers opened or closed on nothing outside a manipulation)
+//!   is taken out of the hand in STM and a `look-around` is injected to find it.
+//!
+//! Controllers run inside the 30 Hz loop: bounded work, no allocation; their
+//! outputs go into a fixed [`Instructions`] buffer that the executive applies.
+
+use spoac_ipc_schema::{
+    ActionOutcome, CeaEvent, CeaEventKind, FailureReason, Name, OacInstance, PlanCommand, PlanCommandKind, Value,
+};
+use spoac_memory::{SELF_ID, Stm};
+
+use crate::fixed::FixedVec;
+use crate::queue::OacQueue;
+
+/// Controllers one scenario can enable.
+pub const MAX_CONTROLLERS: usize = 4;
+/// OACs controllers can inject or enqueue in one tick.
+pub const MAX_INSTRUCTIONS_PER_TICK: usize = 8;
+/// Plan commands controllers can emit in one tick.
+pub const MAX_PLAN_COMMANDS_PER_TICK: usize = 16;
+/// Workspaces the search controller keeps track of.
+pub const MAX_SEARCH_LOCATIONS: usize = 8;
+
+/// Names of the controllers a scenario may list.
+pub const CONTROLLER_NAMES: [&str; 3] = ["PlannerBridge", "SearchObjectsController", "DropRecoveryController"];
+
+/// What the executive shows a controller.
+#[derive(Debug, Clone, Copy)]
+pub struct View<'a> {
+    /// Short-term memory after this tick's perception.
+    pub stm: &'a Stm,
+    /// Monotonic time (ns).
+    pub now_ns: u64,
+    /// The tick.
+    pub tick: u64,
+    /// The running OAC (innermost), if any.
+    pub running: Option<&'a OacInstance>,
+    /// The OAC queue.
+    pub queue: &'a OacQueue,
+}
+
+impl View<'_> {
+    /// Whether an OAC of this name is running or queued.
+    pub fn has_pending(&self, name: &str) -> bool {
+        self.running.is_some_and(|o| o.name == name) || self.queue.iter().any(|o| o.name == name)
+    }
+}
+
+/// A controller's answer at `actionStarting`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Verdict {
+    /// Let it start.
+    Proceed,
+    /// Do not run it (reported as stopped, reason `Vetoed`).
+    Veto,
+    /// Run this OAC instead.
+    Replace(OacInstance),
+}
+
+/// Where a controller wants an OAC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Placement {
+    /// In front of the queue.
+    Inject,
+    /// At the back of the queue.
+    Enqueue,
+}
+
+/// Outputs of the controllers in one tick, applied by the executive afterwards.
+#[derive(Debug, Default, Clone)]
+pub struct Instructions {
+    /// OACs to inject or enqueue (instance id 0 = the executive assigns one).
+    pub oacs: FixedVec<(Placement, OacInstance), MAX_INSTRUCTIONS_PER_TICK>,
+    /// Commands for the planner.
+    pub plan_commands: FixedVec<PlanCommand, MAX_PLAN_COMMANDS_PER_TICK>,
+    /// Instructions refused because a buffer was full (reported in statistics).
+    pub overflows: u32,
+}
+
+impl Instructions {
+    /// Asks for `name(params…)` at `placement`.
+    pub fn push_oac(&mut self, placement: Placement, name: &str, params: &[Name]) {
+        let mut oac = OacInstance::NONE;
+        let Ok(oac_name) = Name::new(name) else {
+            self.overflows += 1;
+            return;
+        };
+        oac.name = oac_name;
+        for param in params {
+            if oac.push_param(*param).is_err() {
+                self.overflows += 1;
+                return;
+            }
+        }
+        if self.oacs.push((placement, oac)).is_err() {
+            self.overflows += 1;
+        }
+    }
+
+    fn push_plan_command(&mut self, command: PlanCommand) {
+        if self.plan_commands.push(command).is_err() {
+            self.overflows += 1;
+        }
+    }
+
+    /// Forgets everything.
+    pub fn clear(&mut self) {
+        self.oacs.clear();
+        self.plan_commands.clear();
+    }
+}
+
+/// The lifecycle every controller implements; all hooks default to doing nothing.
+pub trait ActivityController {
+    /// The name a scenario uses for it.
+    fn name(&self) -> &'static str;
+    /// Every event the executive emits.
+    fn on_event(&mut self, _event: &CeaEvent, _view: &View<'_>, _out: &mut Instructions) {}
+    /// An OAC is about to start.
+    fn action_starting(&mut self, _oac: &OacInstance, _view: &View<'_>, _out: &mut Instructions) -> Verdict {
+        Verdict::Proceed
+    }
+    /// The queue is empty and nothing runs.
+    fn need_instructions(&mut self, _view: &View<'_>, _out: &mut Instructions) {}
+    /// Every tick after perception, with write access to STM (instincts).
+    fn observe(&mut self, _stm: &mut Stm, _view_running: Option<&OacInstance>, _now_ns: u64, _out: &mut Instructions) {}
+    /// The executive was reset.
+    fn reset(&mut self) {}
+}
+
+/// Forwards the executive's state changes to the planner (the thesis's
+/// `PlanNetwork` controller).
+#[derive(Debug, Default, Clone)]
+pub struct PlannerBridge {
+    sequence: u64,
+}
+
+impl ActivityController for PlannerBridge {
+    fn name(&self) -> &'static str {
+        "PlannerBridge"
+    }
+
+    fn on_event(&mut self, event: &CeaEvent, _view: &View<'_>, out: &mut Instructions) {
+        let kind = match event.kind {
+            CeaEventKind::ActionFinished | CeaEventKind::ActionStopped => PlanCommandKind::ActionFinished,
+            CeaEventKind::Resetted => PlanCommandKind::ResetState,
+            _ => return,
+        };
+        self.sequence += 1;
+        let mut command = PlanCommand::simple(self.sequence, kind);
+        command.action = event.action;
+        command.outcome = event.outcome;
+        command.reason = event.reason;
+        out.push_plan_command(command);
+    }
+}
+
+/// Looks around after arriving at a workspace; explores when nothing is known.
+#[derive(Debug, Default, Clone)]
+pub struct SearchObjectsController {
+    visited: FixedVec<Name, MAX_SEARCH_LOCATIONS>,
+}
+
+const LOOK_AROUND: &str = "look-around";
+const MOVE: &str = "move";
+/// Workspaces the search never explores (the operator's place).
+const NOT_EXPLORED: [&str; 1] = ["DeliverNode"];
+
+impl SearchObjectsController {
+    fn knows_any_object(stm: &Stm) -> bool {
+        stm.objects().iter().any(|o| o.value("isObject") == Some(Value::Bool(true)))
+    }
+}
+
+impl ActivityController for SearchObjectsController {
+    fn name(&self) -> &'static str {
+        "SearchObjectsController"
+    }
+
+    fn on_event(&mut self, event: &CeaEvent, view: &View<'_>, out: &mut Instructions) {
+        let arrived = event.kind == CeaEventKind::ActionFinished
+            && event.outcome == ActionOutcome::Succeeded
+            && event.action.name == MOVE;
+        if arrived {
+            if let Some(target) = event.action.params().get(1) {
+                if !self.visited.contains_by(|v| v == target) {
+                    let _ = self.visited.push(*target);
+                }
+            }
+            if !view.has_pending(LOOK_AROUND) {
+                out.push_oac(Placement::Inject, LOOK_AROUND, &[]);
+            }
+        }
+    }
+
+    fn need_instructions(&mut self, view: &View<'_>, out: &mut Instructions) {
+        if Self::knows_any_object(view.stm) {
+            return;
+        }
+        let Some(here) = view.stm.reference(SELF_ID, "robotLocation") else {
+            return;
+        };
+        if !self.visited.contains_by(|v| *v == here) {
+            // Nothing known and this workspace not searched yet: look here first.
+            let _ = self.visited.push(here);
+            out.push_oac(Placement::Enqueue, LOOK_AROUND, &[]);
+            return;
+        }
+        let next = view.stm.objects().iter().find(|o| {
+            o.value("isLocation") == Some(Value::Bool(true))
+                && !NOT_EXPLORED.contains(&o.id().as_str())
+                && !self.visited.contains_by(|v| v == o.id())
+        });
+        if let Some(next) = next {
+            out.push_oac(Placement::Enqueue, MOVE, &[here, *next.id()]);
+        }
+    }
+
+    fn reset(&mut self) {
+        self.visited.clear();
+    }
+}
+
+/// OACs during which a hand legitimately opens or closes on nothing.
+const MANIPULATIONS: [&str; 8] =
+    ["grasp", "grasp-from", "remove-from", "put-down", "pass-object", "hand-over", "open-partial", "close"];
+
+/// Instinct: notices a dropped object and injects a search for it.
+#[derive(Debug, Default, Clone)]
+pub struct DropRecoveryController {
+    /// Objects the controller has recovered (for tests and statistics).
+    pub recoveries: u64,
+}
+
+impl ActivityController for DropRecoveryController {
+    fn name(&self) -> &'static str {
+        "DropRecoveryController"
+    }
+
+    fn observe(&mut self, stm: &mut Stm, running: Option<&OacInstance>, now_ns: u64, out: &mut Instructions) {
+        if running.is_some_and(|oac| MANIPULATIONS.iter().any(|m| oac.name == *m)) {
+            return;
+        }
+        let mut dropped: Option<(Name, Name)> = None;
+        for object in stm.objects() {
+            let Some(Value::Ref(hand)) = object.value("inHand") else { continue };
+            let grip = stm.reference(hand.as_str(), "hand.grip");
+            let holding = grip.is_none_or(|g| g == "closed-on-object" || g == "moving");
+            if !holding {
+                dropped = Some((*object.id(), hand));
+                break;
+            }
+        }
+        let Some((object, hand)) = dropped else { return };
+        stm.unset(object.as_str(), "inHand");
+        if stm.set(hand.as_str(), "handEmpty", Value::Bool(true), now_ns).is_err() {
+            out.overflows += 1;
+        }
+        self.recoveries += 1;
+        out.push_oac(Placement::Inject, LOOK_AROUND, &[]);
+    }
+}
+
+/// The controllers of a scenario, by value (no boxing in the loop).
+#[derive(Debug, Clone)]
+pub enum Controller {
+    /// See [`PlannerBridge`].
+    PlannerBridge(PlannerBridge),
+    /// See [`SearchObjectsController`].
+    SearchObjects(SearchObjectsController),
+    /// See [`DropRecoveryController`].
+    DropRecovery(DropRecoveryController),
+}
+
+/// A scenario named a controller the executive does not have.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown activity controller {0:?}; known: PlannerBridge, SearchObjectsController, DropRecoveryController")]
+pub struct UnknownController(pub String);
+
+impl Controller {
+    /// The controller of `name`.
+    pub fn by_name(name: &str) -> Result<Controller, UnknownController> {
+        match name {
+            "PlannerBridge" | "PlanNetwork" | "IceNetwork" => Ok(Controller::PlannerBridge(PlannerBridge::default())),
+            "SearchObjectsController" => Ok(Controller::SearchObjects(SearchObjectsController::default())),
+            "DropRecoveryController" => Ok(Controller::DropRecovery(DropRecoveryController::default())),
+            other => Err(UnknownController(other.to_owned())),
+        }
+    }
+
+    fn inner(&mut self) -> &mut dyn ActivityController {
+        match self {
+            Controller::PlannerBridge(c) => c,
+            Controller::SearchObjects(c) => c,
+            Controller::DropRecovery(c) => c,
+        }
+    }
+
+    /// The controller's name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Controller::PlannerBridge(c) => c.name(),
+            Controller::SearchObjects(c) => c.name(),
+            Controller::DropRecovery(c) => c.name(),
+        }
+    }
+}
+
+impl ActivityController for Controller {
+    fn name(&self) -> &'static str {
+        Controller::name(self)
+    }
+    fn on_event(&mut self, event: &CeaEvent, view: &View<'_>, out: &mut Instructions) {
+        self.inner().on_event(event, view, out);
+    }
+    fn action_starting(&mut self, oac: &OacInstance, view: &View<'_>, out: &mut Instructions) -> Verdict {
+        self.inner().action_starting(oac, view, out)
+    }
+    fn need_instructions(&mut self, view: &View<'_>, out: &mut Instructions) {
+        self.inner().need_instructions(view, out);
+    }
+    fn observe(&mut self, stm: &mut Stm, running: Option<&OacInstance>, now_ns: u64, out: &mut Instructions) {
+        self.inner().observe(stm, running, now_ns, out);
+    }
+    fn reset(&mut self) {
+        self.inner().reset();
+    }
+}
+
+/// Reason attached when a controller vetoes.
+pub const VETO_REASON: FailureReason = FailureReason::Vetoed;

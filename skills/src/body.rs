@@ -182,6 +182,30 @@ pub fn rest_arm(ctx: &mut ActionContext<'_>, hand: usize) {
         HandCommand { mode: ArmMode::Rest, grip: GripCommand::Keep, target, max_speed: ARM_SPEED_M_S };
 }
 
+/// Tucked arm pose, in front of the body: forward of the base centre (m).
+pub const TUCK_FORWARD_M: f32 = 0.12;
+/// Tucked arm pose: toward the hand's own side (m).
+pub const TUCK_SIDE_M: f32 = 0.10;
+/// Tucked arm pose: height (m).
+pub const TUCK_HEIGHT_M: f32 = 0.9;
+
+/// The tucked pose of `hand`: close in front of the body, out of the way of a
+/// door swinging toward the robot (and of the other arm's work), a held object
+/// kept.
+pub fn tuck_point(ctx: &ActionContext<'_>, hand: usize) -> Vec3 {
+    let pose = base_pose(ctx);
+    let forward = geom::heading_dir(pose[2]);
+    let side = if hand == LEFT_HAND { -TUCK_SIDE_M } else { TUCK_SIDE_M };
+    let front = geom::add_scaled([pose[0], pose[1], TUCK_HEIGHT_M], forward, TUCK_FORWARD_M);
+    geom::add_scaled(front, geom::right_of(forward), side)
+}
+
+/// Command `hand` to its tucked pose (fingers as they are).
+pub fn tuck_arm(ctx: &mut ActionContext<'_>, hand: usize) {
+    let target = tuck_point(ctx, hand);
+    reach(ctx, hand, target, ARM_SPEED_M_S, GripCommand::Keep);
+}
+
 /// Command the base to stand still where it is.
 pub fn hold_base(ctx: &mut ActionContext<'_>) {
     let target = base_pose(ctx);

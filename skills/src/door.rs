@@ -15,11 +15,14 @@
 //! * OpenDoor `complete` (left hand): `Approach` (outside the gap between door and
 //!   fridge) → `Contact` (into the gap, on the door's inner side) → `Move` (push
 //!   along the arc until `door.angle` ≥ [`COMPLETE_OPEN_RAD`]) → `BackOff` (away
-//!   from the door) → `Clear` (out of the gap) → success, writing `objOpen(l)` and
+//!   from the door) → `Clear` (out of the gap by the way in) → success, writing `objOpen(l)` and
 //!   `objPartialOpen(l)` = false.
 //! * CloseDoor (right hand): `Approach` (outside the door's outer face) → `Move`
 //!   (push it closed until `door.angle` < [`CLOSED_RAD`]) → `BackOff` → success,
 //!   writing `objOpen(l)` = `objPartialOpen(l)` = false.
+//!
+//! Meanwhile the other arm tucks in front of the body ([`body::tuck_point`]), out
+//! of the door's swing, holding what it holds.
 //!
 //! A door that stops following for [`DOOR_STALL_TICKS`] (blocked) ends the move: the
 //! hand lets go and backs off, then the skill reports `DoorDidNotOpen` /
@@ -351,7 +354,8 @@ impl DoorMotion {
     fn tick(&mut self, ctx: &mut ActionContext<'_>) -> Status {
         let hand = self.hand;
         body::hold_base(ctx);
-        body::hold_arm(ctx, body::other_hand(hand));
+        // The other arm (perhaps holding an object) keeps out of the door's swing.
+        body::tuck_arm(ctx, body::other_hand(hand));
         let elapsed = self.phase_ticks.bump();
         let Some(angle) = door_angle(ctx, self.location.as_str()) else {
             body::hold_all(ctx);
@@ -455,8 +459,9 @@ impl DoorMotion {
                 }
             }
             DoorPhase::Clear => {
-                let goal =
-                    self.arc.point(angle - GAP_BACK_OFF_RAD, self.arc.radius + GAP_ENTRY_MARGIN_M + DOOR_BACK_OFF_M);
+                // Out of the gap the way the hand came in: the entry point was
+                // reachable, a point beyond the open door's edge may not be.
+                let goal = self.approach_goal(ctx, angle);
                 body::reach(ctx, hand, goal, ARM_SPEED_M_S, GripCommand::Open);
                 if geom::dist(at, goal) <= body::REACH_TOLERANCE_M * 2.0 {
                     return self.finish(ctx, angle);

@@ -14,6 +14,14 @@
 //! * [`Fault`] / [`FaultSchedule`] — slips, objects moved by a person, hidden
 //!   detections, a blocked door; parsed from `spoac sim --faults` specs.
 //! * [`kitchen`] — the map (below), shared by the world and the perceptors.
+//! * [`PerceptionChain`] of [`PerceptionHandler`]s — runs in the executive each
+//!   tick on the newest frame and fills STM with the keys of `docs/stm-keys.md`:
+//!   [`SelfPerceptor`], [`LocationPerceptor`], [`IVTPerceptor`],
+//!   [`RelativePositionPerceptor`], [`PlannerExport`]. Built from a scenario's
+//!   handler names ([`PerceptionChain::from_names`], `Name:off`, `Name:every=N`);
+//!   allocation-free per tick (proved in `tests/handlers_alloc.rs`).
+//! * [`service`] — the `spoac sim` process: the world on `robot/sensors` and
+//!   `robot/commands`, ground truth as JSON on stdout.
 //!
 //! ## The kitchen map
 //!
@@ -52,19 +60,34 @@
 //! let mut frame = SensorFrame::EMPTY;
 //! world.sense(&mut frame);
 //! assert!(frame.base.moving && frame.base.pose[0] > 0.3);
+//!
+//! // The executive's side: the chain turns the frame into STM facts.
+//! let mut stm = spoac_memory::Stm::new(spoac_memory::DecayTable::default());
+//! let mut chain = spoac_perception::PerceptionChain::thesis();
+//! chain.start(&mut stm, 0)?;
+//! chain.perceive(&frame, &mut stm, frame.time_ns)?;
+//! assert_eq!(stm.bool("rightHand", "handEmpty"), Some(true));
+//! assert_eq!(stm.bool("Stove", "isLocation"), Some(true));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 #![warn(missing_docs)]
 
 mod fault;
+mod handlers;
 pub mod kitchen;
 mod layout;
 mod rng;
+pub mod service;
 mod truth;
 mod world;
 
 pub use fault::{DEFAULT_BLOCKED_DOOR_ANGLE, Fault, FaultSchedule, FaultSpecError, FaultSpecErrorKind, ScheduledFault};
+pub use handlers::{
+    ChainError, ExportSink, HANDLER_NAMES, HandlerError, IVTPerceptor, LocationPerceptor, MAX_HANDLERS, MIN_CONFIDENCE,
+    PLAN_NETWORK_ALIAS, PerceptionChain, PerceptionHandler, PlannerExport, RelativePositionPerceptor,
+    STACK_TOLERANCE_M, SelfPerceptor,
+};
 pub use kitchen::{Surface, Workspace};
 pub use layout::{
     Layout, LayoutError, MAX_OBJECTS, ObjectSpec, PRESET_NAMES, Placement, Shape, applejuice, cup1, cup2,

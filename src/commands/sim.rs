@@ -1,16 +1,66 @@
-//! `spoac sim`: the simulated kitchen role.
+//! `spoac sim`: the simulated kitchen role ([`spoac_perception::service`]).
+//!
+//! Publishes `SensorFrame`s on `robot/sensors`, reads `MotorCommand`s from
+//! `robot/commands`, and prints the world's ground truth as one line of JSON on
+//! stdout when it stops and on SIGUSR1 (after a `sim ready: …` line).
 
 use std::process::ExitCode;
+
+use anyhow::Context as _;
+use spoac_perception::service::{self, Pacing, SimOptions};
 
 /// Arguments of `spoac sim`.
 #[derive(Debug, clap::Args)]
 pub struct SimArgs {
     #[command(flatten)]
     group: super::GroupArg,
+    /// Seed of the sensor noise and layout jitter: the same seed and commands give the same run.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Initial layout: make-drink, holding-cup, stacked or combined.
+    #[arg(long, default_value = "make-drink")]
+    layout: String,
+    /// Move the layout's objects by up to this many metres on their surfaces (seeded).
+    #[arg(long, default_value_t = 0.0)]
+    jitter: f32,
+    /// Faults, e.g. `slip@20s,move:cup1:Sideboard@40s,hide:applejuice@10s-15s,block-door@0s`.
+    #[arg(long, default_value = "")]
+    faults: String,
+    /// Standard deviation of the detection noise (m).
+    #[arg(long, default_value_t = 0.005)]
+    noise: f32,
+    /// Probability that a visible object is not detected in a frame.
+    #[arg(long, default_value_t = 0.0)]
+    dropout: f32,
+    /// Step at 30 Hz of wall-clock time (the default).
+    #[arg(long, overrides_with = "no_realtime")]
+    realtime: bool,
+    /// Step once per received MotorCommand instead of on the wall clock.
+    #[arg(long = "no-realtime", visible_alias = "lockstep", overrides_with = "realtime")]
+    no_realtime: bool,
+    /// Stop after this many ticks.
+    #[arg(long)]
+    max_ticks: Option<u64>,
 }
 
 /// Runs `spoac sim`.
 pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
-    let _ = args.group;
-    anyhow::bail!("`spoac sim` is not implemented yet (issue 5)")
+    let options = SimOptions {
+        group: args.group.group,
+        seed: args.seed,
+        layout: args.layout,
+        jitter_m: args.jitter,
+        faults: args.faults,
+        noise: args.noise,
+        dropout: args.dropout,
+        pacing: if args.no_realtime && !args.realtime { Pacing::Lockstep } else { Pacing::Realtime },
+        max_ticks: args.max_ticks,
+    };
+    // Reject bad arguments before touching shared memory.
+    service::build_world(&options)?;
+    service::install_signals()?;
+    let mut stdout = std::io::stdout().lock();
+    let report = service::run(&options, &mut stdout).context("running the simulated kitchen")?;
+    tracing::info!(ticks = report.ticks, overruns = report.overruns, "spoac sim done");
+    Ok(ExitCode::SUCCESS)
 }

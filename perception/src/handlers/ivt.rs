@@ -1,0 +1,60 @@
+//! `IVTPerceptor`: camera detections → graspable objects (thesis 5.1 `isObject`,
+//! `objLocation`; listing 1).
+
+use spoac_ipc_schema::{Name, SensorFrame, Value};
+use spoac_memory::{SELF_ID, Stm, StmError};
+
+use super::PerceptionHandler;
+use crate::kitchen;
+
+/// Detections below this confidence are ignored.
+pub const MIN_CONFIDENCE: f32 = 0.5;
+
+/// For each detection: `isObject`, `ivt.name`, `ivt.color`, `ivt.world_point`,
+/// `ivt.size`, `ivt.seen`, and `objLocation` = the workspace the robot stands at
+/// when it sees the object (thesis 5.1: not where the object is, but where it can
+/// be manipulated from). An object STM believes to be in a hand (`inHand`) is not
+/// re-located: IVT cannot recognise held objects, and a stray sighting must not
+/// undo the grasp's assumption.
+#[derive(Debug, Clone, Default)]
+pub struct IVTPerceptor;
+
+impl IVTPerceptor {
+    /// A new handler.
+    pub fn new() -> IVTPerceptor {
+        IVTPerceptor
+    }
+}
+
+impl PerceptionHandler for IVTPerceptor {
+    fn name(&self) -> &'static str {
+        "IVTPerceptor"
+    }
+
+    fn perceive(&mut self, frame: &SensorFrame, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
+        let location = kitchen::workspace_at(frame.base.pose);
+        for detection in frame.detections() {
+            if detection.confidence < MIN_CONFIDENCE || detection.id.is_empty() {
+                continue;
+            }
+            let id = detection.id.as_str();
+            // Not a graspable object: a detection named like the robot or a workspace.
+            if id == SELF_ID || kitchen::Workspace::from_id(id).is_some() {
+                continue;
+            }
+            if stm.value(id, "inHand").is_some() {
+                continue;
+            }
+            stm.set(id, "isObject", Value::Bool(true), now_ns)?;
+            stm.set(id, "ivt.name", Value::Symbol(detection.class), now_ns)?;
+            stm.set(id, "ivt.color", Value::Symbol(detection.colour), now_ns)?;
+            stm.set(id, "ivt.world_point", Value::Vec3(detection.world_point), now_ns)?;
+            stm.set(id, "ivt.size", Value::Vec3(detection.size), now_ns)?;
+            stm.set(id, "ivt.seen", Value::Bool(true), now_ns)?;
+            if let Some(workspace) = location {
+                stm.set(id, "objLocation", Value::Ref(Name::from_static(workspace.id())), now_ns)?;
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,70 @@
+//! `LocationPerceptor`: the workspaces from the kitchen map and the fridge door
+//! from the sensors (thesis 5.1 `isLocation`).
+
+use spoac_ipc_schema::{SensorFrame, Value};
+use spoac_memory::{Stm, StmError};
+
+use super::PerceptionHandler;
+use crate::kitchen::{self, Workspace};
+
+/// Writes every workspace (`isLocation`, `base.pose`; `surface.height` and
+/// `surface.place` on Sideboard and Stove; `shelf.point` and `door.hinge` on the
+/// Fridge) and, each tick, the door's `door.angle` and `door.handle` from the
+/// frame. The map facts are re-stamped every tick so that a scenario's default
+/// decay horizon never makes the kitchen disappear.
+#[derive(Debug, Clone, Default)]
+pub struct LocationPerceptor;
+
+impl LocationPerceptor {
+    /// A new handler.
+    pub fn new() -> LocationPerceptor {
+        LocationPerceptor
+    }
+
+    fn write_map(stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
+        for workspace in Workspace::ALL {
+            let id = workspace.id();
+            stm.set(id, "isLocation", Value::Bool(true), now_ns)?;
+            stm.set(id, "base.pose", Value::Vec3(workspace.standing_pose()), now_ns)?;
+            match workspace {
+                Workspace::Sideboard | Workspace::Stove => {
+                    let surface = workspace.surface().expect("counters have surfaces");
+                    stm.set(id, "surface.height", Value::Float(f64::from(surface.height())), now_ns)?;
+                    stm.set(id, "surface.place", Value::Vec3(surface.place_point()), now_ns)?;
+                }
+                Workspace::Fridge => {
+                    let shelf = kitchen::Surface::FridgeShelf.place_point();
+                    stm.set(id, "shelf.point", Value::Vec3(shelf), now_ns)?;
+                    let hinge = [kitchen::DOOR_HINGE[0], kitchen::DOOR_HINGE[1], kitchen::HANDLE_Z];
+                    stm.set(id, "door.hinge", Value::Vec3(hinge), now_ns)?;
+                }
+                Workspace::DeliverNode => {}
+            }
+        }
+        Ok(())
+    }
+}
+
+impl PerceptionHandler for LocationPerceptor {
+    fn name(&self) -> &'static str {
+        "LocationPerceptor"
+    }
+
+    fn start(&mut self, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
+        LocationPerceptor::write_map(stm, now_ns)
+    }
+
+    fn perceive(&mut self, frame: &SensorFrame, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
+        LocationPerceptor::write_map(stm, now_ns)?;
+        for door in frame.doors() {
+            let id = door.name.as_str();
+            // Only doors of known workspaces: a stray name must not create objects.
+            if Workspace::from_id(id).is_none() {
+                continue;
+            }
+            stm.set(id, "door.angle", Value::Float(f64::from(door.angle_rad)), now_ns)?;
+            stm.set(id, "door.handle", Value::Vec3(door.handle), now_ns)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,96 @@
+//! `RelativePositionPerceptor`: which graspable objects stand on which (thesis 3.2.3,
+//! 5.1 `onTopOf`, `onSurface`).
+
+use spoac_ipc_schema::{Name, STM_MAX_OBJECTS, SensorFrame, Value};
+use spoac_memory::{Stm, StmError};
+
+use super::PerceptionHandler;
+
+/// Largest gap (m) between one object's bottom and another's top for "on top of";
+/// covers detection noise.
+pub const STACK_TOLERANCE_M: f32 = 0.035;
+
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    id: Name,
+    point: [f32; 3],
+    size: [f32; 3],
+    /// Seen this tick.
+    fresh: bool,
+}
+
+const NO_CANDIDATE: Candidate = Candidate { id: Name::EMPTY, point: [0.0; 3], size: [0.0; 3], fresh: false };
+
+/// From the IVT points and sizes of graspable objects (`isObject`, not `inHand`):
+/// an object whose bottom rests on another's top, centred over it, is `onTopOf`
+/// it; every other one is `onSurface` (sideboard, stove or fridge shelf: the thesis
+/// does not tell surfaces apart). Non-graspable objects never take part. Only
+/// objects seen this tick are re-classified, so the relations decay with the
+/// sightings they come from.
+#[derive(Debug, Clone, Default)]
+pub struct RelativePositionPerceptor;
+
+impl RelativePositionPerceptor {
+    /// A new handler.
+    pub fn new() -> RelativePositionPerceptor {
+        RelativePositionPerceptor
+    }
+}
+
+fn vec3(stm_object: &spoac_ipc_schema::StmObject, key: &str) -> Option<([f32; 3], u64)> {
+    let property = stm_object.get(key)?;
+    match property.value {
+        Value::Vec3(v) => Some((v, property.stamp_ns)),
+        _ => None,
+    }
+}
+
+impl PerceptionHandler for RelativePositionPerceptor {
+    fn name(&self) -> &'static str {
+        "RelativePositionPerceptor"
+    }
+
+    fn perceive(&mut self, _frame: &SensorFrame, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
+        let mut candidates = [NO_CANDIDATE; STM_MAX_OBJECTS];
+        let mut count = 0;
+        for object in stm.objects() {
+            if object.value("isObject") != Some(Value::Bool(true)) || object.get("inHand").is_some() {
+                continue;
+            }
+            let (Some((point, stamp)), Some((size, _))) = (vec3(object, "ivt.world_point"), vec3(object, "ivt.size"))
+            else {
+                continue;
+            };
+            if count < STM_MAX_OBJECTS {
+                candidates[count] = Candidate { id: *object.id(), point, size, fresh: stamp == now_ns };
+                count += 1;
+            }
+        }
+        let candidates = &candidates[..count];
+        for top in candidates.iter().filter(|c| c.fresh) {
+            let bottom_z = top.point[2] - top.size[2] / 2.0;
+            let below = candidates.iter().find(|b| {
+                if b.id == top.id {
+                    return false;
+                }
+                let reach = b.size[0].max(b.size[1]) / 2.0 + 0.02;
+                let dx = top.point[0] - b.point[0];
+                let dy = top.point[1] - b.point[1];
+                let b_top = b.point[2] + b.size[2] / 2.0;
+                (dx * dx + dy * dy).sqrt() <= reach && (bottom_z - b_top).abs() <= STACK_TOLERANCE_M
+            });
+            let id = top.id.as_str();
+            match below {
+                Some(b) => {
+                    stm.set(id, "onTopOf", Value::Ref(b.id), now_ns)?;
+                    stm.unset(id, "onSurface");
+                }
+                None => {
+                    stm.set(id, "onSurface", Value::Bool(true), now_ns)?;
+                    stm.unset(id, "onTopOf");
+                }
+            }
+        }
+        Ok(())
+    }
+}

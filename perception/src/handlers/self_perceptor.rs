@@ -1,0 +1,58 @@
+//! `SelfPerceptor`: the robot itself (thesis 5.1 `isHand`, `robotLocation`).
+
+use spoac_ipc_schema::{HAND_COUNT, Name, SensorFrame, Value};
+use spoac_memory::{SELF_ID, Stm, StmError};
+
+use super::PerceptionHandler;
+use crate::kitchen;
+use crate::world::{grip_name, hand_id};
+
+/// Writes `self` (`base.pose`, `robotLocation`) and the hands (`isHand`,
+/// `hand.position`, `hand.grip`, `hand.force`); sets `handEmpty` true at start-up
+/// only — afterwards the skills keep it (an assumption, thesis 5.1).
+#[derive(Debug, Clone, Default)]
+pub struct SelfPerceptor;
+
+impl SelfPerceptor {
+    /// A new handler.
+    pub fn new() -> SelfPerceptor {
+        SelfPerceptor
+    }
+}
+
+impl PerceptionHandler for SelfPerceptor {
+    fn name(&self) -> &'static str {
+        "SelfPerceptor"
+    }
+
+    fn start(&mut self, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
+        stm.ensure_object(SELF_ID)?;
+        for h in 0..HAND_COUNT {
+            stm.set(hand_id(h), "isHand", Value::Bool(true), now_ns)?;
+            stm.set(hand_id(h), "handEmpty", Value::Bool(true), now_ns)?;
+        }
+        Ok(())
+    }
+
+    fn perceive(&mut self, frame: &SensorFrame, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
+        let pose = frame.base.pose;
+        stm.set(SELF_ID, "base.pose", Value::Vec3(pose), now_ns)?;
+        match kitchen::workspace_at(pose) {
+            Some(workspace) => {
+                stm.set(SELF_ID, "robotLocation", Value::Ref(Name::from_static(workspace.id())), now_ns)?;
+            }
+            // Between workspaces the robot is at none of them.
+            None => {
+                stm.unset(SELF_ID, "robotLocation");
+            }
+        }
+        for (h, hand) in frame.hands.iter().enumerate() {
+            let id = hand_id(h);
+            stm.set(id, "isHand", Value::Bool(true), now_ns)?;
+            stm.set(id, "hand.position", Value::Vec3(hand.position), now_ns)?;
+            stm.set(id, "hand.grip", Value::Symbol(Name::from_static(grip_name(hand.grip))), now_ns)?;
+            stm.set(id, "hand.force", Value::Float(f64::from(hand.wrist_force_n)), now_ns)?;
+        }
+        Ok(())
+    }
+}

@@ -95,6 +95,7 @@ pub(crate) enum PredKind {
 pub(crate) struct PredInfo {
     /// Base name (without PKS decoration).
     pub name: String,
+    #[allow(dead_code)] // kept for diagnostics and debugging output
     pub arity: usize,
     pub kind: PredKind,
 }

@@ -196,10 +196,16 @@ pub(crate) fn to_plan(task: &Task, gt: &GroundTask, raw: &RawPlan) -> (Plan, i64
     (plan, cost)
 }
 
+/// Work cap of the h^2 pass (roughly, bit tests); about a second in release.
+const H2_MAX_WORK: u64 = 400_000_000;
+
 /// Grounds and searches a compiled task.
 pub(crate) fn plan_task(task: &Task, config: &SearchConfig) -> Result<PlanOutcome, GroundError> {
     let started = Instant::now();
-    let gt = ground(task)?;
+    let mut gt = ground(task)?;
+    // Pair reachability: cheap next to search, and proves many dead tasks
+    // (e.g. IPC mystery) unsolvable without search.
+    crate::ground::h2_prune(&mut gt, H2_MAX_WORK);
     let mut stats = SearchStats {
         atoms: gt.atoms.len(),
         operators: gt.ops.len(),

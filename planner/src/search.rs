@@ -499,10 +499,11 @@ impl Relaxed {
             self.act_marked[sup as usize] = true;
             let act = &self.acts[sup as usize];
             total += act.cost;
-            if let Some(p) = preferred.as_deref_mut() {
-                if act.op != u32::MAX && act.pre.iter().all(|&q| self.atom_cost[q as usize] == 0) {
-                    p.push(act.op);
-                }
+            if let Some(p) = preferred.as_deref_mut()
+                && act.op != u32::MAX
+                && act.pre.iter().all(|&q| self.atom_cost[q as usize] == 0)
+            {
+                p.push(act.op);
             }
             stack.extend_from_slice(&act.pre);
         }
@@ -539,7 +540,7 @@ impl Budget {
             return Some(Limit::Memory);
         }
         self.ticks += 1;
-        if self.ticks % 128 == 0 && self.time.is_some_and(|t| self.start.elapsed() > t) {
+        if self.ticks.is_multiple_of(128) && self.time.is_some_and(|t| self.start.elapsed() > t) {
             return Some(Limit::Time);
         }
         None
@@ -657,13 +658,16 @@ fn astar(gt: &GroundTask, budget: &mut Budget, stats: &mut SearchStats) -> RawOu
     RawOutcome::Unsolvable
 }
 
+/// Lazy open-list entry: (h of the parent, insertion counter, parent, operator).
+type LazyEntry = (i64, u64, u32, u32);
+
 fn lazy_gbfs(gt: &GroundTask, budget: &mut Budget, stats: &mut SearchStats) -> RawOutcome {
     let succ = SuccessorGen::new(gt);
     let mut h = Relaxed::new(gt, true);
     let mut reg = StateRegistry::new(gt.words);
     let mut nodes: Vec<Node> = Vec::new();
     // Entries: (h of parent, insertion counter, parent id, operator).
-    let mut open: [BinaryHeap<Reverse<(i64, u64, u32, u32)>>; 2] = [BinaryHeap::new(), BinaryHeap::new()];
+    let mut open: [BinaryHeap<Reverse<LazyEntry>>; 2] = [BinaryHeap::new(), BinaryHeap::new()];
     let mut priority = [0i64; 2];
     let mut counter = 0u64;
     let mut best_h = INF;

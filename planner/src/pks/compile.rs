@@ -516,7 +516,8 @@ fn free_vars_effects(effs: &[Effect], bound: &mut Vec<String>, out: &mut Vec<Str
 /// Compiles a PKS domain, state and goal into the lifted task.
 pub(crate) fn compile(domain: &Domain, state: &KnowledgeState, goal: &Formula) -> Result<Task, CompileError> {
     let mut c = Compiler::new(domain, state, goal);
-    let actions: Vec<(String, Vec<String>, &Formula, &[Effect], bool)> = domain
+    type Entry<'d> = (String, Vec<String>, &'d Formula, &'d [Effect], bool);
+    let actions: Vec<Entry> = domain
         .actions
         .iter()
         .map(|a| (a.name.clone(), a.params.clone(), &a.precondition, a.effects.as_slice(), false))

@@ -3,9 +3,9 @@
 //! hinge axis `l.door.hinge`, closed-loop on the perceived opening `l.door.angle`.
 //!
 //! The arc ([`DoorArc`]) is built at start from the hinge, the handle `l.door.handle`
-//! and the angle; the sense of rotation is the one in which the closed door faces the
-//! robot (a fridge door opens outward, toward whoever stands in front of it), unless
-//! LTM configuration `sense` (±1, +1 = counter-clockwise seen from above) says.
+//! and the angle; the sense of rotation follows from the side of the hinge (the
+//! fridge's is on the right, [`DOOR_RIGHT_HINGED`]; LTM configuration `hinge_side`),
+//! and the slab lies [`DOOR_HANDLE_STANDOFF_M`] behind the handle.
 //!
 //! * OpenDoor `partial` (right hand, thesis 5): `Approach` (in front of the handle,
 //!   fingers open) → `Contact` (onto the handle) → `Grip` (close on it) → `Move`
@@ -45,9 +45,17 @@ pub const COMPLETE_MIN_START_RAD: f32 = 0.3;
 /// How far the commanded hand point leads the door along the arc when pulling the
 /// handle (rad).
 pub const DOOR_LEAD_RAD: f32 = 0.12;
-/// How far the commanded hand point leads the door when pushing it (rad): more,
-/// because the hand is stopped by the door slab it pushes.
-pub const DOOR_PUSH_LEAD_RAD: f32 = 0.25;
+/// How far past the door slab's mid-plane a pushing hand is commanded (m): less
+/// than half the slab plus the hand's radius, so the hand presses on the slab and
+/// the door moves ahead of it, but a door that does not move is not passed.
+pub const DOOR_PUSH_AHEAD_M: f32 = 0.04;
+/// The fridge door is hinged on its right (thesis 5: it "opens toward the right");
+/// LTM configuration `hinge_side` = `left` / `right` says otherwise for other doors.
+pub const DOOR_RIGHT_HINGED: bool = true;
+/// Default distance of the handle's grip point in front of the door slab's
+/// mid-plane (m): the door task's fixed knowledge of the appliance (thesis 5.2:
+/// "hardcoded configuration"); LTM configuration `handle_standoff` overrides it.
+pub const DOOR_HANDLE_STANDOFF_M: f32 = 0.085;
 /// Overshoot of the commanded angle past the goal (rad), so the door reaches it.
 pub const DOOR_OVERSHOOT_RAD: f32 = 0.08;
 /// Progress that counts as the door following (rad).
@@ -63,9 +71,8 @@ pub const DOOR_BACK_OFF_M: f32 = 0.12;
 /// Radius of the pushing contact as a fraction of the handle's radius.
 pub const PUSH_RADIUS_FRACTION: f32 = 0.8;
 /// Where in the gap between fridge and door the left hand goes in, as a fraction
-/// of the door's opening angle (nearer the fridge than the door: the handle, which
-/// the arc is built on, stands off the door's outer face).
-pub const GAP_ENTRY_FRACTION: f32 = 0.3;
+/// of the door's opening angle (the middle).
+pub const GAP_ENTRY_FRACTION: f32 = 0.5;
 /// How far beyond the door's free edge the left hand enters the gap (m).
 pub const GAP_ENTRY_MARGIN_M: f32 = 0.10;
 /// Angle the left hand backs off from the door inside the gap (rad).
@@ -79,34 +86,53 @@ pub struct DoorArc {
     closed_phase: f32,
     sense: f32,
     height: f32,
+    /// Angle by which the handle's radial line leads the slab's (rad).
+    panel_offset: f32,
 }
 
 impl DoorArc {
     /// The arc through `handle` at opening `angle` around the vertical axis through
-    /// `hinge`. `sense` = ±1 is the rotation of opening (counter-clockwise = +1);
-    /// `None` picks the one whose closed door faces `robot` best (see below). `None`
-    /// when the handle sits on the axis.
-    ///
-    /// Choosing the sense: turning the handle back by `angle` either way gives two
-    /// candidate closed positions; at the true one the door's outward direction of
-    /// motion points at the robot standing in front of it. The robot-facing score
-    /// is compared, not just its sign, because a door open near 90° passes the sign
-    /// test both ways.
-    pub fn new(hinge: Vec3, handle: Vec3, angle: f32, robot: Vec3, sense: Option<f32>) -> Option<DoorArc> {
+    /// `hinge`, opening in `sense` (+1 counter-clockwise seen from above, z up).
+    /// `None` when the handle sits on the axis.
+    pub fn new(hinge: Vec3, handle: Vec3, angle: f32, sense: f32) -> Option<DoorArc> {
         let radius = geom::dist_xy(handle, hinge);
         if radius < 0.05 {
             return None;
         }
         let rel = geom::sub(handle, hinge);
         let phase = rel[1].atan2(rel[0]);
-        let arc = |sense: f32| DoorArc { hinge, radius, closed_phase: phase - sense * angle, sense, height: handle[2] };
-        let facing = |arc: &DoorArc| {
-            let closed = arc.point(0.0, radius);
-            let toward = geom::unit_xy(geom::sub(robot, closed)).unwrap_or([0.0; 3]);
-            geom::dot(arc.tangent(0.0), toward)
-        };
-        let sense = sense.unwrap_or_else(|| if facing(&arc(1.0)) >= facing(&arc(-1.0)) { 1.0 } else { -1.0 });
-        Some(arc(sense))
+        let sense = if sense < 0.0 { -1.0 } else { 1.0 };
+        Some(DoorArc {
+            hinge,
+            radius,
+            closed_phase: phase - sense * angle,
+            sense,
+            height: handle[2],
+            panel_offset: 0.0,
+        })
+    }
+
+    /// The sense of opening of a door hinged on the right (`true`) or left, as seen
+    /// by someone standing in front of it, when it opens toward them: a right-hinged
+    /// door swings counter-clockwise seen from above.
+    ///
+    /// Hinge, handle and angle alone cannot tell the sense of a door that is open
+    /// near 90° (both senses put the closed door facing the robot), so the side of
+    /// the hinge is prior knowledge of the appliance, like the hinge itself.
+    pub fn sense_of_hinge(right_hinged: bool) -> f32 {
+        if right_hinged { 1.0 } else { -1.0 }
+    }
+
+    /// This arc with the handle `standoff_m` in front of the slab's mid-plane (on
+    /// the side the door opens toward), so that [`DoorArc::panel_point`] is on the slab.
+    pub fn with_handle_standoff(mut self, standoff_m: f32) -> DoorArc {
+        self.panel_offset = standoff_m.atan2(self.radius);
+        self
+    }
+
+    /// The point at door `angle` on the slab's mid-plane, `radius` from the axis.
+    pub fn panel_point(&self, angle: f32, radius: f32) -> Vec3 {
+        self.point(angle - self.panel_offset, radius)
     }
 
     /// Radius of the handle (m).
@@ -195,7 +221,14 @@ impl DoorMotion {
             location: Name::EMPTY,
             hand: 0,
             mode: DoorMode::Partial,
-            arc: DoorArc { hinge: [0.0; 3], radius: 0.0, closed_phase: 0.0, sense: 1.0, height: 0.0 },
+            arc: DoorArc {
+                hinge: [0.0; 3],
+                radius: 0.0,
+                closed_phase: 0.0,
+                sense: 1.0,
+                height: 0.0,
+                panel_offset: 0.0,
+            },
             start_angle: 0.0,
             best_angle: 0.0,
             phase: DoorPhase::Idle,
@@ -254,13 +287,19 @@ impl DoorMotion {
         let hinge = ctx.stm.vec3(l, "door.hinge").ok_or(FailureReason::WrongLocation)?;
         let handle = door_handle(ctx, l).ok_or(FailureReason::WrongLocation)?;
         let angle = door_angle(ctx, l).ok_or(FailureReason::WrongLocation)?;
-        let sense = match config.config_value("sense") {
-            Some(Value::Int(s)) if s != 0 => Some(s.signum() as f32),
-            Some(Value::Float(s)) if s != 0.0 => Some(s.signum() as f32),
-            _ => None,
+        let right_hinged = match config.config_value("hinge_side") {
+            Some(Value::Symbol(side)) if side == "left" => false,
+            Some(Value::Symbol(side)) if side == "right" => true,
+            Some(_) => return Err(FailureReason::InvalidCommand),
+            None => DOOR_RIGHT_HINGED,
         };
-        let arc =
-            DoorArc::new(hinge, handle, angle, body::base_point(ctx), sense).ok_or(FailureReason::WrongLocation)?;
+        let standoff = match config.config_value("handle_standoff") {
+            Some(Value::Float(m)) => m as f32,
+            _ => DOOR_HANDLE_STANDOFF_M,
+        };
+        let arc = DoorArc::new(hinge, handle, angle, DoorArc::sense_of_hinge(right_hinged))
+            .ok_or(FailureReason::WrongLocation)?
+            .with_handle_standoff(standoff);
         if mode == DoorMode::Complete && angle < COMPLETE_MIN_START_RAD {
             // The left hand cannot get behind a door that is not partly open.
             return Err(FailureReason::DoorDidNotOpen);
@@ -328,8 +367,8 @@ impl DoorMotion {
             DoorMode::Partial => {
                 door_handle(ctx, self.location.as_str()).unwrap_or(self.arc.point(angle, self.arc.radius))
             }
-            DoorMode::Complete => self.arc.point(self.start_angle * GAP_ENTRY_FRACTION, self.push_radius()),
-            DoorMode::Close => self.arc.point(angle, self.push_radius()),
+            DoorMode::Complete => self.arc.panel_point(self.start_angle * GAP_ENTRY_FRACTION, self.push_radius()),
+            DoorMode::Close => self.arc.panel_point(angle, self.push_radius()),
         }
     }
 
@@ -341,12 +380,14 @@ impl DoorMotion {
                 self.arc.point(commanded, self.arc.radius)
             }
             DoorMode::Complete => {
-                let commanded = (angle + DOOR_PUSH_LEAD_RAD).min(COMPLETE_OPEN_RAD + DOOR_OVERSHOOT_RAD);
-                self.arc.point(commanded, self.push_radius())
+                let ahead = DOOR_PUSH_AHEAD_M / self.push_radius();
+                let commanded = (angle + ahead).min(COMPLETE_OPEN_RAD + DOOR_OVERSHOOT_RAD);
+                self.arc.panel_point(commanded, self.push_radius())
             }
             DoorMode::Close => {
-                let commanded = (angle - DOOR_PUSH_LEAD_RAD).max(-DOOR_OVERSHOOT_RAD);
-                self.arc.point(commanded, self.push_radius())
+                let ahead = DOOR_PUSH_AHEAD_M / self.push_radius();
+                let commanded = (angle - ahead).max(-DOOR_OVERSHOOT_RAD);
+                self.arc.panel_point(commanded, self.push_radius())
             }
         }
     }
@@ -593,30 +634,26 @@ mod tests {
     }
 
     #[test]
-    fn the_arc_round_trips_and_opens_toward_the_robot() {
-        let arc = DoorArc::new(FRIDGE_HINGE, FRIDGE_HANDLE_CLOSED, 0.0, [0.0; 3], None).unwrap();
-        assert_eq!(arc.sense(), 1.0);
+    fn the_arc_round_trips_and_a_right_hinged_door_opens_toward_the_robot() {
+        let arc = DoorArc::new(FRIDGE_HINGE, FRIDGE_HANDLE_CLOSED, 0.0, DoorArc::sense_of_hinge(true)).unwrap();
         let p = arc.point(0.7, 0.3);
         assert!((arc.angle_of(p) - 0.7).abs() < 1e-5);
         assert!(geom::dist(arc.point(0.0, arc.radius()), FRIDGE_HANDLE_CLOSED) < 1e-5);
         assert!(arc.tangent(0.0)[0] < -0.99, "the handle first moves toward the robot (-x)");
-        let opened = arc.point(0.5, arc.radius());
-        assert!(opened[0] < FRIDGE_HANDLE_CLOSED[0]);
-        // Built from a door already open, the arc is the same.
-        let again = DoorArc::new(FRIDGE_HINGE, opened, 0.5, [0.0; 3], None).unwrap();
-        assert!(geom::dist(again.point(0.0, again.radius()), FRIDGE_HANDLE_CLOSED) < 1e-4);
-        assert!(DoorArc::new(FRIDGE_HINGE, FRIDGE_HINGE, 0.0, [0.0; 3], None).is_none());
-        // Near 90° the handle's motion is parallel to the fridge front; the sense
-        // must still come out right (regression: CloseDoor pushed the wrong way).
+        // Built from a door already wide open, the arc is the same (regression: a
+        // sense guessed from the geometry came out wrong near 90°).
         let wide = arc.point(1.45, arc.radius());
-        let from_wide = DoorArc::new(FRIDGE_HINGE, wide, 1.45, [0.0; 3], None).unwrap();
-        assert_eq!(from_wide.sense(), 1.0);
-        // The simulator's kitchen: hinge right of the door, robot in front and left.
-        let (hinge, robot) = ([4.3, 1.975, 1.05], [3.7, 1.3, 0.0]);
-        let closed = [3.75, 1.89, 1.05];
-        let sim = DoorArc::new(hinge, closed, 0.0, robot, None).unwrap();
-        let sim_wide = DoorArc::new(hinge, sim.point(1.45, sim.radius()), 1.45, robot, None).unwrap();
-        assert_eq!((sim.sense(), sim_wide.sense()), (1.0, 1.0));
+        let again = DoorArc::new(FRIDGE_HINGE, wide, 1.45, 1.0).unwrap();
+        assert!(geom::dist(again.point(0.0, again.radius()), FRIDGE_HANDLE_CLOSED) < 1e-4);
+        assert!(DoorArc::new(FRIDGE_HINGE, FRIDGE_HINGE, 0.0, 1.0).is_none());
+        // The simulator's kitchen (x right, y forward): hinge right of the door,
+        // robot in front. Opening moves the handle toward the robot (-y) and right.
+        let sim = DoorArc::new([4.3, 1.975, 1.05], [3.75, 1.89, 1.05], 0.0, DoorArc::sense_of_hinge(true)).unwrap();
+        let t = sim.tangent(0.0);
+        assert!(t[1] < -0.9, "{t:?}");
+        // The slab is behind the handle.
+        let slab = sim.with_handle_standoff(DOOR_HANDLE_STANDOFF_M);
+        assert!(slab.panel_point(0.0, sim.radius())[1] > 1.95, "{:?}", slab.panel_point(0.0, sim.radius()));
     }
 
     #[test]

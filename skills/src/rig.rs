@@ -130,7 +130,7 @@ impl Rig {
         self.stm.set("Fridge", "isLocation", Value::Bool(true), 0).unwrap();
         self.stm.set("Fridge", "base.pose", Value::Vec3([0.0; 3]), 0).unwrap();
         self.stm.set("Fridge", "door.hinge", Value::Vec3(FRIDGE_HINGE), 0).unwrap();
-        let arc = DoorArc::new(FRIDGE_HINGE, FRIDGE_HANDLE_CLOSED, 0.0, [0.0; 3], None).unwrap();
+        let arc = DoorArc::new(FRIDGE_HINGE, FRIDGE_HANDLE_CLOSED, 0.0, 1.0).unwrap();
         self.door =
             Some(SimDoor { arc, hinge: FRIDGE_HINGE, angle: 0.0, max_angle: 1.7, stuck: false, side: [0.0; 2] });
         self.perceive();
@@ -382,11 +382,12 @@ impl Rig {
     fn step_door(&mut self) {
         // One-sided contact as in the simulator: a hand within CONTACT of the slab
         // pushes it away from the side it came from.
-        const CONTACT: f32 = 0.03;
-        // The handle stands off the slab's outer face: the slab's line is this far
-        // behind the handle's radial line (rad), as in the simulator.
-        const HANDLE_OFFSET: f32 = 0.15;
+        // Half the slab plus the hand's radius, as in the simulator.
+        const CONTACT: f32 = 0.065;
         let Some(d) = self.door.as_mut() else { return };
+        // The handle stands off the slab: the slab's radial line is this far behind
+        // the handle's (rad).
+        let handle_offset = crate::DOOR_HANDLE_STANDOFF_M.atan2(d.arc.radius());
         let mut angle = d.angle;
         for hand in [RIGHT_HAND, LEFT_HAND] {
             let at = self.sensors.hands[hand].position;
@@ -396,16 +397,16 @@ impl Rig {
                 angle = alpha.clamp(0.0, d.max_angle);
                 continue;
             }
-            let s = rho * (angle - HANDLE_OFFSET - alpha).sin();
+            let s = rho * (angle - handle_offset - alpha).sin();
             if s.abs() >= CONTACT || rho > d.arc.radius() + 0.03 {
                 d.side[hand] = s.signum();
                 continue;
             }
             let delta = (CONTACT / rho.max(CONTACT)).min(1.0).asin();
             if d.side[hand] > 0.0 {
-                angle = angle.max((alpha + delta + HANDLE_OFFSET).min(d.max_angle));
+                angle = angle.max((alpha + delta + handle_offset).min(d.max_angle));
             } else if d.side[hand] < 0.0 {
-                angle = angle.min((alpha - delta + HANDLE_OFFSET).max(0.0));
+                angle = angle.min((alpha - delta + handle_offset).max(0.0));
             }
         }
         if !d.stuck {

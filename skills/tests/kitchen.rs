@@ -5,16 +5,10 @@
 
 mod common;
 
-use common::{Kitchen, failed, succeeded};
-use spoac_ipc_schema::{FailureReason, GripState, LEFT_HAND, RIGHT_HAND};
-use spoac_perception::{Surface, Workspace};
-
-/// Robot at the fridge with the door fully open (the first three OACs of the plan).
-fn at_open_fridge(kitchen: &mut Kitchen) {
-    kitchen.must("move", &["Sideboard", "Fridge"]);
-    kitchen.must("open-partial", &["Fridge", "rightHand"]);
-    kitchen.must("open-complete", &["Fridge", "leftHand"]);
-}
+use common::{Kitchen, Outcome, failed, succeeded};
+use spoac_ipc_schema::{FailureReason, GripState, LEFT_HAND, Name, RIGHT_HAND, Value};
+use spoac_perception::{Fault, Layout, ObjectSpec, Placement, Shape, Surface, Workspace};
+use spoac_skills::{DoorPhase, GraspPhase, Skill};
 
 #[test]
 fn the_make_drink_plan_of_thesis_5_4_runs_in_the_kitchen() {
@@ -50,5 +44,207 @@ fn the_make_drink_plan_of_thesis_5_4_runs_in_the_kitchen() {
         ((a[0] - c[0]).powi(2) + (a[1] - c[1]).powi(2)).sqrt()
     };
     assert!(gap > 0.15, "the two objects stand apart: {gap}");
-    let _ = (Workspace::Sideboard, GripState::Open, at_open_fridge, succeeded(), failed(FailureReason::None));
+}
+
+fn at_stove() -> Kitchen {
+    let mut k = Kitchen::preset("make-drink");
+    k.must("move", &["Sideboard", "Stove"]);
+    k.must("look-around", &[]);
+    k
+}
+
+fn grasp_phase(skill: &Skill) -> GraspPhase {
+    match skill {
+        Skill::Grasp(g) => g.core().phase(),
+        Skill::BoxGrasp(g) => g.core().phase(),
+        other => panic!("not a grasp: {}", other.action_name()),
+    }
+}
+
+#[test]
+fn look_around_at_a_workspace_sees_what_is_on_it() {
+    let mut k = Kitchen::preset("make-drink");
+    k.must("move", &["Sideboard", "Stove"]);
+    let before = k.ticks;
+    k.must("look-around", &[]);
+    assert!(k.ticks - before > 60, "a sweep takes seconds, not {} ticks", k.ticks - before);
+    assert!(k.believes("cup1", "ivt.seen"));
+    assert_eq!(k.reference("cup1", "objLocation").as_deref(), Some("Stove"));
+    assert!(k.believes("cup1", "onSurface"));
+}
+
+#[test]
+fn grasp_of_a_hidden_cup_fails_with_target_not_seen() {
+    let mut k = at_stove();
+    k.world.inject(Fault::Hide { object: Name::new("cup1").unwrap() }).unwrap();
+    assert_eq!(k.run("grasp", &["cup1", "Stove", "rightHand"], 600), failed(FailureReason::TargetNotSeen));
+    assert!(k.believes("rightHand", "handEmpty"), "no effect written");
+    assert_eq!(k.world.held_by(RIGHT_HAND), None);
+}
+
+#[test]
+fn grasp_of_a_cup_a_person_takes_away_while_the_fingers_close_fails_with_grasp_missed() {
+    let mut k = at_stove();
+    let mut grasp = k.start("grasp", &["cup1", "Stove", "rightHand"]).unwrap();
+    k.tick_until(&mut grasp, 600, |s| grasp_phase(s) == GraspPhase::Close);
+    k.world.inject(Fault::MoveObject { object: Name::new("cup1").unwrap(), to: Workspace::Sideboard }).unwrap();
+    assert_eq!(k.finish(&mut grasp, 300), failed(FailureReason::GraspMissed));
+    assert_eq!(k.frame.hands[RIGHT_HAND].grip, GripState::ClosedEmpty);
+    assert_eq!(k.stm.value("cup1", "inHand"), None);
+}
+
+#[test]
+fn a_grasp_that_slips_while_lifting_fails_with_object_slipped() {
+    let mut k = at_stove();
+    k.world.inject(Fault::SlipAfter { hand: Some(RIGHT_HAND), ticks: 4 }).unwrap();
+    assert_eq!(k.run("grasp", &["cup1", "Stove", "rightHand"], 600), failed(FailureReason::ObjectSlipped));
+    assert_eq!(k.world.held_by(RIGHT_HAND), None);
+    assert_eq!(k.stm.value("cup1", "inHand"), None);
+}
+
+#[test]
+fn a_cup_carried_to_another_workspace_during_the_approach_fails_with_target_not_seen() {
+    let mut k = at_stove();
+    let mut grasp = k.start("grasp", &["cup1", "Stove", "leftHand"]).unwrap();
+    k.tick_until(&mut grasp, 600, |s| grasp_phase(s) == GraspPhase::Approach);
+    k.world.inject(Fault::MoveObject { object: Name::new("cup1").unwrap(), to: Workspace::Sideboard }).unwrap();
+    assert_eq!(k.finish(&mut grasp, 600), failed(FailureReason::TargetNotSeen));
+    assert_eq!(k.frame.hands[LEFT_HAND].grip, GripState::Open, "never closed on the empty spot");
+}
+
+#[test]
+fn a_box_is_grasped_top_down_with_box_grasp() {
+    let mut layout = Layout::make_drink();
+    let [x, y, _] = Surface::Stove.place_point();
+    layout.objects.push(ObjectSpec {
+        id: Name::new("burti1").unwrap(),
+        class: Name::new("burti").unwrap(),
+        colour: Name::new("green").unwrap(),
+        size: [0.06, 0.06, 0.16],
+        mass_kg: 0.3,
+        shape: Shape::Box,
+        placement: Placement::OnSurface { surface: Surface::Stove, x: x - 0.25, y },
+    });
+    let mut k = Kitchen::with(layout, "");
+    k.must("move", &["Sideboard", "Stove"]);
+    k.must("look-around", &[]);
+    let grasp = k.start("grasp", &["burti1", "Stove", "rightHand"]).unwrap();
+    assert_eq!(grasp.action_name(), "BoxGrasp", "LTM's match rule on ivt.name");
+    k.must("grasp", &["burti1", "Stove", "rightHand"]);
+    assert_eq!(k.world.held_by(RIGHT_HAND), Some("burti1"));
+    assert_eq!(k.reference("burti1", "inHand").as_deref(), Some("rightHand"));
+}
+
+#[test]
+fn remove_from_a_closed_fridge_is_refused_because_the_juice_was_never_seen() {
+    let mut k = Kitchen::preset("make-drink");
+    k.must("move", &["Sideboard", "Fridge"]);
+    k.must("look-around", &[]);
+    assert_eq!(
+        k.run("remove-from", &["applejuice", "Fridge", "rightHand"], 300),
+        Outcome::Refused(FailureReason::UnknownObject),
+        "behind the closed door IVT has never recognised it"
+    );
+}
+
+#[test]
+fn a_blocked_fridge_door_fails_open_partial_with_door_did_not_open() {
+    let mut k = Kitchen::with(Layout::make_drink(), "block-door@0s");
+    k.must("move", &["Sideboard", "Fridge"]);
+    assert_eq!(k.run("open-partial", &["Fridge", "rightHand"], 1500), failed(FailureReason::DoorDidNotOpen));
+    assert!(!k.believes("Fridge", "objPartialOpen"));
+    assert_eq!(k.frame.hands[RIGHT_HAND].grip, GripState::Open, "the handle is let go");
+    assert!(!k.world.holds_handle(RIGHT_HAND));
+}
+
+#[test]
+fn a_door_blocked_half_way_fails_open_complete_with_sub_oac_failed() {
+    let mut k = Kitchen::preset("make-drink");
+    k.must("move", &["Sideboard", "Fridge"]);
+    k.must("open-partial", &["Fridge", "rightHand"]);
+    k.world.inject(Fault::BlockDoor { max_angle_rad: 0.9 }).unwrap();
+    assert_eq!(k.run("open-complete", &["Fridge", "leftHand"], 2000), failed(FailureReason::SubOacFailed));
+    assert!(!k.believes("Fridge", "objOpen"));
+    assert!(k.believes("Fridge", "objPartialOpen"), "still only partly open");
+    assert!(k.world.fridge_door_angle() > 0.85, "the failed push left the door where it stuck");
+    let mut direct = k.start("open-complete-not-looking", &["Fridge", "leftHand"]).unwrap();
+    let opened = |s: &Skill| matches!(s, Skill::OpenDoor(o) if o.motion().phase() == DoorPhase::Move);
+    k.tick_until(&mut direct, 900, opened);
+    assert_eq!(k.finish(&mut direct, 1500), failed(FailureReason::DoorDidNotOpen));
+}
+
+#[test]
+fn close_after_a_partial_opening_shuts_the_door() {
+    let mut k = Kitchen::preset("make-drink");
+    k.must("move", &["Sideboard", "Fridge"]);
+    k.must("open-partial", &["Fridge", "rightHand"]);
+    k.must("close", &["Fridge", "rightHand"]);
+    assert!(k.world.fridge_door_angle() < 0.05);
+    assert_eq!(k.stm.bool("Fridge", "objPartialOpen"), Some(false));
+}
+
+#[test]
+fn passing_an_object_that_slips_fails_with_object_slipped() {
+    let mut k = Kitchen::preset("holding-cup");
+    believe_cup_in_right_hand(&mut k);
+    let mut pass = k.start("pass-object", &["cup1", "rightHand", "leftHand"]).unwrap();
+    for _ in 0..20 {
+        k.tick(&mut pass);
+    }
+    k.world.inject(Fault::Slip { hand: Some(RIGHT_HAND) }).unwrap();
+    assert_eq!(k.finish(&mut pass, 600), failed(FailureReason::ObjectSlipped));
+    assert_eq!(k.reference("cup1", "inHand").as_deref(), Some("rightHand"), "belief untouched");
+}
+
+/// The `holding-cup` start (thesis 5.4): what the robot assumes about its hand.
+fn believe_cup_in_right_hand(k: &mut Kitchen) {
+    let now = k.world.time_ns();
+    k.stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
+    k.stm.set("cup1", "inHand", Value::Ref(Name::new("rightHand").unwrap()), now).unwrap();
+    k.stm.set("rightHand", "handEmpty", Value::Bool(false), now).unwrap();
+}
+
+#[test]
+fn the_holding_cup_plan_puts_the_cup_down_first() {
+    let mut k = Kitchen::preset("holding-cup");
+    believe_cup_in_right_hand(&mut k);
+    k.must("put-down", &["cup1", "Sideboard", "rightHand"]);
+    k.idle(30);
+    assert_eq!(k.world.object_on("cup1"), Some(Surface::Sideboard));
+    assert!(k.believes("rightHand", "handEmpty"));
+    assert_eq!(k.reference("cup1", "objLocation").as_deref(), Some("Sideboard"));
+}
+
+#[test]
+fn put_down_after_a_slip_is_refused_with_not_holding() {
+    let mut k = Kitchen::preset("holding-cup");
+    believe_cup_in_right_hand(&mut k);
+    k.world.inject(Fault::Slip { hand: Some(RIGHT_HAND) }).unwrap();
+    k.idle(2);
+    assert_eq!(
+        k.run("put-down", &["cup1", "Sideboard", "rightHand"], 300),
+        Outcome::Refused(FailureReason::NotHolding)
+    );
+}
+
+#[test]
+fn hand_over_at_the_deliver_node_lets_the_operator_take_the_cup() {
+    let mut k = Kitchen::preset("holding-cup");
+    believe_cup_in_right_hand(&mut k);
+    k.must("move", &["Sideboard", "DeliverNode"]);
+    k.must("hand-over", &["cup1", "DeliverNode", "rightHand"]);
+    assert!(k.world.handed_over("cup1"));
+    assert!(k.believes("cup1", "handedOver"));
+    assert!(k.believes("rightHand", "handEmpty"));
+    assert_eq!(k.stm.value("cup1", "inHand"), None);
+}
+
+#[test]
+fn hand_over_refuses_outside_the_deliver_node() {
+    let mut k = Kitchen::preset("holding-cup");
+    believe_cup_in_right_hand(&mut k);
+    assert_eq!(
+        k.run("hand-over", &["cup1", "DeliverNode", "rightHand"], 300),
+        Outcome::Refused(FailureReason::WrongLocation)
+    );
 }

@@ -18,6 +18,7 @@ use spoac_skills::{Action, ActionContext, Skill, Status};
 
 /// How an OAC ended in the harness.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::large_enum_variant)] // test code; Status carries an OacInstance
 pub enum Outcome {
     /// `start` refused it.
     Refused(FailureReason),
@@ -137,24 +138,57 @@ impl Kitchen {
         self.run_instance(&oac, max_ticks)
     }
 
-    fn run_instance(&mut self, oac: &OacInstance, max_ticks: u32) -> Outcome {
+    /// Configures and starts the skill of an OAC, for a test that ticks it itself.
+    pub fn start(&mut self, name: &str, params: &[&str]) -> Result<Skill, FailureReason> {
+        let oac = self.oac(name, params);
+        self.start_instance(&oac)
+    }
+
+    fn start_instance(&mut self, oac: &OacInstance) -> Result<Skill, FailureReason> {
         let config = self.config(oac);
         let mut skill = Skill::for_action(config.action.as_str())
             .unwrap_or_else(|| panic!("no skill for action {} of {oac}", config.action));
         let now_ns = self.world.time_ns();
-        let started = {
-            let mut ctx = ActionContext {
-                stm: &mut self.stm,
-                sensors: &self.frame,
-                motor: &mut self.motor,
-                now_ns,
-                tick: self.world.tick(),
-            };
-            skill.start(oac, &config, &mut ctx)
+        let mut ctx = ActionContext {
+            stm: &mut self.stm,
+            sensors: &self.frame,
+            motor: &mut self.motor,
+            now_ns,
+            tick: self.world.tick(),
         };
-        if let Err(reason) = started {
-            return Outcome::Refused(reason);
+        skill.start(oac, &config, &mut ctx)?;
+        Ok(skill)
+    }
+
+    /// Ticks a started skill until `until(&skill)` holds; panics if it ends first
+    /// or `max_ticks` pass.
+    pub fn tick_until(&mut self, skill: &mut Skill, max_ticks: u32, until: impl Fn(&Skill) -> bool) {
+        for _ in 0..max_ticks {
+            if until(skill) {
+                return;
+            }
+            let status = self.tick(skill);
+            assert_eq!(status, Status::Running, "ended before the awaited state");
         }
+        panic!("awaited state not reached in {max_ticks} ticks");
+    }
+
+    /// Ticks a started skill to its end (no yields expected).
+    pub fn finish(&mut self, skill: &mut Skill, max_ticks: u32) -> Outcome {
+        for _ in 0..max_ticks {
+            match self.tick(skill) {
+                Status::Running => {}
+                ended => return Outcome::Ended(ended),
+            }
+        }
+        Outcome::Hung
+    }
+
+    fn run_instance(&mut self, oac: &OacInstance, max_ticks: u32) -> Outcome {
+        let mut skill = match self.start_instance(oac) {
+            Ok(skill) => skill,
+            Err(reason) => return Outcome::Refused(reason),
+        };
         let deadline = self.ticks + u64::from(max_ticks);
         while self.ticks < deadline {
             match self.tick(&mut skill) {

@@ -109,6 +109,7 @@ impl HandOverObject {
         let x = self.object.as_str();
         body::write(ctx.stm, x, "handedOver", Value::Bool(true), ctx.now_ns)?;
         ctx.stm.unset(x, "inHand");
+        ctx.stm.unset(x, body::GRASP_OFFSET_KEY);
         body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(true), ctx.now_ns)
     }
 }

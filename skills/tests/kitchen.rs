@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{Kitchen, Outcome, failed, succeeded};
+use common::{Kitchen, Outcome, failed};
 use spoac_ipc_schema::{FailureReason, GripState, LEFT_HAND, Name, RIGHT_HAND, Value};
 use spoac_perception::{Fault, Layout, ObjectSpec, Placement, Shape, Surface, Workspace};
 use spoac_skills::{DoorPhase, GraspPhase, Skill};

@@ -8,6 +8,7 @@
 
 use core::mem::MaybeUninit;
 
+use spoac_ipc_schema::alloc_audit::thread_allocations;
 use spoac_ipc_schema::{
     ActionConfigRequest, ActionConfigResponse, ActionOutcome, ConfigStatus, FailureReason, MotorCommand, Name,
     OacInstance, SensorFrame,
@@ -39,6 +40,11 @@ pub struct Kitchen {
     next_instance: u64,
     /// Ticks run so far by [`Kitchen::run`].
     pub ticks: u64,
+    /// Heap allocations made inside the skills' `start`, `tick` and hooks (counted
+    /// when the test binary installs `CountingAllocator`; zero otherwise).
+    pub skill_allocations: u64,
+    /// Skill calls measured.
+    pub skill_calls: u64,
 }
 
 impl Kitchen {
@@ -62,6 +68,8 @@ impl Kitchen {
             library,
             next_instance: 1,
             ticks: 0,
+            skill_allocations: 0,
+            skill_calls: 0,
         };
         let now = kitchen.world.time_ns();
         kitchen.chain.start(&mut kitchen.stm, now).unwrap();
@@ -86,7 +94,10 @@ impl Kitchen {
             now_ns,
             tick: self.world.tick(),
         };
+        let before = thread_allocations();
         let status = skill.tick(&mut ctx);
+        self.skill_allocations += thread_allocations() - before;
+        self.skill_calls += 1;
         self.motor.tick = self.world.tick();
         self.world.step(&self.motor);
         self.sense();
@@ -156,7 +167,11 @@ impl Kitchen {
             now_ns,
             tick: self.world.tick(),
         };
-        skill.start(oac, &config, &mut ctx)?;
+        let before = thread_allocations();
+        let started = skill.start(oac, &config, &mut ctx);
+        self.skill_allocations += thread_allocations() - before;
+        self.skill_calls += 1;
+        started?;
         Ok(skill)
     }
 
@@ -204,7 +219,9 @@ impl Kitchen {
                     if outcome != ActionOutcome::Succeeded {
                         eprintln!("sub-OAC {sub} of {oac} failed: {reason}");
                     }
+                    let before = thread_allocations();
                     skill.sub_oac_finished(outcome, reason);
+                    self.skill_allocations += thread_allocations() - before;
                 }
                 ended => return Outcome::Ended(ended),
             }
@@ -223,6 +240,39 @@ impl Kitchen {
             self.world.fridge_door_angle(),
             self.frame.hands
         );
+    }
+
+    /// Calls `pause`, then `resume`, on a started skill, measuring both.
+    pub fn pause_and_resume(&mut self, skill: &mut Skill) {
+        let now_ns = self.world.time_ns();
+        let mut ctx = ActionContext {
+            stm: &mut self.stm,
+            sensors: &self.frame,
+            motor: &mut self.motor,
+            now_ns,
+            tick: self.world.tick(),
+        };
+        let before = thread_allocations();
+        skill.pause(&mut ctx);
+        skill.resume(&mut ctx);
+        self.skill_allocations += thread_allocations() - before;
+        self.skill_calls += 2;
+    }
+
+    /// Calls `abort` on a started skill, measured.
+    pub fn abort(&mut self, skill: &mut Skill) {
+        let now_ns = self.world.time_ns();
+        let mut ctx = ActionContext {
+            stm: &mut self.stm,
+            sensors: &self.frame,
+            motor: &mut self.motor,
+            now_ns,
+            tick: self.world.tick(),
+        };
+        let before = thread_allocations();
+        skill.abort(&mut ctx);
+        self.skill_allocations += thread_allocations() - before;
+        self.skill_calls += 1;
     }
 
     /// Whether STM has `key` = `Bool(true)` on `id`.

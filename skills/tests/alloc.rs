@@ -1,0 +1,68 @@
+//! The skills allocate nothing in the loop: with a counting global allocator, every
+//! `start`, `tick`, `pause`, `resume`, `abort` and `sub_oac_finished` of every skill
+//! — the whole make-drink plan in the simulated kitchen, plus failures and the
+//! hand-over — is measured on this thread, and the count must be zero.
+//!
+//! (The world, the perception chain and the LTM lookup run between the skill calls
+//! and are not what this test audits.)
+
+mod common;
+
+use common::{Kitchen, failed};
+use spoac_ipc_schema::alloc_audit::{self, CountingAllocator};
+use spoac_ipc_schema::{FailureReason, Name, Value};
+use spoac_perception::{Fault, Layout};
+
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+#[test]
+fn ticking_every_skill_through_the_make_drink_plan_allocates_nothing() {
+    assert!(alloc_audit::is_installed(), "the counting allocator must be the global allocator here");
+    let mut k = Kitchen::preset("make-drink");
+    let plan: [(&str, &[&str]); 12] = [
+        ("move", &["Sideboard", "Fridge"]),
+        ("open-partial", &["Fridge", "rightHand"]),
+        ("open-complete", &["Fridge", "leftHand"]),
+        ("remove-from", &["applejuice", "Fridge", "rightHand"]),
+        ("pass-object", &["applejuice", "rightHand", "leftHand"]),
+        ("close", &["Fridge", "rightHand"]),
+        ("move", &["Fridge", "Stove"]),
+        ("look-around", &[]),
+        ("grasp", &["cup1", "Stove", "rightHand"]),
+        ("move", &["Stove", "Sideboard"]),
+        ("put-down", &["applejuice", "Sideboard", "leftHand"]),
+        ("put-down", &["cup1", "Sideboard", "rightHand"]),
+    ];
+    for (name, params) in plan {
+        k.must(name, params);
+    }
+    assert!(k.skill_calls > 1000, "the plan ticks the skills many times ({} calls)", k.skill_calls);
+    assert_eq!(k.skill_allocations, 0, "allocations inside {} skill calls", k.skill_calls);
+}
+
+#[test]
+fn failing_pausing_aborting_and_handing_over_allocate_nothing() {
+    let mut k = Kitchen::with(Layout::make_drink(), "block-door@0s");
+    k.must("move", &["Sideboard", "Fridge"]);
+    assert_eq!(k.run("open-partial", &["Fridge", "rightHand"], 1500), failed(FailureReason::DoorDidNotOpen));
+    k.must("move", &["Fridge", "Stove"]);
+    k.must("look-around", &[]);
+    let mut grasp = k.start("grasp", &["cup1", "Stove", "rightHand"]).unwrap();
+    for _ in 0..20 {
+        k.tick(&mut grasp);
+    }
+    k.pause_and_resume(&mut grasp);
+    k.abort(&mut grasp);
+    k.world.inject(Fault::Hide { object: Name::new("cup1").unwrap() }).unwrap();
+    assert_eq!(k.run("grasp", &["cup1", "Stove", "leftHand"], 600), failed(FailureReason::TargetNotSeen));
+
+    let mut h = Kitchen::preset("holding-cup");
+    let now = h.world.time_ns();
+    h.stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
+    h.stm.set("cup1", "inHand", Value::Ref(Name::new("rightHand").unwrap()), now).unwrap();
+    h.stm.set("rightHand", "handEmpty", Value::Bool(false), now).unwrap();
+    h.must("move", &["Sideboard", "DeliverNode"]);
+    h.must("hand-over", &["cup1", "DeliverNode", "rightHand"]);
+    assert_eq!(k.skill_allocations + h.skill_allocations, 0);
+}

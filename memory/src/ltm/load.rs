@@ -895,6 +895,12 @@ fn report_unbound(doc: &mut Doc<'_>, text: &PksText, field: &str, scope: &Scope<
     }
 }
 
+/// Character offset of the first `word(`.
+fn find_word(text: &str, word: &str) -> Option<usize> {
+    let byte = text.match_indices(word).map(|(i, _)| i).find(|&i| text[i + word.len()..].starts_with('('))?;
+    Some(text[..byte].chars().count())
+}
+
 /// Character offset of the first `?variable` that is not the prefix of a longer name.
 fn find_variable(text: &str, variable: &str) -> Option<usize> {
     let chars: Vec<char> = text.chars().collect();
@@ -1066,7 +1072,7 @@ pub(crate) fn check_scenario(file: &Path, text: &str, problems: &mut Vec<Problem
             None => doc.wrong_type(&m.value, "goals", "an array of {\"name\": …, \"formula\": …}"),
             Some(items) => {
                 for item in items {
-                    if let Some(goal) = goal(&mut doc, item, &goal_templates) {
+                    if let Some(goal) = goal(&mut doc, item, &goal_templates, &predicates) {
                         goal_templates.push(goal);
                     }
                 }
@@ -1152,7 +1158,7 @@ pub(crate) fn check_scenario(file: &Path, text: &str, problems: &mut Vec<Problem
     })
 }
 
-fn goal(doc: &mut Doc<'_>, node: &Node, earlier: &[GoalTemplate]) -> Option<GoalTemplate> {
+fn goal(doc: &mut Doc<'_>, node: &Node, earlier: &[GoalTemplate], exposed: &[SymbolArity]) -> Option<GoalTemplate> {
     let Some(members) = node.as_object() else {
         doc.wrong_type(node, "a goal", "an object {\"name\": …, \"formula\": …}");
         return None;
@@ -1196,8 +1202,34 @@ fn goal(doc: &mut Doc<'_>, node: &Node, earlier: &[GoalTemplate]) -> Option<Goal
         i += 1;
     }
     let field = format!("goal {name:?}");
-    if let Err(e) = pks::parse_formula(&checked) {
-        doc.report(formula.source_pos(e.line, e.column), ProblemKind::PksSyntax { field, message: e.message });
+    let parsed = match pks::parse_formula(&checked) {
+        Ok(parsed) => parsed,
+        Err(e) => {
+            doc.report(formula.source_pos(e.line, e.column), ProblemKind::PksSyntax { field, message: e.message });
+            return None;
+        }
+    };
+    let mut atoms = Vec::new();
+    formula_atoms(&parsed, &mut atoms);
+    let mut ok = true;
+    for (predicate, arity) in atoms {
+        let found = exposed.iter().find(|p| p.name == predicate);
+        if found.is_some_and(|p| usize::from(p.arity) == arity) {
+            continue;
+        }
+        let pos = find_word(&formula.text, &predicate).map_or(formula.pos, |offset| formula.offset_pos(offset));
+        doc.report(
+            pos,
+            ProblemKind::UnexposedPredicate {
+                user: format!("goal {name}"),
+                predicate,
+                arity,
+                exposed: found.map(|p| p.arity),
+            },
+        );
+        ok = false;
+    }
+    if !ok {
         return None;
     }
     Some(GoalTemplate { name: name.to_owned(), formula: formula.text, placeholders })
@@ -1313,12 +1345,30 @@ pub(crate) fn cross_check(mut checked: Checked, problems: &mut Vec<Problem>) -> 
         }
     }
 
-    // Scenarios.
-    let known: HashSet<&str> = checked.oacs.iter().map(|o| o.definition.name.as_str()).collect();
+    // Scenarios: the OACs they name exist, and every predicate those OACs use is exposed.
+    let known: HashMap<&str, &ActionDefinition> =
+        checked.oacs.iter().map(|o| (o.definition.name.as_str(), &o.definition)).collect();
     checked.scenarios.retain(|scenario| {
         let before = problems.len();
         for reference in &scenario.references {
-            if !known.contains(reference.oac.as_str()) {
+            if let Some(definition) = known.get(reference.oac.as_str()) {
+                for (predicate, arity) in predicates_of(definition) {
+                    let exposed = scenario.definition.predicates.iter().find(|p| p.name == predicate);
+                    if exposed.is_some_and(|p| usize::from(p.arity) == arity) {
+                        continue;
+                    }
+                    problems.push(Problem::new(
+                        &scenario.file,
+                        reference.pos,
+                        ProblemKind::UnexposedPredicate {
+                            user: format!("OAC {}", definition.name),
+                            predicate,
+                            arity,
+                            exposed: exposed.map(|p| p.arity),
+                        },
+                    ));
+                }
+            } else {
                 problems.push(Problem::new(
                     &scenario.file,
                     reference.pos,
@@ -1333,6 +1383,52 @@ pub(crate) fn cross_check(mut checked: Checked, problems: &mut Vec<Problem>) -> 
         problems.len() == before
     });
     checked
+}
+
+/// Every (predicate, arity) an OAC's precondition and effect use, in order of appearance.
+fn predicates_of(definition: &ActionDefinition) -> Vec<(String, usize)> {
+    let mut out = Vec::new();
+    if definition.plannable {
+        // Both texts passed the parser when the document was checked.
+        if let Ok(formula) = pks::parse_formula(&definition.precondition) {
+            formula_atoms(&formula, &mut out);
+        }
+        if let Ok(effects) = pks::parse_effects(&definition.effect) {
+            effects.iter().for_each(|e| effect_atoms(e, &mut out));
+        }
+    }
+    out
+}
+
+fn push_atom(atom: &pks::Atom, out: &mut Vec<(String, usize)>) {
+    if !out.iter().any(|(p, a)| *p == atom.pred && *a == atom.args.len()) {
+        out.push((atom.pred.clone(), atom.args.len()));
+    }
+}
+
+fn formula_atoms(formula: &Formula, out: &mut Vec<(String, usize)>) {
+    match formula {
+        Formula::K(Lit::Pos(a) | Lit::Neg(a)) | Formula::NotK(Lit::Pos(a) | Lit::Neg(a)) => push_atom(a, out),
+        Formula::Kw(a) | Formula::NotKw(a) => push_atom(a, out),
+        Formula::And(items) | Formula::Or(items) => items.iter().for_each(|f| formula_atoms(f, out)),
+        Formula::ExistsK(_, body) | Formula::ForallK(_, body) => formula_atoms(body, out),
+        _ => {}
+    }
+}
+
+fn effect_atoms(effect: &Effect, out: &mut Vec<(String, usize)>) {
+    match effect {
+        Effect::Add(_, item) | Effect::Del(_, item) => match item {
+            EffectLit::Atom(a) | EffectLit::NotAtom(a) => push_atom(a, out),
+            EffectLit::Exclusive(atoms) => atoms.iter().for_each(|a| push_atom(a, out)),
+            EffectLit::Assign(..) | EffectLit::Function(_) => {}
+        },
+        Effect::When(condition, effects) => {
+            formula_atoms(condition, out);
+            effects.iter().for_each(|e| effect_atoms(e, out));
+        }
+        Effect::ForallK(_, body) => effect_atoms(body, out),
+    }
 }
 
 fn missing_reason(rejected: &HashSet<String>, oac: &str) -> &'static str {

@@ -180,6 +180,22 @@ pub enum ProblemKind {
         /// The known ones, comma-separated.
         known: String,
     },
+    /// A predicate used by a scenario's OAC or goal that the scenario does not
+    /// expose to the planner (or exposes with another arity).
+    #[error("{user} uses predicate {predicate}/{arity}, which the scenario {}", match exposed {
+        Some(a) => format!("exposes with arity {a}"),
+        None => "does not expose (add it to \"predicates\")".to_owned(),
+    })]
+    UnexposedPredicate {
+        /// `OAC grasp`, `goal make-drink`.
+        user: String,
+        /// The predicate.
+        predicate: String,
+        /// The arity it is used with.
+        arity: usize,
+        /// The arity the scenario gives it, if it has it at all.
+        exposed: Option<u8>,
+    },
     /// More entries than a fixed-size message can carry.
     #[error("{what}: {found} entries, at most {capacity} fit")]
     Capacity {

@@ -416,7 +416,7 @@ const SCENARIO_UNKNOWN_OAC: &str = r#"{
   "name": "tidy-up",
   "activity_controllers": ["PlannerBridge"],
   "perception_handlers": ["SelfPerceptor"],
-  "predicates": {"isObject": 1},
+  "predicates": {"isLocation": 1},
   "functions": {},
   "oacs": ["move", "vacuum"],
   "goals": []
@@ -430,6 +430,26 @@ const SCENARIO_BAD_GOAL: &str = r#"{
   "functions": {},
   "oacs": ["move"],
   "goals": [{"name": "g", "formula": "K(objLocation($CUP, Sideboard)) & & K(x)"}]
+}"#;
+
+const SCENARIO_UNEXPOSED: &str = r#"{
+  "name": "half-exposed",
+  "activity_controllers": [],
+  "perception_handlers": [],
+  "predicates": {"isLocation": 2},
+  "functions": {},
+  "oacs": ["move"],
+  "goals": []
+}"#;
+
+const SCENARIO_GOAL_ARITY: &str = r#"{
+  "name": "goal-arity",
+  "activity_controllers": [],
+  "perception_handlers": [],
+  "predicates": {"isLocation": 1, "objLocation": 2},
+  "functions": {},
+  "oacs": ["move"],
+  "goals": [{"name": "g", "formula": ["K(isLocation(Stove)) &", "K(objLocation($CUP))"]}]
 }"#;
 
 const GOOD_SCENARIO: &str = r#"{
@@ -468,6 +488,8 @@ fn malformed_library() -> Loaded {
             ("lib/scenarios/tidy-up.json", SCENARIO_UNKNOWN_OAC),
             ("lib/scenarios/broken-goal.json", SCENARIO_BAD_GOAL),
             ("lib/scenarios/just-move.json", GOOD_SCENARIO),
+            ("lib/scenarios/half-exposed.json", SCENARIO_UNEXPOSED),
+            ("lib/scenarios/goal-arity.json", SCENARIO_GOAL_ARITY),
         ],
     )
 }
@@ -613,6 +635,23 @@ fn a_scenario_naming_an_unknown_oac_is_rejected() {
     let report = malformed_library().report;
     let kind = only_problem(&report, "lib/scenarios/tidy-up.json", SCENARIO_UNKNOWN_OAC, "\"vacuum\"");
     assert!(matches!(kind, ProblemKind::UnknownOac { oac, .. } if oac == "vacuum"), "{kind}");
+}
+
+#[test]
+fn a_scenario_must_expose_every_predicate_its_oacs_use_with_their_arity() {
+    let report = malformed_library().report;
+    let kind = only_problem(&report, "lib/scenarios/half-exposed.json", SCENARIO_UNEXPOSED, "\"move\"");
+    assert_eq!(kind.to_string(), "OAC move uses predicate isLocation/1, which the scenario exposes with arity 2");
+}
+
+#[test]
+fn a_goal_predicate_with_the_wrong_arity_is_reported_where_it_is_used() {
+    let report = malformed_library().report;
+    let kind = only_problem(&report, "lib/scenarios/goal-arity.json", SCENARIO_GOAL_ARITY, "objLocation($CUP)");
+    assert!(
+        matches!(kind, ProblemKind::UnexposedPredicate { predicate, arity: 1, exposed: Some(2), .. } if predicate == "objLocation"),
+        "{kind}"
+    );
 }
 
 #[test]

@@ -7,7 +7,8 @@
 //!   sleeps until the next one; a tick without a new command reuses the last one;
 //! * [`Pacing::Lockstep`] — steps once for each command received, sleeping on the
 //!   command topic's wake-up event in between (tests that must not depend on the
-//!   wall clock).
+//!   wall clock); after 100 ms without a command it re-sends the current frame
+//!   (same sequence number) so that a late subscriber is not left without one.
 //!
 //! Ground truth for end-to-end tests: one line of JSON ([`GroundTruth`]) on the
 //! output when the process stops (SIGINT, SIGTERM, `max_ticks`) and whenever it
@@ -241,9 +242,16 @@ pub fn run(options: &SimOptions, out: &mut dyn Write) -> Result<SimReport, SimEr
             }
             Pacing::Lockstep => {
                 // A signal interrupts the wait: look at the flags again.
-                match commands.wait(Duration::from_millis(100)) {
-                    Ok(_) | Err(PortError::Wait(_)) => {}
+                let woken = match commands.wait(Duration::from_millis(100)) {
+                    Ok(woken) => woken,
+                    Err(PortError::Wait(_)) => true,
                     Err(e) => return Err(e.into()),
+                };
+                if !woken {
+                    // Idle: send the current frame again (same sequence) so that a
+                    // subscriber that connected after the last send gets it; the
+                    // publisher only hands its history to new subscribers when it sends.
+                    publish(&sensors, &world)?;
                 }
                 while let Some(sample) = commands.receive()? {
                     command = *sample;

@@ -20,7 +20,7 @@ fn lockstep_sim_steps_once_per_command_and_prints_the_ground_truth() {
     };
     let sim = std::thread::spawn(move || {
         let mut out = Vec::new();
-        let report = service::run(&options, &mut out).expect("sim runs");
+        let report = service::run(&options, &mut out).map_err(|e| format!("{e:#?}"));
         (report, String::from_utf8(out).unwrap())
     });
 
@@ -28,12 +28,17 @@ fn lockstep_sim_steps_once_per_command_and_prints_the_ground_truth() {
     let sensors = transport.subscriber(&ROBOT_SENSORS).unwrap();
     let commands = transport.publisher(&ROBOT_COMMANDS).unwrap();
     let mut newest = None;
+    // Bounded: the sim re-sends its frame every 100 ms while no command comes.
     for _ in 0..100 {
         if let Some(frame) = sensors.latest().unwrap() {
             newest = Some(frame.sequence);
             break;
         }
         sensors.wait(Duration::from_millis(50)).unwrap();
+    }
+    if newest.is_none() && sim.is_finished() {
+        let (report, out) = sim.join().unwrap();
+        panic!("no first frame; sim: {report:?}, output: {out}");
     }
     assert_eq!(newest, Some(0), "the sim publishes its first frame before any command");
 
@@ -61,6 +66,7 @@ fn lockstep_sim_steps_once_per_command_and_prints_the_ground_truth() {
         last_x = x;
     }
     let (report, out) = sim.join().unwrap();
+    let report = report.unwrap();
     assert_eq!(report.ticks, 40);
     assert_eq!(report.commands, 40);
     let mut lines = out.lines();
@@ -69,4 +75,17 @@ fn lockstep_sim_steps_once_per_command_and_prints_the_ground_truth() {
     assert_eq!(truth.tick, 40);
     assert_eq!(truth.object("cup2").unwrap().on_top_of.as_deref(), Some("cup1"));
     assert!((truth.base_pose[0] - last_x).abs() < 1e-6);
+}
+
+#[test]
+fn realtime_sim_keeps_stepping_without_commands_and_stops_at_max_ticks() {
+    let group = format!("perception-rt-{}", std::process::id());
+    let options = SimOptions { group, pacing: Pacing::Realtime, max_ticks: Some(12), ..SimOptions::default() };
+    let mut out = Vec::new();
+    let report = service::run(&options, &mut out).unwrap();
+    assert_eq!((report.ticks, report.commands), (12, 0));
+    let text = String::from_utf8(out).unwrap();
+    let truth: GroundTruth = serde_json::from_str(text.lines().nth(1).unwrap()).unwrap();
+    assert_eq!(truth.tick, 12);
+    assert_eq!(truth.robot_location.as_deref(), Some("Sideboard"), "held still");
 }

@@ -74,7 +74,7 @@ impl Default for DecayTable {
     }
 }
 
-/// The short-term memory: at most [`STM_MAX_OBJECTS`] objects.
+/// The short-term memory: at most [`STM_MAX_OBJECTS`](spoac_ipc_schema::STM_MAX_OBJECTS) objects.
 ///
 /// Storage is an [`StmSnapshot`] on the heap, allocated once; objects keep their
 /// insertion order, and removing one moves the later ones down.

@@ -92,8 +92,10 @@ pub const HEAD_TILT_LIMITS: [f32; 2] = [-0.5, 1.2];
 pub const CAMERA_OFFSET: [f32; 3] = [0.05, 0.0, 1.55];
 /// Half-angle of the camera's field-of-view cone (rad).
 pub const CAMERA_HALF_ANGLE: f32 = 0.6;
-/// Farthest distance at which objects are recognised (m).
-pub const CAMERA_RANGE: f32 = 3.0;
+/// Farthest distance at which objects are recognised (m). Shorter than the
+/// distance between workspaces (about 2 m), so an object is only recognised from
+/// the workspace it is at — which is what `objLocation` assumes (thesis 5.1).
+pub const CAMERA_RANGE: f32 = 1.6;
 /// Ticks the operator needs to take hold of an object held out to them.
 pub const OPERATOR_REACH_TICKS: u32 = 20;
 /// Force (N) the operator pulls with once they hold the object.

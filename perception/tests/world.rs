@@ -233,3 +233,12 @@ fn an_object_passed_between_hands_stays_held() {
     run(&mut w, &cmd, 60);
     assert!(dist(w.object_position("cup1").unwrap(), w.hand_position(LEFT_HAND)) < 0.02, "follows the left hand");
 }
+
+#[test]
+fn objects_at_another_workspace_are_out_of_recognition_range() {
+    let mut w = world("make-drink");
+    // From the sideboard, turn the head toward the cup on the stove 2 m away.
+    let cup = w.object_position("cup1").unwrap();
+    look(&mut w, cup);
+    assert!(sense(&w).detections().is_empty(), "too far to recognise");
+}

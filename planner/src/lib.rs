@@ -18,6 +18,23 @@
 //!   time, node and memory limits and returns a [`PlanOutcome`]: solved,
 //!   unsolvable, or limit reached.
 //!
+//! ## For the planner process and the execution monitor
+//!
+//! 1. Build a [`pks::Domain`] from OAC strings: [`pks::ActionDef::parse`]`(name,
+//!    params, precondition_text, effect_text)` and [`pks::Domain::add_action`]
+//!    (or [`pks::parse_domain`] for a whole file). Update rules go in
+//!    [`pks::Domain::rules`].
+//! 2. Fill a [`pks::KnowledgeState`] from short-term memory:
+//!    `set_fact(pred, args, true/false)`, `set_function(name, args, value)`,
+//!    `add_kw`, `add_kv`, `add_exclusive`, `set_closed_world`, `add_constant`.
+//! 3. Parse the goal ([`pks::substitute_placeholders`] for `$CUP`, then
+//!    [`pks::parse_formula`]) and call [`pks::plan`] with a [`SearchConfig`].
+//! 4. Monitor: [`pks::replay`] returns the predicted state after every step;
+//!    [`pks::check_preconditions`] tells whether a step's preconditions hold in
+//!    an observed state (naming the first failing literal);
+//!    [`pks::apply_step_to`] predicts one step; [`pks::KnowledgeState::holds`]
+//!    evaluates any query.
+//!
 //! Internally both front ends compile to one lifted task (PKS knowledge becomes
 //! plain atoms: `K(p)`, `K(!p)`, `Kw(p)`, function values), which is grounded by
 //! relaxed reachability into bitset states.

@@ -346,6 +346,11 @@ pub(crate) struct Relaxed {
     acc: Vec<i64>,
     supporter: Vec<u32>,
     heap: BinaryHeap<Reverse<(i64, u32)>>,
+    /// Bucket queue used instead of the heap when costs are small integers.
+    buckets: Vec<Vec<u32>>,
+    use_buckets: bool,
+    init_unsat: Vec<u32>,
+    is_goal: Vec<bool>,
     marked: Vec<bool>,
     act_marked: Vec<bool>,
 }
@@ -409,7 +414,17 @@ impl Relaxed {
         goal.sort_unstable();
         goal.dedup();
         let na = acts.len();
+        let init_unsat: Vec<u32> = acts.iter().map(|a| a.pre.len() as u32).collect();
+        let mut is_goal = vec![false; n];
+        for &g in &goal {
+            is_goal[g as usize] = true;
+        }
+        let use_buckets = unit;
         Relaxed {
+            buckets: Vec::new(),
+            use_buckets,
+            init_unsat,
+            is_goal,
             acts,
             pre_of,
             no_pre,
@@ -431,14 +446,20 @@ impl Relaxed {
         self.atom_cost.fill(INF);
         self.supporter.fill(u32::MAX);
         self.heap.clear();
-        for (i, a) in self.acts.iter().enumerate() {
-            self.unsat[i] = a.pre.len() as u32;
-            self.acc[i] = 0;
+        for b in &mut self.buckets {
+            b.clear();
         }
-        for a in 0..self.atom_cost.len() as u32 {
-            if get(s, a) {
-                self.atom_cost[a as usize] = 0;
-                self.heap.push(Reverse((0, a)));
+        self.unsat.copy_from_slice(&self.init_unsat);
+        self.acc.fill(0);
+        for (w, &word) in s.iter().enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                let a = (w * 64) as u32 + bits.trailing_zeros();
+                bits &= bits - 1;
+                if (a as usize) < self.atom_cost.len() {
+                    self.atom_cost[a as usize] = 0;
+                    self.push(0, a);
+                }
             }
         }
         for i in 0..self.no_pre.len() {
@@ -446,13 +467,32 @@ impl Relaxed {
             self.fire(ai, 0);
         }
         let mut goals_left = self.goal.iter().filter(|&&g| self.atom_cost[g as usize] != 0).count();
-        let mut goal_done = vec![false; 0];
-        let _ = &mut goal_done;
-        while let Some(Reverse((c, atom))) = self.heap.pop() {
+        let mut bucket = 0usize;
+        let mut cursor = 0usize;
+        loop {
+            let (c, atom) = if self.use_buckets {
+                // FIFO within a bucket: ties go to the earliest achiever.
+                while bucket < self.buckets.len() && cursor >= self.buckets[bucket].len() {
+                    bucket += 1;
+                    cursor = 0;
+                }
+                match self.buckets.get(bucket).and_then(|b| b.get(cursor)) {
+                    Some(&a) => {
+                        cursor += 1;
+                        (bucket as i64, a)
+                    }
+                    None => break,
+                }
+            } else {
+                match self.heap.pop() {
+                    Some(Reverse(x)) => x,
+                    None => break,
+                }
+            };
             if c > self.atom_cost[atom as usize] {
                 continue;
             }
-            if c > 0 && self.goal.binary_search(&atom).is_ok() {
+            if c > 0 && self.is_goal[atom as usize] {
                 goals_left -= 1;
                 if goals_left == 0 {
                     break;
@@ -510,14 +550,27 @@ impl Relaxed {
         Some(total)
     }
 
+    #[inline]
+    fn push(&mut self, cost: i64, atom: u32) {
+        if self.use_buckets {
+            let c = cost as usize;
+            if c >= self.buckets.len() {
+                self.buckets.resize_with(c + 1, Vec::new);
+            }
+            self.buckets[c].push(atom);
+        } else {
+            self.heap.push(Reverse((cost, atom)));
+        }
+    }
+
     fn fire(&mut self, ai: u32, base: i64) {
-        let act = &self.acts[ai as usize];
-        let cand = base + act.cost;
-        for &a in &act.add {
+        let cand = base + self.acts[ai as usize].cost;
+        for k in 0..self.acts[ai as usize].add.len() {
+            let a = self.acts[ai as usize].add[k];
             if cand < self.atom_cost[a as usize] {
                 self.atom_cost[a as usize] = cand;
                 self.supporter[a as usize] = ai;
-                self.heap.push(Reverse((cand, a)));
+                self.push(cand, a);
             }
         }
     }

@@ -1,0 +1,66 @@
+//! `spoac plan`: plan output in PDDL form, statistics as comments, and exit
+//! codes that tell solved, unsolvable, limit reached and bad input apart.
+
+use std::process::Command;
+
+const BENCH: &str = "/work/shared/benchmarks/pddl";
+
+fn spoac(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_spoac")).arg("plan").args(args).output().expect("spoac runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn fixture(name: &str) -> String {
+    format!("{}/planner/fixtures/armar3/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn pks_make_drink_plan_is_optimal_and_valid() {
+    let (code, out, err) =
+        spoac(&["--pks", &fixture("domain.pks"), &fixture("task-cup1-applejuice.pks"), "--optimal", "--validate"]);
+    assert_eq!(code, 0, "{out}{err}");
+    let steps: Vec<&str> = out.lines().filter(|l| !l.starts_with(';')).collect();
+    assert_eq!(steps.len(), 11, "{out}");
+    assert_eq!(steps[0], "move(Sideboard, Fridge)");
+    assert!(out.contains("; cost = 11") && out.contains("; validation: valid"), "{out}");
+}
+
+#[test]
+fn pddl_plan_prints_pddl_steps_and_validates() {
+    if !std::path::Path::new(BENCH).is_dir() {
+        return;
+    }
+    let d = format!("{BENCH}/gripper/domain.pddl");
+    let p = format!("{BENCH}/gripper/prob01.pddl");
+    let (code, out, err) = spoac(&[&d, &p, "--optimal", "--validate"]);
+    assert_eq!(code, 0, "{out}{err}");
+    let steps: Vec<&str> = out.lines().filter(|l| l.starts_with('(')).collect();
+    assert_eq!(steps.len(), 11, "{out}");
+    assert!(out.lines().all(|l| l.starts_with('(') || l.starts_with(';')), "{out}");
+    assert!(out.contains("; validation: valid, cost 11"), "{out}");
+}
+
+#[test]
+fn exit_codes_distinguish_unsolvable_limit_and_bad_input() {
+    if !std::path::Path::new(BENCH).is_dir() {
+        return;
+    }
+    let m = |f: &str| format!("{BENCH}/mystery/{f}");
+    let (code, out, _) = spoac(&[&m("domain.pddl"), &m("prob07.pddl")]);
+    assert_eq!(code, 3, "{out}");
+    assert!(out.contains("; unsolvable"));
+    let b = |f: &str| format!("{BENCH}/barman-sat11-strips/{f}");
+    let (code, out, _) = spoac(&[&b("domain.pddl"), &b("pfile10-040.pddl"), "--node-limit", "10"]);
+    assert_eq!(code, 4, "{out}");
+    assert!(out.contains("node limit reached"), "{out}");
+    let (code, _, err) = spoac(&[&m("domain.pddl"), &format!("{BENCH}/blocks/probBLOCKS-4-0.pddl")]);
+    assert_eq!(code, 2);
+    assert!(err.contains("probBLOCKS-4-0.pddl:"), "{err}");
+    let (code, _, err) = spoac(&["--pks", &fixture("domain.pks"), &fixture("missing.pks")]);
+    assert_eq!(code, 2);
+    assert!(err.contains("cannot read"), "{err}");
+}

@@ -31,4 +31,6 @@ pub enum Command {
     Ltm(commands::ltm::LtmArgs),
     /// Role: the simulated ARMAR-III kitchen (rapier3d).
     Sim(commands::sim::SimArgs),
+    /// Role: the Central Executive Agent and its 30 Hz loop.
+    Executive(commands::executive::ExecutiveArgs),
 }

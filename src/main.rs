@@ -10,6 +10,12 @@ mod commands;
 use std::process::ExitCode;
 
 use clap::Parser;
+use spoac_ipc_schema::alloc_audit::CountingAllocator;
+
+/// Counts heap allocations per thread, so the executive can prove (and report)
+/// that its loop allocates nothing.
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();

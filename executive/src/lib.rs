@@ -15,7 +15,11 @@ mod cea;
 mod config;
 pub mod controllers;
 mod fixed;
+pub mod handoff;
 mod queue;
+pub mod rt;
+pub mod service;
+pub mod stats;
 
 pub use cea::{
     Cea, CeaCounters, ConfigSource, EXECUTIVE_INSTANCE_BASE, LTM_TIMEOUT_TICKS, MAX_EVENTS_PER_TICK, MAX_YIELD_DEPTH,

@@ -503,6 +503,14 @@ fn describe_types(config: &iceoryx2::service::static_config::StaticConfig, patte
     }
 }
 
+/// Waits on a wake-up listener; zero means "check only", because iceoryx2's
+/// `timed_wait` with a zero timeout blocks indefinitely.
+fn wait_listener(listener: &Listener<Ipc>, timeout: Duration) -> Result<bool, PortError> {
+    let woken = if timeout.is_zero() { listener.try_wait(|_| {}) } else { listener.timed_wait(|_| {}, timeout) }
+        .map_err(PortError::Wait)?;
+    Ok(woken > 0)
+}
+
 /// A publisher that wakes sleeping subscribers after each send.
 pub struct TopicPublisher<T: Debug + ZeroCopySend + 'static> {
     publisher: Publisher<Ipc, T, ()>,
@@ -589,10 +597,10 @@ impl<T: Debug + ZeroCopySend + 'static> TopicSubscriber<T> {
     }
 
     /// Sleeps until a publisher notifies or `timeout` passes; returns whether it
-    /// was woken. Not for the executive's loop.
+    /// was woken. A zero timeout only checks (iceoryx2's own `timed_wait` would
+    /// block forever on zero). Not for the executive's loop.
     pub fn wait(&self, timeout: Duration) -> Result<bool, PortError> {
-        let woken = self.listener.timed_wait(|_| {}, timeout).map_err(PortError::Wait)?;
-        Ok(woken > 0)
+        wait_listener(&self.listener, timeout)
     }
 
     /// Drops pending wake-ups without sleeping.
@@ -626,10 +634,15 @@ impl<
     Resp: Debug + ZeroCopySend + IceoryxSend + ?Sized + 'static,
 > RpcServer<Req, Resp>
 {
-    /// Sleeps until a client notifies or `timeout` passes; returns whether it was woken.
+    /// Sleeps until a client notifies or `timeout` passes; returns whether it was
+    /// woken. A zero timeout only checks.
     pub fn wait(&self, timeout: Duration) -> Result<bool, PortError> {
-        let woken = self.listener.timed_wait(|_| {}, timeout).map_err(PortError::Wait)?;
-        Ok(woken > 0)
+        wait_listener(&self.listener, timeout)
+    }
+
+    /// Drops pending wake-ups without sleeping.
+    pub fn clear_wakeups(&self) -> Result<(), PortError> {
+        self.listener.try_wait(|_| {}).map_err(PortError::Wait).map(|_| ())
     }
 
     /// The wake-up listener, for attaching to a waitset.
@@ -769,6 +782,21 @@ pub fn wait_response_bytes(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Regression: iceoryx2's `timed_wait(ZERO)` blocked the executive's I/O thread forever.
+    #[test]
+    fn waiting_with_a_zero_timeout_returns_at_once() {
+        let (done_tx, done_rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let transport = Transport::open("t-zero-wait", Role::Bench).unwrap();
+            let subscriber = transport.subscriber(&crate::services::CEA_EVENTS).unwrap();
+            let server = transport.server(&crate::services::CEA_INFO).unwrap();
+            let woken = (subscriber.wait(Duration::ZERO).unwrap(), server.wait(Duration::ZERO).unwrap());
+            let _ = done_tx.send(woken);
+        });
+        let woken = done_rx.recv_timeout(Duration::from_secs(20)).expect("wait(ZERO) blocked");
+        assert_eq!(woken, (false, false));
+    }
 
     #[test]
     fn group_names_are_validated() {

@@ -1,5 +1,6 @@
 //! One module per subcommand. Each exposes an `Args` struct and a `run` function.
 
+pub mod executive;
 pub mod ltm;
 pub mod plan;
 pub mod run;
@@ -18,6 +19,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Validate(args) => validate::run(args),
         Command::Ltm(args) => ltm::run(args),
         Command::Sim(args) => sim::run(args),
+        Command::Executive(args) => executive::run(args),
     }
 }
 

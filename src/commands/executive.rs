@@ -1,0 +1,57 @@
+//! `spoac executive`: the Central Executive Agent role (a thin call of
+//! `spoac_executive::service::run`).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use spoac_executive::service::{self, DEFAULT_PERIOD_NS, ExecutiveOptions};
+
+/// Arguments of `spoac executive`.
+#[derive(Debug, clap::Args)]
+pub struct ExecutiveArgs {
+    #[command(flatten)]
+    group: super::GroupArg,
+    /// Scenario to run.
+    #[arg(long, default_value = "make-drink")]
+    scenario: String,
+    /// Read the scenario from this library directory instead of asking `spoac ltm`.
+    #[arg(long)]
+    library: Option<PathBuf>,
+    /// Loop rate in Hz.
+    #[arg(long, default_value_t = 30.0)]
+    rate_hz: f64,
+    /// Do not ask for SCHED_FIFO and locked memory.
+    #[arg(long)]
+    no_realtime: bool,
+    /// Stop after this many ticks (benchmarks).
+    #[arg(long)]
+    ticks: Option<u64>,
+    /// Seconds to wait for `spoac ltm` at start.
+    #[arg(long, default_value_t = 10.0)]
+    ltm_timeout_s: f64,
+    /// Print the final statistics as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `spoac executive`.
+pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(args.rate_hz > 0.0 && args.rate_hz <= 1000.0, "--rate-hz must be in (0, 1000], got {}", args.rate_hz);
+    let options = ExecutiveOptions {
+        group: args.group.group,
+        scenario: args.scenario,
+        library: args.library,
+        period_ns: if (args.rate_hz - 30.0).abs() < f64::EPSILON { DEFAULT_PERIOD_NS } else { (1e9 / args.rate_hz) as u64 },
+        realtime: !args.no_realtime,
+        max_ticks: args.ticks,
+        ltm_timeout: Duration::from_secs_f64(args.ltm_timeout_s),
+    };
+    let summary = service::run(options)?;
+    if args.json {
+        println!("{}", spoac_executive::stats::to_json(&summary.stats, &summary.realtime));
+    } else {
+        println!("{}", service::summary_line(&summary));
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Version of the byte-encoded documents; bump on any change of the types below.
-pub const DOCS_VERSION: u32 = 1;
+pub const DOCS_VERSION: u32 = 2;
 
 /// The planner's view of an OAC (thesis 4.6.6 getAction): name, parameters and
 /// the PKS precondition and effect text. OACs without a planning definition
@@ -58,6 +58,9 @@ pub struct ScenarioDefinition {
     pub update_rules: Vec<String>,
     /// Decay horizon per STM key for this scenario (keys not listed never decay).
     pub decay_horizons: Vec<DecayHorizon>,
+    /// Background knowledge: ground PKS facts the planner assumes unless
+    /// perception says otherwise (`objLocation(applejuice, Fridge)`).
+    pub background: Vec<String>,
 }
 
 /// How long an STM property stays valid without being re-perceived.

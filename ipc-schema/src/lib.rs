@@ -45,7 +45,10 @@ pub use cea::{
 pub use config::{ActionConfigRequest, ActionConfigResponse, ConfigEntry, ConfigStatus};
 pub use name::{Name, Text};
 pub use oac::{ActionOutcome, FailureReason, OacInstance};
-pub use plan::{PlanCommand, PlanCommandKind, PlannerInfoQuery, PlannerInfoRequest, PlannerInfoResponse, PlannerState};
+pub use plan::{
+    PlanCommand, PlanCommandKind, PlannerEvent, PlannerEventKind, PlannerInfoQuery, PlannerInfoRequest,
+    PlannerInfoResponse, PlannerState,
+};
 pub use robot::{
     ArmMode, BaseCommand, BaseMode, BaseState, Detection, DoorState, GripCommand, GripState, HandCommand, HandState,
     LEFT_HAND, MotorCommand, RIGHT_HAND, SensorFrame,

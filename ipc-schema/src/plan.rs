@@ -168,3 +168,48 @@ impl PlannerInfoResponse {
         Ok(())
     }
 }
+
+/// What a [`PlannerEvent`] reports (PlannerInfoTopic).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("spoac.v1.PlannerEventKind")]
+pub enum PlannerEventKind {
+    /// A goal was set (`text`: the formula).
+    GoalSet = 0,
+    /// A plan was found (`text`: the steps; `plan_length`).
+    PlanFound = 1,
+    /// A step was sent to the executive (`action`, `step_index`).
+    StepSent = 2,
+    /// The monitor replanned (`text`: the cause: policy and differing facts, or the failure).
+    Replanned = 3,
+    /// The goal holds in the observed knowledge.
+    GoalReached = 4,
+    /// No plan reaches the goal from what is known (`text`: why); the planner waits
+    /// for new knowledge and sends nothing.
+    GoalUnreachable = 5,
+    /// Execution was stopped (stopPlan or reset).
+    PlanStopped = 6,
+}
+
+/// An event on `plan/events`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("spoac.v1.PlannerEvent")]
+pub struct PlannerEvent {
+    /// Increments with every event.
+    pub sequence: u64,
+    /// What happened.
+    pub kind: PlannerEventKind,
+    /// Index of the step concerned (StepSent), 0-based.
+    pub step_index: u32,
+    /// Length of the current plan.
+    pub plan_length: u32,
+    /// Replans since the goal was set.
+    pub replans: u32,
+    /// Search time of the last planning run (ns).
+    pub search_ns: u64,
+    /// The step concerned.
+    pub action: OacInstance,
+    /// Formula, plan text or cause.
+    pub text: Text,
+}

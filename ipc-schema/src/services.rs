@@ -12,6 +12,7 @@
 //! | [`CEA_STATS`] | `cea/stats` | pub/sub, history 1 |
 //! | [`CEA_INFO`] | `cea/info` | request/response |
 //! | [`PLAN_COMMANDS`] | `plan/commands` | pub/sub |
+//! | [`PLAN_EVENTS`] | `plan/events` | pub/sub, buffered |
 //! | [`PLAN_INFO`] | `plan/info` | request/response |
 //! | [`PLAN_DEFINITIONS`] | `plan/definitions` | request/response, bytes |
 //! | [`LTM_QUERY`] | `ltm/query` | request/response, bytes |
@@ -27,7 +28,7 @@ use core::marker::PhantomData;
 
 use crate::cea::{CeaCommand, CeaEvent, CeaInfoRequest, CeaInfoResponse, LoopStats};
 use crate::config::{ActionConfigRequest, ActionConfigResponse};
-use crate::plan::{PlanCommand, PlannerInfoRequest, PlannerInfoResponse};
+use crate::plan::{PlanCommand, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse};
 use crate::robot::{MotorCommand, SensorFrame};
 use crate::stm::StmSnapshot;
 
@@ -132,6 +133,8 @@ pub const CEA_STATS: Topic<LoopStats> = Topic::new("cea/stats", 1, 4, 1, 16);
 pub const CEA_INFO: Rpc<CeaInfoRequest, CeaInfoResponse> = Rpc::new("cea/info", 16, 2);
 /// PlanControllerTopic: CLI, executive bridge → planner.
 pub const PLAN_COMMANDS: Topic<PlanCommand> = Topic::new("plan/commands", 0, 64, 16, 4);
+/// PlannerInfoTopic: planner → CLI, monitor (plans, steps, replans, goal reached).
+pub const PLAN_EVENTS: Topic<PlannerEvent> = Topic::new("plan/events", 0, 256, 1, 16);
 /// PlannerInfo (fixed-size part).
 pub const PLAN_INFO: Rpc<PlannerInfoRequest, PlannerInfoResponse> = Rpc::new("plan/info", 16, 2);
 /// PlannerInfo getActionDefinitions / getSymbols, postcard bytes.
@@ -147,13 +150,14 @@ pub const ROBOT_SENSORS: Topic<SensorFrame> = Topic::new("robot/sensors", 1, 2, 
 pub const ROBOT_COMMANDS: Topic<MotorCommand> = Topic::new("robot/commands", 1, 2, 1, 8);
 
 /// Every service path, for tools that list or clean a group.
-pub const ALL_PATHS: [&str; 12] = [
+pub const ALL_PATHS: [&str; 13] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
     CEA_STATS.path,
     CEA_INFO.path,
     PLAN_COMMANDS.path,
+    PLAN_EVENTS.path,
     PLAN_INFO.path,
     PLAN_DEFINITIONS.path,
     LTM_QUERY.path,

@@ -59,6 +59,7 @@
 
 mod ground;
 mod ir;
+pub mod monitor;
 pub mod pddl;
 pub mod pks;
 mod plan;

@@ -36,6 +36,7 @@ pub(crate) const SCENARIO_KEYS: &[&str] = &[
     "goals",
     "decay_ms",
     "update_rules",
+    "background",
 ];
 const GOAL_KEYS: &[&str] = &["name", "formula"];
 const CMP_KEYS: &[&str] = &["cmp", "val"];
@@ -980,7 +981,7 @@ pub(crate) fn check_scenario(file: &Path, text: &str, problems: &mut Vec<Problem
     let mut doc = Doc::new(file, problems);
     let root = parse_root(&mut doc, text, DocKind::Scenario)?;
     let members = root.as_object()?;
-    let [name, description, controllers, handlers, predicates, functions, oacs, goals, decay, update_rules] =
+    let [name, description, controllers, handlers, predicates, functions, oacs, goals, decay, update_rules, background] =
         doc.fields(members, SCENARIO_KEYS, "scenario document")[..]
     else {
         unreachable!("fields returns one slot per allowed key")
@@ -1137,6 +1138,42 @@ pub(crate) fn check_scenario(file: &Path, text: &str, problems: &mut Vec<Problem
         }
     }
 
+    // Background knowledge: facts the robot knows from experience rather than
+    // perception (the juice is kept in the fridge), each a PKS atom.
+    let mut background_facts = Vec::new();
+    if let Some(m) = background {
+        match m.value.as_array() {
+            None => doc.wrong_type(
+                &m.value,
+                "background",
+                "an array of PKS facts such as \"objLocation(applejuice, Fridge)\"",
+            ),
+            Some(items) => {
+                for (index, item) in items.iter().enumerate() {
+                    let field = format!("background fact {}", index + 1);
+                    if let Some(text) = doc.pks_text(item, &field) {
+                        let fact = text.text.trim().to_owned();
+                        let well_formed = !fact.is_empty()
+                            && !fact.contains('?')
+                            && matches!(
+                                spoac_planner::pks::parse_formula(&format!("K({fact})")),
+                                Ok(spoac_planner::pks::Formula::K(_))
+                            );
+                        if well_formed {
+                            background_facts.push(fact);
+                        } else {
+                            doc.invalid(
+                                item.pos,
+                                field,
+                                "must be one ground PKS fact such as objLocation(applejuice, Fridge)",
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     if !doc.is_clean() {
         return None;
     }
@@ -1153,6 +1190,7 @@ pub(crate) fn check_scenario(file: &Path, text: &str, problems: &mut Vec<Problem
             goals: goal_templates,
             update_rules: rules,
             decay_horizons,
+            background: background_facts,
         },
         references,
     })

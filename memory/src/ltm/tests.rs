@@ -716,3 +716,28 @@ fn a_missing_directory_is_an_error_not_a_report() {
     let err = Library::load(env!("CARGO_MANIFEST_DIR")).unwrap_err();
     assert!(matches!(err, LibraryError::NotALibrary { .. }), "{err}");
 }
+
+#[test]
+fn background_facts_must_be_ground_pks_atoms() {
+    let dir = crate::default_library_dir();
+    let mut files: Vec<(String, String)> = Vec::new();
+    for entry in std::fs::read_dir(dir.join("oacs")).unwrap() {
+        let path = entry.unwrap().path();
+        files.push((
+            format!("oacs/{}", path.file_name().unwrap().to_str().unwrap()),
+            std::fs::read_to_string(&path).unwrap(),
+        ));
+    }
+    let scenario = std::fs::read_to_string(dir.join("scenarios/make-drink.json")).unwrap();
+    let bad = scenario.replace(
+        r#""background": ["isObject(applejuice)", "objLocation(applejuice, Fridge)"]"#,
+        r#""background": ["isObject(applejuice)", "objLocation(?x, Fridge)", "K(x) &"]"#,
+    );
+    assert_ne!(bad, scenario, "the fixture must contain the background line");
+    files.push(("scenarios/make-drink.json".into(), bad));
+    let borrowed: Vec<(&str, &str)> = files.iter().map(|(p, t)| (p.as_str(), t.as_str())).collect();
+    let report = crate::Library::from_texts(&dir, &borrowed).into_clean().unwrap_err().to_string();
+    assert!(report.contains("background fact 2"), "{report}");
+    assert!(report.contains("background fact 3"), "{report}");
+    assert!(!report.contains("background fact 1"), "the good fact is accepted: {report}");
+}

@@ -72,7 +72,7 @@ def run_ours(binary, domain, problem, limit, optimal):
 def run_fd(domain, problem, limit, search):
     with tempfile.TemporaryDirectory() as tmp:
         plan_file = Path(tmp) / "plan"
-        cmd = [sys.executable, str(fd_script()), "--plan-file", str(plan_file), "--overall-time-limit", f"{limit}s"]
+        cmd = [sys.executable, str(fd_script()), "--plan-file", str(plan_file), "--overall-time-limit", f"{max(1, round(limit))}s"]
         if search == "lama-first":
             cmd += ["--alias", "lama-first", str(domain), str(problem)]
         else:

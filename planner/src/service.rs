@@ -1,0 +1,718 @@
+//! The `spoac planner` process: the PKS-style planner with its plan execution
+//! monitor, connected to the executive (thesis 2.1.1, 3.2.3, 4.2, 4.6.4–4.6.5).
+//!
+//! * At start it asks long-term memory (`ltm/query`) for the scenario and its OAC
+//!   definitions and builds the planning domain from the plannable ones.
+//! * Every `StmSnapshot` becomes the observed knowledge: only the predicates and
+//!   functions the scenario exposes, only facts within their decay horizon, plus
+//!   the scenario's background knowledge where perception says nothing.
+//! * `PlanCommand`s: setGoal, startPlan, stopPlan, resetState, loadScenario,
+//!   setPolicy (actionFinished is read from the executive's events directly).
+//! * Executing: one OAC at a time as `startAction`; at every boundary (the
+//!   executive's actionFinished/actionStopped, judged on the first snapshot taken
+//!   after it) the monitor compares predicted and observed knowledge with the
+//!   policy in force and continues, or replans from the observed state and says
+//!   why on `plan/events`. An unreachable goal is reported once and the planner
+//!   sends nothing until the observed knowledge changes.
+//! * `plan/info` and `plan/definitions` answer late joiners.
+//!
+//! The process sleeps on the snapshot topic's wake-ups; it never spins.
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use spoac_ipc_schema::docs::{
+    self, ActionDefinition, LtmRequest, LtmResponse, PlannerDefinitionsRequest, PlannerDefinitionsResponse,
+    ScenarioDefinition, SymbolDefinitions,
+};
+use spoac_ipc_schema::services;
+use spoac_ipc_schema::{
+    ActionOutcome, CeaCommand, CeaCommandKind, CeaEventKind, FailureReason, InPlace, Name, OacInstance,
+    PlanCommandKind, PlannerEvent, PlannerEventKind, PlannerInfoResponse, PlannerState, Role, StmSnapshot, Text,
+    Transport, TransportError, Value, respond_bytes, respond_in_place, wait_response_bytes,
+};
+
+use crate::monitor::{Comparison, Policy, judge};
+use crate::pks::{self, ActionDef, Domain, Formula, KnowledgeState, parse_formula};
+use crate::plan::PlanStep;
+use crate::{PlanOutcome, SearchConfig};
+
+/// Longest sleep between two looks at the inputs.
+pub const WAKE_TIMEOUT: Duration = Duration::from_millis(5);
+/// Instance ids of the planner's OACs start here (the executive's own start at 2^62).
+pub const PLANNER_INSTANCE_BASE: u64 = 1 << 40;
+/// The id of the robot's own STM object.
+const SELF_ID: &str = "self";
+
+/// How to run the planner.
+#[derive(Debug, Clone)]
+pub struct PlannerOptions {
+    /// Process group.
+    pub group: String,
+    /// Scenario to load at start.
+    pub scenario: String,
+    /// Monitor policy.
+    pub policy: Policy,
+    /// Search settings for every (re)planning run.
+    pub search: SearchConfig,
+    /// How long to wait for `spoac ltm` at start.
+    pub ltm_timeout: Duration,
+}
+
+/// The planner could not start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlannerError {
+    /// iceoryx2 refused a node or port.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// The scenario or its OACs could not be obtained or used.
+    #[error("scenario {scenario:?}: {message}")]
+    Scenario {
+        /// Scenario name.
+        scenario: String,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+static SIGNALLED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    SIGNALLED.store(true, Ordering::Relaxed);
+}
+
+fn install_signal_handlers() {
+    for signal in [libc::SIGINT, libc::SIGTERM] {
+        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+        unsafe {
+            let mut action: libc::sigaction = core::mem::zeroed();
+            action.sa_sigaction = on_signal as *const () as usize;
+            libc::sigemptyset(&mut action.sa_mask);
+            libc::sigaction(signal, &action, core::ptr::null_mut());
+        }
+    }
+}
+
+/// The scenario's planning symbols.
+#[derive(Debug, Clone, Default)]
+pub struct Symbols {
+    predicates: BTreeMap<String, u8>,
+    functions: BTreeMap<String, u8>,
+    background: Vec<(String, Vec<String>)>,
+}
+
+impl Symbols {
+    /// From a scenario.
+    pub fn of(scenario: &ScenarioDefinition) -> Symbols {
+        let background = scenario.background.iter().filter_map(|fact| parse_fact(fact)).collect();
+        Symbols {
+            predicates: scenario.predicates.iter().map(|s| (s.name.clone(), s.arity)).collect(),
+            functions: scenario.functions.iter().map(|s| (s.name.clone(), s.arity)).collect(),
+            background,
+        }
+    }
+
+    /// Predicate and function names (what the monitor compares).
+    pub fn names(&self) -> Vec<&str> {
+        self.predicates.keys().chain(self.functions.keys()).map(String::as_str).collect()
+    }
+}
+
+fn parse_fact(fact: &str) -> Option<(String, Vec<String>)> {
+    let (name, rest) = fact.trim().split_once('(')?;
+    let args = rest.strip_suffix(')')?;
+    let args = args.split(',').map(|a| a.trim().to_owned()).filter(|a| !a.is_empty()).collect();
+    Some((name.trim().to_owned(), args))
+}
+
+/// The observed knowledge in a snapshot: the scenario's predicates (1-ary from
+/// `Bool(true)`, 2-ary from references) and functions (0-ary on `self`), only
+/// while fresh, every object id as a constant, and the background facts whose
+/// predicate perception says nothing about for their first argument.
+pub fn observe(snapshot: &StmSnapshot, symbols: &Symbols) -> KnowledgeState {
+    let now = snapshot.timestamp_ns;
+    let mut state = KnowledgeState::new();
+    for name in symbols.functions.keys() {
+        state.declare_function(name);
+    }
+    for object in snapshot.objects() {
+        let id = object.id().as_str();
+        if id != SELF_ID {
+            state.add_constant(id);
+        }
+        for property in object.properties() {
+            if !property.is_fresh(now) {
+                continue;
+            }
+            let key = property.key.as_str();
+            if let Some(&arity) = symbols.predicates.get(key) {
+                match (arity, property.value) {
+                    (1, Value::Bool(true)) => state.set_fact(key, &[id], true),
+                    (2, Value::Ref(target)) => {
+                        state.add_constant(target.as_str());
+                        state.set_fact(key, &[id, target.as_str()], true);
+                    }
+                    _ => {}
+                }
+            } else if let Some(&arity) = symbols.functions.get(key) {
+                if let (0, Value::Ref(value) | Value::Symbol(value)) = (arity, property.value) {
+                    state.add_constant(value.as_str());
+                    state.set_function(key, &[], value.as_str());
+                }
+            }
+        }
+    }
+    for (predicate, args) in &symbols.background {
+        let Some(first) = args.first() else { continue };
+        let perceived = snapshot.object(first).and_then(|o| o.get(predicate)).is_some_and(|p| p.is_fresh(now));
+        if !perceived {
+            for arg in args {
+                state.add_constant(arg);
+            }
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            state.set_fact(predicate, &args, true);
+        }
+    }
+    state
+}
+
+/// Builds the planning domain from OAC definitions (the plannable ones).
+pub fn build_domain(scenario: &str, actions: &[ActionDefinition]) -> Result<Domain, String> {
+    let mut domain = Domain::new(scenario);
+    for action in actions.iter().filter(|a| a.plannable) {
+        let params: Vec<&str> = action.params.iter().map(String::as_str).collect();
+        let def = ActionDef::parse(&action.name, &params, &action.precondition, &action.effect)
+            .map_err(|e| format!("OAC {}: {e}", action.name))?;
+        domain.add_action(def);
+    }
+    Ok(domain)
+}
+
+/// Asks `spoac ltm` for the scenario and its OAC definitions, retrying until `timeout`.
+pub fn fetch_scenario(
+    transport: &Transport,
+    scenario: &str,
+    timeout: Duration,
+) -> Result<(ScenarioDefinition, Vec<ActionDefinition>), PlannerError> {
+    let error = |message: String| PlannerError::Scenario { scenario: scenario.to_owned(), message };
+    let client = transport.byte_client(&services::LTM_QUERY)?;
+    let deadline = Instant::now() + timeout;
+    let ask = |request: LtmRequest| -> Result<LtmResponse, PlannerError> {
+        let bytes = docs::encode(&request).map_err(|e| error(e.to_string()))?;
+        loop {
+            let pending = client.request_bytes(&bytes).map_err(|e| error(e.to_string()))?;
+            if let Some(response) =
+                wait_response_bytes(&pending, Duration::from_millis(500)).map_err(|e| error(e.to_string()))?
+            {
+                return docs::decode(response.payload()).map_err(|e| error(e.to_string()));
+            }
+            if Instant::now() >= deadline {
+                return Err(error(format!("no answer from `spoac ltm` within {timeout:?} (is it running?)")));
+            }
+        }
+    };
+    let definition = match ask(LtmRequest::GetScenario(scenario.to_owned()))? {
+        LtmResponse::Scenario(s) => s,
+        other => return Err(error(format!("long-term memory answered {other:?}"))),
+    };
+    let actions = match ask(LtmRequest::GetScenarioActions(scenario.to_owned()))? {
+        LtmResponse::Actions(a) => a,
+        other => return Err(error(format!("long-term memory answered {other:?}"))),
+    };
+    Ok((definition, actions))
+}
+
+/// A step that ended, waiting for the first snapshot taken after it.
+#[derive(Debug, Clone, Copy)]
+struct Boundary {
+    tick: u64,
+    outcome: ActionOutcome,
+    reason: FailureReason,
+}
+
+/// The planner's state machine, without IPC (the process feeds it).
+pub struct PlannerCore {
+    scenario: ScenarioDefinition,
+    actions: Vec<ActionDefinition>,
+    domain: Domain,
+    symbols: Symbols,
+    policy: Policy,
+    search: SearchConfig,
+    state: PlannerState,
+    goal_text: String,
+    goal: Option<Formula>,
+    plan: Vec<PlanStep>,
+    predicted: Vec<KnowledgeState>,
+    next_step: usize,
+    in_flight: Option<(u64, usize)>,
+    boundary: Option<Boundary>,
+    observed: Option<KnowledgeState>,
+    observed_tick: u64,
+    unreachable_at: Option<std::collections::BTreeSet<String>>,
+    replans: u32,
+    last_cause: String,
+    next_instance: u64,
+    /// Commands for the executive, taken by the process.
+    pub commands: Vec<CeaCommand>,
+    /// Events for `plan/events`, taken by the process.
+    pub events: Vec<PlannerEvent>,
+    command_sequence: u64,
+    event_sequence: u64,
+    last_search_ns: u64,
+}
+
+impl PlannerCore {
+    /// A planner for a scenario and its OAC definitions.
+    pub fn new(
+        scenario: ScenarioDefinition,
+        actions: Vec<ActionDefinition>,
+        policy: Policy,
+        search: SearchConfig,
+    ) -> Result<PlannerCore, String> {
+        let domain = build_domain(&scenario.name, &actions)?;
+        let symbols = Symbols::of(&scenario);
+        Ok(PlannerCore {
+            scenario,
+            actions,
+            domain,
+            symbols,
+            policy,
+            search,
+            state: PlannerState::Idle,
+            goal_text: String::new(),
+            goal: None,
+            plan: Vec::new(),
+            predicted: Vec::new(),
+            next_step: 0,
+            in_flight: None,
+            boundary: None,
+            observed: None,
+            observed_tick: 0,
+            unreachable_at: None,
+            replans: 0,
+            last_cause: String::new(),
+            next_instance: PLANNER_INSTANCE_BASE,
+            commands: Vec::new(),
+            events: Vec::new(),
+            command_sequence: 0,
+            event_sequence: 0,
+            last_search_ns: 0,
+        })
+    }
+
+    /// The state.
+    pub fn state(&self) -> PlannerState {
+        self.state
+    }
+
+    /// The current plan.
+    pub fn plan(&self) -> &[PlanStep] {
+        &self.plan
+    }
+
+    /// Replans since the goal was set.
+    pub fn replans(&self) -> u32 {
+        self.replans
+    }
+
+    /// The monitor policy.
+    pub fn policy(&self) -> Policy {
+        self.policy
+    }
+
+    fn event(&mut self, kind: PlannerEventKind, action: OacInstance, text: &str) {
+        self.event_sequence += 1;
+        let mut body = Text::EMPTY;
+        // Longer texts are cut at a character boundary; the log has the full text.
+        let mut cut = text.len().min(spoac_ipc_schema::TEXT_CAPACITY);
+        while !text.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        let _ = body.set(&text[..cut]);
+        self.events.push(PlannerEvent {
+            sequence: self.event_sequence,
+            kind,
+            step_index: self.in_flight.map_or(self.next_step as u32, |(_, i)| i as u32),
+            plan_length: self.plan.len() as u32,
+            replans: self.replans,
+            search_ns: self.last_search_ns,
+            action,
+            text: body,
+        });
+    }
+
+    fn command(&mut self, kind: CeaCommandKind, action: OacInstance) {
+        self.command_sequence += 1;
+        self.commands.push(CeaCommand::with_action(self.command_sequence, kind, action));
+    }
+
+    /// setGoal: `text` is a PKS formula (placeholders already substituted).
+    pub fn set_goal(&mut self, text: &str) -> Result<(), String> {
+        let goal = parse_formula(text).map_err(|e| format!("goal {text:?}: {e}"))?;
+        self.stop_plan();
+        self.goal_text = text.to_owned();
+        self.goal = Some(goal);
+        self.replans = 0;
+        self.last_cause.clear();
+        self.state = PlannerState::Idle;
+        self.event(PlannerEventKind::GoalSet, OacInstance::NONE, text);
+        Ok(())
+    }
+
+    /// startPlan.
+    pub fn start_plan(&mut self) {
+        if self.goal.is_none() {
+            self.last_cause = "startPlan without a goal".into();
+            return;
+        }
+        self.state = PlannerState::Planning;
+        self.unreachable_at = None;
+        if self.observed.is_some() {
+            self.plan_now();
+        }
+    }
+
+    /// stopPlan: stop the running OAC and forget the plan.
+    pub fn stop_plan(&mut self) {
+        if let Some((id, index)) = self.in_flight.take() {
+            let mut oac = self.oac_of(index);
+            oac.instance_id = id;
+            self.command(CeaCommandKind::StopAction, oac);
+        }
+        let was_running = matches!(self.state, PlannerState::Executing | PlannerState::Planning);
+        self.plan.clear();
+        self.predicted.clear();
+        self.boundary = None;
+        self.state = PlannerState::Idle;
+        if was_running {
+            self.event(PlannerEventKind::PlanStopped, OacInstance::NONE, "stopPlan");
+        }
+    }
+
+    /// resetState: forget the knowledge and the plan.
+    pub fn reset_state(&mut self) {
+        self.stop_plan();
+        self.observed = None;
+        self.goal = None;
+        self.goal_text.clear();
+    }
+
+    /// setPolicy.
+    pub fn set_policy(&mut self, name: &str) -> Result<(), String> {
+        self.policy = Policy::parse(name).map_err(|e| e.to_string())?;
+        Ok(())
+    }
+
+    fn oac_of(&self, index: usize) -> OacInstance {
+        let step = &self.plan[index];
+        let args: Vec<&str> = step.args.iter().map(String::as_str).collect();
+        OacInstance::new(0, &step.action, &args).unwrap_or(OacInstance::NONE)
+    }
+
+    /// The executive ended an OAC (its actionFinished/actionStopped event).
+    pub fn action_ended(&mut self, instance_id: u64, tick: u64, outcome: ActionOutcome, reason: FailureReason) {
+        if self.in_flight.is_some_and(|(id, _)| id == instance_id) {
+            self.boundary = Some(Boundary { tick, outcome, reason });
+        }
+    }
+
+    /// A new snapshot arrived.
+    pub fn snapshot(&mut self, snapshot: &StmSnapshot) {
+        let observed = observe(snapshot, &self.symbols);
+        self.observed = Some(observed);
+        self.observed_tick = snapshot.tick;
+        match self.state {
+            PlannerState::Planning => self.plan_now(),
+            PlannerState::GoalUnreachable => {
+                // Replan only when what is known has changed.
+                let now = self.observed_literals();
+                if self.unreachable_at.as_ref() != Some(&now) {
+                    self.plan_now();
+                }
+            }
+            PlannerState::Executing => {
+                if let Some(boundary) = self.boundary {
+                    if snapshot.tick >= boundary.tick {
+                        self.boundary = None;
+                        self.at_boundary(boundary);
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn observed_literals(&self) -> std::collections::BTreeSet<String> {
+        let names = self.symbols.names();
+        self.observed.as_ref().map(|o| crate::monitor::literals(o, &names)).unwrap_or_default()
+    }
+
+    fn goal_holds(&self) -> bool {
+        match (&self.goal, &self.observed) {
+            (Some(goal), Some(observed)) => observed.holds(goal).unwrap_or(false),
+            _ => false,
+        }
+    }
+
+    fn reach_goal(&mut self) {
+        self.state = PlannerState::GoalReached;
+        self.plan_done();
+        self.command(CeaCommandKind::TaskComplete, OacInstance::NONE);
+        let text = format!("goal holds: {}", self.goal_text);
+        self.event(PlannerEventKind::GoalReached, OacInstance::NONE, &text);
+    }
+
+    fn plan_done(&mut self) {
+        self.in_flight = None;
+        self.boundary = None;
+    }
+
+    fn at_boundary(&mut self, boundary: Boundary) {
+        let Some((_, index)) = self.in_flight.take() else { return };
+        if self.goal_holds() {
+            self.reach_goal();
+            return;
+        }
+        if boundary.outcome != ActionOutcome::Succeeded {
+            let step = self.plan[index].clone();
+            let cause = format!("{step} {}: {}", outcome_word(boundary.outcome), boundary.reason);
+            self.replan(&cause);
+            return;
+        }
+        self.next_step = index + 1;
+        let (Some(goal), Some(observed)) = (self.goal.clone(), self.observed.clone()) else { return };
+        let Some(predicted) = self.predicted.get(self.next_step) else {
+            self.replan("no predicted state for the step");
+            return;
+        };
+        let names = self.symbols.names();
+        let comparison = Comparison {
+            domain: &self.domain,
+            predicted,
+            observed: &observed,
+            next: self.plan.get(self.next_step),
+            goal: &goal,
+            symbols: &names,
+        };
+        let verdict = judge(self.policy, &comparison);
+        if verdict.matched && self.next_step < self.plan.len() {
+            self.send_next();
+        } else if verdict.matched {
+            self.replan(&format!("plan exhausted but the goal does not hold ({})", verdict.cause()));
+        } else {
+            self.replan(&verdict.cause());
+        }
+    }
+
+    fn replan(&mut self, cause: &str) {
+        self.replans += 1;
+        self.last_cause = cause.to_owned();
+        tracing::info!(replans = self.replans, "replanning: {cause}");
+        self.event(PlannerEventKind::Replanned, OacInstance::NONE, cause);
+        self.plan_now();
+    }
+
+    fn plan_now(&mut self) {
+        let (Some(goal), Some(observed)) = (self.goal.clone(), self.observed.clone()) else { return };
+        if observed.holds(&goal).unwrap_or(false) {
+            self.reach_goal();
+            return;
+        }
+        let started = Instant::now();
+        let outcome = pks::plan(&self.domain, &observed, &goal, &self.search);
+        self.last_search_ns = started.elapsed().as_nanos() as u64;
+        let unreachable = |core: &mut PlannerCore, why: String| {
+            core.plan.clear();
+            core.predicted.clear();
+            core.state = PlannerState::GoalUnreachable;
+            core.unreachable_at = Some(core.observed_literals());
+            core.last_cause = why.clone();
+            tracing::warn!("goal unreachable: {why}");
+            core.event(PlannerEventKind::GoalUnreachable, OacInstance::NONE, &why);
+        };
+        match outcome {
+            Ok(PlanOutcome::Solved { plan, .. }) => {
+                let steps = plan.steps.clone();
+                match pks::replay(&self.domain, &observed, &goal, &plan) {
+                    Ok(predicted) => {
+                        self.plan = steps;
+                        self.predicted = predicted;
+                        self.next_step = 0;
+                        self.state = PlannerState::Executing;
+                        let text: Vec<String> = self.plan.iter().map(ToString::to_string).collect();
+                        self.event(PlannerEventKind::PlanFound, OacInstance::NONE, &text.join("; "));
+                        if self.plan.is_empty() {
+                            self.reach_goal();
+                        } else {
+                            self.send_next();
+                        }
+                    }
+                    Err(e) => unreachable(self, format!("the plan found does not replay: {e}")),
+                }
+            }
+            Ok(PlanOutcome::Unsolvable { .. }) => {
+                unreachable(self, "no plan reaches the goal from what is known".into())
+            }
+            Ok(PlanOutcome::LimitReached { limit, .. }) => unreachable(self, format!("search stopped: {limit:?}")),
+            Err(e) => unreachable(self, format!("planning failed: {e}")),
+        }
+    }
+
+    fn send_next(&mut self) {
+        let index = self.next_step;
+        let mut oac = self.oac_of(index);
+        self.next_instance += 1;
+        oac.instance_id = self.next_instance;
+        self.in_flight = Some((oac.instance_id, index));
+        self.command(CeaCommandKind::StartAction, oac);
+        self.event(PlannerEventKind::StepSent, oac, &self.plan[index].to_string());
+    }
+
+    /// The fixed-size `plan/info` answer.
+    pub fn info(&self) -> PlannerInfoResponse {
+        let mut info = PlannerInfoResponse::EMPTY;
+        info.state = self.state;
+        info.scenario = Name::new(&self.scenario.name).unwrap_or_default();
+        info.policy = Name::new(self.policy.name()).unwrap_or_default();
+        info.replans = self.replans;
+        if let Some((id, index)) = self.in_flight {
+            info.current = self.oac_of(index);
+            info.current.instance_id = id;
+        }
+        let _ = info.goal.set(&self.goal_text);
+        let mut cause = self.last_cause.as_str();
+        while cause.len() > spoac_ipc_schema::TEXT_CAPACITY {
+            let mut cut = spoac_ipc_schema::TEXT_CAPACITY;
+            while !cause.is_char_boundary(cut) {
+                cut -= 1;
+            }
+            cause = &cause[..cut];
+        }
+        let _ = info.last_replan_cause.set(cause);
+        let start = self.in_flight.map_or(self.next_step, |(_, i)| i);
+        for index in start..self.plan.len() {
+            if info.push_next(self.oac_of(index)).is_err() {
+                break;
+            }
+        }
+        info
+    }
+
+    /// `plan/definitions` answers.
+    pub fn definitions(&self, request: &PlannerDefinitionsRequest) -> PlannerDefinitionsResponse {
+        match request {
+            PlannerDefinitionsRequest::ActionDefinitions => {
+                PlannerDefinitionsResponse::ActionDefinitions(self.actions.clone())
+            }
+            PlannerDefinitionsRequest::Symbols => PlannerDefinitionsResponse::Symbols(SymbolDefinitions {
+                predicates: self.scenario.predicates.clone(),
+                functions: self.scenario.functions.clone(),
+                constants: self.observed.as_ref().map(|o| o.constants().into_iter().collect()).unwrap_or_default(),
+            }),
+        }
+    }
+}
+
+fn outcome_word(outcome: ActionOutcome) -> &'static str {
+    match outcome {
+        ActionOutcome::Failed => "failed",
+        ActionOutcome::Stopped => "was stopped",
+        _ => "ended",
+    }
+}
+
+/// Runs the planner process until SIGINT/SIGTERM.
+pub fn run(options: PlannerOptions) -> Result<(), PlannerError> {
+    install_signal_handlers();
+    let transport = Transport::open(&options.group, Role::Planner)?;
+    let (scenario, actions) = fetch_scenario(&transport, &options.scenario, options.ltm_timeout)?;
+    let mut core = PlannerCore::new(scenario, actions, options.policy, options.search.clone())
+        .map_err(|message| PlannerError::Scenario { scenario: options.scenario.clone(), message })?;
+    let snapshots = transport.subscriber(&services::CEA_SNAPSHOT)?;
+    let cea_events = transport.subscriber(&services::CEA_EVENTS)?;
+    let plan_commands = transport.subscriber(&services::PLAN_COMMANDS)?;
+    let cea_commands = transport.publisher(&services::CEA_COMMANDS)?;
+    let plan_events = transport.publisher(&services::PLAN_EVENTS)?;
+    let info = transport.server(&services::PLAN_INFO)?;
+    let definitions = transport.byte_server(&services::PLAN_DEFINITIONS)?;
+    println!("planner ready: group {}, scenario {}, policy {}", options.group, options.scenario, core.policy());
+    let report = |what: &str, e: &dyn std::fmt::Display| tracing::warn!("planner: {what}: {e}");
+    while !SIGNALLED.load(Ordering::Relaxed) {
+        if let Err(e) = snapshots.wait(WAKE_TIMEOUT) {
+            report("waiting", &e);
+        }
+        // Commands first, then the executive's events, then the newest snapshot:
+        // a boundary is judged on a snapshot taken after the event.
+        while let Ok(Some(command)) = plan_commands.receive() {
+            match command.kind {
+                PlanCommandKind::SetGoal => {
+                    if let Err(e) = core.set_goal(command.text.as_str()) {
+                        report("setGoal", &e);
+                    }
+                }
+                PlanCommandKind::StartPlan => core.start_plan(),
+                PlanCommandKind::StopPlan => core.stop_plan(),
+                PlanCommandKind::ResetState => core.reset_state(),
+                PlanCommandKind::SetPolicy => {
+                    if let Err(e) = core.set_policy(command.text.as_str()) {
+                        report("setPolicy", &e);
+                    }
+                }
+                PlanCommandKind::LoadScenario => {
+                    match fetch_scenario(&transport, command.text.as_str(), options.ltm_timeout)
+                        .map_err(|e| e.to_string())
+                        .and_then(|(s, a)| PlannerCore::new(s, a, core.policy(), options.search.clone()))
+                    {
+                        Ok(new_core) => core = new_core,
+                        Err(e) => report("loadScenario", &e),
+                    }
+                }
+                // The planner follows the executive's events directly; the bridge's
+                // copies and explicit updateState requests need nothing more.
+                PlanCommandKind::ActionFinished | PlanCommandKind::UpdateState => {}
+            }
+        }
+        while let Ok(Some(event)) = cea_events.receive() {
+            if matches!(event.kind, CeaEventKind::ActionFinished | CeaEventKind::ActionStopped) {
+                core.action_ended(event.action.instance_id, event.tick, event.outcome, event.reason);
+            }
+        }
+        if let Ok(Some(snapshot)) = snapshots.latest() {
+            core.snapshot(&snapshot);
+        }
+        for command in core.commands.drain(..) {
+            if let Err(e) = cea_commands.publish(command) {
+                report("sending a command", &e);
+            }
+        }
+        for event in core.events.drain(..) {
+            if let Err(e) = plan_events.publish(event) {
+                report("publishing an event", &e);
+            }
+        }
+        while let Ok(Some(request)) = info.receive() {
+            let answer = core.info();
+            let _ = respond_in_place(&request, |slot| {
+                slot.write(answer);
+                // SAFETY: the whole value was written.
+                unsafe { InPlace::written() }
+            });
+        }
+        while let Ok(Some(request)) = definitions.receive_bytes() {
+            let answer = match docs::decode::<PlannerDefinitionsRequest>(request.payload()) {
+                Ok(asked) => core.definitions(&asked),
+                Err(e) => PlannerDefinitionsResponse::Error(e.to_string()),
+            };
+            if let Ok(bytes) = docs::encode(&answer) {
+                let _ = respond_bytes(&request, &bytes);
+            }
+        }
+        let _ = cea_events.clear_wakeups();
+        let _ = plan_commands.clear_wakeups();
+        let _ = info.clear_wakeups();
+        let _ = definitions.clear_wakeups();
+    }
+    Ok(())
+}

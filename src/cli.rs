@@ -33,4 +33,8 @@ pub enum Command {
     Sim(commands::sim::SimArgs),
     /// Role: the Central Executive Agent and its 30 Hz loop.
     Executive(commands::executive::ExecutiveArgs),
+    /// Role: the planner and plan execution monitor.
+    Planner(commands::planner::PlannerArgs),
+    /// Give a running group a goal (`--cup cup1 --juice applejuice`, or `--text "bring …"`).
+    Goal(commands::goal::GoalArgs),
 }

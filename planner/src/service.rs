@@ -553,7 +553,8 @@ impl PlannerCore {
                 }
             }
             Ok(PlanOutcome::Unsolvable { .. }) => {
-                unreachable(self, "no plan reaches the goal from what is known".into())
+                let known: Vec<String> = self.observed_literals().into_iter().collect();
+                unreachable(self, format!("no plan reaches the goal from what is known: {}", known.join(", ")))
             }
             Ok(PlanOutcome::LimitReached { limit, .. }) => unreachable(self, format!("search stopped: {limit:?}")),
             Err(e) => unreachable(self, format!("planning failed: {e}")),

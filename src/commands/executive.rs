@@ -37,12 +37,20 @@ pub struct ExecutiveArgs {
 
 /// Runs `spoac executive`.
 pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
-    anyhow::ensure!(args.rate_hz > 0.0 && args.rate_hz <= 1000.0, "--rate-hz must be in (0, 1000], got {}", args.rate_hz);
+    anyhow::ensure!(
+        args.rate_hz > 0.0 && args.rate_hz <= 1000.0,
+        "--rate-hz must be in (0, 1000], got {}",
+        args.rate_hz
+    );
     let options = ExecutiveOptions {
         group: args.group.group,
         scenario: args.scenario,
         library: args.library,
-        period_ns: if (args.rate_hz - 30.0).abs() < f64::EPSILON { DEFAULT_PERIOD_NS } else { (1e9 / args.rate_hz) as u64 },
+        period_ns: if (args.rate_hz - 30.0).abs() < f64::EPSILON {
+            DEFAULT_PERIOD_NS
+        } else {
+            (1e9 / args.rate_hz) as u64
+        },
         realtime: !args.no_realtime,
         max_ticks: args.ticks,
         ltm_timeout: Duration::from_secs_f64(args.ltm_timeout_s),

@@ -1,8 +1,10 @@
 //! One module per subcommand. Each exposes an `Args` struct and a `run` function.
 
 pub mod executive;
+pub mod goal;
 pub mod ltm;
 pub mod plan;
+pub mod planner;
 pub mod run;
 pub mod sim;
 pub mod validate;
@@ -20,6 +22,8 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Ltm(args) => ltm::run(args),
         Command::Sim(args) => sim::run(args),
         Command::Executive(args) => executive::run(args),
+        Command::Planner(args) => planner::run(args),
+        Command::Goal(args) => goal::run(args),
     }
 }
 

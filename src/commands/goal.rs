@@ -1,0 +1,169 @@
+//! `spoac goal`: give the running group a goal from the scenario's templates —
+//! `--cup cup1 --juice applejuice`, or a short text standing in for speech
+//! ("bring cup1 and applejuice to the sideboard").
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use spoac_ipc_schema::docs::{self, GoalTemplate, LtmRequest, LtmResponse, ScenarioDefinition};
+use spoac_ipc_schema::{PlanCommand, PlanCommandKind, Role, Transport, services, wait_response_bytes};
+use spoac_planner::pks::substitute_placeholders;
+
+/// Arguments of `spoac goal`.
+#[derive(Debug, clap::Args)]
+pub struct GoalArgs {
+    #[command(flatten)]
+    pub group: super::GroupArg,
+    /// Scenario whose goal templates to use.
+    #[arg(long, default_value = "make-drink")]
+    pub scenario: String,
+    /// Goal template name (default: the scenario's first).
+    #[arg(long)]
+    pub goal: Option<String>,
+    /// Object for `$CUP`.
+    #[arg(long)]
+    pub cup: Option<String>,
+    /// Object for `$JUICE`.
+    #[arg(long)]
+    pub juice: Option<String>,
+    /// Other placeholders as NAME=object (repeatable).
+    #[arg(long = "bind", value_name = "NAME=OBJECT")]
+    pub bind: Vec<String>,
+    /// A spoken-style command instead of flags, e.g. "bring cup1 and applejuice to the sideboard".
+    #[arg(long)]
+    pub text: Option<String>,
+    /// Only set the goal; do not start planning.
+    #[arg(long)]
+    pub no_start: bool,
+}
+
+/// Fetches a scenario from `spoac ltm`.
+pub fn fetch_scenario(transport: &Transport, scenario: &str, timeout: Duration) -> anyhow::Result<ScenarioDefinition> {
+    let client = transport.byte_client(&services::LTM_QUERY)?;
+    let request = docs::encode(&LtmRequest::GetScenario(scenario.to_owned()))?;
+    let pending = client.request_bytes(&request)?;
+    let response = wait_response_bytes(&pending, timeout)?.with_context(|| {
+        format!("no answer from `spoac ltm` in group {:?} (is the group running?)", transport.group())
+    })?;
+    match docs::decode::<LtmResponse>(response.payload())? {
+        LtmResponse::Scenario(s) => Ok(s),
+        other => bail!("long-term memory has no scenario {scenario:?}: {other:?}"),
+    }
+}
+
+/// Placeholders of a template in order of appearance (`$CUP`, `$JUICE`).
+fn placeholders(template: &GoalTemplate) -> Vec<String> {
+    let mut found = Vec::new();
+    let text = &template.formula;
+    let mut rest = text.as_str();
+    while let Some(i) = rest.find('$') {
+        let name: String = rest[i + 1..].chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
+        if !name.is_empty() && !found.contains(&name) {
+            found.push(name.clone());
+        }
+        rest = &rest[i + 1 + name.len()..];
+    }
+    found
+}
+
+/// Objects named in a spoken-style command: "bring A and B to the sideboard" → [A, B].
+pub fn objects_in_text(text: &str) -> anyhow::Result<Vec<String>> {
+    let words: Vec<&str> = text.split_whitespace().collect();
+    let Some(start) = words.iter().position(|w| w.eq_ignore_ascii_case("bring")) else {
+        bail!("cannot understand {text:?}: expected \"bring <object> and <object> to the sideboard\"");
+    };
+    let end = words.iter().position(|w| w.eq_ignore_ascii_case("to")).unwrap_or(words.len());
+    let objects: Vec<String> = words[start + 1..end]
+        .iter()
+        .filter(|w| !w.eq_ignore_ascii_case("and") && !w.eq_ignore_ascii_case("the"))
+        .map(|w| w.trim_matches(|c: char| !c.is_alphanumeric()).to_owned())
+        .filter(|w| !w.is_empty())
+        .collect();
+    if objects.is_empty() {
+        bail!("cannot understand {text:?}: no object after \"bring\"");
+    }
+    Ok(objects)
+}
+
+/// The goal formula for `args` from the scenario's templates.
+pub fn goal_formula(scenario: &ScenarioDefinition, args: &GoalArgs) -> anyhow::Result<String> {
+    let template = match &args.goal {
+        Some(name) => scenario
+            .goals
+            .iter()
+            .find(|g| &g.name == name)
+            .with_context(|| format!("scenario {} has no goal {name:?}", scenario.name))?,
+        None => scenario.goals.first().with_context(|| format!("scenario {} has no goals", scenario.name))?,
+    };
+    let names = placeholders(template);
+    let mut bindings: Vec<(String, String)> = Vec::new();
+    if let Some(text) = &args.text {
+        let objects = objects_in_text(text)?;
+        if objects.len() != names.len() {
+            bail!(
+                "goal {} needs {} objects ({}), {:?} names {}",
+                template.name,
+                names.len(),
+                names.join(", "),
+                text,
+                objects.len()
+            );
+        }
+        bindings.extend(names.iter().cloned().zip(objects));
+    }
+    if let Some(cup) = &args.cup {
+        bindings.push(("CUP".into(), cup.clone()));
+    }
+    if let Some(juice) = &args.juice {
+        bindings.push(("JUICE".into(), juice.clone()));
+    }
+    for bind in &args.bind {
+        let (name, object) = bind.split_once('=').with_context(|| format!("--bind {bind:?}: expected NAME=OBJECT"))?;
+        bindings.push((name.trim_start_matches('$').to_owned(), object.to_owned()));
+    }
+    for name in &names {
+        if !bindings.iter().any(|(n, _)| n == name) {
+            bail!(
+                "goal {} needs ${name}: give it with --{} or --bind {name}=OBJECT",
+                template.name,
+                name.to_lowercase()
+            );
+        }
+    }
+    let borrowed: Vec<(&str, &str)> = bindings.iter().map(|(n, o)| (n.as_str(), o.as_str())).collect();
+    Ok(substitute_placeholders(&template.formula, &borrowed)?)
+}
+
+/// Sends setGoal (and startPlan) to the group's planner.
+pub fn send_goal(transport: &Transport, formula: &str, start: bool) -> anyhow::Result<()> {
+    let publisher = transport.publisher(&services::PLAN_COMMANDS)?;
+    publisher.publish(PlanCommand::with_text(1, PlanCommandKind::SetGoal, formula)?)?;
+    if start {
+        publisher.publish(PlanCommand::simple(2, PlanCommandKind::StartPlan))?;
+    }
+    Ok(())
+}
+
+/// Runs `spoac goal`.
+pub fn run(args: GoalArgs) -> anyhow::Result<ExitCode> {
+    let transport = Transport::open(&args.group.group, Role::Cli)?;
+    let scenario = fetch_scenario(&transport, &args.scenario, Duration::from_secs(5))?;
+    let formula = goal_formula(&scenario, &args)?;
+    send_goal(&transport, &formula, !args.no_start)?;
+    println!("goal sent to group {}: {formula}", args.group.group);
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spoken_commands_name_their_objects() {
+        assert_eq!(objects_in_text("bring cup1 and applejuice to the sideboard").unwrap(), ["cup1", "applejuice"]);
+        assert_eq!(objects_in_text("Bring cup2, and applejuice to the Sideboard.").unwrap(), ["cup2", "applejuice"]);
+        assert!(objects_in_text("make me a drink").unwrap_err().to_string().contains("bring"));
+        assert!(objects_in_text("bring to the sideboard").is_err());
+    }
+}

@@ -1,0 +1,47 @@
+//! `spoac planner`: the planner and plan execution monitor role (a thin call of
+//! `spoac_planner::service::run`).
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use spoac_planner::SearchConfig;
+use spoac_planner::monitor::Policy;
+use spoac_planner::service::{self, PlannerOptions};
+
+/// Arguments of `spoac planner`.
+#[derive(Debug, clap::Args)]
+pub struct PlannerArgs {
+    #[command(flatten)]
+    group: super::GroupArg,
+    /// Scenario to load from long-term memory.
+    #[arg(long, default_value = "make-drink")]
+    scenario: String,
+    /// Monitor policy: equal, subset-observed, subset-predicted, preconds-true,
+    /// any-equal, any-unequal, always-equal, always-unequal.
+    #[arg(long, default_value = "preconds-true")]
+    policy: String,
+    /// Greedy best-first search instead of optimal A*.
+    #[arg(long)]
+    satisficing: bool,
+    /// Time limit of one planning run, seconds.
+    #[arg(long, default_value_t = 10.0)]
+    time_limit_s: f64,
+    /// Seconds to wait for `spoac ltm` at start.
+    #[arg(long, default_value_t = 10.0)]
+    ltm_timeout_s: f64,
+}
+
+/// Runs `spoac planner`.
+pub fn run(args: PlannerArgs) -> anyhow::Result<ExitCode> {
+    let policy = Policy::parse(&args.policy)?;
+    let mut search = if args.satisficing { SearchConfig::satisficing() } else { SearchConfig::default() };
+    search.time_limit = Some(Duration::from_secs_f64(args.time_limit_s));
+    service::run(PlannerOptions {
+        group: args.group.group,
+        scenario: args.scenario,
+        policy,
+        search,
+        ltm_timeout: Duration::from_secs_f64(args.ltm_timeout_s),
+    })?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -164,6 +164,9 @@ pub struct RunSummary {
     pub stats: LoopStats,
     /// The real-time setup, in words.
     pub realtime: String,
+    /// Whether the counting allocator is installed (otherwise the allocation
+    /// count proves nothing).
+    pub allocation_audit: bool,
 }
 
 /// Runs the executive until SIGINT/SIGTERM (or `max_ticks`).
@@ -202,7 +205,7 @@ pub fn run(options: ExecutiveOptions) -> Result<RunSummary, ExecutiveError> {
     let io_result = io.join().map_err(|_| ExecutiveError::Io("the I/O thread panicked".into()))?;
     let stats = recorder.snapshot();
     io_result.map_err(ExecutiveError::Io)?;
-    Ok(RunSummary { stats, realtime: realtime_text })
+    Ok(RunSummary { stats, realtime: realtime_text, allocation_audit: alloc_audit::is_installed() })
 }
 
 fn run_loop(

@@ -123,14 +123,14 @@ mod tests {
         assert_eq!(stats.overruns, 1);
         assert_eq!(stats.missed_deadlines, 2);
         assert_eq!(stats.loop_allocations, 3);
-        assert!((499_000..=501_000).contains(&stats.tick_ns_p50), "{}", stats.tick_ns_p50);
+        assert!((498_000..=502_000).contains(&stats.tick_ns_p50), "{}", stats.tick_ns_p50); // 3 significant figures
         assert!(stats.tick_ns_max >= 39_990_000);
         assert!(describe(&stats).contains("1001 ticks"));
     }
 }
 
 /// The statistics as one JSON object (for `--json` and reports).
-pub fn to_json(stats: &LoopStats, realtime: &str) -> String {
+pub fn to_json(stats: &LoopStats, realtime: &str, allocation_audit: bool) -> String {
     serde_json::json!({
         "period_ns": stats.period_ns,
         "ticks": stats.ticks,
@@ -146,6 +146,7 @@ pub fn to_json(stats: &LoopStats, realtime: &str) -> String {
         "realtime_scheduling": stats.realtime_scheduling,
         "memory_locked": stats.memory_locked,
         "realtime": realtime,
+        "allocation_audit": allocation_audit,
     })
     .to_string()
 }

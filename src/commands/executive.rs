@@ -57,7 +57,7 @@ pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
     };
     let summary = service::run(options)?;
     if args.json {
-        println!("{}", spoac_executive::stats::to_json(&summary.stats, &summary.realtime));
+        println!("{}", spoac_executive::stats::to_json(&summary.stats, &summary.realtime, summary.allocation_audit));
     } else {
         println!("{}", service::summary_line(&summary));
     }

@@ -40,9 +40,12 @@ pub struct RunArgs {
     /// Object for `$JUICE`.
     #[arg(long, default_value = "applejuice")]
     pub juice: String,
-    /// Goal template of the scenario (default: its first).
+    /// Goal template of the scenario (default: its first, make-drink).
     #[arg(long)]
     pub goal: Option<String>,
+    /// Other placeholders as NAME=object (repeatable), e.g. `CUP2=cup2`.
+    #[arg(long = "bind", value_name = "NAME=OBJECT")]
+    pub bind: Vec<String>,
     /// Extra goal conjuncts in PKS, e.g. `K(objLocation(cup2, Sideboard))`.
     #[arg(long = "also")]
     pub also: Vec<String>,
@@ -229,7 +232,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         goal: args.goal.clone(),
         cup: Some(args.cup.clone()),
         juice: Some(args.juice.clone()),
-        bind: Vec::new(),
+        bind: args.bind.clone(),
         text: None,
         no_start: false,
     };
@@ -336,10 +339,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         sim_lines.iter().rev().find(|l| l.starts_with('{')).and_then(|l| serde_json::from_str(l).ok());
     let loop_stats: Option<Json> =
         executive_lines.iter().rev().find(|l| l.starts_with('{')).and_then(|l| serde_json::from_str(l).ok());
-    let mut objects = vec![args.cup.clone(), args.juice.clone()];
-    for extra in &args.also {
-        if let Some(rest) = extra.strip_prefix("K(objLocation(") {
-            if let Some((object, _)) = rest.split_once(',') {
+    // Every object the goal wants on the sideboard is checked in the world.
+    let mut objects: Vec<String> = Vec::new();
+    let mut rest = formula.as_str();
+    while let Some(i) = rest.find("objLocation(") {
+        rest = &rest[i + "objLocation(".len()..];
+        if let Some((object, location)) = rest.split_once(',') {
+            if location.trim_start().starts_with("Sideboard") && !objects.contains(&object.trim().to_owned()) {
                 objects.push(object.trim().to_owned());
             }
         }

@@ -1,0 +1,107 @@
+//! The executive's loop in its real process: zero heap allocations in the loop
+//! thread over hundreds of ticks while commands, events and snapshots flow and
+//! while peer processes join and leave (a monitor-like reader, a commander).
+//! The executive counts its loop thread's allocations with the counting global
+//! allocator and reports them in `--json`.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use spoac_ipc_schema::{
+    CeaCommand, CeaCommandKind, CeaInfoQuery, CeaInfoRequest, OacInstance, Role, Transport, services, wait_response,
+};
+
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn spawn(args: &[&str], ready: &str) -> Killed {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn spoac");
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    loop {
+        let line = lines.next().expect("child exited before it was ready").unwrap();
+        if line.contains(ready) {
+            break;
+        }
+    }
+    // Keep draining its stdout so it never blocks on a full pipe.
+    std::thread::spawn(move || for _ in lines {});
+    Killed(child)
+}
+
+#[test]
+fn the_loop_allocates_nothing_while_peers_join_leave_and_commands_flow() {
+    let group = format!("t-loop-{}", std::process::id());
+    let _ltm = spawn(&["ltm", "--group", &group], "ltm ready");
+    let _sim = spawn(&["sim", "--group", &group], "sim ready");
+    let ticks = 600;
+    let executive = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(["executive", "--group", &group, "--ticks", &ticks.to_string(), "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn the executive");
+    let mut executive = Killed(executive);
+
+    // Peers come and go while the loop runs: each opens its own node, follows the
+    // snapshots and events, sends commands, asks cea/info, and leaves.
+    let started = Instant::now();
+    let mut infos = 0;
+    let mut id = 1;
+    while started.elapsed() < Duration::from_secs(12) {
+        let peer = Transport::open(&group, Role::Monitor).unwrap();
+        let snapshots = peer.subscriber(&services::CEA_SNAPSHOT).unwrap();
+        let events = peer.subscriber(&services::CEA_EVENTS).unwrap();
+        let commands = peer.publisher(&services::CEA_COMMANDS).unwrap();
+        let info = peer.client(&services::CEA_INFO).unwrap();
+        for _ in 0..3 {
+            id += 1;
+            let look = OacInstance::new(id, "look-around", &[]).unwrap();
+            commands.publish(CeaCommand::with_action(id, CeaCommandKind::StartAction, look)).unwrap();
+        }
+        commands.publish(CeaCommand::simple(id, CeaCommandKind::Pause)).unwrap();
+        commands.publish(CeaCommand::simple(id + 1, CeaCommandKind::Unpause)).unwrap();
+        if let Ok(pending) = info.request(CeaInfoRequest { query: CeaInfoQuery::All }) {
+            if let Ok(Some(_)) = wait_response(&pending, Duration::from_secs(2)) {
+                infos += 1;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(400));
+        while let Ok(Some(_)) = snapshots.receive() {}
+        while let Ok(Some(_)) = events.receive() {}
+        drop((snapshots, events, commands, info, peer));
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    assert!(infos > 0, "cea/info never answered");
+
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(status) = executive.0.try_wait().unwrap() {
+            break status;
+        }
+        assert!(Instant::now() < deadline, "the executive did not finish its {ticks} ticks");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(status.success(), "executive failed: {status}");
+    let mut stdout = String::new();
+    std::io::Read::read_to_string(executive.0.stdout.as_mut().unwrap(), &mut stdout).unwrap();
+    let line = stdout.lines().rev().find(|l| l.starts_with('{')).expect("JSON statistics");
+    let stats: serde_json::Value = serde_json::from_str(line).unwrap();
+    assert_eq!(stats["ticks"], ticks);
+    assert_eq!(
+        stats["allocation_audit"], true,
+        "the counting allocator must be installed for the count to mean anything"
+    );
+    assert_eq!(stats["loop_allocations"], 0, "the loop thread allocated: {stats:#}");
+}

@@ -593,10 +593,13 @@ impl Budget {
             return Some(Limit::Memory);
         }
         self.ticks += 1;
-        if self.ticks.is_multiple_of(128) && self.time.is_some_and(|t| self.start.elapsed() > t) {
-            return Some(Limit::Time);
-        }
-        None
+        // Checked on every call: one expansion can be expensive (LM-cut on many
+        // successors), so counting calls would overshoot the limit.
+        self.time_up()
+    }
+
+    fn time_up(&self) -> Option<Limit> {
+        if self.time.is_some_and(|t| self.start.elapsed() > t) { Some(Limit::Time) } else { None }
     }
 }
 
@@ -679,7 +682,13 @@ fn astar(gt: &GroundTask, budget: &mut Budget, stats: &mut SearchStats) -> RawOu
         }
         stats.expanded += 1;
         succ.applicable(gt, &cur, &mut app);
-        for &o in &app {
+        for (k, &o) in app.iter().enumerate() {
+            if k % 16 == 15
+                && let Some(l) = budget.time_up()
+            {
+                stats.generated = reg.len() as u64;
+                return RawOutcome::Limit(l);
+            }
             let op = &gt.ops[o as usize];
             apply(gt, op, &cur, &mut next);
             let g = node.g + if op.schema == u32::MAX { 0 } else { op.cost };
@@ -1100,5 +1109,43 @@ impl LmCut {
             }
         }
         Some(h)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pks::{parse_domain, parse_task};
+
+    fn armar(task: &str) -> GroundTask {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/armar3/");
+        let d = parse_domain(&std::fs::read_to_string(format!("{dir}domain.pks")).unwrap()).unwrap();
+        let t = parse_task(&std::fs::read_to_string(format!("{dir}{task}")).unwrap()).unwrap();
+        let ir = crate::pks::compile_for_tests(&d, &t.state, &t.goal);
+        crate::ground::ground(&ir).unwrap()
+    }
+
+    #[test]
+    fn lmcut_is_between_hmax_and_the_optimal_cost() {
+        for (task, optimum) in [
+            ("task-cup1-applejuice.pks", 11),
+            ("task-holding-cup1.pks", 9),
+            ("task-stacked-cups.pks", 6),
+            ("task-combined.pks", 14),
+        ] {
+            let gt = armar(task);
+            let hmax = Relaxed::new(&gt, true).eval(&gt.init, HKind::Max, None).unwrap();
+            let lmcut = LmCut::new(&gt).eval(&gt.init).unwrap();
+            assert!(hmax <= lmcut && lmcut <= optimum, "{task}: h^max {hmax}, LM-cut {lmcut}, optimum {optimum}");
+        }
+    }
+
+    #[test]
+    fn goal_state_has_heuristic_zero() {
+        let mut gt = armar("task-stacked-cups.pks");
+        gt.goal_pos.retain(|&g| get(&gt.init, g));
+        gt.goal_neg.clear();
+        assert_eq!(LmCut::new(&gt).eval(&gt.init), Some(0));
+        assert_eq!(Relaxed::new(&gt, true).eval(&gt.init, HKind::Ff, None), Some(0));
     }
 }

@@ -96,3 +96,8 @@ pub fn apply_step_to(domain: &Domain, state: &KnowledgeState, step: &PlanStep) -
     apply_step(&task, &mut atoms, si, &mut binding);
     Ok(compile::state_from_atoms(&task, &atoms, state))
 }
+
+#[cfg(test)]
+pub(crate) fn compile_for_tests(domain: &Domain, state: &KnowledgeState, goal: &Formula) -> crate::ir::Task {
+    compile::compile(domain, state, goal).expect("compiles")
+}

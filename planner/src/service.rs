@@ -253,6 +253,8 @@ pub struct PlannerCore {
     unreachable_at: Option<std::collections::BTreeSet<String>>,
     replans: u32,
     last_cause: String,
+    /// The last failed step, its reason and the knowledge it failed in.
+    last_failure: Option<(PlanStep, FailureReason, std::collections::BTreeSet<String>)>,
     next_instance: u64,
     /// Commands for the executive, taken by the process.
     pub commands: Vec<CeaCommand>,
@@ -293,6 +295,7 @@ impl PlannerCore {
             unreachable_at: None,
             replans: 0,
             last_cause: String::new(),
+            last_failure: None,
             next_instance: PLANNER_INSTANCE_BASE,
             commands: Vec::new(),
             events: Vec::new(),
@@ -478,10 +481,29 @@ impl PlannerCore {
         if boundary.outcome != ActionOutcome::Succeeded {
             let step = self.plan[index].clone();
             let cause = format!("{step} {}: {}", outcome_word(boundary.outcome), boundary.reason);
+            let known = self.observed_literals();
+            let again =
+                self.last_failure.as_ref().is_some_and(|(s, r, k)| *s == step && *r == boundary.reason && *k == known);
+            if again {
+                // The same step failed the same way from the same knowledge: a new
+                // plan would repeat it. Wait for the knowledge to change instead.
+                self.replans += 1;
+                self.plan.clear();
+                self.predicted.clear();
+                self.state = PlannerState::GoalUnreachable;
+                self.unreachable_at = Some(known);
+                self.last_cause = format!("{cause} twice from the same knowledge; waiting for new observations");
+                tracing::warn!("{}", self.last_cause);
+                let text = self.last_cause.clone();
+                self.event(PlannerEventKind::GoalUnreachable, OacInstance::NONE, &text);
+                return;
+            }
+            self.last_failure = Some((step, boundary.reason, known));
             self.replan(&cause);
             return;
         }
         self.next_step = index + 1;
+        self.last_failure = None;
         let (Some(goal), Some(observed)) = (self.goal.clone(), self.observed.clone()) else { return };
         let Some(predicted) = self.predicted.get(self.next_step) else {
             self.replan("no predicted state for the step");

@@ -1,0 +1,135 @@
+//! The planner process's state machine (`PlannerCore`) on constructed STM
+//! snapshots, with the shipped LTM library: it plans from observed knowledge,
+//! sends one OAC at a time, replans on a failure with the cause, and stops
+//! replanning a step that keeps failing from unchanged knowledge (the robot then
+//! waits instead of looping), until new observations arrive.
+
+use std::mem::MaybeUninit;
+
+use spoac_ipc_schema::{
+    ActionOutcome, CeaCommandKind, FailureReason, Name, PlannerEventKind, PlannerState, StmSnapshot, Value,
+};
+use spoac_memory::{DecayTable, Library, SELF_ID, Stm, default_library_dir};
+use spoac_planner::SearchConfig;
+use spoac_planner::monitor::Policy;
+use spoac_planner::service::PlannerCore;
+
+fn name(s: &str) -> Name {
+    Name::new(s).unwrap()
+}
+
+/// The robot at the Stove with cup1 on it, hands empty, the juice known in the fridge.
+fn kitchen(cup_at: &str, tick: u64) -> Box<StmSnapshot> {
+    let mut stm = Stm::new(DecayTable::default());
+    let now = tick * 33_333_333;
+    for location in ["Sideboard", "Stove", "Fridge", "DeliverNode"] {
+        stm.set(location, "isLocation", Value::Bool(true), now).unwrap();
+    }
+    for hand in ["rightHand", "leftHand"] {
+        stm.set(hand, "isHand", Value::Bool(true), now).unwrap();
+        stm.set(hand, "handEmpty", Value::Bool(true), now).unwrap();
+    }
+    stm.set(SELF_ID, "robotLocation", Value::Ref(name("Stove")), now).unwrap();
+    stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
+    stm.set("cup1", "objLocation", Value::Ref(name(cup_at)), now).unwrap();
+    stm.set("cup1", "onSurface", Value::Bool(true), now).unwrap();
+    let mut slot = Box::<StmSnapshot>::new_uninit();
+    stm.write_snapshot(&mut slot, tick, tick, now);
+    // SAFETY: write_snapshot initialises the snapshot.
+    unsafe { slot.assume_init() }
+}
+
+fn core() -> PlannerCore {
+    let library = Library::load(default_library_dir()).unwrap().into_clean().unwrap();
+    let scenario = library.scenario("make-drink").unwrap().clone();
+    let actions = library.scenario_actions("make-drink").unwrap();
+    PlannerCore::new(scenario, actions, Policy::PrecondsTrue, SearchConfig::default()).unwrap()
+}
+
+const GOAL: &str = "K(objLocation(cup1, Sideboard)) & K(objLocation(applejuice, Sideboard)) & \
+                    !K(objOpen(Fridge)) & !K(objPartialOpen(Fridge))";
+
+#[test]
+fn plans_from_observed_knowledge_and_sends_one_oac_at_a_time() {
+    let mut core = core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&kitchen("Stove", 1));
+    assert_eq!(core.state(), PlannerState::Executing);
+    assert_eq!(core.plan().len(), 11, "{:?}", core.plan());
+    assert!(core.events.iter().any(|e| e.kind == PlannerEventKind::PlanFound));
+    let sent: Vec<_> = core.commands.iter().filter(|c| c.kind == CeaCommandKind::StartAction).collect();
+    assert_eq!(sent.len(), 1, "one OAC at a time");
+    assert_eq!(sent[0].action.to_string().split('#').next().unwrap(), core.plan()[0].to_string());
+    // The info answer lists the remaining plan with the running step first.
+    let info = core.info();
+    assert_eq!(info.next_actions().len(), 11);
+    assert_eq!(info.current.instance_id, sent[0].action.instance_id);
+}
+
+#[test]
+fn a_failed_step_is_replanned_with_its_cause_and_a_repeated_failure_waits_for_new_knowledge() {
+    let mut core = core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&kitchen("Stove", 1));
+    let first = core.commands.drain(..).next().unwrap().action;
+    core.events.clear();
+
+    // The grasp fails: the planner replans (same knowledge, so the same step) and says why.
+    core.action_ended(first.instance_id, 10, ActionOutcome::Failed, FailureReason::TargetNotSeen);
+    core.snapshot(&kitchen("Stove", 9)); // taken before the failure: not judged yet
+    assert!(core.commands.is_empty(), "a boundary is judged on a snapshot taken after it");
+    core.snapshot(&kitchen("Stove", 11));
+    let replan = core.events.iter().find(|e| e.kind == PlannerEventKind::Replanned).expect("replanned");
+    let first_text = first.to_string();
+    let first_step = first_text.split('#').next().unwrap();
+    assert!(replan.text.as_str().contains(first_step), "{} names {first_step}", replan.text);
+    assert!(replan.text.as_str().contains("target-not-seen"), "{}", replan.text);
+    let second = core.commands.drain(..).next().expect("a new plan is sent").action;
+    assert_eq!(second.name, first.name, "same knowledge, same first step");
+    assert_ne!(second.instance_id, first.instance_id);
+    core.events.clear();
+
+    // The same failure from the same knowledge: no third attempt; the robot waits.
+    core.action_ended(second.instance_id, 20, ActionOutcome::Failed, FailureReason::TargetNotSeen);
+    core.snapshot(&kitchen("Stove", 21));
+    assert_eq!(core.state(), PlannerState::GoalUnreachable);
+    assert!(core.commands.is_empty(), "nothing is sent while waiting");
+    assert!(core.events.iter().any(|e| e.kind == PlannerEventKind::GoalUnreachable));
+    core.snapshot(&kitchen("Stove", 22));
+    assert!(core.commands.is_empty(), "unchanged knowledge does not restart planning");
+
+    // New observations (the cup is seen on the sideboard): planning resumes.
+    core.snapshot(&kitchen("Sideboard", 30));
+    assert_eq!(core.state(), PlannerState::Executing);
+    assert!(core.commands.drain(..).next().is_some(), "a plan from the new knowledge is sent");
+    assert!(
+        core.plan().iter().all(|step| !step.args.iter().any(|a| a == "cup1")),
+        "cup1 is where it belongs now, only the juice is left: {:?}",
+        core.plan()
+    );
+}
+
+#[test]
+fn stop_plan_stops_the_running_oac() {
+    let mut core = core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&kitchen("Stove", 1));
+    let running = core.commands.drain(..).next().unwrap().action;
+    core.stop_plan();
+    let stop = core.commands.drain(..).next().expect("a stopAction");
+    assert_eq!(stop.kind, CeaCommandKind::StopAction);
+    assert_eq!(stop.action.instance_id, running.instance_id);
+    assert_eq!(core.state(), PlannerState::Idle);
+}
+
+#[test]
+fn an_unknown_policy_and_a_malformed_goal_are_refused_with_a_message() {
+    let mut core = core();
+    assert!(core.set_policy("sometimes").unwrap_err().contains("sometimes"));
+    let err = core.set_goal("K(objLocation(cup1, Sideboard) &").unwrap_err();
+    assert!(err.contains("goal"), "{err}");
+    let _ = MaybeUninit::<u8>::uninit();
+}

@@ -1,6 +1,6 @@
 //! Forward heuristic search over grounded knowledge states.
 //!
-//! * Optimal: A* with LM-cut (admissible), reopening on cheaper paths.
+//! * Optimal: A* with LM-cut (h^max on tiny tasks), reopening on cheaper paths.
 //! * Satisficing: lazy greedy best-first search with the FF heuristic and
 //!   preferred operators in a boosted alternation queue (as in LAMA/Fast Downward).
 //! * Tasks with sensing (`Kw` effects): AND-OR iterative-deepening search over
@@ -646,9 +646,38 @@ pub(crate) fn search(gt: &GroundTask, config: &SearchConfig, started: Instant, s
     out
 }
 
+/// Operator count up to which A* uses h^max instead of LM-cut: on tiny tasks
+/// (the make-drink domain has ~50 ground operators) a cheap evaluation beats
+/// fewer expansions (benchmarked: combined make-drink 2.1 ms with h^max,
+/// 6.6 ms with LM-cut).
+const SMALL_TASK_OPS: usize = 128;
+
+/// The admissible heuristic of optimal search.
+enum OptimalH {
+    Max(Relaxed),
+    LmCut(LmCut),
+}
+
+impl OptimalH {
+    fn new(gt: &GroundTask) -> Self {
+        if gt.ops.len() <= SMALL_TASK_OPS {
+            OptimalH::Max(Relaxed::new(gt, gt.unit_cost))
+        } else {
+            OptimalH::LmCut(LmCut::new(gt))
+        }
+    }
+
+    fn eval(&mut self, s: &[u64]) -> Option<i64> {
+        match self {
+            OptimalH::Max(r) => r.eval(s, HKind::Max, None),
+            OptimalH::LmCut(l) => l.eval(s),
+        }
+    }
+}
+
 fn astar(gt: &GroundTask, budget: &mut Budget, stats: &mut SearchStats) -> RawOutcome {
     let succ = SuccessorGen::new(gt);
-    let mut h = LmCut::new(gt);
+    let mut h = OptimalH::new(gt);
     let mut reg = StateRegistry::new(gt.words);
     let mut nodes: Vec<Node> = Vec::new();
     let mut closed: Vec<bool> = Vec::new();

@@ -35,6 +35,8 @@ pub enum Command {
     Executive(commands::executive::ExecutiveArgs),
     /// Role: the planner and plan execution monitor.
     Planner(commands::planner::PlannerArgs),
+    /// Latency benchmarks across real processes (`spoac bench loop`).
+    Bench(commands::bench::BenchArgs),
     /// Give a running group a goal (`--cup cup1 --juice applejuice`, or `--text "bring …"`).
     Goal(commands::goal::GoalArgs),
 }

@@ -135,14 +135,31 @@ pub fn goal_formula(scenario: &ScenarioDefinition, args: &GoalArgs) -> anyhow::R
     Ok(substitute_placeholders(&template.formula, &borrowed)?)
 }
 
-/// Sends setGoal (and startPlan) to the group's planner.
-pub fn send_goal(transport: &Transport, formula: &str, start: bool) -> anyhow::Result<()> {
+/// Sends setGoal (and startPlan) to the group's planner and waits until the
+/// planner acknowledges the goal on `plan/events`. The publisher stays alive until
+/// then: iceoryx2 discards the samples of a dropped publisher that a subscriber
+/// has not taken yet, so a fire-and-forget send can be lost.
+pub fn send_goal(transport: &Transport, formula: &str, start: bool, timeout: Duration) -> anyhow::Result<()> {
+    let events = transport.subscriber(&services::PLAN_EVENTS)?;
     let publisher = transport.publisher(&services::PLAN_COMMANDS)?;
     publisher.publish(PlanCommand::with_text(1, PlanCommandKind::SetGoal, formula)?)?;
     if start {
         publisher.publish(PlanCommand::simple(2, PlanCommandKind::StartPlan))?;
     }
-    Ok(())
+    let deadline = std::time::Instant::now() + timeout;
+    loop {
+        while let Some(event) = events.receive()? {
+            if event.kind == spoac_ipc_schema::PlannerEventKind::GoalSet && event.text.as_str() == formula {
+                // Give startPlan the same chance to be taken before the publisher goes.
+                std::thread::sleep(Duration::from_millis(200));
+                return Ok(());
+            }
+        }
+        if std::time::Instant::now() >= deadline {
+            bail!("the planner of group {:?} did not acknowledge the goal within {timeout:?} (is it running?)", transport.group());
+        }
+        events.wait(Duration::from_millis(50))?;
+    }
 }
 
 /// Runs `spoac goal`.
@@ -150,7 +167,7 @@ pub fn run(args: GoalArgs) -> anyhow::Result<ExitCode> {
     let transport = Transport::open(&args.group.group, Role::Cli)?;
     let scenario = fetch_scenario(&transport, &args.scenario, Duration::from_secs(5))?;
     let formula = goal_formula(&scenario, &args)?;
-    send_goal(&transport, &formula, !args.no_start)?;
+    send_goal(&transport, &formula, !args.no_start, Duration::from_secs(10))?;
     println!("goal sent to group {}: {formula}", args.group.group);
     Ok(ExitCode::SUCCESS)
 }

@@ -1,5 +1,6 @@
 //! One module per subcommand. Each exposes an `Args` struct and a `run` function.
 
+pub mod bench;
 pub mod executive;
 pub mod goal;
 pub mod ltm;
@@ -24,6 +25,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Executive(args) => executive::run(args),
         Command::Planner(args) => planner::run(args),
         Command::Goal(args) => goal::run(args),
+        Command::Bench(args) => bench::run(args),
     }
 }
 

@@ -243,7 +243,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     spoac_planner::pks::parse_formula(&formula).with_context(|| format!("goal {formula:?}"))?;
     say(format!("spoac run: group {group}, layout {}, seed {}, faults {:?}", args.layout, args.seed, args.faults));
     say(format!("goal: {}", formula.split_whitespace().collect::<Vec<_>>().join(" ")));
-    send_goal(&transport, &formula, true)?;
+    send_goal(&transport, &formula, true, Duration::from_secs(30))?;
 
     let mut plans: Vec<String> = Vec::new();
     let mut replans: Vec<Json> = Vec::new();

@@ -1,6 +1,7 @@
 //! The robot boundary: what the robot (or `spoac sim`) senses each tick
 //! ([`SensorFrame`] on `robot/sensors`) and what the executive commands
-//! ([`MotorCommand`] on `robot/commands`). World frame: x forward, y left, z up,
+//! ([`MotorCommand`] on `robot/commands`). World frame as in `docs/stm-keys.md`: x right,
+//! y forward (from the operator toward the counters), z up; head tilt positive downward;
 //! metres and radians.
 
 use core::fmt;

@@ -314,6 +314,8 @@ fn join(
     used: u64,
     binding: &mut Vec<Option<ObjId>>,
     by_pred: &[Vec<Vec<ObjId>>],
+    reached: &HashSet<GAtom>,
+    all_objects: &[ObjId],
     out: &mut Vec<Vec<ObjId>>,
 ) {
     // Choose the unused atom with the most bound arguments (fewest tuples on ties).
@@ -339,11 +341,39 @@ fn join(
             best = Some((i, bound, n));
         }
     }
-    let Some((i, _, _)) = best else {
-        out.push(binding.iter().map(|b| b.unwrap_or(0)).collect());
+    let Some((i, bound, _)) = best else {
+        // Parameters of the universal type that no atom binds: every object.
+        match binding.iter().position(Option::is_none) {
+            None => out.push(binding.iter().map(|b| b.unwrap_or(0)).collect()),
+            Some(v) => {
+                for &o in all_objects {
+                    binding[v] = Some(o);
+                    join(atoms, used, binding, by_pred, reached, all_objects, out);
+                }
+                binding[v] = None;
+            }
+        }
         return;
     };
     let a = &atoms[i];
+    if bound == a.args.len() {
+        // Fully bound: a membership test instead of a scan.
+        let g = GAtom {
+            pred: a.pred,
+            args: a
+                .args
+                .iter()
+                .map(|t| match *t {
+                    LTerm::Obj(o) => o,
+                    LTerm::Var(v) => binding[v as usize].unwrap_or(0),
+                })
+                .collect(),
+        };
+        if reached.contains(&g) {
+            join(atoms, used | (1 << i), binding, by_pred, reached, all_objects, out);
+        }
+        return;
+    }
     let mut newly = Vec::with_capacity(a.args.len());
     'tuples: for tuple in &by_pred[a.pred as usize] {
         newly.clear();
@@ -372,7 +402,7 @@ fn join(
                 },
             }
         }
-        join(atoms, used | (1 << i), binding, by_pred, out);
+        join(atoms, used | (1 << i), binding, by_pred, reached, all_objects, out);
         for &v in &newly {
             binding[v] = None;
         }
@@ -550,10 +580,13 @@ pub(crate) fn ground(task: &Task) -> Result<GroundTask, GroundError> {
         .iter()
         .chain(&task.rules)
         .map(|s| {
+            // Type atoms of the universal type are left out (the join binds such
+            // parameters to every object at the end).
             let mut reach: Vec<LAtom> = s
                 .params
                 .iter()
                 .enumerate()
+                .filter(|(_, (_, t))| task.types[*t as usize].objects.len() < task.objects.len())
                 .map(|(i, (_, t))| LAtom { pred: task.types[*t as usize].pred, args: vec![LTerm::Var(i as u32)] })
                 .collect();
             top_level_atoms(&s.pre, s.params.len(), &mut reach);
@@ -577,6 +610,7 @@ pub(crate) fn ground(task: &Task) -> Result<GroundTask, GroundError> {
         }
     }
 
+    let all_objects: Vec<ObjId> = (0..task.objects.len() as ObjId).collect();
     let mut reached: HashSet<GAtom> = HashSet::new();
     let mut by_pred: Vec<Vec<Vec<ObjId>>> = vec![Vec::new(); np];
     let mut queue: VecDeque<GAtom> = VecDeque::new();
@@ -631,8 +665,14 @@ pub(crate) fn ground(task: &Task) -> Result<GroundTask, GroundError> {
         Ok(())
     };
     for (si, info) in infos.iter().enumerate() {
-        if info.params == 0 {
-            handle(si, vec![], &mut reached, &mut by_pred, &mut queue)?;
+        if info.reach.is_empty() {
+            // Nothing to trigger on: instantiate over every object once.
+            let mut found = Vec::new();
+            let mut binding: Vec<Option<ObjId>> = vec![None; info.params];
+            join(&info.reach, 0, &mut binding, &by_pred, &reached, &all_objects, &mut found);
+            for b in found {
+                handle(si, b, &mut reached, &mut by_pred, &mut queue)?;
+            }
         }
     }
     // Exclusive sets: initial members imply their twins.
@@ -663,7 +703,7 @@ pub(crate) fn ground(task: &Task) -> Result<GroundTask, GroundError> {
                 continue;
             }
             found.clear();
-            join(&info.reach, 1 << ai, &mut binding, &by_pred, &mut found);
+            join(&info.reach, 1 << ai, &mut binding, &by_pred, &reached, &all_objects, &mut found);
             for b in found.drain(..) {
                 handle(si, b, &mut reached, &mut by_pred, &mut queue)?;
             }

@@ -141,20 +141,46 @@ fn bench_loop(args: LoopArgs) -> anyhow::Result<ExitCode> {
         let t = &ours["tick_ns"];
         let l = &ours["lateness_ns"];
         let f = |v: &serde_json::Value| us(v.as_f64().unwrap_or(0.0));
-        println!("spoac bench loop: {ticks} ticks at 30 Hz, {} CPU burners, planner {}", args.load, if args.plan { "working" } else { "off" });
-        println!("  executive tick time      p50 {:8.1} us  p99 {:8.1} us  p99.9 {:8.1} us  max {:8.1} us", f(&t["p50"]), f(&t["p99"]), f(&t["p999"]), f(&t["max"]));
-        println!("  executive wake lateness  p50 {:8.1} us  p99 {:8.1} us  p99.9 {:8.1} us  max {:8.1} us", f(&l["p50"]), f(&l["p99"]), f(&l["p999"]), f(&l["max"]));
+        println!(
+            "spoac bench loop: {ticks} ticks at 30 Hz, {} CPU burners, planner {}",
+            args.load,
+            if args.plan { "working" } else { "off" }
+        );
+        println!(
+            "  executive tick time      p50 {:8.1} us  p99 {:8.1} us  p99.9 {:8.1} us  max {:8.1} us",
+            f(&t["p50"]),
+            f(&t["p99"]),
+            f(&t["p999"]),
+            f(&t["max"])
+        );
+        println!(
+            "  executive wake lateness  p50 {:8.1} us  p99 {:8.1} us  p99.9 {:8.1} us  max {:8.1} us",
+            f(&l["p50"]),
+            f(&l["p99"]),
+            f(&l["p999"]),
+            f(&l["max"])
+        );
         println!(
             "  baseline timer lateness  p50 {:8.1} us  p99 {:8.1} us  p99.9 {:8.1} us  max {:8.1} us",
-            us(q(&base, 0.5) as f64), us(q(&base, 0.99) as f64), us(q(&base, 0.999) as f64), us(base.max() as f64)
+            us(q(&base, 0.5) as f64),
+            us(q(&base, 0.99) as f64),
+            us(q(&base, 0.999) as f64),
+            us(base.max() as f64)
         );
         println!(
             "  lateness ratio executive/baseline: p50 {:.2}, p99 {:.2}, p99.9 {:.2}, max {:.2}",
-            ratio("p50"), ratio("p99"), ratio("p999"), ratio("max")
+            ratio("p50"),
+            ratio("p99"),
+            ratio("p999"),
+            ratio("max")
         );
         println!(
             "  missed deadlines: executive {}, baseline {}; overruns {}; loop allocations {}; {}",
-            ours["missed_deadlines"], base_missed, ours["overruns"], ours["loop_allocations"], ours["realtime"].as_str().unwrap_or("")
+            ours["missed_deadlines"],
+            base_missed,
+            ours["overruns"],
+            ours["loop_allocations"],
+            ours["realtime"].as_str().unwrap_or("")
         );
     }
     Ok(ExitCode::SUCCESS)

@@ -156,7 +156,10 @@ pub fn send_goal(transport: &Transport, formula: &str, start: bool, timeout: Dur
             }
         }
         if std::time::Instant::now() >= deadline {
-            bail!("the planner of group {:?} did not acknowledge the goal within {timeout:?} (is it running?)", transport.group());
+            bail!(
+                "the planner of group {:?} did not acknowledge the goal within {timeout:?} (is it running?)",
+                transport.group()
+            );
         }
         events.wait(Duration::from_millis(50))?;
     }

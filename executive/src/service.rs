@@ -9,7 +9,7 @@
 
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -87,24 +87,6 @@ pub enum ExecutiveError {
     Io(String),
 }
 
-static SIGNALLED: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: libc::c_int) {
-    SIGNALLED.store(true, Ordering::Relaxed);
-}
-
-fn install_signal_handlers() {
-    for signal in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        unsafe {
-            let mut action: libc::sigaction = core::mem::zeroed();
-            action.sa_sigaction = on_signal as *const () as usize;
-            libc::sigemptyset(&mut action.sa_mask);
-            libc::sigaction(signal, &action, core::ptr::null_mut());
-        }
-    }
-}
-
 /// Gets the scenario from `spoac ltm` (retrying until `timeout`) or a library directory.
 pub fn load_scenario(options: &ExecutiveOptions) -> Result<ScenarioDefinition, ExecutiveError> {
     let scenario_error = |message: String| ExecutiveError::Scenario { scenario: options.scenario.clone(), message };
@@ -171,7 +153,7 @@ pub struct RunSummary {
 
 /// Runs the executive until SIGINT/SIGTERM (or `max_ticks`).
 pub fn run(options: ExecutiveOptions) -> Result<RunSummary, ExecutiveError> {
-    install_signal_handlers();
+    spoac_ipc_schema::shutdown::install();
     let scenario = load_scenario(&options)?;
     let handoff = Arc::new(Handoff::new());
     let mut cea = build_cea(&scenario, HandoffConfigSource::new(Arc::clone(&handoff)), monotonic_ns())?;
@@ -224,7 +206,7 @@ fn run_loop(
     loop {
         sleep_until_ns(deadline);
         let woke = monotonic_ns();
-        if SIGNALLED.load(Ordering::Relaxed) || handoff.stopping() {
+        if spoac_ipc_schema::shutdown::requested() || handoff.stopping() {
             break;
         }
         let allocations_before = alloc_audit::thread_allocations();

@@ -35,6 +35,7 @@ mod oac;
 mod plan;
 mod robot;
 pub mod services;
+pub mod shutdown;
 mod stm;
 mod transport;
 

@@ -19,7 +19,6 @@
 //! The process sleeps on the snapshot topic's wake-ups; it never spins.
 
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use spoac_ipc_schema::docs::{
@@ -75,24 +74,6 @@ pub enum PlannerError {
         /// What went wrong.
         message: String,
     },
-}
-
-static SIGNALLED: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: libc::c_int) {
-    SIGNALLED.store(true, Ordering::Relaxed);
-}
-
-fn install_signal_handlers() {
-    for signal in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        unsafe {
-            let mut action: libc::sigaction = core::mem::zeroed();
-            action.sa_sigaction = on_signal as *const () as usize;
-            libc::sigemptyset(&mut action.sa_mask);
-            libc::sigaction(signal, &action, core::ptr::null_mut());
-        }
-    }
 }
 
 /// The scenario's planning symbols.
@@ -648,7 +629,7 @@ fn outcome_word(outcome: ActionOutcome) -> &'static str {
 
 /// Runs the planner process until SIGINT/SIGTERM.
 pub fn run(options: PlannerOptions) -> Result<(), PlannerError> {
-    install_signal_handlers();
+    spoac_ipc_schema::shutdown::install();
     let transport = Transport::open(&options.group, Role::Planner)?;
     let (scenario, actions) = fetch_scenario(&transport, &options.scenario, options.ltm_timeout)?;
     let mut core = PlannerCore::new(scenario, actions, options.policy, options.search.clone())
@@ -662,7 +643,7 @@ pub fn run(options: PlannerOptions) -> Result<(), PlannerError> {
     let definitions = transport.byte_server(&services::PLAN_DEFINITIONS)?;
     println!("planner ready: group {}, scenario {}, policy {}", options.group, options.scenario, core.policy());
     let report = |what: &str, e: &dyn std::fmt::Display| tracing::warn!("planner: {what}: {e}");
-    while !SIGNALLED.load(Ordering::Relaxed) {
+    while !spoac_ipc_schema::shutdown::requested() {
         if let Err(e) = snapshots.wait(WAKE_TIMEOUT) {
             report("waiting", &e);
         }

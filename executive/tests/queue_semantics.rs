@@ -347,3 +347,32 @@ fn search_controller_explores_when_nothing_is_known_and_looks_around_on_arrival(
     }
     assert!(rig.cea.queue().is_empty() && rig.cea.running().is_none(), "{:?}", rig.cea.queue());
 }
+
+#[test]
+fn drop_recovery_instinct_notices_a_dropped_object_and_injects_a_search() {
+    let mut rig = Rig::new("holding-cup", &["DropRecoveryController"]);
+    // The robot holds cup1 in its right hand; an operator told it so (assumption keys).
+    for _ in 0..5 {
+        rig.step(&[]);
+    }
+    let hand = spoac_ipc_schema::Name::new("rightHand").unwrap();
+    rig.cea.stm_mut().set("cup1", "inHand", spoac_ipc_schema::Value::Ref(hand), rig.now_ns).unwrap();
+    rig.cea.stm_mut().set("rightHand", "handEmpty", spoac_ipc_schema::Value::Bool(false), rig.now_ns).unwrap();
+    for _ in 0..5 {
+        rig.step(&[]);
+    }
+    assert!(rig.events.iter().all(|e| e.action.name != "look-around"), "nothing happens while it is held");
+    // The cup slips out of the hand.
+    rig.world.inject(spoac_perception::Fault::Slip { hand: Some(spoac_ipc_schema::RIGHT_HAND) }).unwrap();
+    let queued = rig.run_until(30, "an injected look-around", |e| {
+        e.kind == CeaEventKind::ActionQueued && e.action.name == "look-around"
+    });
+    assert!(queued.action.instance_id >= spoac_executive::EXECUTIVE_INSTANCE_BASE, "the executive's own OAC");
+    assert!(rig.cea.stm().value("cup1", "inHand").is_none(), "cup1 is no longer believed in the hand");
+    assert_eq!(rig.cea.stm().bool("rightHand", "handEmpty"), Some(true));
+    let recoveries = rig.cea.controllers().find_map(|c| match c {
+        Controller::DropRecovery(d) => Some(d.recoveries),
+        _ => None,
+    });
+    assert_eq!(recoveries, Some(1));
+}

@@ -38,8 +38,11 @@ fn make_drink(c: &mut Criterion) {
 }
 
 fn ipc(c: &mut Criterion) {
-    let root = Path::new("/work/shared/benchmarks/pddl");
+    // `shared/` beside the repository (as CI lays it out), else the workplace copy.
+    let beside = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/benchmarks/pddl");
+    let root = if beside.is_dir() { beside.as_path() } else { Path::new("/work/shared/benchmarks/pddl") };
     if !root.is_dir() {
+        eprintln!("ipc benchmarks skipped: no shared/benchmarks/pddl beside the repository");
         return;
     }
     let mut group = c.benchmark_group("ipc");

@@ -3,7 +3,20 @@
 
 use std::process::Command;
 
-const BENCH: &str = "/work/shared/benchmarks/pddl";
+/// The shared IPC benchmark set: `$SPOAC_BENCHMARKS`, else `shared/` beside the
+/// repository (where CI puts it), else the workplace copy; missing fails the test.
+fn bench() -> String {
+    let candidates = [
+        std::env::var("SPOAC_BENCHMARKS").ok(),
+        Some(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/benchmarks/pddl").to_owned()),
+        Some("/work/shared/benchmarks/pddl".to_owned()),
+    ];
+    candidates
+        .into_iter()
+        .flatten()
+        .find(|p| std::path::Path::new(p).is_dir())
+        .expect("IPC benchmarks not found: set SPOAC_BENCHMARKS or put shared/ beside the repository")
+}
 
 fn spoac(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_spoac")).arg("plan").args(args).output().expect("spoac runs");
@@ -31,11 +44,9 @@ fn pks_make_drink_plan_is_optimal_and_valid() {
 
 #[test]
 fn pddl_plan_prints_pddl_steps_and_validates() {
-    if !std::path::Path::new(BENCH).is_dir() {
-        return;
-    }
-    let d = format!("{BENCH}/gripper/domain.pddl");
-    let p = format!("{BENCH}/gripper/prob01.pddl");
+    let bench = bench();
+    let d = format!("{bench}/gripper/domain.pddl");
+    let p = format!("{bench}/gripper/prob01.pddl");
     let (code, out, err) = spoac(&[&d, &p, "--optimal", "--validate"]);
     assert_eq!(code, 0, "{out}{err}");
     let steps: Vec<&str> = out.lines().filter(|l| l.starts_with('(')).collect();
@@ -46,18 +57,16 @@ fn pddl_plan_prints_pddl_steps_and_validates() {
 
 #[test]
 fn exit_codes_distinguish_unsolvable_limit_and_bad_input() {
-    if !std::path::Path::new(BENCH).is_dir() {
-        return;
-    }
-    let m = |f: &str| format!("{BENCH}/mystery/{f}");
+    let bench = bench();
+    let m = |f: &str| format!("{bench}/mystery/{f}");
     let (code, out, _) = spoac(&[&m("domain.pddl"), &m("prob07.pddl")]);
     assert_eq!(code, 3, "{out}");
     assert!(out.contains("; unsolvable"));
-    let b = |f: &str| format!("{BENCH}/barman-sat11-strips/{f}");
+    let b = |f: &str| format!("{bench}/barman-sat11-strips/{f}");
     let (code, out, _) = spoac(&[&b("domain.pddl"), &b("pfile10-040.pddl"), "--node-limit", "10"]);
     assert_eq!(code, 4, "{out}");
     assert!(out.contains("node limit reached"), "{out}");
-    let (code, _, err) = spoac(&[&m("domain.pddl"), &format!("{BENCH}/blocks/probBLOCKS-4-0.pddl")]);
+    let (code, _, err) = spoac(&[&m("domain.pddl"), &format!("{bench}/blocks/probBLOCKS-4-0.pddl")]);
     assert_eq!(code, 2);
     assert!(err.contains("probBLOCKS-4-0.pddl:"), "{err}");
     let (code, _, err) = spoac(&["--pks", &fixture("domain.pks"), &fixture("missing.pks")]);

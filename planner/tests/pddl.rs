@@ -10,11 +10,18 @@ use spoac_planner::{PlanOutcome, PlanStep, SearchConfig, SearchMode, ValidationE
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-const BENCH: &str = "/work/shared/benchmarks/pddl";
-
+/// The shared IPC benchmark set: `$SPOAC_BENCHMARKS`, else `shared/` beside the
+/// repository (where CI puts it), else the workplace copy. Missing is a failure:
+/// these tests must not pass without their fixtures.
 fn bench_dir() -> Option<PathBuf> {
-    let p = std::env::var("SPOAC_BENCHMARKS").map(PathBuf::from).unwrap_or_else(|_| PathBuf::from(BENCH));
-    p.is_dir().then_some(p)
+    let candidates = [
+        std::env::var("SPOAC_BENCHMARKS").ok().map(PathBuf::from),
+        Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/pddl")),
+        Some(PathBuf::from("/work/shared/benchmarks/pddl")),
+    ];
+    let found = candidates.into_iter().flatten().find(|p| p.is_dir());
+    assert!(found.is_some(), "IPC benchmarks not found: set SPOAC_BENCHMARKS or put shared/ beside the repository");
+    found
 }
 
 fn config(mode: SearchMode) -> SearchConfig {

@@ -552,7 +552,7 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
     fn dispatch_events(&mut self) {
         let running = self.running().copied();
         while self.dispatched < self.events.len() {
-            let Some(event) = self.events.iter().nth(self.dispatched).copied() else { break };
+            let Some(event) = self.events.get(self.dispatched).copied() else { break };
             self.dispatched += 1;
             let view = View {
                 stm: &self.stm,
@@ -587,7 +587,7 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
         }
         let injected_count = injected.len();
         for i in (0..injected_count).rev() {
-            if let Some(oac) = injected.iter().nth(i).copied() {
+            if let Some(oac) = injected.get(i).copied() {
                 self.enqueue(Placement::Inject, oac);
             }
         }

@@ -10,6 +10,7 @@ use spoac_memory::{Library, SELF_ID, Stm};
 use spoac_perception::PerceptionChain;
 
 use crate::cea::{ConfigSource, Perception};
+use crate::handoff::as_uninit;
 
 /// Answers a [`LocalLtm`] keeps before the executive polls them.
 pub const LOCAL_LTM_PENDING: usize = 4;
@@ -76,9 +77,7 @@ impl ConfigSource for LocalLtm {
             return true;
         }
         // Reuse the boxed request: re-initialise it in place.
-        // SAFETY: an initialised ActionConfigRequest is a valid MaybeUninit.
-        let uninit = unsafe { &mut *(self.request.as_mut() as *mut ActionConfigRequest).cast::<MaybeUninit<_>>() };
-        let request = ActionConfigRequest::init(uninit, request_id, *oac);
+        let request = ActionConfigRequest::init(as_uninit(&mut self.request), request_id, *oac);
         fill_request(request, oac, stm);
         let mut answer = MaybeUninit::uninit();
         let answer = *self.library.action_config(request, &mut answer);

@@ -40,6 +40,11 @@ impl<T: Copy, const N: usize> FixedVec<T, N> {
         self.len = 0;
     }
 
+    /// The value at `index`.
+    pub fn get(&self, index: usize) -> Option<&T> {
+        self.items[..self.len].get(index).and_then(Option::as_ref)
+    }
+
     /// The values in push order.
     pub fn iter(&self) -> impl Iterator<Item = &T> + '_ {
         self.items[..self.len].iter().filter_map(Option::as_ref)

@@ -14,20 +14,19 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use spoac_ipc_schema::alloc_audit;
-use spoac_ipc_schema::docs::{self, LtmRequest, LtmResponse, ScenarioDefinition};
+use spoac_ipc_schema::docs::ScenarioDefinition;
+use spoac_ipc_schema::ltm_client::get_scenario;
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
     CeaCommand, CeaInfoResponse, InPlace, LoopStats, MotorCommand, Role, SensorFrame, Transport, TransportError,
-    respond_in_place, wait_response_bytes,
+    respond_in_place,
 };
 use spoac_memory::{Library, Stm, decay_table};
 use spoac_perception::PerceptionChain;
 
 use crate::cea::{Cea, TickInput};
 use crate::controllers::Controller;
-use crate::handoff::{
-    COMMAND_QUEUE, CONFIG_POOL, Handoff, HandoffConfigSource, as_uninit, copy_config_request, copy_snapshot,
-};
+use crate::handoff::{COMMAND_QUEUE, CONFIG_POOL, Handoff, HandoffConfigSource, copy_config_request, copy_snapshot};
 use crate::rt::{monotonic_ns, sleep_until_ns, try_realtime};
 use crate::stats::{LoopStatsRecorder, describe};
 
@@ -87,7 +86,7 @@ pub enum ExecutiveError {
     Io(String),
 }
 
-/// Gets the scenario from `spoac ltm` (retrying until `timeout`) or a library directory.
+/// Gets the scenario from `spoac ltm` (retrying until the timeout) or a library directory.
 pub fn load_scenario(options: &ExecutiveOptions) -> Result<ScenarioDefinition, ExecutiveError> {
     let scenario_error = |message: String| ExecutiveError::Scenario { scenario: options.scenario.clone(), message };
     if let Some(dir) = &options.library {
@@ -98,28 +97,7 @@ pub fn load_scenario(options: &ExecutiveOptions) -> Result<ScenarioDefinition, E
         return library.scenario(&options.scenario).cloned().ok_or_else(|| scenario_error("not in the library".into()));
     }
     let transport = Transport::open(&options.group, Role::Executive)?;
-    let client = transport.byte_client(&services::LTM_QUERY)?;
-    let request =
-        docs::encode(&LtmRequest::GetScenario(options.scenario.clone())).map_err(|e| scenario_error(e.to_string()))?;
-    let deadline = Instant::now() + options.ltm_timeout;
-    loop {
-        let pending = client.request_bytes(&request).map_err(|e| scenario_error(e.to_string()))?;
-        if let Some(response) =
-            wait_response_bytes(&pending, Duration::from_millis(500)).map_err(|e| scenario_error(e.to_string()))?
-        {
-            return match docs::decode::<LtmResponse>(response.payload()) {
-                Ok(LtmResponse::Scenario(scenario)) => Ok(scenario),
-                Ok(other) => Err(scenario_error(format!("long-term memory answered {other:?}"))),
-                Err(e) => Err(scenario_error(e.to_string())),
-            };
-        }
-        if Instant::now() >= deadline {
-            return Err(scenario_error(format!(
-                "no answer from `spoac ltm` in group {:?} within {:?} (is it running?)",
-                options.group, options.ltm_timeout
-            )));
-        }
-    }
+    get_scenario(&transport, &options.scenario, options.ltm_timeout).map_err(|e| scenario_error(e.to_string()))
 }
 
 /// Builds the executive for `scenario` with its STM, handlers and controllers.
@@ -427,11 +405,4 @@ fn io_thread(group: &str, handoff: &Handoff, ready: std::sync::mpsc::Sender<Resu
 /// Prints the statistics line.
 pub fn summary_line(summary: &RunSummary) -> String {
     format!("executive: {}", describe(&summary.stats))
-}
-
-#[allow(dead_code)]
-fn _assert_send() {
-    fn is_send<T: Send>() {}
-    is_send::<Handoff>();
-    let _ = as_uninit::<u8>;
 }

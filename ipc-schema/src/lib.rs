@@ -30,6 +30,7 @@ mod capacity;
 mod cea;
 mod config;
 pub mod docs;
+pub mod ltm_client;
 mod name;
 mod oac;
 mod plan;

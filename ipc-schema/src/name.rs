@@ -134,6 +134,18 @@ impl Text {
         Ok(())
     }
 
+    /// Replaces the content with as much of `s` as fits, cut at a character
+    /// boundary; returns whether it was cut.
+    pub fn set_truncated(&mut self, s: &str) -> bool {
+        let mut cut = s.len().min(TEXT_CAPACITY);
+        while !s.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        // Cannot fail: `cut` is within the capacity.
+        let _ = self.set(&s[..cut]);
+        cut < s.len()
+    }
+
     /// The text. Bytes from a peer that are not UTF-8 read as `"\u{fffd}"`.
     pub fn as_str(&self) -> &str {
         let len = (self.len as usize).min(TEXT_CAPACITY);
@@ -189,6 +201,16 @@ mod tests {
         let err = text.set(&"x".repeat(TEXT_CAPACITY + 1)).unwrap_err();
         assert!(matches!(err, CapacityError::TextTooLong { len: 1025, .. }));
         assert_eq!(text.as_str(), "K(objOpen(Fridge))");
+    }
+
+    #[test]
+    fn truncating_set_cuts_at_a_character_boundary() {
+        let mut text = Text::EMPTY;
+        let long = format!("{}ü", "x".repeat(TEXT_CAPACITY - 1)); // the 2-byte ü straddles the end
+        assert!(text.set_truncated(&long));
+        assert_eq!(text.as_str(), "x".repeat(TEXT_CAPACITY - 1));
+        assert!(!text.set_truncated("short"));
+        assert_eq!(text.as_str(), "short");
     }
 
     #[test]

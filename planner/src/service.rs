@@ -25,11 +25,12 @@ use spoac_ipc_schema::docs::{
     self, ActionDefinition, LtmRequest, LtmResponse, PlannerDefinitionsRequest, PlannerDefinitionsResponse,
     ScenarioDefinition, SymbolDefinitions,
 };
+use spoac_ipc_schema::ltm_client::{ask_ltm, get_scenario};
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
     ActionOutcome, CeaCommand, CeaCommandKind, CeaEventKind, FailureReason, InPlace, Name, OacInstance,
     PlanCommandKind, PlannerEvent, PlannerEventKind, PlannerInfoResponse, PlannerState, Role, StmSnapshot, Text,
-    Transport, TransportError, Value, respond_bytes, respond_in_place, wait_response_bytes,
+    Transport, TransportError, Value, respond_bytes, respond_in_place,
 };
 
 use crate::monitor::{Comparison, Policy, judge};
@@ -178,29 +179,11 @@ pub fn fetch_scenario(
     timeout: Duration,
 ) -> Result<(ScenarioDefinition, Vec<ActionDefinition>), PlannerError> {
     let error = |message: String| PlannerError::Scenario { scenario: scenario.to_owned(), message };
-    let client = transport.byte_client(&services::LTM_QUERY)?;
-    let deadline = Instant::now() + timeout;
-    let ask = |request: LtmRequest| -> Result<LtmResponse, PlannerError> {
-        let bytes = docs::encode(&request).map_err(|e| error(e.to_string()))?;
-        loop {
-            let pending = client.request_bytes(&bytes).map_err(|e| error(e.to_string()))?;
-            if let Some(response) =
-                wait_response_bytes(&pending, Duration::from_millis(500)).map_err(|e| error(e.to_string()))?
-            {
-                return docs::decode(response.payload()).map_err(|e| error(e.to_string()));
-            }
-            if Instant::now() >= deadline {
-                return Err(error(format!("no answer from `spoac ltm` within {timeout:?} (is it running?)")));
-            }
-        }
-    };
-    let definition = match ask(LtmRequest::GetScenario(scenario.to_owned()))? {
-        LtmResponse::Scenario(s) => s,
-        other => return Err(error(format!("long-term memory answered {other:?}"))),
-    };
-    let actions = match ask(LtmRequest::GetScenarioActions(scenario.to_owned()))? {
-        LtmResponse::Actions(a) => a,
-        other => return Err(error(format!("long-term memory answered {other:?}"))),
+    let definition = get_scenario(transport, scenario, timeout).map_err(|e| error(e.to_string()))?;
+    let actions = match ask_ltm(transport, &LtmRequest::GetScenarioActions(scenario.to_owned()), timeout) {
+        Ok(LtmResponse::Actions(actions)) => actions,
+        Ok(other) => return Err(error(format!("long-term memory answered {other:?}"))),
+        Err(e) => return Err(error(e.to_string())),
     };
     Ok((definition, actions))
 }
@@ -309,12 +292,8 @@ impl PlannerCore {
     fn event(&mut self, kind: PlannerEventKind, action: OacInstance, text: &str) {
         self.event_sequence += 1;
         let mut body = Text::EMPTY;
-        // Longer texts are cut at a character boundary; the log has the full text.
-        let mut cut = text.len().min(spoac_ipc_schema::TEXT_CAPACITY);
-        while !text.is_char_boundary(cut) {
-            cut -= 1;
-        }
-        let _ = body.set(&text[..cut]);
+        // Longer texts are cut; the log has the full text.
+        body.set_truncated(text);
         self.events.push(PlannerEvent {
             sequence: self.event_sequence,
             kind,
@@ -586,15 +565,7 @@ impl PlannerCore {
             info.current.instance_id = id;
         }
         let _ = info.goal.set(&self.goal_text);
-        let mut cause = self.last_cause.as_str();
-        while cause.len() > spoac_ipc_schema::TEXT_CAPACITY {
-            let mut cut = spoac_ipc_schema::TEXT_CAPACITY;
-            while !cause.is_char_boundary(cut) {
-                cut -= 1;
-            }
-            cause = &cause[..cut];
-        }
-        let _ = info.last_replan_cause.set(cause);
+        info.last_replan_cause.set_truncated(&self.last_cause);
         let start = self.in_flight.map_or(self.next_step, |(_, i)| i);
         for index in start..self.plan.len() {
             if info.push_next(self.oac_of(index)).is_err() {

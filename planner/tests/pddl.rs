@@ -13,15 +13,17 @@ use std::time::Duration;
 /// The shared IPC benchmark set: `$SPOAC_BENCHMARKS`, else `shared/` beside the
 /// repository (where CI puts it), else the workplace copy. Missing is a failure:
 /// these tests must not pass without their fixtures.
-fn bench_dir() -> Option<PathBuf> {
+fn bench_dir() -> PathBuf {
     let candidates = [
         std::env::var("SPOAC_BENCHMARKS").ok().map(PathBuf::from),
         Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/pddl")),
         Some(PathBuf::from("/work/shared/benchmarks/pddl")),
     ];
-    let found = candidates.into_iter().flatten().find(|p| p.is_dir());
-    assert!(found.is_some(), "IPC benchmarks not found: set SPOAC_BENCHMARKS or put shared/ beside the repository");
-    found
+    candidates
+        .into_iter()
+        .flatten()
+        .find(|p| p.is_dir())
+        .expect("IPC benchmarks not found: set SPOAC_BENCHMARKS or put shared/ beside the repository")
 }
 
 fn config(mode: SearchMode) -> SearchConfig {
@@ -62,10 +64,7 @@ fn solve_and_validate(domain: &Path, problem: &Path, mode: SearchMode) -> (usize
 
 #[test]
 fn small_ipc_instances_are_solved_with_valid_plans() {
-    let Some(root) = bench_dir() else {
-        eprintln!("benchmarks not found; skipping");
-        return;
-    };
+    let root = bench_dir();
     let mut dirs: Vec<PathBuf> =
         std::fs::read_dir(&root).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
     dirs.sort();
@@ -90,7 +89,7 @@ fn small_ipc_instances_are_solved_with_valid_plans() {
 
 #[test]
 fn optimal_mode_finds_known_optimal_lengths() {
-    let Some(root) = bench_dir() else { return };
+    let root = bench_dir();
     // Known optima: blocks 4-0 has 6 steps, gripper prob01 11, logistics 4-0 20, miconic s1-0 4.
     for (dom, prob, len) in
         [("blocks", "probBLOCKS-4-0.pddl", 6), ("gripper", "prob01.pddl", 11), ("miconic", "s1-0.pddl", 4)]
@@ -106,7 +105,7 @@ fn optimal_mode_finds_known_optimal_lengths() {
 
 #[test]
 fn action_costs_are_used() {
-    let Some(root) = bench_dir() else { return };
+    let root = bench_dir();
     let d = root.join("elevators-sat08-strips");
     let task = PddlTask::from_files(&d.join("domain.pddl"), &d.join("p01.pddl")).unwrap();
     assert!(task.uses_costs());
@@ -116,7 +115,7 @@ fn action_costs_are_used() {
 
 #[test]
 fn unsolvable_mystery_instances_are_reported_unsolvable() {
-    let Some(root) = bench_dir() else { return };
+    let root = bench_dir();
     let d = root.join("mystery");
     // Proved by pair (h^2) reachability; the others are solvable.
     for prob in ["prob04", "prob05", "prob07", "prob08", "prob12", "prob16", "prob18"] {

@@ -6,8 +6,8 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use spoac_ipc_schema::docs::{self, GoalTemplate, LtmRequest, LtmResponse, ScenarioDefinition};
-use spoac_ipc_schema::{PlanCommand, PlanCommandKind, Role, Transport, services, wait_response_bytes};
+use spoac_ipc_schema::docs::{GoalTemplate, ScenarioDefinition};
+use spoac_ipc_schema::{PlanCommand, PlanCommandKind, Role, Transport, services};
 use spoac_planner::pks::substitute_placeholders;
 
 /// Arguments of `spoac goal`.
@@ -40,16 +40,7 @@ pub struct GoalArgs {
 
 /// Fetches a scenario from `spoac ltm`.
 pub fn fetch_scenario(transport: &Transport, scenario: &str, timeout: Duration) -> anyhow::Result<ScenarioDefinition> {
-    let client = transport.byte_client(&services::LTM_QUERY)?;
-    let request = docs::encode(&LtmRequest::GetScenario(scenario.to_owned()))?;
-    let pending = client.request_bytes(&request)?;
-    let response = wait_response_bytes(&pending, timeout)?.with_context(|| {
-        format!("no answer from `spoac ltm` in group {:?} (is the group running?)", transport.group())
-    })?;
-    match docs::decode::<LtmResponse>(response.payload())? {
-        LtmResponse::Scenario(s) => Ok(s),
-        other => bail!("long-term memory has no scenario {scenario:?}: {other:?}"),
-    }
+    Ok(spoac_ipc_schema::ltm_client::get_scenario(transport, scenario, timeout)?)
 }
 
 /// Placeholders of a template in order of appearance (`$CUP`, `$JUICE`).

@@ -330,11 +330,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     };
     // Let the last motor commands settle, then read the world's ground truth.
     std::thread::sleep(Duration::from_millis(300));
-    let planner_lines = planner.stop(Duration::from_secs(3));
+    planner.stop(Duration::from_secs(3));
     let executive_lines = executive.stop(Duration::from_secs(3));
     let sim_lines = sim.stop(Duration::from_secs(3));
     let _ = ltm.stop(Duration::from_secs(3));
-    let _ = planner_lines;
     let truth: Option<Json> =
         sim_lines.iter().rev().find(|l| l.starts_with('{')).and_then(|l| serde_json::from_str(l).ok());
     let loop_stats: Option<Json> =

@@ -13,6 +13,10 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use hdrhistogram::Histogram;
 use serde_json::json;
+use spoac::bench::machine::Machine;
+use spoac::bench::report::{self, Report, Section};
+use spoac::bench::stats::micros;
+use spoac::bench::transport::{self, Mode, PathKind, PeerSpec, Size, TransportConfig, parse_list, run_peer};
 use spoac_executive::rt::{monotonic_ns, sleep_until_ns, try_realtime};
 
 /// Arguments of `spoac bench`.
@@ -28,6 +32,69 @@ pub struct BenchArgs {
 pub enum BenchWhat {
     /// The executive's 30 Hz loop with the process group running.
     Loop(LoopArgs),
+    /// One-way latency through iceoryx2 between two processes vs a Unix socket and crossbeam.
+    Transport(TransportArgs),
+    /// A sender peer of `spoac bench transport` (internal).
+    #[command(hide = true)]
+    Peer(PeerArgs),
+}
+
+/// `--format` and `--out` of every benchmark.
+#[derive(Debug, Clone, clap::Args)]
+pub struct OutputArgs {
+    /// Output on stdout: text or json (every figure and ratio).
+    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
+    pub format: String,
+    /// Also write a Markdown report, report.json and SVG plots into this directory.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+}
+
+/// Arguments of `spoac bench transport`.
+#[derive(Debug, clap::Args)]
+pub struct TransportArgs {
+    /// Paths to measure (comma-separated): iceoryx2, iceoryx2-raw, uds, crossbeam.
+    #[arg(long, default_value = "iceoryx2,iceoryx2-raw,uds,crossbeam")]
+    pub paths: String,
+    /// Receiver modes (comma-separated): busy, event.
+    #[arg(long, default_value = "busy,event")]
+    pub modes: String,
+    /// Payload sizes (comma-separated): 64, 1KiB, 16KiB, 64KiB, snapshot.
+    #[arg(long, default_value = "64,1KiB,16KiB,64KiB,snapshot")]
+    pub sizes: String,
+    /// Samples per busy-polling cell.
+    #[arg(long, default_value_t = 20_000)]
+    pub samples: usize,
+    /// Samples per event-driven cell.
+    #[arg(long, default_value_t = 5_000)]
+    pub event_samples: usize,
+    /// Messages sent before the samples (not recorded).
+    #[arg(long, default_value_t = 1_000)]
+    pub warmup: usize,
+    /// Sender pause before each event-driven send, µs (so that the receiver sleeps).
+    #[arg(long, default_value_t = 200)]
+    pub event_gap_us: u64,
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+/// Arguments of the hidden `spoac bench peer`.
+#[derive(Debug, clap::Args)]
+pub struct PeerArgs {
+    #[arg(long)]
+    path: String,
+    #[arg(long)]
+    mode: String,
+    #[arg(long)]
+    size: String,
+    #[arg(long)]
+    group: String,
+    #[arg(long, default_value = "-")]
+    socket: String,
+    #[arg(long)]
+    count: u64,
+    #[arg(long, default_value_t = 0)]
+    gap_ns: u64,
 }
 
 /// Arguments of `spoac bench loop`.
@@ -65,7 +132,84 @@ fn spawn(exe: &std::path::Path, args: &[&str]) -> anyhow::Result<Killed> {
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     match args.what {
         BenchWhat::Loop(args) => bench_loop(args),
+        BenchWhat::Transport(args) => {
+            let machine = Machine::describe();
+            let section = transport_section(&args)?;
+            emit(machine, vec![section], &args.output)
+        }
+        BenchWhat::Peer(args) => {
+            let spec = PeerSpec {
+                path: PathKind::parse(&args.path).map_err(anyhow::Error::msg)?,
+                mode: Mode::parse(&args.mode).map_err(anyhow::Error::msg)?,
+                size: Size::parse(&args.size).map_err(anyhow::Error::msg)?,
+                group: args.group,
+                socket: args.socket,
+                count: args.count,
+                gap_ns: args.gap_ns,
+            };
+            run_peer(&spec)?;
+            Ok(ExitCode::SUCCESS)
+        }
     }
+}
+
+fn transport_section(args: &TransportArgs) -> anyhow::Result<Section> {
+    let mut config = TransportConfig::new(std::env::current_exe()?);
+    config.paths = parse_list("--paths", &args.paths, PathKind::parse).map_err(anyhow::Error::msg)?;
+    config.modes = parse_list("--modes", &args.modes, Mode::parse).map_err(anyhow::Error::msg)?;
+    config.sizes = parse_list("--sizes", &args.sizes, Size::parse).map_err(anyhow::Error::msg)?;
+    anyhow::ensure!(args.samples > 0, "--samples must be at least 1");
+    anyhow::ensure!(args.event_samples > 0, "--event-samples must be at least 1");
+    config.busy_samples = args.samples;
+    config.event_samples = args.event_samples;
+    config.warmup = args.warmup;
+    config.event_gap_us = args.event_gap_us;
+    let quiet = args.output.format == "json";
+    let results = transport::run(&config, |cell| {
+        if !quiet {
+            let s = cell.latency.summary();
+            eprintln!(
+                "  measured {:<9} {:<13} {:<6} p50 {} µs  p99.9 {} µs",
+                cell.size.label(),
+                cell.path.as_str(),
+                cell.mode.as_str(),
+                micros(s.p50),
+                micros(s.p999)
+            );
+        }
+    })?;
+    Ok(report::transport_section(&results))
+}
+
+/// Prints the sections (text or JSON) and writes the report directory.
+fn emit(mut machine: Machine, sections: Vec<Section>, output: &OutputArgs) -> anyhow::Result<ExitCode> {
+    machine.finish();
+    let report = Report { machine, sections };
+    if output.format == "json" {
+        println!("{}", report.json());
+    } else {
+        for section in &report.sections {
+            println!("{}", section.text);
+        }
+        println!(
+            "machine: {} CPUs, {}, kernel {}, load {} → {}, compilers running {} → {}, {} build",
+            report.machine.nproc,
+            report.machine.cpu_model,
+            report.machine.kernel,
+            report.machine.loadavg_start,
+            report.machine.loadavg_end,
+            report.machine.compilers_start,
+            report.machine.compilers_end,
+            report.machine.build
+        );
+    }
+    if let Some(dir) = &output.out {
+        let written = report.write(dir).with_context(|| format!("writing the report to {}", dir.display()))?;
+        if output.format != "json" {
+            println!("wrote {} files to {}", written.len(), dir.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn bench_loop(args: LoopArgs) -> anyhow::Result<ExitCode> {

@@ -5,26 +5,21 @@
 //! `cargo bench -p spoac --bench planner`
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use spoac::bench::planner::{IPC_INSTANCES, MAKE_DRINK_TASKS, default_fixtures, default_ipc_dir};
 use spoac_planner::pddl::{self, PddlTask};
 use spoac_planner::pks;
-use spoac_planner::{PlanOutcome, SearchConfig, SearchMode};
+use spoac_planner::{PlanOutcome, SearchConfig};
 use std::hint::black_box;
-use std::path::Path;
 
 fn fixture(name: &str) -> String {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("planner/fixtures/armar3").join(name);
+    let p = default_fixtures().join(name);
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 fn make_drink(c: &mut Criterion) {
     let domain = pks::parse_domain(&fixture("domain.pks")).expect("domain");
     let mut group = c.benchmark_group("make-drink-optimal");
-    for (task, len) in [
-        ("task-cup1-applejuice.pks", 11),
-        ("task-holding-cup1.pks", 9),
-        ("task-stacked-cups.pks", 6),
-        ("task-combined.pks", 14),
-    ] {
+    for (task, len) in MAKE_DRINK_TASKS {
         let t = pks::parse_task(&fixture(task)).expect("task");
         let config = SearchConfig::default();
         // Check once outside the timing loop that the benchmark measures a real plan.
@@ -39,22 +34,13 @@ fn make_drink(c: &mut Criterion) {
 
 fn ipc(c: &mut Criterion) {
     // `shared/` beside the repository (as CI lays it out), else the workplace copy.
-    let beside = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/benchmarks/pddl");
-    let root = if beside.is_dir() { beside.as_path() } else { Path::new("/work/shared/benchmarks/pddl") };
-    if !root.is_dir() {
+    let Some(root) = default_ipc_dir() else {
         eprintln!("ipc benchmarks skipped: no shared/benchmarks/pddl beside the repository");
         return;
-    }
+    };
     let mut group = c.benchmark_group("ipc");
     group.sample_size(10);
-    for (dom, prob, mode) in [
-        ("gripper", "prob01.pddl", SearchMode::Optimal),
-        ("blocks", "probBLOCKS-6-0.pddl", SearchMode::Optimal),
-        ("logistics00", "probLOGISTICS-6-0.pddl", SearchMode::Satisficing),
-        ("depot", "p03.pddl", SearchMode::Satisficing),
-        ("elevators-sat08-strips", "p05.pddl", SearchMode::Satisficing),
-        ("satellite", "p05-pfile5.pddl", SearchMode::Satisficing),
-    ] {
+    for (dom, prob, mode) in IPC_INSTANCES {
         let d = root.join(dom);
         let (dp, pp) = (d.join("domain.pddl"), d.join(prob));
         if !pp.exists() {

@@ -35,7 +35,7 @@ pub enum Command {
     Executive(commands::executive::ExecutiveArgs),
     /// Role: the planner and plan execution monitor.
     Planner(commands::planner::PlannerArgs),
-    /// Latency benchmarks across real processes (`spoac bench loop`).
+    /// Latency benchmarks: transport, rpc, loop, planner, all (`spoac bench all --out DIR`).
     Bench(commands::bench::BenchArgs),
     /// Give a running group a goal (`--cup cup1 --juice applejuice`, or `--text "bring …"`).
     Goal(commands::goal::GoalArgs),

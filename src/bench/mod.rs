@@ -17,10 +17,13 @@
 //!
 //! Busy-polling happens only here, only while a benchmark cell runs.
 
+pub mod executive_loop;
 pub mod machine;
 pub mod payload;
+pub mod planner;
 pub mod process;
 pub mod report;
+pub mod rpc;
 pub mod stats;
 pub mod svg;
 pub mod transport;

@@ -7,7 +7,10 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{Value, json};
 
+use crate::bench::executive_loop::LoopResults;
 use crate::bench::machine::Machine;
+use crate::bench::planner::{PlannerResults, TaskTiming};
+use crate::bench::rpc::RpcService;
 use crate::bench::stats::{Latency, Ratio, Summary, micros, times};
 use crate::bench::svg::{Curve, Plot, Scale, Series, distribution_plot};
 use crate::bench::transport::{Mode, PathKind, Size, TransportResults};
@@ -112,7 +115,15 @@ pub fn table_header(first: &[&str], extra: &[&str]) -> String {
 
 /// A Markdown table row of percentiles after `first` cells and before `extra`.
 pub fn table_row(first: &[String], summary: &Summary, extra: &[String]) -> String {
-    let figures = [summary.p50, summary.p90, summary.p99, summary.p999, summary.max].map(micros);
+    table_row_with(first, summary, extra, true)
+}
+
+/// [`table_row`], with the p90 cell shown as `—` when the source has none.
+pub fn table_row_with(first: &[String], summary: &Summary, extra: &[String], has_p90: bool) -> String {
+    let mut figures = [summary.p50, summary.p90, summary.p99, summary.p999, summary.max].map(micros);
+    if !has_p90 {
+        figures[1] = "—".to_owned();
+    }
     let cells: Vec<String> = first
         .iter()
         .cloned()
@@ -282,6 +293,351 @@ pub fn transport_section(results: &TransportResults) -> Section {
         "targets": targets,
     });
     Section { title: "Transport: one-way latency".into(), text, markdown, json, plots }
+}
+
+// ---------------------------------------------------------------- rpc
+
+/// The request/response benchmark's section.
+pub fn rpc_section(services: &[RpcService], requests: usize, warmup: usize) -> Section {
+    let mut text = format!(
+        "spoac bench rpc: round trips (client busy-polls on CPU 0, servers sleep on CPU 1), {requests} requests after {warmup} warm-up\n\n"
+    );
+    text.push_str(&format!(
+        "{:<16} {:<9} {:>7} | {:>9} {:>9} {:>9} {:>9} {:>9} (µs) | {:>9}  server\n",
+        "service", "path", "n", "p50", "p90", "p99", "p99.9", "max", "/uds p50"
+    ));
+    let mut markdown = String::from(
+        "Round trips from a client that busy-polls for the answer (CPU 0) to a server process that sleeps \
+         until a request arrives (CPU 1). The socket baseline copies the same `#[repr(C)]` request and \
+         response bytes (no encoding) through a `SOCK_STREAM` socket.\n\n",
+    );
+    markdown.push_str(&table_header(&["service", "path", "server"], &["÷ uds"]));
+    let mut json_services = Vec::new();
+    let mut curves = Vec::new();
+    for service in services {
+        let baseline = service.paths.iter().find(|p| p.transport == "uds").map(|p| p.latency.summary());
+        let mut paths = Vec::new();
+        for path in &service.paths {
+            let s = path.latency.summary();
+            let ratio = baseline.filter(|_| path.transport != "uds").map(|b| s.ratio_to(&b));
+            let r = ratio.map_or("—".to_owned(), |r| times(r.p50));
+            text.push_str(&format!(
+                "{:<16} {:<9} {:>7} | {} (µs) | {:>9}  {}\n",
+                service.name,
+                path.transport,
+                s.count,
+                s.micros_row(),
+                r,
+                path.server
+            ));
+            markdown.push_str(&table_row(
+                &[service.name.to_owned(), format!("`{}`", path.transport), path.server.clone()],
+                &s,
+                &[r],
+            ));
+            paths.push(json!({
+                "transport": path.transport,
+                "server": path.server,
+                "round_trip_ns": summary_json(&s),
+                "ratio_vs_uds": ratio_json(ratio),
+            }));
+            curves.push(curve(format!("{} {}", service.name, path.transport), &path.latency, path.transport == "uds"));
+        }
+        text.push_str(&format!(
+            "  {}: request {} B, response {} B; {}\n",
+            service.name, service.request_bytes, service.response_bytes, service.note
+        ));
+        json_services.push(json!({
+            "service": service.name,
+            "request_bytes": service.request_bytes,
+            "response_bytes": service.response_bytes,
+            "paths": paths,
+            "note": service.note,
+        }));
+    }
+    markdown.push('\n');
+    for service in services {
+        markdown.push_str(&format!(
+            "* {}: request {} B, response {} B. {}\n",
+            service.name, service.request_bytes, service.response_bytes, service.note
+        ));
+    }
+    let plot = distribution_plot("request/response round trip", &curves);
+    Section {
+        title: "Request/response round trips".into(),
+        text,
+        markdown,
+        json: json!({ "bench": "rpc", "requests": requests, "warmup": warmup, "services": json_services }),
+        plots: vec![("rpc.svg".to_owned(), plot.render())],
+    }
+}
+
+// ---------------------------------------------------------------- loop
+
+/// The executive's own figures (its `LoopStats` have no p90 and no minimum).
+fn executive_summary(results: &LoopResults, group: &str) -> Summary {
+    let f = |key: &str| results.executive_figure(group, key).unwrap_or(0);
+    Summary {
+        count: results.executive.get("ticks").and_then(Value::as_u64).unwrap_or(0),
+        min: 0,
+        p50: f("p50"),
+        p90: 0,
+        p99: f("p99"),
+        p999: f("p999"),
+        max: f("max"),
+        mean: f64::NAN,
+        negative: 0,
+    }
+}
+
+/// The loop benchmark's section, one phase (idle, under load) per result.
+pub fn loop_section(phases: &[LoopResults]) -> Section {
+    let mut text = String::new();
+    let mut markdown = String::from(
+        "The executive's 30 Hz loop (`spoac executive --ticks N`) with `spoac ltm`, `spoac sim` and — when \
+         the planner works — `spoac planner` on the make-drink goal, beside a bare thread of the benchmark \
+         process that only sleeps to the same absolute 30 Hz deadlines (the baseline). The executive's tick \
+         time and lateness are its own HDR statistics (its `LoopStats` carry no p90: shown as —). \
+         \"reconstructed\" lateness comes from a reader sleeping on `cea/snapshot`: the snapshots' wake-up \
+         times against the 30 Hz grid, aligned to the executive's own p50. \"snapshot delivery\" is loop \
+         wake-up → that reader holds the snapshot (tick compute + hand-off + I/O thread + iceoryx2 + wake-up).\n\n",
+    );
+    markdown.push_str(&table_header(&["phase", "what"], &["÷ baseline p50", "÷ baseline p99.9"]));
+    let mut json_phases = Vec::new();
+    let mut plots = Vec::new();
+    for phase in phases {
+        let label = phase.config.label();
+        let tick = executive_summary(phase, "tick_ns");
+        let late = executive_summary(phase, "lateness_ns");
+        let base = phase.baseline.summary();
+        let reconstructed_series = phase.reconstructed_lateness();
+        let mut reconstructed = Latency::new();
+        for (_, ns) in &reconstructed_series {
+            reconstructed.record(*ns);
+        }
+        let rec = reconstructed.summary();
+        let delivery = phase.delivery();
+        let del = delivery.summary();
+        let ratio = late.ratio_to(&base);
+        let what = format!(
+            "{} ticks, {} CPU burner(s), planner {}",
+            phase.config.ticks,
+            phase.config.load,
+            if phase.config.plan { "working on make-drink" } else { "off" }
+        );
+        text.push_str(&format!("spoac bench loop [{label}]: {what}\n"));
+        text.push_str(&format!(
+            "  {:<34} {:>9} {:>9} {:>9} {:>9} {:>9} (µs)\n",
+            "", "p50", "p90", "p99", "p99.9", "max"
+        ));
+        let row = |name: &str, s: &Summary, has_p90: bool| {
+            let p90 = if has_p90 { micros(s.p90) } else { "—".to_owned() };
+            format!(
+                "  {name:<34} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
+                micros(s.p50),
+                p90,
+                micros(s.p99),
+                micros(s.p999),
+                micros(s.max)
+            )
+        };
+        text.push_str(&row("executive tick time", &tick, false));
+        text.push_str(&row("executive wake-up lateness", &late, false));
+        text.push_str(&row("  reconstructed from snapshots", &rec, true));
+        text.push_str(&row("baseline timer lateness", &base, true));
+        text.push_str(&row("snapshot delivery to a reader", &del, true));
+        text.push_str(&format!(
+            "  lateness ÷ baseline: p50 {}, p99 {}, p99.9 {}, max {}\n",
+            times(ratio.p50),
+            times(ratio.p99),
+            times(ratio.p999),
+            times(ratio.max)
+        ));
+        text.push_str(&format!(
+            "  missed deadlines: executive {}, baseline {}; overruns {}; loop allocations {}; snapshots missed by the reader {}; {}\n\n",
+            phase.executive["missed_deadlines"],
+            phase.baseline_missed,
+            phase.executive["overruns"],
+            phase.executive["loop_allocations"],
+            phase.missed_snapshots(),
+            phase.executive["realtime"].as_str().unwrap_or("")
+        ));
+        let md_row = |name: &str, s: &Summary, extra: &[String], has_p90: bool| {
+            table_row_with(&[label.clone(), name.to_owned()], s, extra, has_p90)
+        };
+        markdown.push_str(&md_row("executive tick time", &tick, &["".into(), "".into()], false));
+        markdown.push_str(&md_row("executive wake-up lateness", &late, &[times(ratio.p50), times(ratio.p999)], false));
+        let rr = rec.ratio_to(&base);
+        markdown.push_str(&md_row("— reconstructed from snapshots", &rec, &[times(rr.p50), times(rr.p999)], true));
+        markdown.push_str(&md_row("baseline timer lateness", &base, &["1.00×".into(), "1.00×".into()], true));
+        markdown.push_str(&md_row("snapshot delivery to a reader", &del, &["".into(), "".into()], true));
+
+        let mut series = vec![
+            crate::bench::svg::Series {
+                name: "executive (reconstructed)".into(),
+                points: reconstructed_series.iter().map(|&(t, ns)| (t, ns.max(1) as f64 / 1e3)).collect(),
+                dashed: false,
+            },
+            crate::bench::svg::Series {
+                name: "bare timer thread".into(),
+                points: phase.baseline_series.iter().map(|&(t, ns)| (t, ns.max(1) as f64 / 1e3)).collect(),
+                dashed: true,
+            },
+        ];
+        series.retain(|s| !s.points.is_empty());
+        let plot = Plot {
+            title: format!("wake-up lateness over time [{label}]"),
+            x_label: "seconds since start".into(),
+            y_label: "lateness (µs, log)".into(),
+            x_scale: Scale::Linear,
+            y_scale: Scale::Log,
+            x_ticks: Vec::new(),
+            series,
+        };
+        plots.push((format!("loop-{label}-lateness.svg"), plot.render()));
+        let curves = vec![
+            curve("executive lateness (reconstructed)".into(), &reconstructed, false),
+            curve("bare timer lateness".into(), &phase.baseline, true),
+            curve("snapshot delivery".into(), &delivery, false),
+        ];
+        plots.push((
+            format!("loop-{label}-distribution.svg"),
+            distribution_plot(&format!("loop latencies [{label}]"), &curves).render(),
+        ));
+        json_phases.push(json!({
+            "phase": label,
+            "ticks": phase.config.ticks,
+            "load_processes": phase.config.load,
+            "planner_working": phase.config.plan,
+            "executive": phase.executive,
+            "executive_lateness_reconstructed_ns": summary_json(&rec),
+            "baseline_timer_lateness_ns": summary_json(&base),
+            "baseline_missed_deadlines": phase.baseline_missed,
+            "baseline_realtime_scheduling": phase.baseline_fifo,
+            "snapshot_delivery_ns": summary_json(&del),
+            "snapshots_observed": phase.observed.len(),
+            "snapshots_missed_by_reader": phase.missed_snapshots(),
+            "lateness_ratio_vs_baseline": ratio_json(Some(ratio)),
+            "reconstructed_ratio_vs_baseline": ratio_json(Some(rr)),
+        }));
+    }
+    Section {
+        title: "Executive loop at 30 Hz".into(),
+        text,
+        markdown,
+        json: json!({ "bench": "loop", "phases": json_phases }),
+        plots,
+    }
+}
+
+// ---------------------------------------------------------------- planner
+
+fn mode_name(mode: spoac_planner::SearchMode) -> &'static str {
+    match mode {
+        spoac_planner::SearchMode::Optimal => "optimal",
+        spoac_planner::SearchMode::Satisficing => "satisficing",
+    }
+}
+
+fn timing_json(t: &TaskTiming) -> Value {
+    json!({ "task": t.task, "mode": mode_name(t.mode), "plan_length": t.plan_length, "time_ns": summary_json(&t.latency.summary()) })
+}
+
+/// The planner benchmark's section.
+pub fn planner_section(results: &PlannerResults) -> Section {
+    let mut text = format!(
+        "spoac bench planner: {} runs per make-drink task and mode (compile + ground + search, parse excluded)\n\n",
+        results.runs
+    );
+    text.push_str(&format!(
+        "{:<28} {:<11} {:>4} {:>6} | {:>9} {:>9} {:>9} {:>9} {:>9} (µs) | {:>11}\n",
+        "task", "mode", "len", "n", "p50", "p90", "p99", "p99.9", "max", "÷ satisf."
+    ));
+    let mut markdown = String::from(
+        "Make-drink tasks (thesis 5.4, `planner/fixtures/armar3/`), optimal A* against greedy best-first \
+         (satisficing) on the same task in the same run. Times include compiling, grounding and search; \
+         parsing is excluded.\n\n",
+    );
+    markdown.push_str(&table_header(&["task", "mode", "plan length"], &["÷ satisficing p50"]));
+    let mut curves = Vec::new();
+    let mut make_drink = Vec::new();
+    for (optimal, satisficing) in &results.make_drink {
+        let ratio = optimal.latency.summary().ratio_to(&satisficing.latency.summary());
+        for (t, r) in [(optimal, times(ratio.p50)), (satisficing, "1.00×".to_owned())] {
+            let s = t.latency.summary();
+            text.push_str(&format!(
+                "{:<28} {:<11} {:>4} {:>6} | {} (µs) | {:>11}\n",
+                t.task,
+                mode_name(t.mode),
+                t.plan_length,
+                s.count,
+                s.micros_row(),
+                r
+            ));
+            markdown.push_str(&table_row(
+                &[t.task.clone(), mode_name(t.mode).into(), t.plan_length.to_string()],
+                &s,
+                &[r],
+            ));
+        }
+        curves.push(curve(format!("{} optimal", optimal.task), &optimal.latency, false));
+        make_drink.push(json!({
+            "optimal": timing_json(optimal),
+            "satisficing": timing_json(satisficing),
+            "ratio_optimal_vs_satisficing": ratio_json(Some(ratio)),
+        }));
+    }
+    if !results.ipc.is_empty() {
+        text.push_str("\nIPC instances (in process):\n");
+        markdown.push_str("\nIPC instances, in process:\n\n");
+        markdown.push_str(&table_header(&["instance", "mode", "plan length"], &[]));
+    }
+    for t in &results.ipc {
+        let s = t.latency.summary();
+        text.push_str(&format!(
+            "{:<28} {:<11} {:>4} {:>6} | {} (µs)\n",
+            t.task,
+            mode_name(t.mode),
+            t.plan_length,
+            s.count,
+            s.micros_row()
+        ));
+        markdown.push_str(&table_row(&[t.task.clone(), mode_name(t.mode).into(), t.plan_length.to_string()], &s, &[]));
+    }
+    if let Some(note) = &results.ipc_note {
+        text.push_str(&format!("note: {note}\n"));
+        markdown.push_str(&format!("\nNote: {note}\n"));
+    }
+    match &results.fd {
+        Some(fd) => {
+            text.push_str(&format!("\nFast Downward comparison ({}):\n{}\n", fd.command, fd.summary));
+            markdown.push_str(&format!(
+                "\nFast Downward comparison (`{}`{}):\n\n```text\n{}\n```\n",
+                fd.command,
+                if fd.success { "" } else { ", FAILED" },
+                fd.summary
+            ));
+        }
+        None => markdown.push_str(
+            "\nThe Fast Downward comparison on the whole IPC set is opt-in: `spoac bench planner --fd` \
+             (runs `scripts/planner-vs-fd.py`, which needs a venv and a release build).\n",
+        ),
+    }
+    let plot = distribution_plot("make-drink planning time (optimal)", &curves);
+    Section {
+        title: "Planner".into(),
+        text,
+        markdown,
+        json: json!({
+            "bench": "planner",
+            "runs": results.runs,
+            "make_drink": make_drink,
+            "ipc": results.ipc.iter().map(timing_json).collect::<Vec<_>>(),
+            "ipc_note": results.ipc_note,
+            "fast_downward": results.fd.as_ref().map(|fd| json!({ "command": fd.command, "success": fd.success, "summary": fd.summary })),
+        }),
+        plots: vec![("planner.svg".to_owned(), plot.render())],
+    }
 }
 
 #[cfg(test)]

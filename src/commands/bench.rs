@@ -1,23 +1,32 @@
-//! `spoac bench`: latency benchmarks across real processes.
+//! `spoac bench`: latency benchmarks across real processes (the work is done in
+//! [`spoac::bench`]; this file parses arguments and prints).
 //!
-//! `spoac bench loop` runs the executive at 30 Hz with `spoac ltm` and
-//! `spoac sim` (and, with `--plan`, `spoac planner` working on the make-drink
-//! goal) for `--ticks` ticks, optionally under CPU load from other processes, and
-//! prints the executive's tick-time and wake-up-lateness percentiles beside a
-//! baseline measured in the same run: a bare thread that only sleeps to the same
-//! absolute 30 Hz deadlines (what the kernel gives any periodic thread here).
+//! * `spoac bench transport` — one-way latency through SPOAC's iceoryx2 services
+//!   between two processes, 64 B … full `StmSnapshot`, busy-polling and
+//!   event-driven, against a Unix socket with postcard and crossbeam;
+//! * `spoac bench rpc` — getActionConfig and PlannerInfo round trips to real
+//!   `spoac ltm` / `spoac planner` processes against a Unix-socket server;
+//! * `spoac bench loop` — the executive's 30 Hz tick time and wake-up lateness
+//!   with the make-drink group running, idle or `--load N`, beside a bare timer
+//!   thread with the same deadlines;
+//! * `spoac bench planner` — the make-drink tasks and IPC instances, repeated;
+//! * `spoac bench all --out DIR` — everything, one report.
+//!
+//! Every benchmark prints p50/p90/p99/p99.9/max and ratios against its baseline;
+//! `--format json` prints every figure, `--out DIR` writes `report.md`,
+//! `report.json` and SVG plots.
 
-use std::process::{Child, Command, ExitCode, Stdio};
-use std::time::Duration;
+use std::path::PathBuf;
+use std::process::ExitCode;
 
-use anyhow::{Context, bail};
-use hdrhistogram::Histogram;
-use serde_json::json;
+use anyhow::Context as _;
+use spoac::bench::executive_loop::{self, LoopConfig};
 use spoac::bench::machine::Machine;
+use spoac::bench::planner::{self, FdConfig, PlannerConfig};
 use spoac::bench::report::{self, Report, Section};
+use spoac::bench::rpc;
 use spoac::bench::stats::micros;
 use spoac::bench::transport::{self, Mode, PathKind, PeerSpec, Size, TransportConfig, parse_list, run_peer};
-use spoac_executive::rt::{monotonic_ns, sleep_until_ns, try_realtime};
 
 /// Arguments of `spoac bench`.
 #[derive(Debug, clap::Args)]
@@ -30,13 +39,22 @@ pub struct BenchArgs {
 /// The benchmarks.
 #[derive(Debug, clap::Subcommand)]
 pub enum BenchWhat {
-    /// The executive's 30 Hz loop with the process group running.
-    Loop(LoopArgs),
     /// One-way latency through iceoryx2 between two processes vs a Unix socket and crossbeam.
-    Transport(TransportArgs),
+    Transport(WithOutput<TransportArgs>),
+    /// getActionConfig (spoac ltm) and PlannerInfo (spoac planner) round trips vs a Unix socket.
+    Rpc(WithOutput<RpcArgs>),
+    /// The executive's 30 Hz loop with the make-drink group running, idle or under CPU load.
+    Loop(WithOutput<LoopArgs>),
+    /// The make-drink tasks and IPC instances, repeated for percentiles.
+    Planner(WithOutput<PlannerArgs>),
+    /// Everything above; one report.
+    All(AllArgs),
     /// A sender peer of `spoac bench transport` (internal).
     #[command(hide = true)]
     Peer(PeerArgs),
+    /// A Unix-socket server of `spoac bench rpc` (internal).
+    #[command(hide = true)]
+    RpcServer(RpcServerArgs),
 }
 
 /// `--format` and `--out` of every benchmark.
@@ -45,13 +63,13 @@ pub struct OutputArgs {
     /// Output on stdout: text or json (every figure and ratio).
     #[arg(long, default_value = "text", value_parser = ["text", "json"])]
     pub format: String,
-    /// Also write a Markdown report, report.json and SVG plots into this directory.
+    /// Also write report.md, report.json and SVG plots into this directory.
     #[arg(long)]
-    pub out: Option<std::path::PathBuf>,
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `spoac bench transport`.
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct TransportArgs {
     /// Paths to measure (comma-separated): iceoryx2, iceoryx2-raw, uds, crossbeam.
     #[arg(long, default_value = "iceoryx2,iceoryx2-raw,uds,crossbeam")]
@@ -74,8 +92,91 @@ pub struct TransportArgs {
     /// Sender pause before each event-driven send, µs (so that the receiver sleeps).
     #[arg(long, default_value_t = 200)]
     pub event_gap_us: u64,
+}
+
+/// Arguments of `spoac bench rpc`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RpcArgs {
+    /// Recorded round trips per path.
+    #[arg(long, default_value_t = 20_000)]
+    pub requests: usize,
+    /// Round trips before them (not recorded).
+    #[arg(long, default_value_t = 1_000)]
+    pub rpc_warmup: usize,
+    /// LTM library served by both LTM servers (default: the shipped library).
+    #[arg(long)]
+    pub library: Option<PathBuf>,
+}
+
+/// Arguments of `spoac bench loop`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct LoopArgs {
+    /// Ticks to run (10 000 ticks = 5.6 minutes at 30 Hz).
+    #[arg(long, default_value_t = 10_000)]
+    pub ticks: u64,
+    /// CPU-burning processes to run beside the group (0 = idle machine).
+    #[arg(long, default_value_t = 0)]
+    pub load: u32,
+    /// Leave the planner out (by default it works on the make-drink goal).
+    #[arg(long)]
+    pub no_plan: bool,
+    /// The planner works on make-drink (the default; kept for old command lines).
+    #[arg(long, hide = true)]
+    pub plan: bool,
+}
+
+/// Arguments of `spoac bench planner`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PlannerArgs {
+    /// Runs per make-drink task and mode.
+    #[arg(long, default_value_t = 200)]
+    pub runs: usize,
+    /// Runs per IPC instance.
+    #[arg(long, default_value_t = 20)]
+    pub ipc_runs: usize,
+    /// Folder with domain.pks and the make-drink tasks.
+    #[arg(long)]
+    pub fixtures: Option<PathBuf>,
+    /// The IPC set (default: shared/benchmarks/pddl beside the repository).
+    #[arg(long)]
+    pub ipc_dir: Option<PathBuf>,
+    /// Also run scripts/planner-vs-fd.py (Fast Downward; needs a venv and a release build).
+    #[arg(long)]
+    pub fd: bool,
+    /// Seconds per instance for --fd.
+    #[arg(long, default_value_t = 10.0)]
+    pub fd_time_limit_s: f64,
+    /// Domains for --fd (comma-separated folder names; empty = all).
+    #[arg(long, default_value = "")]
+    pub fd_domains: String,
+}
+
+/// A benchmark's arguments with `--format` and `--out`.
+#[derive(Debug, clap::Args)]
+pub struct WithOutput<T: clap::Args> {
     #[command(flatten)]
-    pub output: OutputArgs,
+    args: T,
+    #[command(flatten)]
+    output: OutputArgs,
+}
+
+/// Arguments of `spoac bench all`.
+#[derive(Debug, clap::Args)]
+pub struct AllArgs {
+    #[command(flatten)]
+    transport: TransportArgs,
+    #[command(flatten)]
+    rpc: RpcArgs,
+    /// Ticks of each loop phase (idle, then under load).
+    #[arg(long, default_value_t = 1_800)]
+    loop_ticks: u64,
+    /// CPU-burning processes in the loaded loop phase.
+    #[arg(long, default_value_t = 2)]
+    load: u32,
+    #[command(flatten)]
+    planner: PlannerArgs,
+    #[command(flatten)]
+    output: OutputArgs,
 }
 
 /// Arguments of the hidden `spoac bench peer`.
@@ -97,45 +198,58 @@ pub struct PeerArgs {
     gap_ns: u64,
 }
 
-/// Arguments of `spoac bench loop`.
+/// Arguments of the hidden `spoac bench rpc-server`.
 #[derive(Debug, clap::Args)]
-pub struct LoopArgs {
-    /// Ticks to run (10 000 ticks = 5.6 minutes at 30 Hz).
-    #[arg(long, default_value_t = 10_000)]
-    pub ticks: u64,
-    /// CPU-burning processes to run beside the group (0 = idle machine).
-    #[arg(long, default_value_t = 0)]
-    pub load: u32,
-    /// Also run the planner on the make-drink goal, so the robot works.
+pub struct RpcServerArgs {
     #[arg(long)]
-    pub plan: bool,
-    /// Output: text or json.
-    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
-    pub format: String,
-}
-
-struct Killed(Child);
-
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn spawn(exe: &std::path::Path, args: &[&str]) -> anyhow::Result<Killed> {
-    let child = Command::new(exe).args(args).stdout(Stdio::null()).stderr(Stdio::null()).spawn()?;
-    Ok(Killed(child))
+    serve: String,
+    #[arg(long)]
+    socket: PathBuf,
+    #[arg(long)]
+    library: PathBuf,
 }
 
 /// Runs `spoac bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     match args.what {
-        BenchWhat::Loop(args) => bench_loop(args),
-        BenchWhat::Transport(args) => {
+        BenchWhat::Transport(command) => {
             let machine = Machine::describe();
-            let section = transport_section(&args)?;
-            emit(machine, vec![section], &args.output)
+            let sections = vec![transport_section(&command.args, &command.output)?];
+            emit(machine, sections, &command.output)
+        }
+        BenchWhat::Rpc(command) => {
+            let machine = Machine::describe();
+            let sections = vec![rpc_section(&command.args)?];
+            emit(machine, sections, &command.output)
+        }
+        BenchWhat::Loop(command) => {
+            let machine = Machine::describe();
+            let phase = loop_phase(command.args.ticks, command.args.load, !command.args.no_plan)?;
+            emit(machine, vec![report::loop_section(&[phase])], &command.output)
+        }
+        BenchWhat::Planner(command) => {
+            let machine = Machine::describe();
+            let sections = vec![planner_section(&command.args)?];
+            emit(machine, sections, &command.output)
+        }
+        BenchWhat::All(args) => {
+            let machine = Machine::describe();
+            let progress = |what: &str| {
+                if args.output.format != "json" {
+                    eprintln!("spoac bench all: {what}");
+                }
+            };
+            progress("transport");
+            let transport = transport_section(&args.transport, &args.output)?;
+            progress("rpc");
+            let rpc = rpc_section(&args.rpc)?;
+            progress(&format!("loop, idle, {} ticks", args.loop_ticks));
+            let idle = loop_phase(args.loop_ticks, 0, true)?;
+            progress(&format!("loop, {} CPU burners, {} ticks", args.load, args.loop_ticks));
+            let loaded = loop_phase(args.loop_ticks, args.load, true)?;
+            progress("planner");
+            let planner = planner_section(&args.planner)?;
+            emit(machine, vec![transport, rpc, report::loop_section(&[idle, loaded]), planner], &args.output)
         }
         BenchWhat::Peer(args) => {
             let spec = PeerSpec {
@@ -150,10 +264,15 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             run_peer(&spec)?;
             Ok(ExitCode::SUCCESS)
         }
+        BenchWhat::RpcServer(args) => {
+            let serve = rpc::Serve::parse(&args.serve).map_err(anyhow::Error::msg)?;
+            rpc::run_rpc_server(serve, &args.socket, &args.library)?;
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
-fn transport_section(args: &TransportArgs) -> anyhow::Result<Section> {
+fn transport_section(args: &TransportArgs, output: &OutputArgs) -> anyhow::Result<Section> {
     let mut config = TransportConfig::new(std::env::current_exe()?);
     config.paths = parse_list("--paths", &args.paths, PathKind::parse).map_err(anyhow::Error::msg)?;
     config.modes = parse_list("--modes", &args.modes, Mode::parse).map_err(anyhow::Error::msg)?;
@@ -164,7 +283,7 @@ fn transport_section(args: &TransportArgs) -> anyhow::Result<Section> {
     config.event_samples = args.event_samples;
     config.warmup = args.warmup;
     config.event_gap_us = args.event_gap_us;
-    let quiet = args.output.format == "json";
+    let quiet = output.format == "json";
     let results = transport::run(&config, |cell| {
         if !quiet {
             let s = cell.latency.summary();
@@ -181,6 +300,40 @@ fn transport_section(args: &TransportArgs) -> anyhow::Result<Section> {
     Ok(report::transport_section(&results))
 }
 
+fn rpc_section(args: &RpcArgs) -> anyhow::Result<Section> {
+    anyhow::ensure!(args.requests > 0, "--requests must be at least 1");
+    let config = rpc::RpcConfig {
+        exe: std::env::current_exe()?,
+        library: args.library.clone().unwrap_or_else(spoac_memory::default_library_dir),
+        requests: args.requests,
+        warmup: args.rpc_warmup,
+    };
+    let services = rpc::run(&config)?;
+    Ok(report::rpc_section(&services, config.requests, config.warmup))
+}
+
+fn loop_phase(ticks: u64, load: u32, plan: bool) -> anyhow::Result<executive_loop::LoopResults> {
+    anyhow::ensure!(ticks > 0, "--ticks must be at least 1");
+    let config = LoopConfig { exe: std::env::current_exe()?, ticks, load, plan };
+    Ok(executive_loop::run(&config)?)
+}
+
+fn planner_section(args: &PlannerArgs) -> anyhow::Result<Section> {
+    anyhow::ensure!(args.runs > 0 && args.ipc_runs > 0, "--runs and --ipc-runs must be at least 1");
+    let config = PlannerConfig {
+        fixtures: args.fixtures.clone().unwrap_or_else(planner::default_fixtures),
+        ipc_dir: args.ipc_dir.clone().or_else(planner::default_ipc_dir),
+        runs: args.runs,
+        ipc_runs: args.ipc_runs,
+        fd: args.fd.then(|| FdConfig {
+            script: std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/planner-vs-fd.py"),
+            time_limit_s: args.fd_time_limit_s,
+            domains: args.fd_domains.clone(),
+        }),
+    };
+    Ok(report::planner_section(&planner::run(&config)?))
+}
+
 /// Prints the sections (text or JSON) and writes the report directory.
 fn emit(mut machine: Machine, sections: Vec<Section>, output: &OutputArgs) -> anyhow::Result<ExitCode> {
     machine.finish();
@@ -191,16 +344,10 @@ fn emit(mut machine: Machine, sections: Vec<Section>, output: &OutputArgs) -> an
         for section in &report.sections {
             println!("{}", section.text);
         }
+        let m = &report.machine;
         println!(
-            "machine: {} CPUs, {}, kernel {}, load {} → {}, compilers running {} → {}, {} build",
-            report.machine.nproc,
-            report.machine.cpu_model,
-            report.machine.kernel,
-            report.machine.loadavg_start,
-            report.machine.loadavg_end,
-            report.machine.compilers_start,
-            report.machine.compilers_end,
-            report.machine.build
+            "machine: {} CPUs, {}, kernel {}, load {} → {}, compiler processes {} → {}, {} build",
+            m.nproc, m.cpu_model, m.kernel, m.loadavg_start, m.loadavg_end, m.compilers_start, m.compilers_end, m.build
         );
     }
     if let Some(dir) = &output.out {
@@ -208,124 +355,6 @@ fn emit(mut machine: Machine, sections: Vec<Section>, output: &OutputArgs) -> an
         if output.format != "json" {
             println!("wrote {} files to {}", written.len(), dir.display());
         }
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
-fn bench_loop(args: LoopArgs) -> anyhow::Result<ExitCode> {
-    let exe = std::env::current_exe()?;
-    let group = format!("bench-{}", std::process::id());
-    let _ltm = spawn(&exe, &["ltm", "--group", &group])?;
-    let _sim = spawn(&exe, &["sim", "--group", &group])?;
-    std::thread::sleep(Duration::from_millis(500));
-    let _planner = if args.plan { Some(spawn(&exe, &["planner", "--group", &group])?) } else { None };
-    let _burners: Vec<Killed> = (0..args.load)
-        .map(|_| spawn(std::path::Path::new("sh"), &["-c", "while :; do :; done"]))
-        .collect::<Result<_, _>>()?;
-    if args.plan {
-        std::thread::sleep(Duration::from_secs(1));
-        let status = Command::new(&exe)
-            .args(["goal", "--group", &group, "--cup", "cup1", "--juice", "applejuice"])
-            .stdout(Stdio::null())
-            .status()?;
-        if !status.success() {
-            bail!("could not give the goal ({status})");
-        }
-    }
-    // The baseline: a bare periodic thread with the same priority and deadlines.
-    let ticks = args.ticks;
-    let baseline = std::thread::spawn(move || {
-        let realtime = try_realtime(79);
-        let mut lateness = Histogram::<u64>::new_with_bounds(1, 10_000_000_000, 3).expect("bounds");
-        let period = 33_333_333;
-        let mut deadline = monotonic_ns() + period;
-        let mut missed = 0u64;
-        for _ in 0..ticks {
-            sleep_until_ns(deadline);
-            let late = monotonic_ns().saturating_sub(deadline);
-            lateness.saturating_record(late.max(1));
-            deadline += period;
-            while deadline <= monotonic_ns() {
-                deadline += period;
-                missed += 1;
-            }
-        }
-        (lateness, missed, realtime.fifo.is_ok())
-    });
-    let output = Command::new(&exe)
-        .args(["executive", "--group", &group, "--ticks", &ticks.to_string(), "--json"])
-        .stderr(Stdio::null())
-        .output()
-        .context("run the executive")?;
-    let (base, base_missed, base_fifo) = baseline.join().map_err(|_| anyhow::anyhow!("baseline thread panicked"))?;
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    let line = stdout.lines().rev().find(|l| l.starts_with('{')).context("executive printed no statistics")?;
-    let ours: serde_json::Value = serde_json::from_str(line)?;
-    let q = |h: &Histogram<u64>, q: f64| h.value_at_quantile(q);
-    let us = |ns: f64| ns / 1e3;
-    let base_json = json!({
-        "p50": q(&base, 0.5), "p99": q(&base, 0.99), "p999": q(&base, 0.999), "max": base.max(),
-        "missed_deadlines": base_missed, "realtime_scheduling": base_fifo,
-    });
-    let ratio = |key: &str| {
-        let b = base_json[key].as_f64().unwrap_or(0.0).max(1.0);
-        ours["lateness_ns"][key].as_f64().unwrap_or(0.0) / b
-    };
-    let report = json!({
-        "ticks": ticks,
-        "load_processes": args.load,
-        "planner_working": args.plan,
-        "executive": ours,
-        "baseline_timer_lateness_ns": base_json,
-        "lateness_ratio_vs_baseline": { "p50": ratio("p50"), "p99": ratio("p99"), "p999": ratio("p999"), "max": ratio("max") },
-    });
-    if args.format == "json" {
-        println!("{report}");
-    } else {
-        let t = &ours["tick_ns"];
-        let l = &ours["lateness_ns"];
-        let f = |v: &serde_json::Value| us(v.as_f64().unwrap_or(0.0));
-        println!(
-            "spoac bench loop: {ticks} ticks at 30 Hz, {} CPU burners, planner {}",
-            args.load,
-            if args.plan { "working" } else { "off" }
-        );
-        println!(
-            "  executive tick time      p50 {:8.1} us  p99 {:8.1} us  p99.9 {:8.1} us  max {:8.1} us",
-            f(&t["p50"]),
-            f(&t["p99"]),
-            f(&t["p999"]),
-            f(&t["max"])
-        );
-        println!(
-            "  executive wake lateness  p50 {:8.1} us  p99 {:8.1} us  p99.9 {:8.1} us  max {:8.1} us",
-            f(&l["p50"]),
-            f(&l["p99"]),
-            f(&l["p999"]),
-            f(&l["max"])
-        );
-        println!(
-            "  baseline timer lateness  p50 {:8.1} us  p99 {:8.1} us  p99.9 {:8.1} us  max {:8.1} us",
-            us(q(&base, 0.5) as f64),
-            us(q(&base, 0.99) as f64),
-            us(q(&base, 0.999) as f64),
-            us(base.max() as f64)
-        );
-        println!(
-            "  lateness ratio executive/baseline: p50 {:.2}, p99 {:.2}, p99.9 {:.2}, max {:.2}",
-            ratio("p50"),
-            ratio("p99"),
-            ratio("p999"),
-            ratio("max")
-        );
-        println!(
-            "  missed deadlines: executive {}, baseline {}; overruns {}; loop allocations {}; {}",
-            ours["missed_deadlines"],
-            base_missed,
-            ours["overruns"],
-            ours["loop_allocations"],
-            ours["realtime"].as_str().unwrap_or("")
-        );
     }
     Ok(ExitCode::SUCCESS)
 }

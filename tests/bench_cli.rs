@@ -176,6 +176,13 @@ fn rpc_round_trips_reach_real_ltm_and_planner_processes() {
         }
         assert!(paths[0]["ratio_vs_uds"]["p50"].as_f64().unwrap() > 0.0, "{service}");
     }
+    let waits = report["rpc"]["timed_waits"].as_array().expect("timed_waits");
+    assert_eq!(waits.len(), 4, "{waits:?}");
+    for wait in waits {
+        // A timed wait with nothing to wake it never returns before its timeout.
+        let timeout = wait["timeout_ns"].as_u64().unwrap();
+        assert!(wait["slept_ns"]["min"].as_u64().unwrap() >= timeout, "{wait}");
+    }
 }
 
 #[test]

@@ -10,7 +10,7 @@ use serde_json::{Value, json};
 use crate::bench::executive_loop::LoopResults;
 use crate::bench::machine::Machine;
 use crate::bench::planner::{PlannerResults, TaskTiming};
-use crate::bench::rpc::RpcService;
+use crate::bench::rpc::{RpcService, TimedWait};
 use crate::bench::stats::{Latency, Ratio, Summary, micros, times};
 use crate::bench::svg::{Curve, Plot, Scale, Series, distribution_plot};
 use crate::bench::transport::{Mode, PathKind, Size, TransportResults};
@@ -297,8 +297,8 @@ pub fn transport_section(results: &TransportResults) -> Section {
 
 // ---------------------------------------------------------------- rpc
 
-/// The request/response benchmark's section.
-pub fn rpc_section(services: &[RpcService], requests: usize, warmup: usize) -> Section {
+/// The request/response benchmark's section, with the timed-wait measurements.
+pub fn rpc_section(services: &[RpcService], waits: &[TimedWait], requests: usize, warmup: usize) -> Section {
     let mut text = format!(
         "spoac bench rpc: round trips (client busy-polls on CPU 0, servers sleep on CPU 1), {requests} requests after {warmup} warm-up\n\n"
     );
@@ -362,12 +362,30 @@ pub fn rpc_section(services: &[RpcService], requests: usize, warmup: usize) -> S
             service.name, service.request_bytes, service.response_bytes, service.note
         ));
     }
+    text.push_str("\ntimed waits with nothing to wake them (how long they really sleep):\n");
+    markdown.push_str("\nTimed waits with nothing to wake them — how long they really sleep:\n\n");
+    markdown.push_str(&table_header(&["wait", "timeout"], &[]));
+    let mut json_waits = Vec::new();
+    for wait in waits {
+        let s = wait.slept.summary();
+        let timeout = format!("{} ms", wait.timeout.as_millis());
+        text.push_str(&format!("  {:<46} {:>6} → {} (µs)\n", wait.what, timeout, s.micros_row()));
+        markdown.push_str(&table_row(&[format!("`{}`", wait.what), timeout], &s, &[]));
+        json_waits.push(
+            json!({ "wait": wait.what, "timeout_ns": wait.timeout.as_nanos() as u64, "slept_ns": summary_json(&s) }),
+        );
+    }
+    markdown.push_str(
+        "\n`Listener::timed_wait` blocks in a socket receive with `SO_RCVTIMEO`, which the kernel counts in \
+         jiffies (CONFIG_HZ; 250 here = 4 ms): it sleeps about one to two jiffies longer than asked. The \
+         waitset uses epoll's timeout and sleeps about what was asked.\n",
+    );
     let plot = distribution_plot("request/response round trip", &curves);
     Section {
         title: "Request/response round trips".into(),
         text,
         markdown,
-        json: json!({ "bench": "rpc", "requests": requests, "warmup": warmup, "services": json_services }),
+        json: json!({ "bench": "rpc", "requests": requests, "warmup": warmup, "services": json_services, "timed_waits": json_waits }),
         plots: vec![("rpc.svg".to_owned(), plot.render())],
     }
 }

@@ -26,6 +26,9 @@ use spoac_ipc_schema::{
 };
 use spoac_memory::Library;
 
+use iceoryx2::prelude::{CallbackProgression, SignalHandlingMode, WaitSetBuilder};
+use spoac_ipc_schema::Ipc;
+
 use crate::bench::BenchError;
 use crate::bench::machine::{PinGuard, monotonic_ns};
 use crate::bench::process::{ChildProcess, READY_TIMEOUT};
@@ -121,6 +124,55 @@ pub struct RpcService {
     pub note: String,
 }
 
+/// How long a timed wait with nothing to wake it really sleeps.
+#[derive(Debug, Clone)]
+pub struct TimedWait {
+    /// What waits (`Listener::timed_wait`, `WaitSet` …).
+    pub what: &'static str,
+    /// The timeout asked for.
+    pub timeout: Duration,
+    /// The time it slept.
+    pub slept: Latency,
+}
+
+/// Timed waits measured per kind and timeout.
+pub const TIMED_WAIT_SAMPLES: usize = 20;
+
+/// Measures how long iceoryx2's two ways of waiting with a timeout sleep when
+/// nothing arrives: a listener's `timed_wait` (SPOAC's `TopicSubscriber::wait`,
+/// used by the planner's loop) and a waitset (used by `spoac ltm`).
+pub fn timed_waits() -> Result<Vec<TimedWait>, BenchError> {
+    let transport = Transport::open(&group("wait"), Role::Bench)?;
+    let subscriber = transport.subscriber(&spoac_ipc_schema::services::CEA_SNAPSHOT)?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(|e| BenchError::Failed { what: "creating a waitset".into(), message: format!("{e:?}") })?;
+    let _guard = waitset
+        .attach_notification(subscriber.listener())
+        .map_err(|e| BenchError::Failed { what: "attaching a listener".into(), message: format!("{e:?}") })?;
+    let mut waits = Vec::new();
+    for timeout in [Duration::from_millis(1), Duration::from_millis(5)] {
+        let mut slept = Latency::new();
+        for _ in 0..TIMED_WAIT_SAMPLES {
+            let start = monotonic_ns();
+            subscriber.wait(timeout).map_err(port_error("timed wait"))?;
+            slept.record_interval(start, monotonic_ns());
+        }
+        waits.push(TimedWait { what: "Listener::timed_wait (TopicSubscriber::wait)", timeout, slept });
+        let mut slept = Latency::new();
+        for _ in 0..TIMED_WAIT_SAMPLES {
+            let start = monotonic_ns();
+            waitset
+                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout)
+                .map_err(|e| BenchError::Failed { what: "waitset wait".into(), message: format!("{e:?}") })?;
+            slept.record_interval(start, monotonic_ns());
+        }
+        waits.push(TimedWait { what: "WaitSet::wait_and_process_once_with_timeout", timeout, slept });
+    }
+    Ok(waits)
+}
+
 /// Runs both services.
 pub fn run(config: &RpcConfig) -> Result<Vec<RpcService>, BenchError> {
     let (iceoryx2, uds) = ltm_round_trips(config)?;
@@ -148,9 +200,10 @@ pub fn run(config: &RpcConfig) -> Result<Vec<RpcService>, BenchError> {
             },
         ],
         note: "`spoac planner` sleeps on its snapshot subscriber's wake-up listener with a 5 ms timeout \
-               (planner::service::WAKE_TIMEOUT), not on plan/info's: without an executive publishing \
-               snapshots a PlannerInfo request waits for that timeout, so its round trip measures the \
-               planner's wake-up policy, not the transport."
+               (planner::service::WAKE_TIMEOUT), not on plan/info's: a PlannerInfo request waits until the \
+               next snapshot or that timeout, and iceoryx2's Listener::timed_wait sleeps longer than asked \
+               (see the timed waits below), so this round trip measures the planner's wake-up policy, not \
+               the transport."
             .into(),
     };
     Ok(vec![ltm, planner])

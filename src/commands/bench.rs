@@ -309,7 +309,8 @@ fn rpc_section(args: &RpcArgs) -> anyhow::Result<Section> {
         warmup: args.rpc_warmup,
     };
     let services = rpc::run(&config)?;
-    Ok(report::rpc_section(&services, config.requests, config.warmup))
+    let waits = rpc::timed_waits()?;
+    Ok(report::rpc_section(&services, &waits, config.requests, config.warmup))
 }
 
 fn loop_phase(ticks: u64, load: u32, plan: bool) -> anyhow::Result<executive_loop::LoopResults> {

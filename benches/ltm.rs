@@ -63,6 +63,7 @@ fn main() {
         exe: env!("CARGO_BIN_EXE_spoac").into(),
         library: BUILTIN_LIBRARY_DIR.into(),
         requests,
+        planner_requests: 1,
         warmup: requests / 10,
     };
     let (iceoryx2, uds) = ltm_round_trips(&config).expect("round trips");

@@ -163,7 +163,8 @@ fn transport_text_output_prints_the_target_table() {
 
 #[test]
 fn rpc_round_trips_reach_real_ltm_and_planner_processes() {
-    let args = ["bench", "rpc", "--requests", "30", "--rpc-warmup", "3", "--format", "json"];
+    let args =
+        ["bench", "rpc", "--requests", "30", "--planner-requests", "30", "--rpc-warmup", "3", "--format", "json"];
     let report = json_of(&spoac(&args), &args.join(" "));
     let services = report["rpc"]["services"].as_array().expect("services");
     let names: Vec<&str> = services.iter().map(|s| s["service"].as_str().unwrap()).collect();

@@ -112,27 +112,35 @@ impl LoopResults {
 
     /// The executive's lateness per observed tick, reconstructed from the
     /// snapshots' wake-up times (see the module docs): (seconds, ns).
+    ///
+    /// Tick `k` woke at `D + (k + skipped) · P + L_k`: `D` is the unknown first
+    /// deadline, `skipped` the deadlines the loop skipped after late ticks (a
+    /// tick `L` late skips `⌊L / P⌋`). Walking the ticks in order recovers
+    /// `L_k - L_first` exactly, however late a tick is; the constant is fixed by
+    /// aligning the median with the executive's own p50.
     pub fn reconstructed_lateness(&self) -> Vec<(f64, u64)> {
         let Some(first) = self.observed.first() else { return Vec::new() };
         let period = PERIOD_NS as i128;
-        let phase: Vec<i128> = self
+        let mut skipped = 0i128;
+        let relative: Vec<i128> = self
             .observed
             .iter()
             .map(|t| {
-                let r = (t.woke_ns as i128 - first.woke_ns as i128).rem_euclid(period);
-                if r > period / 2 { r - period } else { r }
+                let grid = (t.tick as i128 - first.tick as i128 + skipped) * period;
+                let late = t.woke_ns as i128 - first.woke_ns as i128 - grid;
+                skipped += late.max(0) / period;
+                late
             })
             .collect();
-        let mut sorted = phase.clone();
+        let mut sorted = relative.clone();
         sorted.sort_unstable();
         let median = sorted[sorted.len() / 2];
         let anchor = self.executive_figure("lateness_ns", "p50").unwrap_or(0) as i128;
+        let origin = if self.start_ns > 0 && self.start_ns <= first.woke_ns { self.start_ns } else { first.woke_ns };
         self.observed
             .iter()
-            .zip(phase)
+            .zip(relative)
             .map(|(t, r)| {
-                let origin =
-                    if self.start_ns > 0 && self.start_ns <= first.woke_ns { self.start_ns } else { first.woke_ns };
                 let seconds = t.woke_ns.saturating_sub(origin) as f64 / 1e9;
                 (seconds, (r - median + anchor).max(0) as u64)
             })
@@ -296,24 +304,40 @@ mod tests {
         }
     }
 
-    #[test]
-    fn lateness_is_reconstructed_from_the_phase_against_the_grid() {
-        let start = 7_000_000_000u64;
-        let late = [40_000u64, 50_000, 60_000, 2_000_000, 50_000];
-        let observed = late
-            .iter()
+    /// Ticks with these lateness values, skipping deadlines as the executive does.
+    fn ticks(late: &[u64]) -> Vec<ObservedTick> {
+        let mut deadline = 7_000_000_000u64;
+        late.iter()
             .enumerate()
             .map(|(k, &l)| {
-                let woke = start + k as u64 * PERIOD_NS + l;
+                let woke = deadline + l;
+                deadline += PERIOD_NS;
+                while deadline <= woke {
+                    deadline += PERIOD_NS; // skipped, as the loop does after a late tick
+                }
                 ObservedTick { tick: k as u64 + 1, woke_ns: woke, received_ns: woke + 30_000 }
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn lateness_is_reconstructed_from_the_phase_against_the_grid() {
+        let late = [40_000u64, 50_000, 60_000, 2_000_000, 50_000];
+        let observed = ticks(&late);
         let r = results(observed);
         let series: Vec<u64> = r.reconstructed_lateness().into_iter().map(|p| p.1).collect();
         assert_eq!(series, late.to_vec());
         let delivery = r.delivery().summary().p50;
         assert!(delivery.abs_diff(30_000) <= 30, "{delivery} (HDR precision is 0.1 %)");
         assert_eq!(r.missed_snapshots(), 0);
+    }
+
+    /// Regression: a tick more than half a period late wrapped around to 0.
+    #[test]
+    fn a_tick_later_than_half_a_period_or_a_whole_one_is_not_wrapped() {
+        let late = [50_000u64, 25_000_000, 50_000, 40_000_000, 50_000, 60_000, 40_000];
+        let series: Vec<u64> = results(ticks(&late)).reconstructed_lateness().into_iter().map(|p| p.1).collect();
+        assert_eq!(series, late.to_vec());
     }
 
     #[test]

@@ -300,7 +300,7 @@ pub fn transport_section(results: &TransportResults) -> Section {
 /// The request/response benchmark's section, with the timed-wait measurements.
 pub fn rpc_section(services: &[RpcService], waits: &[TimedWait], requests: usize, warmup: usize) -> Section {
     let mut text = format!(
-        "spoac bench rpc: round trips (client busy-polls on CPU 0, servers sleep on CPU 1), {requests} requests after {warmup} warm-up\n\n"
+        "spoac bench rpc: round trips (client busy-polls on CPU 0, servers sleep on CPU 1), n recorded per row after {warmup} warm-up ({requests} requested for getActionConfig)\n\n"
     );
     text.push_str(&format!(
         "{:<16} {:<9} {:>7} | {:>9} {:>9} {:>9} {:>9} {:>9} (µs) | {:>9}  server\n",

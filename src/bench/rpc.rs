@@ -92,9 +92,12 @@ pub struct RpcConfig {
     pub exe: PathBuf,
     /// The LTM library both LTM servers serve.
     pub library: PathBuf,
-    /// Recorded round trips per path.
+    /// Recorded getActionConfig round trips per path.
     pub requests: usize,
-    /// Round trips before them (not recorded).
+    /// Recorded PlannerInfo round trips per path (each waits for the planner's
+    /// wake-up, so fewer).
+    pub planner_requests: usize,
+    /// Round trips before them (not recorded; a tenth of it for PlannerInfo).
     pub warmup: usize,
 }
 
@@ -277,7 +280,7 @@ pub fn ltm_round_trips(config: &RpcConfig) -> Result<(Latency, Latency), BenchEr
     // for iceoryx2, in place in a reused buffer here).
     let mut request = zeroed_box::<ActionConfigRequest>();
     let mut response = zeroed_box::<ActionConfigResponse>();
-    let uds = uds_round_trips(config, "ltm", None::<&()>, |stream, i| {
+    let uds = uds_round_trips(config, (config.warmup, config.requests), "ltm", None::<&()>, |stream, i| {
         let (_, oac, params, ivt_name) = LTM_CASES[i as usize % LTM_CASES.len()];
         let start = monotonic_ns();
         let filled = fill_action_config_request(&mut request, i, oac, params, ivt_name);
@@ -325,7 +328,8 @@ pub fn planner_round_trips(config: &RpcConfig) -> Result<(Latency, Latency), Ben
     let client = transport.client(&PLAN_INFO)?;
     let mut iceoryx2 = Latency::new();
     let mut answer = Box::new(PlannerInfoResponse::EMPTY);
-    for i in 0..(config.warmup + config.requests) as u64 {
+    let warmup = (config.warmup / 10).max(1);
+    for i in 0..(warmup + config.planner_requests) as u64 {
         let start = monotonic_ns();
         let pending = client.request(PLANNER_INFO_REQUEST).map_err(port_error("PlannerInfo request"))?;
         let response = spin_until("spoac planner PlannerInfo", || {
@@ -341,7 +345,7 @@ pub fn planner_round_trips(config: &RpcConfig) -> Result<(Latency, Latency), Ben
         if i == 0 {
             *answer = *response.payload();
         }
-        if i >= config.warmup as u64 {
+        if i >= warmup as u64 {
             iceoryx2.record_interval(start, end);
         }
     }
@@ -349,7 +353,8 @@ pub fn planner_round_trips(config: &RpcConfig) -> Result<(Latency, Latency), Ben
     drop(ltm);
 
     let mut response = zeroed_box::<PlannerInfoResponse>();
-    let uds = uds_round_trips(config, "planner-info", Some(&*answer), |stream, _| {
+    let counts = (warmup, config.planner_requests);
+    let uds = uds_round_trips(config, counts, "planner-info", Some(&*answer), |stream, _| {
         let start = monotonic_ns();
         // SAFETY: a fully initialised Copy value.
         stream.write_all(unsafe { as_bytes(&PLANNER_INFO_REQUEST) })?;
@@ -364,9 +369,10 @@ pub fn planner_round_trips(config: &RpcConfig) -> Result<(Latency, Latency), Ben
 }
 
 /// Starts a socket server child serving `serve`, sends it `template` first when
-/// given, then runs `round_trip` warm-up + requests times.
+/// given, then runs `round_trip` `warmup + requests` times.
 fn uds_round_trips<T>(
     config: &RpcConfig,
+    (warmup, requests): (usize, usize),
     serve: &str,
     template: Option<&T>,
     mut round_trip: impl FnMut(&mut UnixStream, u64) -> std::io::Result<(u64, u64, bool)>,
@@ -395,7 +401,7 @@ fn uds_round_trips<T>(
     let _pin = PinGuard::pin(CLIENT_CPU);
     stream.set_nonblocking(true).map_err(io)?;
     let mut latency = Latency::new();
-    for i in 0..(config.warmup + config.requests) as u64 {
+    for i in 0..(warmup + requests) as u64 {
         let (start, end, valid) = match round_trip(&mut stream, i) {
             Ok(r) => r,
             Err(e) => return Err(server.failure(&format!("round trip {i}: {e}"))),
@@ -403,7 +409,7 @@ fn uds_round_trips<T>(
         if !valid {
             return Err(server.failure(&format!("round trip {i}: wrong answer")));
         }
-        if i >= config.warmup as u64 {
+        if i >= warmup as u64 {
             latency.record_interval(start, end);
         }
     }

@@ -179,9 +179,20 @@ pub fn micros(ns: u64) -> String {
     }
 }
 
-/// A ratio for tables: `3.21×`, or `—` when undefined.
+/// A ratio for tables with three significant digits (`327×`, `3.21×`,
+/// `0.00459×`), or `—` when undefined.
 pub fn times(ratio: f64) -> String {
-    if ratio.is_finite() { format!("{ratio:.2}×") } else { "—".to_owned() }
+    if !ratio.is_finite() {
+        return "—".to_owned();
+    }
+    if ratio >= 100.0 {
+        format!("{ratio:.0}×")
+    } else if ratio >= 0.1 || ratio == 0.0 {
+        format!("{ratio:.2}×")
+    } else {
+        let decimals = (2.0 - ratio.log10().floor()) as usize;
+        format!("{ratio:.decimals$}×")
+    }
 }
 
 #[cfg(test)]
@@ -217,6 +228,14 @@ mod tests {
         let r = a.summary().ratio_to(&Summary::default());
         assert!(r.p50.is_nan());
         assert_eq!(times(r.p50), "—");
+    }
+
+    #[test]
+    fn small_ratios_keep_three_significant_digits() {
+        assert_eq!(times(326.68), "327×");
+        assert_eq!(times(3.214), "3.21×");
+        assert_eq!(times(0.004594), "0.00459×");
+        assert_eq!(times(0.05), "0.0500×");
     }
 
     #[test]

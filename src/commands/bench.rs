@@ -100,6 +100,9 @@ pub struct RpcArgs {
     /// Recorded round trips per path.
     #[arg(long, default_value_t = 20_000)]
     pub requests: usize,
+    /// Recorded PlannerInfo round trips (each waits for the planner's wake-up, ~12 ms).
+    #[arg(long, default_value_t = 500)]
+    pub planner_requests: usize,
     /// Round trips before them (not recorded).
     #[arg(long, default_value_t = 1_000)]
     pub rpc_warmup: usize,
@@ -302,10 +305,12 @@ fn transport_section(args: &TransportArgs, output: &OutputArgs) -> anyhow::Resul
 
 fn rpc_section(args: &RpcArgs) -> anyhow::Result<Section> {
     anyhow::ensure!(args.requests > 0, "--requests must be at least 1");
+    anyhow::ensure!(args.planner_requests > 0, "--planner-requests must be at least 1");
     let config = rpc::RpcConfig {
         exe: std::env::current_exe()?,
         library: args.library.clone().unwrap_or_else(spoac_memory::default_library_dir),
         requests: args.requests,
+        planner_requests: args.planner_requests,
         warmup: args.rpc_warmup,
     };
     let services = rpc::run(&config)?;

@@ -26,6 +26,11 @@ pub const PLACE_LOWER_TOLERANCE_M: f32 = 0.005;
 pub const PLACE_RETRACT_BACK_M: f32 = 0.15;
 /// See [`PLACE_RETRACT_BACK_M`].
 pub const PLACE_RETRACT_UP_M: f32 = 0.06;
+/// Half height assumed for a held object the camera never measured (one the
+/// robot was told it holds): that of the kitchen's cups. Released this high, a
+/// smaller object drops a little; without it, the object would be pushed into
+/// the surface.
+pub const UNKNOWN_HALF_HEIGHT_M: f32 = 0.05;
 
 /// Where a place is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -125,7 +130,7 @@ impl Action for Place {
         let surface_z = ctx.stm.float(location.as_str(), "surface.height").map_or(place[2], |h| h as f32);
         // Where in the hand the object sits (the camera does not see it there).
         let grip_offset = ctx.stm.vec3(object.as_str(), body::GRASP_OFFSET_KEY).unwrap_or([0.0; 3]);
-        let half_height = ctx.stm.vec3(object.as_str(), "ivt.size").map_or(0.0, |s| s[2] * 0.5);
+        let half_height = ctx.stm.vec3(object.as_str(), "ivt.size").map_or(UNKNOWN_HALF_HEIGHT_M, |s| s[2] * 0.5);
         let dir = body::direction_from_base(ctx, place);
         let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
         let object_goal = [place[0], place[1], surface_z + half_height + PLACE_CLEARANCE_M];

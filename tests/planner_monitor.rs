@@ -133,3 +133,27 @@ fn an_unknown_policy_and_a_malformed_goal_are_refused_with_a_message() {
     assert!(err.contains("goal"), "{err}");
     let _ = MaybeUninit::<u8>::uninit();
 }
+
+#[test]
+fn a_restarted_planner_takes_the_goal_up_after_the_running_oac_and_stops_the_old_queue() {
+    let mut core = core();
+    let running = 1u64 << 40 | 7;
+    let mut queued = spoac_ipc_schema::OacInstance::new(0, "move", &["Stove", "Sideboard"]).unwrap();
+    queued.instance_id = (1u64 << 40) | 8;
+    core.resume(GOAL, Some(running), &[queued]).unwrap();
+    let stop = core.commands.drain(..).next().expect("the old plan's queued OAC is stopped");
+    assert_eq!((stop.kind, stop.action.instance_id), (CeaCommandKind::StopAction, queued.instance_id));
+    assert!(core.events.iter().any(|e| e.kind == PlannerEventKind::GoalSet));
+    // While the old OAC runs, nothing is planned or sent.
+    core.snapshot(&kitchen("Stove", 5));
+    assert_eq!(core.state(), PlannerState::Planning);
+    assert!(core.commands.is_empty(), "no plan while the old OAC still runs");
+    // It ends at tick 9; the first snapshot after it is planned from.
+    core.action_ended(running, 9, ActionOutcome::Succeeded, FailureReason::None);
+    core.snapshot(&kitchen("Stove", 8));
+    assert!(core.commands.is_empty(), "a snapshot from before the end is not planned from");
+    core.snapshot(&kitchen("Stove", 10));
+    assert_eq!(core.state(), PlannerState::Executing);
+    let sent = core.commands.drain(..).next().expect("the new plan's first OAC").action;
+    assert!(sent.instance_id > queued.instance_id, "new ids never repeat the old planner's");
+}

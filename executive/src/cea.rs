@@ -55,6 +55,12 @@ pub trait ConfigSource {
     fn request(&mut self, request_id: u64, oac: &OacInstance, stm: &Stm) -> bool;
     /// An answer, if one arrived.
     fn poll(&mut self) -> Option<ActionConfigResponse>;
+    /// Whether the source is known to be gone (no long-term memory process is
+    /// serving): an OAC waiting for its configuration then keeps waiting instead
+    /// of failing with `LtmTimeout`; the source sends the request again when it is back.
+    fn absent(&self) -> bool {
+        false
+    }
 }
 
 /// Counters of what the executive refused or dropped.
@@ -70,6 +76,8 @@ pub struct CeaCounters {
     pub stale_configs: u64,
     /// Ticks on which no configuration request could be sent.
     pub config_backpressure: u64,
+    /// Configuration deadlines extended because long-term memory was gone.
+    pub ltm_waits: u64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -354,9 +362,23 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
     fn tick_top(&mut self) {
         let Some(frame) = self.top() else { return };
         match frame.phase {
-            Phase::Configuring { deadline_tick, .. } => {
+            Phase::Configuring { request_id, deadline_tick } => {
                 if self.tick > deadline_tick {
-                    self.finish_top(ActionOutcome::Failed, FailureReason::LtmTimeout);
+                    // An answer that came in with the deadline still counts.
+                    self.poll_config();
+                    if self.top().is_some_and(|f| f.phase_request() == Some(request_id)) {
+                        if self.config.absent() {
+                            // Long-term memory is gone: the source asks again when it
+                            // is back; the OAC waits (running ones are not affected).
+                            self.counters.ltm_waits += 1;
+                            let deadline_tick = self.tick + LTM_TIMEOUT_TICKS;
+                            if let Some(frame) = self.top() {
+                                frame.phase = Phase::Configuring { request_id, deadline_tick };
+                            }
+                        } else {
+                            self.finish_top(ActionOutcome::Failed, FailureReason::LtmTimeout);
+                        }
+                    }
                 }
             }
             Phase::WaitingForSub { sub_instance } => {

@@ -5,7 +5,7 @@
 
 use core::mem::MaybeUninit;
 
-use spoac_ipc_schema::{ActionConfigRequest, ActionConfigResponse, OacInstance};
+use spoac_ipc_schema::{ActionConfigRequest, ActionConfigResponse, OacInstance, StmSnapshot};
 use spoac_memory::{Library, SELF_ID, Stm};
 use spoac_perception::PerceptionChain;
 
@@ -35,6 +35,25 @@ fn push_object(request: &mut ActionConfigRequest, stm: &Stm, id: &str) {
     }
 }
 
+/// [`fill_request`] from a published snapshot instead of the live STM (the I/O
+/// thread fetching a commanded OAC's configuration ahead of the loop).
+pub fn fill_request_from_snapshot(request: &mut ActionConfigRequest, oac: &OacInstance, snapshot: &StmSnapshot) {
+    let mut push = |id: &str| {
+        if request.object(id).is_some() {
+            return;
+        }
+        if let Some(object) = snapshot.object(id) {
+            if let Ok(slot) = request.push_object(*object.id()) {
+                *slot = *object;
+            }
+        }
+    };
+    for param in oac.params() {
+        push(param.as_str());
+    }
+    push(SELF_ID);
+}
+
 /// Long-term memory in the executive's own process: answers each request at once
 /// (the executive still only sees the answer when it polls).
 pub struct LocalLtm {
@@ -43,6 +62,10 @@ pub struct LocalLtm {
     answers: [Option<ActionConfigResponse>; LOCAL_LTM_PENDING],
     /// Requests to ignore (simulates an LTM that does not answer); for tests.
     pub silent: bool,
+    /// Hold the answers back and say so (a stopped LTM process whose requests the
+    /// I/O thread sends again when it is back); for tests.
+    pub gone: bool,
+    held: [Option<ActionConfigResponse>; LOCAL_LTM_PENDING],
 }
 
 impl core::fmt::Debug for LocalLtm {
@@ -59,6 +82,8 @@ impl LocalLtm {
             request: ActionConfigRequest::new_boxed(0, OacInstance::NONE),
             answers: [None; LOCAL_LTM_PENDING],
             silent: false,
+            gone: false,
+            held: [None; LOCAL_LTM_PENDING],
         }
     }
 
@@ -70,7 +95,8 @@ impl LocalLtm {
 
 impl ConfigSource for LocalLtm {
     fn request(&mut self, request_id: u64, oac: &OacInstance, stm: &Stm) -> bool {
-        let Some(slot) = self.answers.iter_mut().find(|a| a.is_none()) else {
+        let free = (0..LOCAL_LTM_PENDING).find(|&i| self.answers[i].is_none() && self.held[i].is_none());
+        let Some(index) = free else {
             return false;
         };
         if self.silent {
@@ -81,12 +107,27 @@ impl ConfigSource for LocalLtm {
         fill_request(request, oac, stm);
         let mut answer = MaybeUninit::uninit();
         let answer = *self.library.action_config(request, &mut answer);
-        *slot = Some(answer);
+        if self.gone {
+            self.held[index] = Some(answer);
+        } else {
+            self.answers[index] = Some(answer);
+        }
         true
     }
 
     fn poll(&mut self) -> Option<ActionConfigResponse> {
+        if !self.gone {
+            for (held, answer) in self.held.iter_mut().zip(self.answers.iter_mut()) {
+                if held.is_some() && answer.is_none() {
+                    *answer = held.take();
+                }
+            }
+        }
         self.answers.iter_mut().find(|a| a.is_some()).and_then(Option::take)
+    }
+
+    fn absent(&self) -> bool {
+        self.gone
     }
 }
 

@@ -37,6 +37,13 @@ pub const SNAPSHOT_POOL: usize = 3;
 pub const INFO_POOL: usize = 3;
 /// Configuration requests in flight.
 pub const CONFIG_POOL: usize = 4;
+/// Configurations the I/O thread fetched ahead for commanded OACs, buffered.
+pub const PREFETCH_QUEUE: usize = 8;
+/// Prefetched configurations the loop keeps until their OAC starts.
+pub const PREFETCH_SLOTS: usize = 8;
+/// A prefetched configuration older than this is not used (the objects' STM data
+/// it was computed from may have changed); the loop asks again (100 ms = 3 ticks).
+pub const PREFETCH_MAX_AGE_NS: u64 = 100_000_000;
 
 /// Counters of what did not fit (reported in the statistics).
 #[derive(Debug, Default)]
@@ -51,6 +58,22 @@ pub struct HandoffCounters {
     pub plan_commands_dropped: AtomicU64,
     /// Publishing or answering failed in the I/O thread.
     pub io_errors: AtomicU64,
+    /// OACs started with a configuration the I/O thread fetched ahead.
+    pub prefetch_hits: AtomicU64,
+    /// OACs for which the loop had to ask long-term memory itself.
+    pub prefetch_misses: AtomicU64,
+}
+
+/// A configuration fetched by the I/O thread when the start command arrived,
+/// before the loop took the command (so the OAC can start on that tick).
+#[derive(Debug, Clone, Copy)]
+pub struct Prefetched {
+    /// The OAC instance the configuration is for.
+    pub instance_id: u64,
+    /// Monotonic time the answer arrived (ns).
+    pub received_ns: u64,
+    /// The answer (its `request_id` is rewritten when the loop uses it).
+    pub response: ActionConfigResponse,
 }
 
 /// Everything the two threads share.
@@ -61,6 +84,8 @@ pub struct Handoff {
     pub sensors: ArrayQueue<SensorFrame>,
     /// I/O → loop.
     pub config_responses: ArrayQueue<ActionConfigResponse>,
+    /// I/O → loop: configurations fetched ahead, pushed before their command.
+    pub prefetched: ArrayQueue<Prefetched>,
     /// Loop → I/O.
     pub events: ArrayQueue<CeaEvent>,
     /// Loop → I/O.
@@ -81,6 +106,9 @@ pub struct Handoff {
     pub config_full: ArrayQueue<Box<ActionConfigRequest>>,
     /// Free request buffers, I/O → loop.
     pub config_free: ArrayQueue<Box<ActionConfigRequest>>,
+    /// Set by the I/O thread when its last configuration request reached no
+    /// long-term memory process (cleared when one reaches it again).
+    pub ltm_absent: AtomicBool,
     /// Set to stop both threads.
     pub stop: AtomicBool,
     /// Overflow counters.
@@ -100,6 +128,7 @@ impl Handoff {
             commands: ArrayQueue::new(COMMAND_QUEUE),
             sensors: ArrayQueue::new(SENSOR_QUEUE),
             config_responses: ArrayQueue::new(CONFIG_POOL * 2),
+            prefetched: ArrayQueue::new(PREFETCH_QUEUE),
             events: ArrayQueue::new(EVENT_QUEUE),
             plan_commands: ArrayQueue::new(PLAN_COMMAND_QUEUE),
             motor: ArrayQueue::new(MOTOR_QUEUE),
@@ -110,6 +139,7 @@ impl Handoff {
             info_free: ArrayQueue::new(INFO_POOL),
             config_full: ArrayQueue::new(CONFIG_POOL),
             config_free: ArrayQueue::new(CONFIG_POOL),
+            ltm_absent: AtomicBool::new(false),
             stop: AtomicBool::new(false),
             counters: HandoffCounters::default(),
         };
@@ -182,20 +212,53 @@ pub fn copy_config_request(source: &ActionConfigRequest, slot: &mut MaybeUninit<
 }
 
 /// The loop's configuration source: requests go to the I/O thread, which sends
-/// them to `spoac ltm`; answers come back through the handoff.
+/// them to `spoac ltm`; answers come back through the handoff. A configuration
+/// the I/O thread fetched ahead for the same OAC instance (see [`Prefetched`])
+/// answers at once, so a commanded OAC starts on the tick its command arrives.
 pub struct HandoffConfigSource {
     handoff: Arc<Handoff>,
+    slots: [Option<Prefetched>; PREFETCH_SLOTS],
 }
 
 impl HandoffConfigSource {
     /// Over `handoff`.
     pub fn new(handoff: Arc<Handoff>) -> Self {
-        HandoffConfigSource { handoff }
+        HandoffConfigSource { handoff, slots: [None; PREFETCH_SLOTS] }
+    }
+
+    /// Moves newly prefetched answers into the slots (the oldest gives way).
+    fn take_prefetched(&mut self) {
+        while let Some(fresh) = self.handoff.prefetched.pop() {
+            let slot = match self.slots.iter().position(Option::is_none) {
+                Some(free) => free,
+                None => {
+                    let oldest = self.slots.iter().enumerate().min_by_key(|(_, s)| s.map_or(0, |p| p.received_ns));
+                    oldest.map_or(0, |(index, _)| index)
+                }
+            };
+            self.slots[slot] = Some(fresh);
+        }
+    }
+
+    /// The prefetched answer for `instance_id`, if there is a fresh one.
+    fn prefetched_for(&mut self, instance_id: u64, now_ns: u64) -> Option<ActionConfigResponse> {
+        self.take_prefetched();
+        let slot = self.slots.iter_mut().find(|s| s.is_some_and(|p| p.instance_id == instance_id))?;
+        let prefetched = slot.take()?;
+        (now_ns.saturating_sub(prefetched.received_ns) <= PREFETCH_MAX_AGE_NS).then_some(prefetched.response)
     }
 }
 
 impl ConfigSource for HandoffConfigSource {
     fn request(&mut self, request_id: u64, oac: &OacInstance, stm: &Stm) -> bool {
+        if let Some(mut response) = self.prefetched_for(oac.instance_id, crate::rt::monotonic_ns()) {
+            response.request_id = request_id;
+            if self.handoff.config_responses.push(response).is_ok() {
+                self.handoff.counters.prefetch_hits.fetch_add(1, Ordering::Relaxed);
+                return true;
+            }
+        }
+        self.handoff.counters.prefetch_misses.fetch_add(1, Ordering::Relaxed);
         let Some(mut buffer) = self.handoff.config_free.pop() else {
             return false;
         };
@@ -212,5 +275,82 @@ impl ConfigSource for HandoffConfigSource {
 
     fn poll(&mut self) -> Option<ActionConfigResponse> {
         self.handoff.config_responses.pop()
+    }
+
+    fn absent(&self) -> bool {
+        self.handoff.ltm_absent.load(Ordering::Relaxed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use spoac_ipc_schema::ConfigStatus;
+    use spoac_memory::DecayTable;
+
+    use super::*;
+    use crate::rt::monotonic_ns;
+
+    fn grasp(instance_id: u64) -> OacInstance {
+        let mut oac = OacInstance::new(0, "grasp", &["cup1", "Sideboard", "leftHand"]).unwrap();
+        oac.instance_id = instance_id;
+        oac
+    }
+
+    fn prefetched(instance_id: u64, received_ns: u64) -> Prefetched {
+        let mut response = ActionConfigResponse::empty(instance_id, ConfigStatus::Matched);
+        response.action = spoac_ipc_schema::Name::new("Grasp").unwrap();
+        Prefetched { instance_id, received_ns, response }
+    }
+
+    #[test]
+    fn a_fresh_prefetched_configuration_answers_the_loop_at_once() {
+        let handoff = Arc::new(Handoff::new());
+        let mut source = HandoffConfigSource::new(Arc::clone(&handoff));
+        let stm = Stm::new(DecayTable::default());
+        handoff.prefetched.push(prefetched(41, monotonic_ns())).unwrap();
+        assert!(source.request(7, &grasp(41), &stm));
+        let answer = source.poll().expect("answered on the same tick");
+        assert_eq!(answer.request_id, 7, "the loop's request id replaces the instance id");
+        assert_eq!(answer.action.as_str(), "Grasp");
+        assert!(handoff.config_full.is_empty(), "no request went to long-term memory");
+        assert_eq!(handoff.counters.prefetch_hits.load(Ordering::Relaxed), 1);
+    }
+
+    #[test]
+    fn a_stale_or_foreign_prefetch_is_not_used_and_the_loop_asks_itself() {
+        let handoff = Arc::new(Handoff::new());
+        let mut source = HandoffConfigSource::new(Arc::clone(&handoff));
+        let stm = Stm::new(DecayTable::default());
+        let long_ago = monotonic_ns().saturating_sub(PREFETCH_MAX_AGE_NS + 1_000_000);
+        handoff.prefetched.push(prefetched(41, long_ago)).unwrap();
+        handoff.prefetched.push(prefetched(42, monotonic_ns())).unwrap();
+        assert!(source.request(8, &grasp(41), &stm));
+        assert!(source.poll().is_none(), "a stale configuration must not answer");
+        let sent = handoff.config_full.pop().expect("the loop asked long-term memory");
+        assert_eq!((sent.request_id, sent.oac.instance_id), (8, 41));
+        assert_eq!(handoff.counters.prefetch_misses.load(Ordering::Relaxed), 1);
+        // 42's configuration is still kept for its own start.
+        assert!(source.request(9, &grasp(42), &stm));
+        assert_eq!(source.poll().map(|a| a.request_id), Some(9));
+    }
+
+    #[test]
+    fn more_prefetches_than_slots_evict_the_oldest() {
+        let handoff = Arc::new(Handoff::new());
+        let mut source = HandoffConfigSource::new(Arc::clone(&handoff));
+        let stm = Stm::new(DecayTable::default());
+        let now = monotonic_ns();
+        for id in 0..(PREFETCH_SLOTS as u64 + 2) {
+            if handoff.prefetched.push(prefetched(100 + id, now + id)).is_err() {
+                source.take_prefetched();
+                handoff.prefetched.push(prefetched(100 + id, now + id)).unwrap();
+            }
+        }
+        source.take_prefetched();
+        assert!(source.request(1, &grasp(100), &stm));
+        assert!(source.poll().is_none(), "the oldest prefetch gave way");
+        let newest = 100 + PREFETCH_SLOTS as u64 + 1;
+        assert!(source.request(2, &grasp(newest), &stm));
+        assert_eq!(source.poll().map(|a| a.request_id), Some(2));
     }
 }

@@ -11,6 +11,7 @@
 
 #![warn(missing_docs)]
 
+pub mod assume;
 mod cea;
 mod config;
 pub mod controllers;

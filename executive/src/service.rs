@@ -7,6 +7,7 @@
 //! through the [`Handoff`]. The I/O thread owns every iceoryx2 port, wakes when
 //! the loop unparks it after a tick (or every [`IO_POLL`]), and answers `cea/info`.
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -15,23 +16,34 @@ use std::time::{Duration, Instant};
 
 use spoac_ipc_schema::alloc_audit;
 use spoac_ipc_schema::docs::ScenarioDefinition;
+use spoac_ipc_schema::iceoryx2::pending_response::PendingResponse;
+use spoac_ipc_schema::iceoryx2::service::ipc::Service as Ipc;
 use spoac_ipc_schema::ltm_client::get_scenario;
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
-    CeaCommand, CeaInfoResponse, InPlace, LoopStats, MotorCommand, Role, SensorFrame, Transport, TransportError,
-    respond_in_place,
+    ActionConfigRequest, ActionConfigResponse, CeaCommand, CeaCommandKind, CeaInfoResponse, InPlace, LoopStats,
+    MotorCommand, OacInstance, PlannerEvent, PlannerEventKind, Role, SensorFrame, StmSnapshot, Text, Transport,
+    TransportError, respond_in_place,
 };
 use spoac_memory::{Library, Stm, decay_table};
 use spoac_perception::PerceptionChain;
 
+use crate::assume::Assumption;
 use crate::cea::{Cea, TickInput};
+use crate::config::fill_request_from_snapshot;
 use crate::controllers::Controller;
-use crate::handoff::{COMMAND_QUEUE, CONFIG_POOL, Handoff, HandoffConfigSource, copy_config_request, copy_snapshot};
+use crate::handoff::{
+    COMMAND_QUEUE, CONFIG_POOL, Handoff, HandoffConfigSource, Prefetched, as_uninit, copy_config_request, copy_snapshot,
+};
 use crate::rt::{monotonic_ns, sleep_until_ns, try_realtime};
 use crate::stats::{LoopStatsRecorder, describe};
 
 /// The I/O thread's longest sleep between looks at its inputs.
 pub const IO_POLL: Duration = Duration::from_millis(2);
+/// How often a configuration request that reached no long-term memory process is sent again.
+pub const LTM_RETRY: Duration = Duration::from_millis(100);
+/// The I/O thread's sleep while it waits for configurations fetched ahead.
+pub const PREFETCH_POLL: Duration = Duration::from_micros(100);
 /// Nominal loop period (30 Hz).
 pub const DEFAULT_PERIOD_NS: u64 = 33_333_333;
 /// SCHED_FIFO priority asked for the loop thread.
@@ -56,6 +68,12 @@ pub struct ExecutiveOptions {
     pub max_ticks: Option<u64>,
     /// How long to wait for `spoac ltm` to answer getScenario at start.
     pub ltm_timeout: Duration,
+    /// Let the I/O thread fetch a commanded OAC's configuration before handing the
+    /// command to the loop, so the OAC starts on the tick the command arrives
+    /// (off: the loop asks long-term memory itself and starts the OAC a tick later).
+    pub prefetch_config: bool,
+    /// Facts told at start-up, written into STM after the handlers' start (see [`crate::assume`]).
+    pub assumptions: Vec<Assumption>,
 }
 
 /// The executive could not start.
@@ -135,15 +153,23 @@ pub fn run(options: ExecutiveOptions) -> Result<RunSummary, ExecutiveError> {
     let scenario = load_scenario(&options)?;
     let handoff = Arc::new(Handoff::new());
     let mut cea = build_cea(&scenario, HandoffConfigSource::new(Arc::clone(&handoff)), monotonic_ns())?;
+    let now = monotonic_ns();
+    for told in &options.assumptions {
+        cea.stm_mut().set(told.object.as_str(), told.key.as_str(), told.value, now).map_err(|e| {
+            ExecutiveError::Setup { scenario: scenario.name.clone(), message: format!("assumption {told:?}: {e}") }
+        })?;
+        tracing::info!(object = %told.object, key = %told.key, value = ?told.value, "told at start-up");
+    }
     tracing::info!(scenario = %scenario.name, group = %options.group, "executive ready");
 
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let io = {
         let handoff = Arc::clone(&handoff);
         let group = options.group.clone();
+        let prefetch = options.prefetch_config;
         std::thread::Builder::new()
             .name("executive-io".into())
-            .spawn(move || io_thread(&group, &handoff, ready_tx))
+            .spawn(move || io_thread(&group, &handoff, prefetch, ready_tx))
             .map_err(|e| ExecutiveError::Io(e.to_string()))?
     };
     match ready_rx.recv() {
@@ -246,7 +272,25 @@ fn run_loop(
     }
 }
 
-fn io_thread(group: &str, handoff: &Handoff, ready: std::sync::mpsc::Sender<Result<(), String>>) -> Result<(), String> {
+/// A command the I/O thread holds back until the configuration it fetches ahead
+/// has arrived (commands behind it wait too, so their order is kept).
+struct HeldCommand {
+    command: CeaCommand,
+    prefetch: Option<(PendingResponse<Ipc, ActionConfigRequest, (), ActionConfigResponse, ()>, Instant)>,
+}
+
+/// How long the I/O thread holds a command for its configuration before it gives
+/// up and lets the loop ask long-term memory itself.
+pub const PREFETCH_WAIT: Duration = Duration::from_millis(5);
+/// Commands held at most while configurations are fetched ahead.
+pub const HELD_COMMANDS: usize = 16;
+
+fn io_thread(
+    group: &str,
+    handoff: &Handoff,
+    prefetch: bool,
+    ready: std::sync::mpsc::Sender<Result<(), String>>,
+) -> Result<(), String> {
     let setup = || -> Result<_, TransportError> {
         let transport = Transport::open(group, Role::Executive)?;
         let snapshot = transport.publisher(&services::CEA_SNAPSHOT)?;
@@ -258,28 +302,37 @@ fn io_thread(group: &str, handoff: &Handoff, ready: std::sync::mpsc::Sender<Resu
         let sensors = transport.subscriber(&services::ROBOT_SENSORS)?;
         let info = transport.server(&services::CEA_INFO)?;
         let config = transport.client(&services::LTM_ACTION_CONFIG)?;
-        Ok((transport, snapshot, events, stats, motor, plan, commands, sensors, info, config))
+        let planner_events = transport.subscriber(&services::PLAN_EVENTS)?;
+        Ok((transport, snapshot, events, stats, motor, plan, commands, sensors, info, config, planner_events))
     };
-    let (transport, snapshot, events, stats, motor, plan, commands, sensors, info, config) = match setup() {
-        Ok(ports) => {
-            let _ = ready.send(Ok(()));
-            ports
-        }
-        Err(e) => {
-            let message = e.to_string();
-            let _ = ready.send(Err(message.clone()));
-            return Err(message);
-        }
-    };
+    let (transport, snapshot, events, stats, motor, plan, commands, sensors, info, config, planner_events) =
+        match setup() {
+            Ok(ports) => {
+                let _ = ready.send(Ok(()));
+                ports
+            }
+            Err(e) => {
+                let message = e.to_string();
+                let _ = ready.send(Err(message.clone()));
+                return Err(message);
+            }
+        };
     let error = |what: &str, e: &dyn std::fmt::Display| {
         handoff.counters.io_errors.fetch_add(1, Ordering::Relaxed);
         tracing::warn!("executive I/O: {what}: {e}");
     };
     let mut current_info = Box::new(CeaInfoResponse::EMPTY);
+    // The planner's goal as it announced it, for a planner that restarts.
+    let mut goal = GoalRecord::default();
     let mut pending = Vec::with_capacity(CONFIG_POOL);
+    let mut held: VecDeque<HeldCommand> = VecDeque::with_capacity(HELD_COMMANDS);
+    let mut unsent: VecDeque<(Box<ActionConfigRequest>, Instant)> = VecDeque::with_capacity(CONFIG_POOL);
+    let mut latest_snapshot = StmSnapshot::new_boxed();
+    let mut prefetch_request = ActionConfigRequest::new_boxed(0, OacInstance::NONE);
     let mut last_cleanup = Instant::now();
     loop {
-        std::thread::park_timeout(IO_POLL);
+        // While configurations are being fetched ahead, look again soon.
+        std::thread::park_timeout(if held.is_empty() { IO_POLL } else { PREFETCH_POLL });
         let stopping = handoff.stopping();
         // Loop → world.
         while let Some(event) = handoff.events.pop() {
@@ -310,6 +363,9 @@ fn io_thread(group: &str, handoff: &Handoff, ready: std::sync::mpsc::Sender<Resu
             if let Err(e) = result {
                 error("publishing a snapshot", &e);
             }
+            if prefetch {
+                copy_snapshot(&buffer, as_uninit(&mut latest_snapshot));
+            }
             let _ = handoff.snapshots_free.push(buffer);
         }
         while let Some(latest) = handoff.stats.pop() {
@@ -321,17 +377,47 @@ fn io_thread(group: &str, handoff: &Handoff, ready: std::sync::mpsc::Sender<Resu
             let older = std::mem::replace(&mut current_info, newer);
             let _ = handoff.info_free.push(older);
         }
-        // Configuration requests to long-term memory, and their answers.
+        // Configuration requests to long-term memory, and their answers. A request
+        // that reached no long-term memory process is kept and sent again every
+        // LTM_RETRY until one is there (the loop's OAC waits meanwhile).
         while let Some(buffer) = handoff.config_full.pop() {
-            match config.request_in_place(|slot| {
-                copy_config_request(&buffer, slot);
+            if unsent.len() == CONFIG_POOL - 1 {
+                if let Some((oldest, _)) = unsent.pop_front() {
+                    let _ = handoff.config_free.push(oldest);
+                }
+            }
+            unsent.push_back((buffer, Instant::now().checked_sub(LTM_RETRY).unwrap_or_else(Instant::now)));
+        }
+        let mut index = 0;
+        while index < unsent.len() {
+            if unsent[index].1.elapsed() < LTM_RETRY {
+                index += 1;
+                continue;
+            }
+            let sent = config.request_in_place(|slot| {
+                copy_config_request(&unsent[index].0, slot);
                 // SAFETY: `copy_config_request` starts with `ActionConfigRequest::init`.
                 unsafe { InPlace::written() }
-            }) {
-                Ok(request) => pending.push(request),
-                Err(e) => error("sending a configuration request", &e),
+            });
+            match sent {
+                Ok(request) if request.number_of_server_connections() > 0 => {
+                    handoff.ltm_absent.store(false, Ordering::Relaxed);
+                    pending.push(request);
+                    if let Some((buffer, _)) = unsent.remove(index) {
+                        let _ = handoff.config_free.push(buffer);
+                    }
+                }
+                Ok(_) => {
+                    handoff.ltm_absent.store(true, Ordering::Relaxed);
+                    unsent[index].1 = Instant::now();
+                    index += 1;
+                }
+                Err(e) => {
+                    error("sending a configuration request", &e);
+                    unsent[index].1 = Instant::now();
+                    index += 1;
+                }
             }
-            let _ = handoff.config_free.push(buffer);
         }
         pending.retain(|request| match request.receive() {
             Ok(Some(response)) => {
@@ -344,12 +430,41 @@ fn io_thread(group: &str, handoff: &Handoff, ready: std::sync::mpsc::Sender<Resu
                 false
             }
         });
-        // World → loop.
+        // World → loop. A start or inject command waits here until its
+        // configuration, fetched from long-term memory now, has arrived.
         loop {
             match commands.receive() {
                 Ok(Some(command)) => {
-                    if handoff.commands.push(*command).is_err() {
-                        handoff.counters.commands_dropped.fetch_add(1, Ordering::Relaxed);
+                    let command = *command;
+                    if command.kind == CeaCommandKind::Reset {
+                        goal.active = false;
+                    }
+                    let starts = matches!(command.kind, CeaCommandKind::StartAction | CeaCommandKind::InjectAction);
+                    let fetch = if prefetch && starts && held.len() < HELD_COMMANDS && command.action.instance_id != 0 {
+                        let request = ActionConfigRequest::init(
+                            as_uninit(&mut prefetch_request),
+                            command.action.instance_id,
+                            command.action,
+                        );
+                        fill_request_from_snapshot(request, &command.action, &latest_snapshot);
+                        match config.request_in_place(|slot| {
+                            copy_config_request(&prefetch_request, slot);
+                            // SAFETY: `copy_config_request` starts with `ActionConfigRequest::init`.
+                            unsafe { InPlace::written() }
+                        }) {
+                            Ok(pending) => Some((pending, Instant::now())),
+                            Err(e) => {
+                                error("fetching a configuration ahead", &e);
+                                None
+                            }
+                        }
+                    } else {
+                        None
+                    };
+                    if fetch.is_none() && held.is_empty() {
+                        hand_command(handoff, command);
+                    } else {
+                        held.push_back(HeldCommand { command, prefetch: fetch });
                     }
                 }
                 Ok(None) => break,
@@ -357,6 +472,26 @@ fn io_thread(group: &str, handoff: &Handoff, ready: std::sync::mpsc::Sender<Resu
                     error("receiving a command", &e);
                     break;
                 }
+            }
+        }
+        while let Some(front) = held.front_mut() {
+            if let Some((request, sent)) = &front.prefetch {
+                match request.receive() {
+                    Ok(Some(response)) => {
+                        let prefetched = Prefetched {
+                            instance_id: front.command.action.instance_id,
+                            received_ns: monotonic_ns(),
+                            response: *response,
+                        };
+                        let _ = handoff.prefetched.push(prefetched);
+                    }
+                    Ok(None) if sent.elapsed() < PREFETCH_WAIT && request.is_connected() => break,
+                    Ok(None) => {}
+                    Err(e) => error("receiving a configuration fetched ahead", &e),
+                }
+            }
+            if let Some(done) = held.pop_front() {
+                hand_command(handoff, done.command);
             }
         }
         match sensors.latest() {
@@ -368,11 +503,24 @@ fn io_thread(group: &str, handoff: &Handoff, ready: std::sync::mpsc::Sender<Resu
         }
         let _ = commands.clear_wakeups();
         let _ = sensors.clear_wakeups();
+        loop {
+            match planner_events.receive() {
+                Ok(Some(event)) => goal.planner_event(&event),
+                Ok(None) => break,
+                Err(e) => {
+                    error("receiving a planner event", &e);
+                    break;
+                }
+            }
+        }
+        let _ = planner_events.clear_wakeups();
         // CEAInfo.
         loop {
             match info.receive() {
                 Ok(Some(request)) => {
-                    let answer = *current_info;
+                    let mut answer = *current_info;
+                    answer.goal = goal.text;
+                    answer.goal_active = goal.active;
                     if let Err(e) = respond_in_place(&request, |slot| {
                         slot.write(answer);
                         // SAFETY: the whole value was written.
@@ -399,6 +547,32 @@ fn io_thread(group: &str, handoff: &Handoff, ready: std::sync::mpsc::Sender<Resu
         if stopping {
             return Ok(());
         }
+    }
+}
+
+/// The planner's goal, followed on `plan/events` (the executive outlives planners).
+#[derive(Debug, Default)]
+struct GoalRecord {
+    text: Text,
+    active: bool,
+}
+
+impl GoalRecord {
+    fn planner_event(&mut self, event: &PlannerEvent) {
+        match event.kind {
+            PlannerEventKind::GoalSet => {
+                self.text = event.text;
+                self.active = true;
+            }
+            PlannerEventKind::GoalReached | PlannerEventKind::PlanStopped => self.active = false,
+            _ => {}
+        }
+    }
+}
+
+fn hand_command(handoff: &Handoff, command: CeaCommand) {
+    if handoff.commands.push(command).is_err() {
+        handoff.counters.commands_dropped.fetch_add(1, Ordering::Relaxed);
     }
 }
 

@@ -302,6 +302,27 @@ fn an_ltm_that_does_not_answer_fails_the_oac_with_a_reason_and_the_loop_goes_on(
 }
 
 #[test]
+fn while_the_ltm_is_gone_a_new_oac_waits_for_it_and_starts_when_it_is_back() {
+    let mut rig = Rig::new("make-drink", &[]);
+    rig.cea.config_source().gone = true;
+    let look = rig.oac("look-around", &[]);
+    rig.command(CeaCommandKind::StartAction, look);
+    for _ in 0..(3 * LTM_TIMEOUT_TICKS) {
+        rig.step(&[]);
+    }
+    assert!(
+        !rig.events.iter().any(|e| e.action.instance_id == look.instance_id && e.kind == CeaEventKind::ActionFinished),
+        "the OAC must wait for the LTM, not fail: {:#?}",
+        rig.events
+    );
+    assert_eq!(rig.cea.running().map(|o| o.instance_id), Some(look.instance_id));
+    assert!(rig.cea.counters().ltm_waits >= 2, "deadline extended: {:?}", rig.cea.counters());
+    rig.cea.config_source().gone = false;
+    let end = rig.finished(&look, LTM_TIMEOUT_TICKS as u32 + 600);
+    assert_eq!(end.outcome, ActionOutcome::Succeeded);
+}
+
+#[test]
 fn unknown_oacs_fail_with_unknown_oac() {
     let mut rig = Rig::new("make-drink", &[]);
     let dance = rig.oac("dance", &[]);

@@ -5,7 +5,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::capacity::{CapacityError, OAC_QUEUE_CAPACITY};
-use crate::name::Name;
+use crate::name::{Name, Text};
 use crate::oac::{ActionOutcome, FailureReason, OacInstance};
 
 /// What a [`CeaCommand`] asks of the executive.
@@ -179,7 +179,7 @@ pub struct CeaInfoRequest {
 /// The answer on `cea/info`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("spoac.v1.CeaInfoResponse")]
+#[type_name("spoac.v2.CeaInfoResponse")]
 pub struct CeaInfoResponse {
     /// The executive's tick when it answered.
     pub tick: u64,
@@ -193,6 +193,11 @@ pub struct CeaInfoResponse {
     queue: [OacInstance; OAC_QUEUE_CAPACITY],
     /// Loop statistics.
     pub stats: LoopStats,
+    /// The goal the planner last announced (`plan/events` GoalSet), kept by the
+    /// executive so that a restarted planner can take the task up again.
+    pub goal: Text,
+    /// Whether that goal is still being worked on (not reached, stopped or reset).
+    pub goal_active: bool,
 }
 
 impl CeaInfoResponse {
@@ -222,6 +227,8 @@ impl CeaInfoResponse {
             realtime_scheduling: false,
             memory_locked: false,
         },
+        goal: Text::EMPTY,
+        goal_active: false,
     };
 
     /// The queued OACs, front first.

@@ -28,9 +28,9 @@ use spoac_ipc_schema::docs::{
 use spoac_ipc_schema::ltm_client::{ask_ltm, get_scenario};
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
-    ActionOutcome, CeaCommand, CeaCommandKind, CeaEventKind, FailureReason, InPlace, Name, OacInstance,
-    PlanCommandKind, PlannerEvent, PlannerEventKind, PlannerInfoResponse, PlannerState, Role, StmSnapshot, Text,
-    Transport, TransportError, Value, respond_bytes, respond_in_place,
+    ActionOutcome, CeaCommand, CeaCommandKind, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse,
+    FailureReason, InPlace, Name, OacInstance, PlanCommandKind, PlannerEvent, PlannerEventKind, PlannerInfoResponse,
+    PlannerState, Role, StmSnapshot, Text, Transport, TransportError, Value, respond_bytes, respond_in_place,
 };
 
 use crate::monitor::{Comparison, Policy, judge};
@@ -42,6 +42,8 @@ use crate::{PlanOutcome, SearchConfig};
 pub const WAKE_TIMEOUT: Duration = Duration::from_millis(5);
 /// Instance ids of the planner's OACs start here (the executive's own start at 2^62).
 pub const PLANNER_INSTANCE_BASE: u64 = 1 << 40;
+/// Instance ids at and above this are not the planner's (the executive's own start at 2^62).
+pub const PLANNER_INSTANCE_LIMIT: u64 = 1 << 62;
 /// The id of the robot's own STM object.
 const SELF_ID: &str = "self";
 
@@ -220,6 +222,10 @@ pub struct PlannerCore {
     /// The last failed step, its reason and the knowledge it failed in.
     last_failure: Option<(PlanStep, FailureReason, std::collections::BTreeSet<String>)>,
     next_instance: u64,
+    /// An OAC that was already running when this planner took the task up (after a
+    /// restart); planning waits until it has ended and its effects are observed.
+    awaiting: Option<u64>,
+    resume_after_tick: Option<u64>,
     /// Commands for the executive, taken by the process.
     pub commands: Vec<CeaCommand>,
     /// Events for `plan/events`, taken by the process.
@@ -261,6 +267,8 @@ impl PlannerCore {
             last_cause: String::new(),
             last_failure: None,
             next_instance: PLANNER_INSTANCE_BASE,
+            awaiting: None,
+            resume_after_tick: None,
             commands: Vec::new(),
             events: Vec::new(),
             command_sequence: 0,
@@ -332,9 +340,34 @@ impl PlannerCore {
         }
         self.state = PlannerState::Planning;
         self.unreachable_at = None;
-        if self.observed.is_some() {
+        if self.observed.is_some() && self.awaiting.is_none() {
             self.plan_now();
         }
+    }
+
+    /// Takes up a task another planner process was working on (this one was
+    /// restarted): the goal the executive kept, the OAC it is running (planning
+    /// waits until that one has ended) and the OACs still queued from the old plan
+    /// (stopped: the new plan replaces them). `base` is the first instance id this
+    /// planner may use (above every id the executive knows).
+    pub fn resume(&mut self, goal: &str, running: Option<u64>, queued: &[OacInstance]) -> Result<(), String> {
+        self.set_goal(goal)?;
+        for oac in queued {
+            if oac.instance_id >= PLANNER_INSTANCE_BASE && oac.instance_id < PLANNER_INSTANCE_LIMIT {
+                self.command(CeaCommandKind::StopAction, *oac);
+            }
+        }
+        let highest = queued.iter().map(|o| o.instance_id).chain(running).filter(|id| *id < PLANNER_INSTANCE_LIMIT);
+        self.next_instance = self.next_instance.max(highest.max().unwrap_or(0));
+        self.awaiting = running;
+        let cause = match running {
+            Some(id) => format!("resumed after a planner restart; waiting for OAC #{id} to end"),
+            None => "resumed after a planner restart".to_owned(),
+        };
+        self.last_cause = cause.clone();
+        tracing::info!("{cause}; goal {goal}");
+        self.start_plan();
+        Ok(())
     }
 
     /// stopPlan: stop the running OAC and forget the plan.
@@ -356,7 +389,14 @@ impl PlannerCore {
 
     /// resetState: forget the knowledge and the plan.
     pub fn reset_state(&mut self) {
+        let had_goal = self.goal.is_some() && self.state == PlannerState::Idle;
         self.stop_plan();
+        if had_goal {
+            // stopPlan announced nothing (nothing ran); the goal is dropped all the same.
+            self.event(PlannerEventKind::PlanStopped, OacInstance::NONE, "resetState");
+        }
+        self.awaiting = None;
+        self.resume_after_tick = None;
         self.observed = None;
         self.goal = None;
         self.goal_text.clear();
@@ -376,6 +416,11 @@ impl PlannerCore {
 
     /// The executive ended an OAC (its actionFinished/actionStopped event).
     pub fn action_ended(&mut self, instance_id: u64, tick: u64, outcome: ActionOutcome, reason: FailureReason) {
+        if self.awaiting == Some(instance_id) {
+            self.awaiting = None;
+            // Plan on the first snapshot taken after the OAC's end.
+            self.resume_after_tick = Some(tick);
+        }
         if self.in_flight.is_some_and(|(id, _)| id == instance_id) {
             self.boundary = Some(Boundary { tick, outcome, reason });
         }
@@ -387,7 +432,13 @@ impl PlannerCore {
         self.observed = Some(observed);
         self.observed_tick = snapshot.tick;
         match self.state {
-            PlannerState::Planning => self.plan_now(),
+            PlannerState::Planning => {
+                let settled = self.resume_after_tick.is_none_or(|t| snapshot.tick >= t);
+                if self.awaiting.is_none() && settled {
+                    self.resume_after_tick = None;
+                    self.plan_now();
+                }
+            }
             PlannerState::GoalUnreachable => {
                 // Replan only when what is known has changed.
                 let now = self.observed_literals();
@@ -598,6 +649,20 @@ fn outcome_word(outcome: ActionOutcome) -> &'static str {
     }
 }
 
+/// How long a starting planner waits for the executive's `cea/info` answer.
+pub const EXECUTIVE_INFO_TIMEOUT: Duration = Duration::from_millis(500);
+
+/// The executive's state, if an executive answers (`None` when there is none yet).
+fn ask_executive(transport: &Transport) -> Result<Option<CeaInfoResponse>, String> {
+    let client = transport.client(&services::CEA_INFO).map_err(|e| e.to_string())?;
+    let pending = client.request(CeaInfoRequest { query: CeaInfoQuery::All }).map_err(|e| e.to_string())?;
+    if pending.number_of_server_connections() == 0 {
+        return Ok(None);
+    }
+    let answer = spoac_ipc_schema::wait_response(&pending, EXECUTIVE_INFO_TIMEOUT).map_err(|e| e.to_string())?;
+    Ok(answer.map(|a| *a))
+}
+
 /// Runs the planner process until SIGINT/SIGTERM.
 pub fn run(options: PlannerOptions) -> Result<(), PlannerError> {
     spoac_ipc_schema::shutdown::install();
@@ -612,8 +677,20 @@ pub fn run(options: PlannerOptions) -> Result<(), PlannerError> {
     let plan_events = transport.publisher(&services::PLAN_EVENTS)?;
     let info = transport.server(&services::PLAN_INFO)?;
     let definitions = transport.byte_server(&services::PLAN_DEFINITIONS)?;
-    println!("planner ready: group {}, scenario {}, policy {}", options.group, options.scenario, core.policy());
     let report = |what: &str, e: &dyn std::fmt::Display| tracing::warn!("planner: {what}: {e}");
+    // A planner that starts while the executive is working on a goal (this one
+    // was restarted) takes the task up: the executive kept the goal.
+    match ask_executive(&transport) {
+        Ok(Some(info)) if info.goal_active => {
+            let running = (info.current.instance_id != 0).then_some(info.current.instance_id);
+            if let Err(e) = core.resume(info.goal.as_str(), running, info.queue()) {
+                report("resuming the executive's goal", &e);
+            }
+        }
+        Ok(_) => {}
+        Err(e) => report("asking the executive for its goal", &e),
+    }
+    println!("planner ready: group {}, scenario {}, policy {}", options.group, options.scenario, core.policy());
     while !spoac_ipc_schema::shutdown::requested() {
         if let Err(e) = snapshots.wait(WAKE_TIMEOUT) {
             report("waiting", &e);

@@ -33,6 +33,13 @@ pub struct ExecutiveArgs {
     /// Print the final statistics as one JSON object on stdout.
     #[arg(long)]
     json: bool,
+    /// Do not fetch a commanded OAC's configuration ahead in the I/O thread (the
+    /// loop then asks long-term memory itself; the OAC starts a tick later).
+    #[arg(long)]
+    no_prefetch: bool,
+    /// A fact told at start-up, e.g. `inHand(cup1, rightHand)` or `!handEmpty(rightHand)` (repeatable).
+    #[arg(long = "assume", value_name = "FACT")]
+    assume: Vec<String>,
 }
 
 /// Runs `spoac executive`.
@@ -42,6 +49,11 @@ pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
         "--rate-hz must be in (0, 1000], got {}",
         args.rate_hz
     );
+    let assumptions = args
+        .assume
+        .iter()
+        .map(|text| spoac_executive::assume::parse_assumption(text))
+        .collect::<Result<Vec<_>, _>>()?;
     let options = ExecutiveOptions {
         group: args.group.group,
         scenario: args.scenario,
@@ -54,6 +66,8 @@ pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
         realtime: !args.no_realtime,
         max_ticks: args.ticks,
         ltm_timeout: Duration::from_secs_f64(args.ltm_timeout_s),
+        prefetch_config: !args.no_prefetch,
+        assumptions,
     };
     let summary = service::run(options)?;
     if args.json {

@@ -1,0 +1,118 @@
+//! Facts the operator tells the robot at start-up, before perception has seen
+//! anything: `inHand(cup1, rightHand)`, `!handEmpty(rightHand)`.
+//!
+//! The thesis's second task (5.4) starts "with the robot already holding cup1":
+//! nothing the robot senses says *which* object its closed hand holds (IVT does
+//! not recognise held objects), so the knowledge has to come from outside, as it
+//! would from the task before or from the operator. An assumption is written
+//! into STM once, after the perception handlers' start-up, in the same encoding
+//! the planner reads (`p(x)` = `x.p` true, `!p(x)` = `x.p` false, `p(x, y)` =
+//! `x.p` → `y`), and from then on perception and skills own it like any fact.
+
+use spoac_ipc_schema::{Name, Value};
+
+/// One fact told at start-up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Assumption {
+    /// The object the fact is about (the predicate's first argument).
+    pub object: Name,
+    /// The STM key (the predicate's name).
+    pub key: Name,
+    /// `Bool(true)`, `Bool(false)` or `Ref(second argument)`.
+    pub value: Value,
+}
+
+/// An assumption that is not a ground fact the STM can hold.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("assumption {text:?}, column {column}: {message}")]
+pub struct AssumptionError {
+    /// The text given.
+    pub text: String,
+    /// 1-based column of the problem.
+    pub column: usize,
+    /// What was expected.
+    pub message: String,
+}
+
+/// Parses `[!]predicate(object[, object])`.
+pub fn parse_assumption(text: &str) -> Result<Assumption, AssumptionError> {
+    let error = |column: usize, message: &str| AssumptionError {
+        text: text.to_owned(),
+        column: column + 1,
+        message: message.to_owned(),
+    };
+    let start = text.len() - text.trim_start().len();
+    let body = text.trim();
+    let (negated, offset) = match body.strip_prefix('!') {
+        Some(_) => (true, start + 1),
+        None => (false, start),
+    };
+    let rest = &text[offset..];
+    let open = rest.find('(').ok_or_else(|| error(offset + rest.len(), "expected `(` after the predicate name"))?;
+    let name = rest[..open].trim();
+    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.') {
+        return Err(error(offset, "expected a predicate name (letters, digits, `-`, `_`, `.`)"));
+    }
+    let close = rest.rfind(')').ok_or_else(|| error(text.trim_end().len(), "expected `)` at the end"))?;
+    if close < open || !rest[close + 1..].trim().is_empty() {
+        return Err(error(offset + close + 1, "nothing may follow the closing `)`"));
+    }
+    let args: Vec<(usize, &str)> = {
+        let inner = &rest[open + 1..close];
+        let mut column = offset + open + 1;
+        inner
+            .split(',')
+            .map(|part| {
+                let at = column + (part.len() - part.trim_start().len());
+                column += part.len() + 1;
+                (at, part.trim())
+            })
+            .collect()
+    };
+    if let Some((column, _)) = args.iter().find(|(_, a)| a.is_empty()) {
+        return Err(error(*column, "expected an object name"));
+    }
+    let name_of =
+        |(column, arg): (usize, &str)| Name::new(arg).map_err(|_| error(column, "object names have at most 31 bytes"));
+    let key = Name::new(name).map_err(|_| error(offset, "predicate names have at most 31 bytes"))?;
+    match (args.len(), negated) {
+        (1, _) => Ok(Assumption { object: name_of(args[0])?, key, value: Value::Bool(!negated) }),
+        (2, false) => Ok(Assumption { object: name_of(args[0])?, key, value: Value::Ref(name_of(args[1])?) }),
+        (2, true) => Err(error(start, "a negated fact with two objects cannot be told (STM keeps one value per key)")),
+        _ => Err(error(offset + open + 1, "expected one or two objects")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn facts_of_one_and_two_objects_and_negations_parse() {
+        let held = parse_assumption("inHand(cup1, rightHand)").unwrap();
+        assert_eq!((held.object.as_str(), held.key.as_str()), ("cup1", "inHand"));
+        assert_eq!(held.value, Value::Ref(Name::new("rightHand").unwrap()));
+        let full = parse_assumption("  !handEmpty( rightHand ) ").unwrap();
+        assert_eq!((full.object.as_str(), full.value), ("rightHand", Value::Bool(false)));
+        assert_eq!(parse_assumption("isObject(cup1)").unwrap().value, Value::Bool(true));
+    }
+
+    #[test]
+    fn malformed_assumptions_name_the_column() {
+        let cases = [
+            ("inHand cup1", 12, "expected `(`"),
+            ("(cup1)", 1, "predicate name"),
+            ("inHand(cup1, )", 14, "object name"),
+            ("inHand(cup1", 12, "expected `)`"),
+            ("inHand(cup1) x", 13, "nothing may follow"),
+            ("!inHand(cup1, rightHand)", 1, "negated fact with two objects"),
+            ("on(a, b, c)", 4, "one or two objects"),
+            ("isObject(an-object-name-that-is-far-too-long-for-stm)", 10, "at most 31 bytes"),
+        ];
+        for (text, column, message) in cases {
+            let e = parse_assumption(text).expect_err(text);
+            assert_eq!(e.column, column, "{text}: {e}");
+            assert!(e.to_string().contains(message), "{text}: {e}");
+        }
+    }
+}

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod executive;
 pub mod goal;
+pub mod handoff_latency;
 pub mod ltm;
 pub mod plan;
 pub mod planner;

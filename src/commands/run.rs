@@ -17,7 +17,10 @@ use anyhow::{Context, bail};
 use serde_json::{Value as Json, json};
 use spoac_ipc_schema::{ActionOutcome, CeaEventKind, LoopStats, PlannerEventKind, Role, Transport, services};
 
+use spoac_executive::rt::monotonic_ns;
+
 use super::goal::{GoalArgs, fetch_scenario, goal_formula, send_goal};
+use super::handoff_latency::HandoffLatency;
 
 /// Arguments of `spoac run`.
 #[derive(Debug, clap::Args)]
@@ -61,6 +64,22 @@ pub struct RunArgs {
     /// Do not ask for SCHED_FIFO in the executive.
     #[arg(long)]
     pub no_realtime: bool,
+    /// A fact the operator tells the robot at start-up, e.g. `inHand(cup1, rightHand)`
+    /// (repeatable). With `--layout holding-cup` and none given, the robot is told
+    /// what its right hand holds (`inHand(cup1, rightHand)`, `!handEmpty(rightHand)`,
+    /// `isObject(cup1)`): nothing it senses says which object that is.
+    #[arg(long = "assume", value_name = "FACT")]
+    pub assume: Vec<String>,
+}
+
+/// What the operator tells the robot at the start of a layout when `--assume` is not given.
+pub fn operator_assumptions(layout: &str) -> Vec<String> {
+    match layout {
+        "holding-cup" => {
+            ["inHand(cup1, rightHand)", "!handEmpty(rightHand)", "isObject(cup1)"].map(str::to_owned).to_vec()
+        }
+        _ => Vec::new(),
+    }
 }
 
 /// A child process of the group; killed on drop.
@@ -199,6 +218,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             println!("{line}");
         }
     };
+    let assumptions = if args.assume.is_empty() { operator_assumptions(&args.layout) } else { args.assume.clone() };
+    for fact in &assumptions {
+        // Checked here so that a typo is reported before any process starts.
+        spoac_executive::assume::parse_assumption(fact)?;
+    }
     let started = Instant::now();
     let g = vec!["--group".to_owned(), group.clone()];
     let mut ltm = Role_::spawn("ltm", &g)?;
@@ -212,6 +236,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     sim.wait_for("sim ready", Duration::from_secs(30))?;
     let mut executive_args = g.clone();
     executive_args.push("--json".into());
+    for fact in &assumptions {
+        executive_args.extend(["--assume".into(), fact.clone()]);
+    }
     if args.no_realtime {
         executive_args.push("--no-realtime".into());
     }
@@ -243,6 +270,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     spoac_planner::pks::parse_formula(&formula).with_context(|| format!("goal {formula:?}"))?;
     say(format!("spoac run: group {group}, layout {}, seed {}, faults {:?}", args.layout, args.seed, args.faults));
     say(format!("goal: {}", formula.split_whitespace().collect::<Vec<_>>().join(" ")));
+    let mut handoff = HandoffLatency::new(spoac_executive::service::DEFAULT_PERIOD_NS);
+    handoff.goal_sent(monotonic_ns());
     send_goal(&transport, &formula, true, Duration::from_secs(30))?;
 
     let mut plans: Vec<String> = Vec::new();
@@ -299,6 +328,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             }
         }
         while let Ok(Some(event)) = cea_events.receive() {
+            handoff.event(&event);
             let elapsed = started.elapsed().as_secs_f64();
             match event.kind {
                 CeaEventKind::ActionStarted => say(format!("[{elapsed:6.1} s] start  {}", event.action)),
@@ -371,6 +401,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         "actions_executed": actions,
         "replans": replans,
         "elapsed_s": elapsed,
+        "handoff": handoff.to_json(),
         "loop": loop_stats.clone().or_else(|| latest_stats.as_ref().map(stats_json)),
         "world": truth,
     });
@@ -384,6 +415,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         for replan in &replans {
             println!("  replan {}: {}", replan["replan"], replan["cause"].as_str().unwrap_or(""));
         }
+        println!("{}", handoff.line());
         if let Some(stats) = &loop_stats {
             println!(
                 "executive loop: {} ticks, {} loop allocations, {} missed deadlines, tick p99 {:.0} us, wake-up lateness p50 {:.0} us / p99 {:.0} us / p99.9 {:.0} us",

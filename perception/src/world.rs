@@ -1035,13 +1035,29 @@ impl World {
             return None;
         }
         let base = self.base_body;
-        let not_the_robot = move |_, collider: &rapier3d::geometry::Collider| collider.parent() != Some(base);
+        // Held objects do not hide others: the arms carry them clear of the
+        // camera's view (after grasp-from(cup2) the camera must still see cup1).
+        let held = self.held_bodies();
+        let not_the_robot = move |_, collider: &rapier3d::geometry::Collider| {
+            collider.parent().is_none_or(|parent| parent != base && !held.contains(&Some(parent)))
+        };
         let filter = QueryFilter::default().exclude_rigid_body(body).predicate(&not_the_robot);
         let ray = Ray::new(camera, dir);
         match self.physics.cast_ray(&ray, distance, true, filter) {
             Some(_) => None,
             None => Some(off_axis),
         }
+    }
+
+    /// The bodies of the objects the hands hold.
+    fn held_bodies(&self) -> [Option<RigidBodyHandle>; HAND_COUNT] {
+        let mut held = [None; HAND_COUNT];
+        for (slot, hand) in held.iter_mut().zip(&self.hands) {
+            if let Holding::Object(i) = hand.holding {
+                *slot = Some(self.objects[i].body);
+            }
+        }
+        held
     }
 
     fn camera_position(&self) -> Vector {

@@ -248,3 +248,22 @@ fn hand_over_refuses_outside_the_deliver_node() {
         Outcome::Refused(FailureReason::WrongLocation)
     );
 }
+
+/// Regression (issue 7): after `grasp-from(cup2)` the held cup hid cup1 from the
+/// camera and `grasp(cup1)` failed with `target-not-seen`, again and again.
+#[test]
+fn the_stacked_cups_plan_of_thesis_5_4_runs_in_the_kitchen() {
+    let mut k = Kitchen::preset("stacked");
+    k.must("move", &["Sideboard", "Stove"]);
+    k.must("look-around", &[]);
+    k.must("grasp-from", &["cup2", "Stove", "leftHand"]);
+    assert_eq!(k.world.held_by(LEFT_HAND), Some("cup2"));
+    k.must("grasp", &["cup1", "Stove", "rightHand"]);
+    assert_eq!(k.world.held_by(RIGHT_HAND), Some("cup1"));
+    k.must("move", &["Stove", "Sideboard"]);
+    k.must("put-down", &["cup2", "Sideboard", "leftHand"]);
+    k.must("put-down", &["cup1", "Sideboard", "rightHand"]);
+    k.idle(30);
+    assert_eq!(k.world.object_on("cup1"), Some(Surface::Sideboard));
+    assert_eq!(k.world.object_on("cup2"), Some(Surface::Sideboard));
+}

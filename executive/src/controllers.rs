@@ -165,11 +165,19 @@ impl ActivityController for PlannerBridge {
     }
 }
 
-/// Looks around after arriving at a workspace; explores when nothing is known.
+/// Looks around after arriving at a workspace; explores when nothing is known,
+/// or when a known object has been lost (no location, not in a hand: a sweep did
+/// not find it where STM had it), at most [`MAX_SEARCH_ROUNDS`] rounds per object.
 #[derive(Debug, Default, Clone)]
 pub struct SearchObjectsController {
     visited: FixedVec<Name, MAX_SEARCH_LOCATIONS>,
+    searching_for: Option<Name>,
+    rounds: u32,
 }
+
+/// Rounds over the workspaces the search makes for one lost object before it
+/// gives up (the planner then reports the goal unreachable and the robot waits).
+pub const MAX_SEARCH_ROUNDS: u32 = 2;
 
 const LOOK_AROUND: &str = "look-around";
 const MOVE: &str = "move";
@@ -179,6 +187,19 @@ const NOT_EXPLORED: [&str; 1] = ["DeliverNode"];
 impl SearchObjectsController {
     fn knows_any_object(stm: &Stm) -> bool {
         stm.objects().iter().any(|o| o.value("isObject") == Some(Value::Bool(true)))
+    }
+
+    /// A known object with no location that no hand holds (and that was not handed over).
+    fn lost_object(stm: &Stm) -> Option<Name> {
+        stm.objects()
+            .iter()
+            .find(|o| {
+                o.value("isObject") == Some(Value::Bool(true))
+                    && o.get("objLocation").is_none()
+                    && o.get("inHand").is_none()
+                    && o.value("handedOver") != Some(Value::Bool(true))
+            })
+            .map(|o| *o.id())
     }
 }
 
@@ -204,12 +225,23 @@ impl ActivityController for SearchObjectsController {
     }
 
     fn need_instructions(&mut self, view: &View<'_>, out: &mut Instructions) {
-        if Self::knows_any_object(view.stm) {
+        let lost = Self::lost_object(view.stm);
+        if Self::knows_any_object(view.stm) && lost.is_none() {
+            self.searching_for = None;
             return;
         }
         let Some(here) = view.stm.reference(SELF_ID, "robotLocation") else {
             return;
         };
+        if let Some(object) = lost {
+            if self.searching_for != Some(object) {
+                // A new search: every workspace but this one (just swept) again.
+                self.searching_for = Some(object);
+                self.rounds = 1;
+                self.visited.clear();
+                let _ = self.visited.push(here);
+            }
+        }
         if !self.visited.contains_by(|v| *v == here) {
             // Nothing known and this workspace not searched yet: look here first.
             let _ = self.visited.push(here);
@@ -223,11 +255,18 @@ impl ActivityController for SearchObjectsController {
         });
         if let Some(next) = next {
             out.push_oac(Placement::Enqueue, MOVE, &[here, *next.id()]);
+        } else if lost.is_some() && self.rounds < MAX_SEARCH_ROUNDS {
+            // Every workspace swept without finding it: one more round.
+            self.rounds += 1;
+            self.visited.clear();
+            let _ = self.visited.push(here);
         }
     }
 
     fn reset(&mut self) {
         self.visited.clear();
+        self.searching_for = None;
+        self.rounds = 0;
     }
 }
 

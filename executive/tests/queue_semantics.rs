@@ -397,3 +397,35 @@ fn drop_recovery_instinct_notices_a_dropped_object_and_injects_a_search() {
     });
     assert_eq!(recoveries, Some(1));
 }
+
+#[test]
+fn a_lost_object_is_searched_for_over_the_workspaces_until_it_is_seen() {
+    let mut rig = Rig::new("make-drink", &["SearchObjectsController"]);
+    rig.step(&[]);
+    // Known but lost: no location, in no hand (a sweep found it missing).
+    rig.cea.stm_mut().set("cup1", "isObject", spoac_ipc_schema::Value::Bool(true), rig.now_ns).unwrap();
+    let mut ticks = 0;
+    while rig.cea.stm().reference("cup1", "objLocation").is_none() {
+        assert!(ticks < 3000, "cup1 not found; events: {:#?}", rig.events);
+        rig.step(&[]);
+        ticks += 1;
+    }
+    assert_eq!(rig.cea.stm().reference("cup1", "objLocation").unwrap().as_str(), "Stove");
+    let moves: Vec<String> = rig
+        .events
+        .iter()
+        .filter(|e| e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "move")
+        .map(|e| e.action.to_string())
+        .collect();
+    assert!(!moves.is_empty(), "the robot went looking");
+    // Found: the search ends (no further exploration once the queue runs empty).
+    let started = rig.events.len();
+    for _ in 0..600 {
+        rig.step(&[]);
+    }
+    let later_moves = rig.events[started..]
+        .iter()
+        .filter(|e| e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "move")
+        .count();
+    assert_eq!(later_moves, 0, "no search once the cup is known: {:#?}", &rig.events[started..]);
+}

@@ -8,8 +8,15 @@
 //! returns to the centre → success. A waypoint not reached within
 //! [`HEAD_TURN_TIMEOUT_TICKS`] → `Timeout`. LTM configuration `pan` and `tilt`
 //! (Float, rad) scale the sweep (a developer tunes the trajectory, thesis 3.2.2).
+//!
+//! A finished sweep is also negative evidence: an object STM places at this
+//! workspace (`objLocation`) that the camera did not see during the whole sweep is
+//! no longer believed to be here — its `objLocation`, `onSurface` and `onTopOf`
+//! are removed (a person moved it), so the planner stops planning with a stale
+//! location and the robot searches for it instead.
 
-use spoac_ipc_schema::{ActionConfigResponse, FailureReason, OacInstance, Value};
+use spoac_ipc_schema::{ActionConfigResponse, FailureReason, Name, OacInstance, Value};
+use spoac_memory::SELF_ID;
 
 use crate::action::{Action, ActionContext, Status};
 use crate::body::{self, TICK_HZ, Ticks};
@@ -29,6 +36,10 @@ pub const HEAD_TOLERANCE_RAD: f32 = 0.03;
 pub const DWELL_TICKS: u32 = 12;
 /// Ticks to reach one waypoint (3 s).
 pub const HEAD_TURN_TIMEOUT_TICKS: u32 = 3 * TICK_HZ;
+/// Objects one sweep can find missing (more are left for the next sweep).
+pub const MAX_MISSING_PER_SWEEP: usize = 8;
+/// The facts a sweep removes from an object that was not where STM placed it.
+pub const LOCATION_FACTS: [&str; 3] = ["objLocation", "onSurface", "onTopOf"];
 
 /// Sweeps the head over the workspace.
 #[derive(Debug, Clone, Copy, Default)]
@@ -39,12 +50,21 @@ pub struct LookAround {
     dwelling: bool,
     phase_ticks: Ticks,
     started: bool,
+    started_ns: u64,
 }
 
 impl LookAround {
     /// An unstarted LookAround.
     pub const fn new() -> LookAround {
-        LookAround { pan_rad: 0.0, tilt_rad: 0.0, index: 0, dwelling: false, phase_ticks: Ticks(0), started: false }
+        LookAround {
+            pan_rad: 0.0,
+            tilt_rad: 0.0,
+            index: 0,
+            dwelling: false,
+            phase_ticks: Ticks(0),
+            started: false,
+            started_ns: 0,
+        }
     }
 
     /// The head target of waypoint `i`.
@@ -67,18 +87,43 @@ fn config_angle(config: &ActionConfigResponse, key: &str, default: f32) -> f32 {
     }
 }
 
+/// Removes the location of every object STM places at the robot's workspace that
+/// was not seen since `since_ns` (held objects are exempt: IVT does not see them).
+/// Returns how many were found missing.
+pub fn forget_unseen(ctx: &mut ActionContext<'_>, since_ns: u64) -> usize {
+    let Some(here) = ctx.stm.reference(SELF_ID, "robotLocation") else { return 0 };
+    let mut missing = [Name::EMPTY; MAX_MISSING_PER_SWEEP];
+    let mut count = 0;
+    for object in ctx.stm.objects() {
+        let placed_here = object.value("objLocation") == Some(Value::Ref(here));
+        let held = object.get("inHand").is_some();
+        let seen = object.get("ivt.seen").is_some_and(|p| p.stamp_ns >= since_ns);
+        if placed_here && !held && !seen && count < MAX_MISSING_PER_SWEEP {
+            missing[count] = *object.id();
+            count += 1;
+        }
+    }
+    for id in &missing[..count] {
+        for key in LOCATION_FACTS {
+            ctx.stm.unset(id.as_str(), key);
+        }
+    }
+    count
+}
+
 impl Action for LookAround {
     fn start(
         &mut self,
         oac: &OacInstance,
         config: &ActionConfigResponse,
-        _ctx: &mut ActionContext<'_>,
+        ctx: &mut ActionContext<'_>,
     ) -> Result<(), FailureReason> {
         body::params::<0>(oac)?;
         *self = LookAround {
             pan_rad: config_angle(config, "pan", DEFAULT_PAN_RAD),
             tilt_rad: config_angle(config, "tilt", DEFAULT_TILT_RAD),
             started: true,
+            started_ns: ctx.now_ns,
             ..LookAround::new()
         };
         Ok(())
@@ -101,6 +146,7 @@ impl Action for LookAround {
                 self.dwelling = false;
                 self.phase_ticks = Ticks(0);
                 if self.index == SWEEP_POINTS.len() {
+                    forget_unseen(ctx, self.started_ns);
                     return Status::Succeeded;
                 }
                 ctx.motor.head = self.waypoint(self.index);

@@ -267,3 +267,20 @@ fn the_stacked_cups_plan_of_thesis_5_4_runs_in_the_kitchen() {
     assert_eq!(k.world.object_on("cup1"), Some(Surface::Sideboard));
     assert_eq!(k.world.object_on("cup2"), Some(Surface::Sideboard));
 }
+
+/// A sweep that does not see an object where STM places it removes the location
+/// (negative evidence): a person moved the cup while the robot was away.
+#[test]
+fn a_sweep_that_misses_a_moved_cup_forgets_where_it_was() {
+    let mut k = at_stove();
+    assert_eq!(k.reference("cup1", "objLocation").as_deref(), Some("Stove"));
+    k.world.inject(Fault::MoveObject { object: Name::new("cup1").unwrap(), to: Workspace::Sideboard }).unwrap();
+    k.idle(45); // the old sighting ages past the next sweep's start
+    k.must("look-around", &[]);
+    assert_eq!(k.reference("cup1", "objLocation"), None, "not seen at the Stove: location forgotten");
+    assert!(!k.believes("cup1", "onSurface"));
+    assert!(k.believes("cup1", "isObject"), "the cup is still known, only lost");
+    k.must("move", &["Stove", "Sideboard"]);
+    k.must("look-around", &[]);
+    assert_eq!(k.reference("cup1", "objLocation").as_deref(), Some("Sideboard"), "found where the person put it");
+}

@@ -217,6 +217,13 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
             }
         }
         self.dispatch_and_apply();
+        // What the controllers put on the queue in answer to this tick's events (a
+        // look-around after an arrival) starts now, not a tick later.
+        if !self.paused && self.can_start_next() {
+            self.start_next();
+            self.poll_config();
+            self.dispatch_and_apply();
+        }
         if self.depth == 0 && self.queue.is_empty() && !self.paused {
             self.ask_for_instructions();
         }

@@ -145,6 +145,19 @@ pub struct RunSummary {
     /// Whether the counting allocator is installed (otherwise the allocation
     /// count proves nothing).
     pub allocation_audit: bool,
+    /// What the loop and I/O thread refused, dropped or fetched ahead.
+    pub counters: serde_json::Value,
+}
+
+impl RunSummary {
+    /// The statistics and counters as one JSON object (`spoac executive --json`).
+    pub fn to_json(&self) -> String {
+        let mut value: serde_json::Value =
+            serde_json::from_str(&crate::stats::to_json(&self.stats, &self.realtime, self.allocation_audit))
+                .unwrap_or_default();
+        value["counters"] = self.counters.clone();
+        value.to_string()
+    }
 }
 
 /// Runs the executive until SIGINT/SIGTERM (or `max_ticks`).
@@ -185,13 +198,29 @@ pub fn run(options: ExecutiveOptions) -> Result<RunSummary, ExecutiveError> {
     recorder.extra.memory_locked = realtime.is_some_and(|r| r.memory_locked.is_ok());
 
     run_loop(&mut cea, &handoff, &io, &options, &mut recorder);
+    let loop_counters = cea.counters();
 
     handoff.stop.store(true, Ordering::Relaxed);
     io.thread().unpark();
     let io_result = io.join().map_err(|_| ExecutiveError::Io("the I/O thread panicked".into()))?;
     let stats = recorder.snapshot();
     io_result.map_err(ExecutiveError::Io)?;
-    Ok(RunSummary { stats, realtime: realtime_text, allocation_audit: alloc_audit::is_installed() })
+    let io = &handoff.counters;
+    let counters = serde_json::json!({
+        "prefetch_hits": io.prefetch_hits.load(Ordering::Relaxed),
+        "prefetch_misses": io.prefetch_misses.load(Ordering::Relaxed),
+        "commands_dropped": io.commands_dropped.load(Ordering::Relaxed),
+        "events_dropped": io.events_dropped.load(Ordering::Relaxed) + loop_counters.events_dropped,
+        "snapshots_skipped": io.snapshots_skipped.load(Ordering::Relaxed),
+        "plan_commands_dropped": io.plan_commands_dropped.load(Ordering::Relaxed),
+        "io_errors": io.io_errors.load(Ordering::Relaxed),
+        "queue_overflows": loop_counters.queue_overflows,
+        "instruction_overflows": loop_counters.instruction_overflows,
+        "stale_configs": loop_counters.stale_configs,
+        "config_backpressure": loop_counters.config_backpressure,
+        "ltm_waits": loop_counters.ltm_waits,
+    });
+    Ok(RunSummary { stats, realtime: realtime_text, allocation_audit: alloc_audit::is_installed(), counters })
 }
 
 fn run_loop(

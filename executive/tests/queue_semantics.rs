@@ -429,3 +429,18 @@ fn a_lost_object_is_searched_for_over_the_workspaces_until_it_is_seen() {
         .count();
     assert_eq!(later_moves, 0, "no search once the cup is known: {:#?}", &rig.events[started..]);
 }
+
+/// Regression (issue 7): the look-around a controller injects on an arrival
+/// started a tick late (the injection came after the tick's start phase).
+#[test]
+fn a_look_around_injected_on_arrival_starts_on_the_arrival_tick() {
+    let mut rig = Rig::new("make-drink", &["SearchObjectsController"]);
+    let go = rig.oac("move", &["Sideboard", "Stove"]);
+    rig.command(CeaCommandKind::StartAction, go);
+    let arrived = rig.finished(&go, 900);
+    assert_eq!(arrived.outcome, ActionOutcome::Succeeded);
+    let look = rig.run_until(5, "the injected look-around", |e| {
+        e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "look-around"
+    });
+    assert_eq!(look.tick, arrived.tick, "with the configuration at hand, no idle tick");
+}

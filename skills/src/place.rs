@@ -26,6 +26,15 @@ pub const PLACE_LOWER_TOLERANCE_M: f32 = 0.005;
 pub const PLACE_RETRACT_BACK_M: f32 = 0.15;
 /// See [`PLACE_RETRACT_BACK_M`].
 pub const PLACE_RETRACT_UP_M: f32 = 0.06;
+/// Sideways spacing between place points tried in turn (m).
+pub const PLACE_SPACING_M: f32 = 0.15;
+/// A place point must be this far (horizontally) from every object STM knows on
+/// the surface (m): the hands' objects are 7–8 cm wide.
+pub const PLACE_CLEARANCE_XY_M: f32 = 0.11;
+/// Sideways shifts tried, in units of [`PLACE_SPACING_M`] toward the hand's own
+/// side from its default point: the default, further out, further in, further out.
+pub const PLACE_SHIFTS: [f32; 4] = [0.0, 1.0, -1.0, 2.0];
+
 /// Half height assumed for a held object the camera never measured (one the
 /// robot was told it holds): that of the kitchen's cups. Released this high, a
 /// smaller object drops a little; without it, the object would be pushed into
@@ -58,6 +67,8 @@ pub struct Place {
     hand: usize,
     /// Hand pose at release.
     release_at: Vec3,
+    /// Where in the hand the object sits.
+    grip_offset: Vec3,
     dir: Vec3,
     phase: PlacePhase,
     phase_ticks: Ticks,
@@ -71,6 +82,7 @@ impl Place {
             location: Name::EMPTY,
             hand: 0,
             release_at: [0.0; 3],
+            grip_offset: [0.0; 3],
             dir: [1.0, 0.0, 0.0],
             phase: PlacePhase::Idle,
             phase_ticks: Ticks(0),
@@ -104,9 +116,35 @@ impl Place {
         ctx.stm.unset(x, body::GRASP_OFFSET_KEY);
         body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(true), ctx.now_ns)?;
         body::write(ctx.stm, x, "objLocation", Value::Ref(self.location), ctx.now_ns)?;
+        body::write(ctx.stm, x, PLACED_AT_KEY, Value::Vec3(geom::sub(self.release_at, self.grip_offset)), ctx.now_ns)?;
         body::write(ctx.stm, x, "onSurface", Value::Bool(true), ctx.now_ns)
     }
 }
+
+/// Whether no other object STM places at `location` stands within
+/// [`PLACE_CLEARANCE_XY_M`] of `point` (its last seen or placed position).
+fn place_is_free(ctx: &ActionContext<'_>, object: &Name, location: &Name, point: Vec3) -> bool {
+    ctx.stm.objects().iter().all(|other| {
+        if other.id() == object || other.value("objLocation") != Some(Value::Ref(*location)) {
+            return true;
+        }
+        // The newer of where it was put and where it was last seen.
+        let newest = match (other.get(PLACED_AT_KEY), other.get("ivt.world_point")) {
+            (Some(placed), Some(seen)) => Some(if placed.stamp_ns >= seen.stamp_ns { placed } else { seen }),
+            (placed, seen) => placed.or(seen),
+        };
+        match newest.map(|p| p.value) {
+            Some(Value::Vec3(at)) => {
+                let (dx, dy) = (at[0] - point[0], at[1] - point[1]);
+                (dx * dx + dy * dy).sqrt() >= PLACE_CLEARANCE_XY_M
+            }
+            _ => true,
+        }
+    })
+}
+
+/// Where Place released an object (world point of its centre), until IVT sees it.
+pub const PLACED_AT_KEY: &str = "place.point";
 
 impl Action for Place {
     fn start(
@@ -134,12 +172,19 @@ impl Action for Place {
         let dir = body::direction_from_base(ctx, place);
         let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
         let object_goal = [place[0], place[1], surface_z + half_height + PLACE_CLEARANCE_M];
-        let object_goal = geom::add_scaled(object_goal, geom::right_of(dir), side * PLACE_LATERAL_OFFSET_M);
+        let default_goal = geom::add_scaled(object_goal, geom::right_of(dir), side * PLACE_LATERAL_OFFSET_M);
+        // Not onto something already standing there (an object put down before).
+        let object_goal = PLACE_SHIFTS
+            .iter()
+            .map(|k| geom::add_scaled(default_goal, geom::right_of(dir), side * k * PLACE_SPACING_M))
+            .find(|candidate| place_is_free(ctx, &object, &location, *candidate))
+            .unwrap_or(default_goal);
         *self = Place {
             object,
             location,
             hand,
             release_at: geom::add(object_goal, grip_offset),
+            grip_offset,
             dir,
             phase: PlacePhase::Carry,
             ..Place::new()

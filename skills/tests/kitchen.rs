@@ -284,3 +284,25 @@ fn a_sweep_that_misses_a_moved_cup_forgets_where_it_was() {
     k.must("look-around", &[]);
     assert_eq!(k.reference("cup1", "objLocation").as_deref(), Some("Sideboard"), "found where the person put it");
 }
+
+/// Regression (issue 7): the same hand put a second object down on the first
+/// one's place point, and physics flung the first one off the sideboard.
+#[test]
+fn two_objects_put_down_by_the_same_hand_stand_side_by_side() {
+    let mut k = Kitchen::preset("holding-cup");
+    believe_cup_in_right_hand(&mut k);
+    k.must("put-down", &["cup1", "Sideboard", "rightHand"]);
+    k.must("move", &["Sideboard", "Fridge"]);
+    k.must("open-partial", &["Fridge", "rightHand"]);
+    k.must("open-complete", &["Fridge", "leftHand"]);
+    k.must("remove-from", &["applejuice", "Fridge", "rightHand"]);
+    k.must("move", &["Fridge", "Sideboard"]);
+    k.must("put-down", &["applejuice", "Sideboard", "rightHand"]);
+    k.idle(30);
+    assert_eq!(k.world.object_on("cup1"), Some(Surface::Sideboard));
+    assert_eq!(k.world.object_on("applejuice"), Some(Surface::Sideboard));
+    assert_eq!(k.world.object_on_top_of("applejuice"), None, "not stacked onto the cup");
+    let (c, a) = (k.world.object_position("cup1").unwrap(), k.world.object_position("applejuice").unwrap());
+    let apart = ((a[0] - c[0]).powi(2) + (a[1] - c[1]).powi(2)).sqrt();
+    assert!(apart > 0.09, "side by side, not in one place: {apart} m apart ({c:?}, {a:?})");
+}

@@ -71,7 +71,7 @@ pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
     };
     let summary = service::run(options)?;
     if args.json {
-        println!("{}", spoac_executive::stats::to_json(&summary.stats, &summary.realtime, summary.allocation_audit));
+        println!("{}", summary.to_json());
     } else {
         println!("{}", service::summary_line(&summary));
     }

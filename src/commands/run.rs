@@ -416,6 +416,16 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             println!("  replan {}: {}", replan["replan"], replan["cause"].as_str().unwrap_or(""));
         }
         println!("{}", handoff.line());
+        if let Some(counters) = loop_stats.as_ref().map(|s| &s["counters"]) {
+            println!(
+                "configurations fetched ahead: {} of {} OAC starts; LTM waits {}, dropped commands {}, dropped events {}",
+                counters["prefetch_hits"],
+                counters["prefetch_hits"].as_u64().unwrap_or(0) + counters["prefetch_misses"].as_u64().unwrap_or(0),
+                counters["ltm_waits"],
+                counters["commands_dropped"],
+                counters["events_dropped"],
+            );
+        }
         if let Some(stats) = &loop_stats {
             println!(
                 "executive loop: {} ticks, {} loop allocations, {} missed deadlines, tick p99 {:.0} us, wake-up lateness p50 {:.0} us / p99 {:.0} us / p99.9 {:.0} us",

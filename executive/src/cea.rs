@@ -226,6 +226,12 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
         }
         if self.depth == 0 && self.queue.is_empty() && !self.paused {
             self.ask_for_instructions();
+            // An answer (an exploration move) starts now, too.
+            if self.can_start_next() {
+                self.start_next();
+                self.poll_config();
+                self.dispatch_and_apply();
+            }
         }
         if !self.sensors_fresh() {
             self.hold_motors();

@@ -16,6 +16,9 @@ pub struct HandoffLatency {
     period_ns: u64,
     goal_sent_ns: Option<u64>,
     first_start: Option<(u64, String)>,
+    first_queued_ns: Option<u64>,
+    first_queued_tick: Option<u64>,
+    first_start_tick: Option<u64>,
     last_finished: Option<(u64, String)>,
     /// (ticks from finished to started, finished action, started action)
     gaps: Vec<(u64, String, String)>,
@@ -35,9 +38,14 @@ impl HandoffLatency {
     /// One executive event.
     pub fn event(&mut self, event: &CeaEvent) {
         match event.kind {
+            CeaEventKind::ActionQueued if self.first_queued_ns.is_none() && self.goal_sent_ns.is_some() => {
+                self.first_queued_ns = Some(event.timestamp_ns);
+                self.first_queued_tick = Some(event.tick);
+            }
             CeaEventKind::ActionStarted => {
                 if self.first_start.is_none() && self.goal_sent_ns.is_some() {
                     self.first_start = Some((event.timestamp_ns, event.action.to_string()));
+                    self.first_start_tick = Some(event.tick);
                 }
                 if let Some((finished_tick, finished)) = self.last_finished.take() {
                     let gap = event.tick.saturating_sub(finished_tick);
@@ -82,7 +90,10 @@ impl HandoffLatency {
             .filter(|(gap, _, _)| *gap > 1)
             .map(|(gap, finished, started)| json!({ "ticks": gap, "finished": finished, "started": started }))
             .collect();
+        let queued_ms = self.goal_sent_ns.zip(self.first_queued_ns).map(|(g, q)| q.saturating_sub(g) as f64 / 1e6);
         json!({
+            "goal_to_first_queued_ms": queued_ms,
+            "first_queued_to_started_ticks": self.first_queued_tick.zip(self.first_start_tick).map(|(q, s)| s.saturating_sub(q)),
             "goal_to_first_start_ms": goal_ms,
             "goal_to_first_start_ticks": goal_ms.map(|ms| ms / period_ms),
             "first_action": self.first_start.as_ref().map(|(_, action)| action),

@@ -157,3 +157,21 @@ fn a_restarted_planner_takes_the_goal_up_after_the_running_oac_and_stops_the_old
     let sent = core.commands.drain(..).next().expect("the new plan's first OAC").action;
     assert!(sent.instance_id > queued.instance_id, "new ids never repeat the old planner's");
 }
+
+#[test]
+fn a_goal_that_comes_to_hold_mid_action_stops_the_running_oac() {
+    let mut core = core();
+    // Only the cup matters; a person puts it on the sideboard while the robot walks to the stove.
+    core.set_goal("K(objLocation(cup1, Sideboard))").unwrap();
+    core.start_plan();
+    core.snapshot(&kitchen("Stove", 1));
+    let running = core.commands.drain(..).next().expect("the first step").action;
+    core.snapshot(&kitchen("Stove", 2));
+    assert!(core.commands.is_empty(), "nothing changed: the step keeps running");
+    core.snapshot(&kitchen("Sideboard", 3));
+    let stop = core.commands.drain(..).next().expect("the running OAC is stopped");
+    assert_eq!((stop.kind, stop.action.instance_id), (CeaCommandKind::StopAction, running.instance_id));
+    assert!(core.commands.iter().all(|c| c.kind != CeaCommandKind::StartAction));
+    assert_eq!(core.state(), PlannerState::GoalReached);
+    assert!(core.events.iter().any(|e| e.kind == PlannerEventKind::GoalReached));
+}

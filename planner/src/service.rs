@@ -372,11 +372,7 @@ impl PlannerCore {
 
     /// stopPlan: stop the running OAC and forget the plan.
     pub fn stop_plan(&mut self) {
-        if let Some((id, index)) = self.in_flight.take() {
-            let mut oac = self.oac_of(index);
-            oac.instance_id = id;
-            self.command(CeaCommandKind::StopAction, oac);
-        }
+        self.stop_in_flight();
         let was_running = matches!(self.state, PlannerState::Executing | PlannerState::Planning);
         self.plan.clear();
         self.predicted.clear();
@@ -452,9 +448,26 @@ impl PlannerCore {
                         self.boundary = None;
                         self.at_boundary(boundary);
                     }
+                } else if self.in_flight.is_some() && self.goal_holds() {
+                    // The plan changed under the running OAC: someone else finished
+                    // the task. Stop the OAC; nothing is left to do.
+                    let step = self.in_flight.map(|(_, i)| self.plan[i].to_string()).unwrap_or_default();
+                    self.stop_in_flight();
+                    self.last_cause = format!("the goal holds while {step} was running: stopped it");
+                    tracing::info!("{}", self.last_cause);
+                    self.reach_goal();
                 }
             }
             _ => {}
+        }
+    }
+
+    /// Stops the planner's running OAC (if any) without changing the state.
+    fn stop_in_flight(&mut self) {
+        if let Some((id, index)) = self.in_flight.take() {
+            let mut oac = self.oac_of(index);
+            oac.instance_id = id;
+            self.command(CeaCommandKind::StopAction, oac);
         }
     }
 

@@ -1,13 +1,7 @@
 //! Real-time helpers for the loop thread: the monotonic clock, sleeping until an
 //! absolute deadline (a relative sleep drifts), SCHED_FIFO and locked memory.
 
-/// Nanoseconds of `CLOCK_MONOTONIC`.
-pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: `ts` is a valid out-pointer; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
+pub use spoac_ipc_schema::monotonic_ns;
 
 /// Sleeps until `deadline_ns` of `CLOCK_MONOTONIC` (absolute), resuming after
 /// signals. Returns at once when the deadline has passed.

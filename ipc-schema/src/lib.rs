@@ -65,5 +65,14 @@ pub use transport::{
 /// The schema version every payload type name carries (`spoac.v1.*`).
 pub const SCHEMA_VERSION: u32 = 1;
 
+/// Nanoseconds of `CLOCK_MONOTONIC`: the clock of every timestamp in the payloads
+/// (one host, one clock, so processes can compare them).
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid out-pointer; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
 /// Re-exported so that dependants derive and name the same iceoryx2 traits.
 pub use iceoryx2;

@@ -194,10 +194,12 @@ pub enum PlannerEventKind {
 /// An event on `plan/events`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("spoac.v1.PlannerEvent")]
+#[type_name("spoac.v2.PlannerEvent")]
 pub struct PlannerEvent {
     /// Increments with every event.
     pub sequence: u64,
+    /// When the planner emitted it (`CLOCK_MONOTONIC`, ns; see [`crate::monotonic_ns`]).
+    pub timestamp_ns: u64,
     /// What happened.
     pub kind: PlannerEventKind,
     /// Index of the step concerned (StepSent), 0-based.

@@ -304,6 +304,7 @@ impl PlannerCore {
         body.set_truncated(text);
         self.events.push(PlannerEvent {
             sequence: self.event_sequence,
+            timestamp_ns: spoac_ipc_schema::monotonic_ns(),
             kind,
             step_index: self.in_flight.map_or(self.next_step as u32, |(_, i)| i as u32),
             plan_length: self.plan.len() as u32,

@@ -15,6 +15,7 @@ use spoac_ipc_schema::{CeaEvent, CeaEventKind};
 pub struct HandoffLatency {
     period_ns: u64,
     goal_sent_ns: Option<u64>,
+    goal_received_ns: Option<u64>,
     first_start: Option<(u64, String)>,
     first_queued_ns: Option<u64>,
     first_queued_tick: Option<u64>,
@@ -33,6 +34,13 @@ impl HandoffLatency {
     /// The goal was sent at `now_ns` (monotonic).
     pub fn goal_sent(&mut self, now_ns: u64) {
         self.goal_sent_ns = Some(now_ns);
+    }
+
+    /// The planner announced the goal (its GoalSet event) at `timestamp_ns`.
+    pub fn goal_received(&mut self, timestamp_ns: u64) {
+        if self.goal_received_ns.is_none() {
+            self.goal_received_ns = Some(timestamp_ns);
+        }
     }
 
     /// One executive event.
@@ -91,7 +99,13 @@ impl HandoffLatency {
             .map(|(gap, finished, started)| json!({ "ticks": gap, "finished": finished, "started": started }))
             .collect();
         let queued_ms = self.goal_sent_ns.zip(self.first_queued_ns).map(|(g, q)| q.saturating_sub(g) as f64 / 1e6);
+        let received_ms = self
+            .goal_received_ns
+            .zip(self.first_start.as_ref())
+            .map(|(g, (started, _))| started.saturating_sub(g) as f64 / 1e6);
         json!({
+            "planner_goal_to_first_start_ms": received_ms,
+            "planner_goal_to_first_start_ticks": received_ms.map(|ms| ms / period_ms),
             "goal_to_first_queued_ms": queued_ms,
             "first_queued_to_started_ticks": self.first_queued_tick.zip(self.first_start_tick).map(|(q, s)| s.saturating_sub(q)),
             "goal_to_first_start_ms": goal_ms,
@@ -107,9 +121,19 @@ impl HandoffLatency {
     pub fn line(&self) -> String {
         let gaps = self.gap_ticks();
         let within = gaps.iter().filter(|g| **g <= 1).count();
-        let goal = match self.goal_to_first_start_ms() {
-            Some(ms) => format!("{ms:.1} ms ({:.2} ticks)", ms * 1e6 / self.period_ns as f64),
-            None => "no action started".to_owned(),
+        let ticks = |ms: f64| ms * 1e6 / self.period_ns as f64;
+        let received = self.goal_received_ns.zip(self.first_start.as_ref()).map(|(g, (s, _))| s.saturating_sub(g));
+        let goal = match (self.goal_to_first_start_ms(), received) {
+            (Some(ms), Some(ns)) => {
+                let planner_ms = ns as f64 / 1e6;
+                format!(
+                    "{ms:.1} ms from sending ({:.2} ticks), {planner_ms:.1} ms from the planner's goalSet ({:.2} ticks)",
+                    ticks(ms),
+                    ticks(planner_ms)
+                )
+            }
+            (Some(ms), None) => format!("{ms:.1} ms ({:.2} ticks)", ticks(ms)),
+            _ => "no action started".to_owned(),
         };
         format!(
             "handoff: goal -> first actionStarted {goal}; actionFinished -> next actionStarted within 1 tick {within}/{} (max {} ticks)",

@@ -70,6 +70,9 @@ pub struct RunArgs {
     /// `isObject(cup1)`): nothing it senses says which object that is.
     #[arg(long = "assume", value_name = "FACT")]
     pub assume: Vec<String>,
+    /// Baseline for the handoff figures: the executive does not fetch configurations ahead.
+    #[arg(long)]
+    pub no_prefetch: bool,
 }
 
 /// What the operator tells the robot at the start of a layout when `--assume` is not given.
@@ -239,6 +242,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     for fact in &assumptions {
         executive_args.extend(["--assume".into(), fact.clone()]);
     }
+    if args.no_prefetch {
+        executive_args.push("--no-prefetch".into());
+    }
     if args.no_realtime {
         executive_args.push("--no-realtime".into());
     }
@@ -298,6 +304,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         let _ = plan_events.wait(Duration::from_millis(20));
         while let Ok(Some(event)) = plan_events.receive() {
             match event.kind {
+                PlannerEventKind::GoalSet => handoff.goal_received(event.timestamp_ns),
                 PlannerEventKind::PlanFound => {
                     let steps: Vec<&str> = event.text.as_str().split("; ").collect();
                     say(format!("plan ({} steps, found in {:.2} ms):", steps.len(), event.search_ns as f64 / 1e6));

@@ -6,6 +6,9 @@
 
 mod cli;
 mod commands;
+// The group library serves the commands and `spoac soak`; not every item has a caller yet.
+#[allow(dead_code, unused_imports)]
+mod group;
 
 use std::process::ExitCode;
 

@@ -39,4 +39,12 @@ pub enum Command {
     Bench(commands::bench::BenchArgs),
     /// Give a running group a goal (`--cup cup1 --juice applejuice`, or `--text "bring …"`).
     Goal(commands::goal::GoalArgs),
+    /// Start a process group from a launch file and supervise it (`--detach`: in the background).
+    Up(commands::up::UpArgs),
+    /// Stop a group started with `spoac up`, and check that it left nothing in shared memory.
+    Down(commands::down::DownArgs),
+    /// Each process of a running group, the executive's action and queue, the planner's plan.
+    Status(commands::status::StatusArgs),
+    /// Print (or follow with -f) the per-process logs of a group.
+    Logs(commands::logs::LogsArgs),
 }

@@ -1,13 +1,17 @@
 //! One module per subcommand. Each exposes an `Args` struct and a `run` function.
 
 pub mod bench;
+pub mod down;
 pub mod executive;
 pub mod goal;
+pub mod logs;
 pub mod ltm;
 pub mod plan;
 pub mod planner;
 pub mod run;
 pub mod sim;
+pub mod status;
+pub mod up;
 pub mod validate;
 
 use std::process::ExitCode;
@@ -26,6 +30,10 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Planner(args) => planner::run(args),
         Command::Goal(args) => goal::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Up(args) => up::run(args),
+        Command::Down(args) => down::run(args),
+        Command::Status(args) => status::run(args),
+        Command::Logs(args) => logs::run(args),
     }
 }
 

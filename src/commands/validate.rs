@@ -1,8 +1,9 @@
 //! `spoac validate [PATH]`: checks what PATH is and reports every problem in it.
 //!
-//! Today PATH is a long-term-memory library directory (`oacs/`, `scenarios/`);
-//! the default is the shipped library (`SPOAC_LIBRARY` overrides it). Other kinds
-//! of input (launch files) get their own [`Target`] variant.
+//! PATH is a long-term-memory library directory (`oacs/`, `scenarios/`) — the
+//! default is the shipped library (`SPOAC_LIBRARY` overrides it) — or a launch file
+//! (`*.toml`, see `spoac up`), checked exactly as `spoac up` checks it before it
+//! starts anything.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -12,7 +13,7 @@ use anyhow::Context as _;
 /// Arguments of `spoac validate`.
 #[derive(Debug, clap::Args)]
 pub struct ValidateArgs {
-    /// Library directory (default: the shipped library, or `$SPOAC_LIBRARY`).
+    /// Library directory or launch file (default: the shipped library, or `$SPOAC_LIBRARY`).
     pub dir: Option<PathBuf>,
 }
 
@@ -21,6 +22,8 @@ pub struct ValidateArgs {
 enum Target {
     /// An LTM library directory.
     Library(PathBuf),
+    /// A launch file.
+    LaunchFile(PathBuf),
 }
 
 fn classify(path: &Path) -> anyhow::Result<Target> {
@@ -28,9 +31,12 @@ fn classify(path: &Path) -> anyhow::Result<Target> {
         return Ok(Target::Library(path.to_owned()));
     }
     if path.exists() {
+        if path.extension().is_some_and(|e| e == "toml") {
+            return Ok(Target::LaunchFile(path.to_owned()));
+        }
         anyhow::bail!(
             "{}: don't know how to validate this file; `spoac validate` takes an LTM library directory \
-             (with oacs/ and scenarios/)",
+             (with oacs/ and scenarios/) or a launch file (*.toml)",
             path.display()
         );
     }
@@ -43,6 +49,29 @@ pub fn run(args: ValidateArgs) -> anyhow::Result<ExitCode> {
     let path = args.dir.unwrap_or_else(spoac_memory::default_library_dir);
     match classify(&path)? {
         Target::Library(dir) => validate_library(&dir),
+        Target::LaunchFile(file) => validate_launch_file(&file),
+    }
+}
+
+fn validate_launch_file(file: &Path) -> anyhow::Result<ExitCode> {
+    match super::up::prepare(Some(file), None) {
+        Ok(spec) => {
+            let names: Vec<String> = spec.processes.iter().map(|p| format!("{} ({})", p.name, p.role)).collect();
+            println!(
+                "{}: launch file OK: group {}, scenario {}, {} processes: {}",
+                file.display(),
+                spec.group,
+                spec.scenario,
+                spec.processes.len(),
+                names.join(", ")
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(errors) => {
+            println!("{errors}");
+            eprintln!("{}: {} problem(s)", file.display(), errors.0.len());
+            Ok(ExitCode::from(1))
+        }
     }
 }
 

@@ -219,6 +219,8 @@ pub struct LaunchSpec {
     pub group: String,
     /// Scenario given to executive and planner.
     pub scenario: String,
+    /// Where the scenario is named (for errors found later, e.g. not in the library).
+    pub scenario_pos: SourcePos,
     /// Wait after the stop request (SIGINT) before SIGTERM.
     pub stop_grace: Duration,
     /// Wait after SIGTERM before SIGKILL.
@@ -412,6 +414,7 @@ impl Checker<'_> {
         }
 
         let mut processes = Vec::new();
+        let mut names: Vec<(usize, String, Range<usize>)> = Vec::new();
         match root.get("process") {
             None => self.error(root_span, "process", "no [[process]] tables: a group needs at least one process"),
             Some(value) => match value.get_ref() {
@@ -430,6 +433,11 @@ impl Checker<'_> {
                         let key = format!("process[{}]", index + 1);
                         match item.get_ref() {
                             DeValue::Table(table) => {
+                                if let Some(name) = table.get("name") {
+                                    if let Some(text) = name.get_ref().as_str() {
+                                        names.push((index, text.to_owned(), name.span()));
+                                    }
+                                }
                                 if let Some(process) =
                                     self.process(table, item.span(), &key, defaults, default_ready_timeout)
                                 {
@@ -451,11 +459,12 @@ impl Checker<'_> {
                 ),
             },
         }
-        self.duplicates(&processes);
+        self.duplicates(&names);
 
         Some(LaunchSpec {
             origin: self.origin.to_owned(),
             group: group?.0,
+            scenario_pos: scenario.as_ref().map(|(_, span)| position(self.source, span.start)).unwrap_or_default(),
             scenario: scenario?.0,
             stop_grace,
             term_grace,
@@ -463,16 +472,16 @@ impl Checker<'_> {
         })
     }
 
-    fn duplicates(&mut self, processes: &[(ProcessSpec, Range<usize>)]) {
-        for (i, (process, span)) in processes.iter().enumerate() {
-            if let Some((_, first)) = processes[..i].iter().find(|(p, _)| p.name == process.name) {
+    fn duplicates(&mut self, names: &[(usize, String, Range<usize>)]) {
+        for (i, (index, name, span)) in names.iter().enumerate() {
+            if let Some((_, _, first)) = names[..i].iter().find(|(_, n, _)| n == name) {
                 let first = position(self.source, first.start);
                 self.error(
                     span.clone(),
-                    &format!("process[{}].name", i + 1),
+                    &format!("process[{}].name", index + 1),
                     format!(
-                        "duplicate process name {:?} (first used at line {}); names must be unique",
-                        process.name, first.line
+                        "duplicate process name {name:?} (first used at line {}); names must be unique",
+                        first.line
                     ),
                 );
             }
@@ -784,11 +793,11 @@ mod tests {
         let errors = errors(&source);
         assert_eq!(errors.len(), 1, "{errors:#?}");
         assert!(
-            errors[0].starts_with("bad.toml:9:1: process[2].name: duplicate process name \"ltm\""),
+            errors[0].starts_with("bad.toml:10:8: process[2].name: duplicate process name \"ltm\""),
             "{}",
             errors[0]
         );
-        assert!(errors[0].contains("line 5"), "{}", errors[0]);
+        assert!(errors[0].contains("line 6"), "{}", errors[0]);
     }
 
     #[test]

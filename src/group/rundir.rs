@@ -99,6 +99,9 @@ impl RunDir {
 
     /// Whether a living supervisor holds the group's lock.
     pub fn supervisor_alive(&self) -> bool {
+        if !self.lock_path().exists() {
+            return false;
+        }
         match RunLock::try_acquire(self) {
             Ok(Some(_)) => false,
             Ok(None) => true,

@@ -44,7 +44,9 @@ impl SupervisorOptions {
     pub fn for_group(group: &str) -> Result<SupervisorOptions, SupervisorError> {
         let exe = std::env::current_exe()
             .map_err(|source| SupervisorError::Io { what: "locate the spoac binary".into(), source })?;
-        Ok(SupervisorOptions { exe, run_dir: RunDir::for_group(group), env: Vec::new(), launch_file: None })
+        // Log files are not terminals: no colour codes from the children's tracing.
+        let env = vec![("NO_COLOR".to_owned(), "1".to_owned())];
+        Ok(SupervisorOptions { exe, run_dir: RunDir::for_group(group), env, launch_file: None })
     }
 }
 
@@ -297,6 +299,18 @@ pub struct GroupStatus {
     pub processes: Vec<ProcessStatus>,
     /// Recent events, oldest first (at most [`EVENT_LOG_CAPACITY`]).
     pub events: VecDeque<SupervisorEvent>,
+}
+
+impl GroupPhase {
+    /// The spelling used in status output.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            GroupPhase::Launching => "launching",
+            GroupPhase::Running => "running",
+            GroupPhase::Stopping => "stopping",
+            GroupPhase::Stopped => "stopped",
+        }
+    }
 }
 
 impl GroupStatus {
@@ -628,9 +642,9 @@ impl Worker {
         let process = self.procs[index].spec.name.clone();
         match kind {
             EventKind::Exited | EventKind::GaveUp | EventKind::Fault => {
-                tracing::warn!(process = %process, "{detail}")
+                tracing::info!(process = %process, "{detail}")
             }
-            _ => tracing::info!(process = %process, "{detail}"),
+            _ => tracing::debug!(process = %process, "{detail}"),
         }
         self.update(|status| {
             if status.events.len() == EVENT_LOG_CAPACITY {

@@ -47,4 +47,6 @@ pub enum Command {
     Status(commands::status::StatusArgs),
     /// Print (or follow with -f) the per-process logs of a group.
     Logs(commands::logs::LogsArgs),
+    /// Terminal view of a running group (`--once`: one frame as text).
+    Monitor(commands::monitor::MonitorArgs),
 }

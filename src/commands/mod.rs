@@ -5,6 +5,7 @@ pub mod down;
 pub mod executive;
 pub mod goal;
 pub mod logs;
+pub mod monitor;
 pub mod ltm;
 pub mod plan;
 pub mod planner;
@@ -34,6 +35,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Down(args) => down::run(args),
         Command::Status(args) => status::run(args),
         Command::Logs(args) => logs::run(args),
+        Command::Monitor(args) => monitor::run(args),
     }
 }
 

@@ -248,3 +248,61 @@ fn hand_over_refuses_outside_the_deliver_node() {
         Outcome::Refused(FailureReason::WrongLocation)
     );
 }
+
+/// Regression (issue 7): after `grasp-from(cup2)` the held cup hid cup1 from the
+/// camera and `grasp(cup1)` failed with `target-not-seen`, again and again.
+#[test]
+fn the_stacked_cups_plan_of_thesis_5_4_runs_in_the_kitchen() {
+    let mut k = Kitchen::preset("stacked");
+    k.must("move", &["Sideboard", "Stove"]);
+    k.must("look-around", &[]);
+    k.must("grasp-from", &["cup2", "Stove", "leftHand"]);
+    assert_eq!(k.world.held_by(LEFT_HAND), Some("cup2"));
+    k.must("grasp", &["cup1", "Stove", "rightHand"]);
+    assert_eq!(k.world.held_by(RIGHT_HAND), Some("cup1"));
+    k.must("move", &["Stove", "Sideboard"]);
+    k.must("put-down", &["cup2", "Sideboard", "leftHand"]);
+    k.must("put-down", &["cup1", "Sideboard", "rightHand"]);
+    k.idle(30);
+    assert_eq!(k.world.object_on("cup1"), Some(Surface::Sideboard));
+    assert_eq!(k.world.object_on("cup2"), Some(Surface::Sideboard));
+}
+
+/// A sweep that does not see an object where STM places it removes the location
+/// (negative evidence): a person moved the cup while the robot was away.
+#[test]
+fn a_sweep_that_misses_a_moved_cup_forgets_where_it_was() {
+    let mut k = at_stove();
+    assert_eq!(k.reference("cup1", "objLocation").as_deref(), Some("Stove"));
+    k.world.inject(Fault::MoveObject { object: Name::new("cup1").unwrap(), to: Workspace::Sideboard }).unwrap();
+    k.idle(45); // the old sighting ages past the next sweep's start
+    k.must("look-around", &[]);
+    assert_eq!(k.reference("cup1", "objLocation"), None, "not seen at the Stove: location forgotten");
+    assert!(!k.believes("cup1", "onSurface"));
+    assert!(k.believes("cup1", "isObject"), "the cup is still known, only lost");
+    k.must("move", &["Stove", "Sideboard"]);
+    k.must("look-around", &[]);
+    assert_eq!(k.reference("cup1", "objLocation").as_deref(), Some("Sideboard"), "found where the person put it");
+}
+
+/// Regression (issue 7): the same hand put a second object down on the first
+/// one's place point, and physics flung the first one off the sideboard.
+#[test]
+fn two_objects_put_down_by_the_same_hand_stand_side_by_side() {
+    let mut k = Kitchen::preset("holding-cup");
+    believe_cup_in_right_hand(&mut k);
+    k.must("put-down", &["cup1", "Sideboard", "rightHand"]);
+    k.must("move", &["Sideboard", "Fridge"]);
+    k.must("open-partial", &["Fridge", "rightHand"]);
+    k.must("open-complete", &["Fridge", "leftHand"]);
+    k.must("remove-from", &["applejuice", "Fridge", "rightHand"]);
+    k.must("move", &["Fridge", "Sideboard"]);
+    k.must("put-down", &["applejuice", "Sideboard", "rightHand"]);
+    k.idle(30);
+    assert_eq!(k.world.object_on("cup1"), Some(Surface::Sideboard));
+    assert_eq!(k.world.object_on("applejuice"), Some(Surface::Sideboard));
+    assert_eq!(k.world.object_on_top_of("applejuice"), None, "not stacked onto the cup");
+    let (c, a) = (k.world.object_position("cup1").unwrap(), k.world.object_position("applejuice").unwrap());
+    let apart = ((a[0] - c[0]).powi(2) + (a[1] - c[1]).powi(2)).sqrt();
+    assert!(apart > 0.09, "side by side, not in one place: {apart} m apart ({c:?}, {a:?})");
+}

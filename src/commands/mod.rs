@@ -4,6 +4,7 @@ pub mod bench;
 pub mod down;
 pub mod executive;
 pub mod goal;
+pub mod handoff_latency;
 pub mod logs;
 pub mod monitor;
 pub mod ltm;

@@ -178,8 +178,14 @@ impl MonitorModel {
         let text = match event.kind {
             PlannerEventKind::GoalSet => format!("goal set: {}", one_line(event.text.as_str())),
             PlannerEventKind::PlanFound => {
-                self.plan =
-                    event.text.as_str().split("; ").filter(|s| !s.is_empty()).take(PLAN_STEP_CAPACITY).map(str::to_owned).collect();
+                self.plan = event
+                    .text
+                    .as_str()
+                    .split("; ")
+                    .filter(|s| !s.is_empty())
+                    .take(PLAN_STEP_CAPACITY)
+                    .map(str::to_owned)
+                    .collect();
                 self.current_step = None;
                 format!("plan found: {} steps in {:.1} ms", event.plan_length, event.search_ns as f64 / 1e6)
             }
@@ -262,19 +268,23 @@ pub fn render(model: &MonitorModel, area: Rect, buf: &mut Buffer) {
     ]))
     .render(header, buf);
 
-    let [processes_area, timing_area] = Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)]).areas(top);
+    let [processes_area, timing_area] =
+        Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)]).areas(top);
     render_processes(model, processes_area, buf);
     render_timing(model, timing_area, buf);
 
-    let [plan_area, queue_area] = Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)]).areas(middle);
+    let [plan_area, queue_area] =
+        Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)]).areas(middle);
     render_plan(model, plan_area, buf);
     render_queue(model, queue_area, buf);
 
-    let [stm_area, events_area] = Layout::horizontal([Constraint::Percentage(45), Constraint::Percentage(55)]).areas(bottom);
+    let [stm_area, events_area] =
+        Layout::horizontal([Constraint::Percentage(45), Constraint::Percentage(55)]).areas(bottom);
     render_stm(model, stm_area, buf);
     render_events(model, events_area, buf);
 
-    let lost = if model.lost_events > 0 { format!("   {} executive event(s) lost", model.lost_events) } else { String::new() };
+    let lost =
+        if model.lost_events > 0 { format!("   {} executive event(s) lost", model.lost_events) } else { String::new() };
     Paragraph::new(format!(" q quits{lost}")).dim().render(footer, buf);
 }
 
@@ -298,10 +308,19 @@ fn render_processes(model: &MonitorModel, area: Rect, buf: &mut Buffer) {
             Span::raw(p.last_exit.map_or("-".to_owned(), |e| e.to_string())),
         ])
     });
-    Table::new(rows, [Constraint::Length(11), Constraint::Length(8), Constraint::Length(9), Constraint::Length(8), Constraint::Min(10)])
-        .header(Row::new(["process", "pid", "state", "restarts", "last exit"]).bold())
-        .block(block)
-        .render(area, buf);
+    Table::new(
+        rows,
+        [
+            Constraint::Length(11),
+            Constraint::Length(8),
+            Constraint::Length(9),
+            Constraint::Length(8),
+            Constraint::Min(10),
+        ],
+    )
+    .header(Row::new(["process", "pid", "state", "restarts", "last exit"]).bold())
+    .block(block)
+    .render(area, buf);
 }
 
 fn render_timing(model: &MonitorModel, area: Rect, buf: &mut Buffer) {
@@ -355,9 +374,21 @@ fn render_plan(model: &MonitorModel, area: Rect, buf: &mut Buffer) {
     for (i, step) in model.plan.iter().enumerate() {
         let current = model.current_step == Some(i);
         let done = model.current_step.is_some_and(|c| i < c);
-        let marker = if current { "▶" } else if done { "✓" } else { " " };
+        let marker = if current {
+            "▶"
+        } else if done {
+            "✓"
+        } else {
+            " "
+        };
         let line = Line::from(format!("{marker} {:>2}. {step}", i + 1));
-        lines.push(if current { line.bold().yellow() } else if done { line.dim() } else { line });
+        lines.push(if current {
+            line.bold().yellow()
+        } else if done {
+            line.dim()
+        } else {
+            line
+        });
     }
     Paragraph::new(lines).wrap(Wrap { trim: false }).block(titled("plan")).render(area, buf);
 }
@@ -396,8 +427,10 @@ fn render_stm(model: &MonitorModel, area: Rect, buf: &mut Buffer) {
     for object in &model.stm {
         lines.push(Line::from(object.id.clone()).bold());
         for p in &object.properties {
-            let age = if p.age_ms >= 1000 { format!("{:.1} s", p.age_ms as f64 / 1e3) } else { format!("{} ms", p.age_ms) };
-            let line = Line::from(format!("  {} = {}  ({age}{})", p.key, p.value, if p.fresh { "" } else { ", stale" }));
+            let age =
+                if p.age_ms >= 1000 { format!("{:.1} s", p.age_ms as f64 / 1e3) } else { format!("{} ms", p.age_ms) };
+            let line =
+                Line::from(format!("  {} = {}  ({age}{})", p.key, p.value, if p.fresh { "" } else { ", stale" }));
             lines.push(if p.fresh { line } else { line.red() });
         }
     }
@@ -409,12 +442,14 @@ fn render_events(model: &MonitorModel, area: Rect, buf: &mut Buffer) {
     let inner = block.inner(area);
     block.render(area, buf);
     let replan_rows = (model.replans.len() as u16).min(4);
-    let [replans_area, events_area] = Layout::vertical([Constraint::Length(replan_rows + 1), Constraint::Min(1)]).areas(inner);
+    let [replans_area, events_area] =
+        Layout::vertical([Constraint::Length(replan_rows + 1), Constraint::Min(1)]).areas(inner);
     let mut replans = vec![Line::from(format!("replans: {}", model.replans.back().map_or(0, |r| r.0))).bold()];
     replans.extend(model.replans.iter().rev().take(4).map(|(n, cause)| Line::from(format!("  #{n}: {cause}"))));
     Paragraph::new(replans).render(replans_area, buf);
     let visible = events_area.height as usize;
-    let lines: Vec<Line> = model.events.iter().skip(model.events.len().saturating_sub(visible)).map(|e| Line::from(e.as_str())).collect();
+    let lines: Vec<Line> =
+        model.events.iter().skip(model.events.len().saturating_sub(visible)).map(|e| Line::from(e.as_str())).collect();
     Paragraph::new(lines).render(events_area, buf);
 }
 
@@ -558,19 +593,22 @@ mod tests {
     fn model() -> MonitorModel {
         let mut model = MonitorModel::new("kitchen");
         model.processes = Some(
-            [("ltm", GroupRole::Ltm, ProcessState::Running, 0), ("planner", GroupRole::Planner, ProcessState::Backoff, 2)]
-                .map(|(name, role, state, restarts)| ProcessStatus {
-                    name: name.into(),
-                    role,
-                    pid: (state == ProcessState::Running).then_some(4242),
-                    state,
-                    restarts,
-                    last_exit: None,
-                    started_unix_ms: None,
-                    policy: RestartPolicy::OnFailure,
-                    log: "x.log".into(),
-                })
-                .to_vec(),
+            [
+                ("ltm", GroupRole::Ltm, ProcessState::Running, 0),
+                ("planner", GroupRole::Planner, ProcessState::Backoff, 2),
+            ]
+            .map(|(name, role, state, restarts)| ProcessStatus {
+                name: name.into(),
+                role,
+                pid: (state == ProcessState::Running).then_some(4242),
+                state,
+                restarts,
+                last_exit: None,
+                started_unix_ms: None,
+                policy: RestartPolicy::OnFailure,
+                log: "x.log".into(),
+            })
+            .to_vec(),
         );
         let mut cea = CeaInfoResponse::EMPTY;
         cea.tick = 900;
@@ -611,12 +649,18 @@ mod tests {
             0,
         ));
         model.apply_planner_event(&planner_event(PlannerEventKind::StepSent, "", 1, 0));
-        model.apply_planner_event(&planner_event(PlannerEventKind::Replanned, "preconds-true: K(objLocation(cup1, Stove)) differs", 0, 1));
+        model.apply_planner_event(&planner_event(
+            PlannerEventKind::Replanned,
+            "preconds-true: K(objLocation(cup1, Stove)) differs",
+            0,
+            1,
+        ));
         let mut snapshot = StmSnapshot::new_boxed();
         snapshot.timestamp_ns = 10_000_000_000;
         let cup = snapshot.push_object(Name::new("cup1").unwrap()).unwrap();
         cup.set(Name::new("isObject").unwrap(), Value::Bool(true), 10_000_000_000, 0).unwrap();
-        cup.set(Name::new("objLocation").unwrap(), Value::Ref(Name::new("Stove").unwrap()), 7_000_000_000, 1000).unwrap();
+        cup.set(Name::new("objLocation").unwrap(), Value::Ref(Name::new("Stove").unwrap()), 7_000_000_000, 1000)
+            .unwrap();
         model.apply_snapshot(&snapshot);
 
         let text = buffer_text(&render_to_buffer(&model, 140, 44));
@@ -672,7 +716,12 @@ mod tests {
             action: grasp,
             detail: Name::EMPTY,
         };
-        model.apply_cea_event(&event(10, CeaEventKind::ActionFinished, ActionOutcome::Failed, FailureReason::SensorsLost));
+        model.apply_cea_event(&event(
+            10,
+            CeaEventKind::ActionFinished,
+            ActionOutcome::Failed,
+            FailureReason::SensorsLost,
+        ));
         model.apply_cea_event(&event(13, CeaEventKind::Paused, ActionOutcome::None, FailureReason::None));
         assert!(model.cea.unwrap().current.is_none());
         assert_eq!(model.lost_events, 2);

@@ -62,6 +62,7 @@ pub fn prepare(file: Option<&Path>, group: Option<&str>) -> Result<LaunchSpec, L
         },
         None => spec,
     };
+    errors.sort_by_key(|e| (e.pos.line, e.pos.col));
     if errors.is_empty() { Ok(spec) } else { Err(LaunchErrors(errors)) }
 }
 

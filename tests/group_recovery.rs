@@ -1,0 +1,302 @@
+//! Recovery with real processes under `spoac up`: a peer is killed with SIGKILL
+//! mid-task, the supervisor restarts it, and the group carries on.
+//!
+//! * planner and LTM killed during the make-drink task → both restarted, running
+//!   actions keep going, the task completes in the simulated world;
+//! * sim killed → the running action fails with SensorsLost and the motors hold;
+//!   executive killed → restarted, and no stale resource blocks its ports;
+//! * through all of it the executive's loop misses no deadline
+//!   (`LoopStats::missed_deadlines` from `cea/stats`).
+//!
+//! The test watches the group through its own iceoryx2 node (events, statistics,
+//! motor commands) and kills by pid, so the supervisor learns of each death the
+//! way it would of a crash.
+
+mod group_support;
+
+use std::time::{Duration, Instant};
+
+use group_support::{GroupGuard, ipc_files_of_group, process, run, run_base, status_json, unique_group, wait_status};
+use spoac_ipc_schema::{
+    ActionOutcome, CeaEvent, CeaEventKind, FailureReason, LoopStats, MotorCommand, PlannerEvent, PlannerEventKind,
+    Role, StmSnapshot, TopicSubscriber, Transport, services,
+};
+
+/// Watches a group: everything it publishes, kept in arrival order.
+struct Observer {
+    _transport: Transport,
+    cea_events: TopicSubscriber<CeaEvent>,
+    plan_events: TopicSubscriber<PlannerEvent>,
+    stats: TopicSubscriber<LoopStats>,
+    motor: TopicSubscriber<MotorCommand>,
+    snapshots: TopicSubscriber<StmSnapshot>,
+    cea: Vec<CeaEvent>,
+    plan: Vec<PlannerEvent>,
+    latest_stats: Option<LoopStats>,
+    latest_motor: Option<MotorCommand>,
+    motor_samples: u64,
+    latest_snapshot_sequence: Option<u64>,
+}
+
+impl Observer {
+    fn open(group: &str) -> Observer {
+        let transport = Transport::open(group, Role::Bench).unwrap();
+        Observer {
+            cea_events: transport.subscriber(&services::CEA_EVENTS).unwrap(),
+            plan_events: transport.subscriber(&services::PLAN_EVENTS).unwrap(),
+            stats: transport.subscriber(&services::CEA_STATS).unwrap(),
+            motor: transport.subscriber(&services::ROBOT_COMMANDS).unwrap(),
+            snapshots: transport.subscriber(&services::CEA_SNAPSHOT).unwrap(),
+            _transport: transport,
+            cea: Vec::new(),
+            plan: Vec::new(),
+            latest_stats: None,
+            latest_motor: None,
+            motor_samples: 0,
+            latest_snapshot_sequence: None,
+        }
+    }
+
+    fn pump(&mut self) {
+        while let Ok(Some(event)) = self.cea_events.receive() {
+            self.cea.push(*event);
+        }
+        while let Ok(Some(event)) = self.plan_events.receive() {
+            self.plan.push(*event);
+        }
+        if let Ok(Some(stats)) = self.stats.latest() {
+            self.latest_stats = Some(*stats);
+        }
+        while let Ok(Some(motor)) = self.motor.receive() {
+            self.latest_motor = Some(*motor);
+            self.motor_samples += 1;
+        }
+        if let Ok(Some(snapshot)) = self.snapshots.latest() {
+            self.latest_snapshot_sequence = Some(snapshot.sequence);
+        }
+    }
+
+    /// Pumps until `done` holds; panics with `what` and the recent events after `timeout`.
+    fn wait(&mut self, timeout: Duration, what: &str, mut done: impl FnMut(&Observer) -> bool) {
+        let deadline = Instant::now() + timeout;
+        loop {
+            self.pump();
+            if done(self) {
+                return;
+            }
+            if Instant::now() >= deadline {
+                panic!("{what}: not within {timeout:?}\n{}", self.recent());
+            }
+            let _ = self.cea_events.wait(Duration::from_millis(20));
+        }
+    }
+
+    fn recent(&self) -> String {
+        let cea: Vec<String> = self
+            .cea
+            .iter()
+            .rev()
+            .take(15)
+            .rev()
+            .map(|e| format!("{:?} {} {:?} {}", e.kind, e.action, e.outcome, e.reason))
+            .collect();
+        let plan: Vec<String> =
+            self.plan.iter().rev().take(10).rev().map(|e| format!("{:?} {}", e.kind, e.text)).collect();
+        format!("executive events:\n  {}\nplanner events:\n  {}", cea.join("\n  "), plan.join("\n  "))
+    }
+
+    fn started(&self) -> usize {
+        self.cea.iter().filter(|e| e.kind == CeaEventKind::ActionStarted).count()
+    }
+
+    fn last_started(&self) -> CeaEvent {
+        *self.cea.iter().rev().find(|e| e.kind == CeaEventKind::ActionStarted).expect("an action started")
+    }
+
+    fn ended(&self, instance_id: u64) -> Option<CeaEvent> {
+        self.cea
+            .iter()
+            .find(|e| {
+                matches!(e.kind, CeaEventKind::ActionFinished | CeaEventKind::ActionStopped)
+                    && e.action.instance_id == instance_id
+            })
+            .copied()
+    }
+
+    /// Waits for the next `cea/stats` sample and returns it.
+    fn fresh_stats(&mut self) -> LoopStats {
+        let before = self.latest_stats.map_or(0, |s| s.ticks);
+        self.wait(Duration::from_secs(10), "fresh loop statistics", |o| {
+            o.latest_stats.is_some_and(|s| s.ticks > before)
+        });
+        self.latest_stats.unwrap()
+    }
+}
+
+fn pid_of(group: &str, name: &str) -> u32 {
+    process(&status_json(group), name)["pid"].as_u64().unwrap_or_else(|| panic!("{name} has no pid")) as u32
+}
+
+fn kill9(pid: u32) {
+    // SAFETY: kill(2) on a pid the supervisor reported as its living child.
+    assert_eq!(unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) }, 0, "kill -9 {pid}");
+}
+
+fn wait_restarted(group: &str, name: &str, restarts: u64) -> serde_json::Value {
+    wait_status(group, Duration::from_secs(60), &format!("{name} restarted"), |s| {
+        let p = process(s, name);
+        p["restarts"] == restarts && p["state"] == "running"
+    })
+}
+
+fn up(group: &str) {
+    let up = run(&["up", "--group", group, "--detach"], Duration::from_secs(120));
+    assert!(up.status.success(), "spoac up --detach failed:\n{}\n{}", up.stdout, up.stderr);
+}
+
+fn give_goal(group: &str) {
+    let goal = run(&["goal", "--group", group, "--cup", "cup1", "--juice", "applejuice"], Duration::from_secs(60));
+    assert!(goal.status.success(), "{}\n{}", goal.stdout, goal.stderr);
+}
+
+fn down_clean(group: &str) {
+    let down = run(&["down", "--group", group], Duration::from_secs(90));
+    assert!(down.status.success(), "spoac down:\n{}\n{}", down.stdout, down.stderr);
+    assert_eq!(ipc_files_of_group(group), Vec::<std::path::PathBuf>::new(), "stale after down");
+}
+
+#[test]
+fn the_planner_and_the_ltm_die_mid_task_and_the_drink_is_still_made() {
+    let group = unique_group("rec-plan");
+    let _guard = GroupGuard(group.clone());
+    up(&group);
+    let mut watch = Observer::open(&group);
+    give_goal(&group);
+
+    // Mid-plan: the second action has started.
+    watch.wait(Duration::from_secs(120), "two actions started", |o| o.started() >= 2);
+    let before = watch.fresh_stats();
+
+    // The LTM dies while an action runs: the action keeps going, the LTM comes back.
+    let running = watch.last_started();
+    kill9(pid_of(&group, "ltm"));
+    wait_restarted(&group, "ltm", 1);
+    watch.wait(Duration::from_secs(120), "the action running while the LTM died ended", |o| {
+        o.ended(running.action.instance_id).is_some()
+    });
+    let ended = watch.ended(running.action.instance_id).unwrap();
+    assert_eq!(
+        (ended.outcome, ended.reason),
+        (ActionOutcome::Succeeded, FailureReason::None),
+        "{} ended badly after the LTM died\n{}",
+        running.action,
+        watch.recent()
+    );
+
+    // The planner dies while the next action runs; the restarted planner takes the
+    // task up from the executive's state and the group finishes it.
+    let started = watch.started();
+    watch.wait(Duration::from_secs(120), "another action started", |o| o.started() > started);
+    let plans_before = watch.plan.len();
+    kill9(pid_of(&group, "planner"));
+    wait_restarted(&group, "planner", 1);
+    watch.wait(Duration::from_secs(300), "the goal reached after the planner restart", |o| {
+        o.plan[plans_before..].iter().any(|e| e.kind == PlannerEventKind::GoalReached)
+    });
+
+    let after = watch.fresh_stats();
+    assert_eq!(
+        after.missed_deadlines, before.missed_deadlines,
+        "the executive missed deadlines while peers died and restarted ({before:?} → {after:?})"
+    );
+    let status = status_json(&group);
+    assert_eq!(process(&status, "executive")["restarts"], 0, "{status:#}");
+    assert_eq!(process(&status, "sim")["restarts"], 0, "{status:#}");
+    let failed: Vec<String> = watch
+        .cea
+        .iter()
+        .filter(|e| e.kind == CeaEventKind::ActionFinished && e.outcome == ActionOutcome::Failed)
+        .map(|e| format!("{} {}", e.action, e.reason))
+        .collect();
+    assert!(failed.is_empty(), "actions failed: {failed:?}\n{}", watch.recent());
+
+    // The world agrees: the sim's ground truth (printed when it stops) has both
+    // objects on the Sideboard and the fridge closed.
+    std::thread::sleep(Duration::from_millis(300));
+    drop(watch);
+    down_clean(&group);
+    let sim_log = std::fs::read_to_string(run_base().join(&group).join("logs/sim.log")).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(sim_log.lines().rev().find(|l| l.starts_with('{')).expect("ground truth line")).unwrap();
+    for object in ["cup1", "applejuice"] {
+        let surface =
+            truth["objects"].as_array().unwrap().iter().find(|o| o["id"] == object).unwrap()["surface"].clone();
+        assert_eq!(surface, "Sideboard", "{object} in the world: {truth:#}");
+    }
+    assert!(truth["fridge_door_angle"].as_f64().unwrap().abs() < 0.1, "fridge open in the world: {truth:#}");
+    let _ = std::fs::remove_dir_all(run_base().join(&group));
+}
+
+#[test]
+fn the_sim_and_the_executive_die_and_the_group_recovers_safely() {
+    let group = unique_group("rec-exec");
+    let _guard = GroupGuard(group.clone());
+    up(&group);
+    let mut watch = Observer::open(&group);
+    give_goal(&group);
+    watch.wait(Duration::from_secs(120), "an action started", |o| o.started() >= 1);
+    let before = watch.fresh_stats();
+
+    // The sim dies mid-action: the executive fails the action with SensorsLost and
+    // holds the motors; the sim comes back.
+    let running = watch.last_started();
+    kill9(pid_of(&group, "sim"));
+    watch.wait(Duration::from_secs(30), "the running action ended after the sim died", |o| {
+        o.ended(running.action.instance_id).is_some()
+    });
+    let ended = watch.ended(running.action.instance_id).unwrap();
+    assert_eq!(
+        (ended.outcome, ended.reason),
+        (ActionOutcome::Failed, FailureReason::SensorsLost),
+        "{}",
+        watch.recent()
+    );
+    // The motor commands the executive publishes after that are the hold command.
+    // (A held command keeps the sequence number of the last real one: count samples.)
+    let seen = watch.motor_samples;
+    watch.wait(Duration::from_secs(10), "a motor command after the failure", |o| o.motor_samples > seen + 2);
+    let motor = watch.latest_motor.unwrap();
+    let hold = MotorCommand { sequence: motor.sequence, tick: motor.tick, ..MotorCommand::HOLD };
+    assert_eq!(motor, hold, "the executive does not hold the robot without sensors");
+    wait_restarted(&group, "sim", 1);
+    let after_sim = watch.fresh_stats();
+    assert_eq!(
+        after_sim.missed_deadlines, before.missed_deadlines,
+        "deadlines missed while the sim died: {before:?} → {after_sim:?}"
+    );
+
+    // The executive dies: the supervisor restarts it and the new one publishes and
+    // answers (its single-publisher services were not blocked by the dead one).
+    let old_pid = pid_of(&group, "executive");
+    let old_sequence = watch.latest_snapshot_sequence.expect("snapshots");
+    kill9(old_pid);
+    let status = wait_restarted(&group, "executive", 1);
+    assert_ne!(process(&status, "executive")["pid"], old_pid);
+    watch.wait(Duration::from_secs(30), "snapshots from the new executive", |o| {
+        o.latest_snapshot_sequence.is_some_and(|s| s < old_sequence)
+    });
+    let status = wait_status(&group, Duration::from_secs(30), "the new executive answers cea/info", |s| {
+        s["executive"]["tick"].as_u64().is_some_and(|t| t > 0)
+    });
+    let new_stats = watch.fresh_stats();
+    assert_eq!(new_stats.missed_deadlines, 0, "the restarted executive missed deadlines: {new_stats:?}");
+    let log = std::fs::read_to_string(run_base().join(&group).join("logs/executive.log")).unwrap();
+    let second_run = log.split("==> spoac supervisor: start #2 of executive").nth(1).unwrap_or_else(|| panic!("{log}"));
+    assert!(!second_run.to_lowercase().contains("error"), "the restarted executive reported an error:\n{second_run}");
+    for name in ["ltm", "planner"] {
+        assert_eq!(process(&status, name)["restarts"], 0, "{status:#}");
+    }
+    drop(watch);
+    down_clean(&group);
+    let _ = std::fs::remove_dir_all(run_base().join(&group));
+}

@@ -147,6 +147,54 @@ pub enum PlannerDefinitionsResponse {
     Error(String),
 }
 
+/// A request on `sim/control`: how a test harness (the soak driver) resets and
+/// disturbs the simulated kitchen between and during tasks. The robot's own
+/// software never sends it; a real robot has no such service.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum SimRequest {
+    /// Rebuild the kitchen in place (the clock runs on): `layout` is a preset name
+    /// or a variant spec (`cups=2,stacked,seed=7`); `faults` is a fault spec whose
+    /// times count from the reset; noise σ (m) and dropout become the configured ones.
+    Reset {
+        /// Preset or variant spec.
+        layout: String,
+        /// Seed of the sensor noise.
+        seed: u64,
+        /// Detection noise σ (m).
+        noise_m: f32,
+        /// Detection dropout probability.
+        dropout: f32,
+        /// Fault spec, times from the reset.
+        faults: String,
+    },
+    /// Schedule the faults of a fault spec, times counted from now.
+    Inject {
+        /// Fault spec (`hide:cup1@0s-5s,noise:0.02@0s-10s`).
+        faults: String,
+    },
+    /// The ground truth now.
+    Truth,
+}
+
+/// The answer on `sim/control`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum SimResponse {
+    /// Applied at this sim tick.
+    Done {
+        /// The sim's tick.
+        tick: u64,
+    },
+    /// The ground truth (the perception crate's `GroundTruth`) as one line of JSON.
+    Truth {
+        /// The sim's tick.
+        tick: u64,
+        /// The JSON.
+        json: String,
+    },
+    /// Refused; nothing changed. Says what and why.
+    Error(String),
+}
+
 /// A postcard-encoded document failed to encode or decode.
 #[derive(Debug, thiserror::Error)]
 #[error("postcard {what} failed: {source}")]
@@ -183,6 +231,20 @@ mod tests {
         });
         let bytes = encode(&response).unwrap();
         assert_eq!(decode::<LtmResponse>(&bytes).unwrap(), response);
+    }
+
+    #[test]
+    fn sim_control_documents_round_trip_through_postcard() {
+        let request = SimRequest::Reset {
+            layout: "cups=2,stacked".into(),
+            seed: 3,
+            noise_m: 0.005,
+            dropout: 0.0,
+            faults: "hide:cup1@1s-2s".into(),
+        };
+        assert_eq!(decode::<SimRequest>(&encode(&request).unwrap()).unwrap(), request);
+        let response = SimResponse::Truth { tick: 9, json: "{}".into() };
+        assert_eq!(decode::<SimResponse>(&encode(&response).unwrap()).unwrap(), response);
     }
 
     #[test]

@@ -19,6 +19,7 @@
 //! | [`LTM_ACTION_CONFIG`] | `ltm/action-config` | request/response |
 //! | [`ROBOT_SENSORS`] | `robot/sensors` | pub/sub, history 1 |
 //! | [`ROBOT_COMMANDS`] | `robot/commands` | pub/sub, history 1 |
+//! | [`SIM_CONTROL`] | `sim/control` | request/response, bytes (test harnesses only) |
 //!
 //! Each service has a wake-up event service of the same name: publishers and
 //! clients notify it after sending, so readers that are not the 30 Hz loop can
@@ -149,8 +150,12 @@ pub const ROBOT_SENSORS: Topic<SensorFrame> = Topic::new("robot/sensors", 1, 2, 
 /// gets the last command.
 pub const ROBOT_COMMANDS: Topic<MotorCommand> = Topic::new("robot/commands", 1, 2, 1, 8);
 
+/// Reset and disturb the simulated kitchen (`SimRequest` / `SimResponse`, postcard
+/// bytes): soak tests and harnesses → sim. Not part of the robot's interface.
+pub const SIM_CONTROL: Rpc<[u8], [u8]> = Rpc::new("sim/control", 4, 2);
+
 /// Every service path, for tools that list or clean a group.
-pub const ALL_PATHS: [&str; 13] = [
+pub const ALL_PATHS: [&str; 14] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
@@ -164,6 +169,7 @@ pub const ALL_PATHS: [&str; 13] = [
     LTM_ACTION_CONFIG.path,
     ROBOT_SENSORS.path,
     ROBOT_COMMANDS.path,
+    SIM_CONTROL.path,
 ];
 
 /// The full iceoryx2 service name of `path` in `group`: `spoac/<group>/<path>`.

@@ -13,11 +13,14 @@
 //!         | 'move:' object ':' workspace        a person carries it to that workspace
 //!         | 'hide:' object                      the camera stops seeing it
 //!         | 'block-door' (':' angle_rad)?       the fridge door cannot open past the angle
+//!         | 'noise:' sigma_m                    detection noise σ (m) from now on
+//!         | 'dropout:' probability              each visible object is missed with this probability
 //! hand   := 'right' | 'left'
 //! ```
 //!
-//! A range `@a-b` ends the fault at `b` (hide, block-door, slip after N); instant
-//! faults (slip, move) take a single time. Example:
+//! A range `@a-b` ends the fault at `b` (hide, block-door, slip after N; noise and
+//! dropout return to the world's configured values); instant faults (slip, move)
+//! take a single time. Example:
 //! `slip@20s,move:cup1:Sideboard@40s,hide:applejuice@10s-15s,block-door@0s`.
 //! Errors name the column (1-based, in characters) of the offending token.
 
@@ -78,6 +81,20 @@ pub enum Fault {
     },
     /// Ends a [`Fault::BlockDoor`].
     UnblockDoor,
+    /// Detection noise becomes `sigma_m` (a flickering lamp, a smeared lens).
+    Noise {
+        /// Standard deviation (m) of each detected point's axes, at least 0.
+        sigma_m: f32,
+    },
+    /// Ends a [`Fault::Noise`]: back to the configured noise.
+    EndNoise,
+    /// Each visible object is missed with `probability` per frame.
+    Dropout {
+        /// 0 to 1.
+        probability: f32,
+    },
+    /// Ends a [`Fault::Dropout`]: back to the configured dropout.
+    EndDropout,
 }
 
 impl fmt::Display for Fault {
@@ -96,6 +113,10 @@ impl fmt::Display for Fault {
             Fault::Show { object } => write!(f, "show:{object}"),
             Fault::BlockDoor { max_angle_rad } => write!(f, "block-door:{max_angle_rad}"),
             Fault::UnblockDoor => f.write_str("unblock-door"),
+            Fault::Noise { sigma_m } => write!(f, "noise:{sigma_m}"),
+            Fault::EndNoise => f.write_str("end-noise"),
+            Fault::Dropout { probability } => write!(f, "dropout:{probability}"),
+            Fault::EndDropout => f.write_str("end-dropout"),
         }
     }
 }
@@ -141,6 +162,21 @@ impl FaultSchedule {
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.entries.is_empty()
+    }
+
+    /// This schedule with every entry `ticks` later (a spec relative to "now"
+    /// applied to a world that has already run `ticks`).
+    pub fn shifted(&self, ticks: u64) -> FaultSchedule {
+        let entries =
+            self.entries.iter().map(|e| ScheduledFault { tick: e.tick.saturating_add(ticks), ..*e }).collect();
+        FaultSchedule { entries }
+    }
+
+    /// Adds every entry of `other` (same-tick entries of `other` after ours).
+    pub fn merge(&mut self, other: &FaultSchedule) {
+        for entry in &other.entries {
+            self.push(entry.tick, entry.fault);
+        }
     }
 
     /// Parses a spec (see the module docs). The empty spec is the empty schedule.
@@ -203,13 +239,16 @@ pub enum FaultSpecErrorKind {
         end: u64,
     },
     /// A range on a fault that happens at an instant.
-    #[error("`{fault}` happens at an instant and takes no range; ranges are for hide, block-door and slip:after=N")]
+    #[error(
+        "`{fault}` happens at an instant and takes no range; ranges are for hide, block-door, noise, dropout \
+         and slip:after=N"
+    )]
     RangeNotAllowed {
         /// The fault name.
         fault: &'static str,
     },
     /// The fault name is unknown.
-    #[error("unknown fault `{name}`: expected slip, move, hide or block-door")]
+    #[error("unknown fault `{name}`: expected slip, move, hide, block-door, noise or dropout")]
     UnknownFault {
         /// The name.
         name: String,
@@ -389,6 +428,33 @@ impl Entry<'_> {
                     schedule.push(end, Fault::UnblockDoor);
                 }
             }
+            "noise" | "dropout" => {
+                let noise = name == "noise";
+                let fault_name = if noise { "noise" } else { "dropout" };
+                let Some((text, text_at)) = args.next() else {
+                    let what = if noise { "a standard deviation in m" } else { "a probability" };
+                    return Err(self.error(
+                        lead + fault_text.len(),
+                        FaultSpecErrorKind::MissingArgument { fault: fault_name, what },
+                    ));
+                };
+                let value = text.parse::<f32>().ok().filter(|v| v.is_finite() && *v >= 0.0 && (noise || *v <= 1.0));
+                let Some(value) = value else {
+                    let expected =
+                        if noise { "a standard deviation in m, at least 0" } else { "a probability, 0 to 1" };
+                    return Err(self.error(text_at, FaultSpecErrorKind::BadNumber { text: text.to_owned(), expected }));
+                };
+                args.finish(fault_name)?;
+                let (set, end_fault) = if noise {
+                    (Fault::Noise { sigma_m: value }, Fault::EndNoise)
+                } else {
+                    (Fault::Dropout { probability: value }, Fault::EndDropout)
+                };
+                schedule.push(start, set);
+                if let Some(end) = end {
+                    schedule.push(end, end_fault);
+                }
+            }
             other => {
                 return Err(self.error(name_at, FaultSpecErrorKind::UnknownFault { name: other.to_owned() }));
             }
@@ -537,12 +603,52 @@ mod tests {
             ("hide:cup1@5s-2s", 14, "not after its start"),
             ("block-door:wide@0s", 12, "bad number `wide`"),
             ("hide:a_name_that_is_far_too_long_for_stm@1s", 6, "longer than 31 bytes"),
+            ("noise@1s", 6, "`noise` needs a standard deviation"),
+            ("noise:-0.1@1s", 7, "bad number `-0.1`"),
+            ("noise:NaN@1s", 7, "bad number `NaN`"),
+            ("noise:0.01:x@1s", 12, "unexpected argument `x`"),
+            ("dropout:1.5@1s", 9, "bad number `1.5`: expected a probability"),
+            ("dropout:@1s", 9, "bad number ``"),
+            ("dropout@1s", 8, "`dropout` needs a probability"),
         ];
         for (spec, column, message) in cases {
             let err = error(spec);
             assert_eq!(err.column, *column, "{spec}: {err}");
             assert!(err.to_string().contains(message), "{spec}: {err}");
         }
+    }
+
+    #[test]
+    fn noise_and_dropout_hold_for_their_range() {
+        let schedule = FaultSchedule::parse("noise:0.02@1s-2s,dropout:0.5@3s,dropout:0@90t").unwrap();
+        let entries: Vec<(u64, Fault)> = schedule.entries().iter().map(|e| (e.tick, e.fault)).collect();
+        assert_eq!(
+            entries,
+            vec![
+                (30, Fault::Noise { sigma_m: 0.02 }),
+                (60, Fault::EndNoise),
+                (90, Fault::Dropout { probability: 0.5 }),
+                (90, Fault::Dropout { probability: 0.0 }),
+            ]
+        );
+        assert_eq!(Fault::Noise { sigma_m: 0.02 }.to_string(), "noise:0.02");
+    }
+
+    #[test]
+    fn a_schedule_shifts_and_merges_in_tick_order() {
+        let mut base = FaultSchedule::parse("hide:cup1@1s-3s").unwrap();
+        let later = FaultSchedule::parse("slip@0s,move:cup1:Stove@2s").unwrap().shifted(30);
+        base.merge(&later);
+        let ticks: Vec<(u64, String)> = base.entries().iter().map(|e| (e.tick, e.fault.to_string())).collect();
+        assert_eq!(
+            ticks,
+            vec![
+                (30, "hide:cup1".to_owned()),
+                (30, "slip".to_owned()),
+                (90, "show:cup1".to_owned()),
+                (90, "move:cup1:Stove".to_owned()),
+            ]
+        );
     }
 
     #[test]

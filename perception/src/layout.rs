@@ -8,6 +8,7 @@ use spoac_ipc_schema::{Name, RIGHT_HAND};
 
 use crate::kitchen::{Surface, Workspace};
 use crate::rng::SplitMix64;
+use crate::variant::{Variant, VariantSpecError};
 
 /// Most objects one layout can hold (the world preallocates for this many).
 pub const MAX_OBJECTS: usize = 16;
@@ -73,15 +74,26 @@ pub struct Layout {
     pub objects: Vec<ObjectSpec>,
 }
 
-/// A layout name is not a preset.
+/// A layout name is not a preset, or a variant spec is malformed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum LayoutError {
     /// Unknown preset name.
-    #[error("unknown layout {name:?}: expected one of make-drink, holding-cup, stacked, combined")]
+    #[error(
+        "unknown layout {name:?}: expected one of make-drink, holding-cup, stacked, combined, \
+         or a variant spec such as `cups=2,stacked`"
+    )]
     UnknownPreset {
         /// What was asked for.
         name: String,
+    },
+    /// A variant spec ([`Variant::parse`]) that does not parse.
+    #[error("layout {spec:?}: {error}")]
+    BadVariant {
+        /// The spec.
+        spec: String,
+        /// What is wrong.
+        error: VariantSpecError,
     },
 }
 
@@ -143,6 +155,18 @@ impl Layout {
         Ok(Layout { name, robot_pose, objects })
     }
 
+    /// A preset name, or a variant spec ([`Variant::parse`]: any text with `=` or
+    /// `,`, e.g. `cups=2,stacked,seed=4`).
+    pub fn from_spec(spec: &str) -> Result<Layout, LayoutError> {
+        if spec.contains('=') || spec.contains(',') {
+            let variant =
+                Variant::parse(spec).map_err(|error| LayoutError::BadVariant { spec: spec.to_owned(), error })?;
+            Ok(variant.layout())
+        } else {
+            Layout::preset(spec.trim())
+        }
+    }
+
     /// `make-drink`.
     pub fn make_drink() -> Layout {
         Layout::preset("make-drink").expect("preset exists")
@@ -190,6 +214,17 @@ mod tests {
         }
         let err = Layout::preset("breakfast").unwrap_err();
         assert!(err.to_string().contains("breakfast") && err.to_string().contains("make-drink"));
+    }
+
+    #[test]
+    fn specs_are_presets_or_variants() {
+        assert_eq!(Layout::from_spec("stacked").unwrap(), Layout::preset("stacked").unwrap());
+        let variant = Layout::from_spec("cups=2,stacked").unwrap();
+        assert_eq!(variant.name, "variant");
+        assert_eq!(variant.objects.len(), 3);
+        let err = Layout::from_spec("cups=2,stacked,colour=red").unwrap_err();
+        assert!(err.to_string().contains("column 16") && err.to_string().contains("colour"), "{err}");
+        assert!(Layout::from_spec("breakfast").unwrap_err().to_string().contains("variant spec"));
     }
 
     #[test]

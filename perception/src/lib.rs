@@ -10,9 +10,14 @@
 //!   [`World::object_on`], [`World::object_workspace`], [`World::object_on_top_of`],
 //!   [`World::door_angle`], [`World::held_by`], [`World::truth`]).
 //! * [`Layout`] — initial layouts: the presets `make-drink`, `holding-cup`,
-//!   `stacked`, `combined` (thesis 5.4), and [`Layout::jittered`] for soak tests.
+//!   `stacked`, `combined` (thesis 5.4), and [`Layout::jittered`].
+//! * [`Variant`] — randomised make-drink variants for soak tests (one or two cups,
+//!   stacked or not, a cup in hand or not, where things stand), drawn from a seed
+//!   and written as a spec (`cups=2,stacked,seed=7`) that [`Layout::from_spec`] reads.
 //! * [`Fault`] / [`FaultSchedule`] — slips, objects moved by a person, hidden
-//!   detections, a blocked door; parsed from `spoac sim --faults` specs.
+//!   detections, a blocked door, bursts of detection noise and dropout; parsed from
+//!   `spoac sim --faults` specs. [`World::reset`] rebuilds the kitchen in place
+//!   and [`World::schedule`] adds faults relative to now (the sim's control service).
 //! * [`kitchen`] — the map (below), shared by the world and the perceptors.
 //! * [`PerceptionChain`] of [`PerceptionHandler`]s — runs in the executive each
 //!   tick on the newest frame and fills STM with the keys of `docs/stm-keys.md`:
@@ -80,6 +85,7 @@ mod layout;
 mod rng;
 pub mod service;
 mod truth;
+mod variant;
 mod world;
 
 pub use fault::{DEFAULT_BLOCKED_DOOR_ANGLE, Fault, FaultSchedule, FaultSpecError, FaultSpecErrorKind, ScheduledFault};
@@ -94,4 +100,8 @@ pub use layout::{
 };
 pub use rng::SplitMix64;
 pub use truth::{GroundTruth, HandTruth, ObjectTruth};
+pub use variant::{
+    Cup, MAX_VARIANT_JITTER_M, RANDOM_JITTER_M, SECOND_CUP_OFFSET_M, SIDEBOARD_CUP_OFFSET_M, Variant, VariantSpecError,
+    VariantSpecErrorKind, VariantTask,
+};
 pub use world::*;

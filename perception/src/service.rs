@@ -15,15 +15,23 @@
 //! receives SIGUSR1. Every other line it prints starts with `sim ` (the
 //! `sim ready: …` line once it publishes), so a reader takes the lines starting
 //! with `{`. Nothing here is on the executive's hot path.
+//!
+//! Test harnesses (the soak driver) use `sim/control` ([`SimRequest`]): reset the
+//! kitchen to another layout or variant without restarting the process (the clock
+//! and the frames' sequence numbers run on), schedule faults relative to now, and
+//! read the ground truth. Requests are served between ticks; a rejected request
+//! changes nothing and says why.
 
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
 use std::io::Write;
 use std::time::Instant;
 
-use spoac_ipc_schema::services::{ROBOT_COMMANDS, ROBOT_SENSORS};
+use spoac_ipc_schema::docs::{self, SimRequest, SimResponse};
+use spoac_ipc_schema::services::{ROBOT_COMMANDS, ROBOT_SENSORS, SIM_CONTROL};
 use spoac_ipc_schema::{
-    InPlace, MotorCommand, PortError, Role, SensorFrame, TopicPublisher, Transport, TransportError,
+    InPlace, MotorCommand, PortError, Role, RpcServer, SensorFrame, TopicPublisher, Transport, TransportError,
+    respond_bytes,
 };
 
 use crate::fault::{FaultSchedule, FaultSpecError};
@@ -47,7 +55,7 @@ pub struct SimOptions {
     pub group: String,
     /// Seed.
     pub seed: u64,
-    /// Layout preset name.
+    /// Layout preset name or variant spec ([`Layout::from_spec`]).
     pub layout: String,
     /// Seeded jitter (m) of the layout's objects on their surfaces; 0 = the preset as is.
     pub jitter_m: f32,
@@ -154,20 +162,158 @@ pub fn request_stop() {
     STOP.store(true, Ordering::SeqCst);
 }
 
-/// Builds the world `options` describe (no IPC).
-pub fn build_world(options: &SimOptions) -> Result<World, SimError> {
-    let mut layout = Layout::preset(&options.layout)?;
+/// The world configuration `options` describe (no IPC).
+pub fn world_config(options: &SimOptions) -> Result<WorldConfig, SimError> {
+    let mut layout = Layout::from_spec(&options.layout)?;
     if options.jitter_m > 0.0 {
         layout = layout.jittered(options.seed, options.jitter_m);
     }
-    let config = WorldConfig {
+    Ok(WorldConfig {
         seed: options.seed,
         noise: options.noise,
         dropout: options.dropout,
         layout,
         faults: FaultSchedule::parse(&options.faults)?,
-    };
-    Ok(World::new(config)?)
+    })
+}
+
+/// Builds the world `options` describe (no IPC).
+pub fn build_world(options: &SimOptions) -> Result<World, SimError> {
+    Ok(World::new(world_config(options)?)?)
+}
+
+/// Serves one `sim/control` request on `world`; `command` is the motor command the
+/// sim applies until the next one arrives (a reset holds the robot still).
+fn control(world: &mut World, command: &mut MotorCommand, request: &SimRequest) -> SimResponse {
+    match request {
+        SimRequest::Reset { layout, seed, noise_m, dropout, faults } => {
+            let options = SimOptions {
+                seed: *seed,
+                layout: layout.clone(),
+                faults: faults.clone(),
+                noise: *noise_m,
+                dropout: *dropout,
+                ..SimOptions::default()
+            };
+            let result = world_config(&options).and_then(|config| Ok(world.reset(config)?));
+            match result {
+                Ok(()) => {
+                    *command = MotorCommand::HOLD;
+                    command.head = world.head();
+                    tracing::info!(layout = %layout, seed, tick = world.tick(), "sim reset");
+                    SimResponse::Done { tick: world.tick() }
+                }
+                Err(e) => SimResponse::Error(format!("reset refused: {}", error_chain(&e))),
+            }
+        }
+        SimRequest::Inject { faults } => {
+            let result = FaultSchedule::parse(faults)
+                .map_err(SimError::from)
+                .and_then(|schedule| Ok(world.schedule(&schedule)?));
+            match result {
+                Ok(()) => SimResponse::Done { tick: world.tick() },
+                Err(e) => SimResponse::Error(format!("faults {faults:?} refused: {}", error_chain(&e))),
+            }
+        }
+        SimRequest::Truth => SimResponse::Truth { tick: world.tick(), json: world.truth().to_json() },
+    }
+}
+
+fn error_chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        text.push_str(": ");
+        text.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    text
+}
+
+/// Asking the sim over `sim/control` failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimControlError {
+    /// The client could not be opened.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// Sending or receiving failed.
+    #[error(transparent)]
+    Port(#[from] PortError),
+    /// The request or the answer could not be (de)coded.
+    #[error(transparent)]
+    Codec(#[from] docs::CodecError),
+    /// Nobody answered.
+    #[error("no answer from `spoac sim` in group {group:?} within {timeout:?} (is it running?)")]
+    NoAnswer {
+        /// The group asked.
+        group: String,
+        /// How long it waited.
+        timeout: Duration,
+    },
+}
+
+/// A client of a group's `sim/control` (soak driver, tests). Cold path.
+pub struct SimControl {
+    client: spoac_ipc_schema::RpcClient<[u8], [u8]>,
+    group: String,
+}
+
+impl core::fmt::Debug for SimControl {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SimControl").field("group", &self.group).finish_non_exhaustive()
+    }
+}
+
+impl SimControl {
+    /// Opens the client (no sim needs to run yet).
+    pub fn open(transport: &Transport) -> Result<SimControl, SimControlError> {
+        Ok(SimControl { client: transport.byte_client(&SIM_CONTROL)?, group: transport.group().to_owned() })
+    }
+
+    /// Sends `request` and waits for the answer at most `timeout`. Not resent: a
+    /// reset must not happen twice because an answer was slow.
+    pub fn ask(&self, request: &SimRequest, timeout: Duration) -> Result<SimResponse, SimControlError> {
+        let bytes = docs::encode(request)?;
+        let pending = self.client.request_bytes(&bytes)?;
+        match spoac_ipc_schema::wait_response_bytes(&pending, timeout)? {
+            Some(response) => Ok(docs::decode(response.payload())?),
+            None => Err(SimControlError::NoAnswer { group: self.group.clone(), timeout }),
+        }
+    }
+
+    /// Sends raw bytes (for tests of undecodable requests).
+    pub fn ask_raw(&self, bytes: &[u8], timeout: Duration) -> Result<SimResponse, SimControlError> {
+        let pending = self.client.request_bytes(bytes)?;
+        match spoac_ipc_schema::wait_response_bytes(&pending, timeout)? {
+            Some(response) => Ok(docs::decode(response.payload())?),
+            None => Err(SimControlError::NoAnswer { group: self.group.clone(), timeout }),
+        }
+    }
+}
+
+/// Answers every waiting `sim/control` request; returns whether the world was reset.
+fn serve_control(
+    server: &RpcServer<[u8], [u8]>,
+    world: &mut World,
+    command: &mut MotorCommand,
+) -> Result<bool, PortError> {
+    let mut reset = false;
+    while let Some(request) = server.receive_bytes()? {
+        let response = match docs::decode::<SimRequest>(request.payload()) {
+            Ok(asked) => {
+                reset |= matches!(asked, SimRequest::Reset { .. });
+                control(world, command, &asked)
+            }
+            Err(e) => SimResponse::Error(format!("undecodable sim/control request: {e}")),
+        };
+        match docs::encode(&response) {
+            Ok(bytes) => respond_bytes(&request, &bytes)?,
+            Err(e) => tracing::warn!("sim/control: cannot encode the answer: {e}"),
+        }
+    }
+    server.clear_wakeups()?;
+    Ok(reset)
 }
 
 fn publish(publisher: &TopicPublisher<SensorFrame>, world: &World) -> Result<(), PortError> {
@@ -194,6 +340,7 @@ pub fn run(options: &SimOptions, out: &mut dyn Write) -> Result<SimReport, SimEr
     let transport = Transport::open(&options.group, Role::Sim)?;
     let sensors = transport.publisher(&ROBOT_SENSORS)?;
     let commands = transport.subscriber(&ROBOT_COMMANDS)?;
+    let control_server = transport.byte_server(&SIM_CONTROL)?;
     // Until the executive speaks: hold everything, the head where it is.
     let mut command = MotorCommand::HOLD;
     command.head = world.head();
@@ -229,6 +376,7 @@ pub fn run(options: &SimOptions, out: &mut dyn Write) -> Result<SimReport, SimEr
                     command = *sample;
                     received += 1;
                 }
+                serve_control(&control_server, &mut world, &mut command)?;
                 world.step(&command);
                 publish(&sensors, &world)?;
                 deadline_index = deadline_index.saturating_add(1);
@@ -247,9 +395,9 @@ pub fn run(options: &SimOptions, out: &mut dyn Write) -> Result<SimReport, SimEr
                     Err(PortError::Wait(_)) => true,
                     Err(e) => return Err(e.into()),
                 };
-                if !woken {
-                    // Idle: send the current frame again (same sequence) so that a
-                    // subscriber that connected after the last send gets it; the
+                if serve_control(&control_server, &mut world, &mut command)? || !woken {
+                    // Idle or reset: send the current frame (again: same sequence) so
+                    // that a subscriber that connected after the last send gets it; the
                     // publisher only hands its history to new subscribers when it sends.
                     publish(&sensors, &world)?;
                 }

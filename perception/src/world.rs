@@ -279,8 +279,11 @@ struct Operator {
 pub struct World {
     physics: PhysicsWorld,
     seed: u64,
+    /// Detection noise and dropout in force (a fault may change them) and as configured.
     noise: f32,
     dropout: f32,
+    configured_noise: f32,
+    configured_dropout: f32,
     layout_name: &'static str,
     tick: u64,
     base_pose: [f32; 3],
@@ -364,20 +367,7 @@ impl World {
             return Err(WorldError::BadSensorConfig { what: "dropout", value: dropout, expected: "0 to 1" });
         }
         validate_layout(&layout)?;
-        for entry in faults.entries() {
-            let id = match entry.fault {
-                Fault::MoveObject { object, .. } | Fault::Hide { object } | Fault::Show { object } => object,
-                _ => continue,
-            };
-            if !layout.objects.iter().any(|o| o.id == id) {
-                return Err(WorldError::UnknownFaultObject {
-                    tick: entry.tick,
-                    fault: entry.fault.to_string(),
-                    id,
-                    layout: layout.name,
-                });
-            }
-        }
+        check_fault_objects(&faults, layout.name, |id| layout.objects.iter().any(|o| o.id == *id))?;
 
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
@@ -419,6 +409,8 @@ impl World {
             seed,
             noise,
             dropout,
+            configured_noise: noise,
+            configured_dropout: dropout,
             layout_name: layout.name,
             tick: 0,
             base_pose,
@@ -929,8 +921,49 @@ impl World {
                     joint.data.set_limits(JointAxis::AngX, [0.0, DOOR_MAX_ANGLE]);
                 }
             }
+            // The parser checks the ranges; a fault built in code is clamped the same way.
+            Fault::Noise { sigma_m } => self.noise = if sigma_m.is_finite() { sigma_m.max(0.0) } else { 0.0 },
+            Fault::EndNoise => self.noise = self.configured_noise,
+            Fault::Dropout { probability } => {
+                self.dropout = if probability.is_finite() { probability.clamp(0.0, 1.0) } else { 0.0 };
+            }
+            Fault::EndDropout => self.dropout = self.configured_dropout,
         }
         Ok(())
+    }
+
+    /// Schedules `faults` relative to now: an entry at tick `t` applies `t` ticks
+    /// from the current tick (tick 0 = before the next step). Entries already
+    /// scheduled stay. Fails, changing nothing, when an entry names an object the
+    /// world does not have.
+    pub fn schedule(&mut self, faults: &FaultSchedule) -> Result<(), WorldError> {
+        check_fault_objects(faults, self.layout_name, |id| self.object_index(id.as_str()).is_some())?;
+        let mut pending = FaultSchedule::new();
+        for entry in &self.faults.entries()[self.next_fault..] {
+            pending.push(entry.tick, entry.fault);
+        }
+        pending.merge(&faults.shifted(self.tick));
+        self.faults = pending;
+        self.next_fault = 0;
+        Ok(())
+    }
+
+    /// Rebuilds the world from `config` (a person resetting the kitchen) while the
+    /// clock runs on: the tick, and with it the frames' sequence numbers and time,
+    /// continue from here, and `config.faults` count from now. What the old world
+    /// had scheduled is dropped.
+    pub fn reset(&mut self, config: WorldConfig) -> Result<(), WorldError> {
+        let tick = self.tick;
+        let faults = config.faults.shifted(tick);
+        let mut world = World::new(WorldConfig { faults, ..config })?;
+        world.tick = tick;
+        *self = world;
+        Ok(())
+    }
+
+    /// Detection noise σ (m) and dropout probability in force now.
+    pub fn sensor_noise(&self) -> (f32, f32) {
+        (self.noise, self.dropout)
     }
 
     /// A spot on `surface` for object `i`, away from the other objects.
@@ -1316,6 +1349,29 @@ fn clamp_reach(h: usize, target: Vector) -> Vector {
     let d = t - shoulder;
     let length = d.length();
     if length > ARM_REACH { shoulder + d * (ARM_REACH / length) } else { t }
+}
+
+/// Every object a schedule names must exist.
+fn check_fault_objects(
+    faults: &FaultSchedule,
+    layout: &'static str,
+    exists: impl Fn(&Name) -> bool,
+) -> Result<(), WorldError> {
+    for entry in faults.entries() {
+        let id = match entry.fault {
+            Fault::MoveObject { object, .. } | Fault::Hide { object } | Fault::Show { object } => object,
+            _ => continue,
+        };
+        if !exists(&id) {
+            return Err(WorldError::UnknownFaultObject {
+                tick: entry.tick,
+                fault: entry.fault.to_string(),
+                id,
+                layout,
+            });
+        }
+    }
+    Ok(())
 }
 
 fn validate_layout(layout: &Layout) -> Result<(), WorldError> {

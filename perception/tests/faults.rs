@@ -126,3 +126,66 @@ fn the_right_arm_stops_at_its_limit_even_when_pulling_further() {
     run(&mut w, &cmd, 200);
     assert!(w.fridge_door_angle() <= kitchen::RIGHT_ARM_DOOR_LIMIT + 0.03, "{}", w.fridge_door_angle());
 }
+
+#[test]
+fn a_dropout_burst_hides_everything_and_the_configured_dropout_returns() {
+    let mut w = world_with("make-drink", "dropout:1@1s-2s,noise:0.5@1s-2s");
+    let cup = w.object_position("cup1").unwrap();
+    go_to(&mut w, Workspace::Stove);
+    look(&mut w, cup);
+    assert!(w.tick() > 60, "the burst is over by now");
+    assert_eq!(w.sensor_noise(), (0.005, 0.0));
+    assert!(sense(&w).detections().iter().any(|d| d.id == "cup1"));
+
+    let mut w = world_with("make-drink", "");
+    go_to(&mut w, Workspace::Stove);
+    look(&mut w, cup);
+    assert!(sense(&w).detections().iter().any(|d| d.id == "cup1"));
+    w.schedule(&FaultSchedule::parse("dropout:1@0s-1s,noise:0.3@0s-1s").unwrap()).unwrap();
+    idle(&mut w, 1);
+    assert_eq!(w.sensor_noise(), (0.3, 1.0));
+    assert!(sense(&w).detections().is_empty(), "everything dropped out");
+    idle(&mut w, 30);
+    assert_eq!(w.sensor_noise(), (0.005, 0.0));
+    assert!(sense(&w).detections().iter().any(|d| d.id == "cup1"), "seen again");
+}
+
+#[test]
+fn faults_scheduled_later_count_from_the_current_tick() {
+    let mut w = world_with("make-drink", "");
+    idle(&mut w, 100);
+    w.schedule(&FaultSchedule::parse("move:cup1:Sideboard@1s").unwrap()).unwrap();
+    idle(&mut w, 29);
+    assert_eq!(w.object_workspace("cup1"), Some(Workspace::Stove), "not yet: 1 s after tick 100");
+    idle(&mut w, 30);
+    assert_eq!(w.object_workspace("cup1"), Some(Workspace::Sideboard));
+    assert_eq!(w.fault_counts(), (1, 0));
+    let err = w.schedule(&FaultSchedule::parse("hide:cup2@0s").unwrap()).unwrap_err();
+    assert!(matches!(err, WorldError::UnknownFaultObject { .. }), "{err}");
+}
+
+#[test]
+fn a_reset_rebuilds_the_kitchen_while_the_clock_runs_on() {
+    let mut w = world_with("make-drink", "hide:cup1@20s");
+    go_to(&mut w, Workspace::Stove);
+    let before = w.tick();
+    assert!(before > 0);
+    let mut config = WorldConfig::with_layout(Layout::from_spec("cups=2,stacked,juice=no,at=Stove").unwrap());
+    config.faults = FaultSchedule::parse("move:cup2:Sideboard@1s").unwrap();
+    w.reset(config).unwrap();
+    assert_eq!(w.tick(), before, "frames keep their sequence numbers");
+    assert_eq!(sense(&w).sequence, before);
+    assert_eq!(w.object_ids().collect::<Vec<_>>(), ["cup1", "cup2"]);
+    assert_eq!(w.object_on_top_of("cup2"), Some("cup1"));
+    assert_eq!(w.robot_location(), Some(Workspace::Stove));
+    idle(&mut w, 40);
+    assert_eq!(w.object_workspace("cup2"), Some(Workspace::Sideboard), "the new faults count from the reset");
+    // The old world's hide of cup1 at 20 s is gone with it.
+    idle(&mut w, 600);
+    assert!(!w.is_hidden("cup1"));
+    // A bad configuration changes nothing.
+    let mut bad = WorldConfig::with_layout(Layout::make_drink());
+    bad.dropout = 3.0;
+    assert!(w.reset(bad).is_err());
+    assert_eq!(w.object_ids().count(), 2);
+}

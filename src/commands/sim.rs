@@ -17,7 +17,8 @@ pub struct SimArgs {
     /// Seed of the sensor noise and layout jitter: the same seed and commands give the same run.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Initial layout: make-drink, holding-cup, stacked or combined.
+    /// Initial layout: make-drink, holding-cup, stacked, combined, or a variant spec such as
+    /// `cups=2,stacked,juice=no,at=Stove,jitter=0.05,seed=7` (see spoac_perception::Variant).
     #[arg(long, default_value = "make-drink")]
     layout: String,
     /// Move the layout's objects by up to this many metres on their surfaces (seeded).

@@ -6,6 +6,7 @@
 
 mod cli;
 mod commands;
+mod soak;
 
 use std::process::ExitCode;
 

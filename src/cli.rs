@@ -39,4 +39,6 @@ pub enum Command {
     Bench(commands::bench::BenchArgs),
     /// Give a running group a goal (`--cup cup1 --juice applejuice`, or `--text "bring …"`).
     Goal(commands::goal::GoalArgs),
+    /// Soak test: the whole group through randomised tasks and injected faults; report and verdicts.
+    Soak(commands::soak::SoakArgs),
 }

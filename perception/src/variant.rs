@@ -179,7 +179,16 @@ impl Variant {
             None
         };
         let robot_at = if rng.chance(0.7) { Workspace::Sideboard } else { Workspace::Stove };
-        Variant { cups, stacked, cup2_at, juice, hold, robot_at, jitter_m: RANDOM_JITTER_M, seed: rng.next_u64() }
+        Variant {
+            cups,
+            stacked,
+            cup2_at,
+            juice,
+            hold,
+            robot_at,
+            jitter_m: RANDOM_JITTER_M,
+            seed: rng.next_u64() % 1_000_000,
+        }
     }
 
     /// Checks that the variant describes a possible kitchen with a task.

@@ -9,6 +9,7 @@ pub mod plan;
 pub mod planner;
 pub mod run;
 pub mod sim;
+pub mod soak;
 pub mod validate;
 
 use std::process::ExitCode;
@@ -27,6 +28,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Planner(args) => planner::run(args),
         Command::Goal(args) => goal::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Soak(args) => soak::run(args),
     }
 }
 

@@ -176,8 +176,8 @@ fn world_surface<'a>(truth: &'a Json, object: &str) -> Option<&'a str> {
 }
 
 /// The make-drink goal checked in the world: every object on the Sideboard and
-/// the fridge door closed.
-fn world_check(truth: &Json, objects: &[String]) -> Vec<String> {
+/// the fridge door closed. (`spoac soak` checks each task's goal with it too.)
+pub fn world_check(truth: &Json, objects: &[String]) -> Vec<String> {
     let mut problems = Vec::new();
     for object in objects {
         match world_surface(truth, object) {

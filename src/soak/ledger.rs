@@ -20,6 +20,11 @@
 //! Reported, not breaks: ids queued again after a planner restart (its counter
 //! starts over — each life still ran once) and queued OACs that a reset cleared
 //! without an event.
+//!
+//! The books open at the first `resetted` the ledger sees (the soak resets the
+//! executive before its first task; what ran before the soak subscribed cannot be
+//! judged) and close at the reset after [`Ledger::close_at_next_reset`] (what the
+//! controllers start after the last reset runs on while the group is stopped).
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -97,6 +102,9 @@ pub struct Ledger {
     last_sequence: Option<u64>,
     planner_epoch: u32,
     counter: u64,
+    open: bool,
+    closing: bool,
+    closed: bool,
     /// Counts so far.
     pub counts: LedgerCounts,
     /// The first breaks, described.
@@ -119,6 +127,16 @@ impl Ledger {
         }
     }
 
+    /// Close the books at the next `resetted` event: nothing after it is judged.
+    pub fn close_at_next_reset(&mut self) {
+        self.closing = true;
+    }
+
+    /// Whether the books were closed by [`Ledger::close_at_next_reset`].
+    pub fn closed(&self) -> bool {
+        self.closed
+    }
+
     /// The planner was restarted: its instance counter starts over.
     pub fn planner_restarted(&mut self) {
         self.planner_epoch += 1;
@@ -126,7 +144,9 @@ impl Ledger {
 
     /// A command seen on `cea/commands` at `now`.
     pub fn command(&mut self, command: &CeaCommand, now: Instant) {
-        if matches!(command.kind, CeaCommandKind::StartAction | CeaCommandKind::InjectAction)
+        if self.open
+            && !self.closed
+            && matches!(command.kind, CeaCommandKind::StartAction | CeaCommandKind::InjectAction)
             && !command.action.is_none()
         {
             self.counts.commands_seen += 1;
@@ -165,6 +185,16 @@ impl Ledger {
         }
         if self.last_sequence.is_none_or(|last| event.sequence > last) {
             self.last_sequence = Some(event.sequence);
+        }
+        if self.closed {
+            return;
+        }
+        if !self.open {
+            if event.kind == CeaEventKind::Resetted {
+                self.open = true;
+                self.pending_commands.clear();
+            }
+            return;
         }
         self.counter += 1;
         let id = event.action.instance_id;
@@ -231,7 +261,13 @@ impl Ledger {
                     }
                 }
             }
-            CeaEventKind::Resetted => self.close_all("the executive's reset"),
+            CeaEventKind::Resetted => {
+                self.close_all("the executive's reset");
+                if self.closing {
+                    self.closed = true;
+                    self.pending_commands.clear();
+                }
+            }
             _ => {}
         }
         self.bound();
@@ -296,11 +332,6 @@ impl Ledger {
         }
     }
 
-    /// OACs started and not ended yet.
-    pub fn open_started(&self) -> usize {
-        self.lives.values().filter(|l| l.stage == Stage::Started).count()
-    }
-
     fn bound(&mut self) {
         if self.lives.len() <= MAX_TRACKED_INSTANCES {
             return;
@@ -331,7 +362,9 @@ mod tests {
 
     impl Stream {
         fn new() -> Stream {
-            Stream { sequence: 0, ledger: Ledger::new() }
+            let mut stream = Stream { sequence: 0, ledger: Ledger::new() };
+            stream.send(CeaEventKind::Resetted, 0);
+            stream
         }
         fn send(&mut self, kind: CeaEventKind, id: u64) {
             self.sequence += 1;
@@ -443,6 +476,28 @@ mod tests {
     }
 
     #[test]
+    fn the_books_open_at_the_first_reset_and_close_at_the_last() {
+        let mut s = Stream { sequence: 0, ledger: Ledger::new() };
+        // Before the soak's first reset: an OAC whose start it did not see.
+        s.send(ActionStarted, EXECUTIVE_INSTANCE_BASE);
+        s.send(ActionStopped, EXECUTIVE_INSTANCE_BASE);
+        s.send(Resetted, 0);
+        s.run(P + 1);
+        s.ledger.close_at_next_reset();
+        s.send(ActionQueued, P + 2);
+        s.send(ActionStarted, P + 2);
+        s.send(ActionStopped, P + 2);
+        s.send(Resetted, 0);
+        assert!(s.ledger.closed());
+        // A controller starts something after the last reset: not judged.
+        s.send(ActionQueued, EXECUTIVE_INSTANCE_BASE + 1);
+        s.send(ActionStarted, EXECUTIVE_INSTANCE_BASE + 1);
+        s.ledger.close_all("the end");
+        assert_eq!(s.ledger.counts.breaks(), 0, "{:?}", s.ledger.details);
+        assert_eq!(s.ledger.counts.started, 2);
+    }
+
+    #[test]
     fn sequence_gaps_are_counted() {
         let mut s = Stream::new();
         s.run(P + 1);
@@ -464,6 +519,11 @@ mod tests {
         ledger.command(&start(P + 3), t0);
         ledger.command(&CeaCommand::simple(9, CeaCommandKind::Reset), t0);
         let mut stream = Stream { sequence: 0, ledger };
+        assert_eq!(stream.ledger.counts.commands_seen, 0, "the books are not open before the first reset");
+        stream.send(Resetted, 0);
+        for id in [P + 1, P + 2, P + 3] {
+            stream.ledger.command(&start(id), t0);
+        }
         stream.send(ActionQueued, P + 1);
         stream.ledger.expire_commands(t0 + Duration::from_secs(1), |_| false);
         assert_eq!(stream.ledger.counts.lost_commands, 0, "not yet");

@@ -8,9 +8,12 @@
 //! * [`record`] — what a run records, and its per-window view;
 //! * [`report`] — the invariants' verdicts, the Markdown report, SVG plots, JSON.
 //!
-//! The driver is `commands/soak.rs`; the world variants and the sim's reset
+//! * [`driver`] — the loop that runs the group through tasks and faults.
+//!
+//! The command is `commands/soak.rs`; the world variants and the sim's reset
 //! service are in `spoac_perception` (`Variant`, `service::SimControl`).
 
+pub mod driver;
 pub mod ledger;
 pub mod metrics;
 pub mod plan;

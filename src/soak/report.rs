@@ -60,7 +60,9 @@ fn rule(floor: f64) -> GrowthRule {
 /// Growth of every RSS and fd series (one per process incarnation, samples after
 /// `warmup_s` from the incarnation's first sample) and of the group's shared memory.
 pub fn growth_series(records: &Records, warmup_s: f64) -> Vec<SeriesGrowth> {
-    let mut incarnations: BTreeMap<(&str, u32), Vec<(f64, u64, u32)>> = BTreeMap::new();
+    // (name, pid) → (t, RSS KiB, fds)
+    type Samples = Vec<(f64, u64, u32)>;
+    let mut incarnations: BTreeMap<(&str, u32), Samples> = BTreeMap::new();
     for p in &records.processes {
         incarnations.entry((p.name, p.sample.pid)).or_default().push((p.t_s, p.sample.rss_kib, p.sample.fds));
     }
@@ -469,7 +471,7 @@ pub fn markdown(
         let _ = writeln!(md, "No replans.");
     }
     let mut causes: Vec<(String, usize)> = causes.into_iter().collect();
-    causes.sort_by(|a, b| b.1.cmp(&a.1));
+    causes.sort_by_key(|c| std::cmp::Reverse(c.1));
     for (cause, n) in causes {
         let _ = writeln!(md, "* {n} × {cause}");
     }
@@ -676,7 +678,8 @@ fn escape(text: &str) -> String {
 pub fn write_plots(dir: &Path, records: &Records) -> std::io::Result<Vec<(&'static str, &'static str)>> {
     let markers: Vec<(f64, String)> =
         records.faults.iter().filter_map(|f| f.injected_s.map(|t| (t, format!("{} {}", f.kind, f.detail)))).collect();
-    let mut by_process: BTreeMap<String, (Vec<(f64, f64)>, Vec<(f64, f64)>)> = BTreeMap::new();
+    type Series = Vec<(f64, f64)>;
+    let mut by_process: BTreeMap<String, (Series, Series)> = BTreeMap::new();
     for p in &records.processes {
         let entry = by_process.entry(p.name.to_owned()).or_default();
         entry.0.push((p.t_s, mib(p.sample.rss_kib)));

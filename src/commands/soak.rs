@@ -1,0 +1,148 @@
+//! `spoac soak`: leave the whole process group running through randomised
+//! make-drink tasks while faults strike, and prove that nothing degrades.
+//!
+//! Starts the group under the supervisor (`crate::group`), runs task after task
+//! (each a seeded [`Variant`](spoac_perception::Variant) of the kitchen) for
+//! `--duration`, injects the `--faults` plan, and writes a Markdown report with SVG
+//! plots and a JSON summary to `--out`. Exit 0 when every invariant holds (or
+//! cannot be judged yet: a run too short for a growth verdict), 1 when one breaks,
+//! 2 on bad input or a group that does not start. See `crate::soak` and the README.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+
+use crate::soak::driver::{self, SoakOptions};
+use crate::soak::metrics::Verdict;
+use crate::soak::plan::{FaultPlanSpec, duration};
+use crate::soak::report::{self, RunInfo};
+
+/// Arguments of `spoac soak`.
+#[derive(Debug, clap::Args)]
+pub struct SoakArgs {
+    /// How long to run (e.g. `20m`, `1h`, `300s`); the task running then is finished.
+    #[arg(long, value_parser = parse_duration)]
+    pub duration: std::time::Duration,
+    /// Seed of the variants and the faults: the same seed gives the same plan.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Fault plan, e.g. `every=60s`, `none`, `every=30s,kinds=slip+kill:planner`, `stall@5m`
+    /// (see src/soak/plan.rs).
+    #[arg(long, default_value = "every=60s")]
+    pub faults: String,
+    /// Output: text (a line per task, fault and window, then the verdicts) or json (the summary).
+    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
+    pub format: String,
+    /// Directory for report.md, summary.json and the plots (default: soak-<group>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Process group (default: soak-<pid>).
+    #[arg(long)]
+    pub group: Option<String>,
+    /// Window length of the report (e.g. `60s`).
+    #[arg(long, default_value = "60s", value_parser = parse_duration)]
+    pub window: std::time::Duration,
+    /// Samples younger than this (from each process's start) are left out of the growth verdicts.
+    #[arg(long, default_value = "120s", value_parser = parse_duration)]
+    pub warmup: std::time::Duration,
+    /// Per-task timeout (default: 300 s with one cup, 420 s with two).
+    #[arg(long, value_parser = parse_duration)]
+    pub task_timeout: Option<std::time::Duration>,
+    /// Detection noise σ (m) between faults.
+    #[arg(long, default_value_t = 0.005)]
+    pub noise: f32,
+    /// Launch file of the group (default: launch/default.toml as shipped).
+    #[arg(long)]
+    pub launch: Option<PathBuf>,
+}
+
+fn parse_duration(text: &str) -> Result<std::time::Duration, String> {
+    duration(text).ok_or_else(|| format!("bad duration {text:?}: expected a number with unit ms, s, m or h"))
+}
+
+/// Runs `spoac soak`.
+pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
+    let group = args.group.clone().unwrap_or_else(|| format!("soak-{}", std::process::id()));
+    spoac_ipc_schema::validate_group(&group)?;
+    let plan = FaultPlanSpec::parse(&args.faults)?;
+    let faults = plan.schedule(args.seed, args.duration);
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("soak-{group}")));
+    std::fs::create_dir_all(&out).with_context(|| format!("create the report directory {}", out.display()))?;
+    let text = args.format == "text";
+    spoac_ipc_schema::shutdown::install();
+    let started_unix_ms = crate::group::unix_ms();
+    let options = SoakOptions {
+        group: group.clone(),
+        duration: args.duration,
+        seed: args.seed,
+        faults,
+        task_timeout: args.task_timeout,
+        noise_m: args.noise,
+        launch: args.launch.clone(),
+        verbose: text,
+        window: args.window,
+    };
+    let outcome = driver::run(options)?;
+
+    let records = &outcome.records;
+    let final_lateness = outcome.last_stats.map_or([0; 4], |s| crate::soak::record::StatsPoint::lateness(&s));
+    let totals = report::totals(records, outcome.ledger.counts, outcome.elapsed_s, final_lateness);
+    let growth = report::growth_series(records, args.warmup.as_secs_f64());
+    let mut invariants = report::invariants(records, &totals, &outcome.ledger.details, &growth);
+    invariants.push(report::Invariant {
+        name: "clean-stop",
+        rule: "nothing of the group left in /dev/shm or /tmp/iceoryx2 after the supervisor stopped it",
+        verdict: if outcome.stale.is_empty() { Verdict::Pass } else { Verdict::Fail },
+        detail: if outcome.stale.is_empty() {
+            "nothing left".into()
+        } else {
+            let shown: Vec<&str> = outcome.stale.iter().take(4).map(String::as_str).collect();
+            format!("{} resources left, e.g. {}", outcome.stale.len(), shown.join(", "))
+        },
+    });
+    let info = RunInfo {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        group: group.clone(),
+        seed: args.seed,
+        duration_s: args.duration.as_secs_f64(),
+        window_s: args.window.as_secs_f64(),
+        warmup_s: args.warmup.as_secs_f64(),
+        faults: args.faults.clone(),
+        host: host_description(),
+        realtime: outcome.last_stats.map(|s| s.realtime_scheduling),
+        started_unix_ms,
+    };
+    let windows = records.windows(args.window.as_secs_f64(), outcome.elapsed_s);
+    let plots =
+        report::write_plots(&out, records).with_context(|| format!("write the plots into {}", out.display()))?;
+    let markdown = report::markdown(&info, records, &totals, &invariants, &growth, &windows, &plots);
+    std::fs::write(out.join("report.md"), markdown).with_context(|| format!("write {}/report.md", out.display()))?;
+    let summary = report::summary_json(&info, &totals, &invariants, &growth);
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?)
+        .with_context(|| format!("write {}/summary.json", out.display()))?;
+    let records_json = serde_json::to_string(records)?;
+    std::fs::write(out.join("records.json"), records_json)
+        .with_context(|| format!("write {}/records.json", out.display()))?;
+
+    let ok = invariants.iter().all(|i| i.verdict != Verdict::Fail);
+    if text {
+        println!("--- soak summary ({:.0} s, report in {}) ---", outcome.elapsed_s, out.display());
+        println!(
+            "tasks {} ({} achieved, {} failed), replans {}, faults {} injected, OACs {} started",
+            totals.tasks, totals.achieved, totals.failed, totals.replans, totals.faults_injected, totals.oacs.started
+        );
+        for i in &invariants {
+            println!("{:<16} {:<12} {}", i.name, i.verdict.as_str(), i.detail);
+        }
+    } else {
+        println!("{summary}");
+    }
+    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+fn host_description() -> String {
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
+    format!("{cores} cores, Linux {}", kernel.trim())
+}

@@ -80,6 +80,11 @@ pub struct SoakOptions {
     pub verbose: bool,
     /// Window length (for the live lines).
     pub window: Duration,
+    /// Keep the variants in which the robot starts with a cup in a hand. Off by
+    /// default: the executive takes facts about what it holds only at start-up
+    /// (`--assume`), so after a reset the robot cannot know which object its closed
+    /// hand holds and such a task cannot succeed.
+    pub hold_variants: bool,
 }
 
 /// A process fault in progress.
@@ -178,6 +183,15 @@ pub fn goal_of(scenario: &ScenarioDefinition, variant: &Variant) -> anyhow::Resu
     let formula = spoac_planner::pks::substitute_placeholders(&template.formula, &task.bindings)?;
     spoac_planner::pks::parse_formula(&formula).with_context(|| format!("goal {formula:?}"))?;
     Ok(formula.split_whitespace().collect::<Vec<_>>().join(" "))
+}
+
+/// The variant of task `index` of a run with `seed`.
+pub fn task_variant(seed: u64, index: usize, hold_variants: bool) -> Variant {
+    let mut variant = Variant::random(seed.wrapping_mul(0x9E37_79B9).wrapping_add(index as u64));
+    if !hold_variants {
+        variant.hold = None;
+    }
+    variant
 }
 
 /// What the world says about `variant`'s task: empty when it holds.
@@ -940,7 +954,7 @@ pub fn run(options: SoakOptions) -> anyhow::Result<Outcome> {
     let result = (|| -> anyhow::Result<()> {
         let mut index = 0;
         while driver.started.elapsed() < driver.options.duration && !spoac_ipc_schema::shutdown::requested() {
-            let variant = Variant::random(driver.options.seed.wrapping_mul(0x9E37_79B9).wrapping_add(index as u64));
+            let variant = task_variant(driver.options.seed, index, driver.options.hold_variants);
             driver.begin_task(index, variant)?;
             driver.finish_task();
             index += 1;
@@ -977,4 +991,61 @@ pub fn run(options: SoakOptions) -> anyhow::Result<Outcome> {
     result?;
     closing.context("closing the run (resetting planner and executive)")?;
     Ok(Outcome { records, ledger, last_stats, elapsed_s, stale })
+}
+
+#[cfg(test)]
+mod tests {
+    use spoac_perception::{GroundTruth, ObjectTruth};
+
+    use super::*;
+
+    fn object(id: &str, surface: &str) -> ObjectTruth {
+        ObjectTruth {
+            id: id.into(),
+            position: Some([0.0, 1.85, 0.95]),
+            surface: Some(surface.into()),
+            workspace: Some(surface.into()),
+            on_top_of: None,
+            held_by: None,
+            handed_over: false,
+            hidden: false,
+        }
+    }
+
+    fn truth(objects: Vec<ObjectTruth>, door: f32) -> GroundTruth {
+        GroundTruth {
+            tick: 1,
+            time_s: 0.1,
+            seed: 0,
+            layout: "variant".into(),
+            base_pose: [0.0, 1.3, 1.57],
+            robot_location: Some("Sideboard".into()),
+            fridge_door_angle: door,
+            fridge_door_blocked: false,
+            hands: Vec::new(),
+            objects,
+        }
+    }
+
+    #[test]
+    fn the_world_check_follows_the_variants_task() {
+        let one = Variant::default();
+        let done = truth(vec![object("cup1", "Sideboard"), object("applejuice", "Sideboard")], 0.0);
+        assert!(world_problems(&done, &one).is_empty());
+        let open = truth(vec![object("cup1", "Sideboard"), object("applejuice", "Sideboard")], 0.8);
+        assert!(world_problems(&open, &one)[0].contains("fridge door"));
+        let two = Variant::parse("cups=2,stacked,juice=no").unwrap();
+        // No juice in this kitchen: the door does not matter, cup2 does.
+        let half = truth(vec![object("cup1", "Sideboard"), object("cup2", "Stove")], 0.8);
+        let problems = world_problems(&half, &two);
+        assert_eq!(problems.len(), 1, "{problems:?}");
+        assert!(problems[0].contains("cup2 is on Stove"));
+    }
+
+    #[test]
+    fn task_variants_are_seeded_and_leave_the_hands_empty_unless_asked() {
+        assert_eq!(task_variant(3, 1, false), task_variant(3, 1, false));
+        assert!((0..200).all(|i| task_variant(5, i, false).hold.is_none()));
+        assert!((0..200).any(|i| task_variant(5, i, true).hold.is_some()));
+    }
 }

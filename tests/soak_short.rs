@@ -1,0 +1,79 @@
+//! A short soak with real processes: `spoac soak` runs the supervised group through
+//! make-drink tasks while every fault kind strikes once — noise and dropout bursts,
+//! a hidden object, a slipped grasp, an object moved by a person, SIGSTOP and
+//! kill -9 of the planner, the LTM and the sim — and the invariants must hold.
+//!
+//! Fixed seed 28: its first tasks are one-cup make-drink variants (about two
+//! minutes each). The faults fall in the first 130 s; the kill of the sim at 130 s
+//! ends whatever task runs then (the kitchen goes with the process), so the task
+//! after it runs without faults and must be achieved. About four to five minutes.
+//!
+//! Asserted: every task achieved or failed with a reason, every OAC once, no event
+//! lost, no loop allocation, every kill recovered, nothing left in shared memory,
+//! at least one task achieved, every fault kind injected, and the exit code agrees
+//! with the verdicts. Not asserted: missed deadlines (timing, which a loaded CI
+//! machine decides; the soak reports them) and growth (a run this short is
+//! inconclusive by definition — the verdict says so).
+
+use std::process::Command;
+
+use serde_json::Value;
+
+const PLAN: &str = "noise@5s,dropout@15s,hide@25s,slip@35s,move@45s,stop:planner@55s,kill:planner@70s,\
+                    stop:ltm@85s,kill:ltm@100s,stop:sim@110s,kill:sim@130s";
+
+#[test]
+fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
+    let group = format!("t-soak-{}", std::process::id());
+    let out = std::env::temp_dir().join(&group);
+    let output = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(["soak", "--duration", "140s", "--seed", "28", "--window", "30s", "--format", "json"])
+        .args(["--faults", PLAN, "--group", &group])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run spoac soak");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let line = stdout.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| {
+        panic!("no JSON summary (exit {:?}); stdout:\n{stdout}\nstderr:\n{stderr}", output.status.code())
+    });
+    let summary: Value = serde_json::from_str(line).expect("summary is JSON");
+    let context = || format!("{summary:#}\n--- report in {} ---", out.display());
+
+    let verdict = |name: &str| -> String {
+        summary["invariants"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|i| i["name"] == name)
+            .unwrap_or_else(|| panic!("no verdict {name}: {}", context()))["verdict"]
+            .as_str()
+            .unwrap()
+            .to_owned()
+    };
+    for name in ["task-reasons", "oac-once", "event-stream", "loop-allocations", "recovery", "clean-stop"] {
+        assert_eq!(verdict(name), "pass", "{name}: {}", context());
+    }
+    for name in ["deadlines", "rss-flat", "fds-flat", "shm-flat"] {
+        assert!(["pass", "FAIL", "inconclusive"].contains(&verdict(name).as_str()), "{name}: {}", context());
+    }
+    assert_eq!(verdict("rss-flat"), "inconclusive", "a 4-minute run cannot judge growth: {}", context());
+
+    let totals = &summary["totals"];
+    assert!(totals["achieved"].as_u64().unwrap() >= 1, "no task achieved: {}", context());
+    assert!(totals["oacs"]["started"].as_u64().unwrap() > 10, "{}", context());
+    let kinds = &totals["faults_by_kind"];
+    for kind in PLAN.split(',').map(|e| e.split('@').next().unwrap()) {
+        assert_eq!(kinds[kind], 1, "fault {kind} not injected once: {}", context());
+    }
+    assert_eq!(totals["faults_skipped"], 0, "{}", context());
+
+    let any_fail = summary["invariants"].as_array().unwrap().iter().any(|i| i["verdict"] == "FAIL");
+    assert_eq!(summary["ok"], !any_fail);
+    assert_eq!(output.status.code(), Some(if any_fail { 1 } else { 0 }), "{}", context());
+    for file in ["report.md", "summary.json", "records.json", "rss.svg", "lateness.svg"] {
+        assert!(out.join(file).is_file(), "{file} missing in {}", out.display());
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -49,4 +49,6 @@ pub enum Command {
     Logs(commands::logs::LogsArgs),
     /// Terminal view of a running group (`--once`: one frame as text).
     Monitor(commands::monitor::MonitorArgs),
+    /// Soak test: the whole group through randomised tasks and injected faults; report and verdicts.
+    Soak(commands::soak::SoakArgs),
 }

@@ -10,6 +10,7 @@ mod commands;
 // (`Supervisor::inject`, `wait_until`) has no caller in the CLI itself.
 #[allow(dead_code, unused_imports)]
 mod group;
+mod soak;
 
 use std::process::ExitCode;
 

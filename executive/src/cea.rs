@@ -128,6 +128,8 @@ pub struct Cea<P: Perception, C: ConfigSource> {
     last_sensor_tick: Option<u64>,
     motor: MotorCommand,
     counters: CeaCounters,
+    /// Set when a sub-OAC's end resumed its parent during this tick.
+    parent_resumed: bool,
 }
 
 impl<P: Perception, C: ConfigSource> core::fmt::Debug for Cea<P, C> {
@@ -173,6 +175,7 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
             last_sensor_tick: None,
             motor: MotorCommand::HOLD,
             counters: CeaCounters::default(),
+            parent_resumed: false,
         })
     }
 
@@ -203,7 +206,14 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
         // (3) the running action
         if !self.paused {
             if self.sensors_fresh() {
+                self.parent_resumed = false;
                 self.tick_top();
+                if self.parent_resumed {
+                    // A sub-OAC ended and its parent took over again: let the parent
+                    // act (yield its next sub-OAC) on this tick, not the next.
+                    self.parent_resumed = false;
+                    self.tick_top();
+                }
             } else {
                 self.fail_running_for_lost_sensors();
             }
@@ -456,6 +466,7 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
             if let Some(frame) = self.top() {
                 frame.phase = Phase::Running;
             }
+            self.parent_resumed = true;
             self.with_top_skill(|skill, _| skill.sub_oac_finished(outcome, reason));
         }
     }

@@ -216,6 +216,16 @@ fn yield_runs_sub_oacs_in_front_and_resumes_the_parent() {
         .collect();
     assert_eq!(subs.len(), 2, "both sub-OACs finished before the parent");
     assert!(subs.iter().all(|e| e.sequence < end.sequence && e.outcome == ActionOutcome::Succeeded));
+    // No idle tick inside the super-OAC (regression: the parent resumed a tick late):
+    // the second sub-OAC starts on the tick the first ended, the parent ends with the last.
+    let second_started = rig
+        .events
+        .iter()
+        .filter(|e| e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "look-around")
+        .nth(1)
+        .unwrap();
+    assert_eq!(second_started.tick, subs[0].tick);
+    assert_eq!(end.tick, subs[1].tick);
     assert_eq!(rig.finished(&after, 600).outcome, ActionOutcome::Succeeded);
 }
 

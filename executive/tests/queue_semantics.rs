@@ -216,6 +216,16 @@ fn yield_runs_sub_oacs_in_front_and_resumes_the_parent() {
         .collect();
     assert_eq!(subs.len(), 2, "both sub-OACs finished before the parent");
     assert!(subs.iter().all(|e| e.sequence < end.sequence && e.outcome == ActionOutcome::Succeeded));
+    // No idle tick inside the super-OAC (regression: the parent resumed a tick late):
+    // the second sub-OAC starts on the tick the first ended, the parent ends with the last.
+    let second_started = rig
+        .events
+        .iter()
+        .filter(|e| e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "look-around")
+        .nth(1)
+        .unwrap();
+    assert_eq!(second_started.tick, subs[0].tick);
+    assert_eq!(end.tick, subs[1].tick);
     assert_eq!(rig.finished(&after, 600).outcome, ActionOutcome::Succeeded);
 }
 
@@ -302,6 +312,27 @@ fn an_ltm_that_does_not_answer_fails_the_oac_with_a_reason_and_the_loop_goes_on(
 }
 
 #[test]
+fn while_the_ltm_is_gone_a_new_oac_waits_for_it_and_starts_when_it_is_back() {
+    let mut rig = Rig::new("make-drink", &[]);
+    rig.cea.config_source().gone = true;
+    let look = rig.oac("look-around", &[]);
+    rig.command(CeaCommandKind::StartAction, look);
+    for _ in 0..(3 * LTM_TIMEOUT_TICKS) {
+        rig.step(&[]);
+    }
+    assert!(
+        !rig.events.iter().any(|e| e.action.instance_id == look.instance_id && e.kind == CeaEventKind::ActionFinished),
+        "the OAC must wait for the LTM, not fail: {:#?}",
+        rig.events
+    );
+    assert_eq!(rig.cea.running().map(|o| o.instance_id), Some(look.instance_id));
+    assert!(rig.cea.counters().ltm_waits >= 2, "deadline extended: {:?}", rig.cea.counters());
+    rig.cea.config_source().gone = false;
+    let end = rig.finished(&look, LTM_TIMEOUT_TICKS as u32 + 600);
+    assert_eq!(end.outcome, ActionOutcome::Succeeded);
+}
+
+#[test]
 fn unknown_oacs_fail_with_unknown_oac() {
     let mut rig = Rig::new("make-drink", &[]);
     let dance = rig.oac("dance", &[]);
@@ -375,4 +406,51 @@ fn drop_recovery_instinct_notices_a_dropped_object_and_injects_a_search() {
         _ => None,
     });
     assert_eq!(recoveries, Some(1));
+}
+
+#[test]
+fn a_lost_object_is_searched_for_over_the_workspaces_until_it_is_seen() {
+    let mut rig = Rig::new("make-drink", &["SearchObjectsController"]);
+    rig.step(&[]);
+    // Known but lost: no location, in no hand (a sweep found it missing).
+    rig.cea.stm_mut().set("cup1", "isObject", spoac_ipc_schema::Value::Bool(true), rig.now_ns).unwrap();
+    let mut ticks = 0;
+    while rig.cea.stm().reference("cup1", "objLocation").is_none() {
+        assert!(ticks < 3000, "cup1 not found; events: {:#?}", rig.events);
+        rig.step(&[]);
+        ticks += 1;
+    }
+    assert_eq!(rig.cea.stm().reference("cup1", "objLocation").unwrap().as_str(), "Stove");
+    let moves: Vec<String> = rig
+        .events
+        .iter()
+        .filter(|e| e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "move")
+        .map(|e| e.action.to_string())
+        .collect();
+    assert!(!moves.is_empty(), "the robot went looking");
+    // Found: the search ends (no further exploration once the queue runs empty).
+    let started = rig.events.len();
+    for _ in 0..600 {
+        rig.step(&[]);
+    }
+    let later_moves = rig.events[started..]
+        .iter()
+        .filter(|e| e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "move")
+        .count();
+    assert_eq!(later_moves, 0, "no search once the cup is known: {:#?}", &rig.events[started..]);
+}
+
+/// Regression (issue 7): the look-around a controller injects on an arrival
+/// started a tick late (the injection came after the tick's start phase).
+#[test]
+fn a_look_around_injected_on_arrival_starts_on_the_arrival_tick() {
+    let mut rig = Rig::new("make-drink", &["SearchObjectsController"]);
+    let go = rig.oac("move", &["Sideboard", "Stove"]);
+    rig.command(CeaCommandKind::StartAction, go);
+    let arrived = rig.finished(&go, 900);
+    assert_eq!(arrived.outcome, ActionOutcome::Succeeded);
+    let look = rig.run_until(5, "the injected look-around", |e| {
+        e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "look-around"
+    });
+    assert_eq!(look.tick, arrived.tick, "with the configuration at hand, no idle tick");
 }

@@ -17,7 +17,10 @@ use anyhow::{Context, bail};
 use serde_json::{Value as Json, json};
 use spoac_ipc_schema::{ActionOutcome, CeaEventKind, LoopStats, PlannerEventKind, Role, Transport, services};
 
+use spoac_executive::rt::monotonic_ns;
+
 use super::goal::{GoalArgs, fetch_scenario, goal_formula, send_goal};
+use super::handoff_latency::HandoffLatency;
 
 /// Arguments of `spoac run`.
 #[derive(Debug, clap::Args)]
@@ -61,6 +64,25 @@ pub struct RunArgs {
     /// Do not ask for SCHED_FIFO in the executive.
     #[arg(long)]
     pub no_realtime: bool,
+    /// A fact the operator tells the robot at start-up, e.g. `inHand(cup1, rightHand)`
+    /// (repeatable). With `--layout holding-cup` and none given, the robot is told
+    /// what its right hand holds (`inHand(cup1, rightHand)`, `!handEmpty(rightHand)`,
+    /// `isObject(cup1)`): nothing it senses says which object that is.
+    #[arg(long = "assume", value_name = "FACT")]
+    pub assume: Vec<String>,
+    /// Baseline for the handoff figures: the executive does not fetch configurations ahead.
+    #[arg(long)]
+    pub no_prefetch: bool,
+}
+
+/// What the operator tells the robot at the start of a layout when `--assume` is not given.
+pub fn operator_assumptions(layout: &str) -> Vec<String> {
+    match layout {
+        "holding-cup" => {
+            ["inHand(cup1, rightHand)", "!handEmpty(rightHand)", "isObject(cup1)"].map(str::to_owned).to_vec()
+        }
+        _ => Vec::new(),
+    }
 }
 
 /// A child process of the group; killed on drop.
@@ -157,8 +179,8 @@ fn world_surface<'a>(truth: &'a Json, object: &str) -> Option<&'a str> {
 }
 
 /// The make-drink goal checked in the world: every object on the Sideboard and
-/// the fridge door closed.
-fn world_check(truth: &Json, objects: &[String]) -> Vec<String> {
+/// the fridge door closed. (`spoac soak` checks each task's goal with it too.)
+pub fn world_check(truth: &Json, objects: &[String]) -> Vec<String> {
     let mut problems = Vec::new();
     for object in objects {
         match world_surface(truth, object) {
@@ -199,6 +221,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             println!("{line}");
         }
     };
+    let assumptions = if args.assume.is_empty() { operator_assumptions(&args.layout) } else { args.assume.clone() };
+    for fact in &assumptions {
+        // Checked here so that a typo is reported before any process starts.
+        spoac_executive::assume::parse_assumption(fact)?;
+    }
     let started = Instant::now();
     let g = vec!["--group".to_owned(), group.clone()];
     let mut ltm = Role_::spawn("ltm", &g)?;
@@ -212,6 +239,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     sim.wait_for("sim ready", Duration::from_secs(30))?;
     let mut executive_args = g.clone();
     executive_args.push("--json".into());
+    for fact in &assumptions {
+        executive_args.extend(["--assume".into(), fact.clone()]);
+    }
+    if args.no_prefetch {
+        executive_args.push("--no-prefetch".into());
+    }
     if args.no_realtime {
         executive_args.push("--no-realtime".into());
     }
@@ -243,6 +276,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     spoac_planner::pks::parse_formula(&formula).with_context(|| format!("goal {formula:?}"))?;
     say(format!("spoac run: group {group}, layout {}, seed {}, faults {:?}", args.layout, args.seed, args.faults));
     say(format!("goal: {}", formula.split_whitespace().collect::<Vec<_>>().join(" ")));
+    let mut handoff = HandoffLatency::new(spoac_executive::service::DEFAULT_PERIOD_NS);
+    handoff.goal_sent(monotonic_ns());
     send_goal(&transport, &formula, true, Duration::from_secs(30))?;
 
     let mut plans: Vec<String> = Vec::new();
@@ -269,6 +304,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         let _ = plan_events.wait(Duration::from_millis(20));
         while let Ok(Some(event)) = plan_events.receive() {
             match event.kind {
+                PlannerEventKind::GoalSet => handoff.goal_received(event.timestamp_ns),
                 PlannerEventKind::PlanFound => {
                     let steps: Vec<&str> = event.text.as_str().split("; ").collect();
                     say(format!("plan ({} steps, found in {:.2} ms):", steps.len(), event.search_ns as f64 / 1e6));
@@ -299,6 +335,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             }
         }
         while let Ok(Some(event)) = cea_events.receive() {
+            handoff.event(&event);
             let elapsed = started.elapsed().as_secs_f64();
             match event.kind {
                 CeaEventKind::ActionStarted => say(format!("[{elapsed:6.1} s] start  {}", event.action)),
@@ -371,6 +408,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         "actions_executed": actions,
         "replans": replans,
         "elapsed_s": elapsed,
+        "handoff": handoff.to_json(),
         "loop": loop_stats.clone().or_else(|| latest_stats.as_ref().map(stats_json)),
         "world": truth,
     });
@@ -383,6 +421,17 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         println!("actions executed: {}, replans: {}", actions.len(), replans.len());
         for replan in &replans {
             println!("  replan {}: {}", replan["replan"], replan["cause"].as_str().unwrap_or(""));
+        }
+        println!("{}", handoff.line());
+        if let Some(counters) = loop_stats.as_ref().map(|s| &s["counters"]) {
+            println!(
+                "configurations fetched ahead: {} of {} OAC starts; LTM waits {}, dropped commands {}, dropped events {}",
+                counters["prefetch_hits"],
+                counters["prefetch_hits"].as_u64().unwrap_or(0) + counters["prefetch_misses"].as_u64().unwrap_or(0),
+                counters["ltm_waits"],
+                counters["commands_dropped"],
+                counters["events_dropped"],
+            );
         }
         if let Some(stats) = &loop_stats {
             println!(

@@ -40,6 +40,10 @@ use crate::stats::{LoopStatsRecorder, describe};
 
 /// The I/O thread's longest sleep between looks at its inputs.
 pub const IO_POLL: Duration = Duration::from_millis(2);
+/// Request id of the I/O thread's warm-up request to long-term memory.
+pub const WARM_UP_REQUEST_ID: u64 = u64::MAX;
+/// Warm-up round trips at most.
+pub const MAX_WARM_UPS: u32 = 8;
 /// How often a configuration request that reached no long-term memory process is sent again.
 pub const LTM_RETRY: Duration = Duration::from_millis(100);
 /// The I/O thread's sleep while it waits for configurations fetched ahead.
@@ -359,7 +363,38 @@ fn io_thread(
     let mut latest_snapshot = StmSnapshot::new_boxed();
     let mut prefetch_request = ActionConfigRequest::new_boxed(0, OacInstance::NONE);
     let mut last_cleanup = Instant::now();
+    // The first request to a long-term memory process takes milliseconds (its
+    // side of the connection is set up then): one warm-up request, repeated each
+    // second until answered, so that the first commanded OAC's configuration
+    // arrives within PREFETCH_WAIT.
+    let mut warm_up: Option<(PendingResponse<Ipc, ActionConfigRequest, (), ActionConfigResponse, ()>, Instant)> = None;
+    let mut warmed_up = !prefetch;
+    let mut warm_ups = 0;
+    let warm_up_oac = OacInstance::new(0, "look-around", &[]).unwrap_or(OacInstance::NONE);
     loop {
+        if !warmed_up {
+            match &warm_up {
+                Some((request, sent)) if matches!(request.receive(), Ok(Some(_))) => {
+                    let took = sent.elapsed();
+                    tracing::debug!(after = ?took, "long-term memory answered a warm-up request");
+                    warm_ups += 1;
+                    // Until an answer comes as fast as a fetch ahead needs it.
+                    warmed_up = took < PREFETCH_WAIT / 2 || warm_ups >= MAX_WARM_UPS;
+                    warm_up = None;
+                }
+                Some((_, sent)) if sent.elapsed() < Duration::from_secs(1) => {}
+                _ => {
+                    warm_up = config
+                        .request_in_place(|slot| {
+                            ActionConfigRequest::init(slot, WARM_UP_REQUEST_ID, warm_up_oac);
+                            // SAFETY: `init` writes the whole request.
+                            unsafe { InPlace::written() }
+                        })
+                        .ok()
+                        .map(|request| (request, Instant::now()));
+                }
+            }
+        }
         // While configurations are being fetched ahead, look again soon.
         std::thread::park_timeout(if held.is_empty() { IO_POLL } else { PREFETCH_POLL });
         let stopping = handoff.stopping();
@@ -513,9 +548,16 @@ fn io_thread(
                             response: *response,
                         };
                         let _ = handoff.prefetched.push(prefetched);
+                        tracing::debug!(oac = %front.command.action, after = ?sent.elapsed(), "configuration fetched ahead");
                     }
                     Ok(None) if sent.elapsed() < PREFETCH_WAIT && request.is_connected() => break,
-                    Ok(None) => {}
+                    Ok(None) => tracing::debug!(
+                        oac = %front.command.action,
+                        after = ?sent.elapsed(),
+                        connected = request.is_connected(),
+                        servers = request.number_of_server_connections(),
+                        "no configuration ahead"
+                    ),
                     Err(e) => error("receiving a configuration fetched ahead", &e),
                 }
             }

@@ -45,6 +45,7 @@ fn a_launch_file_with_errors_starts_nothing_and_names_every_problem() {
     assert_eq!(processes_of_group(&group), Vec::<u32>::new());
     assert!(!run_base().join(&group).exists(), "a run directory was created for a bad launch file");
     assert_eq!(ipc_files_of_group(&group), Vec::<std::path::PathBuf>::new());
+    let _ = std::fs::remove_file(file);
 }
 
 #[test]
@@ -73,6 +74,7 @@ fn role_arguments_and_the_scenario_are_checked_before_anything_starts() {
         out.stderr
     );
     assert_eq!(processes_of_group(&group), Vec::<u32>::new());
+    let _ = std::fs::remove_file(file);
 }
 
 #[test]
@@ -91,4 +93,5 @@ fn validate_checks_the_shipped_and_a_broken_launch_file() {
     let out = run(&["up", "/nonexistent/launch.toml"], Duration::from_secs(30));
     assert_eq!(out.status.code(), Some(2));
     assert!(out.stderr.contains("/nonexistent/launch.toml:1:1: cannot read the launch file"), "{}", out.stderr);
+    let _ = std::fs::remove_file(file);
 }

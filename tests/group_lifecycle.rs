@@ -5,7 +5,7 @@
 
 mod group_support;
 
-use std::io::{BufRead as _, BufReader};
+use std::io::{BufRead as _, BufReader, Write as _};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
@@ -15,6 +15,19 @@ use group_support::{
 };
 
 const ROLES: [&str; 4] = ["ltm", "sim", "executive", "planner"];
+
+/// The lines a child prints, through a channel (so that reads can time out).
+fn lines_of(stdout: std::process::ChildStdout) -> std::sync::mpsc::Receiver<String> {
+    let (lines_tx, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if lines_tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    lines
+}
 
 #[test]
 fn a_detached_group_is_inspected_given_a_goal_and_brought_down_cleanly() {
@@ -65,6 +78,25 @@ fn a_detached_group_is_inspected_given_a_goal_and_brought_down_cleanly() {
             all.stdout
         );
     }
+    // logs -f prints what is written after it started.
+    let mut follow = spoac(&["logs", "--group", &group, "-f", "ltm"]).stdout(Stdio::piped()).spawn().unwrap();
+    let followed = lines_of(follow.stdout.take().unwrap());
+    let next_with = |text: &str| loop {
+        match followed.recv_timeout(Duration::from_secs(20)) {
+            Ok(line) if line.contains(text) => break,
+            Ok(_) => {}
+            Err(_) => panic!("spoac logs -f did not print {text:?}"),
+        }
+    };
+    next_with("ltm ready");
+    let marker = format!("marker written by the test {}", std::process::id());
+    let log = run_base().join(&group).join("logs/ltm.log");
+    std::fs::OpenOptions::new().append(true).open(&log).unwrap().write_all(format!("{marker}\n").as_bytes()).unwrap();
+    next_with(&marker);
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(follow.id() as libc::pid_t, libc::SIGINT) };
+    assert!(wait_or_kill(&mut follow, Duration::from_secs(10), "spoac logs -f after SIGINT").success());
+
     let unknown = run(&["logs", "--group", &group, "arm"], Duration::from_secs(30));
     assert!(!unknown.status.success() && unknown.stderr.contains("no log for process \"arm\""), "{}", unknown.stderr);
 
@@ -121,15 +153,7 @@ fn ctrl_c_stops_a_foreground_group_in_reverse_order() {
     let group = unique_group("ctrlc");
     let _guard = GroupGuard(group.clone());
     let mut up = spoac(&["up", "--group", &group]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
-    let stdout = up.stdout.take().unwrap();
-    let (lines_tx, lines) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            if lines_tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
+    let lines = lines_of(up.stdout.take().unwrap());
     let deadline = Instant::now() + Duration::from_secs(120);
     let mut seen = Vec::new();
     while !seen.iter().any(|l: &String| l.starts_with("ready:")) {

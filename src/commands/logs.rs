@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use anyhow::{Context as _, bail};
 
-use crate::group::{RunDir, log_tail};
+use crate::group::RunDir;
 
 /// How often `-f` looks for new output.
 pub const FOLLOW_POLL: Duration = Duration::from_millis(200);
@@ -74,15 +74,17 @@ pub fn run(args: LogsArgs) -> anyhow::Result<ExitCode> {
     let mut followed = Vec::new();
     for name in &names {
         let path = run_dir.log_path(name);
-        let text = match args.lines {
-            Some(n) => log_tail(&path, n),
-            None => std::fs::read_to_string(&path).with_context(|| format!("read {}", path.display()))?,
-        };
-        for line in text.lines() {
+        // Following continues from exactly what was read (a line written while the
+        // first part prints is neither lost nor printed twice). Rotation bounds a
+        // log to LOG_MAX_BYTES.
+        let bytes = std::fs::read(&path).with_context(|| format!("read {}", path.display()))?;
+        let text = String::from_utf8_lossy(&bytes);
+        let lines: Vec<&str> = text.lines().collect();
+        let first = args.lines.map_or(0, |n| lines.len().saturating_sub(n));
+        for line in &lines[first..] {
             print_line(&mut out, prefix.then_some((name.as_str(), width)), line)?;
         }
-        let offset = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-        followed.push(Followed { name: name.clone(), path, offset, partial: String::new() });
+        followed.push(Followed { name: name.clone(), path, offset: bytes.len() as u64, partial: String::new() });
     }
     out.flush()?;
     if !args.follow {

@@ -569,12 +569,12 @@ fn interactive(feeds: &Feeds, model: &mut MonitorModel) -> anyhow::Result<()> {
                 last_info = Instant::now();
             }
             terminal.draw(|frame| render(model, frame.area(), frame.buffer_mut()))?;
-            if event::poll(REFRESH)? {
-                if let Event::Key(key) = event::read()? {
-                    let ctrl_c = key.code == KeyCode::Char('c') && key.modifiers.contains(KeyModifiers::CONTROL);
-                    if matches!(key.code, KeyCode::Char('q') | KeyCode::Esc) || ctrl_c {
-                        return Ok(());
-                    }
+            if event::poll(REFRESH)?
+                && let Event::Key(key) = event::read()?
+            {
+                let ctrl_c = key.code == KeyCode::Char('c') && key.modifiers.contains(KeyModifiers::CONTROL);
+                if matches!(key.code, KeyCode::Char('q') | KeyCode::Esc) || ctrl_c {
+                    return Ok(());
                 }
             }
         }

@@ -87,21 +87,21 @@ fn check_processes(spec: &LaunchSpec) -> Vec<LaunchError> {
     let ltm_library = spec.processes.iter().any(|p| p.args.iter().any(|a| a.starts_with("--library")));
     if !ltm_library {
         let dir = spoac_memory::default_library_dir();
-        if let Ok(loaded) = spoac_memory::Library::load(&dir) {
-            if loaded.library.scenario(&spec.scenario).is_none() {
-                let known: Vec<String> = loaded.library.scenario_names().map(|s| s.to_string()).collect();
-                errors.push(LaunchError {
-                    file: spec.origin.clone(),
-                    pos: spec.scenario_pos,
-                    key: "group.scenario".into(),
-                    message: format!(
-                        "scenario {:?} is not in the library {} (it has {})",
-                        spec.scenario,
-                        dir.display(),
-                        known.join(", ")
-                    ),
-                });
-            }
+        if let Ok(loaded) = spoac_memory::Library::load(&dir)
+            && loaded.library.scenario(&spec.scenario).is_none()
+        {
+            let known: Vec<String> = loaded.library.scenario_names().map(|s| s.to_string()).collect();
+            errors.push(LaunchError {
+                file: spec.origin.clone(),
+                pos: spec.scenario_pos,
+                key: "group.scenario".into(),
+                message: format!(
+                    "scenario {:?} is not in the library {} (it has {})",
+                    spec.scenario,
+                    dir.display(),
+                    known.join(", ")
+                ),
+            });
         }
     }
     errors
@@ -202,18 +202,19 @@ fn detach(spec: &LaunchSpec, file: Option<&Path>) -> anyhow::Result<ExitCode> {
             eprintln!("{}", log_tail(&run_dir.supervisor_log(), 40));
             return Ok(ExitCode::from(1));
         }
-        if let Ok(Some(state)) = run_dir.read_state() {
-            if state.phase == crate::group::GroupPhase::Running && state.supervisor_pid == child.id() {
-                println!(
-                    "group {} up in the background (supervisor pid {}, run directory {})",
-                    spec.group,
-                    child.id(),
-                    run_dir.root.display()
-                );
-                print_processes(&state);
-                println!("`spoac status --group {0}`, `spoac logs --group {0}`, `spoac down --group {0}`", spec.group);
-                return Ok(ExitCode::SUCCESS);
-            }
+        if let Ok(Some(state)) = run_dir.read_state()
+            && state.phase == crate::group::GroupPhase::Running
+            && state.supervisor_pid == child.id()
+        {
+            println!(
+                "group {} up in the background (supervisor pid {}, run directory {})",
+                spec.group,
+                child.id(),
+                run_dir.root.display()
+            );
+            print_processes(&state);
+            println!("`spoac status --group {0}`, `spoac logs --group {0}`, `spoac down --group {0}`", spec.group);
+            return Ok(ExitCode::SUCCESS);
         }
         if Instant::now() >= deadline {
             let _ = child.kill();
@@ -225,7 +226,7 @@ fn detach(spec: &LaunchSpec, file: Option<&Path>) -> anyhow::Result<ExitCode> {
 
 /// The process table of a status (text).
 pub fn print_processes(status: &GroupStatus) {
-    println!("  {:<12} {:<10} {:>8}  {:<9} {:>8}  {}", "PROCESS", "ROLE", "PID", "STATE", "RESTARTS", "LAST EXIT");
+    println!("  {:<12} {:<10} {:>8}  {:<9} {:>8}  LAST EXIT", "PROCESS", "ROLE", "PID", "STATE", "RESTARTS");
     for p in &status.processes {
         println!(
             "  {:<12} {:<10} {:>8}  {:<9} {:>8}  {}",

@@ -387,16 +387,16 @@ impl Checker<'_> {
                     self.error(group_span.clone(), &format!("group.{required}"), format!("missing key `{required}`"));
                 }
             }
-            if let Some((name, span)) = &group {
-                if let Err(e) = spoac_ipc_schema::validate_group(name) {
-                    self.error(span.clone(), "group.name", e.to_string());
-                }
+            if let Some((name, span)) = &group
+                && let Err(e) = spoac_ipc_schema::validate_group(name)
+            {
+                self.error(span.clone(), "group.name", e.to_string());
             }
             scenario = self.string(table, "scenario", "group.scenario", true);
-            if let Some((text, span)) = &scenario {
-                if text.is_empty() {
-                    self.error(span.clone(), "group.scenario", "the scenario name is empty");
-                }
+            if let Some((text, span)) = &scenario
+                && text.is_empty()
+            {
+                self.error(span.clone(), "group.scenario", "the scenario name is empty");
             }
             stop_grace = self.duration(table, "stop_grace_s", "group.stop_grace_s").unwrap_or(stop_grace);
             term_grace = self.duration(table, "term_grace_s", "group.term_grace_s").unwrap_or(term_grace);
@@ -433,10 +433,10 @@ impl Checker<'_> {
                         let key = format!("process[{}]", index + 1);
                         match item.get_ref() {
                             DeValue::Table(table) => {
-                                if let Some(name) = table.get("name") {
-                                    if let Some(text) = name.get_ref().as_str() {
-                                        names.push((index, text.to_owned(), name.span()));
-                                    }
+                                if let Some(name) = table.get("name")
+                                    && let Some(text) = name.get_ref().as_str()
+                                {
+                                    names.push((index, text.to_owned(), name.span()));
                                 }
                                 if let Some(process) =
                                     self.process(table, item.span(), &key, defaults, default_ready_timeout)
@@ -502,17 +502,16 @@ impl Checker<'_> {
         if name.is_none() && !table.contains_key("name") {
             self.error(span.clone(), &format!("{key}.name"), "missing key `name`");
         }
-        if let Some((name, span)) = &name {
-            if name.is_empty()
+        if let Some((name, span)) = &name
+            && (name.is_empty()
                 || name.len() > PROCESS_NAME_CAPACITY
-                || !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
-            {
-                self.error(
-                    span.clone(),
-                    &format!("{key}.name"),
-                    format!("invalid process name {name:?}: 1 to {PROCESS_NAME_CAPACITY} letters, digits, '-' or '_'"),
-                );
-            }
+                || !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_'))
+        {
+            self.error(
+                span.clone(),
+                &format!("{key}.name"),
+                format!("invalid process name {name:?}: 1 to {PROCESS_NAME_CAPACITY} letters, digits, '-' or '_'"),
+            );
         }
         let role_key = format!("{key}.role");
         let role = match self.string(table, "role", &role_key, true) {

@@ -74,10 +74,10 @@ pub fn group_resources_in(iceoryx2_root: &Path, shm_dir: &Path, group: &str) -> 
         }
         for tag in entries(&dir) {
             let stem = file_name(&tag);
-            if let Some(port) = stem.strip_prefix("iox2_").and_then(|s| s.strip_suffix(".port_tag")) {
-                if let Ok(id) = port.parse::<u128>() {
-                    ids.insert(id);
-                }
+            if let Some(port) = stem.strip_prefix("iox2_").and_then(|s| s.strip_suffix(".port_tag"))
+                && let Ok(id) = port.parse::<u128>()
+            {
+                ids.insert(id);
             }
         }
         let node_id = file_name(&dir).to_owned();

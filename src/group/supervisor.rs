@@ -826,7 +826,7 @@ impl Worker {
 
     fn restart_due(&mut self, now: Instant) {
         for index in 0..self.procs.len() {
-            if !self.procs[index].restart_at.is_some_and(|t| now >= t) {
+            if self.procs[index].restart_at.is_none_or(|t| now < t) {
                 continue;
             }
             self.procs[index].restart_at = None;
@@ -1098,7 +1098,16 @@ if [ -n "$exit_after" ]; then sleep "$exit_after"; exit "$code"; fi
 exec sleep 600
 "#;
 
-    fn setup(processes: &str) -> (LaunchSpec, SupervisorOptions) {
+    /// Removes a test's scratch directory.
+    struct Scratch(PathBuf);
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    fn setup(processes: &str) -> (LaunchSpec, SupervisorOptions, Scratch) {
         static COUNT: AtomicU32 = AtomicU32::new(0);
         let n = COUNT.fetch_add(1, Ordering::Relaxed);
         let group = format!("t-sup-{}-{n}", std::process::id());
@@ -1116,7 +1125,7 @@ exec sleep 600
         let spec = LaunchSpec::parse(&source, Path::new("unit.toml")).unwrap();
         let options =
             SupervisorOptions { exe, run_dir: RunDir { root: root.join("run") }, env: Vec::new(), launch_file: None };
-        (spec, options)
+        (spec, options, Scratch(root))
     }
 
     fn state_of(status: &GroupStatus, name: &str) -> ProcessState {
@@ -1125,7 +1134,7 @@ exec sleep 600
 
     #[test]
     fn on_failure_restarts_with_backoff_until_the_limit_then_gives_up() {
-        let (spec, options) = setup(
+        let (spec, options, _scratch) = setup(
             "[[process]]\nname = \"crashy\"\nrole = \"sim\"\nargs = [\"--exit-after\", \"0.1\", \"3\"]\nmax_restarts = 2\n",
         );
         let supervisor = Supervisor::start(spec, options).unwrap();
@@ -1144,7 +1153,7 @@ exec sleep 600
 
     #[test]
     fn policies_decide_which_exits_are_restarted() {
-        let (spec, options) = setup(
+        let (spec, options, _scratch) = setup(
             "[[process]]\nname = \"never\"\nrole = \"ltm\"\nrestart = \"never\"\nargs = [\"--exit-after\", \"0.2\", \"1\"]\n\
              [[process]]\nname = \"clean\"\nrole = \"sim\"\nargs = [\"--exit-after\", \"0.2\", \"0\"]\n\
              [[process]]\nname = \"always\"\nrole = \"planner\"\nrestart = \"always\"\nmax_restarts = 1\nargs = [\"--exit-after\", \"0.2\", \"0\"]\n",
@@ -1165,7 +1174,7 @@ exec sleep 600
 
     #[test]
     fn injected_faults_kill_pause_and_resume_a_child() {
-        let (spec, options) =
+        let (spec, options, _scratch) =
             setup("[[process]]\nname = \"victim\"\nrole = \"executive\"\nready = \"executive ready\"\n");
         let run_dir = options.run_dir.clone();
         let supervisor = Supervisor::start(spec, options).unwrap();
@@ -1202,7 +1211,7 @@ exec sleep 600
 
     #[test]
     fn stopping_escalates_to_sigterm_and_sigkill_in_reverse_order() {
-        let (spec, options) = setup(
+        let (spec, options, _scratch) = setup(
             "[[process]]\nname = \"polite\"\nrole = \"ltm\"\n\
              [[process]]\nname = \"deaf\"\nrole = \"sim\"\nargs = [\"--ignore\", \"INT\"]\n\
              [[process]]\nname = \"stubborn\"\nrole = \"planner\"\nargs = [\"--ignore\", \"INT TERM\"]\n",
@@ -1221,7 +1230,7 @@ exec sleep 600
 
     #[test]
     fn a_process_that_fails_to_start_stops_the_launch() {
-        let (spec, options) = setup(
+        let (spec, options, _scratch) = setup(
             "[[process]]\nname = \"first\"\nrole = \"ltm\"\nready = \"ltm ready\"\n\
              [[process]]\nname = \"broken\"\nrole = \"sim\"\nready = \"sim ready\"\nargs = [\"--quiet\", \"--exit-after\", \"0.1\", \"2\"]\n\
              [[process]]\nname = \"never-started\"\nrole = \"planner\"\n",
@@ -1237,7 +1246,7 @@ exec sleep 600
         assert!(first_log.contains("ltm ready"));
         assert!(!run_dir.log_path("never-started").exists(), "nothing after the failed process was started");
 
-        let (spec, options) = setup(
+        let (spec, options, _scratch) = setup(
             "[[process]]\nname = \"silent\"\nrole = \"sim\"\nready = \"sim ready\"\nready_timeout_s = 0.3\nargs = [\"--quiet\"]\n",
         );
         let text = Supervisor::start(spec, options).unwrap_err().to_string();
@@ -1246,7 +1255,7 @@ exec sleep 600
 
     #[test]
     fn a_group_has_one_supervisor_at_a_time() {
-        let (spec, options) = setup("[[process]]\nname = \"one\"\nrole = \"ltm\"\n");
+        let (spec, options, _scratch) = setup("[[process]]\nname = \"one\"\nrole = \"ltm\"\n");
         let supervisor = Supervisor::start(spec.clone(), options.clone()).unwrap();
         let error = Supervisor::start(spec.clone(), options.clone()).unwrap_err().to_string();
         assert!(error.contains("is already up") && error.contains(&format!("pid {}", std::process::id())), "{error}");

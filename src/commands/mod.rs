@@ -12,6 +12,7 @@ pub mod plan;
 pub mod planner;
 pub mod run;
 pub mod sim;
+pub mod soak;
 pub mod status;
 pub mod up;
 pub mod validate;
@@ -37,6 +38,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Status(args) => status::run(args),
         Command::Logs(args) => logs::run(args),
         Command::Monitor(args) => monitor::run(args),
+        Command::Soak(args) => soak::run(args),
     }
 }
 

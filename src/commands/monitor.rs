@@ -629,6 +629,7 @@ mod tests {
     fn planner_event(kind: PlannerEventKind, text: &str, step_index: u32, replans: u32) -> PlannerEvent {
         PlannerEvent {
             sequence: 1,
+            timestamp_ns: 0,
             kind,
             step_index,
             plan_length: 3,

@@ -75,6 +75,8 @@ fn role_arguments_and_the_scenario_are_checked_before_anything_starts() {
     );
     assert_eq!(processes_of_group(&group), Vec::<u32>::new());
     let _ = std::fs::remove_file(file);
+    let _ = std::fs::remove_dir(run_base().join("launch-files"));
+    let _ = std::fs::remove_dir(run_base());
 }
 
 #[test]

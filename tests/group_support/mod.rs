@@ -184,5 +184,7 @@ impl Drop for GroupGuard {
             }
         }
         let _ = run(&["down", "--group", &self.0], Duration::from_secs(90));
+        // Only succeeds once every test of this process has removed its group's directory.
+        let _ = std::fs::remove_dir(run_base());
     }
 }

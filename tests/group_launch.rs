@@ -8,7 +8,7 @@ use std::time::Duration;
 use group_support::{ipc_files_of_group, processes_of_group, run, run_base, unique_group};
 
 fn write(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = run_base().join("launch-files");
+    let dir = run_base();
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
@@ -46,6 +46,7 @@ fn a_launch_file_with_errors_starts_nothing_and_names_every_problem() {
     assert!(!run_base().join(&group).exists(), "a run directory was created for a bad launch file");
     assert_eq!(ipc_files_of_group(&group), Vec::<std::path::PathBuf>::new());
     let _ = std::fs::remove_file(file);
+    let _ = std::fs::remove_dir(run_base()); // the last test to finish removes it
 }
 
 #[test]
@@ -75,7 +76,6 @@ fn role_arguments_and_the_scenario_are_checked_before_anything_starts() {
     );
     assert_eq!(processes_of_group(&group), Vec::<u32>::new());
     let _ = std::fs::remove_file(file);
-    let _ = std::fs::remove_dir(run_base().join("launch-files"));
     let _ = std::fs::remove_dir(run_base());
 }
 
@@ -96,4 +96,5 @@ fn validate_checks_the_shipped_and_a_broken_launch_file() {
     assert_eq!(out.status.code(), Some(2));
     assert!(out.stderr.contains("/nonexistent/launch.toml:1:1: cannot read the launch file"), "{}", out.stderr);
     let _ = std::fs::remove_file(file);
+    let _ = std::fs::remove_dir(run_base()); // the last test to finish removes it
 }

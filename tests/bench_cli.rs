@@ -161,6 +161,34 @@ fn transport_text_output_prints_the_target_table() {
     assert!(run.stdout.contains("not measured"), "{}", run.stdout);
 }
 
+/// Regression: with --realtime the crossbeam sender thread inherited the spinning
+/// receiver's CPU and SCHED_FIFO priority and never ran (10 s timeout). Where
+/// SCHED_FIFO is not granted this is an ordinary run.
+#[test]
+fn realtime_transport_run_finishes_with_an_in_process_sender() {
+    let args = [
+        "bench",
+        "transport",
+        "--paths",
+        "crossbeam,iceoryx2",
+        "--modes",
+        "busy",
+        "--sizes",
+        "64",
+        "--samples",
+        "30",
+        "--warmup",
+        "3",
+        "--realtime",
+        "--format",
+        "json",
+    ];
+    let report = json_of(&spoac(&args), &args.join(" "));
+    for cell in report["transport"]["cells"].as_array().unwrap() {
+        assert_percentiles(&cell["latency_ns"], 30, &cell["path"].to_string());
+    }
+}
+
 #[test]
 fn rpc_round_trips_reach_real_ltm_and_planner_processes() {
     let args =

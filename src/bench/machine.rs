@@ -72,6 +72,37 @@ impl Drop for PinGuard {
     }
 }
 
+/// SCHED_FIFO for the calling thread while the guard lives (the kernel's RT
+/// throttling still leaves other tasks 5 % of each CPU); then SCHED_OTHER again.
+#[derive(Debug)]
+pub struct FifoGuard {
+    /// Whether SCHED_FIFO was granted.
+    pub granted: bool,
+}
+
+impl FifoGuard {
+    /// Asks for SCHED_FIFO at `priority` when `wanted`.
+    pub fn new(wanted: bool, priority: i32) -> FifoGuard {
+        if !wanted {
+            return FifoGuard { granted: false };
+        }
+        let param = libc::sched_param { sched_priority: priority };
+        // SAFETY: valid thread handle (self) and parameter.
+        let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+        FifoGuard { granted: rc == 0 }
+    }
+}
+
+impl Drop for FifoGuard {
+    fn drop(&mut self) {
+        if self.granted {
+            let param = libc::sched_param { sched_priority: 0 };
+            // SAFETY: as in `new`.
+            unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_OTHER, &param) };
+        }
+    }
+}
+
 /// Makes a child process start pinned to `cpu` (inherited by its threads).
 pub fn pin_child(command: &mut Command, cpu: usize) {
     use std::os::unix::process::CommandExt as _;

@@ -150,11 +150,19 @@ pub fn transport_section(results: &TransportResults) -> Section {
     let clock = results.clock.summary();
     let config = &results.config;
     let pinned = results.cells.iter().all(|c| c.pinned);
+    let scheduling = if results.cells.iter().all(|c| c.realtime) {
+        "SCHED_FIFO"
+    } else if config.realtime {
+        "SCHED_FIFO asked, NOT granted for every cell"
+    } else {
+        "default scheduler"
+    };
     let mut text = format!(
-        "spoac bench transport: one-way latency, receiver CPU 0 / sender CPU 1 ({}), warm-up {}, event gap {} µs\n\
+        "spoac bench transport: one-way latency, receiver CPU 0 / sender CPU 1 ({}, {scheduling}), warm-up {}, gap before each send {} µs busy / {} µs event\n\
          clock read overhead (two reads): p50 {} µs, p99.9 {} µs, max {} µs\n\n",
         if pinned { "pinned" } else { "NOT pinned: fewer than 2 CPUs or refused" },
         config.warmup,
+        config.busy_gap_us,
         config.event_gap_us,
         micros(clock.p50),
         micros(clock.p999),
@@ -177,10 +185,13 @@ pub fn transport_section(results: &TransportResults) -> Section {
         }
     }
     markdown.push_str(&format!(
-        "* modes: `busy` = receiver spins on a non-blocking receive; `event` = receiver sleeps (iceoryx2 \
-         waitset on the wake-up listener / blocking socket read / blocking channel receive), the sender \
-         pauses {} µs before each send so that it really sleeps.\n\
-         * clock read overhead (two back-to-back reads): p50 {} µs, p99.9 {} µs — the floor of every figure.\n\n",
+        "* modes: `busy` = receiver spins on a non-blocking receive, the sender spins {} µs before each \
+         send so that the receiver is back in its loop; `event` = receiver sleeps (iceoryx2 waitset on \
+         the wake-up listener / blocking socket read / blocking channel receive), the sender sleeps {} µs \
+         before each send so that the receiver really sleeps.\n\
+         * clock read overhead (two back-to-back reads): p50 {} µs, p99.9 {} µs — the floor of every figure.\n\
+         * scheduling: {scheduling}.\n\n",
+        config.busy_gap_us,
         config.event_gap_us,
         micros(clock.p50),
         micros(clock.p999)
@@ -217,6 +228,7 @@ pub fn transport_section(results: &TransportResults) -> Section {
             "payload_bytes": cell.size.bytes(),
             "wire_bytes": cell.wire_bytes,
             "pinned": cell.pinned,
+            "realtime": cell.realtime,
             "latency_ns": summary_json(&s),
             "ratio_vs_uds": ratio_json(vs_uds),
             "ratio_vs_crossbeam": ratio_json(vs_floor),
@@ -287,6 +299,8 @@ pub fn transport_section(results: &TransportResults) -> Section {
             "event_samples": config.event_samples,
             "warmup": config.warmup,
             "event_gap_us": config.event_gap_us,
+            "busy_gap_us": config.busy_gap_us,
+            "realtime": config.realtime,
         },
         "clock_overhead_ns": summary_json(&clock),
         "cells": cells_json,

@@ -25,8 +25,12 @@
 //! Modes: `busy` — the receiver spins on a non-blocking receive (benchmarks only);
 //! `event` — it sleeps as the stack does: on an iceoryx2 waitset over the
 //! subscriber's wake-up listener, in a blocking socket read, in a blocking
-//! channel receive. In event mode the sender waits [`TransportConfig::event_gap_us`]
-//! before each send so that the receiver is really asleep.
+//! channel receive. In event mode the sender sleeps [`TransportConfig::event_gap_us`]
+//! before each send so that the receiver is really asleep; in busy mode it spins
+//! [`TransportConfig::busy_gap_us`] so that the receiver is back in its receive
+//! loop (otherwise a sender woken within nanoseconds — crossbeam's receive spins
+//! before it parks — stamps while the receiver is still finishing the previous
+//! message, and that bookkeeping would be counted as latency).
 
 use std::io::{Read, Write};
 use std::mem::{MaybeUninit, size_of};
@@ -45,7 +49,7 @@ use spoac_ipc_schema::services::{CEA_SNAPSHOT, Topic, service_name};
 use spoac_ipc_schema::{InPlace, Ipc, PortError, Role, StmSnapshot, Transport};
 
 use crate::bench::BenchError;
-use crate::bench::machine::{PinGuard, clock_overhead, cpu_count, monotonic_ns, sleep_until_ns};
+use crate::bench::machine::{FifoGuard, PinGuard, clock_overhead, cpu_count, monotonic_ns, sleep_until_ns};
 use crate::bench::payload::{
     BenchHeader, BenchPayload, Payload1K, Payload16K, Payload64, Payload64K, encode_frame, frame_capacity,
 };
@@ -242,9 +246,18 @@ pub struct TransportConfig {
     pub event_samples: usize,
     /// Messages before the samples (not recorded).
     pub warmup: usize,
-    /// Sender's pause before each event-driven send (µs).
+    /// Sender's pause before each event-driven send (µs, sleeping).
     pub event_gap_us: u64,
+    /// Sender's pause before each busy-polled send (µs, spinning).
+    pub busy_gap_us: u64,
+    /// Run receiver and sender under SCHED_FIFO ([`BENCH_PRIORITY`]): opt-in,
+    /// because a spinning real-time receiver takes its CPU from everyone else.
+    pub realtime: bool,
 }
+
+/// SCHED_FIFO priority of receiver and sender with `realtime` (below the
+/// executive's loop).
+pub const BENCH_PRIORITY: i32 = 70;
 
 impl TransportConfig {
     /// The defaults: every path, mode and size; 20 000 busy and 5 000 event
@@ -259,6 +272,8 @@ impl TransportConfig {
             event_samples: 5_000,
             warmup: 1_000,
             event_gap_us: 200,
+            busy_gap_us: 20,
+            realtime: false,
         }
     }
 }
@@ -276,6 +291,8 @@ pub struct Cell {
     pub wire_bytes: usize,
     /// Both ends were pinned to different CPUs.
     pub pinned: bool,
+    /// The receiver ran under SCHED_FIFO.
+    pub realtime: bool,
     /// One-way latency.
     pub latency: Latency,
 }
@@ -413,6 +430,7 @@ struct Plan {
     warmup: usize,
     samples: usize,
     gap_ns: u64,
+    realtime: bool,
 }
 
 impl Plan {
@@ -431,10 +449,15 @@ fn run_typed<P: BenchPayload>(
     let plan = Plan {
         warmup: config.warmup,
         samples: if mode == Mode::Busy { config.busy_samples } else { config.event_samples },
-        gap_ns: if mode == Mode::Event { config.event_gap_us * 1_000 } else { 0 },
+        gap_ns: match mode {
+            Mode::Event => config.event_gap_us * 1_000,
+            Mode::Busy => config.busy_gap_us * 1_000,
+        },
+        realtime: config.realtime,
     };
     let pin = PinGuard::pin(RECEIVER_CPU);
     let pinned = pin.pinned && cpu_count() > SENDER_CPU;
+    let fifo = FifoGuard::new(config.realtime, BENCH_PRIORITY);
     let group = format!("bt{}-{index}", std::process::id());
     let (latency, wire_bytes) = match path {
         PathKind::Crossbeam => (crossbeam_cell::<P>(mode, &plan)?, size_of::<P>()),
@@ -443,14 +466,26 @@ fn run_typed<P: BenchPayload>(
         }
         PathKind::Uds => uds_cell::<P>(&config.exe, &group, mode, size, &plan)?,
     };
+    let realtime = fifo.granted;
+    drop(fifo);
     drop(pin);
-    Ok(Cell { path, mode, size, wire_bytes, pinned, latency })
+    Ok(Cell { path, mode, size, wire_bytes, pinned, realtime, latency })
 }
 
-/// `sleep_until_ns` for a pause (no-op for 0).
-fn pause(gap_ns: u64) {
-    if gap_ns > 0 {
-        sleep_until_ns(monotonic_ns() + gap_ns);
+/// The sender's pause before a send: sleeping in event mode, spinning in busy
+/// mode (precise, and the sender's CPU stays awake as the receiver's does).
+fn pause(gap_ns: u64, mode: Mode) {
+    if gap_ns == 0 {
+        return;
+    }
+    let until = monotonic_ns() + gap_ns;
+    match mode {
+        Mode::Event => sleep_until_ns(until),
+        Mode::Busy => {
+            while monotonic_ns() < until {
+                std::hint::spin_loop();
+            }
+        }
     }
 }
 
@@ -478,14 +513,18 @@ fn crossbeam_cell<P: BenchPayload>(mode: Mode, plan: &Plan) -> Result<Latency, B
     let _ = to_sender.send(unsafe { first.assume_init() });
     let total = plan.total() as u64;
     let gap_ns = plan.gap_ns;
+    let realtime = plan.realtime;
     let sender_template = Arc::clone(&template);
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let sender = std::thread::Builder::new()
         .name("bench-sender".into())
         .spawn(move || {
             let _pin = PinGuard::pin(SENDER_CPU);
+            let _fifo = FifoGuard::new(realtime, BENCH_PRIORITY);
+            let _ = ready_tx.send(());
             for sequence in 0..total {
                 let Ok(mut boxed) = from_receiver.recv() else { return };
-                pause(gap_ns);
+                pause(gap_ns, mode);
                 P::write(as_uninit(&mut boxed), &sender_template, sequence);
                 boxed.stamp(monotonic_ns());
                 if to_receiver.send(boxed).is_err() {
@@ -494,6 +533,10 @@ fn crossbeam_cell<P: BenchPayload>(mode: Mode, plan: &Plan) -> Result<Latency, B
             }
         })
         .map_err(|source| BenchError::Io { what: "spawning the crossbeam sender".into(), source })?;
+    // Block until the sender has moved to its CPU: it starts on the receiver's
+    // (inherited mask and, with `realtime`, inherited SCHED_FIFO), where a
+    // spinning receiver of the same priority would never let it run.
+    ready_rx.recv_timeout(MESSAGE_TIMEOUT).map_err(|_| timeout_error("crossbeam sender start"))?;
     let mut latency = Latency::new();
     for sequence in 0..total {
         let boxed = match mode {
@@ -585,6 +628,8 @@ fn peer_args<'a>(path: PathKind, mode: Mode, size: Size, group: &'a str, socket:
         plan.total().to_string(),
         "--gap-ns".into(),
         plan.gap_ns.to_string(),
+        "--realtime".into(),
+        plan.realtime.to_string(),
     ]
 }
 
@@ -821,7 +866,7 @@ fn uds_cell<P: BenchPayload>(
 pub struct PeerSpec {
     /// Path (not crossbeam).
     pub path: PathKind,
-    /// The receiver's mode (decides nothing here but is logged).
+    /// The receiver's mode: decides how the sender pauses.
     pub mode: Mode,
     /// Payload.
     pub size: Size,
@@ -833,6 +878,8 @@ pub struct PeerSpec {
     pub count: u64,
     /// Pause before each send (ns).
     pub gap_ns: u64,
+    /// Send under SCHED_FIFO.
+    pub realtime: bool,
 }
 
 /// Runs a sender peer: prints [`PEER_READY`], then sends one message per
@@ -860,6 +907,7 @@ fn next_go(stdin: &mut std::io::StdinLock<'_>) -> bool {
 }
 
 fn peer_typed<P: BenchPayload>(spec: &PeerSpec) -> Result<(), BenchError> {
+    let _fifo = FifoGuard::new(spec.realtime, BENCH_PRIORITY);
     let template = P::template();
     let mut stdin = std::io::stdin().lock();
     let port = |e: PortError| BenchError::Failed { what: "sender".into(), message: e.to_string() };
@@ -873,7 +921,7 @@ fn peer_typed<P: BenchPayload>(spec: &PeerSpec) -> Result<(), BenchError> {
                 if !next_go(&mut stdin) {
                     break;
                 }
-                pause(spec.gap_ns);
+                pause(spec.gap_ns, spec.mode);
                 publisher
                     .publish_in_place(|slot| {
                         P::write(slot, &template, sequence);
@@ -897,7 +945,7 @@ fn peer_typed<P: BenchPayload>(spec: &PeerSpec) -> Result<(), BenchError> {
                 if !next_go(&mut stdin) {
                     break;
                 }
-                pause(spec.gap_ns);
+                pause(spec.gap_ns, spec.mode);
                 let mut sample = publisher.loan_uninit().map_err(|e| port(PortError::Loan(e)))?;
                 P::write(sample.payload_mut(), &template, sequence);
                 // SAFETY: `write` initialised the whole payload.
@@ -916,7 +964,7 @@ fn peer_typed<P: BenchPayload>(spec: &PeerSpec) -> Result<(), BenchError> {
                 if !next_go(&mut stdin) {
                     break;
                 }
-                pause(spec.gap_ns);
+                pause(spec.gap_ns, spec.mode);
                 P::set_doc_header(&mut doc, BenchHeader { sequence, sent_ns: monotonic_ns() });
                 let len = encode_frame(&doc, &mut buffer)
                     .map_err(|e| BenchError::Failed { what: "encoding".into(), message: e.to_string() })?;
@@ -965,7 +1013,7 @@ mod tests {
     #[test]
     fn crossbeam_cell_measures_every_sample_in_both_modes() {
         for mode in Mode::ALL {
-            let plan = Plan { warmup: 5, samples: 50, gap_ns: 0 };
+            let plan = Plan { warmup: 5, samples: 50, gap_ns: 0, realtime: false };
             let latency = crossbeam_cell::<Payload1K>(mode, &plan).unwrap();
             assert_eq!(latency.count(), 50);
         }

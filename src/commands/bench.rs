@@ -92,6 +92,14 @@ pub struct TransportArgs {
     /// Sender pause before each event-driven send, µs (so that the receiver sleeps).
     #[arg(long, default_value_t = 200)]
     pub event_gap_us: u64,
+    /// Sender pause (spinning) before each busy-polled send, µs (so that the
+    /// receiver is back in its receive loop).
+    #[arg(long, default_value_t = 20)]
+    pub busy_gap_us: u64,
+    /// Receiver and sender under SCHED_FIFO (a spinning real-time receiver takes
+    /// its CPU from every other process: use on a machine of your own).
+    #[arg(long)]
+    pub realtime: bool,
 }
 
 /// Arguments of `spoac bench rpc`.
@@ -199,6 +207,8 @@ pub struct PeerArgs {
     count: u64,
     #[arg(long, default_value_t = 0)]
     gap_ns: u64,
+    #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
+    realtime: bool,
 }
 
 /// Arguments of the hidden `spoac bench rpc-server`.
@@ -263,6 +273,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 socket: args.socket,
                 count: args.count,
                 gap_ns: args.gap_ns,
+                realtime: args.realtime,
             };
             run_peer(&spec)?;
             Ok(ExitCode::SUCCESS)
@@ -286,6 +297,8 @@ fn transport_section(args: &TransportArgs, output: &OutputArgs) -> anyhow::Resul
     config.event_samples = args.event_samples;
     config.warmup = args.warmup;
     config.event_gap_us = args.event_gap_us;
+    config.busy_gap_us = args.busy_gap_us;
+    config.realtime = args.realtime;
     let quiet = output.format == "json";
     let results = transport::run(&config, |cell| {
         if !quiet {

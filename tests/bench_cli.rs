@@ -85,7 +85,7 @@ fn transport_reports_every_cell_with_ordered_percentiles_ratios_and_targets() {
         "bench",
         "transport",
         "--sizes",
-        "64,snapshot",
+        "64,snapshot,empty-snapshot",
         "--samples",
         "60",
         "--event-samples",
@@ -102,8 +102,8 @@ fn transport_reports_every_cell_with_ordered_percentiles_ratios_and_targets() {
     let report = json_of(&spoac(&args), &args.join(" "));
     let transport = &report["transport"];
     let cells = transport["cells"].as_array().expect("cells");
-    // 4 paths busy + 3 event (the raw service has no event) for each of 2 sizes.
-    assert_eq!(cells.len(), 14, "{transport}");
+    // 4 paths busy + 3 event (the raw service has no event) for each of 3 sizes.
+    assert_eq!(cells.len(), 21, "{transport}");
     for cell in cells {
         let what = format!("{} {} {}", cell["path"], cell["mode"], cell["size"]);
         let samples = if cell["mode"] == "busy" { 60 } else { 20 };
@@ -132,7 +132,8 @@ fn transport_reports_every_cell_with_ordered_percentiles_ratios_and_targets() {
     assert!(markdown.contains("Transport: one-way latency") && markdown.contains("p99.9"), "{markdown}");
     assert!(markdown.contains("transport-snapshot.svg") && markdown.contains("nproc"), "{markdown}");
     let written: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    assert_eq!(written["transport"]["cells"].as_array().unwrap().len(), 14);
+    assert_eq!(written["transport"]["cells"].as_array().unwrap().len(), 21);
+    assert!(markdown.contains("size check"), "{markdown}");
     for plot in ["transport-64.svg", "transport-snapshot.svg", "transport-size.svg"] {
         assert_svg(&dir.join(plot));
     }

@@ -346,6 +346,72 @@ impl BenchPayload for StmSnapshot {
     }
 }
 
+/// A full-size snapshot sample of which only the header is written (an empty
+/// STM): the same 178.5 KiB shared-memory type as [`StmSnapshot`], without the
+/// 178.5 KiB content write before the send. Beside the full snapshot it shows how
+/// much of a size difference comes from the sender having just written the
+/// content (its caches full of payload) rather than from the transport.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("spoac.bench.v1.EmptySnapshot")]
+pub struct EmptySnapshot {
+    /// The snapshot, header only.
+    pub snapshot: StmSnapshot,
+}
+
+const _: () = assert!(size_of::<EmptySnapshot>() == size_of::<StmSnapshot>());
+
+impl EmptySnapshot {
+    fn init(slot: &mut MaybeUninit<EmptySnapshot>, sequence: u64) {
+        // SAFETY: `EmptySnapshot` is a repr(C) wrapper of one `StmSnapshot`, so
+        // the slot is a slot for that snapshot; `init` writes its header.
+        let inner = unsafe { &mut *slot.as_mut_ptr().cast::<MaybeUninit<StmSnapshot>>() };
+        let snapshot = StmSnapshot::init(inner);
+        snapshot.sequence = sequence;
+        snapshot.tick = sequence;
+    }
+}
+
+impl BenchPayload for EmptySnapshot {
+    const LABEL: &'static str = "empty snapshot";
+    type Doc<'a> = SnapshotDoc<'a>;
+
+    fn template() -> Box<Self> {
+        let mut boxed = Box::<EmptySnapshot>::new_uninit();
+        EmptySnapshot::init(&mut boxed, 0);
+        // SAFETY: `init` wrote every field that is not MaybeUninit.
+        unsafe { boxed.assume_init() }
+    }
+
+    fn write(slot: &mut MaybeUninit<Self>, _template: &Self, sequence: u64) {
+        EmptySnapshot::init(slot, sequence);
+    }
+
+    fn stamp(&mut self, sent_ns: u64) {
+        self.snapshot.timestamp_ns = sent_ns;
+    }
+
+    fn header(&self) -> BenchHeader {
+        self.snapshot.header()
+    }
+
+    fn verify(&self, _template: &Self, sequence: u64) -> bool {
+        self.snapshot.sequence == sequence && self.snapshot.tick == sequence && self.snapshot.objects().is_empty()
+    }
+
+    fn doc(template: &Self) -> SnapshotDoc<'_> {
+        StmSnapshot::doc(&template.snapshot)
+    }
+
+    fn set_doc_header(doc: &mut SnapshotDoc<'_>, header: BenchHeader) {
+        StmSnapshot::set_doc_header(doc, header);
+    }
+
+    fn doc_header(doc: &SnapshotDoc<'_>) -> BenchHeader {
+        StmSnapshot::doc_header(doc)
+    }
+}
+
 /// Encodes `doc` into `buffer` after a 4-byte little-endian length; returns the
 /// frame length. The buffer is sized once by the caller ([`frame_capacity`]).
 pub fn encode_frame<T: Serialize>(doc: &T, buffer: &mut [u8]) -> Result<usize, postcard::Error> {
@@ -393,6 +459,7 @@ mod tests {
         round_trip::<Payload16K>();
         round_trip::<Payload64K>();
         round_trip::<StmSnapshot>();
+        round_trip::<EmptySnapshot>();
     }
 
     #[test]

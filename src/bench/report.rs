@@ -251,6 +251,27 @@ pub fn transport_section(results: &TransportResults) -> Section {
         markdown.push_str(&format!("| {} | {} | {} | {verdict} |\n", t.name, t.target, t.measured));
     }
 
+    let p50 = |size| results.cell(PathKind::Iceoryx2, Mode::Busy, size).map(|c| c.latency.summary().p50);
+    if let (Some(small), Some(full), Some(empty)) = (p50(Size::B64), p50(Size::Snapshot), p50(Size::EmptySnapshot)) {
+        let (full_ratio, empty_ratio) = (full as f64 / small.max(1) as f64, empty as f64 / small.max(1) as f64);
+        let reading = if empty_ratio <= 1.2 && full > empty {
+            ": the transport itself is size-independent; what the full snapshot adds comes from the sender \
+             having just written 178.5 KiB before the send"
+        } else {
+            ""
+        };
+        let line = format!(
+            "size check (iceoryx2, busy, p50): 64 B {} µs, full snapshot {} µs, empty snapshot (the same \
+             178.5 KiB sample, header written only) {} µs — full/64 B {}, empty/64 B {}{reading}.",
+            micros(small),
+            micros(full),
+            micros(empty),
+            times(full_ratio),
+            times(empty_ratio)
+        );
+        text.push_str(&format!("\n{line}\n"));
+        markdown.push_str(&format!("\n{line}\n"));
+    }
     let mut plots = Vec::new();
     let sizes: Vec<Size> = Size::ALL.into_iter().filter(|s| results.cells.iter().any(|c| c.size == *s)).collect();
     for size in &sizes {
@@ -270,7 +291,7 @@ pub fn transport_section(results: &TransportResults) -> Section {
                 let points: Vec<(f64, f64)> = results
                     .cells
                     .iter()
-                    .filter(|c| c.path == path && c.mode == mode)
+                    .filter(|c| c.path == path && c.mode == mode && c.size != Size::EmptySnapshot)
                     .map(|c| (c.size.bytes() as f64, c.latency.summary().p50 as f64 / 1e3))
                     .collect();
                 if !points.is_empty() {

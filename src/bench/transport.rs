@@ -51,7 +51,8 @@ use spoac_ipc_schema::{InPlace, Ipc, PortError, Role, StmSnapshot, Transport};
 use crate::bench::BenchError;
 use crate::bench::machine::{FifoGuard, PinGuard, clock_overhead, cpu_count, monotonic_ns, sleep_until_ns};
 use crate::bench::payload::{
-    BenchHeader, BenchPayload, Payload1K, Payload16K, Payload64, Payload64K, encode_frame, frame_capacity,
+    BenchHeader, BenchPayload, EmptySnapshot, Payload1K, Payload16K, Payload64, Payload64K, encode_frame,
+    frame_capacity,
 };
 use crate::bench::process::{ChildProcess, GO, READY_TIMEOUT};
 use crate::bench::stats::{Latency, Ratio};
@@ -160,11 +161,13 @@ pub enum Size {
     K64,
     /// A full [`StmSnapshot`].
     Snapshot,
+    /// An [`EmptySnapshot`]: the snapshot type, header written only.
+    EmptySnapshot,
 }
 
 impl Size {
-    /// Every size, smallest first.
-    pub const ALL: [Size; 5] = [Size::B64, Size::K1, Size::K16, Size::K64, Size::Snapshot];
+    /// Every size, smallest first; the empty snapshot last.
+    pub const ALL: [Size; 6] = [Size::B64, Size::K1, Size::K16, Size::K64, Size::Snapshot, Size::EmptySnapshot];
 
     /// Bytes in shared memory.
     pub const fn bytes(self) -> usize {
@@ -174,6 +177,7 @@ impl Size {
             Size::K16 => size_of::<Payload16K>(),
             Size::K64 => size_of::<Payload64K>(),
             Size::Snapshot => size_of::<StmSnapshot>(),
+            Size::EmptySnapshot => size_of::<EmptySnapshot>(),
         }
     }
 
@@ -185,6 +189,7 @@ impl Size {
             Size::K16 => Payload16K::LABEL,
             Size::K64 => Payload64K::LABEL,
             Size::Snapshot => StmSnapshot::LABEL,
+            Size::EmptySnapshot => EmptySnapshot::LABEL,
         }
     }
 
@@ -196,15 +201,19 @@ impl Size {
             Size::K16 => "16KiB",
             Size::K64 => "64KiB",
             Size::Snapshot => "snapshot",
+            Size::EmptySnapshot => "empty-snapshot",
         }
     }
 
     /// Parses a command-line size: `64`, `64B`, `1KiB`, `1024`, `16KiB`, `64KiB`,
-    /// `snapshot`.
+    /// `snapshot`, `empty-snapshot`.
     pub fn parse(text: &str) -> Result<Size, String> {
         let t = text.trim();
         if t.eq_ignore_ascii_case("snapshot") {
             return Ok(Size::Snapshot);
+        }
+        if t.eq_ignore_ascii_case("empty-snapshot") {
+            return Ok(Size::EmptySnapshot);
         }
         let (digits, multiplier) = if let Some(d) = t.strip_suffix("KiB").or_else(|| t.strip_suffix("K")) {
             (d, 1024)
@@ -423,6 +432,7 @@ fn run_cell(
         Size::K16 => run_typed::<Payload16K>(config, path, mode, size, index),
         Size::K64 => run_typed::<Payload64K>(config, path, mode, size, index),
         Size::Snapshot => run_typed::<StmSnapshot>(config, path, mode, size, index),
+        Size::EmptySnapshot => run_typed::<EmptySnapshot>(config, path, mode, size, index),
     }
 }
 
@@ -892,6 +902,7 @@ pub fn run_peer(spec: &PeerSpec) -> Result<(), BenchError> {
         Size::K16 => peer_typed::<Payload16K>(spec),
         Size::K64 => peer_typed::<Payload64K>(spec),
         Size::Snapshot => peer_typed::<StmSnapshot>(spec),
+        Size::EmptySnapshot => peer_typed::<EmptySnapshot>(spec),
     }
 }
 
@@ -998,6 +1009,7 @@ mod tests {
         assert_eq!(Size::parse("1024").unwrap(), Size::K1);
         assert_eq!(Size::parse("16K").unwrap(), Size::K16);
         assert_eq!(Size::parse("snapshot").unwrap(), Size::Snapshot);
+        assert_eq!(Size::parse("empty-snapshot").unwrap(), Size::EmptySnapshot);
         let err = Size::parse("100").unwrap_err();
         assert!(err.contains("\"100\"") && err.contains("64KiB"), "{err}");
     }

@@ -77,8 +77,9 @@ pub struct TransportArgs {
     /// Receiver modes (comma-separated): busy, event.
     #[arg(long, default_value = "busy,event")]
     pub modes: String,
-    /// Payload sizes (comma-separated): 64, 1KiB, 16KiB, 64KiB, snapshot.
-    #[arg(long, default_value = "64,1KiB,16KiB,64KiB,snapshot")]
+    /// Payload sizes (comma-separated): 64, 1KiB, 16KiB, 64KiB, snapshot, empty-snapshot
+    /// (the snapshot type with only its header written).
+    #[arg(long, default_value = "64,1KiB,16KiB,64KiB,snapshot,empty-snapshot")]
     pub sizes: String,
     /// Samples per busy-polling cell.
     #[arg(long, default_value_t = 20_000)]

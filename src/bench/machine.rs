@@ -139,10 +139,58 @@ pub struct Machine {
     pub compilers_start: usize,
     /// Compiler processes running when it ended.
     pub compilers_end: usize,
+    /// Busy share of all CPUs during the run, % (from `/proc/stat`).
+    pub cpu_busy_percent: f64,
+    /// Of that, this benchmark and its children, % of all CPUs.
+    pub own_cpu_percent: f64,
+    /// CPU time the hypervisor gave to others (steal), % of all CPUs.
+    pub steal_percent: f64,
     /// `release` or `debug` (debug builds time unoptimised SPOAC code).
     pub build: &'static str,
     /// The command line that produced the figures.
     pub command: String,
+    #[serde(skip)]
+    start: Option<(CpuTimes, f64)>,
+}
+
+/// Jiffies from the first line of `/proc/stat`: (busy, steal, total).
+#[derive(Debug, Clone, Copy)]
+struct CpuTimes {
+    busy: u64,
+    steal: u64,
+    total: u64,
+}
+
+fn cpu_times() -> Option<CpuTimes> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let fields: Vec<u64> = stat.lines().next()?.split_whitespace().skip(1).filter_map(|f| f.parse().ok()).collect();
+    // user nice system idle iowait irq softirq steal (guest time is inside user)
+    if fields.len() < 8 {
+        return None;
+    }
+    let idle = fields[3] + fields[4];
+    let total: u64 = fields[..8].iter().sum();
+    Some(CpuTimes { busy: total - idle, steal: fields[7], total })
+}
+
+/// CPU seconds used by this process and its reaped children.
+fn own_cpu_seconds() -> f64 {
+    let seconds = |who| {
+        // SAFETY: `usage` is a valid out-pointer.
+        let mut usage: libc::rusage = unsafe { core::mem::zeroed() };
+        // SAFETY: as above.
+        unsafe { libc::getrusage(who, &mut usage) };
+        let t = |tv: libc::timeval| tv.tv_sec as f64 + tv.tv_usec as f64 / 1e6;
+        t(usage.ru_utime) + t(usage.ru_stime)
+    };
+    seconds(libc::RUSAGE_SELF) + seconds(libc::RUSAGE_CHILDREN)
+}
+
+/// Jiffies per second of `/proc/stat` (USER_HZ).
+fn user_hz() -> f64 {
+    // SAFETY: plain libc query.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    if hz > 0 { hz as f64 } else { 100.0 }
 }
 
 impl Machine {
@@ -163,8 +211,12 @@ impl Machine {
             loadavg_end: String::new(),
             compilers_start: compiler_processes(),
             compilers_end: 0,
+            cpu_busy_percent: f64::NAN,
+            own_cpu_percent: f64::NAN,
+            steal_percent: f64::NAN,
             build: if cfg!(debug_assertions) { "debug" } else { "release" },
             command: std::env::args().collect::<Vec<_>>().join(" "),
+            start: cpu_times().map(|t| (t, own_cpu_seconds())),
         }
     }
 
@@ -172,6 +224,18 @@ impl Machine {
     pub fn finish(&mut self) {
         self.loadavg_end = std::fs::read_to_string("/proc/loadavg").unwrap_or_default().trim().to_owned();
         self.compilers_end = compiler_processes();
+        if let (Some((start, own_start)), Some(end)) = (self.start, cpu_times()) {
+            let total = end.total.saturating_sub(start.total).max(1) as f64;
+            let percent = |jiffies: u64| 100.0 * jiffies as f64 / total;
+            self.cpu_busy_percent = percent(end.busy.saturating_sub(start.busy));
+            self.steal_percent = percent(end.steal.saturating_sub(start.steal));
+            self.own_cpu_percent = 100.0 * (own_cpu_seconds() - own_start) * user_hz() / total;
+        }
+    }
+
+    /// CPU use by everything else during the run, % of all CPUs.
+    pub fn others_cpu_percent(&self) -> f64 {
+        (self.cpu_busy_percent - self.own_cpu_percent).max(0.0)
     }
 
     /// Markdown lines for a report.
@@ -183,6 +247,14 @@ impl Machine {
         out.push_str(&format!("* kernel: {} (`{}`)\n", self.kernel, self.kernel_version));
         out.push_str(&format!("* clock source: {}\n", self.clocksource));
         out.push_str(&format!("* load average at start: {}; at end: {}\n", self.loadavg_start, self.loadavg_end));
+        out.push_str(&format!(
+            "* CPU use during the run: {:.0} % of both CPUs busy, of which this benchmark {:.0} % and \
+             other processes {:.0} %; hypervisor steal {:.1} %\n",
+            self.cpu_busy_percent,
+            self.own_cpu_percent,
+            self.others_cpu_percent(),
+            self.steal_percent
+        ));
         out.push_str(&format!(
             "* compiler processes running (rustc, cc1, ld): {} at start, {} at end{}\n",
             self.compilers_start,
@@ -253,8 +325,10 @@ mod tests {
     #[test]
     fn machine_description_names_cores_and_kernel() {
         let mut machine = Machine::describe();
+        let _ = clock_overhead(1_000_000); // some CPU time of our own
         machine.finish();
         assert!(machine.nproc >= 1);
+        assert!(machine.cpu_busy_percent.is_finite() && machine.own_cpu_percent > 0.0, "{machine:?}");
         assert!(!machine.kernel.is_empty());
         assert!(machine.markdown().contains("nproc"));
     }

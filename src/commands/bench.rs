@@ -369,6 +369,13 @@ fn emit(mut machine: Machine, sections: Vec<Section>, output: &OutputArgs) -> an
             "machine: {} CPUs, {}, kernel {}, load {} → {}, compiler processes {} → {}, {} build",
             m.nproc, m.cpu_model, m.kernel, m.loadavg_start, m.loadavg_end, m.compilers_start, m.compilers_end, m.build
         );
+        println!(
+            "CPU use during the run: {:.0} % busy, this benchmark {:.0} %, other processes {:.0} %, steal {:.1} %",
+            m.cpu_busy_percent,
+            m.own_cpu_percent,
+            m.others_cpu_percent(),
+            m.steal_percent
+        );
     }
     if let Some(dir) = &output.out {
         let written = report.write(dir).with_context(|| format!("writing the report to {}", dir.display()))?;

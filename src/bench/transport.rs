@@ -467,7 +467,9 @@ fn run_typed<P: BenchPayload>(
     };
     let pin = PinGuard::pin(RECEIVER_CPU);
     let pinned = pin.pinned && cpu_count() > SENDER_CPU;
-    let fifo = FifoGuard::new(config.realtime, BENCH_PRIORITY);
+    // Never a spinning real-time receiver on the sender's CPU: it would starve it.
+    let plan = Plan { realtime: plan.realtime && pinned, ..plan };
+    let fifo = FifoGuard::new(plan.realtime, BENCH_PRIORITY);
     let group = format!("bt{}-{index}", std::process::id());
     let (latency, wire_bytes) = match path {
         PathKind::Crossbeam => (crossbeam_cell::<P>(mode, &plan)?, size_of::<P>()),

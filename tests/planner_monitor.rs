@@ -174,4 +174,5 @@ fn a_goal_that_comes_to_hold_mid_action_stops_the_running_oac() {
     assert!(core.commands.iter().all(|c| c.kind != CeaCommandKind::StartAction));
     assert_eq!(core.state(), PlannerState::GoalReached);
     assert!(core.events.iter().any(|e| e.kind == PlannerEventKind::GoalReached));
+    assert!(core.info().next_actions().is_empty(), "plan/info lists nothing left to do");
 }

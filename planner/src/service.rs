@@ -487,6 +487,8 @@ impl PlannerCore {
     fn reach_goal(&mut self) {
         self.state = PlannerState::GoalReached;
         self.plan_done();
+        // Nothing is left to do: plan/info lists no next action.
+        self.next_step = self.plan.len();
         self.command(CeaCommandKind::TaskComplete, OacInstance::NONE);
         let text = format!("goal holds: {}", self.goal_text);
         self.event(PlannerEventKind::GoalReached, OacInstance::NONE, &text);

@@ -28,10 +28,10 @@ fn push_object(request: &mut ActionConfigRequest, stm: &Stm, id: &str) {
     if request.object(id).is_some() {
         return; // the same object twice among the parameters
     }
-    if let Some(object) = stm.object(id) {
-        if let Ok(slot) = request.push_object(*object.id()) {
-            *slot = *object;
-        }
+    if let Some(object) = stm.object(id)
+        && let Ok(slot) = request.push_object(*object.id())
+    {
+        *slot = *object;
     }
 }
 
@@ -42,10 +42,10 @@ pub fn fill_request_from_snapshot(request: &mut ActionConfigRequest, oac: &OacIn
         if request.object(id).is_some() {
             return;
         }
-        if let Some(object) = snapshot.object(id) {
-            if let Ok(slot) = request.push_object(*object.id()) {
-                *slot = *object;
-            }
+        if let Some(object) = snapshot.object(id)
+            && let Ok(slot) = request.push_object(*object.id())
+        {
+            *slot = *object;
         }
     };
     for param in oac.params() {

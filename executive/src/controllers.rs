@@ -213,10 +213,10 @@ impl ActivityController for SearchObjectsController {
             && event.outcome == ActionOutcome::Succeeded
             && event.action.name == MOVE;
         if arrived {
-            if let Some(target) = event.action.params().get(1) {
-                if !self.visited.contains_by(|v| v == target) {
-                    let _ = self.visited.push(*target);
-                }
+            if let Some(target) = event.action.params().get(1)
+                && !self.visited.contains_by(|v| v == target)
+            {
+                let _ = self.visited.push(*target);
             }
             if !view.has_pending(LOOK_AROUND) {
                 out.push_oac(Placement::Inject, LOOK_AROUND, &[]);
@@ -233,14 +233,14 @@ impl ActivityController for SearchObjectsController {
         let Some(here) = view.stm.reference(SELF_ID, "robotLocation") else {
             return;
         };
-        if let Some(object) = lost {
-            if self.searching_for != Some(object) {
-                // A new search: every workspace but this one (just swept) again.
-                self.searching_for = Some(object);
-                self.rounds = 1;
-                self.visited.clear();
-                let _ = self.visited.push(here);
-            }
+        if let Some(object) = lost
+            && self.searching_for != Some(object)
+        {
+            // A new search: every workspace but this one (just swept) again.
+            self.searching_for = Some(object);
+            self.rounds = 1;
+            self.visited.clear();
+            let _ = self.visited.push(here);
         }
         if !self.visited.contains_by(|v| *v == here) {
             // Nothing known and this workspace not searched yet: look here first.

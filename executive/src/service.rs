@@ -413,10 +413,10 @@ fn io_thread(
         while let Some(command) = handoff.motor.pop() {
             newest_motor = Some(command);
         }
-        if let Some(command) = newest_motor {
-            if let Err(e) = motor.publish(command) {
-                error("publishing a motor command", &e);
-            }
+        if let Some(command) = newest_motor
+            && let Err(e) = motor.publish(command)
+        {
+            error("publishing a motor command", &e);
         }
         while let Some(buffer) = handoff.snapshots_full.pop() {
             let result = snapshot.publish_in_place(|slot| {
@@ -445,10 +445,10 @@ fn io_thread(
         // that reached no long-term memory process is kept and sent again every
         // LTM_RETRY until one is there (the loop's OAC waits meanwhile).
         while let Some(buffer) = handoff.config_full.pop() {
-            if unsent.len() == CONFIG_POOL - 1 {
-                if let Some((oldest, _)) = unsent.pop_front() {
-                    let _ = handoff.config_free.push(oldest);
-                }
+            if unsent.len() == CONFIG_POOL - 1
+                && let Some((oldest, _)) = unsent.pop_front()
+            {
+                let _ = handoff.config_free.push(oldest);
             }
             unsent.push_back((buffer, Instant::now().checked_sub(LTM_RETRY).unwrap_or_else(Instant::now)));
         }

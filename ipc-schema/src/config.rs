@@ -60,7 +60,7 @@ impl ActionConfigRequest {
 
     /// The object with `id`.
     pub fn object(&self, id: &str) -> Option<&StmObject> {
-        self.objects().iter().find(|o| o.id() == &id)
+        self.objects().iter().find(|o| o.id() == id)
     }
 }
 

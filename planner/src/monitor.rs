@@ -13,7 +13,7 @@ use crate::pks::{Domain, Formula, KnowledgeState, check_preconditions};
 use crate::plan::PlanStep;
 
 /// How predicted and observed states are compared.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Policy {
     /// Match only when the states are identical.
     Equal,
@@ -23,6 +23,7 @@ pub enum Policy {
     SubsetPredicted,
     /// Match as long as the next planned action's preconditions hold in the
     /// observed state (the goal, when no action is left). The default.
+    #[default]
     PrecondsTrue,
     /// Match when any of the four above matches.
     AnyEqual,
@@ -55,12 +56,6 @@ impl Policy {
     /// The policy's name.
     pub fn name(self) -> &'static str {
         POLICIES.iter().find(|(p, _)| *p == self).map_or("?", |(_, n)| n)
-    }
-}
-
-impl Default for Policy {
-    fn default() -> Self {
-        Policy::PrecondsTrue
     }
 }
 

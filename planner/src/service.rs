@@ -140,11 +140,11 @@ pub fn observe(snapshot: &StmSnapshot, symbols: &Symbols) -> KnowledgeState {
                     }
                     _ => {}
                 }
-            } else if let Some(&arity) = symbols.functions.get(key) {
-                if let (0, Value::Ref(value) | Value::Symbol(value)) = (arity, property.value) {
-                    state.add_constant(value.as_str());
-                    state.set_function(key, &[], value.as_str());
-                }
+            } else if let Some(&arity) = symbols.functions.get(key)
+                && let (0, Value::Ref(value) | Value::Symbol(value)) = (arity, property.value)
+            {
+                state.add_constant(value.as_str());
+                state.set_function(key, &[], value.as_str());
             }
         }
     }

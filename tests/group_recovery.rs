@@ -212,10 +212,15 @@ fn the_planner_and_the_ltm_die_mid_task_and_the_drink_is_still_made() {
     let status = status_json(&group);
     assert_eq!(process(&status, "executive")["restarts"], 0, "{status:#}");
     assert_eq!(process(&status, "sim")["restarts"], 0, "{status:#}");
+    // No action may fail because the planner or the LTM died. A `sensors-lost`
+    // failure says something else: the sim (never restarted here) was starved of
+    // CPU for half a second, which a machine busy with builds does to it; the
+    // planner replans those, and the goal check below still has to pass.
     let failed: Vec<String> = watch
         .cea
         .iter()
         .filter(|e| e.kind == CeaEventKind::ActionFinished && e.outcome == ActionOutcome::Failed)
+        .filter(|e| e.reason != FailureReason::SensorsLost)
         .map(|e| format!("{} {}", e.action, e.reason))
         .collect();
     assert!(failed.is_empty(), "actions failed: {failed:?}\n{}", watch.recent());

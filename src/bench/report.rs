@@ -150,11 +150,19 @@ pub fn transport_section(results: &TransportResults) -> Section {
     let clock = results.clock.summary();
     let config = &results.config;
     let pinned = results.cells.iter().all(|c| c.pinned);
+    let scheduling = if results.cells.iter().all(|c| c.realtime) {
+        "SCHED_FIFO"
+    } else if config.realtime {
+        "SCHED_FIFO asked, NOT granted for every cell"
+    } else {
+        "default scheduler"
+    };
     let mut text = format!(
-        "spoac bench transport: one-way latency, receiver CPU 0 / sender CPU 1 ({}), warm-up {}, event gap {} µs\n\
+        "spoac bench transport: one-way latency, receiver CPU 0 / sender CPU 1 ({}, {scheduling}), warm-up {}, gap before each send {} µs busy / {} µs event\n\
          clock read overhead (two reads): p50 {} µs, p99.9 {} µs, max {} µs\n\n",
         if pinned { "pinned" } else { "NOT pinned: fewer than 2 CPUs or refused" },
         config.warmup,
+        config.busy_gap_us,
         config.event_gap_us,
         micros(clock.p50),
         micros(clock.p999),
@@ -177,10 +185,13 @@ pub fn transport_section(results: &TransportResults) -> Section {
         }
     }
     markdown.push_str(&format!(
-        "* modes: `busy` = receiver spins on a non-blocking receive; `event` = receiver sleeps (iceoryx2 \
-         waitset on the wake-up listener / blocking socket read / blocking channel receive), the sender \
-         pauses {} µs before each send so that it really sleeps.\n\
-         * clock read overhead (two back-to-back reads): p50 {} µs, p99.9 {} µs — the floor of every figure.\n\n",
+        "* modes: `busy` = receiver spins on a non-blocking receive, the sender spins {} µs before each \
+         send so that the receiver is back in its loop; `event` = receiver sleeps (iceoryx2 waitset on \
+         the wake-up listener / blocking socket read / blocking channel receive), the sender sleeps {} µs \
+         before each send so that the receiver really sleeps.\n\
+         * clock read overhead (two back-to-back reads): p50 {} µs, p99.9 {} µs — the floor of every figure.\n\
+         * scheduling: {scheduling}.\n\n",
+        config.busy_gap_us,
         config.event_gap_us,
         micros(clock.p50),
         micros(clock.p999)
@@ -217,6 +228,7 @@ pub fn transport_section(results: &TransportResults) -> Section {
             "payload_bytes": cell.size.bytes(),
             "wire_bytes": cell.wire_bytes,
             "pinned": cell.pinned,
+            "realtime": cell.realtime,
             "latency_ns": summary_json(&s),
             "ratio_vs_uds": ratio_json(vs_uds),
             "ratio_vs_crossbeam": ratio_json(vs_floor),
@@ -239,6 +251,27 @@ pub fn transport_section(results: &TransportResults) -> Section {
         markdown.push_str(&format!("| {} | {} | {} | {verdict} |\n", t.name, t.target, t.measured));
     }
 
+    let p50 = |size| results.cell(PathKind::Iceoryx2, Mode::Busy, size).map(|c| c.latency.summary().p50);
+    if let (Some(small), Some(full), Some(empty)) = (p50(Size::B64), p50(Size::Snapshot), p50(Size::EmptySnapshot)) {
+        let (full_ratio, empty_ratio) = (full as f64 / small.max(1) as f64, empty as f64 / small.max(1) as f64);
+        let reading = if empty_ratio <= 1.2 && full > empty {
+            ": the transport itself is size-independent; what the full snapshot adds comes from the sender \
+             having just written 178.5 KiB before the send"
+        } else {
+            ""
+        };
+        let line = format!(
+            "size check (iceoryx2, busy, p50): 64 B {} µs, full snapshot {} µs, empty snapshot (the same \
+             178.5 KiB sample, header written only) {} µs — full/64 B {}, empty/64 B {}{reading}.",
+            micros(small),
+            micros(full),
+            micros(empty),
+            times(full_ratio),
+            times(empty_ratio)
+        );
+        text.push_str(&format!("\n{line}\n"));
+        markdown.push_str(&format!("\n{line}\n"));
+    }
     let mut plots = Vec::new();
     let sizes: Vec<Size> = Size::ALL.into_iter().filter(|s| results.cells.iter().any(|c| c.size == *s)).collect();
     for size in &sizes {
@@ -258,7 +291,7 @@ pub fn transport_section(results: &TransportResults) -> Section {
                 let points: Vec<(f64, f64)> = results
                     .cells
                     .iter()
-                    .filter(|c| c.path == path && c.mode == mode)
+                    .filter(|c| c.path == path && c.mode == mode && c.size != Size::EmptySnapshot)
                     .map(|c| (c.size.bytes() as f64, c.latency.summary().p50 as f64 / 1e3))
                     .collect();
                 if !points.is_empty() {
@@ -287,6 +320,8 @@ pub fn transport_section(results: &TransportResults) -> Section {
             "event_samples": config.event_samples,
             "warmup": config.warmup,
             "event_gap_us": config.event_gap_us,
+            "busy_gap_us": config.busy_gap_us,
+            "realtime": config.realtime,
         },
         "clock_overhead_ns": summary_json(&clock),
         "cells": cells_json,
@@ -300,7 +335,7 @@ pub fn transport_section(results: &TransportResults) -> Section {
 /// The request/response benchmark's section, with the timed-wait measurements.
 pub fn rpc_section(services: &[RpcService], waits: &[TimedWait], requests: usize, warmup: usize) -> Section {
     let mut text = format!(
-        "spoac bench rpc: round trips (client busy-polls on CPU 0, servers sleep on CPU 1), {requests} requests after {warmup} warm-up\n\n"
+        "spoac bench rpc: round trips (client busy-polls on CPU 0, servers sleep on CPU 1), n recorded per row after {warmup} warm-up ({requests} requested for getActionConfig)\n\n"
     );
     text.push_str(&format!(
         "{:<16} {:<9} {:>7} | {:>9} {:>9} {:>9} {:>9} {:>9} (µs) | {:>9}  server\n",

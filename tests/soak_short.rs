@@ -56,7 +56,7 @@ fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
         assert_eq!(verdict(name), "pass", "{name}: {}", context());
     }
     for name in ["deadlines", "rss-flat", "fds-flat", "shm-flat"] {
-        assert!(["pass", "FAIL", "inconclusive"].contains(&verdict(name).as_str()), "{name}: {}", context());
+        assert!(["pass", "fail", "inconclusive"].contains(&verdict(name).as_str()), "{name}: {}", context());
     }
     assert_eq!(verdict("rss-flat"), "inconclusive", "a 4-minute run cannot judge growth: {}", context());
 
@@ -69,7 +69,7 @@ fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
     }
     assert_eq!(totals["faults_skipped"], 0, "{}", context());
 
-    let any_fail = summary["invariants"].as_array().unwrap().iter().any(|i| i["verdict"] == "FAIL");
+    let any_fail = summary["invariants"].as_array().unwrap().iter().any(|i| i["verdict"] == "fail");
     assert_eq!(summary["ok"], !any_fail);
     assert_eq!(output.status.code(), Some(if any_fail { 1 } else { 0 }), "{}", context());
     for file in ["report.md", "summary.json", "records.json", "rss.svg", "lateness.svg"] {

@@ -961,6 +961,18 @@ pub fn run(options: SoakOptions) -> anyhow::Result<Outcome> {
         }
         Ok(())
     })();
+    // Faults the run ended before: on the record as not injected.
+    for planned in driver.options.faults[driver.next_fault..].to_vec() {
+        driver.records.faults.push(FaultRecord {
+            index: planned.index,
+            kind: planned.kind.to_string(),
+            planned_s: secs(planned.at),
+            injected_s: None,
+            detail: "not injected: the run ended first".into(),
+            window_s: None,
+            recovered_s: None,
+        });
+    }
     // Whatever happened: let a stopped process go, close the books, stop the group.
     if let Some(Active::Stopped { target, .. }) = &driver.active {
         let _ = driver.supervisor.inject(target.name(), Signal::Resume);

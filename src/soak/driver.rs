@@ -962,7 +962,7 @@ pub fn run(options: SoakOptions) -> anyhow::Result<Outcome> {
         Ok(())
     })();
     // Faults the run ended before: on the record as not injected.
-    for planned in driver.options.faults[driver.next_fault..].to_vec() {
+    for planned in driver.options.faults[driver.next_fault..].iter().copied() {
         driver.records.faults.push(FaultRecord {
             index: planned.index,
             kind: planned.kind.to_string(),

@@ -253,7 +253,7 @@ mod tests {
         (0..=(span_s as usize))
             .map(|t| {
                 let t = t as f64;
-                (t, start + per_hour * t / 3600.0 + if (t as u64) % 2 == 0 { wobble } else { -wobble })
+                (t, start + per_hour * t / 3600.0 + if (t as u64).is_multiple_of(2) { wobble } else { -wobble })
             })
             .collect()
     }

@@ -35,10 +35,20 @@ pub enum Command {
     Executive(commands::executive::ExecutiveArgs),
     /// Role: the planner and plan execution monitor.
     Planner(commands::planner::PlannerArgs),
-    /// Latency benchmarks across real processes (`spoac bench loop`).
+    /// Latency benchmarks: transport, rpc, loop, planner, all (`spoac bench all --out DIR`).
     Bench(commands::bench::BenchArgs),
     /// Give a running group a goal (`--cup cup1 --juice applejuice`, or `--text "bring …"`).
     Goal(commands::goal::GoalArgs),
+    /// Start a process group from a launch file and supervise it (`--detach`: in the background).
+    Up(commands::up::UpArgs),
+    /// Stop a group started with `spoac up`, and check that it left nothing in shared memory.
+    Down(commands::down::DownArgs),
+    /// Each process of a running group, the executive's action and queue, the planner's plan.
+    Status(commands::status::StatusArgs),
+    /// Print (or follow with -f) the per-process logs of a group.
+    Logs(commands::logs::LogsArgs),
+    /// Terminal view of a running group (`--once`: one frame as text).
+    Monitor(commands::monitor::MonitorArgs),
     /// Soak test: the whole group through randomised tasks and injected faults; report and verdicts.
     Soak(commands::soak::SoakArgs),
 }

@@ -40,6 +40,10 @@ use crate::stats::{LoopStatsRecorder, describe};
 
 /// The I/O thread's longest sleep between looks at its inputs.
 pub const IO_POLL: Duration = Duration::from_millis(2);
+/// Request id of the I/O thread's warm-up request to long-term memory.
+pub const WARM_UP_REQUEST_ID: u64 = u64::MAX;
+/// Warm-up round trips at most.
+pub const MAX_WARM_UPS: u32 = 8;
 /// How often a configuration request that reached no long-term memory process is sent again.
 pub const LTM_RETRY: Duration = Duration::from_millis(100);
 /// The I/O thread's sleep while it waits for configurations fetched ahead.
@@ -145,6 +149,19 @@ pub struct RunSummary {
     /// Whether the counting allocator is installed (otherwise the allocation
     /// count proves nothing).
     pub allocation_audit: bool,
+    /// What the loop and I/O thread refused, dropped or fetched ahead.
+    pub counters: serde_json::Value,
+}
+
+impl RunSummary {
+    /// The statistics and counters as one JSON object (`spoac executive --json`).
+    pub fn to_json(&self) -> String {
+        let mut value: serde_json::Value =
+            serde_json::from_str(&crate::stats::to_json(&self.stats, &self.realtime, self.allocation_audit))
+                .unwrap_or_default();
+        value["counters"] = self.counters.clone();
+        value.to_string()
+    }
 }
 
 /// Runs the executive until SIGINT/SIGTERM (or `max_ticks`).
@@ -185,13 +202,29 @@ pub fn run(options: ExecutiveOptions) -> Result<RunSummary, ExecutiveError> {
     recorder.extra.memory_locked = realtime.is_some_and(|r| r.memory_locked.is_ok());
 
     run_loop(&mut cea, &handoff, &io, &options, &mut recorder);
+    let loop_counters = cea.counters();
 
     handoff.stop.store(true, Ordering::Relaxed);
     io.thread().unpark();
     let io_result = io.join().map_err(|_| ExecutiveError::Io("the I/O thread panicked".into()))?;
     let stats = recorder.snapshot();
     io_result.map_err(ExecutiveError::Io)?;
-    Ok(RunSummary { stats, realtime: realtime_text, allocation_audit: alloc_audit::is_installed() })
+    let io = &handoff.counters;
+    let counters = serde_json::json!({
+        "prefetch_hits": io.prefetch_hits.load(Ordering::Relaxed),
+        "prefetch_misses": io.prefetch_misses.load(Ordering::Relaxed),
+        "commands_dropped": io.commands_dropped.load(Ordering::Relaxed),
+        "events_dropped": io.events_dropped.load(Ordering::Relaxed) + loop_counters.events_dropped,
+        "snapshots_skipped": io.snapshots_skipped.load(Ordering::Relaxed),
+        "plan_commands_dropped": io.plan_commands_dropped.load(Ordering::Relaxed),
+        "io_errors": io.io_errors.load(Ordering::Relaxed),
+        "queue_overflows": loop_counters.queue_overflows,
+        "instruction_overflows": loop_counters.instruction_overflows,
+        "stale_configs": loop_counters.stale_configs,
+        "config_backpressure": loop_counters.config_backpressure,
+        "ltm_waits": loop_counters.ltm_waits,
+    });
+    Ok(RunSummary { stats, realtime: realtime_text, allocation_audit: alloc_audit::is_installed(), counters })
 }
 
 fn run_loop(
@@ -330,7 +363,38 @@ fn io_thread(
     let mut latest_snapshot = StmSnapshot::new_boxed();
     let mut prefetch_request = ActionConfigRequest::new_boxed(0, OacInstance::NONE);
     let mut last_cleanup = Instant::now();
+    // The first request to a long-term memory process takes milliseconds (its
+    // side of the connection is set up then): one warm-up request, repeated each
+    // second until answered, so that the first commanded OAC's configuration
+    // arrives within PREFETCH_WAIT.
+    let mut warm_up: Option<(PendingResponse<Ipc, ActionConfigRequest, (), ActionConfigResponse, ()>, Instant)> = None;
+    let mut warmed_up = !prefetch;
+    let mut warm_ups = 0;
+    let warm_up_oac = OacInstance::new(0, "look-around", &[]).unwrap_or(OacInstance::NONE);
     loop {
+        if !warmed_up {
+            match &warm_up {
+                Some((request, sent)) if matches!(request.receive(), Ok(Some(_))) => {
+                    let took = sent.elapsed();
+                    tracing::debug!(after = ?took, "long-term memory answered a warm-up request");
+                    warm_ups += 1;
+                    // Until an answer comes as fast as a fetch ahead needs it.
+                    warmed_up = took < PREFETCH_WAIT / 2 || warm_ups >= MAX_WARM_UPS;
+                    warm_up = None;
+                }
+                Some((_, sent)) if sent.elapsed() < Duration::from_secs(1) => {}
+                _ => {
+                    warm_up = config
+                        .request_in_place(|slot| {
+                            ActionConfigRequest::init(slot, WARM_UP_REQUEST_ID, warm_up_oac);
+                            // SAFETY: `init` writes the whole request.
+                            unsafe { InPlace::written() }
+                        })
+                        .ok()
+                        .map(|request| (request, Instant::now()));
+                }
+            }
+        }
         // While configurations are being fetched ahead, look again soon.
         std::thread::park_timeout(if held.is_empty() { IO_POLL } else { PREFETCH_POLL });
         let stopping = handoff.stopping();
@@ -484,9 +548,16 @@ fn io_thread(
                             response: *response,
                         };
                         let _ = handoff.prefetched.push(prefetched);
+                        tracing::debug!(oac = %front.command.action, after = ?sent.elapsed(), "configuration fetched ahead");
                     }
                     Ok(None) if sent.elapsed() < PREFETCH_WAIT && request.is_connected() => break,
-                    Ok(None) => {}
+                    Ok(None) => tracing::debug!(
+                        oac = %front.command.action,
+                        after = ?sent.elapsed(),
+                        connected = request.is_connected(),
+                        servers = request.number_of_server_connections(),
+                        "no configuration ahead"
+                    ),
                     Err(e) => error("receiving a configuration fetched ahead", &e),
                 }
             }

@@ -216,6 +216,16 @@ fn yield_runs_sub_oacs_in_front_and_resumes_the_parent() {
         .collect();
     assert_eq!(subs.len(), 2, "both sub-OACs finished before the parent");
     assert!(subs.iter().all(|e| e.sequence < end.sequence && e.outcome == ActionOutcome::Succeeded));
+    // No idle tick inside the super-OAC (regression: the parent resumed a tick late):
+    // the second sub-OAC starts on the tick the first ended, the parent ends with the last.
+    let second_started = rig
+        .events
+        .iter()
+        .filter(|e| e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "look-around")
+        .nth(1)
+        .unwrap();
+    assert_eq!(second_started.tick, subs[0].tick);
+    assert_eq!(end.tick, subs[1].tick);
     assert_eq!(rig.finished(&after, 600).outcome, ActionOutcome::Succeeded);
 }
 
@@ -428,4 +438,19 @@ fn a_lost_object_is_searched_for_over_the_workspaces_until_it_is_seen() {
         .filter(|e| e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "move")
         .count();
     assert_eq!(later_moves, 0, "no search once the cup is known: {:#?}", &rig.events[started..]);
+}
+
+/// Regression (issue 7): the look-around a controller injects on an arrival
+/// started a tick late (the injection came after the tick's start phase).
+#[test]
+fn a_look_around_injected_on_arrival_starts_on_the_arrival_tick() {
+    let mut rig = Rig::new("make-drink", &["SearchObjectsController"]);
+    let go = rig.oac("move", &["Sideboard", "Stove"]);
+    rig.command(CeaCommandKind::StartAction, go);
+    let arrived = rig.finished(&go, 900);
+    assert_eq!(arrived.outcome, ActionOutcome::Succeeded);
+    let look = rig.run_until(5, "the injected look-around", |e| {
+        e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "look-around"
+    });
+    assert_eq!(look.tick, arrived.tick, "with the configuration at hand, no idle tick");
 }

@@ -304,6 +304,7 @@ impl PlannerCore {
         body.set_truncated(text);
         self.events.push(PlannerEvent {
             sequence: self.event_sequence,
+            timestamp_ns: spoac_ipc_schema::monotonic_ns(),
             kind,
             step_index: self.in_flight.map_or(self.next_step as u32, |(_, i)| i as u32),
             plan_length: self.plan.len() as u32,
@@ -372,11 +373,7 @@ impl PlannerCore {
 
     /// stopPlan: stop the running OAC and forget the plan.
     pub fn stop_plan(&mut self) {
-        if let Some((id, index)) = self.in_flight.take() {
-            let mut oac = self.oac_of(index);
-            oac.instance_id = id;
-            self.command(CeaCommandKind::StopAction, oac);
-        }
+        self.stop_in_flight();
         let was_running = matches!(self.state, PlannerState::Executing | PlannerState::Planning);
         self.plan.clear();
         self.predicted.clear();
@@ -452,9 +449,26 @@ impl PlannerCore {
                         self.boundary = None;
                         self.at_boundary(boundary);
                     }
+                } else if self.in_flight.is_some() && self.goal_holds() {
+                    // The plan changed under the running OAC: someone else finished
+                    // the task. Stop the OAC; nothing is left to do.
+                    let step = self.in_flight.map(|(_, i)| self.plan[i].to_string()).unwrap_or_default();
+                    self.stop_in_flight();
+                    self.last_cause = format!("the goal holds while {step} was running: stopped it");
+                    tracing::info!("{}", self.last_cause);
+                    self.reach_goal();
                 }
             }
             _ => {}
+        }
+    }
+
+    /// Stops the planner's running OAC (if any) without changing the state.
+    fn stop_in_flight(&mut self) {
+        if let Some((id, index)) = self.in_flight.take() {
+            let mut oac = self.oac_of(index);
+            oac.instance_id = id;
+            self.command(CeaCommandKind::StopAction, oac);
         }
     }
 
@@ -473,6 +487,8 @@ impl PlannerCore {
     fn reach_goal(&mut self) {
         self.state = PlannerState::GoalReached;
         self.plan_done();
+        // Nothing is left to do: plan/info lists no next action.
+        self.next_step = self.plan.len();
         self.command(CeaCommandKind::TaskComplete, OacInstance::NONE);
         let text = format!("goal holds: {}", self.goal_text);
         self.event(PlannerEventKind::GoalReached, OacInstance::NONE, &text);

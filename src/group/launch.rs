@@ -219,6 +219,8 @@ pub struct LaunchSpec {
     pub group: String,
     /// Scenario given to executive and planner.
     pub scenario: String,
+    /// Where the scenario is named (for errors found later, e.g. not in the library).
+    pub scenario_pos: SourcePos,
     /// Wait after the stop request (SIGINT) before SIGTERM.
     pub stop_grace: Duration,
     /// Wait after SIGTERM before SIGKILL.
@@ -385,16 +387,16 @@ impl Checker<'_> {
                     self.error(group_span.clone(), &format!("group.{required}"), format!("missing key `{required}`"));
                 }
             }
-            if let Some((name, span)) = &group {
-                if let Err(e) = spoac_ipc_schema::validate_group(name) {
-                    self.error(span.clone(), "group.name", e.to_string());
-                }
+            if let Some((name, span)) = &group
+                && let Err(e) = spoac_ipc_schema::validate_group(name)
+            {
+                self.error(span.clone(), "group.name", e.to_string());
             }
             scenario = self.string(table, "scenario", "group.scenario", true);
-            if let Some((text, span)) = &scenario {
-                if text.is_empty() {
-                    self.error(span.clone(), "group.scenario", "the scenario name is empty");
-                }
+            if let Some((text, span)) = &scenario
+                && text.is_empty()
+            {
+                self.error(span.clone(), "group.scenario", "the scenario name is empty");
             }
             stop_grace = self.duration(table, "stop_grace_s", "group.stop_grace_s").unwrap_or(stop_grace);
             term_grace = self.duration(table, "term_grace_s", "group.term_grace_s").unwrap_or(term_grace);
@@ -412,6 +414,7 @@ impl Checker<'_> {
         }
 
         let mut processes = Vec::new();
+        let mut names: Vec<(usize, String, Range<usize>)> = Vec::new();
         match root.get("process") {
             None => self.error(root_span, "process", "no [[process]] tables: a group needs at least one process"),
             Some(value) => match value.get_ref() {
@@ -430,6 +433,11 @@ impl Checker<'_> {
                         let key = format!("process[{}]", index + 1);
                         match item.get_ref() {
                             DeValue::Table(table) => {
+                                if let Some(name) = table.get("name")
+                                    && let Some(text) = name.get_ref().as_str()
+                                {
+                                    names.push((index, text.to_owned(), name.span()));
+                                }
                                 if let Some(process) =
                                     self.process(table, item.span(), &key, defaults, default_ready_timeout)
                                 {
@@ -451,11 +459,12 @@ impl Checker<'_> {
                 ),
             },
         }
-        self.duplicates(&processes);
+        self.duplicates(&names);
 
         Some(LaunchSpec {
             origin: self.origin.to_owned(),
             group: group?.0,
+            scenario_pos: scenario.as_ref().map(|(_, span)| position(self.source, span.start)).unwrap_or_default(),
             scenario: scenario?.0,
             stop_grace,
             term_grace,
@@ -463,16 +472,16 @@ impl Checker<'_> {
         })
     }
 
-    fn duplicates(&mut self, processes: &[(ProcessSpec, Range<usize>)]) {
-        for (i, (process, span)) in processes.iter().enumerate() {
-            if let Some((_, first)) = processes[..i].iter().find(|(p, _)| p.name == process.name) {
+    fn duplicates(&mut self, names: &[(usize, String, Range<usize>)]) {
+        for (i, (index, name, span)) in names.iter().enumerate() {
+            if let Some((_, _, first)) = names[..i].iter().find(|(_, n, _)| n == name) {
                 let first = position(self.source, first.start);
                 self.error(
                     span.clone(),
-                    &format!("process[{}].name", i + 1),
+                    &format!("process[{}].name", index + 1),
                     format!(
-                        "duplicate process name {:?} (first used at line {}); names must be unique",
-                        process.name, first.line
+                        "duplicate process name {name:?} (first used at line {}); names must be unique",
+                        first.line
                     ),
                 );
             }
@@ -493,17 +502,16 @@ impl Checker<'_> {
         if name.is_none() && !table.contains_key("name") {
             self.error(span.clone(), &format!("{key}.name"), "missing key `name`");
         }
-        if let Some((name, span)) = &name {
-            if name.is_empty()
+        if let Some((name, span)) = &name
+            && (name.is_empty()
                 || name.len() > PROCESS_NAME_CAPACITY
-                || !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
-            {
-                self.error(
-                    span.clone(),
-                    &format!("{key}.name"),
-                    format!("invalid process name {name:?}: 1 to {PROCESS_NAME_CAPACITY} letters, digits, '-' or '_'"),
-                );
-            }
+                || !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_'))
+        {
+            self.error(
+                span.clone(),
+                &format!("{key}.name"),
+                format!("invalid process name {name:?}: 1 to {PROCESS_NAME_CAPACITY} letters, digits, '-' or '_'"),
+            );
         }
         let role_key = format!("{key}.role");
         let role = match self.string(table, "role", &role_key, true) {
@@ -784,11 +792,11 @@ mod tests {
         let errors = errors(&source);
         assert_eq!(errors.len(), 1, "{errors:#?}");
         assert!(
-            errors[0].starts_with("bad.toml:9:1: process[2].name: duplicate process name \"ltm\""),
+            errors[0].starts_with("bad.toml:10:8: process[2].name: duplicate process name \"ltm\""),
             "{}",
             errors[0]
         );
-        assert!(errors[0].contains("line 5"), "{}", errors[0]);
+        assert!(errors[0].contains("line 6"), "{}", errors[0]);
     }
 
     #[test]

@@ -44,6 +44,17 @@ pub const WAKE_TIMEOUT: Duration = Duration::from_millis(5);
 pub const PLANNER_INSTANCE_BASE: u64 = 1 << 40;
 /// Instance ids at and above this are not the planner's (the executive's own start at 2^62).
 pub const PLANNER_INSTANCE_LIMIT: u64 = 1 << 62;
+/// Instance ids one planner process may use before another one started a
+/// millisecond later would reach them.
+pub const PLANNER_INSTANCE_SPAN_BITS: u32 = 16;
+
+/// The first instance id of a planner started now: each process numbers from its
+/// own start time (milliseconds of `CLOCK_MONOTONIC`), so a restarted planner never
+/// reuses an id the executive has already run (the soak found one executed twice).
+pub fn instance_base() -> u64 {
+    let ms = spoac_ipc_schema::monotonic_ns() / 1_000_000;
+    PLANNER_INSTANCE_BASE + ((ms << PLANNER_INSTANCE_SPAN_BITS) % (PLANNER_INSTANCE_LIMIT - PLANNER_INSTANCE_BASE))
+}
 /// The id of the robot's own STM object.
 const SELF_ID: &str = "self";
 
@@ -266,7 +277,7 @@ impl PlannerCore {
             replans: 0,
             last_cause: String::new(),
             last_failure: None,
-            next_instance: PLANNER_INSTANCE_BASE,
+            next_instance: instance_base(),
             awaiting: None,
             resume_after_tick: None,
             commands: Vec::new(),

@@ -9,8 +9,9 @@
 //!    in the same run — the round trips of `spoac bench rpc`
 //!    ([`spoac::bench::rpc::ltm_round_trips`]), printed with full percentiles.
 //!
-//! `cargo bench --bench ltm` runs both; without `--bench` (e.g. `cargo test
-//! --benches`) the round trips run only a few requests to check they work.
+//! `cargo bench --bench ltm` runs both; with `-- --test` or without `--bench`
+//! (e.g. `cargo test --benches`) the round trips run only a few requests to check
+//! they work. The client busy-polls for the answer on both paths.
 
 use std::hint::black_box;
 use std::mem::size_of;
@@ -47,7 +48,9 @@ fn print_row(label: &str, latency: &Latency) {
 }
 
 fn main() {
-    let benchmarking = std::env::args().any(|a| a == "--bench");
+    // `cargo bench` passes --bench, also with `-- --test` (the quick check).
+    let args: Vec<String> = std::env::args().collect();
+    let benchmarking = args.iter().any(|a| a == "--bench") && !args.iter().any(|a| a == "--test");
     let mut criterion = Criterion::default().configure_from_args();
     bench_service_time(&mut criterion);
     criterion.final_summary();
@@ -68,7 +71,7 @@ fn main() {
     };
     let (iceoryx2, uds) = ltm_round_trips(&config).expect("round trips");
     print_row("iceoryx2 (spoac ltm, waitset wake-up)", &iceoryx2);
-    print_row("Unix domain socket baseline (blocking)", &uds);
+    print_row("Unix socket (server in a blocking read)", &uds);
     let ratio = iceoryx2.summary().ratio_to(&uds.summary());
     println!("ratio iceoryx2 / UDS: p50 {}, p99 {}, p99.9 {}", times(ratio.p50), times(ratio.p99), times(ratio.p999));
 }

@@ -8,6 +8,7 @@
 //! (same host, same clock).
 
 use serde_json::{Value as Json, json};
+use spoac_executive::EXECUTIVE_INSTANCE_BASE;
 use spoac_ipc_schema::{CeaEvent, CeaEventKind};
 
 /// Collects the handoff gaps of one run.
@@ -16,6 +17,7 @@ pub struct HandoffLatency {
     period_ns: u64,
     goal_sent_ns: Option<u64>,
     goal_received_ns: Option<u64>,
+    plan_found_ns: Option<u64>,
     first_start: Option<(u64, String)>,
     first_queued_ns: Option<u64>,
     first_queued_tick: Option<u64>,
@@ -36,6 +38,13 @@ impl HandoffLatency {
         self.goal_sent_ns = Some(now_ns);
     }
 
+    /// The planner found its first plan (PlanFound) at `timestamp_ns`.
+    pub fn plan_found(&mut self, timestamp_ns: u64) {
+        if self.plan_found_ns.is_none() {
+            self.plan_found_ns = Some(timestamp_ns);
+        }
+    }
+
     /// The planner announced the goal (its GoalSet event) at `timestamp_ns`.
     pub fn goal_received(&mut self, timestamp_ns: u64) {
         if self.goal_received_ns.is_none() {
@@ -46,12 +55,19 @@ impl HandoffLatency {
     /// One executive event.
     pub fn event(&mut self, event: &CeaEvent) {
         match event.kind {
-            CeaEventKind::ActionQueued if self.first_queued_ns.is_none() && self.goal_sent_ns.is_some() => {
+            CeaEventKind::ActionQueued
+                if self.first_queued_ns.is_none()
+                    && self.goal_sent_ns.is_some()
+                    && event.action.instance_id < EXECUTIVE_INSTANCE_BASE =>
+            {
                 self.first_queued_ns = Some(event.timestamp_ns);
                 self.first_queued_tick = Some(event.tick);
             }
+            // The first OAC of the planner's (ids below the executive's own): what
+            // the goal set in motion; the controllers' exploration runs regardless.
             CeaEventKind::ActionStarted => {
-                if self.first_start.is_none() && self.goal_sent_ns.is_some() {
+                let planners = event.action.instance_id < EXECUTIVE_INSTANCE_BASE;
+                if self.first_start.is_none() && self.goal_sent_ns.is_some() && planners {
                     self.first_start = Some((event.timestamp_ns, event.action.to_string()));
                     self.first_start_tick = Some(event.tick);
                 }
@@ -103,7 +119,13 @@ impl HandoffLatency {
             .goal_received_ns
             .zip(self.first_start.as_ref())
             .map(|(g, (started, _))| started.saturating_sub(g) as f64 / 1e6);
+        let plan_ms = self
+            .plan_found_ns
+            .zip(self.first_start.as_ref())
+            .map(|(p, (started, _))| started.saturating_sub(p) as f64 / 1e6);
         json!({
+            "plan_found_to_first_start_ms": plan_ms,
+            "plan_found_to_first_start_ticks": plan_ms.map(|ms| ms / period_ms),
             "planner_goal_to_first_start_ms": received_ms,
             "planner_goal_to_first_start_ticks": received_ms.map(|ms| ms / period_ms),
             "goal_to_first_queued_ms": queued_ms,
@@ -136,7 +158,7 @@ impl HandoffLatency {
             _ => "no action started".to_owned(),
         };
         format!(
-            "handoff: goal -> first actionStarted {goal}; actionFinished -> next actionStarted within 1 tick {within}/{} (max {} ticks)",
+            "handoff: goal -> the planner's first actionStarted {goal}; actionFinished -> next actionStarted within 1 tick {within}/{} (max {} ticks)",
             gaps.len(),
             gaps.iter().max().copied().unwrap_or(0)
         )
@@ -167,6 +189,10 @@ mod tests {
     fn gaps_are_counted_from_each_finish_to_the_next_start() {
         let mut latency = HandoffLatency::new(33_333_333);
         latency.goal_sent(1_000_000_000);
+        // The executive's own exploration is not what the goal set in motion.
+        let mut explore = event(CeaEventKind::ActionStarted, 5, 1_010_000_000, "look-around");
+        explore.action.instance_id = EXECUTIVE_INSTANCE_BASE;
+        latency.event(&explore);
         latency.event(&event(CeaEventKind::ActionStarted, 10, 1_040_000_000, "move"));
         latency.event(&event(CeaEventKind::ActionFinished, 50, 0, "move"));
         latency.event(&event(CeaEventKind::ActionStarted, 51, 0, "grasp"));
@@ -174,6 +200,7 @@ mod tests {
         latency.event(&event(CeaEventKind::ActionStarted, 73, 0, "look-around"));
         assert_eq!(latency.gap_ticks(), vec![1, 3]);
         assert_eq!(latency.goal_to_first_start_ms(), Some(40.0));
+        assert_eq!(latency.to_json()["first_action"].as_str().map(|a| a.starts_with("move")), Some(true));
         let summary = latency.to_json();
         assert_eq!(summary["gap_ticks"]["max"], 3);
         assert_eq!(

@@ -306,6 +306,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             match event.kind {
                 PlannerEventKind::GoalSet => handoff.goal_received(event.timestamp_ns),
                 PlannerEventKind::PlanFound => {
+                    handoff.plan_found(event.timestamp_ns);
                     let steps: Vec<&str> = event.text.as_str().split("; ").collect();
                     say(format!("plan ({} steps, found in {:.2} ms):", steps.len(), event.search_ns as f64 / 1e6));
                     for (i, step) in steps.iter().enumerate() {

@@ -145,16 +145,20 @@ impl HandoffLatency {
         let within = gaps.iter().filter(|g| **g <= 1).count();
         let ticks = |ms: f64| ms * 1e6 / self.period_ns as f64;
         let received = self.goal_received_ns.zip(self.first_start.as_ref()).map(|(g, (s, _))| s.saturating_sub(g));
+        let plan = self.plan_found_ns.zip(self.first_start.as_ref()).map_or(String::new(), |(p, (s, _))| {
+            let plan_ms = s.saturating_sub(p) as f64 / 1e6;
+            format!(", {plan_ms:.1} ms from its first plan ({:.2} ticks)", ticks(plan_ms))
+        });
         let goal = match (self.goal_to_first_start_ms(), received) {
             (Some(ms), Some(ns)) => {
                 let planner_ms = ns as f64 / 1e6;
                 format!(
-                    "{ms:.1} ms from sending ({:.2} ticks), {planner_ms:.1} ms from the planner's goalSet ({:.2} ticks)",
+                    "{ms:.1} ms from sending ({:.2} ticks), {planner_ms:.1} ms from the planner's goalSet ({:.2} ticks){plan}",
                     ticks(ms),
                     ticks(planner_ms)
                 )
             }
-            (Some(ms), None) => format!("{ms:.1} ms ({:.2} ticks)", ticks(ms)),
+            (Some(ms), None) => format!("{ms:.1} ms ({:.2} ticks){plan}", ticks(ms)),
             _ => "no action started".to_owned(),
         };
         format!(
@@ -193,6 +197,7 @@ mod tests {
         let mut explore = event(CeaEventKind::ActionStarted, 5, 1_010_000_000, "look-around");
         explore.action.instance_id = EXECUTIVE_INSTANCE_BASE;
         latency.event(&explore);
+        latency.plan_found(1_020_000_000);
         latency.event(&event(CeaEventKind::ActionStarted, 10, 1_040_000_000, "move"));
         latency.event(&event(CeaEventKind::ActionFinished, 50, 0, "move"));
         latency.event(&event(CeaEventKind::ActionStarted, 51, 0, "grasp"));
@@ -208,5 +213,6 @@ mod tests {
             Some("look-around()")
         );
         assert!(latency.line().contains("within 1 tick 1/2 (max 3 ticks)"), "{}", latency.line());
+        assert!(latency.line().contains("20.0 ms from its first plan"), "{}", latency.line());
     }
 }

@@ -116,6 +116,8 @@ struct Task {
     sim_killed: bool,
     /// Set when the planner restarted: resend the goal if it has not resumed by then.
     resume_check: Option<Instant>,
+    /// When the planner last announced this task's goal (`GoalSet`).
+    goal_set_at: Option<Instant>,
 }
 
 /// What a soak run leaves for the report.
@@ -302,6 +304,7 @@ impl Driver {
                     && normalised == task.formula
                 {
                     task.resume_check = None;
+                    task.goal_set_at = Some(now);
                 }
                 self.goal_acked = Some(normalised);
             }
@@ -419,6 +422,11 @@ impl Driver {
         {
             self.records.processes.push(ProcPoint { t_s: now_s, name: "soak", sample });
         }
+        // The soak's own publishers drop their connections to a killed process's
+        // ports only when they send or update: without this, the soak itself would
+        // hold stale segments in /dev/shm until its next command.
+        let _ = self.io.plan_out.update_connections();
+        let _ = self.io.cea_out.update_connections();
         let resources = group_resources(&self.options.group);
         let shm = resources.iter().filter(|r| r.kind == "shared memory").map(|r| r.path.as_path());
         let (files, bytes) = metrics::files_usage(shm);
@@ -500,7 +508,11 @@ impl Driver {
                     self.say(format!("{} is back after {:.1} s", target.name(), now.duration_since(at).as_secs_f64()));
                     if target == Target::Planner {
                         self.ledger.planner_restarted();
-                        if let Some(task) = &mut self.task {
+                        // The restarted planner may have taken the goal up before the
+                        // supervisor saw its ready line.
+                        if let Some(task) = &mut self.task
+                            && task.goal_set_at.is_none_or(|t| t < at)
+                        {
                             task.resume_check = Some(now + PLANNER_RESUME_GRACE);
                         }
                     }
@@ -774,6 +786,7 @@ impl Driver {
             reported: false,
             sim_killed: false,
             resume_check: None,
+            goal_set_at: Some(Instant::now()),
         });
         Ok(())
     }

@@ -25,6 +25,10 @@ pub struct ProcSample {
     pub pid: u32,
     /// Resident set size (KiB), `VmRSS`.
     pub rss_kib: u64,
+    /// Its anonymous part (KiB), `RssAnon`: the heap and stacks, where a leak shows.
+    /// The rest is mapped files and shared memory touched so far (which grows
+    /// until every chunk of a segment has been used once, then stays).
+    pub rss_anon_kib: u64,
     /// Open file descriptors (entries of `/proc/<pid>/fd`).
     pub fds: u32,
     /// Threads.
@@ -47,18 +51,22 @@ pub struct ProcError {
     pub message: String,
 }
 
-/// `VmRSS` (KiB) and `Threads` of a `/proc/<pid>/status` text.
-pub fn parse_status(text: &str) -> Result<(u64, u32), String> {
+/// `VmRSS`, `RssAnon` (KiB) and `Threads` of a `/proc/<pid>/status` text.
+pub fn parse_status(text: &str) -> Result<(u64, u64, u32), String> {
     let field = |name: &str| text.lines().find_map(|l| l.strip_prefix(name)).map(str::trim);
-    let rss = field("VmRSS:").ok_or("no VmRSS line (a zombie or kernel thread?)")?;
-    let rss_kib = rss
-        .strip_suffix("kB")
-        .map(str::trim)
-        .and_then(|n| n.parse::<u64>().ok())
-        .ok_or_else(|| format!("VmRSS `{rss}`: expected `<number> kB`"))?;
+    let kib = |name: &str| -> Result<u64, String> {
+        let value = field(name).ok_or_else(|| format!("no {name} line (a zombie or kernel thread?)"))?;
+        value
+            .strip_suffix("kB")
+            .map(str::trim)
+            .and_then(|n| n.parse::<u64>().ok())
+            .ok_or_else(|| format!("{name} `{value}`: expected `<number> kB`"))
+    };
+    let rss_kib = kib("VmRSS:")?;
+    let anon_kib = kib("RssAnon:")?;
     let threads = field("Threads:").ok_or("no Threads line")?;
     let threads = threads.parse::<u32>().map_err(|_| format!("Threads `{threads}`: expected a number"))?;
-    Ok((rss_kib, threads))
+    Ok((rss_kib, anon_kib, threads))
 }
 
 /// State letter and utime + stime (clock ticks) of a `/proc/<pid>/stat` line.
@@ -80,7 +88,7 @@ pub fn sample_process_in(proc_root: &Path, pid: u32) -> Result<ProcSample, ProcE
     let read = |file: &'static str| {
         std::fs::read_to_string(dir.join(file)).map_err(|e| ProcError { pid, file, message: e.to_string() })
     };
-    let (rss_kib, threads) =
+    let (rss_kib, rss_anon_kib, threads) =
         parse_status(&read("status")?).map_err(|message| ProcError { pid, file: "status", message })?;
     let (state, cpu_ticks) = parse_stat(&read("stat")?).map_err(|message| ProcError { pid, file: "stat", message })?;
     let fds = std::fs::read_dir(dir.join("fd"))
@@ -89,6 +97,7 @@ pub fn sample_process_in(proc_root: &Path, pid: u32) -> Result<ProcSample, ProcE
     Ok(ProcSample {
         pid,
         rss_kib,
+        rss_anon_kib,
         fds,
         threads,
         cpu_s: cpu_ticks as f64 / clock_ticks_per_s(),
@@ -228,11 +237,13 @@ mod tests {
 
     #[test]
     fn status_and_stat_parse_and_malformed_ones_say_why() {
-        let status = "Name:\tspoac\nVmPeak:\t  9 kB\nVmRSS:\t   30512 kB\nThreads:\t7\n";
-        assert_eq!(parse_status(status).unwrap(), (30512, 7));
+        let status = "Name:\tspoac\nVmPeak:\t  9 kB\nVmRSS:\t   30512 kB\nRssAnon:\t 8000 kB\nThreads:\t7\n";
+        assert_eq!(parse_status(status).unwrap(), (30512, 8000, 7));
         assert!(parse_status("Name:\tkworker\n").unwrap_err().contains("no VmRSS"));
         assert!(parse_status("VmRSS:\t12 MB\nThreads:\t1\n").unwrap_err().contains("expected `<number> kB`"));
-        assert!(parse_status("VmRSS:\t12 kB\nThreads:\tmany\n").unwrap_err().contains("Threads `many`"));
+        assert!(parse_status("VmRSS:\t12 kB\nThreads:\t1\n").unwrap_err().contains("no RssAnon"));
+        let many = "VmRSS:\t12 kB\nRssAnon:\t1 kB\nThreads:\tmany\n";
+        assert!(parse_status(many).unwrap_err().contains("Threads `many`"));
         let stat = "6098 (spoac sim) S 6053 6053 3362 0 -1 4194304 101 0 0 0 250 50 0 0 20 0 1 0 1051891";
         assert_eq!(parse_stat(stat).unwrap(), ('S', 300));
         assert_eq!(parse_stat("7 (a) b) T 1 1 1 0 -1 0 0 0 0 0 1 2").unwrap(), ('T', 3));

@@ -44,6 +44,9 @@ pub struct SeriesGrowth {
     pub series: String,
     /// Unit of the values.
     pub unit: &'static str,
+    /// Whether the verdict counts (the soak's own process and the anonymous-RSS
+    /// breakdown are shown for diagnosis only).
+    pub judged: bool,
     /// The verdict.
     pub growth: Growth,
 }
@@ -60,26 +63,38 @@ fn rule(floor: f64) -> GrowthRule {
 /// Growth of every RSS and fd series (one per process incarnation, samples after
 /// `warmup_s` from the incarnation's first sample) and of the group's shared memory.
 pub fn growth_series(records: &Records, warmup_s: f64) -> Vec<SeriesGrowth> {
-    // (name, pid) → (t, RSS KiB, fds)
-    type Samples = Vec<(f64, u64, u32)>;
+    // (name, pid) → (t, RSS KiB, anonymous RSS KiB, fds)
+    type Samples = Vec<(f64, u64, u64, u32)>;
     let mut incarnations: BTreeMap<(&str, u32), Samples> = BTreeMap::new();
     for p in &records.processes {
-        incarnations.entry((p.name, p.sample.pid)).or_default().push((p.t_s, p.sample.rss_kib, p.sample.fds));
+        let s = p.sample;
+        incarnations.entry((p.name, s.pid)).or_default().push((p.t_s, s.rss_kib, s.rss_anon_kib, s.fds));
     }
     let mut out = Vec::new();
     for ((name, pid), samples) in &incarnations {
         let first = samples.first().map_or(0.0, |s| s.0);
-        let after: Vec<&(f64, u64, u32)> = samples.iter().filter(|s| s.0 >= first + warmup_s).collect();
+        let after: Vec<&(f64, u64, u64, u32)> = samples.iter().filter(|s| s.0 >= first + warmup_s).collect();
         let rss: Vec<(f64, f64)> = after.iter().map(|s| (s.0, s.1 as f64)).collect();
-        let fds: Vec<(f64, f64)> = after.iter().map(|s| (s.0, f64::from(s.2))).collect();
+        let anon: Vec<(f64, f64)> = after.iter().map(|s| (s.0, s.2 as f64)).collect();
+        let fds: Vec<(f64, f64)> = after.iter().map(|s| (s.0, f64::from(s.3))).collect();
+        // The soak's own records grow by design: shown, not judged.
+        let judged = *name != "soak";
         out.push(SeriesGrowth {
             series: format!("rss {name} (pid {pid})"),
             unit: "KiB",
+            judged,
             growth: growth(&rss, &rule(RSS_FLOOR_KIB)),
+        });
+        out.push(SeriesGrowth {
+            series: format!("anon-rss {name} (pid {pid})"),
+            unit: "KiB",
+            judged: false,
+            growth: growth(&anon, &rule(RSS_FLOOR_KIB)),
         });
         out.push(SeriesGrowth {
             series: format!("fds {name} (pid {pid})"),
             unit: "fds",
+            judged,
             growth: growth(&fds, &rule(FD_FLOOR)),
         });
     }
@@ -89,11 +104,17 @@ pub fn growth_series(records: &Records, warmup_s: f64) -> Vec<SeriesGrowth> {
     out.push(SeriesGrowth {
         series: "group /dev/shm bytes".into(),
         unit: "B",
+        judged: true,
         growth: growth(&shm, &rule(SHM_FLOOR_BYTES)),
     });
     let files: Vec<(f64, f64)> =
         records.shm.iter().filter(|s| s.t_s >= first + warmup_s).map(|s| (s.t_s, f64::from(s.files))).collect();
-    out.push(SeriesGrowth { series: "group /dev/shm files".into(), unit: "files", growth: growth(&files, &rule(0.5)) });
+    out.push(SeriesGrowth {
+        series: "group /dev/shm files".into(),
+        unit: "files",
+        judged: true,
+        growth: growth(&files, &rule(0.5)),
+    });
     out
 }
 
@@ -163,13 +184,21 @@ pub fn invariants(
         .filter(|f| f.kind.starts_with("kill:") && f.injected_s.is_some() && f.recovered_s.is_none())
         .map(|f| format!("{} at {:.0} s", f.kind, f.injected_s.unwrap_or(0.0)))
         .collect();
-    let verdict_of =
-        |prefix: &str| combine(growth.iter().filter(|g| g.series.starts_with(prefix)).map(|g| g.growth.verdict));
-    let worst = |prefix: &str| {
-        growth
-            .iter()
-            .filter(|g| g.series.starts_with(prefix))
-            .max_by(|a, b| a.growth.percent_per_hour.total_cmp(&b.growth.percent_per_hour))
+    let judged = |prefix: &'static str| growth.iter().filter(move |g| g.judged && g.series.starts_with(prefix));
+    let verdict_of = |prefix: &'static str| combine(judged(prefix).map(|g| g.growth.verdict));
+    // The worst judged series: a failing one first, then a passing one, then an inconclusive one.
+    let rank = |v: Verdict| match v {
+        Verdict::Fail => 2,
+        Verdict::Pass => 1,
+        Verdict::Inconclusive => 0,
+    };
+    let worst = |prefix: &'static str| {
+        judged(prefix)
+            .max_by(|a, b| {
+                (rank(a.growth.verdict), a.growth.percent_per_hour)
+                    .partial_cmp(&(rank(b.growth.verdict), b.growth.percent_per_hour))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            })
             .map(|g| {
                 format!(
                     "worst: {} {:+.2} %/h ({:+.0} {} over {:.0} s, {})",
@@ -499,7 +528,9 @@ pub fn markdown(
 
     let _ = writeln!(
         md,
-        "\n## Growth\n\n| series | samples | span (s) | mean | slope /h | %/h | fitted rise | verdict |\n|---|---|---|---|---|---|---|---|"
+        "\n## Growth\n\nOne series per process incarnation (a killed process starts a new one). `anon-rss` (the heap \
+         part of RSS) and the soak's own process are shown for diagnosis, not judged.\n\n\
+         | series | samples | span (s) | mean | slope /h | %/h | fitted rise | verdict |\n|---|---|---|---|---|---|---|---|"
     );
     for g in growth {
         let x = &g.growth;
@@ -514,7 +545,7 @@ pub fn markdown(
             x.slope_per_hour,
             x.percent_per_hour,
             x.rise,
-            x.verdict.as_str()
+            if g.judged { x.verdict.as_str().to_owned() } else { format!("({}, not judged)", x.verdict.as_str()) }
         );
     }
 
@@ -545,7 +576,8 @@ pub fn markdown(
          a second; an increase is excused when its one-second interval overlaps a SIGSTOP or CPU-stall window \
          (injection to resume/end, plus 2 s). Kills are not excused.\n\
          * **growth**: least-squares slope through the 1 Hz samples after the warm-up (per process incarnation: a \
-         killed and restarted process starts a new series); fails when it exceeds {MAX_GROWTH_PERCENT_PER_HOUR} % of \
+         killed and restarted process starts a new series; the soak's own process, which keeps every record in \
+         memory, is shown but not judged); fails when it exceeds {MAX_GROWTH_PERCENT_PER_HOUR} % of \
          the mean per hour *and* the fitted rise over the span exceeds a floor (RSS {RSS_FLOOR_KIB} KiB, fds \
          {FD_FLOOR}, shm {} KiB); inconclusive with fewer than {MIN_GROWTH_SAMPLES} samples or a span under \
          {MIN_GROWTH_SPAN_S} s. The group's /dev/shm use counts the allocated blocks of the shared-memory files that \
@@ -748,6 +780,7 @@ mod tests {
                 sample: ProcSample {
                     pid: 7,
                     rss_kib: 40_000 + (t as u64 % 3),
+                    rss_anon_kib: 9_000,
                     fds: 20,
                     threads: 4,
                     cpu_s: 0.0,
@@ -761,6 +794,7 @@ mod tests {
                 sample: ProcSample {
                     pid: 8,
                     rss_kib: 20_000 + t as u64 * 8,
+                    rss_anon_kib: 5_000 + t as u64 * 8,
                     fds: 12,
                     threads: 2,
                     cpu_s: 0.0,
@@ -827,6 +861,19 @@ mod tests {
         let inv = invariants(&r, &t, &[], &growth);
         let verdict = |name: &str| inv.iter().find(|i| i.name == name).unwrap().verdict;
         assert_eq!(verdict("rss-flat"), Verdict::Fail, "{inv:#?}");
+        // The soak's own process may grow: it keeps the records.
+        r.processes.retain(|p| p.name != "planner");
+        for p in r.processes.clone().iter().filter(|p| p.name == "sim") {
+            let mut soak = *p;
+            soak.name = "soak";
+            soak.sample.rss_kib = 20_000 + soak.t_s as u64 * 8;
+            r.processes.push(soak);
+        }
+        let soak_growth = growth_series(&r, 120.0);
+        let t2 = totals(&r, LedgerCounts::default(), 1200.0, [1, 2, 3, 4]);
+        let inv2 = invariants(&r, &t2, &[], &soak_growth);
+        assert_eq!(inv2.iter().find(|i| i.name == "rss-flat").unwrap().verdict, Verdict::Pass, "{inv2:#?}");
+        let mut r = records();
         assert!(inv.iter().find(|i| i.name == "rss-flat").unwrap().detail.contains("planner"));
         assert_eq!(verdict("fds-flat"), Verdict::Pass);
         assert_eq!(verdict("shm-flat"), Verdict::Pass);

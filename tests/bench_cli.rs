@@ -85,7 +85,7 @@ fn transport_reports_every_cell_with_ordered_percentiles_ratios_and_targets() {
         "bench",
         "transport",
         "--sizes",
-        "64,snapshot",
+        "64,snapshot,empty-snapshot",
         "--samples",
         "60",
         "--event-samples",
@@ -102,8 +102,8 @@ fn transport_reports_every_cell_with_ordered_percentiles_ratios_and_targets() {
     let report = json_of(&spoac(&args), &args.join(" "));
     let transport = &report["transport"];
     let cells = transport["cells"].as_array().expect("cells");
-    // 4 paths busy + 3 event (the raw service has no event) for each of 2 sizes.
-    assert_eq!(cells.len(), 14, "{transport}");
+    // 4 paths busy + 3 event (the raw service has no event) for each of 3 sizes.
+    assert_eq!(cells.len(), 21, "{transport}");
     for cell in cells {
         let what = format!("{} {} {}", cell["path"], cell["mode"], cell["size"]);
         let samples = if cell["mode"] == "busy" { 60 } else { 20 };
@@ -132,7 +132,8 @@ fn transport_reports_every_cell_with_ordered_percentiles_ratios_and_targets() {
     assert!(markdown.contains("Transport: one-way latency") && markdown.contains("p99.9"), "{markdown}");
     assert!(markdown.contains("transport-snapshot.svg") && markdown.contains("nproc"), "{markdown}");
     let written: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    assert_eq!(written["transport"]["cells"].as_array().unwrap().len(), 14);
+    assert_eq!(written["transport"]["cells"].as_array().unwrap().len(), 21);
+    assert!(markdown.contains("size check"), "{markdown}");
     for plot in ["transport-64.svg", "transport-snapshot.svg", "transport-size.svg"] {
         assert_svg(&dir.join(plot));
     }
@@ -161,9 +162,38 @@ fn transport_text_output_prints_the_target_table() {
     assert!(run.stdout.contains("not measured"), "{}", run.stdout);
 }
 
+/// Regression: with --realtime the crossbeam sender thread inherited the spinning
+/// receiver's CPU and SCHED_FIFO priority and never ran (10 s timeout). Where
+/// SCHED_FIFO is not granted this is an ordinary run.
+#[test]
+fn realtime_transport_run_finishes_with_an_in_process_sender() {
+    let args = [
+        "bench",
+        "transport",
+        "--paths",
+        "crossbeam,iceoryx2",
+        "--modes",
+        "busy",
+        "--sizes",
+        "64",
+        "--samples",
+        "30",
+        "--warmup",
+        "3",
+        "--realtime",
+        "--format",
+        "json",
+    ];
+    let report = json_of(&spoac(&args), &args.join(" "));
+    for cell in report["transport"]["cells"].as_array().unwrap() {
+        assert_percentiles(&cell["latency_ns"], 30, &cell["path"].to_string());
+    }
+}
+
 #[test]
 fn rpc_round_trips_reach_real_ltm_and_planner_processes() {
-    let args = ["bench", "rpc", "--requests", "30", "--rpc-warmup", "3", "--format", "json"];
+    let args =
+        ["bench", "rpc", "--requests", "30", "--planner-requests", "30", "--rpc-warmup", "3", "--format", "json"];
     let report = json_of(&spoac(&args), &args.join(" "));
     let services = report["rpc"]["services"].as_array().expect("services");
     let names: Vec<&str> = services.iter().map(|s| s["service"].as_str().unwrap()).collect();

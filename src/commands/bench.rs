@@ -77,8 +77,9 @@ pub struct TransportArgs {
     /// Receiver modes (comma-separated): busy, event.
     #[arg(long, default_value = "busy,event")]
     pub modes: String,
-    /// Payload sizes (comma-separated): 64, 1KiB, 16KiB, 64KiB, snapshot.
-    #[arg(long, default_value = "64,1KiB,16KiB,64KiB,snapshot")]
+    /// Payload sizes (comma-separated): 64, 1KiB, 16KiB, 64KiB, snapshot, empty-snapshot
+    /// (the snapshot type with only its header written).
+    #[arg(long, default_value = "64,1KiB,16KiB,64KiB,snapshot,empty-snapshot")]
     pub sizes: String,
     /// Samples per busy-polling cell.
     #[arg(long, default_value_t = 20_000)]
@@ -92,6 +93,14 @@ pub struct TransportArgs {
     /// Sender pause before each event-driven send, µs (so that the receiver sleeps).
     #[arg(long, default_value_t = 200)]
     pub event_gap_us: u64,
+    /// Sender pause (spinning) before each busy-polled send, µs (so that the
+    /// receiver is back in its receive loop).
+    #[arg(long, default_value_t = 20)]
+    pub busy_gap_us: u64,
+    /// Receiver and sender under SCHED_FIFO (a spinning real-time receiver takes
+    /// its CPU from every other process: use on a machine of your own).
+    #[arg(long)]
+    pub realtime: bool,
 }
 
 /// Arguments of `spoac bench rpc`.
@@ -100,6 +109,9 @@ pub struct RpcArgs {
     /// Recorded round trips per path.
     #[arg(long, default_value_t = 20_000)]
     pub requests: usize,
+    /// Recorded PlannerInfo round trips (each waits for the planner's wake-up, ~12 ms).
+    #[arg(long, default_value_t = 500)]
+    pub planner_requests: usize,
     /// Round trips before them (not recorded).
     #[arg(long, default_value_t = 1_000)]
     pub rpc_warmup: usize,
@@ -196,6 +208,8 @@ pub struct PeerArgs {
     count: u64,
     #[arg(long, default_value_t = 0)]
     gap_ns: u64,
+    #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
+    realtime: bool,
 }
 
 /// Arguments of the hidden `spoac bench rpc-server`.
@@ -260,6 +274,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 socket: args.socket,
                 count: args.count,
                 gap_ns: args.gap_ns,
+                realtime: args.realtime,
             };
             run_peer(&spec)?;
             Ok(ExitCode::SUCCESS)
@@ -283,6 +298,8 @@ fn transport_section(args: &TransportArgs, output: &OutputArgs) -> anyhow::Resul
     config.event_samples = args.event_samples;
     config.warmup = args.warmup;
     config.event_gap_us = args.event_gap_us;
+    config.busy_gap_us = args.busy_gap_us;
+    config.realtime = args.realtime;
     let quiet = output.format == "json";
     let results = transport::run(&config, |cell| {
         if !quiet {
@@ -302,10 +319,12 @@ fn transport_section(args: &TransportArgs, output: &OutputArgs) -> anyhow::Resul
 
 fn rpc_section(args: &RpcArgs) -> anyhow::Result<Section> {
     anyhow::ensure!(args.requests > 0, "--requests must be at least 1");
+    anyhow::ensure!(args.planner_requests > 0, "--planner-requests must be at least 1");
     let config = rpc::RpcConfig {
         exe: std::env::current_exe()?,
         library: args.library.clone().unwrap_or_else(spoac_memory::default_library_dir),
         requests: args.requests,
+        planner_requests: args.planner_requests,
         warmup: args.rpc_warmup,
     };
     let services = rpc::run(&config)?;
@@ -349,6 +368,13 @@ fn emit(mut machine: Machine, sections: Vec<Section>, output: &OutputArgs) -> an
         println!(
             "machine: {} CPUs, {}, kernel {}, load {} → {}, compiler processes {} → {}, {} build",
             m.nproc, m.cpu_model, m.kernel, m.loadavg_start, m.loadavg_end, m.compilers_start, m.compilers_end, m.build
+        );
+        println!(
+            "CPU use during the run: {:.0} % busy, this benchmark {:.0} %, other processes {:.0} %, steal {:.1} %",
+            m.cpu_busy_percent,
+            m.own_cpu_percent,
+            m.others_cpu_percent(),
+            m.steal_percent
         );
     }
     if let Some(dir) = &output.out {

@@ -631,9 +631,7 @@ pub fn line_chart(
     let _ = writeln!(svg, r#"<text x="{LEFT}" y="22" font-size="15" font-weight="bold">{}</text>"#, escape(title));
     // Axes and ticks.
     let _ = writeln!(svg, r#"<path d="M{LEFT},{TOP} V{} H{}" fill="none" stroke="black"/>"#, H - BOTTOM, W - RIGHT);
-    for i in 0..=5 {
-        let fy = y0 + (y1 - y0) * f64::from(i) / 5.0;
-        let fx = x0 + (x1 - x0) * f64::from(i) / 5.0;
+    for fy in nice_ticks(y0, y1) {
         let _ = writeln!(
             svg,
             r##"<line x1="{LEFT}" x2="{}" y1="{y:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{}</text>"##,
@@ -643,6 +641,8 @@ pub fn line_chart(
             short_number(fy),
             y = sy(fy)
         );
+    }
+    for fx in nice_ticks(x0, x1) {
         let _ = writeln!(
             svg,
             r#"<text x="{:.1}" y="{}" text-anchor="middle">{}</text>"#,
@@ -692,6 +692,19 @@ pub fn line_chart(
     svg
 }
 
+/// Round tick values (steps of 1, 2 or 5 × 10^k) covering `[lo, hi]`, about five of them.
+fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let span = hi - lo;
+    if !(span.is_finite() && span > 0.0) {
+        return vec![lo];
+    }
+    let raw = span / 5.0;
+    let magnitude = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * magnitude).find(|s| *s >= raw).unwrap_or(raw);
+    let first = (lo / step).ceil() * step;
+    (0..=12).map(|i| first + step * f64::from(i)).take_while(|v| *v <= hi + step * 1e-9).collect()
+}
+
 fn short_number(v: f64) -> String {
     if v.abs() >= 100.0 || v == 0.0 {
         format!("{v:.0}")
@@ -728,9 +741,11 @@ pub fn write_plots(dir: &Path, records: &Records) -> std::io::Result<Vec<(&'stat
     };
     let lateness = vec![("p50".to_owned(), ms(0)), ("p99".to_owned(), ms(1)), ("p99.9".to_owned(), ms(2))];
     let cumulative = |f: &dyn Fn(&super::record::TaskRecord) -> bool| {
+        // A step line: the count jumps when a task ends.
         let mut n = 0.0;
         let mut pts = vec![(0.0, 0.0)];
         for t in records.tasks.iter().filter(|t| f(t)) {
+            pts.push((t.ended_s, n));
             n += 1.0;
             pts.push((t.ended_s, n));
         }
@@ -740,9 +755,13 @@ pub fn write_plots(dir: &Path, records: &Records) -> std::io::Result<Vec<(&'stat
     let failed = cumulative(&|t| t.outcome == TaskOutcome::Failed);
     let mut missed = vec![(0.0, 0.0)];
     let mut n = 0.0;
-    for s in &records.stats {
+    for s in records.stats.iter().filter(|s| s.missed > 0) {
+        missed.push((s.t_s, n));
         n += s.missed as f64;
         missed.push((s.t_s, n));
+    }
+    if let Some(last) = records.stats.last() {
+        missed.push((last.t_s, n));
     }
     let tasks = vec![
         ("tasks achieved".to_owned(), achieved),
@@ -898,6 +917,14 @@ mod tests {
         let t = totals(&r, LedgerCounts::default(), 200.0, [0; 4]);
         let inv = invariants(&r, &t, &[], &growth);
         assert_eq!(inv.iter().find(|i| i.name == "rss-flat").unwrap().verdict, Verdict::Inconclusive);
+    }
+
+    #[test]
+    fn ticks_are_round_numbers_covering_the_range() {
+        assert_eq!(nice_ticks(0.0, 1884.0), vec![0.0, 500.0, 1000.0, 1500.0]);
+        assert_eq!(nice_ticks(0.0, 11.6), vec![0.0, 5.0, 10.0]);
+        assert_eq!(nice_ticks(0.02, 0.9), vec![0.2, 0.4, 0.6000000000000001, 0.8]);
+        assert_eq!(nice_ticks(3.0, 3.0), vec![3.0]);
     }
 
     #[test]

@@ -788,7 +788,8 @@ mod tests {
     fn waiting_with_a_zero_timeout_returns_at_once() {
         let (done_tx, done_rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
-            let transport = Transport::open("t-zero-wait", Role::Bench).unwrap();
+            let group = format!("t-zero-wait-{}", std::process::id());
+            let transport = Transport::open(&group, Role::Bench).unwrap();
             let subscriber = transport.subscriber(&crate::services::CEA_EVENTS).unwrap();
             let server = transport.server(&crate::services::CEA_INFO).unwrap();
             let woken = (subscriber.wait(Duration::ZERO).unwrap(), server.wait(Duration::ZERO).unwrap());

@@ -239,18 +239,24 @@ fn port_error(what: &'static str) -> impl Fn(PortError) -> BenchError {
     move |e| BenchError::Failed { what: what.to_owned(), message: e.to_string() }
 }
 
-/// getActionConfig round trips through iceoryx2 to a real `spoac ltm`, then
-/// through a socket to a server of the same library: (iceoryx2, uds).
-pub fn ltm_round_trips(config: &RpcConfig) -> Result<(Latency, Latency), BenchError> {
-    let group = group("ltm");
+/// A real `spoac ltm` serving the configured library in `group`, on the server CPU, ready.
+fn spawn_ltm(config: &RpcConfig, group: &str) -> Result<ChildProcess, BenchError> {
     let library = config.library.to_string_lossy().into_owned();
     let mut ltm = ChildProcess::spawn(
         "spoac ltm",
         &config.exe,
-        &["ltm", "--group", &group, "--library", &library],
+        &["ltm", "--group", group, "--library", &library],
         Some(SERVER_CPU),
     )?;
     ltm.wait_for_line("ltm ready", READY_TIMEOUT)?;
+    Ok(ltm)
+}
+
+/// getActionConfig round trips through iceoryx2 to a real `spoac ltm`, then
+/// through a socket to a server of the same library: (iceoryx2, uds).
+pub fn ltm_round_trips(config: &RpcConfig) -> Result<(Latency, Latency), BenchError> {
+    let group = group("ltm");
+    let ltm = spawn_ltm(config, &group)?;
     let _pin = PinGuard::pin(CLIENT_CPU);
     let transport = Transport::open(&group, Role::Bench)?;
     let client = transport.client(&LTM_ACTION_CONFIG)?;
@@ -312,14 +318,7 @@ fn check_config(response: &ActionConfigResponse, id: u64) -> Result<(), BenchErr
 /// replays the planner's first answer: (iceoryx2, uds).
 pub fn planner_round_trips(config: &RpcConfig) -> Result<(Latency, Latency), BenchError> {
     let group = group("planner");
-    let library = config.library.to_string_lossy().into_owned();
-    let mut ltm = ChildProcess::spawn(
-        "spoac ltm",
-        &config.exe,
-        &["ltm", "--group", &group, "--library", &library],
-        Some(SERVER_CPU),
-    )?;
-    ltm.wait_for_line("ltm ready", READY_TIMEOUT)?;
+    let ltm = spawn_ltm(config, &group)?;
     let mut planner =
         ChildProcess::spawn("spoac planner", &config.exe, &["planner", "--group", &group], Some(SERVER_CPU))?;
     planner.wait_for_line("planner ready", READY_TIMEOUT)?;

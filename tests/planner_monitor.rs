@@ -176,3 +176,117 @@ fn a_goal_that_comes_to_hold_mid_action_stops_the_running_oac() {
     assert!(core.events.iter().any(|e| e.kind == PlannerEventKind::GoalReached));
     assert!(core.info().next_actions().is_empty(), "plan/info lists nothing left to do");
 }
+
+/// The robot at the open fridge, hands empty; perception has said nothing about the
+/// apple juice (the scenario's background puts it in the fridge).
+fn at_open_fridge(tick: u64, juice_seen_at: Option<&str>) -> Box<StmSnapshot> {
+    let mut stm = Stm::new(DecayTable::default());
+    let now = tick * 33_333_333;
+    for location in ["Sideboard", "Stove", "Fridge", "DeliverNode"] {
+        stm.set(location, "isLocation", Value::Bool(true), now).unwrap();
+    }
+    for hand in ["rightHand", "leftHand"] {
+        stm.set(hand, "isHand", Value::Bool(true), now).unwrap();
+        stm.set(hand, "handEmpty", Value::Bool(true), now).unwrap();
+    }
+    stm.set(SELF_ID, "robotLocation", Value::Ref(name("Fridge")), now).unwrap();
+    stm.set("Fridge", "objOpen", Value::Bool(true), now).unwrap();
+    if let Some(at) = juice_seen_at {
+        stm.set("applejuice", "isObject", Value::Bool(true), now).unwrap();
+        stm.set("applejuice", "objLocation", Value::Ref(name(at)), now).unwrap();
+        stm.set("applejuice", "onSurface", Value::Bool(true), now).unwrap();
+    }
+    let mut slot = Box::<StmSnapshot>::new_uninit();
+    stm.write_snapshot(&mut slot, tick, tick, now);
+    // SAFETY: write_snapshot initialises the snapshot.
+    unsafe { slot.assume_init() }
+}
+
+fn started(core: &mut PlannerCore) -> Vec<spoac_ipc_schema::OacInstance> {
+    core.commands.drain(..).filter(|c| c.kind == CeaCommandKind::StartAction).map(|c| c.action).collect()
+}
+
+#[test]
+fn a_default_the_robot_did_not_find_true_is_retracted_until_the_next_goal() {
+    let mut core = core();
+    let goal = "K(inHand(applejuice, rightHand))";
+    core.set_goal(goal).unwrap();
+    core.start_plan();
+    core.snapshot(&at_open_fridge(1, None));
+    let first = started(&mut core);
+    assert_eq!(first.len(), 1);
+    assert_eq!(first[0].to_string().split('#').next().unwrap(), "remove-from(applejuice, Fridge, rightHand)");
+
+    // Someone took the juice: the grasp does not find it. The background fact it was
+    // planned from is retracted, so the same grasp is not tried again.
+    core.action_ended(first[0].instance_id, 10, ActionOutcome::Failed, FailureReason::TargetNotSeen);
+    core.snapshot(&at_open_fridge(11, None));
+    assert!(started(&mut core).is_empty(), "no plan relies on the retracted default");
+    assert_eq!(core.state(), PlannerState::GoalUnreachable);
+    let why = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::GoalUnreachable).unwrap();
+    assert!(!why.text.as_str().contains("objLocation(applejuice, Fridge)"), "{}", why.text);
+    assert!(why.text.as_str().contains("isObject(applejuice)"), "only the location is retracted: {}", why.text);
+    core.snapshot(&at_open_fridge(12, None));
+    assert!(started(&mut core).is_empty(), "still nothing new is known");
+
+    // A new goal trusts the background again (planned from the next snapshot).
+    core.set_goal(goal).unwrap();
+    core.start_plan();
+    assert!(started(&mut core).is_empty(), "knowledge is derived again first");
+    core.snapshot(&at_open_fridge(13, None));
+    let again = started(&mut core);
+    assert_eq!(again.len(), 1);
+    assert_eq!(again[0].to_string().split('#').next().unwrap(), "remove-from(applejuice, Fridge, rightHand)");
+
+    // It fails again; then the juice is seen on the sideboard: planning resumes from there.
+    core.action_ended(again[0].instance_id, 20, ActionOutcome::Failed, FailureReason::TargetNotSeen);
+    core.snapshot(&at_open_fridge(21, None));
+    assert_eq!(core.state(), PlannerState::GoalUnreachable);
+    core.snapshot(&at_open_fridge(30, Some("Sideboard")));
+    assert_eq!(core.state(), PlannerState::Executing);
+    assert!(core.plan().iter().all(|s| s.action != "remove-from"), "{:?}", core.plan());
+    assert!(!started(&mut core).is_empty());
+}
+
+#[test]
+fn a_transient_failure_is_retried_after_a_delay_and_only_a_bounded_number_of_times() {
+    use spoac_planner::service::{TRANSIENT_RETRIES, TRANSIENT_RETRY_DELAY_NS};
+    let ticks_per_delay = TRANSIENT_RETRY_DELAY_NS.div_ceil(33_333_333);
+    let mut core = core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    let mut tick = 1;
+    core.snapshot(&kitchen("Stove", tick));
+    let mut running = started(&mut core).pop().expect("the first step");
+    let step = running.to_string().split('#').next().unwrap().to_owned();
+    for attempt in 1..=TRANSIENT_RETRIES {
+        // The long-term memory was stopped: the configuration did not come in time.
+        tick += 10;
+        core.action_ended(running.instance_id, tick, ActionOutcome::Failed, FailureReason::LtmTimeout);
+        core.snapshot(&kitchen("Stove", tick + 1));
+        assert_eq!(core.state(), PlannerState::Planning, "attempt {attempt}: waiting to try again");
+        assert!(started(&mut core).is_empty(), "attempt {attempt}: not at once");
+        let replan = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::Replanned).unwrap();
+        assert!(replan.text.as_str().contains("ltm-timeout") && replan.text.as_str().contains("transient"));
+        core.snapshot(&kitchen("Stove", tick + ticks_per_delay - 1));
+        assert!(started(&mut core).is_empty(), "attempt {attempt}: not before the delay");
+        tick += ticks_per_delay + 1;
+        core.snapshot(&kitchen("Stove", tick));
+        running = started(&mut core).pop().unwrap_or_else(|| panic!("attempt {attempt}: tried again"));
+        assert_eq!(running.to_string().split('#').next().unwrap(), step);
+    }
+    // Past the bound a transient failure counts like any other: replanned once,
+    // then the same failure from the same knowledge waits for new observations.
+    for (n, expect_unreachable) in [(1, false), (2, true)] {
+        tick += 10;
+        core.action_ended(running.instance_id, tick, ActionOutcome::Failed, FailureReason::LtmTimeout);
+        tick += 1;
+        core.snapshot(&kitchen("Stove", tick));
+        if expect_unreachable {
+            assert_eq!(core.state(), PlannerState::GoalUnreachable, "failure {n} past the bound");
+            assert!(started(&mut core).is_empty());
+        } else {
+            running = started(&mut core).pop().expect("replanned at once");
+        }
+    }
+}

@@ -55,6 +55,18 @@ pub fn instance_base() -> u64 {
     let ms = spoac_ipc_schema::monotonic_ns() / 1_000_000;
     PLANNER_INSTANCE_BASE + ((ms << PLANNER_INSTANCE_SPAN_BITS) % (PLANNER_INSTANCE_LIMIT - PLANNER_INSTANCE_BASE))
 }
+/// Failures that say nothing about the world: a process that was stopped or
+/// starved (the long-term memory did not answer, no sensor frames, a skill ran out
+/// of time), a full queue. The planner tries the step again after
+/// [`TRANSIENT_RETRY_DELAY_NS`] instead of counting a repeat as "the same failure
+/// from the same knowledge", at most [`TRANSIENT_RETRIES`] times in a row.
+pub const TRANSIENT_FAILURES: [FailureReason; 4] =
+    [FailureReason::LtmTimeout, FailureReason::SensorsLost, FailureReason::QueueFull, FailureReason::Timeout];
+/// See [`TRANSIENT_FAILURES`].
+pub const TRANSIENT_RETRIES: u32 = 5;
+/// See [`TRANSIENT_FAILURES`] (snapshot time, ns).
+pub const TRANSIENT_RETRY_DELAY_NS: u64 = 1_000_000_000;
+
 /// The id of the robot's own STM object.
 const SELF_ID: &str = "self";
 
@@ -96,17 +108,26 @@ pub struct Symbols {
     predicates: BTreeMap<String, u8>,
     functions: BTreeMap<String, u8>,
     background: Vec<(String, Vec<String>)>,
+    /// Background facts a failure contradicted ([`PlannerCore`] retracts a default
+    /// the robot did not find true); they no longer apply until the next goal.
+    defeated: Vec<bool>,
 }
 
 impl Symbols {
     /// From a scenario.
     pub fn of(scenario: &ScenarioDefinition) -> Symbols {
-        let background = scenario.background.iter().filter_map(|fact| parse_fact(fact)).collect();
+        let background: Vec<_> = scenario.background.iter().filter_map(|fact| parse_fact(fact)).collect();
         Symbols {
             predicates: scenario.predicates.iter().map(|s| (s.name.clone(), s.arity)).collect(),
             functions: scenario.functions.iter().map(|s| (s.name.clone(), s.arity)).collect(),
+            defeated: vec![false; background.len()],
             background,
         }
+    }
+
+    /// Every background fact applies again (a new goal, a reset).
+    pub fn restore_background(&mut self) {
+        self.defeated.iter_mut().for_each(|d| *d = false);
     }
 
     /// Predicate and function names (what the monitor compares).
@@ -127,6 +148,12 @@ fn parse_fact(fact: &str) -> Option<(String, Vec<String>)> {
 /// while fresh, every object id as a constant, and the background facts whose
 /// predicate perception says nothing about for their first argument.
 pub fn observe(snapshot: &StmSnapshot, symbols: &Symbols) -> KnowledgeState {
+    observe_with_defaults(snapshot, symbols).0
+}
+
+/// [`observe`], and which background facts (indices into the scenario's list) it
+/// filled in because perception said nothing.
+pub fn observe_with_defaults(snapshot: &StmSnapshot, symbols: &Symbols) -> (KnowledgeState, Vec<usize>) {
     let now = snapshot.timestamp_ns;
     let mut state = KnowledgeState::new();
     for name in symbols.functions.keys() {
@@ -159,8 +186,12 @@ pub fn observe(snapshot: &StmSnapshot, symbols: &Symbols) -> KnowledgeState {
             }
         }
     }
-    for (predicate, args) in &symbols.background {
+    let mut applied = Vec::new();
+    for (index, (predicate, args)) in symbols.background.iter().enumerate() {
         let Some(first) = args.first() else { continue };
+        if symbols.defeated.get(index).copied().unwrap_or(false) {
+            continue;
+        }
         let perceived = snapshot.object(first).and_then(|o| o.get(predicate)).is_some_and(|p| p.is_fresh(now));
         if !perceived {
             for arg in args {
@@ -168,9 +199,10 @@ pub fn observe(snapshot: &StmSnapshot, symbols: &Symbols) -> KnowledgeState {
             }
             let args: Vec<&str> = args.iter().map(String::as_str).collect();
             state.set_fact(predicate, &args, true);
+            applied.push(index);
         }
     }
-    state
+    (state, applied)
 }
 
 /// Builds the planning domain from OAC definitions (the plannable ones).
@@ -227,6 +259,14 @@ pub struct PlannerCore {
     boundary: Option<Boundary>,
     observed: Option<KnowledgeState>,
     observed_tick: u64,
+    /// Snapshot time of `observed` (ns).
+    observed_ns: u64,
+    /// Background facts `observed` holds because perception said nothing.
+    defaults_applied: Vec<usize>,
+    /// Transient failures retried in a row (see [`TRANSIENT_FAILURES`]).
+    transient_retries: u32,
+    /// Planning waits for a snapshot taken at or after this time (a transient retry).
+    retry_at_ns: Option<u64>,
     unreachable_at: Option<std::collections::BTreeSet<String>>,
     replans: u32,
     last_cause: String,
@@ -273,6 +313,10 @@ impl PlannerCore {
             boundary: None,
             observed: None,
             observed_tick: 0,
+            observed_ns: 0,
+            defaults_applied: Vec::new(),
+            transient_retries: 0,
+            retry_at_ns: None,
             unreachable_at: None,
             replans: 0,
             last_cause: String::new(),
@@ -338,6 +382,15 @@ impl PlannerCore {
         self.goal_text = text.to_owned();
         self.goal = Some(goal);
         self.replans = 0;
+        self.transient_retries = 0;
+        self.retry_at_ns = None;
+        self.last_failure = None;
+        if self.symbols.defeated.iter().any(|d| *d) {
+            // What was observed was derived without the retracted defaults: plan
+            // from the next snapshot instead.
+            self.symbols.restore_background();
+            self.observed = None;
+        }
         self.last_cause.clear();
         self.state = PlannerState::Idle;
         self.event(PlannerEventKind::GoalSet, OacInstance::NONE, text);
@@ -405,6 +458,8 @@ impl PlannerCore {
         }
         self.awaiting = None;
         self.resume_after_tick = None;
+        self.retry_at_ns = None;
+        self.symbols.restore_background();
         self.observed = None;
         self.goal = None;
         self.goal_text.clear();
@@ -436,14 +491,18 @@ impl PlannerCore {
 
     /// A new snapshot arrived.
     pub fn snapshot(&mut self, snapshot: &StmSnapshot) {
-        let observed = observe(snapshot, &self.symbols);
+        let (observed, defaults) = observe_with_defaults(snapshot, &self.symbols);
         self.observed = Some(observed);
+        self.defaults_applied = defaults;
         self.observed_tick = snapshot.tick;
+        self.observed_ns = snapshot.timestamp_ns;
         match self.state {
             PlannerState::Planning => {
-                let settled = self.resume_after_tick.is_none_or(|t| snapshot.tick >= t);
+                let settled = self.resume_after_tick.is_none_or(|t| snapshot.tick >= t)
+                    && self.retry_at_ns.is_none_or(|t| snapshot.timestamp_ns >= t);
                 if self.awaiting.is_none() && settled {
                     self.resume_after_tick = None;
+                    self.retry_at_ns = None;
                     self.plan_now();
                 }
             }
@@ -519,6 +578,27 @@ impl PlannerCore {
         if boundary.outcome != ActionOutcome::Succeeded {
             let step = self.plan[index].clone();
             let cause = format!("{step} {}: {}", outcome_word(boundary.outcome), boundary.reason);
+            if TRANSIENT_FAILURES.contains(&boundary.reason) && self.transient_retries < TRANSIENT_RETRIES {
+                // Nothing learnt about the world: the same plan, a little later.
+                self.transient_retries += 1;
+                self.replans += 1;
+                self.plan.clear();
+                self.predicted.clear();
+                self.state = PlannerState::Planning;
+                self.retry_at_ns = Some(self.observed_ns.saturating_add(TRANSIENT_RETRY_DELAY_NS));
+                self.last_cause = format!(
+                    "{cause} (transient: trying again after {} ms, {}/{TRANSIENT_RETRIES})",
+                    TRANSIENT_RETRY_DELAY_NS / 1_000_000,
+                    self.transient_retries
+                );
+                tracing::info!(replans = self.replans, "{}", self.last_cause);
+                let text = self.last_cause.clone();
+                self.event(PlannerEventKind::Replanned, OacInstance::NONE, &text);
+                return;
+            }
+            if boundary.reason == FailureReason::TargetNotSeen {
+                self.defeat_defaults(&step);
+            }
             let known = self.observed_literals();
             let again =
                 self.last_failure.as_ref().is_some_and(|(s, r, k)| *s == step && *r == boundary.reason && *k == known);
@@ -542,6 +622,7 @@ impl PlannerCore {
         }
         self.next_step = index + 1;
         self.last_failure = None;
+        self.transient_retries = 0;
         let (Some(goal), Some(observed)) = (self.goal.clone(), self.observed.clone()) else { return };
         let Some(predicted) = self.predicted.get(self.next_step) else {
             self.replan("no predicted state for the step");
@@ -563,6 +644,25 @@ impl PlannerCore {
             self.replan(&format!("plan exhausted but the goal does not hold ({})", verdict.cause()));
         } else {
             self.replan(&verdict.cause());
+        }
+    }
+
+    /// The target of `step` was not seen where the plan expected it: a background
+    /// (default) fact relating the step's objects that perception never confirmed is
+    /// retracted, so that the next plan does not rely on it (the apple juice the
+    /// scenario assumes in the fridge was taken away by someone).
+    fn defeat_defaults(&mut self, step: &PlanStep) {
+        let Some(observed) = self.observed.as_mut() else { return };
+        for &index in &self.defaults_applied {
+            let Some((predicate, args)) = self.symbols.background.get(index) else { continue };
+            if args.len() >= 2 && args.iter().all(|a| step.args.contains(a)) {
+                let parts: Vec<&str> = args.iter().map(String::as_str).collect();
+                observed.forget_fact(predicate, &parts);
+                tracing::info!("{step} did not find its target: no longer assuming {predicate}({})", parts.join(", "));
+                if let Some(defeated) = self.symbols.defeated.get_mut(index) {
+                    *defeated = true;
+                }
+            }
         }
     }
 

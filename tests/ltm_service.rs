@@ -156,7 +156,10 @@ fn get_scenario_and_get_action_answer_from_the_shipped_library() {
     match client.ask(&LtmRequest::GetScenario("make-drink".into())) {
         LtmResponse::Scenario(scenario) => {
             assert_eq!(scenario.name, "make-drink");
-            assert_eq!(scenario.activity_controllers, ["PlannerBridge", "SearchObjectsController"]);
+            assert_eq!(
+                scenario.activity_controllers,
+                ["PlannerBridge", "SearchObjectsController", "DropRecoveryController"]
+            );
             assert_eq!(scenario.goals[0].placeholders, ["CUP", "JUICE"]);
         }
         other => panic!("getScenario(make-drink) answered {other:?}"),

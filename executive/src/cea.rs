@@ -22,7 +22,9 @@ use spoac_ipc_schema::{
 use spoac_memory::Stm;
 use spoac_skills::{Action, ActionContext, Skill, Status};
 
-use crate::controllers::{ActivityController, Controller, Instructions, MAX_CONTROLLERS, Placement, Verdict, View};
+use crate::controllers::{
+    ActivityController, Controller, Instructions, MAX_CONTROLLERS, Placement, Verdict, View, WantedObjects,
+};
 use crate::fixed::FixedVec;
 use crate::queue::OacQueue;
 
@@ -130,6 +132,8 @@ pub struct Cea<P: Perception, C: ConfigSource> {
     counters: CeaCounters,
     /// Set when a sub-OAC's end resumed its parent during this tick.
     parent_resumed: bool,
+    /// What the planner's unreachable goal names (shown to the controllers).
+    wanted: WantedObjects,
 }
 
 impl<P: Perception, C: ConfigSource> core::fmt::Debug for Cea<P, C> {
@@ -176,7 +180,19 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
             motor: MotorCommand::HOLD,
             counters: CeaCounters::default(),
             parent_resumed: false,
+            wanted: WantedObjects::default(),
         })
+    }
+
+    /// The objects the planner's goal names while the planner reports it
+    /// unreachable, empty otherwise (the I/O thread follows `plan/events`).
+    pub fn set_wanted(&mut self, wanted: WantedObjects) {
+        self.wanted = wanted;
+    }
+
+    /// See [`Cea::set_wanted`].
+    pub fn wanted(&self) -> &WantedObjects {
+        &self.wanted
     }
 
     /// One period of the loop.
@@ -497,7 +513,14 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
         let injected_before = self.instructions.oacs.len();
         let mut verdict = Verdict::Proceed;
         {
-            let view = View { stm: &self.stm, now_ns: self.now_ns, tick: self.tick, running: None, queue: &self.queue };
+            let view = View {
+                stm: &self.stm,
+                now_ns: self.now_ns,
+                tick: self.tick,
+                running: None,
+                queue: &self.queue,
+                wanted: &self.wanted,
+            };
             for controller in self.controllers.iter_mut().flatten() {
                 match controller.action_starting(&oac, &view, &mut self.instructions) {
                     Verdict::Proceed => {}
@@ -606,6 +629,7 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
                 tick: self.tick,
                 running: running.as_ref(),
                 queue: &self.queue,
+                wanted: &self.wanted,
             };
             for controller in self.controllers.iter_mut().flatten() {
                 controller.on_event(&event, &view, &mut self.instructions);
@@ -650,7 +674,14 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
         // once per idle tick to listeners, and controllers get the direct call.
         self.dispatched = self.events.len();
         {
-            let view = View { stm: &self.stm, now_ns: self.now_ns, tick: self.tick, running: None, queue: &self.queue };
+            let view = View {
+                stm: &self.stm,
+                now_ns: self.now_ns,
+                tick: self.tick,
+                running: None,
+                queue: &self.queue,
+                wanted: &self.wanted,
+            };
             for controller in self.controllers.iter_mut().flatten() {
                 controller.need_instructions(&view, &mut self.instructions);
             }

@@ -30,6 +30,41 @@ pub const MAX_INSTRUCTIONS_PER_TICK: usize = 8;
 pub const MAX_PLAN_COMMANDS_PER_TICK: usize = 16;
 /// Workspaces the search controller keeps track of.
 pub const MAX_SEARCH_LOCATIONS: usize = 8;
+/// Objects a goal may name that the search looks for (the rest are ignored).
+pub const MAX_WANTED_OBJECTS: usize = 8;
+
+/// Objects the planner's goal names, while the planner reports that goal
+/// unreachable (empty otherwise): the search looks for those STM does not know.
+pub type WantedObjects = FixedVec<Name, MAX_WANTED_OBJECTS>;
+
+/// The constants a PKS goal names as arguments of its atoms (`objLocation(cup1,
+/// Sideboard)` → `cup1`, `Sideboard`), in order, without repeats; variables,
+/// functions (`robotLocation = Stove`) and names that do not fit a [`Name`] are
+/// skipped. Run by the I/O thread when a goal is announced, not in the loop.
+pub fn goal_constants(goal: &str) -> WantedObjects {
+    let mut out = WantedObjects::default();
+    let bytes = goal.as_bytes();
+    for (open, _) in goal.match_indices('(') {
+        let preceded = open > 0 && (bytes[open - 1].is_ascii_alphanumeric() || bytes[open - 1] == b'_');
+        let Some(len) = goal[open + 1..].find([')', '(']) else { continue };
+        let inner = &goal[open + 1..open + 1 + len];
+        if !preceded || goal.as_bytes()[open + 1 + len] != b')' {
+            continue;
+        }
+        for arg in inner.split(',').map(str::trim) {
+            let plain = !arg.is_empty() && arg.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+            if !plain || arg.starts_with('?') {
+                continue;
+            }
+            if let Ok(name) = Name::new(arg)
+                && !out.contains_by(|n| *n == name)
+            {
+                let _ = out.push(name);
+            }
+        }
+    }
+    out
+}
 
 /// Names of the controllers a scenario may list.
 pub const CONTROLLER_NAMES: [&str; 3] = ["PlannerBridge", "SearchObjectsController", "DropRecoveryController"];
@@ -47,6 +82,8 @@ pub struct View<'a> {
     pub running: Option<&'a OacInstance>,
     /// The OAC queue.
     pub queue: &'a OacQueue,
+    /// What the planner's unreachable goal names (see [`WantedObjects`]).
+    pub wanted: &'a WantedObjects,
 }
 
 impl View<'_> {
@@ -166,8 +203,10 @@ impl ActivityController for PlannerBridge {
 }
 
 /// Looks around after arriving at a workspace; explores when nothing is known,
-/// or when a known object has been lost (no location, not in a hand: a sweep did
-/// not find it where STM had it), at most [`MAX_SEARCH_ROUNDS`] rounds per object.
+/// when a known object has been lost (no location, not in a hand: a sweep did
+/// not find it where STM had it), or when the planner's goal is unreachable and
+/// names an object STM does not know at all (never seen, or only assumed by the
+/// planner's background knowledge), at most [`MAX_SEARCH_ROUNDS`] rounds per object.
 #[derive(Debug, Default, Clone)]
 pub struct SearchObjectsController {
     visited: FixedVec<Name, MAX_SEARCH_LOCATIONS>,
@@ -201,6 +240,18 @@ impl SearchObjectsController {
             })
             .map(|o| *o.id())
     }
+
+    /// A wanted object STM knows nothing about (not an object, location or hand).
+    fn unknown_wanted(stm: &Stm, wanted: &WantedObjects) -> Option<Name> {
+        wanted
+            .iter()
+            .find(|name| {
+                stm.object(name.as_str()).is_none_or(|o| {
+                    ["isObject", "isLocation", "isHand"].iter().all(|key| o.value(key) != Some(Value::Bool(true)))
+                })
+            })
+            .copied()
+    }
 }
 
 impl ActivityController for SearchObjectsController {
@@ -225,7 +276,7 @@ impl ActivityController for SearchObjectsController {
     }
 
     fn need_instructions(&mut self, view: &View<'_>, out: &mut Instructions) {
-        let lost = Self::lost_object(view.stm);
+        let lost = Self::lost_object(view.stm).or_else(|| Self::unknown_wanted(view.stm, view.wanted));
         if Self::knows_any_object(view.stm) && lost.is_none() {
             self.searching_for = None;
             return;
@@ -378,3 +429,39 @@ impl ActivityController for Controller {
 
 /// Reason attached when a controller vetoes.
 pub const VETO_REASON: FailureReason = FailureReason::Vetoed;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(wanted: &WantedObjects) -> Vec<&str> {
+        wanted.iter().map(Name::as_str).collect()
+    }
+
+    #[test]
+    fn a_goal_names_its_atoms_constants_once_each_in_order() {
+        let goal = "K(objLocation(cup1, Sideboard)) & K(objLocation(cup2, Sideboard)) & \
+                    K(objLocation(applejuice, Sideboard)) & !K(objOpen(Fridge)) & !K(objPartialOpen(Fridge))";
+        assert_eq!(names(&goal_constants(goal)), ["cup1", "Sideboard", "cup2", "applejuice", "Fridge"]);
+    }
+
+    #[test]
+    fn functions_variables_and_malformed_goals_name_nothing_and_do_not_panic() {
+        assert!(goal_constants("K(robotLocation = Stove)").is_empty());
+        assert_eq!(names(&goal_constants("K(inHand(?x, rightHand))")), ["rightHand"]);
+        for malformed in ["", "(", ")", "K(", "K(objLocation(cup1, ", "a((b)", "K(x(,,))", "p(a b, c)"] {
+            let got = goal_constants(malformed);
+            assert!(got.iter().all(|n| !n.as_str().contains(' ')), "{malformed:?} → {:?}", names(&got));
+        }
+        let many: String = (0..20).map(|i| format!("K(p(o{i}))&")).collect();
+        assert_eq!(goal_constants(&many).len(), MAX_WANTED_OBJECTS, "bounded");
+    }
+}
+
+#[cfg(test)]
+mod names {
+    #[test]
+    fn the_library_accepts_exactly_the_controllers_the_executive_has() {
+        assert_eq!(super::CONTROLLER_NAMES.as_slice(), spoac_memory::KNOWN_ACTIVITY_CONTROLLERS);
+    }
+}

@@ -20,6 +20,7 @@ use spoac_memory::Stm;
 
 use crate::cea::ConfigSource;
 use crate::config::fill_request;
+use crate::controllers::WantedObjects;
 
 /// Commands buffered from the I/O thread to the loop.
 pub const COMMAND_QUEUE: usize = 64;
@@ -94,6 +95,8 @@ pub struct Handoff {
     pub motor: ArrayQueue<MotorCommand>,
     /// Loop → I/O (newest wins).
     pub stats: ArrayQueue<LoopStats>,
+    /// I/O → loop (newest wins): what the planner's unreachable goal names.
+    pub wanted: ArrayQueue<WantedObjects>,
     /// Filled snapshots, loop → I/O.
     pub snapshots_full: ArrayQueue<Box<StmSnapshot>>,
     /// Free snapshot buffers, I/O → loop.
@@ -133,6 +136,7 @@ impl Handoff {
             plan_commands: ArrayQueue::new(PLAN_COMMAND_QUEUE),
             motor: ArrayQueue::new(MOTOR_QUEUE),
             stats: ArrayQueue::new(2),
+            wanted: ArrayQueue::new(2),
             snapshots_full: ArrayQueue::new(SNAPSHOT_POOL),
             snapshots_free: ArrayQueue::new(SNAPSHOT_POOL),
             info_full: ArrayQueue::new(INFO_POOL),

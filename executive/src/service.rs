@@ -31,7 +31,7 @@ use spoac_perception::PerceptionChain;
 use crate::assume::Assumption;
 use crate::cea::{Cea, TickInput};
 use crate::config::fill_request_from_snapshot;
-use crate::controllers::Controller;
+use crate::controllers::{Controller, WantedObjects, goal_constants};
 use crate::handoff::{
     COMMAND_QUEUE, CONFIG_POOL, Handoff, HandoffConfigSource, Prefetched, as_uninit, copy_config_request, copy_snapshot,
 };
@@ -260,6 +260,9 @@ fn run_loop(
         while let Some(newest) = handoff.sensors.pop() {
             frame = newest;
             fresh = true;
+        }
+        if let Some(wanted) = handoff.wanted.pop() {
+            cea.set_wanted(wanted);
         }
         cea.tick(TickInput { commands: &commands[..count], sensors: fresh.then_some(&frame), now_ns: woke });
 
@@ -576,7 +579,11 @@ fn io_thread(
         let _ = sensors.clear_wakeups();
         loop {
             match planner_events.receive() {
-                Ok(Some(event)) => goal.planner_event(&event),
+                Ok(Some(event)) => {
+                    if let Some(wanted) = goal.planner_event(&event) {
+                        let _ = handoff.wanted.force_push(wanted);
+                    }
+                }
                 Ok(None) => break,
                 Err(e) => {
                     error("receiving a planner event", &e);
@@ -626,17 +633,38 @@ fn io_thread(
 struct GoalRecord {
     text: Text,
     active: bool,
+    /// The planner last said the goal is unreachable.
+    unreachable: bool,
 }
 
 impl GoalRecord {
-    fn planner_event(&mut self, event: &PlannerEvent) {
+    /// Follows one event; returns what the loop's search should look for when that
+    /// changes: the goal's constants while the planner says it cannot reach the
+    /// goal, nothing once it has a plan again or the goal is gone.
+    fn planner_event(&mut self, event: &PlannerEvent) -> Option<WantedObjects> {
         match event.kind {
             PlannerEventKind::GoalSet => {
                 self.text = event.text;
                 self.active = true;
+                self.unreachable.then(|| {
+                    self.unreachable = false;
+                    WantedObjects::default()
+                })
             }
-            PlannerEventKind::GoalReached | PlannerEventKind::PlanStopped => self.active = false,
-            _ => {}
+            PlannerEventKind::GoalReached | PlannerEventKind::PlanStopped | PlannerEventKind::PlanFound => {
+                if event.kind != PlannerEventKind::PlanFound {
+                    self.active = false;
+                }
+                self.unreachable.then(|| {
+                    self.unreachable = false;
+                    WantedObjects::default()
+                })
+            }
+            PlannerEventKind::GoalUnreachable if self.active && !self.unreachable => {
+                self.unreachable = true;
+                Some(goal_constants(self.text.as_str()))
+            }
+            _ => None,
         }
     }
 }
@@ -650,4 +678,46 @@ fn hand_command(handoff: &Handoff, command: CeaCommand) {
 /// Prints the statistics line.
 pub fn summary_line(summary: &RunSummary) -> String {
     format!("executive: {}", describe(&summary.stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use spoac_ipc_schema::{OacInstance, PlannerEvent, PlannerEventKind, Text};
+
+    use super::GoalRecord;
+
+    fn event(kind: PlannerEventKind, text: &str) -> PlannerEvent {
+        PlannerEvent {
+            sequence: 0,
+            timestamp_ns: 0,
+            kind,
+            step_index: 0,
+            plan_length: 0,
+            replans: 0,
+            search_ns: 0,
+            action: OacInstance::NONE,
+            text: Text::new(text).unwrap(),
+        }
+    }
+
+    fn wanted(record: &mut GoalRecord, kind: PlannerEventKind) -> Option<Vec<String>> {
+        record.planner_event(&event(kind, "")).map(|w| w.iter().map(|n| n.as_str().to_owned()).collect())
+    }
+
+    #[test]
+    fn the_search_is_told_what_an_unreachable_goal_names_and_told_to_stop_once_there_is_a_plan() {
+        let mut record = GoalRecord::default();
+        assert_eq!(wanted(&mut record, PlannerEventKind::GoalUnreachable), None, "no goal known yet");
+        assert!(record.planner_event(&event(PlannerEventKind::GoalSet, "K(objLocation(cup2, Sideboard))")).is_none());
+        assert!(record.active);
+        let names = wanted(&mut record, PlannerEventKind::GoalUnreachable).expect("the goal's constants");
+        assert_eq!(names, ["cup2", "Sideboard"]);
+        assert_eq!(wanted(&mut record, PlannerEventKind::GoalUnreachable), None, "told once");
+        assert_eq!(wanted(&mut record, PlannerEventKind::PlanFound), Some(vec![]), "a plan: stop searching");
+        assert_eq!(wanted(&mut record, PlannerEventKind::StepSent), None);
+        assert!(wanted(&mut record, PlannerEventKind::GoalUnreachable).is_some());
+        assert_eq!(wanted(&mut record, PlannerEventKind::GoalReached), Some(vec![]));
+        assert!(!record.active);
+        assert_eq!(wanted(&mut record, PlannerEventKind::GoalUnreachable), None, "the goal is gone");
+    }
 }

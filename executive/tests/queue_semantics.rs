@@ -440,6 +440,32 @@ fn a_lost_object_is_searched_for_over_the_workspaces_until_it_is_seen() {
     assert_eq!(later_moves, 0, "no search once the cup is known: {:#?}", &rig.events[started..]);
 }
 
+#[test]
+fn an_object_an_unreachable_goal_names_but_stm_does_not_know_is_searched_for() {
+    use spoac_ipc_schema::{Name, Value};
+    let mut rig = Rig::new("make-drink", &["SearchObjectsController"]);
+    // The juice is known where it is: nothing is lost, so the robot stays put…
+    rig.cea.stm_mut().set("applejuice", "isObject", Value::Bool(true), rig.now_ns).unwrap();
+    let fridge = Value::Ref(Name::new("Fridge").unwrap());
+    rig.cea.stm_mut().set("applejuice", "objLocation", fridge, rig.now_ns).unwrap();
+    for _ in 0..300 {
+        rig.step(&[]);
+    }
+    assert!(rig.events.iter().all(|e| e.kind != CeaEventKind::ActionStarted), "{:#?}", rig.events);
+    // …until the planner says its goal is unreachable; the goal names cup1, which
+    // STM has never seen (it stands on the stove, out of sight).
+    let goal = "K(objLocation(cup1, Sideboard)) & K(objLocation(applejuice, Sideboard))";
+    rig.cea.set_wanted(spoac_executive::controllers::goal_constants(goal));
+    let mut ticks = 0;
+    while rig.cea.stm().reference("cup1", "objLocation").is_none() {
+        assert!(ticks < 3000, "cup1 not found; events: {:#?}", rig.events);
+        rig.step(&[]);
+        ticks += 1;
+    }
+    assert_eq!(rig.cea.stm().reference("cup1", "objLocation").unwrap().as_str(), "Stove");
+    assert!(rig.started_order().iter().any(|name| name == "move"), "the robot went looking");
+}
+
 /// Regression (issue 7): the look-around a controller injects on an arrival
 /// started a tick late (the injection came after the tick's start phase).
 #[test]

@@ -49,7 +49,7 @@ pub const SUPER_OAC_ACTION: &str = "SuperOAC";
 
 /// Activity controllers a scenario may enable. `PlannerBridge` is the thesis's
 /// `IceNetwork`/`PlanNetwork` pair (the link to the planner).
-pub const KNOWN_ACTIVITY_CONTROLLERS: &[&str] = &["PlannerBridge", "SearchObjectsController"];
+pub const KNOWN_ACTIVITY_CONTROLLERS: &[&str] = &["PlannerBridge", "SearchObjectsController", "DropRecoveryController"];
 
 /// Perception handlers a scenario may chain. `PlannerExport` is the thesis's
 /// `PlanNetworkPerceptionHandler`.

@@ -126,7 +126,7 @@ fn shipped_pks_text_is_the_thesis_text_with_the_lost_disjunction_restored() {
 fn make_drink_scenario_is_section_5_3() {
     let library = shipped();
     let scenario = library.scenario("make-drink").unwrap();
-    assert_eq!(scenario.activity_controllers, ["PlannerBridge", "SearchObjectsController"]);
+    assert_eq!(scenario.activity_controllers, ["PlannerBridge", "SearchObjectsController", "DropRecoveryController"]);
     assert_eq!(
         scenario.perception_handlers,
         ["SelfPerceptor", "LocationPerceptor", "IVTPerceptor", "RelativePositionPerceptor", "PlannerExport"]

@@ -4,7 +4,7 @@
 //! computed once a second.
 
 use hdrhistogram::Histogram;
-use spoac_ipc_schema::LoopStats;
+use spoac_ipc_schema::{LATENESS_BUCKETS, LoopStats};
 
 /// Largest value the histograms resolve (10 s); larger values are clamped.
 pub const HISTOGRAM_MAX_NS: u64 = 10_000_000_000;
@@ -21,6 +21,7 @@ pub struct LoopStatsRecorder {
     overruns: u64,
     missed_deadlines: u64,
     loop_allocations: u64,
+    lateness_buckets: [u64; LATENESS_BUCKETS],
     /// Filled in by the process: queue overflows and real-time flags.
     pub extra: LoopStats,
 }
@@ -37,6 +38,7 @@ impl LoopStatsRecorder {
             overruns: 0,
             missed_deadlines: 0,
             loop_allocations: 0,
+            lateness_buckets: [0; LATENESS_BUCKETS],
             extra: LoopStats::default(),
         }
     }
@@ -47,6 +49,7 @@ impl LoopStatsRecorder {
         self.ticks += 1;
         self.tick_ns.saturating_record(tick_ns.max(1));
         self.lateness_ns.saturating_record(lateness_ns.max(1));
+        self.lateness_buckets[LoopStats::lateness_bucket(lateness_ns)] += 1;
         if tick_ns > self.period_ns {
             self.overruns += 1;
         }
@@ -76,6 +79,7 @@ impl LoopStatsRecorder {
             lateness_ns_p99: q(&self.lateness_ns, 0.99),
             lateness_ns_p999: q(&self.lateness_ns, 0.999),
             lateness_ns_max: self.lateness_ns.max(),
+            lateness_buckets: self.lateness_buckets,
             ..self.extra
         }
     }
@@ -126,6 +130,10 @@ mod tests {
         assert!((498_000..=502_000).contains(&stats.tick_ns_p50), "{}", stats.tick_ns_p50); // 3 significant figures
         assert!(stats.tick_ns_max >= 39_990_000);
         assert!(describe(&stats).contains("1001 ticks"));
+        // 50 µs falls in [32, 64) µs, 70 ms in [65.5, 131) ms.
+        assert_eq!(stats.lateness_buckets[5], 1000);
+        assert_eq!(stats.lateness_buckets[16], 1);
+        assert_eq!(stats.lateness_buckets.iter().sum::<u64>(), stats.ticks);
     }
 }
 

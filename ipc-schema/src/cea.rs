@@ -110,10 +110,17 @@ pub struct CeaEvent {
     pub detail: Name,
 }
 
+/// Buckets of [`LoopStats::lateness_buckets`]: bucket 0 counts wake-ups less than
+/// 2 µs late, bucket `i` those `2^i` to `2^(i+1)` µs late, the last one (from
+/// 2^23 µs ≈ 8.4 s) everything later.
+pub const LATENESS_BUCKETS: usize = 24;
+
 /// Statistics of the executive's loop (published once a second and in `CeaInfo`).
+/// v2: cumulative lateness bucket counts, so that a reader can take the
+/// difference of two samples and get the lateness distribution of any window.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("spoac.v1.LoopStats")]
+#[type_name("spoac.v2.LoopStats")]
 pub struct LoopStats {
     /// Nominal period in ns (33 333 333 at 30 Hz).
     pub period_ns: u64,
@@ -147,6 +154,59 @@ pub struct LoopStats {
     pub realtime_scheduling: bool,
     /// The process memory is locked (mlockall).
     pub memory_locked: bool,
+    /// Wake-ups since start per lateness bucket (see [`LATENESS_BUCKETS`]).
+    pub lateness_buckets: [u64; LATENESS_BUCKETS],
+}
+
+impl LoopStats {
+    /// The bucket a wake-up `lateness_ns` late is counted in.
+    pub const fn lateness_bucket(lateness_ns: u64) -> usize {
+        let us = lateness_ns / 1_000;
+        if us < 2 {
+            0
+        } else {
+            let log2 = (63 - us.leading_zeros()) as usize;
+            if log2 < LATENESS_BUCKETS { log2 } else { LATENESS_BUCKETS - 1 }
+        }
+    }
+
+    /// The upper bound of bucket `index` (ns): `2^(index+1)` µs.
+    pub const fn lateness_bucket_upper_ns(index: usize) -> u64 {
+        (2u64 << index) * 1_000
+    }
+
+    /// Bucket counts of the wake-ups between `earlier` and `self` (two samples
+    /// of the same executive; a restarted one counts from zero again).
+    pub fn lateness_buckets_since(&self, earlier: &LoopStats) -> [u64; LATENESS_BUCKETS] {
+        let mut out = [0; LATENESS_BUCKETS];
+        let restarted = self.ticks < earlier.ticks;
+        for (i, slot) in out.iter_mut().enumerate() {
+            *slot = if restarted {
+                self.lateness_buckets[i]
+            } else {
+                self.lateness_buckets[i].saturating_sub(earlier.lateness_buckets[i])
+            };
+        }
+        out
+    }
+}
+
+/// The `q`-quantile (0–1) of bucket counts, as the upper bound of the bucket it
+/// falls in (ns); 0 when there are no counts.
+pub fn bucket_quantile_ns(counts: &[u64; LATENESS_BUCKETS], q: f64) -> u64 {
+    let total: u64 = counts.iter().sum();
+    if total == 0 {
+        return 0;
+    }
+    let rank = ((q.clamp(0.0, 1.0) * total as f64).ceil() as u64).max(1);
+    let mut seen = 0;
+    for (i, count) in counts.iter().enumerate() {
+        seen += count;
+        if seen >= rank {
+            return LoopStats::lateness_bucket_upper_ns(i);
+        }
+    }
+    LoopStats::lateness_bucket_upper_ns(LATENESS_BUCKETS - 1)
 }
 
 /// Which part of the executive's state a [`CeaInfoRequest`] asks for. The
@@ -179,7 +239,7 @@ pub struct CeaInfoRequest {
 /// The answer on `cea/info`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("spoac.v2.CeaInfoResponse")]
+#[type_name("spoac.v3.CeaInfoResponse")]
 pub struct CeaInfoResponse {
     /// The executive's tick when it answered.
     pub tick: u64,
@@ -226,6 +286,7 @@ impl CeaInfoResponse {
             queue_overflows: 0,
             realtime_scheduling: false,
             memory_locked: false,
+            lateness_buckets: [0; LATENESS_BUCKETS],
         },
         goal: Text::EMPTY,
         goal_active: false,
@@ -248,5 +309,45 @@ impl CeaInfoResponse {
         }
         self.queue_len = count as u32;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lateness_buckets_are_powers_of_two_microseconds() {
+        assert_eq!(LoopStats::lateness_bucket(0), 0);
+        assert_eq!(LoopStats::lateness_bucket(1_999), 0);
+        assert_eq!(LoopStats::lateness_bucket(2_000), 1);
+        assert_eq!(LoopStats::lateness_bucket(3_999), 1);
+        assert_eq!(LoopStats::lateness_bucket(4_000), 2);
+        assert_eq!(LoopStats::lateness_bucket(1_000_000), 9, "1 ms is in [512, 1024) µs");
+        assert_eq!(LoopStats::lateness_bucket(u64::MAX), LATENESS_BUCKETS - 1, "clamped");
+        for i in 0..LATENESS_BUCKETS - 1 {
+            let upper = LoopStats::lateness_bucket_upper_ns(i);
+            assert_eq!(LoopStats::lateness_bucket(upper - 1_000), i);
+            assert_eq!(LoopStats::lateness_bucket(upper), i + 1);
+        }
+    }
+
+    #[test]
+    fn quantiles_of_a_window_come_from_the_difference_of_two_samples() {
+        let mut earlier = LoopStats { ticks: 100, ..LoopStats::default() };
+        earlier.lateness_buckets[5] = 100; // 32–64 µs
+        let mut later = LoopStats { ticks: 200, ..earlier };
+        later.lateness_buckets[5] = 190;
+        later.lateness_buckets[10] = 10; // 1–2 ms
+        let window = later.lateness_buckets_since(&earlier);
+        assert_eq!(window.iter().sum::<u64>(), 100);
+        assert_eq!(bucket_quantile_ns(&window, 0.5), 64_000);
+        assert_eq!(bucket_quantile_ns(&window, 0.9), 64_000);
+        assert_eq!(bucket_quantile_ns(&window, 0.91), 2_048_000);
+        assert_eq!(bucket_quantile_ns(&window, 1.0), 2_048_000);
+        assert_eq!(bucket_quantile_ns(&[0; LATENESS_BUCKETS], 0.99), 0, "no wake-ups, no figure");
+        // A restarted executive counts from zero: the later sample is the window.
+        let restarted = LoopStats { ticks: 50, ..later };
+        assert_eq!(restarted.lateness_buckets_since(&later), restarted.lateness_buckets);
     }
 }

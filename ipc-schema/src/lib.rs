@@ -42,7 +42,8 @@ mod transport;
 
 pub use capacity::*;
 pub use cea::{
-    CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, LoopStats,
+    CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse,
+    LATENESS_BUCKETS, LoopStats, bucket_quantile_ns,
 };
 pub use config::{ActionConfigRequest, ActionConfigResponse, ConfigEntry, ConfigStatus};
 pub use name::{Name, Text};

@@ -331,7 +331,8 @@ fn render_timing(model: &MonitorModel, area: Rect, buf: &mut Buffer) {
     };
     let inner = block.inner(area);
     block.render(area, buf);
-    let [text_area, chart_area] = Layout::vertical([Constraint::Length(2), Constraint::Min(1)]).areas(inner);
+    let [text_area, chart_area] = Layout::vertical([Constraint::Length(3), Constraint::Min(1)]).areas(inner);
+    let us = |ns: u64| ns / 1_000;
     Paragraph::new(vec![
         Line::from(format!(
             "{} ticks  missed {}  overruns {}  allocations {}",
@@ -343,17 +344,35 @@ fn render_timing(model: &MonitorModel, area: Rect, buf: &mut Buffer) {
             stats.tick_ns_max as f64 / 1e3,
             if stats.realtime_scheduling { "SCHED_FIFO" } else { "no SCHED_FIFO" }
         )),
+        Line::from(format!(
+            "late p50 {} us  p99 {} us  p99.9 {} us  max {} us",
+            us(stats.lateness_ns_p50),
+            us(stats.lateness_ns_p99),
+            us(stats.lateness_ns_p999),
+            us(stats.lateness_ns_max)
+        )),
     ])
     .render(text_area, buf);
-    let us = |ns: u64| ns / 1_000;
-    let bars = [
-        ("late p50", stats.lateness_ns_p50),
-        ("late p99", stats.lateness_ns_p99),
-        ("p99.9", stats.lateness_ns_p999),
-        ("max", stats.lateness_ns_max),
-    ]
-    .map(|(label, ns)| Bar::with_label(label, us(ns)).text_value(format!("{} us", us(ns))));
-    BarChart::horizontal(bars.to_vec()).bar_width(1).bar_gap(0).render(chart_area, buf);
+    // The lateness histogram since start: one bar per power-of-two bucket, from the
+    // first to the last one that has wake-ups, labelled with its lower bound.
+    let counts = &stats.lateness_buckets;
+    let used = counts.iter().position(|c| *c > 0).zip(counts.iter().rposition(|c| *c > 0));
+    let Some((first, last)) = used else { return };
+    let bars: Vec<Bar> = (first..=last)
+        .map(|i| {
+            let lower_us = if i == 0 { 0 } else { 1u64 << i };
+            let label = match lower_us {
+                0 => "0".to_owned(),
+                n if n < 1_000 => format!("{n}u"),
+                n if n < 1_000_000 => format!("{}m", n / 1_000),
+                n => format!("{}s", n / 1_000_000),
+            };
+            // Bars scale with the logarithm of the count, so that rare late wake-ups show.
+            let height = if counts[i] == 0 { 0 } else { 64 - counts[i].leading_zeros() as u64 };
+            Bar::with_label(label, height).text_value(String::new())
+        })
+        .collect();
+    BarChart::vertical(bars).bar_width(3).bar_gap(1).render(chart_area, buf);
 }
 
 fn render_plan(model: &MonitorModel, area: Rect, buf: &mut Buffer) {
@@ -617,6 +636,8 @@ mod tests {
         cea.stats.ticks = 900;
         cea.stats.lateness_ns_p50 = 57_000;
         cea.stats.lateness_ns_max = 1_234_000;
+        cea.stats.lateness_buckets[5] = 880; // 32–64 µs
+        cea.stats.lateness_buckets[10] = 20; // 1–2 ms
         model.apply_cea_info(&cea);
         let mut planner = PlannerInfoResponse::EMPTY;
         planner.state = PlannerState::Executing;
@@ -679,8 +700,10 @@ mod tests {
             "#1: preconds-true: K(objLocation(cup1, Stove)) differs",
             "isObject = true  (0 ms)",
             "objLocation = Stove  (3.0 s, stale)",
-            "late p50",
-            "1234 us",
+            "late p50 57 us",
+            "max 1234 us",
+            "32u",
+            "1m",
         ] {
             assert!(text.contains(expected), "{expected:?} is not on the screen:\n{text}");
         }

@@ -357,6 +357,7 @@ impl Driver {
                 overruns: stats.overruns.saturating_sub(base.overruns),
                 lateness_ns: StatsPoint::lateness(stats),
                 tick_ns_p99: stats.tick_ns_p99,
+                lateness_buckets: stats.lateness_buckets_since(&base),
             });
         }
         if missed > 0 {

@@ -6,7 +6,7 @@
 
 use std::collections::BTreeMap;
 
-use spoac_ipc_schema::LoopStats;
+use spoac_ipc_schema::{LATENESS_BUCKETS, LoopStats, bucket_quantile_ns};
 
 use super::ledger::LedgerCounts;
 use super::metrics::ProcSample;
@@ -104,6 +104,10 @@ pub struct StatsPoint {
     pub lateness_ns: [u64; 4],
     /// Tick compute time p99 since the executive started (ns).
     pub tick_ns_p99: u64,
+    /// Wake-ups since the previous sample per lateness bucket (see
+    /// [`spoac_ipc_schema::LATENESS_BUCKETS`]).
+    #[serde(skip)]
+    pub lateness_buckets: [u64; LATENESS_BUCKETS],
 }
 
 impl StatsPoint {
@@ -193,6 +197,9 @@ pub struct Window {
     pub overruns: u64,
     /// Lateness p50, p99, p99.9, max (µs) since the executive started, at the window's end.
     pub lateness_us: [f64; 4],
+    /// Lateness p50, p99, p99.9, max (µs) of the wake-ups in this window, as the
+    /// upper bounds of the power-of-two buckets they fall in.
+    pub window_lateness_us: [f64; 4],
     /// Per process: (pid, RSS KiB, fds, threads) at the window's last sample.
     pub processes: BTreeMap<String, (u32, u64, u32, u32)>,
     /// Group shared memory at the window's end: files, bytes.
@@ -210,6 +217,17 @@ pub fn cause_key(cause: &str) -> String {
     }
     let words: Vec<&str> = cause.split_whitespace().take(4).collect();
     words.join(" ")
+}
+
+/// p50, p99, p99.9 and max (µs, bucket upper bounds) of the samples' wake-ups.
+pub fn window_lateness_us(samples: &[&StatsPoint]) -> [f64; 4] {
+    let mut counts = [0u64; LATENESS_BUCKETS];
+    for sample in samples {
+        for (total, n) in counts.iter_mut().zip(sample.lateness_buckets) {
+            *total += n;
+        }
+    }
+    [0.5, 0.99, 0.999, 1.0].map(|q| bucket_quantile_ns(&counts, q) as f64 / 1e3)
 }
 
 impl Records {
@@ -250,6 +268,7 @@ impl Records {
             loop_allocations: stats.iter().map(|s| s.allocations).sum(),
             overruns: stats.iter().map(|s| s.overruns).sum(),
             lateness_us: last_stats.map_or([0.0; 4], |s| s.lateness_ns.map(|ns| ns as f64 / 1e3)),
+            window_lateness_us: window_lateness_us(&stats),
             processes,
             shm: self.shm.iter().rev().find(|s| s.t_s < end_s).map_or((0, 0), |s| (s.files, s.bytes)),
             load: self.load.iter().rev().find(|l| l.0 < end_s).map_or(0.0, |l| l.1),

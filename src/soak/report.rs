@@ -9,8 +9,10 @@ use serde_json::{Value as Json, json};
 
 use super::ledger::LedgerCounts;
 use super::metrics::{Growth, GrowthRule, Verdict, growth};
-use super::record::{Records, TaskOutcome, Totals, Window, cause_key};
+use super::record::{Records, StatsPoint, TaskOutcome, Totals, Window, cause_key};
 
+/// Stats samples (one a second) per point of the lateness plot.
+pub const LATENESS_PLOT_SAMPLES: usize = 10;
 /// RSS may grow at most this much per hour (the issue's target).
 pub const MAX_GROWTH_PERCENT_PER_HOUR: f64 = 1.0;
 /// RSS rises (KiB) over the measured span below this always pass (allocator noise).
@@ -425,8 +427,9 @@ pub fn markdown(
     let _ = writeln!(md, "\n## Windows\n");
     let _ = writeln!(
         md,
-        "Lateness columns are the executive's histogram since it started, read at the window's end (it publishes \
-         no per-window histogram). RSS in MiB / open fds at the window's last sample.\n"
+        "Lateness columns are the window's own wake-ups (the difference of the executive's cumulative \
+         power-of-two lateness buckets at the window's ends; a figure is the upper bound of its bucket). \
+         RSS in MiB / open fds at the window's last sample.\n"
     );
     let mut header = String::from(
         "| window (s) | tasks started / achieved / failed | replans | OACs | faults | missed (outside) | allocs | lateness p99 / max (ms) |",
@@ -453,8 +456,8 @@ pub fn markdown(
             w.missed_deadlines,
             w.unexcused_missed_deadlines,
             w.loop_allocations,
-            w.lateness_us[1] / 1e3,
-            w.lateness_us[3] / 1e3
+            w.window_lateness_us[1] / 1e3,
+            w.window_lateness_us[3] / 1e3
         );
         for n in &names {
             match w.processes.get(n) {
@@ -736,10 +739,16 @@ pub fn write_plots(dir: &Path, records: &Records) -> std::io::Result<Vec<(&'stat
         ("group MiB".to_owned(), records.shm.iter().map(|s| (s.t_s, s.bytes as f64 / 1048576.0)).collect()),
         ("group files".to_owned(), records.shm.iter().map(|s| (s.t_s, f64::from(s.files))).collect()),
     ];
-    let ms = |i: usize| -> Vec<(f64, f64)> {
-        records.stats.iter().map(|s| (s.t_s, s.lateness_ns[i] as f64 / 1e6)).collect()
-    };
-    let lateness = vec![("p50".to_owned(), ms(0)), ("p99".to_owned(), ms(1)), ("p99.9".to_owned(), ms(2))];
+    // Per 10-s interval: the interval's own wake-ups (bucket upper bounds).
+    let mut intervals: Vec<(f64, [f64; 4])> = Vec::new();
+    for chunk in records.stats.chunks(LATENESS_PLOT_SAMPLES) {
+        let samples: Vec<&StatsPoint> = chunk.iter().collect();
+        if let Some(last) = chunk.last() {
+            intervals.push((last.t_s, super::record::window_lateness_us(&samples)));
+        }
+    }
+    let ms = |i: usize| -> Vec<(f64, f64)> { intervals.iter().map(|(t, l)| (*t, l[i] / 1e3)).collect() };
+    let lateness = vec![("p50".to_owned(), ms(0)), ("p99".to_owned(), ms(1)), ("max".to_owned(), ms(3))];
     let cumulative = |f: &dyn Fn(&super::record::TaskRecord) -> bool| {
         // A step line: the count jumps when a task ends.
         let mut n = 0.0;
@@ -772,7 +781,7 @@ pub fn write_plots(dir: &Path, records: &Records) -> std::io::Result<Vec<(&'stat
         ("rss.svg", "Resident memory per process (MiB)", "RSS (MiB)", rss),
         ("fds.svg", "Open file descriptors per process", "fds", fds),
         ("shm.svg", "The group's shared memory in /dev/shm", "MiB / files", shm),
-        ("lateness.svg", "Executive wake-up lateness since start (ms)", "ms", lateness),
+        ("lateness.svg", "Executive wake-up lateness per 10 s (ms, bucket upper bounds)", "ms", lateness),
         ("tasks.svg", "Tasks and missed deadlines (cumulative)", "count", tasks),
     ];
     let mut written = Vec::new();
@@ -830,6 +839,12 @@ mod tests {
                 overruns: 0,
                 lateness_ns: [50_000, 900_000, 5_000_000, 20_000_000],
                 tick_ns_p99: 1_000_000,
+                lateness_buckets: {
+                    let mut b = [0; spoac_ipc_schema::LATENESS_BUCKETS];
+                    b[5] = 29;
+                    b[10] = 1;
+                    b
+                },
             });
         }
         r.tasks.push(TaskRecord {
@@ -937,6 +952,9 @@ mod tests {
         assert_eq!(windows.len(), 4);
         assert_eq!(windows[0].achieved, 1);
         assert_eq!(windows[1].missed_deadlines + windows[2].missed_deadlines, 1);
+        // Each sample: 29 wake-ups under 64 µs late, one under 2.048 ms: 1 in 30 is over the p99.
+        assert_eq!(windows[0].window_lateness_us, [64.0, 2048.0, 2048.0, 2048.0]);
+        assert_eq!(windows[0].lateness_us, [50.0, 900.0, 5000.0, 20000.0], "since start, as published");
         let info = RunInfo {
             command: "spoac soak --duration 20m".into(),
             group: "g".into(),

@@ -1,5 +1,6 @@
-//! Facts the operator tells the robot at start-up, before perception has seen
-//! anything: `inHand(cup1, rightHand)`, `!handEmpty(rightHand)`.
+//! Facts the operator tells the robot, at start-up (`--assume`) or at run time
+//! (the `assume` command on `cea/commands`): `inHand(cup1, rightHand)`,
+//! `!handEmpty(rightHand)`.
 //!
 //! The thesis's second task (5.4) starts "with the robot already holding cup1":
 //! nothing the robot senses says *which* object its closed hand holds (IVT does
@@ -9,7 +10,7 @@
 //! the planner reads (`p(x)` = `x.p` true, `!p(x)` = `x.p` false, `p(x, y)` =
 //! `x.p` → `y`), and from then on perception and skills own it like any fact.
 
-use spoac_ipc_schema::{Name, Value};
+use spoac_ipc_schema::{CapacityError, CeaCommand, Name, OacInstance, Value};
 
 /// One fact told at start-up.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,6 +21,43 @@ pub struct Assumption {
     pub key: Name,
     /// `Bool(true)`, `Bool(false)` or `Ref(second argument)`.
     pub value: Value,
+}
+
+impl Assumption {
+    /// The fact an `assume` command carries (see [`spoac_ipc_schema::CeaCommandKind::Assume`]);
+    /// `None` when it is not one STM can hold. Allocation-free (the loop calls it).
+    pub fn of_command(fact: &OacInstance) -> Option<Assumption> {
+        let name = fact.name.as_str();
+        let (negated, key) = match name.strip_prefix('!') {
+            Some(rest) => (true, rest),
+            None => (false, name),
+        };
+        let plain = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b));
+        if !plain(key) {
+            return None;
+        }
+        let key = Name::new(key).ok()?;
+        match (fact.params(), negated) {
+            ([object], _) if plain(object.as_str()) => {
+                Some(Assumption { object: *object, key, value: Value::Bool(!negated) })
+            }
+            ([object, target], false) if plain(object.as_str()) && plain(target.as_str()) => {
+                Some(Assumption { object: *object, key, value: Value::Ref(*target) })
+            }
+            _ => None,
+        }
+    }
+
+    /// The `assume` command that tells this fact.
+    pub fn command(&self, sequence: u64) -> Result<CeaCommand, CapacityError> {
+        let object = self.object.as_str();
+        match self.value {
+            Value::Ref(target) => CeaCommand::assume(sequence, self.key.as_str(), &[object, target.as_str()], true),
+            Value::Bool(false) => CeaCommand::assume(sequence, self.key.as_str(), &[object], false),
+            // Assumptions are made only of true, false or an object.
+            _ => CeaCommand::assume(sequence, self.key.as_str(), &[object], true),
+        }
+    }
 }
 
 /// An assumption that is not a ground fact the STM can hold.
@@ -86,6 +124,35 @@ pub fn parse_assumption(text: &str) -> Result<Assumption, AssumptionError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_told_fact_survives_the_trip_through_an_assume_command() {
+        for text in ["inHand(cup1, rightHand)", "!handEmpty(rightHand)", "isObject(cup1)"] {
+            let told = parse_assumption(text).unwrap();
+            let command = told.command(7).unwrap();
+            assert_eq!(command.kind, spoac_ipc_schema::CeaCommandKind::Assume);
+            assert_eq!(Assumption::of_command(&command.action), Some(told), "{text}");
+        }
+    }
+
+    #[test]
+    fn assume_commands_with_facts_stm_cannot_hold_are_not_facts() {
+        let fact = |name: &str, params: &[&str]| {
+            let mut oac = OacInstance::NONE;
+            oac.name = Name::new(name).unwrap();
+            for p in params {
+                oac.push_param(Name::new(p).unwrap()).unwrap();
+            }
+            Assumption::of_command(&oac)
+        };
+        assert!(fact("", &["cup1"]).is_none(), "no predicate");
+        assert!(fact("!", &["cup1"]).is_none(), "only the negation");
+        assert!(fact("in Hand", &["cup1"]).is_none(), "not a plain name");
+        assert!(fact("isObject", &[]).is_none(), "no object");
+        assert!(fact("p", &["a", "b", "c"]).is_none(), "three objects");
+        assert!(fact("!inHand", &["cup1", "rightHand"]).is_none(), "a negated two-object fact");
+        assert!(fact("isObject", &["cup 1"]).is_none(), "not a plain object name");
+    }
 
     #[test]
     fn facts_of_one_and_two_objects_and_negations_parse() {

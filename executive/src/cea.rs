@@ -22,6 +22,7 @@ use spoac_ipc_schema::{
 use spoac_memory::Stm;
 use spoac_skills::{Action, ActionContext, Skill, Status};
 
+use crate::assume::Assumption;
 use crate::controllers::{
     ActivityController, Controller, Instructions, MAX_CONTROLLERS, Placement, Verdict, View, WantedObjects,
 };
@@ -339,6 +340,19 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
                 }
             }
             CeaCommandKind::Reset => self.reset(),
+            CeaCommandKind::Assume => {
+                let told = Assumption::of_command(&command.action);
+                let written =
+                    told.is_some_and(|a| self.stm.set(a.object.as_str(), a.key.as_str(), a.value, self.now_ns).is_ok());
+                if !written {
+                    self.emit(
+                        CeaEventKind::CommandRejected,
+                        command.action,
+                        ActionOutcome::None,
+                        FailureReason::InvalidCommand,
+                    );
+                }
+            }
         }
     }
 

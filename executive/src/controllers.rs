@@ -456,12 +456,9 @@ mod tests {
         let many: String = (0..20).map(|i| format!("K(p(o{i}))&")).collect();
         assert_eq!(goal_constants(&many).len(), MAX_WANTED_OBJECTS, "bounded");
     }
-}
 
-#[cfg(test)]
-mod names {
     #[test]
     fn the_library_accepts_exactly_the_controllers_the_executive_has() {
-        assert_eq!(super::CONTROLLER_NAMES.as_slice(), spoac_memory::KNOWN_ACTIVITY_CONTROLLERS);
+        assert_eq!(CONTROLLER_NAMES.as_slice(), spoac_memory::KNOWN_ACTIVITY_CONTROLLERS);
     }
 }

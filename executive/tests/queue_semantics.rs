@@ -466,6 +466,24 @@ fn an_object_an_unreachable_goal_names_but_stm_does_not_know_is_searched_for() {
     assert!(rig.started_order().iter().any(|name| name == "move"), "the robot went looking");
 }
 
+#[test]
+fn an_assume_command_tells_stm_a_fact_and_one_stm_cannot_hold_is_rejected() {
+    let mut rig = Rig::new("holding-cup", &[]);
+    rig.step(&[]);
+    let told = |text: &str| spoac_executive::assume::parse_assumption(text).unwrap().command(0).unwrap();
+    rig.step(&[told("inHand(cup1, rightHand)"), told("!handEmpty(rightHand)"), told("isObject(cup1)")]);
+    assert_eq!(rig.cea.stm().reference("cup1", "inHand").unwrap().as_str(), "rightHand");
+    assert_eq!(rig.cea.stm().bool("rightHand", "handEmpty"), Some(false));
+    assert_eq!(rig.cea.stm().bool("cup1", "isObject"), Some(true));
+    assert!(rig.events.iter().all(|e| e.kind != CeaEventKind::CommandRejected), "{:#?}", rig.events);
+    // A negated fact about two objects has no STM encoding: refused, nothing changes.
+    let bad = CeaCommand::assume(0, "inHand", &["cup1", "leftHand"], false).unwrap();
+    rig.step(&[bad]);
+    let rejected = rig.events.iter().find(|e| e.kind == CeaEventKind::CommandRejected).expect("rejected");
+    assert_eq!(rejected.reason, FailureReason::InvalidCommand);
+    assert_eq!(rig.cea.stm().reference("cup1", "inHand").unwrap().as_str(), "rightHand");
+}
+
 /// Regression (issue 7): the look-around a controller injects on an arrival
 /// started a tick late (the injection came after the tick's start phase).
 #[test]

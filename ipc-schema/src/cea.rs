@@ -27,6 +27,11 @@ pub enum CeaCommandKind {
     Unpause = 5,
     /// Abort, clear the queue and STM, broadcast `resetted`.
     Reset = 6,
+    /// Tell STM a fact nothing sensed can say (which object a closed hand holds):
+    /// the action slot carries it as `predicate(object[, object])`, the name
+    /// starting with `!` for a negated one-object fact (see [`CeaCommand::assume`]).
+    /// A fact STM cannot hold is refused with `commandRejected`.
+    Assume = 7,
 }
 
 /// A command on `cea/commands` (CEAControllerTopic).
@@ -51,6 +56,17 @@ impl CeaCommand {
     /// A command about an OAC (start, inject, stop).
     pub const fn with_action(sequence: u64, kind: CeaCommandKind, action: OacInstance) -> CeaCommand {
         CeaCommand { sequence, kind, action }
+    }
+
+    /// An `assume` command: `predicate(args…)` holds (or, with `holds` false, a
+    /// one-object predicate does not).
+    pub fn assume(sequence: u64, predicate: &str, args: &[&str], holds: bool) -> Result<CeaCommand, CapacityError> {
+        let mut fact = OacInstance::NONE;
+        fact.name = if holds { Name::new(predicate)? } else { Name::new(&format!("!{predicate}"))? };
+        for arg in args {
+            fact.push_param(Name::new(arg)?)?;
+        }
+        Ok(CeaCommand { sequence, kind: CeaCommandKind::Assume, action: fact })
     }
 }
 

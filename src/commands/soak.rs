@@ -55,10 +55,10 @@ pub struct SoakArgs {
     /// Launch file of the group (default: launch/default.toml as shipped).
     #[arg(long)]
     pub launch: Option<PathBuf>,
-    /// Also draw variants in which the robot starts with a cup in a hand (they cannot succeed
-    /// yet: the executive is told what it holds only at start-up, with --assume).
+    /// Leave out the variants in which the robot starts with a cup in a hand (by default
+    /// they are drawn, and the soak tells the executive what it holds after the reset).
     #[arg(long)]
-    pub hold_variants: bool,
+    pub no_hold_variants: bool,
 }
 
 fn parse_duration(text: &str) -> Result<std::time::Duration, String> {
@@ -86,7 +86,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
         launch: args.launch.clone(),
         verbose: text,
         window: args.window,
-        hold_variants: args.hold_variants,
+        hold_variants: !args.no_hold_variants,
     };
     let outcome = driver::run(options)?;
 

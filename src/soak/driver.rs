@@ -80,10 +80,8 @@ pub struct SoakOptions {
     pub verbose: bool,
     /// Window length (for the live lines).
     pub window: Duration,
-    /// Keep the variants in which the robot starts with a cup in a hand. Off by
-    /// default: the executive takes facts about what it holds only at start-up
-    /// (`--assume`), so after a reset the robot cannot know which object its closed
-    /// hand holds and such a task cannot succeed.
+    /// Keep the variants in which the robot starts with a cup in a hand (after the
+    /// reset the soak tells the executive what it holds with `assume` commands).
     pub hold_variants: bool,
 }
 
@@ -754,6 +752,17 @@ impl Driver {
         // Let a frame of the new kitchen reach the executive, then forget the old one.
         self.pump_for(Duration::from_millis(300), false);
         self.reset_executive()?;
+        // Nothing sensed says which object a closed hand holds: tell the executive,
+        // as the operator would (the `assume` command, in order after the reset).
+        if let Some((cup, hand)) = variant.hold {
+            let hand = spoac_perception::hand_id(hand);
+            let cup = cup.id();
+            for fact in [format!("inHand({cup}, {hand})"), format!("!handEmpty({hand})"), format!("isObject({cup})")] {
+                let told = spoac_executive::assume::parse_assumption(&fact)?;
+                let sequence = self.next_sequence();
+                self.io.cea_out.publish(told.command(sequence)?)?;
+            }
+        }
         self.goal_acked = None;
         let deadline = Instant::now() + RESET_TIMEOUT;
         while self.goal_acked.as_deref() != Some(formula.as_str()) {

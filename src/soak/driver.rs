@@ -35,7 +35,10 @@ use spoac_perception::{GroundTruth, Variant};
 use super::ledger::Ledger;
 use super::metrics;
 use super::plan::{FaultKind, FaultParams, PlannedFault, Target};
-use super::record::{FaultRecord, ProcPoint, Records, ReplanRecord, ShmPoint, StatsPoint, TaskOutcome, TaskRecord};
+use super::probe::HostProbe;
+use super::record::{
+    FaultRecord, HostStall, ProcPoint, Records, ReplanRecord, ShmPoint, StatsPoint, TaskOutcome, TaskRecord,
+};
 use crate::group::{Fault as Signal, LaunchSpec, ProcessState, Supervisor, SupervisorOptions, group_resources};
 
 /// The loop's sleep between looks at its inputs.
@@ -148,6 +151,7 @@ struct Io {
 
 struct Driver {
     options: SoakOptions,
+    probe: Option<HostProbe>,
     started: Instant,
     supervisor: Supervisor,
     io: Io,
@@ -239,6 +243,17 @@ impl Driver {
         while let Ok(Some(event)) = self.io.plan_events.receive() {
             let event = *event;
             self.on_plan_event(&event, now, now_s);
+        }
+        if let Some(probe) = &self.probe {
+            let now_ns = spoac_executive::rt::monotonic_ns();
+            let stalls = &mut self.records.host_stalls;
+            self.records.host_stalls_dropped = probe.overflowed.load(std::sync::atomic::Ordering::Relaxed);
+            probe.drain(|stall| {
+                if stalls.len() < super::record::MAX_SAMPLES {
+                    let ago_s = now_ns.saturating_sub(stall.woke_ns) as f64 / 1e9;
+                    stalls.push(HostStall { t_s: now_s - ago_s, cpu: stall.cpu, late_ms: stall.late_ns as f64 / 1e6 });
+                }
+            });
         }
         while let Ok(Some(stats)) = self.io.cea_stats.receive() {
             let stats = *stats;
@@ -946,12 +961,22 @@ pub fn run(options: SoakOptions) -> anyhow::Result<Outcome> {
         sim: SimControl::open(&transport)?,
         _transport: transport,
     };
+    let probe = match HostProbe::start() {
+        Ok(probe) => Some(probe),
+        Err(e) => {
+            tracing::warn!("the host probe did not start: {e}");
+            None
+        }
+    };
+    let mut records = Records::default();
+    records.probe_threads = probe.as_ref().map_or((0, 0), |p| (p.threads(), p.realtime_threads));
     let mut driver = Driver {
+        probe,
         started: Instant::now(),
         io,
         scenario,
         ledger: Ledger::new(),
-        records: Records::default(),
+        records,
         next_fault: 0,
         active: None,
         known: BTreeMap::new(),
@@ -1014,8 +1039,11 @@ pub fn run(options: SoakOptions) -> anyhow::Result<Outcome> {
     driver.ledger.close_all("the end of the run");
     let elapsed_s = driver.now_s();
     let last_stats = driver.last_stats.map(|(_, s)| s);
-    let Driver { supervisor, records, ledger, io, active, .. } = driver;
+    let Driver { supervisor, records, ledger, io, active, probe, .. } = driver;
     drop(io);
+    if let Some(probe) = probe {
+        probe.stop();
+    }
     if let Some(Active::Stall { threads, .. }) = active {
         for thread in threads {
             let _ = thread.join();

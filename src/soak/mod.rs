@@ -6,7 +6,9 @@
 //! * [`ledger`] — the OAC ledger: every instance started once and ended once;
 //! * [`metrics`] — `/proc` and `/dev/shm` sampling, and the growth verdict;
 //! * [`record`] — what a run records, and its per-window view;
-//! * [`report`] — the invariants' verdicts, the Markdown report, SVG plots, JSON.
+//! * [`report`] — the invariants' verdicts, the Markdown report, SVG plots, JSON;
+//! * [`probe`] — a host-latency probe (a real-time thread per CPU) that tells the
+//!   machine's stalls from the executive's.
 //!
 //! * [`driver`] — the loop that runs the group through tasks and faults.
 //!
@@ -17,5 +19,6 @@ pub mod driver;
 pub mod ledger;
 pub mod metrics;
 pub mod plan;
+pub mod probe;
 pub mod record;
 pub mod report;

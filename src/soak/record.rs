@@ -162,6 +162,27 @@ pub struct Records {
     pub unexpected_exits: Vec<(f64, String, String)>,
     /// Host load average (1 min) samples: (s, load).
     pub load: Vec<(f64, f64)>,
+    /// Wake-ups of the host probe at least `probe::PROBE_STALL_NS` late.
+    pub host_stalls: Vec<HostStall>,
+    /// Probe threads that ran (0: no probe), and how many of them got SCHED_FIFO.
+    pub probe_threads: (usize, usize),
+    /// Host stalls the probe's queue could not keep (counted, not recorded).
+    pub host_stalls_dropped: u64,
+}
+
+/// How far (s) before a stats sample a host stall may lie and still count for
+/// the sample's missed deadlines (the executive publishes once a second).
+pub const HOST_STALL_MATCH_S: f64 = 1.6;
+
+/// A stall of the machine, seen by the host probe.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct HostStall {
+    /// When the probe thread woke (s).
+    pub t_s: f64,
+    /// Its CPU.
+    pub cpu: u32,
+    /// How late it woke (ms).
+    pub late_ms: f64,
 }
 
 /// One window of the run.
@@ -275,6 +296,17 @@ impl Records {
         }
     }
 
+    /// The longest host stall (ms) that woke the probe in the second a stats sample
+    /// at `t_s` covers (with the sample's delivery delay).
+    pub fn host_stall_near(&self, t_s: f64) -> Option<f64> {
+        self.host_stall_in(t_s - HOST_STALL_MATCH_S, t_s + 0.1)
+    }
+
+    /// The longest host stall (ms) that woke the probe in `[from_s, to_s]`.
+    pub fn host_stall_in(&self, from_s: f64, to_s: f64) -> Option<f64> {
+        self.host_stalls.iter().filter(|s| s.t_s >= from_s && s.t_s <= to_s).map(|s| s.late_ms).reduce(f64::max)
+    }
+
     /// Whether `[from_s, to_s]` overlaps an injected stop or stall window.
     pub fn in_stall_window(&self, from_s: f64, to_s: f64) -> bool {
         self.faults.iter().filter_map(|f| f.window_s).any(|(a, b)| from_s <= b && to_s >= a)
@@ -316,4 +348,10 @@ pub struct Totals {
     pub lateness_us: [f64; 4],
     /// Process exits that were not injected.
     pub unexpected_exits: usize,
+    /// Host stalls the probe saw, and the longest (ms).
+    pub host_stalls: usize,
+    /// See [`Totals::host_stalls`].
+    pub host_stall_max_ms: f64,
+    /// Missed deadlines outside injected windows in a second in which the probe saw a host stall.
+    pub unexcused_misses_in_host_stalls: u64,
 }

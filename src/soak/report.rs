@@ -9,8 +9,10 @@ use serde_json::{Value as Json, json};
 
 use super::ledger::LedgerCounts;
 use super::metrics::{Growth, GrowthRule, Verdict, growth};
-use super::record::{Records, StatsPoint, TaskOutcome, Totals, Window, cause_key};
+use super::record::{HOST_STALL_MATCH_S, Records, StatsPoint, TaskOutcome, Totals, Window, cause_key};
 
+/// Host stalls listed in the report (the rest are in `records.json`).
+pub const MAX_LISTED_STALLS: usize = 50;
 /// Stats samples (one a second) per point of the lateness plot.
 pub const LATENESS_PLOT_SAMPLES: usize = 10;
 /// RSS may grow at most this much per hour (the issue's target).
@@ -163,6 +165,14 @@ pub fn totals(records: &Records, oacs: LedgerCounts, elapsed_s: f64, final_laten
         loop_allocations: records.stats.iter().map(|s| s.allocations).sum(),
         lateness_us: final_lateness_ns.map(|ns| ns as f64 / 1e3),
         unexpected_exits: records.unexpected_exits.len(),
+        host_stalls: records.host_stalls.len(),
+        host_stall_max_ms: records.host_stalls.iter().map(|s| s.late_ms).fold(0.0, f64::max),
+        unexcused_misses_in_host_stalls: records
+            .stats
+            .iter()
+            .filter(|s| !s.excused && s.missed > 0 && records.host_stall_near(s.t_s).is_some())
+            .map(|s| s.missed)
+            .sum(),
     }
 }
 
@@ -268,8 +278,15 @@ pub fn invariants(
             rule: "zero missed deadlines outside injected SIGSTOP and CPU-stall windows",
             verdict: pass_if(totals.unexcused_missed_deadlines == 0 && !records.stats.is_empty()),
             detail: format!(
-                "{} missed deadlines, {} outside injected windows, over {} ticks",
-                totals.missed_deadlines, totals.unexcused_missed_deadlines, totals.executive_ticks
+                "{} missed deadlines, {} outside injected windows, over {} ticks; of those outside, {} fell in a \
+                 second in which the host probe saw the machine stall ({} host stalls ≥ 10 ms in the run, longest \
+                 {:.1} ms)",
+                totals.missed_deadlines,
+                totals.unexcused_missed_deadlines,
+                totals.executive_ticks,
+                totals.unexcused_misses_in_host_stalls,
+                totals.host_stalls,
+                totals.host_stall_max_ms
             ),
         },
         Invariant {
@@ -550,6 +567,48 @@ pub fn markdown(
             x.rise,
             if g.judged { x.verdict.as_str().to_owned() } else { format!("({}, not judged)", x.verdict.as_str()) }
         );
+    }
+
+    let _ = writeln!(md, "\n## Host stalls\n");
+    let (threads, realtime) = records.probe_threads;
+    let _ = writeln!(
+        md,
+        "A probe thread per CPU ({threads} threads, {realtime} of them pinned under SCHED_FIFO {}) sleeps 1 ms at a \
+         time and records every wake-up at least {} ms late: the machine, not the executive, stalled then. {} \
+         stalls, longest {:.1} ms{}; {} of the {} missed deadlines outside injected windows fell in a second with one.\n",
+        super::probe::PROBE_PRIORITY,
+        super::probe::PROBE_STALL_NS / 1_000_000,
+        totals.host_stalls,
+        totals.host_stall_max_ms,
+        if records.host_stalls_dropped > 0 {
+            format!(" ({} more not kept: the probe's queue was full)", records.host_stalls_dropped)
+        } else {
+            String::new()
+        },
+        totals.unexcused_misses_in_host_stalls,
+        totals.unexcused_missed_deadlines,
+    );
+    if !records.host_stalls.is_empty() {
+        let _ = writeln!(md, "| t (s) | CPU | late (ms) | executive missed a deadline then |\n|---|---|---|---|");
+        for stall in records.host_stalls.iter().take(MAX_LISTED_STALLS) {
+            let missed = records
+                .stats
+                .iter()
+                .filter(|s| s.missed > 0 && stall.t_s >= s.t_s - HOST_STALL_MATCH_S && stall.t_s <= s.t_s + 0.1)
+                .map(|s| s.missed)
+                .sum::<u64>();
+            let _ = writeln!(
+                md,
+                "| {:.1} | {} | {:.1} | {} |",
+                stall.t_s,
+                stall.cpu,
+                stall.late_ms,
+                if missed > 0 { format!("yes ({missed})") } else { "no".to_owned() }
+            );
+        }
+        if records.host_stalls.len() > MAX_LISTED_STALLS {
+            let _ = writeln!(md, "\n({} more in `records.json`)", records.host_stalls.len() - MAX_LISTED_STALLS);
+        }
     }
 
     if !records.unexpected_exits.is_empty() {
@@ -944,9 +1003,14 @@ mod tests {
 
     #[test]
     fn the_report_and_plots_render() {
-        let r = records();
+        let mut r = records();
+        // The machine stalled just before the missed deadline at 500 s, and once at 900 s.
+        r.probe_threads = (2, 2);
+        r.host_stalls.push(super::super::record::HostStall { t_s: 499.4, cpu: 1, late_ms: 41.0 });
+        r.host_stalls.push(super::super::record::HostStall { t_s: 900.0, cpu: 0, late_ms: 12.5 });
         let growth = growth_series(&r, 120.0);
         let t = totals(&r, LedgerCounts::default(), 1200.0, [1, 2, 3, 4]);
+        assert_eq!((t.host_stalls, t.host_stall_max_ms, t.unexcused_misses_in_host_stalls), (2, 41.0, 1));
         let inv = invariants(&r, &t, &[], &growth);
         let windows = r.windows(300.0, 1200.0);
         assert_eq!(windows.len(), 4);
@@ -970,6 +1034,9 @@ mod tests {
         let md = markdown(&info, &r, &t, &inv, &growth, &windows, &[("rss.svg", "RSS")]);
         assert!(md.contains("| rss-flat | **FAIL** |"), "{md}");
         assert!(md.contains("![RSS](rss.svg)"));
+        assert!(md.contains("| 499.4 | 1 | 41.0 | yes (1) |"), "{md}");
+        assert!(md.contains("| 900.0 | 0 | 12.5 | no |"), "{md}");
+        assert!(md.contains("1 of the 1 missed deadlines outside injected windows fell in a second with one"), "{md}");
         assert!(md.contains("| 0–300 | 2 / 1 / 0 |"), "{md}");
         let svg = line_chart("t", "y", &[("a".into(), vec![(0.0, 1.0), (10.0, 2.0)])], &[(5.0, "kill<sim>".into())]);
         assert!(svg.starts_with("<svg") && svg.contains("kill&lt;sim&gt;") && svg.trim_end().ends_with("</svg>"));

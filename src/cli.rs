@@ -39,6 +39,8 @@ pub enum Command {
     Bench(commands::bench::BenchArgs),
     /// Give a running group a goal (`--cup cup1 --juice applejuice`, or `--text "bring …"`).
     Goal(commands::goal::GoalArgs),
+    /// Tell a running executive facts nothing sensed says (`'inHand(cup1, rightHand)'`).
+    Tell(commands::tell::TellArgs),
     /// Start a process group from a launch file and supervise it (`--detach`: in the background).
     Up(commands::up::UpArgs),
     /// Stop a group started with `spoac up`, and check that it left nothing in shared memory.

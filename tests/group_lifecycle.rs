@@ -67,6 +67,23 @@ fn a_detached_group_is_inspected_given_a_goal_and_brought_down_cleanly() {
     });
     assert_ne!(status["planner"]["state"], "idle", "{status:#}");
 
+    // spoac tell: a fact reaches the running executive's STM; a malformed one, or one
+    // STM cannot hold, is refused with its column before anything is sent.
+    let told = run(&["tell", "--group", &group, "isObject(mug7)", "!handEmpty(leftHand)"], Duration::from_secs(30));
+    assert!(told.status.success(), "{}\n{}", told.stdout, told.stderr);
+    assert!(told.stdout.contains("told group"), "{}", told.stdout);
+    let malformed = run(&["tell", "--group", &group, "isObject(mug7", "isObject(mug8)"], Duration::from_secs(30));
+    assert!(!malformed.status.success());
+    assert!(
+        malformed.stderr.contains("column 14") && malformed.stderr.contains("nothing was sent"),
+        "{}",
+        malformed.stderr
+    );
+    let refused =
+        run(&["tell", "--group", &group, "--timeout", "3s", "!inHand(mug7, leftHand)"], Duration::from_secs(30));
+    assert!(!refused.status.success());
+    assert!(refused.stderr.contains("negated fact with two objects"), "{}", refused.stderr);
+
     // logs: each process's own output, one process or all of them.
     let logs = run(&["logs", "--group", &group, "ltm"], Duration::from_secs(30));
     assert!(logs.status.success() && logs.stdout.contains(&format!("ltm ready: group {group}")), "{}", logs.stdout);

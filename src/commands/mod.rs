@@ -14,6 +14,7 @@ pub mod run;
 pub mod sim;
 pub mod soak;
 pub mod status;
+pub mod tell;
 pub mod up;
 pub mod validate;
 
@@ -32,6 +33,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Executive(args) => executive::run(args),
         Command::Planner(args) => planner::run(args),
         Command::Goal(args) => goal::run(args),
+        Command::Tell(args) => tell::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Up(args) => up::run(args),
         Command::Down(args) => down::run(args),

@@ -61,7 +61,7 @@ pub struct SoakArgs {
     pub no_hold_variants: bool,
 }
 
-fn parse_duration(text: &str) -> Result<std::time::Duration, String> {
+pub(crate) fn parse_duration(text: &str) -> Result<std::time::Duration, String> {
     duration(text).ok_or_else(|| format!("bad duration {text:?}: expected a number with unit ms, s, m or h"))
 }
 

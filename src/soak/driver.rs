@@ -968,8 +968,10 @@ pub fn run(options: SoakOptions) -> anyhow::Result<Outcome> {
             None
         }
     };
-    let mut records = Records::default();
-    records.probe_threads = probe.as_ref().map_or((0, 0), |p| (p.threads(), p.realtime_threads));
+    let records = Records {
+        probe_threads: probe.as_ref().map_or((0, 0), |p| (p.threads(), p.realtime_threads)),
+        ..Records::default()
+    };
     let mut driver = Driver {
         probe,
         started: Instant::now(),

@@ -18,8 +18,9 @@ fn name(s: &str) -> Name {
     Name::new(s).unwrap()
 }
 
-/// The robot at the Stove with cup1 on it, hands empty, the juice known in the fridge.
-fn kitchen(cup_at: &str, tick: u64) -> Box<StmSnapshot> {
+/// The kitchen's workspaces and empty hands, the robot at `robot_at`; `more` adds
+/// to STM before the snapshot of `tick` is taken.
+fn snapshot(tick: u64, robot_at: &str, more: impl FnOnce(&mut Stm, u64)) -> Box<StmSnapshot> {
     let mut stm = Stm::new(DecayTable::default());
     let now = tick * 33_333_333;
     for location in ["Sideboard", "Stove", "Fridge", "DeliverNode"] {
@@ -29,14 +30,21 @@ fn kitchen(cup_at: &str, tick: u64) -> Box<StmSnapshot> {
         stm.set(hand, "isHand", Value::Bool(true), now).unwrap();
         stm.set(hand, "handEmpty", Value::Bool(true), now).unwrap();
     }
-    stm.set(SELF_ID, "robotLocation", Value::Ref(name("Stove")), now).unwrap();
-    stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
-    stm.set("cup1", "objLocation", Value::Ref(name(cup_at)), now).unwrap();
-    stm.set("cup1", "onSurface", Value::Bool(true), now).unwrap();
+    stm.set(SELF_ID, "robotLocation", Value::Ref(name(robot_at)), now).unwrap();
+    more(&mut stm, now);
     let mut slot = Box::<StmSnapshot>::new_uninit();
     stm.write_snapshot(&mut slot, tick, tick, now);
     // SAFETY: write_snapshot initialises the snapshot.
     unsafe { slot.assume_init() }
+}
+
+/// The robot at the Stove with cup1 on `cup_at`, hands empty, the juice known in the fridge.
+fn kitchen(cup_at: &str, tick: u64) -> Box<StmSnapshot> {
+    snapshot(tick, "Stove", |stm, now| {
+        stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
+        stm.set("cup1", "objLocation", Value::Ref(name(cup_at)), now).unwrap();
+        stm.set("cup1", "onSurface", Value::Bool(true), now).unwrap();
+    })
 }
 
 fn core() -> PlannerCore {
@@ -180,26 +188,14 @@ fn a_goal_that_comes_to_hold_mid_action_stops_the_running_oac() {
 /// The robot at the open fridge, hands empty; perception has said nothing about the
 /// apple juice (the scenario's background puts it in the fridge).
 fn at_open_fridge(tick: u64, juice_seen_at: Option<&str>) -> Box<StmSnapshot> {
-    let mut stm = Stm::new(DecayTable::default());
-    let now = tick * 33_333_333;
-    for location in ["Sideboard", "Stove", "Fridge", "DeliverNode"] {
-        stm.set(location, "isLocation", Value::Bool(true), now).unwrap();
-    }
-    for hand in ["rightHand", "leftHand"] {
-        stm.set(hand, "isHand", Value::Bool(true), now).unwrap();
-        stm.set(hand, "handEmpty", Value::Bool(true), now).unwrap();
-    }
-    stm.set(SELF_ID, "robotLocation", Value::Ref(name("Fridge")), now).unwrap();
-    stm.set("Fridge", "objOpen", Value::Bool(true), now).unwrap();
-    if let Some(at) = juice_seen_at {
-        stm.set("applejuice", "isObject", Value::Bool(true), now).unwrap();
-        stm.set("applejuice", "objLocation", Value::Ref(name(at)), now).unwrap();
-        stm.set("applejuice", "onSurface", Value::Bool(true), now).unwrap();
-    }
-    let mut slot = Box::<StmSnapshot>::new_uninit();
-    stm.write_snapshot(&mut slot, tick, tick, now);
-    // SAFETY: write_snapshot initialises the snapshot.
-    unsafe { slot.assume_init() }
+    snapshot(tick, "Fridge", |stm, now| {
+        stm.set("Fridge", "objOpen", Value::Bool(true), now).unwrap();
+        if let Some(at) = juice_seen_at {
+            stm.set("applejuice", "isObject", Value::Bool(true), now).unwrap();
+            stm.set("applejuice", "objLocation", Value::Ref(name(at)), now).unwrap();
+            stm.set("applejuice", "onSurface", Value::Bool(true), now).unwrap();
+        }
+    })
 }
 
 fn started(core: &mut PlannerCore) -> Vec<spoac_ipc_schema::OacInstance> {

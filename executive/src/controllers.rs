@@ -287,11 +287,11 @@ impl ActivityController for SearchObjectsController {
         if let Some(object) = lost
             && self.searching_for != Some(object)
         {
-            // A new search: every workspace but this one (just swept) again.
+            // A new search: every workspace, this one first (the object may have been
+            // missed here by a grasp that lost sight of it, or hidden for a moment).
             self.searching_for = Some(object);
             self.rounds = 1;
             self.visited.clear();
-            let _ = self.visited.push(here);
         }
         if !self.visited.contains_by(|v| *v == here) {
             // Nothing known and this workspace not searched yet: look here first.

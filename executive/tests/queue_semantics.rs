@@ -61,6 +61,17 @@ impl Rig {
         self.step(&[CeaCommand::with_action(0, kind, action)]);
     }
 
+    /// Steps until STM has a location for `object` and returns it (or fails after `max_ticks`).
+    fn located(&mut self, object: &str, max_ticks: u32) -> String {
+        for _ in 0..max_ticks {
+            if let Some(at) = self.cea.stm().reference(object, "objLocation") {
+                return at.as_str().to_owned();
+            }
+            self.step(&[]);
+        }
+        panic!("{object} not found within {max_ticks} ticks; events: {:#?}", self.events);
+    }
+
     /// Steps until an event matching `f` has appeared since the rig started (or
     /// fails after `max_ticks` more ticks).
     fn run_until(&mut self, max_ticks: u32, what: &str, f: impl Fn(&CeaEvent) -> bool) -> CeaEvent {
@@ -414,13 +425,7 @@ fn a_lost_object_is_searched_for_over_the_workspaces_until_it_is_seen() {
     rig.step(&[]);
     // Known but lost: no location, in no hand (a sweep found it missing).
     rig.cea.stm_mut().set("cup1", "isObject", spoac_ipc_schema::Value::Bool(true), rig.now_ns).unwrap();
-    let mut ticks = 0;
-    while rig.cea.stm().reference("cup1", "objLocation").is_none() {
-        assert!(ticks < 3000, "cup1 not found; events: {:#?}", rig.events);
-        rig.step(&[]);
-        ticks += 1;
-    }
-    assert_eq!(rig.cea.stm().reference("cup1", "objLocation").unwrap().as_str(), "Stove");
+    assert_eq!(rig.located("cup1", 3000), "Stove");
     let moves: Vec<String> = rig
         .events
         .iter()
@@ -456,13 +461,7 @@ fn an_object_an_unreachable_goal_names_but_stm_does_not_know_is_searched_for() {
     // STM has never seen (it stands on the stove, out of sight).
     let goal = "K(objLocation(cup1, Sideboard)) & K(objLocation(applejuice, Sideboard))";
     rig.cea.set_wanted(spoac_executive::controllers::goal_constants(goal));
-    let mut ticks = 0;
-    while rig.cea.stm().reference("cup1", "objLocation").is_none() {
-        assert!(ticks < 3000, "cup1 not found; events: {:#?}", rig.events);
-        rig.step(&[]);
-        ticks += 1;
-    }
-    assert_eq!(rig.cea.stm().reference("cup1", "objLocation").unwrap().as_str(), "Stove");
+    assert_eq!(rig.located("cup1", 3000), "Stove");
     assert!(rig.started_order().iter().any(|name| name == "move"), "the robot went looking");
 }
 

@@ -12,6 +12,14 @@
 //! the hand the object sits). While servoing, a target not seen for
 //! [`TARGET_LOST_TICKS`] → `TargetNotSeen`.
 //!
+//! A target STM last saw more than its decay horizon ago is looked at first
+//! (`Verify`: the arm holds, the head turns to the last sighting) for up to
+//! [`TARGET_LOST_TICKS`]; a target never seen is refused at start. A target the
+//! camera looked at and did not see is negative evidence, as after a sweep: when
+//! STM places the object at the grasp's location, that location is forgotten
+//! (`objLocation`, `onSurface`, `onTopOf`), so the planner does not plan the same
+//! grasp again and the search controller goes looking for it.
+//!
 //! Approaches ([`Approach`]): `front` (Grasp on a surface: pre-grasp in front of and
 //! above the object, lift up), `horizontal` (remove-from in the fridge: straight in
 //! at the object's height and straight out, no room above), `top` (BoxGrasp:
@@ -85,6 +93,8 @@ pub enum GraspPhase {
     /// Not started.
     #[default]
     Idle,
+    /// Arm still, the head on the last sighting, waiting for a fresh one.
+    Verify,
     /// Fingers open, hand to the pre-grasp point.
     PreGrasp,
     /// Slowly onto the grasp point.
@@ -103,6 +113,8 @@ pub enum GraspPhase {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct GraspCore {
     object: Name,
+    /// The workspace the OAC grasps at (its second parameter).
+    location: Name,
     hand: usize,
     approach: Approach,
     /// Horizontal unit direction from the base toward the object (fixed at start).
@@ -123,6 +135,7 @@ impl GraspCore {
     const fn new() -> GraspCore {
         GraspCore {
             object: Name::EMPTY,
+            location: Name::EMPTY,
             hand: 0,
             approach: Approach::Front,
             dir: [1.0, 0.0, 0.0],
@@ -162,20 +175,27 @@ impl GraspCore {
         if body::hand_busy(ctx, hand) {
             return Err(FailureReason::HandNotEmpty);
         }
-        let (point, _age) =
-            body::perceived_vec3(ctx, object.as_str(), "ivt.world_point").ok_or(FailureReason::TargetNotSeen)?;
+        // Seen within its decay horizon: servo at once; seen before: look first.
+        let (point, phase) = match body::perceived_vec3(ctx, object.as_str(), "ivt.world_point") {
+            Some((point, _age)) => (point, GraspPhase::PreGrasp),
+            None => (
+                ctx.stm.vec3(object.as_str(), "ivt.world_point").ok_or(FailureReason::TargetNotSeen)?,
+                GraspPhase::Verify,
+            ),
+        };
         let approach = match config.config_value("approach") {
             Some(Value::Symbol(s)) => Approach::from_symbol(s.as_str()).unwrap_or(default_approach),
             _ => default_approach,
         };
         *self = GraspCore {
             object,
+            location,
             hand,
             approach,
             dir: body::direction_from_base(ctx, point),
             size: ctx.stm.vec3(object.as_str(), "ivt.size").unwrap_or([0.0; 3]),
             target: point,
-            phase: GraspPhase::PreGrasp,
+            phase,
             ..GraspCore::new()
         };
         Ok(())
@@ -210,6 +230,14 @@ impl GraspCore {
     fn fail(&mut self, ctx: &mut ActionContext<'_>, reason: FailureReason) -> Status {
         body::hold_arm(ctx, self.hand);
         self.phase = GraspPhase::Done;
+        if reason == FailureReason::TargetNotSeen
+            && ctx.stm.value(self.object.as_str(), "objLocation") == Some(Value::Ref(self.location))
+        {
+            // The camera looked where STM places it and did not see it there.
+            for key in crate::look::LOCATION_FACTS {
+                ctx.stm.unset(self.object.as_str(), key);
+            }
+        }
         Status::Failed(reason)
     }
 
@@ -247,6 +275,18 @@ impl GraspCore {
             GraspPhase::Idle | GraspPhase::Done => {
                 body::hold_all(ctx);
                 return Status::Failed(FailureReason::InvalidCommand);
+            }
+            GraspPhase::Verify => {
+                body::hold_arm(ctx, hand);
+                body::look_at(ctx, self.target);
+                if let Some(point) = body::fresh_vec3(ctx, self.object.as_str(), "ivt.world_point", TARGET_FRESH_NS) {
+                    self.target = point;
+                    self.unseen = Ticks(0);
+                    self.dir = body::direction_from_base(ctx, point);
+                    self.enter(GraspPhase::PreGrasp);
+                } else if elapsed > TARGET_LOST_TICKS {
+                    return self.fail(ctx, FailureReason::TargetNotSeen);
+                }
             }
             GraspPhase::PreGrasp | GraspPhase::Approach => {
                 if !self.track(ctx) {
@@ -468,6 +508,78 @@ mod tests {
         assert_eq!(status, Status::Failed(FailureReason::TargetNotSeen));
         assert!(ticks > TARGET_LOST_TICKS, "a short dropout is tolerated ({ticks} ticks)");
         assert_eq!(rig.stm.bool("rightHand", "handEmpty"), Some(true), "no effect written");
+    }
+
+    #[test]
+    fn a_target_lost_where_stm_places_it_is_forgotten_there() {
+        let (mut rig, cup) = rig_with_cup();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        // A person takes the cup away while the hand approaches.
+        rig.objects[cup].visible = false;
+        assert_eq!(rig.run(&mut grasp, 2000).0, Status::Failed(FailureReason::TargetNotSeen));
+        for key in crate::look::LOCATION_FACTS {
+            assert!(rig.stm.value("cup1", key).is_none(), "{key} is negative evidence now");
+        }
+        assert_eq!(rig.stm.bool("cup1", "isObject"), Some(true), "the object is still known (lost)");
+    }
+
+    #[test]
+    fn a_target_placed_elsewhere_keeps_its_location_when_the_grasp_misses_it() {
+        let (mut rig, cup) = rig_with_cup();
+        rig.stm.set("cup1", "objLocation", Value::Ref(Name::new("Sideboard").unwrap()), rig.now_ns).unwrap();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        rig.objects[cup].visible = false;
+        assert_eq!(rig.run(&mut grasp, 2000).0, Status::Failed(FailureReason::TargetNotSeen));
+        assert_eq!(rig.stm.reference("cup1", "objLocation").unwrap().as_str(), "Sideboard", "not looked at there");
+    }
+
+    /// A rig whose STM lets sightings decay after 5 s, as the scenario does.
+    fn rig_with_decaying_sightings() -> (Rig, usize) {
+        let (mut rig, cup) = rig_with_cup();
+        let mut decay = spoac_memory::DecayTable::new(0);
+        decay.set("ivt.world_point", 5_000).unwrap();
+        let mut stm = spoac_memory::Stm::new(decay);
+        for object in rig.stm.objects() {
+            for property in object.properties() {
+                stm.set(object.id().as_str(), property.key.as_str(), property.value, property.stamp_ns).unwrap();
+            }
+        }
+        rig.stm = stm;
+        (rig, cup)
+    }
+
+    #[test]
+    fn a_sighting_older_than_its_horizon_is_looked_at_before_the_arm_moves() {
+        let (mut rig, cup) = rig_with_decaying_sightings();
+        rig.objects[cup].visible = false;
+        rig.now_ns += 6_000_000_000; // the last sighting is 6 s old
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        assert_eq!(grasp.core().phase(), GraspPhase::Verify);
+        let rest = rig.sensors.hands[spoac_ipc_schema::RIGHT_HAND].position;
+        for _ in 0..5 {
+            assert_eq!(rig.run(&mut grasp, 1).0, Status::Running);
+        }
+        assert_eq!(rig.sensors.hands[spoac_ipc_schema::RIGHT_HAND].position, rest, "the arm waits");
+        // Seen again: the grasp goes on and succeeds.
+        rig.objects[cup].visible = true;
+        assert_eq!(rig.run(&mut grasp, 2000).0, Status::Succeeded);
+        assert_eq!(rig.stm.reference("cup1", "inHand").unwrap().as_str(), "rightHand");
+    }
+
+    #[test]
+    fn a_stale_sighting_that_is_not_confirmed_fails_as_negative_evidence() {
+        let (mut rig, cup) = rig_with_decaying_sightings();
+        rig.objects[cup].visible = false;
+        rig.now_ns += 6_000_000_000;
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        let (status, ticks) = rig.run(&mut grasp, 2000);
+        assert_eq!(status, Status::Failed(FailureReason::TargetNotSeen));
+        assert!(ticks > TARGET_LOST_TICKS, "looked for a second ({ticks} ticks)");
+        assert!(rig.stm.value("cup1", "objLocation").is_none());
     }
 
     #[test]

@@ -372,7 +372,9 @@ fn render_timing(model: &MonitorModel, area: Rect, buf: &mut Buffer) {
             Bar::with_label(label, height).text_value(String::new())
         })
         .collect();
-    BarChart::vertical(bars).bar_width(3).bar_gap(1).render(chart_area, buf);
+    // Four columns fit a label like "128u"; narrower when many buckets are in use.
+    let width = if (last - first + 1) as u16 * 5 <= chart_area.width { 4 } else { 3 };
+    BarChart::vertical(bars).bar_width(width).bar_gap(1).render(chart_area, buf);
 }
 
 fn render_plan(model: &MonitorModel, area: Rect, buf: &mut Buffer) {

@@ -212,6 +212,9 @@ pub struct SearchObjectsController {
     visited: FixedVec<Name, MAX_SEARCH_LOCATIONS>,
     searching_for: Option<Name>,
     rounds: u32,
+    /// The last OAC that ended was a sweep (`look-around`) that finished: the
+    /// robot's workspace has just been searched.
+    just_swept: bool,
 }
 
 /// Rounds over the workspaces the search makes for one lost object before it
@@ -260,6 +263,9 @@ impl ActivityController for SearchObjectsController {
     }
 
     fn on_event(&mut self, event: &CeaEvent, view: &View<'_>, out: &mut Instructions) {
+        if matches!(event.kind, CeaEventKind::ActionFinished | CeaEventKind::ActionStopped) {
+            self.just_swept = event.action.name == LOOK_AROUND && event.outcome == ActionOutcome::Succeeded;
+        }
         let arrived = event.kind == CeaEventKind::ActionFinished
             && event.outcome == ActionOutcome::Succeeded
             && event.action.name == MOVE;
@@ -287,11 +293,15 @@ impl ActivityController for SearchObjectsController {
         if let Some(object) = lost
             && self.searching_for != Some(object)
         {
-            // A new search: every workspace, this one first (the object may have been
-            // missed here by a grasp that lost sight of it, or hidden for a moment).
+            // A new search: every workspace; this one first unless a sweep of it has
+            // just ended (a grasp that lost sight of the object, or a moment it was
+            // hidden, is no sweep).
             self.searching_for = Some(object);
             self.rounds = 1;
             self.visited.clear();
+            if self.just_swept {
+                let _ = self.visited.push(here);
+            }
         }
         if !self.visited.contains_by(|v| *v == here) {
             // Nothing known and this workspace not searched yet: look here first.
@@ -318,6 +328,7 @@ impl ActivityController for SearchObjectsController {
         self.visited.clear();
         self.searching_for = None;
         self.rounds = 0;
+        self.just_swept = false;
     }
 }
 

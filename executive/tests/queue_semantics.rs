@@ -423,9 +423,10 @@ fn drop_recovery_instinct_notices_a_dropped_object_and_injects_a_search() {
 fn a_lost_object_is_searched_for_over_the_workspaces_until_it_is_seen() {
     let mut rig = Rig::new("make-drink", &["SearchObjectsController"]);
     rig.step(&[]);
-    // Known but lost: no location, in no hand (a sweep found it missing).
+    // Known but lost: no location, in no hand (no sweep has looked here yet).
     rig.cea.stm_mut().set("cup1", "isObject", spoac_ipc_schema::Value::Bool(true), rig.now_ns).unwrap();
     assert_eq!(rig.located("cup1", 3000), "Stove");
+    assert_eq!(rig.started_order()[..2], ["look-around", "move"], "this workspace first");
     let moves: Vec<String> = rig
         .events
         .iter()
@@ -443,6 +444,25 @@ fn a_lost_object_is_searched_for_over_the_workspaces_until_it_is_seen() {
         .filter(|e| e.kind == CeaEventKind::ActionStarted && e.action.name.as_str() == "move")
         .count();
     assert_eq!(later_moves, 0, "no search once the cup is known: {:#?}", &rig.events[started..]);
+}
+
+#[test]
+fn a_search_that_starts_right_after_a_sweep_of_this_workspace_moves_on_at_once() {
+    use spoac_ipc_schema::{Name, Value};
+    let mut rig = Rig::new("make-drink", &["SearchObjectsController"]);
+    rig.cea.stm_mut().set("applejuice", "isObject", Value::Bool(true), rig.now_ns).unwrap();
+    let fridge = Value::Ref(Name::new("Fridge").unwrap());
+    rig.cea.stm_mut().set("applejuice", "objLocation", fridge, rig.now_ns).unwrap();
+    let look = rig.oac("look-around", &[]);
+    rig.command(CeaCommandKind::StartAction, look);
+    let swept = rig.finished(&look, 900);
+    assert_eq!(swept.outcome, ActionOutcome::Succeeded);
+    // The sweep found cup1 missing here (it lost its location).
+    rig.cea.stm_mut().set("cup1", "isObject", Value::Bool(true), rig.now_ns).unwrap();
+    let next = rig.run_until(30, "the search's first OAC", |e| {
+        e.kind == CeaEventKind::ActionStarted && e.sequence > swept.sequence
+    });
+    assert_eq!(next.action.name.as_str(), "move", "no second sweep of the Sideboard: {:#?}", rig.events);
 }
 
 #[test]

@@ -1260,6 +1260,18 @@ exec sleep 600
         let error = Supervisor::start(spec.clone(), options.clone()).unwrap_err().to_string();
         assert!(error.contains("is already up") && error.contains(&format!("pid {}", std::process::id())), "{error}");
         drop(supervisor);
-        Supervisor::start(spec, options).expect("the lock is released with the supervisor").stop();
+        // A child another test of this binary is spawning holds a duplicate of every
+        // descriptor between its fork and its exec (the lock's too, until exec closes
+        // it): under load that can last a moment, so the lock is taken again for a while.
+        let deadline = std::time::Instant::now() + Duration::from_secs(5);
+        let again = loop {
+            match Supervisor::start(spec.clone(), options.clone()) {
+                Err(SupervisorError::AlreadyUp { .. }) if std::time::Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+                other => break other,
+            }
+        };
+        again.expect("the lock is released with the supervisor").stop();
     }
 }

@@ -646,26 +646,24 @@ impl GoalRecord {
             PlannerEventKind::GoalSet => {
                 self.text = event.text;
                 self.active = true;
-                self.unreachable.then(|| {
-                    self.unreachable = false;
-                    WantedObjects::default()
-                })
+                self.stop_searching()
             }
-            PlannerEventKind::GoalReached | PlannerEventKind::PlanStopped | PlannerEventKind::PlanFound => {
-                if event.kind != PlannerEventKind::PlanFound {
-                    self.active = false;
-                }
-                self.unreachable.then(|| {
-                    self.unreachable = false;
-                    WantedObjects::default()
-                })
+            PlannerEventKind::GoalReached | PlannerEventKind::PlanStopped => {
+                self.active = false;
+                self.stop_searching()
             }
+            PlannerEventKind::PlanFound => self.stop_searching(),
             PlannerEventKind::GoalUnreachable if self.active && !self.unreachable => {
                 self.unreachable = true;
                 Some(goal_constants(self.text.as_str()))
             }
             _ => None,
         }
+    }
+
+    /// An empty list for the loop when the search was on, else nothing to send.
+    fn stop_searching(&mut self) -> Option<WantedObjects> {
+        std::mem::take(&mut self.unreachable).then(WantedObjects::default)
     }
 }
 

@@ -7,7 +7,7 @@
 //! 2. getActionConfig round trip to another process, through iceoryx2 against the
 //!    real `spoac ltm` and through a Unix socket to a server of the same library,
 //!    in the same run — the round trips of `spoac bench rpc`
-//!    ([`spoac::bench::rpc::ltm_round_trips`]), printed with full percentiles.
+//!    ([`spoac_bench::rpc::ltm_round_trips`]), printed with full percentiles.
 //!
 //! `cargo bench --bench ltm` runs both; with `-- --test` or without `--bench`
 //! (e.g. `cargo test --benches`) the round trips run only a few requests to check
@@ -17,8 +17,8 @@ use std::hint::black_box;
 use std::mem::size_of;
 
 use criterion::Criterion;
-use spoac::bench::rpc::{LTM_CASES, RpcConfig, boxed_action_config_request, ltm_round_trips};
-use spoac::bench::stats::{Latency, times};
+use spoac_bench::rpc::{LTM_CASES, RpcConfig, boxed_action_config_request, ltm_round_trips};
+use spoac_bench::stats::{Latency, times};
 use spoac_ipc_schema::{ActionConfigRequest, ActionConfigResponse};
 use spoac_memory::{BUILTIN_LIBRARY_DIR, Library};
 

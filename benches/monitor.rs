@@ -25,7 +25,7 @@ use spoac_ipc_schema::{ActionOutcome, CeaCommandKind, FailureReason, Name, StmSn
 use spoac_memory::{DecayTable, Library, SELF_ID, Stm, default_library_dir};
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
-use spoac_planner::service::PlannerCore;
+use spoac_roles::planner::PlannerCore;
 
 const GOAL: &str = "K(objLocation(cup1, Sideboard)) & K(objLocation(applejuice, Sideboard)) & \
                     !K(objOpen(Fridge)) & !K(objPartialOpen(Fridge))";

@@ -5,7 +5,7 @@
 //! `cargo bench -p spoac --bench planner`
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use spoac::bench::planner::{IPC_INSTANCES, MAKE_DRINK_TASKS, default_fixtures, default_ipc_dir};
+use spoac_bench::planner::{IPC_INSTANCES, MAKE_DRINK_TASKS, default_fixtures, default_ipc_dir};
 use spoac_planner::pddl::{self, PddlTask};
 use spoac_planner::pks;
 use spoac_planner::{PlanOutcome, SearchConfig};

@@ -21,7 +21,7 @@ use std::os::unix::net::UnixStream;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use iceoryx2::prelude::*;
-use spoac::bench::payload::{BenchHeader, BenchPayload, Payload64, encode_frame, frame_capacity};
+use spoac_bench::payload::{BenchHeader, BenchPayload, Payload64, encode_frame, frame_capacity};
 use spoac_ipc_schema::services::CEA_SNAPSHOT;
 use spoac_ipc_schema::{InPlace, Role, StmSnapshot, Transport};
 

@@ -6,11 +6,6 @@
 
 mod cli;
 mod commands;
-// The group library serves the commands and `spoac soak`; fault injection
-// (`Supervisor::inject`, `wait_until`) has no caller in the CLI itself.
-#[allow(dead_code, unused_imports)]
-mod group;
-mod soak;
 
 use std::process::ExitCode;
 

@@ -12,7 +12,7 @@ use spoac_ipc_schema::{
 use spoac_memory::{DecayTable, Library, SELF_ID, Stm, default_library_dir};
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
-use spoac_planner::service::PlannerCore;
+use spoac_roles::planner::PlannerCore;
 
 fn name(s: &str) -> Name {
     Name::new(s).unwrap()
@@ -246,7 +246,7 @@ fn a_default_the_robot_did_not_find_true_is_retracted_until_the_next_goal() {
 
 #[test]
 fn a_transient_failure_is_retried_after_a_delay_and_only_a_bounded_number_of_times() {
-    use spoac_planner::service::{TRANSIENT_RETRIES, TRANSIENT_RETRY_DELAY_NS};
+    use spoac_roles::planner::{TRANSIENT_RETRIES, TRANSIENT_RETRY_DELAY_NS};
     let ticks_per_delay = TRANSIENT_RETRY_DELAY_NS.div_ceil(33_333_333);
     let mut core = core();
     core.set_goal(GOAL).unwrap();

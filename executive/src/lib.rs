@@ -19,14 +19,13 @@ mod fixed;
 pub mod handoff;
 mod queue;
 pub mod rt;
-pub mod service;
 pub mod stats;
 
 pub use cea::{
     Cea, CeaCounters, ConfigSource, EXECUTIVE_INSTANCE_BASE, LTM_TIMEOUT_TICKS, MAX_EVENTS_PER_TICK, MAX_YIELD_DEPTH,
     Perception, SENSOR_TIMEOUT_TICKS, TickInput, TooManyControllers,
 };
-pub use config::{LOCAL_LTM_PENDING, LocalLtm, fill_request};
+pub use config::{LOCAL_LTM_PENDING, LocalLtm, fill_request, fill_request_from_snapshot};
 pub use controllers::{Controller, Instructions, Placement, Verdict, View};
 pub use fixed::FixedVec;
 pub use queue::{OacQueue, QueueFull};

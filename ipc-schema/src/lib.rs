@@ -26,10 +26,12 @@
 #![warn(missing_docs)]
 
 pub mod alloc_audit;
+pub mod call;
 mod capacity;
 mod cea;
 mod config;
 pub mod docs;
+pub mod keys;
 pub mod ltm_client;
 mod name;
 mod oac;

@@ -15,8 +15,9 @@
 //!   allocation per query).
 //! * The ARMAR-III library of thesis section 5 ships in `library/`
 //!   ([`default_library_dir`], overridable with `SPOAC_LIBRARY`).
-//! * [`service`]: the `spoac ltm` process (iceoryx2 servers for `ltm/query` and
-//!   `ltm/action-config`). Everything else in this crate makes no IPC calls.
+//!
+//! The crate makes no IPC calls: the `spoac ltm` process that serves the library
+//! is a role of `spoac-roles`.
 //!
 //! ```
 //! use core::mem::MaybeUninit;
@@ -38,7 +39,6 @@
 #![warn(missing_docs)]
 
 mod ltm;
-pub mod service;
 
 mod stm;
 

@@ -1,32 +1,19 @@
 //! # spoac-perception
 //!
-//! The robot side of SPOAC's perception (thesis 3.2.3, 4.3, 5.1) and the simulated
-//! ARMAR-III kitchen that stands in for the robot (DESIGN.md section 7).
+//! The robot side of SPOAC's perception (thesis 3.2.3, 4.3, 5.1): the chain of
+//! perception handlers that runs in the executive each tick on the newest
+//! [`SensorFrame`](spoac_ipc_schema::SensorFrame) and fills STM with the keys of
+//! `docs/stm-keys.md`, and the kitchen map the robot knows.
 //!
-//! * [`World`] — the kitchen in rapier3d, stepped at 30 Hz: `World::new(config)`,
-//!   [`World::step`]`(&MotorCommand)` (one tick, 1/30 s), [`World::sense`]`(&mut
-//!   SensorFrame)` (writes the tick's frame in place), [`World::inject`]`(Fault)`,
-//!   and ground-truth queries for tests and goal checks ([`World::object_position`],
-//!   [`World::object_on`], [`World::object_workspace`], [`World::object_on_top_of`],
-//!   [`World::door_angle`], [`World::held_by`], [`World::truth`]).
-//! * [`Layout`] — initial layouts: the presets `make-drink`, `holding-cup`,
-//!   `stacked`, `combined` (thesis 5.4), and [`Layout::jittered`].
-//! * [`Variant`] — randomised make-drink variants for soak tests (one or two cups,
-//!   stacked or not, a cup in hand or not, where things stand), drawn from a seed
-//!   and written as a spec (`cups=2,stacked,seed=7`) that [`Layout::from_spec`] reads.
-//! * [`Fault`] / [`FaultSchedule`] — slips, objects moved by a person, hidden
-//!   detections, a blocked door, bursts of detection noise and dropout; parsed from
-//!   `spoac sim --faults` specs. [`World::reset`] rebuilds the kitchen in place
-//!   and [`World::schedule`] adds faults relative to now (the sim's control service).
-//! * [`kitchen`] — the map (below), shared by the world and the perceptors.
-//! * [`PerceptionChain`] of [`PerceptionHandler`]s — runs in the executive each
-//!   tick on the newest frame and fills STM with the keys of `docs/stm-keys.md`:
-//!   [`SelfPerceptor`], [`LocationPerceptor`], [`IVTPerceptor`],
-//!   [`RelativePositionPerceptor`], [`PlannerExport`]. Built from a scenario's
-//!   handler names ([`PerceptionChain::from_names`], `Name:off`, `Name:every=N`);
-//!   allocation-free per tick (proved in `tests/handlers_alloc.rs`).
-//! * [`service`] — the `spoac sim` process: the world on `robot/sensors` and
-//!   `robot/commands`, ground truth as JSON on stdout.
+//! * [`PerceptionChain`] of [`PerceptionHandler`]s: [`SelfPerceptor`],
+//!   [`LocationPerceptor`], [`IVTPerceptor`], [`RelativePositionPerceptor`],
+//!   [`PlannerExport`]. Built from a scenario's handler names
+//!   ([`PerceptionChain::from_names`], `Name:off`, `Name:every=N`); allocation-free
+//!   per tick (proved in the sim crate's `tests/handlers_alloc.rs`, which feeds it
+//!   simulated frames).
+//! * [`kitchen`] — the map (below), shared by the perceptors and the simulator.
+//!
+//! Perception only senses: it writes STM and never commands the robot.
 //!
 //! ## The kitchen map
 //!
@@ -49,59 +36,28 @@
 //! ## Example
 //!
 //! ```
-//! use spoac_ipc_schema::{ArmMode, BaseMode, MotorCommand, SensorFrame};
-//! use spoac_perception::{Layout, Surface, World, WorldConfig, Workspace};
+//! use spoac_ipc_schema::keys::{self, ids};
+//! use spoac_ipc_schema::SensorFrame;
+//! use spoac_memory::{DecayTable, Stm};
+//! use spoac_perception::PerceptionChain;
 //!
-//! let mut world = World::new(WorldConfig::with_layout(Layout::preset("make-drink")?))?;
-//! assert_eq!(world.object_on("cup1"), Some(Surface::Stove));
-//!
-//! // Drive toward the stove for one second.
-//! let mut command = MotorCommand::HOLD;
-//! command.base.mode = BaseMode::GoTo;
-//! command.base.target = Workspace::Stove.standing_pose();
-//! for _ in 0..30 {
-//!     world.step(&command);
-//! }
-//! let mut frame = SensorFrame::EMPTY;
-//! world.sense(&mut frame);
-//! assert!(frame.base.moving && frame.base.pose[0] > 0.3);
-//!
-//! // The executive's side: the chain turns the frame into STM facts.
-//! let mut stm = spoac_memory::Stm::new(spoac_memory::DecayTable::default());
-//! let mut chain = spoac_perception::PerceptionChain::thesis();
+//! let mut stm = Stm::new(DecayTable::default());
+//! let mut chain = PerceptionChain::thesis();
 //! chain.start(&mut stm, 0)?;
-//! chain.perceive(&frame, &mut stm, frame.time_ns)?;
-//! assert_eq!(stm.bool("rightHand", "handEmpty"), Some(true));
-//! assert_eq!(stm.bool("Stove", "isLocation"), Some(true));
+//! chain.perceive(&SensorFrame::EMPTY, &mut stm, 0)?;
+//! assert_eq!(stm.bool(ids::RIGHT_HAND, keys::HAND_EMPTY), Some(true));
+//! assert_eq!(stm.bool(ids::STOVE, keys::IS_LOCATION), Some(true));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 #![warn(missing_docs)]
 
-mod fault;
 mod handlers;
 pub mod kitchen;
-mod layout;
-mod rng;
-pub mod service;
-mod truth;
-mod variant;
-mod world;
 
-pub use fault::{DEFAULT_BLOCKED_DOOR_ANGLE, Fault, FaultSchedule, FaultSpecError, FaultSpecErrorKind, ScheduledFault};
 pub use handlers::{
     ChainError, ExportSink, HANDLER_NAMES, HandlerError, IVTPerceptor, LocationPerceptor, MAX_HANDLERS, MIN_CONFIDENCE,
     PLAN_NETWORK_ALIAS, PerceptionChain, PerceptionHandler, PlannerExport, RelativePositionPerceptor,
     STACK_TOLERANCE_M, SelfPerceptor,
 };
 pub use kitchen::{Surface, Workspace};
-pub use layout::{
-    Layout, LayoutError, MAX_OBJECTS, ObjectSpec, PRESET_NAMES, Placement, Shape, applejuice, cup1, cup2,
-};
-pub use rng::SplitMix64;
-pub use truth::{GroundTruth, HandTruth, ObjectTruth};
-pub use variant::{
-    Cup, MAX_VARIANT_JITTER_M, RANDOM_JITTER_M, SECOND_CUP_OFFSET_M, SIDEBOARD_CUP_OFFSET_M, Variant, VariantSpecError,
-    VariantSpecErrorKind, VariantTask,
-};
-pub use world::*;

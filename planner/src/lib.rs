@@ -64,7 +64,6 @@ pub mod pddl;
 pub mod pks;
 mod plan;
 mod search;
-pub mod service;
 mod validate;
 
 pub use ground::GroundError;

@@ -11,7 +11,7 @@ mod common;
 use common::{Kitchen, failed};
 use spoac_ipc_schema::alloc_audit::{self, CountingAllocator};
 use spoac_ipc_schema::{FailureReason, Name, Value};
-use spoac_perception::{Fault, Layout};
+use spoac_sim::{Fault, Layout};
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;

@@ -1,4 +1,4 @@
-//! The skills against the simulated kitchen (`spoac_perception::World`) with the
+//! The skills against the simulated kitchen (`spoac_sim::World`) with the
 //! thesis's perception handler chain and the shipped long-term memory: each skill
 //! succeeds in the nominal kitchen, and fails with the reason it can detect under
 //! the matching injected fault.
@@ -7,7 +7,7 @@ mod common;
 
 use common::{Kitchen, Outcome, failed};
 use spoac_ipc_schema::{FailureReason, GripState, LEFT_HAND, Name, RIGHT_HAND, Value};
-use spoac_perception::{Fault, Layout, ObjectSpec, Placement, Shape, Surface, Workspace};
+use spoac_sim::{Fault, Layout, ObjectSpec, Placement, Shape, Surface, Workspace};
 use spoac_skills::{DoorPhase, GraspPhase, Skill};
 
 #[test]

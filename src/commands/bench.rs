@@ -1,5 +1,5 @@
 //! `spoac bench`: latency benchmarks across real processes (the work is done in
-//! [`spoac::bench`]; this file parses arguments and prints).
+//! [`spoac_bench`]; this file parses arguments and prints).
 //!
 //! * `spoac bench transport` — one-way latency through SPOAC's iceoryx2 services
 //!   between two processes, 64 B … full `StmSnapshot`, busy-polling and
@@ -20,13 +20,13 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use spoac::bench::executive_loop::{self, LoopConfig};
-use spoac::bench::machine::Machine;
-use spoac::bench::planner::{self, FdConfig, PlannerConfig};
-use spoac::bench::report::{self, Report, Section};
-use spoac::bench::rpc;
-use spoac::bench::stats::micros;
-use spoac::bench::transport::{self, Mode, PathKind, PeerSpec, Size, TransportConfig, parse_list, run_peer};
+use spoac_bench::executive_loop::{self, LoopConfig};
+use spoac_bench::machine::Machine;
+use spoac_bench::planner::{self, FdConfig, PlannerConfig};
+use spoac_bench::report::{self, Report, Section};
+use spoac_bench::rpc;
+use spoac_bench::stats::micros;
+use spoac_bench::transport::{self, Mode, PathKind, PeerSpec, Size, TransportConfig, parse_list, run_peer};
 
 /// Arguments of `spoac bench`.
 #[derive(Debug, clap::Args)]

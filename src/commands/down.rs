@@ -13,7 +13,7 @@ use anyhow::Context as _;
 use spoac_ipc_schema::{Role, Transport};
 
 use super::up::LAST_STOP_FILE;
-use crate::group::{RunDir, group_resources};
+use spoac_group::{RunDir, group_resources};
 
 /// Arguments of `spoac down`.
 #[derive(Debug, clap::Args)]

@@ -1,11 +1,11 @@
 //! `spoac executive`: the Central Executive Agent role (a thin call of
-//! `spoac_executive::service::run`).
+//! `spoac_roles::executive::run`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use spoac_executive::service::{self, DEFAULT_PERIOD_NS, ExecutiveOptions};
+use spoac_roles::executive::{self, DEFAULT_PERIOD_NS, ExecutiveOptions};
 
 /// Arguments of `spoac executive`.
 #[derive(Debug, clap::Args)]
@@ -69,11 +69,11 @@ pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
         prefetch_config: !args.no_prefetch,
         assumptions,
     };
-    let summary = service::run(options)?;
+    let summary = executive::run(options)?;
     if args.json {
         println!("{}", summary.to_json());
     } else {
-        println!("{}", service::summary_line(&summary));
+        println!("{}", executive::summary_line(&summary));
     }
     Ok(ExitCode::SUCCESS)
 }

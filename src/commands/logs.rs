@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use anyhow::{Context as _, bail};
 
-use crate::group::RunDir;
+use spoac_group::RunDir;
 
 /// How often `-f` looks for new output.
 pub const FOLLOW_POLL: Duration = Duration::from_millis(200);

@@ -1,6 +1,6 @@
 //! `spoac ltm`: the long-term-memory role. Loads the library (refusing to start
 //! when it has problems), then serves it until SIGINT/SIGTERM
-//! ([`spoac_memory::service`]).
+//! ([`spoac_roles::ltm`]).
 
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -31,11 +31,11 @@ pub fn run(args: LtmArgs) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(1));
         }
     };
-    let stop = spoac_memory::service::install_stop_signals()?;
+    let stop = spoac_roles::ltm::install_stop_signals()?;
     let transport = spoac_ipc_schema::Transport::open(&args.group.group, spoac_ipc_schema::Role::Ltm)
         .context("opening the iceoryx2 node of the LTM")?;
-    let servers = spoac_memory::service::LtmServers::open(&transport)?;
-    let stats = spoac_memory::service::serve_on(&library, &servers, stop, || {
+    let servers = spoac_roles::ltm::LtmServers::open(&transport)?;
+    let stats = spoac_roles::ltm::serve_on(&library, &servers, stop, || {
         let oacs = library.oac_names().count();
         let scenarios = library.scenario_names().count();
         println!(

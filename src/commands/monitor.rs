@@ -28,7 +28,7 @@ use spoac_ipc_schema::{
 };
 
 use super::status::{ask_infos, planner_state_word};
-use crate::group::{ProcessStatus, RunDir};
+use spoac_group::{ProcessStatus, RunDir};
 
 /// Recent events kept (and the newest shown).
 pub const EVENT_CAPACITY: usize = 200;
@@ -609,7 +609,7 @@ mod tests {
     use spoac_ipc_schema::{FailureReason, Name, OacInstance, PlannerState, Text};
 
     use super::*;
-    use crate::group::{GroupRole, ProcessState, RestartPolicy};
+    use spoac_group::{GroupRole, ProcessState, RestartPolicy};
 
     fn model() -> MonitorModel {
         let mut model = MonitorModel::new("kitchen");

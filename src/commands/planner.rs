@@ -1,12 +1,12 @@
 //! `spoac planner`: the planner and plan execution monitor role (a thin call of
-//! `spoac_planner::service::run`).
+//! `spoac_roles::planner::run`).
 
 use std::process::ExitCode;
 use std::time::Duration;
 
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
-use spoac_planner::service::{self, PlannerOptions};
+use spoac_roles::planner::{self, PlannerOptions};
 
 /// Arguments of `spoac planner`.
 #[derive(Debug, clap::Args)]
@@ -36,7 +36,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<ExitCode> {
     let policy = Policy::parse(&args.policy)?;
     let mut search = if args.satisficing { SearchConfig::satisficing() } else { SearchConfig::default() };
     search.time_limit = Some(Duration::from_secs_f64(args.time_limit_s));
-    service::run(PlannerOptions {
+    planner::run(PlannerOptions {
         group: args.group.group,
         scenario: args.scenario,
         policy,

@@ -15,7 +15,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use serde_json::{Value as Json, json};
+use spoac_ipc_schema::call::find_calls;
+use spoac_ipc_schema::keys::{self, ids};
 use spoac_ipc_schema::{ActionOutcome, CeaEventKind, LoopStats, PlannerEventKind, Role, Transport, services};
+use spoac_sim::GroundTruth;
 
 use spoac_executive::rt::monotonic_ns;
 
@@ -173,29 +176,6 @@ fn forward_lines(stdout: ChildStdout, tx: mpsc::Sender<String>) {
     }
 }
 
-/// Where an object is in the simulated world, from the sim's ground truth.
-fn world_surface<'a>(truth: &'a Json, object: &str) -> Option<&'a str> {
-    truth["objects"].as_array()?.iter().find(|o| o["id"] == object)?["surface"].as_str()
-}
-
-/// The make-drink goal checked in the world: every object on the Sideboard and
-/// the fridge door closed. (`spoac soak` checks each task's goal with it too.)
-pub fn world_check(truth: &Json, objects: &[String]) -> Vec<String> {
-    let mut problems = Vec::new();
-    for object in objects {
-        match world_surface(truth, object) {
-            Some("Sideboard") => {}
-            other => problems
-                .push(format!("{object} is on {} in the world, not on the Sideboard", other.unwrap_or("nothing"))),
-        }
-    }
-    let door = truth["fridge_door_angle"].as_f64().unwrap_or(f64::NAN);
-    if !(door.abs() < 0.1) {
-        problems.push(format!("the fridge door stands open at {door:.2} rad in the world"));
-    }
-    problems
-}
-
 fn stats_json(stats: &LoopStats) -> Json {
     json!({
         "ticks": stats.ticks,
@@ -276,7 +256,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     spoac_planner::pks::parse_formula(&formula).with_context(|| format!("goal {formula:?}"))?;
     say(format!("spoac run: group {group}, layout {}, seed {}, faults {:?}", args.layout, args.seed, args.faults));
     say(format!("goal: {}", formula.split_whitespace().collect::<Vec<_>>().join(" ")));
-    let mut handoff = HandoffLatency::new(spoac_executive::service::DEFAULT_PERIOD_NS);
+    let mut handoff = HandoffLatency::new(spoac_roles::executive::DEFAULT_PERIOD_NS);
     handoff.goal_sent(monotonic_ns());
     send_goal(&transport, &formula, true, Duration::from_secs(30))?;
 
@@ -372,23 +352,23 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let executive_lines = executive.stop(Duration::from_secs(3));
     let sim_lines = sim.stop(Duration::from_secs(3));
     let _ = ltm.stop(Duration::from_secs(3));
-    let truth: Option<Json> =
+    let truth: Option<GroundTruth> =
         sim_lines.iter().rev().find(|l| l.starts_with('{')).and_then(|l| serde_json::from_str(l).ok());
     let loop_stats: Option<Json> =
         executive_lines.iter().rev().find(|l| l.starts_with('{')).and_then(|l| serde_json::from_str(l).ok());
     // Every object the goal wants on the sideboard is checked in the world.
-    let mut objects: Vec<String> = Vec::new();
-    let mut rest = formula.as_str();
-    while let Some(i) = rest.find("objLocation(") {
-        rest = &rest[i + "objLocation(".len()..];
-        if let Some((object, location)) = rest.split_once(',') {
-            if location.trim_start().starts_with("Sideboard") && !objects.contains(&object.trim().to_owned()) {
-                objects.push(object.trim().to_owned());
-            }
+    let mut objects: Vec<&str> = Vec::new();
+    for atom in find_calls(&formula) {
+        if let [object, location] = atom.args.as_slice()
+            && atom.name == keys::OBJ_LOCATION
+            && location.text == ids::SIDEBOARD
+            && !objects.contains(&object.text)
+        {
+            objects.push(object.text);
         }
     }
     let world_problems = match &truth {
-        Some(truth) => world_check(truth, &objects),
+        Some(truth) => truth.delivery_problems(&objects, true),
         None => vec!["the simulator's ground truth was not available".to_owned()],
     };
     let failure = fail_reason.or_else(|| {

@@ -1,4 +1,4 @@
-//! `spoac sim`: the simulated kitchen role ([`spoac_perception::service`]).
+//! `spoac sim`: the simulated kitchen role ([`spoac_roles::sim`]).
 //!
 //! Publishes `SensorFrame`s on `robot/sensors`, reads `MotorCommand`s from
 //! `robot/commands`, and prints the world's ground truth as one line of JSON on
@@ -7,7 +7,7 @@
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use spoac_perception::service::{self, Pacing, SimOptions};
+use spoac_roles::sim::{self, Pacing, SimOptions};
 
 /// Arguments of `spoac sim`.
 #[derive(Debug, clap::Args)]
@@ -18,7 +18,7 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Initial layout: make-drink, holding-cup, stacked, combined, or a variant spec such as
-    /// `cups=2,stacked,juice=no,at=Stove,jitter=0.05,seed=7` (see spoac_perception::Variant).
+    /// `cups=2,stacked,juice=no,at=Stove,jitter=0.05,seed=7` (see spoac_sim::Variant).
     #[arg(long, default_value = "make-drink")]
     layout: String,
     /// Move the layout's objects by up to this many metres on their surfaces (seeded).
@@ -58,10 +58,10 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         max_ticks: args.max_ticks,
     };
     // Reject bad arguments before touching shared memory.
-    service::build_world(&options)?;
-    service::install_signals()?;
+    sim::build_world(&options)?;
+    sim::install_signals()?;
     let mut stdout = std::io::stdout().lock();
-    let report = service::run(&options, &mut stdout).context("running the simulated kitchen")?;
+    let report = sim::run(&options, &mut stdout).context("running the simulated kitchen")?;
     tracing::info!(ticks = report.ticks, overruns = report.overruns, "spoac sim done");
     Ok(ExitCode::SUCCESS)
 }

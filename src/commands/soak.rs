@@ -1,22 +1,22 @@
 //! `spoac soak`: leave the whole process group running through randomised
 //! make-drink tasks while faults strike, and prove that nothing degrades.
 //!
-//! Starts the group under the supervisor (`crate::group`), runs task after task
-//! (each a seeded [`Variant`](spoac_perception::Variant) of the kitchen) for
+//! Starts the group under the supervisor (`spoac_group`), runs task after task
+//! (each a seeded [`Variant`](spoac_sim::Variant) of the kitchen) for
 //! `--duration`, injects the `--faults` plan, and writes a Markdown report with SVG
 //! plots and a JSON summary to `--out`. Exit 0 when every invariant holds (or
 //! cannot be judged yet: a run too short for a growth verdict), 1 when one breaks,
-//! 2 on bad input or a group that does not start. See `crate::soak` and the README.
+//! 2 on bad input or a group that does not start. See `spoac_soak` and the README.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
 
-use crate::soak::driver::{self, SoakOptions};
-use crate::soak::metrics::Verdict;
-use crate::soak::plan::{FaultPlanSpec, duration};
-use crate::soak::report::{self, RunInfo};
+use spoac_soak::driver::{self, SoakOptions};
+use spoac_soak::metrics::Verdict;
+use spoac_soak::plan::{FaultPlanSpec, duration};
+use spoac_soak::report::{self, RunInfo};
 
 /// Arguments of `spoac soak`.
 #[derive(Debug, clap::Args)]
@@ -75,7 +75,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&out).with_context(|| format!("create the report directory {}", out.display()))?;
     let text = args.format == "text";
     spoac_ipc_schema::shutdown::install();
-    let started_unix_ms = crate::group::unix_ms();
+    let started_unix_ms = spoac_group::unix_ms();
     let options = SoakOptions {
         group: group.clone(),
         duration: args.duration,
@@ -91,7 +91,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
     let outcome = driver::run(options)?;
 
     let records = &outcome.records;
-    let final_lateness = outcome.last_stats.map_or([0; 4], |s| crate::soak::record::StatsPoint::lateness(&s));
+    let final_lateness = outcome.last_stats.map_or([0; 4], |s| spoac_soak::record::StatsPoint::lateness(&s));
     let totals = report::totals(records, outcome.ledger.counts, outcome.elapsed_s, final_lateness);
     let growth = report::growth_series(records, args.warmup.as_secs_f64());
     let mut invariants = report::invariants(records, &totals, &outcome.ledger.details, &growth);

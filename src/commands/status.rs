@@ -15,7 +15,7 @@ use spoac_ipc_schema::{
     PlannerInfoResponse, PlannerState, Role, Transport, TransportError, services, wait_response,
 };
 
-use crate::group::{GroupStatus, RunDir, unix_ms};
+use spoac_group::{GroupStatus, RunDir, unix_ms};
 
 /// Arguments of `spoac status`.
 #[derive(Debug, clap::Args)]

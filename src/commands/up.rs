@@ -16,7 +16,7 @@ use anyhow::{Context as _, bail};
 use clap::Parser as _;
 use serde_json::json;
 
-use crate::group::{
+use spoac_group::{
     GroupStatus, LaunchError, LaunchErrors, LaunchSpec, RunDir, StopMethod, StopReport, Supervisor, SupervisorOptions,
     log_tail,
 };
@@ -203,7 +203,7 @@ fn detach(spec: &LaunchSpec, file: Option<&Path>) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(1));
         }
         if let Ok(Some(state)) = run_dir.read_state()
-            && state.phase == crate::group::GroupPhase::Running
+            && state.phase == spoac_group::GroupPhase::Running
             && state.supervisor_pid == child.id()
         {
             println!(

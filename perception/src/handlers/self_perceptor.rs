@@ -5,7 +5,7 @@ use spoac_memory::{SELF_ID, Stm, StmError};
 
 use super::PerceptionHandler;
 use crate::kitchen;
-use crate::world::{grip_name, hand_id};
+use spoac_ipc_schema::keys::{self, grip_symbol, ids};
 
 /// Writes `self` (`base.pose`, `robotLocation`) and the hands (`isHand`,
 /// `hand.position`, `hand.grip`, `hand.force`); sets `handEmpty` true at start-up
@@ -28,8 +28,8 @@ impl PerceptionHandler for SelfPerceptor {
     fn start(&mut self, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
         stm.ensure_object(SELF_ID)?;
         for h in 0..HAND_COUNT {
-            stm.set(hand_id(h), "isHand", Value::Bool(true), now_ns)?;
-            stm.set(hand_id(h), "handEmpty", Value::Bool(true), now_ns)?;
+            stm.set(ids::hand(h), keys::IS_HAND, Value::Bool(true), now_ns)?;
+            stm.set(ids::hand(h), keys::HAND_EMPTY, Value::Bool(true), now_ns)?;
         }
         Ok(())
     }
@@ -47,10 +47,10 @@ impl PerceptionHandler for SelfPerceptor {
             }
         }
         for (h, hand) in frame.hands.iter().enumerate() {
-            let id = hand_id(h);
-            stm.set(id, "isHand", Value::Bool(true), now_ns)?;
+            let id = ids::hand(h);
+            stm.set(id, keys::IS_HAND, Value::Bool(true), now_ns)?;
             stm.set(id, "hand.position", Value::Vec3(hand.position), now_ns)?;
-            stm.set(id, "hand.grip", Value::Symbol(Name::from_static(grip_name(hand.grip))), now_ns)?;
+            stm.set(id, keys::HAND_GRIP, Value::Symbol(Name::from_static(grip_symbol(hand.grip))), now_ns)?;
             stm.set(id, "hand.force", Value::Float(f64::from(hand.wrist_force_n)), now_ns)?;
         }
         Ok(())

@@ -1,5 +1,5 @@
 //! The in-process harness of the World tests: the simulated kitchen
-//! (`spoac_perception::World`), the thesis's perception handler chain into an STM
+//! (`spoac_sim::World`), the thesis's perception handler chain into an STM
 //! with the `make-drink` decay horizons, the shipped ARMAR-III long-term memory for
 //! each OAC's action and configuration, and a skill ticked in between — per tick:
 //! sense → handler chain → skill tick → world step, as the executive's loop does.
@@ -14,7 +14,8 @@ use spoac_ipc_schema::{
     OacInstance, SensorFrame,
 };
 use spoac_memory::{BUILTIN_LIBRARY_DIR, Library, SELF_ID, Stm, decay_table};
-use spoac_perception::{FaultSchedule, Layout, PerceptionChain, World, WorldConfig};
+use spoac_perception::PerceptionChain;
+use spoac_sim::{FaultSchedule, Layout, World, WorldConfig};
 use spoac_skills::{Action, ActionContext, Skill, Status};
 
 /// How an OAC ended in the harness.

@@ -1,0 +1,445 @@
+//! The `spoac sim` process: the [`World`] as the robot of a process group.
+//!
+//! Publishes one [`SensorFrame`] per tick on `robot/sensors` and reads the newest
+//! [`MotorCommand`] from `robot/commands`. Two pacings:
+//! * [`Pacing::Realtime`] (default) — steps at 30 Hz of wall-clock time from
+//!   absolute deadlines (`start + k · period`, so lateness never accumulates) and
+//!   sleeps until the next one; a tick without a new command reuses the last one;
+//! * [`Pacing::Lockstep`] — steps once for each command received, sleeping on the
+//!   command topic's wake-up event in between (tests that must not depend on the
+//!   wall clock); after 100 ms without a command it re-sends the current frame
+//!   (same sequence number) so that a late subscriber is not left without one.
+//!
+//! Ground truth for end-to-end tests: one line of JSON ([`GroundTruth`]) on the
+//! output when the process stops (SIGINT, SIGTERM, `max_ticks`) and whenever it
+//! receives SIGUSR1. Every other line it prints starts with `sim ` (the
+//! `sim ready: …` line once it publishes), so a reader takes the lines starting
+//! with `{`. Nothing here is on the executive's hot path.
+//!
+//! Test harnesses (the soak driver) use `sim/control` ([`SimRequest`]): reset the
+//! kitchen to another layout or variant without restarting the process (the clock
+//! and the frames' sequence numbers run on), schedule faults relative to now, and
+//! read the ground truth. Requests are served between ticks; a rejected request
+//! changes nothing and says why.
+
+use core::sync::atomic::{AtomicBool, Ordering};
+use core::time::Duration;
+use std::io::Write;
+use std::time::Instant;
+
+use spoac_ipc_schema::docs::{self, SimRequest, SimResponse};
+use spoac_ipc_schema::services::{ROBOT_COMMANDS, ROBOT_SENSORS, SIM_CONTROL};
+use spoac_ipc_schema::{
+    InPlace, MotorCommand, PortError, Role, RpcServer, SensorFrame, TopicPublisher, Transport, TransportError,
+    respond_bytes,
+};
+
+use spoac_sim::GroundTruth;
+use spoac_sim::{FaultSchedule, FaultSpecError};
+use spoac_sim::{Layout, LayoutError};
+use spoac_sim::{TICK_HZ, World, WorldConfig, WorldError};
+
+/// How the simulator paces its ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pacing {
+    /// 30 Hz of wall-clock time.
+    Realtime,
+    /// One tick per received command.
+    Lockstep,
+}
+
+/// What `spoac sim` was asked to do.
+#[derive(Debug, Clone)]
+pub struct SimOptions {
+    /// Process group.
+    pub group: String,
+    /// Seed.
+    pub seed: u64,
+    /// Layout preset name or variant spec ([`Layout::from_spec`]).
+    pub layout: String,
+    /// Seeded jitter (m) of the layout's objects on their surfaces; 0 = the preset as is.
+    pub jitter_m: f32,
+    /// Fault spec (see [`FaultSchedule::parse`]).
+    pub faults: String,
+    /// Detection noise σ (m).
+    pub noise: f32,
+    /// Detection dropout probability.
+    pub dropout: f32,
+    /// Pacing.
+    pub pacing: Pacing,
+    /// Stop after this many ticks.
+    pub max_ticks: Option<u64>,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            group: "default".to_owned(),
+            seed: 0,
+            layout: "make-drink".to_owned(),
+            jitter_m: 0.0,
+            faults: String::new(),
+            noise: 0.005,
+            dropout: 0.0,
+            pacing: Pacing::Realtime,
+            max_ticks: None,
+        }
+    }
+}
+
+/// `spoac sim` failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// Unknown layout.
+    #[error(transparent)]
+    Layout(#[from] LayoutError),
+    /// Bad `--faults`.
+    #[error("bad --faults")]
+    Faults(#[from] FaultSpecError),
+    /// The world rejected the configuration.
+    #[error(transparent)]
+    World(#[from] WorldError),
+    /// Opening the transport or a port.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// Sending or receiving.
+    #[error("sending or receiving on a robot topic failed")]
+    Port(#[from] PortError),
+    /// Installing the signal handlers.
+    #[error("cannot install signal handlers: {0}")]
+    Signals(std::io::Error),
+    /// Writing the ground truth.
+    #[error("cannot write the ground truth: {0}")]
+    Output(std::io::Error),
+}
+
+/// Why the simulator stopped, and what it did.
+#[derive(Debug, Clone)]
+pub struct SimReport {
+    /// Ticks stepped.
+    pub ticks: u64,
+    /// Realtime ticks whose deadline had already passed when the tick was done.
+    pub overruns: u64,
+    /// Commands received.
+    pub commands: u64,
+    /// The final ground truth (also printed).
+    pub truth: GroundTruth,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+static DUMP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(signal: libc::c_int) {
+    // Only atomic stores: async-signal-safe.
+    if signal == libc::SIGUSR1 {
+        DUMP.store(true, Ordering::SeqCst);
+    } else {
+        STOP.store(true, Ordering::SeqCst);
+    }
+}
+
+/// Installs SIGINT/SIGTERM (stop) and SIGUSR1 (print the ground truth) handlers.
+pub fn install_signals() -> Result<(), SimError> {
+    for signal in [libc::SIGINT, libc::SIGTERM, libc::SIGUSR1] {
+        // SAFETY: a zeroed sigaction is "no flags, empty mask"; the handler only
+        // stores to atomics.
+        let result = unsafe {
+            let mut action: libc::sigaction = core::mem::zeroed();
+            action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+            libc::sigemptyset(&mut action.sa_mask);
+            libc::sigaction(signal, &action, core::ptr::null_mut())
+        };
+        if result != 0 {
+            return Err(SimError::Signals(std::io::Error::last_os_error()));
+        }
+    }
+    Ok(())
+}
+
+/// Asks a running [`run`] in this process to stop (as SIGTERM does).
+pub fn request_stop() {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// The world configuration `options` describe (no IPC).
+pub fn world_config(options: &SimOptions) -> Result<WorldConfig, SimError> {
+    let mut layout = Layout::from_spec(&options.layout)?;
+    if options.jitter_m > 0.0 {
+        layout = layout.jittered(options.seed, options.jitter_m);
+    }
+    Ok(WorldConfig {
+        seed: options.seed,
+        noise: options.noise,
+        dropout: options.dropout,
+        layout,
+        faults: FaultSchedule::parse(&options.faults)?,
+    })
+}
+
+/// Builds the world `options` describe (no IPC).
+pub fn build_world(options: &SimOptions) -> Result<World, SimError> {
+    Ok(World::new(world_config(options)?)?)
+}
+
+/// Serves one `sim/control` request on `world`; `command` is the motor command the
+/// sim applies until the next one arrives (a reset holds the robot still).
+fn control(world: &mut World, command: &mut MotorCommand, request: &SimRequest) -> SimResponse {
+    match request {
+        SimRequest::Reset { layout, seed, noise_m, dropout, faults } => {
+            let options = SimOptions {
+                seed: *seed,
+                layout: layout.clone(),
+                faults: faults.clone(),
+                noise: *noise_m,
+                dropout: *dropout,
+                ..SimOptions::default()
+            };
+            let result = world_config(&options).and_then(|config| Ok(world.reset(config)?));
+            match result {
+                Ok(()) => {
+                    *command = MotorCommand::HOLD;
+                    command.head = world.head();
+                    tracing::info!(layout = %layout, seed, tick = world.tick(), "sim reset");
+                    SimResponse::Done { tick: world.tick() }
+                }
+                Err(e) => SimResponse::Error(format!("reset refused: {}", error_chain(&e))),
+            }
+        }
+        SimRequest::Inject { faults } => {
+            let result = FaultSchedule::parse(faults)
+                .map_err(SimError::from)
+                .and_then(|schedule| Ok(world.schedule(&schedule)?));
+            match result {
+                Ok(()) => SimResponse::Done { tick: world.tick() },
+                Err(e) => SimResponse::Error(format!("faults {faults:?} refused: {}", error_chain(&e))),
+            }
+        }
+        SimRequest::Truth => SimResponse::Truth { tick: world.tick(), json: world.truth().to_json() },
+    }
+}
+
+fn error_chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        text.push_str(": ");
+        text.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    text
+}
+
+/// Asking the sim over `sim/control` failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimControlError {
+    /// The client could not be opened.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// Sending or receiving failed.
+    #[error(transparent)]
+    Port(#[from] PortError),
+    /// The request or the answer could not be (de)coded.
+    #[error(transparent)]
+    Codec(#[from] docs::CodecError),
+    /// Nobody answered.
+    #[error("no answer from `spoac sim` in group {group:?} within {timeout:?} (is it running?)")]
+    NoAnswer {
+        /// The group asked.
+        group: String,
+        /// How long it waited.
+        timeout: Duration,
+    },
+}
+
+/// A client of a group's `sim/control` (soak driver, tests). Cold path.
+pub struct SimControl {
+    client: spoac_ipc_schema::RpcClient<[u8], [u8]>,
+    group: String,
+}
+
+impl core::fmt::Debug for SimControl {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SimControl").field("group", &self.group).finish_non_exhaustive()
+    }
+}
+
+impl SimControl {
+    /// Opens the client (no sim needs to run yet).
+    pub fn open(transport: &Transport) -> Result<SimControl, SimControlError> {
+        Ok(SimControl { client: transport.byte_client(&SIM_CONTROL)?, group: transport.group().to_owned() })
+    }
+
+    /// Sends `request` and waits for the answer at most `timeout`. Not resent: a
+    /// reset must not happen twice because an answer was slow.
+    pub fn ask(&self, request: &SimRequest, timeout: Duration) -> Result<SimResponse, SimControlError> {
+        let bytes = docs::encode(request)?;
+        let pending = self.client.request_bytes(&bytes)?;
+        match spoac_ipc_schema::wait_response_bytes(&pending, timeout)? {
+            Some(response) => Ok(docs::decode(response.payload())?),
+            None => Err(SimControlError::NoAnswer { group: self.group.clone(), timeout }),
+        }
+    }
+
+    /// Sends raw bytes (for tests of undecodable requests).
+    pub fn ask_raw(&self, bytes: &[u8], timeout: Duration) -> Result<SimResponse, SimControlError> {
+        let pending = self.client.request_bytes(bytes)?;
+        match spoac_ipc_schema::wait_response_bytes(&pending, timeout)? {
+            Some(response) => Ok(docs::decode(response.payload())?),
+            None => Err(SimControlError::NoAnswer { group: self.group.clone(), timeout }),
+        }
+    }
+}
+
+/// Answers every waiting `sim/control` request; returns whether the world was reset.
+fn serve_control(
+    server: &RpcServer<[u8], [u8]>,
+    world: &mut World,
+    command: &mut MotorCommand,
+) -> Result<bool, PortError> {
+    let mut reset = false;
+    while let Some(request) = server.receive_bytes()? {
+        let response = match docs::decode::<SimRequest>(request.payload()) {
+            Ok(asked) => {
+                reset |= matches!(asked, SimRequest::Reset { .. });
+                control(world, command, &asked)
+            }
+            Err(e) => SimResponse::Error(format!("undecodable sim/control request: {e}")),
+        };
+        match docs::encode(&response) {
+            Ok(bytes) => respond_bytes(&request, &bytes)?,
+            Err(e) => tracing::warn!("sim/control: cannot encode the answer: {e}"),
+        }
+    }
+    server.clear_wakeups()?;
+    Ok(reset)
+}
+
+fn publish(publisher: &TopicPublisher<SensorFrame>, world: &World) -> Result<(), PortError> {
+    publisher.publish_in_place(|slot| {
+        let frame = slot.write(SensorFrame::EMPTY);
+        world.sense(frame);
+        // SAFETY: the whole frame was written by `slot.write`.
+        unsafe { InPlace::written() }
+    })?;
+    Ok(())
+}
+
+fn write_truth(out: &mut dyn Write, world: &World) -> Result<GroundTruth, SimError> {
+    let truth = world.truth();
+    writeln!(out, "{}", truth.to_json()).and_then(|()| out.flush()).map_err(SimError::Output)?;
+    Ok(truth)
+}
+
+/// Runs the simulator until SIGINT/SIGTERM, [`request_stop`] or `max_ticks`;
+/// writes the `sim ready` line and ground-truth lines to `out`. Install the signal
+/// handlers first ([`install_signals`]) when running as a process.
+pub fn run(options: &SimOptions, out: &mut dyn Write) -> Result<SimReport, SimError> {
+    let mut world = build_world(options)?;
+    let transport = Transport::open(&options.group, Role::Sim)?;
+    let sensors = transport.publisher(&ROBOT_SENSORS)?;
+    let commands = transport.subscriber(&ROBOT_COMMANDS)?;
+    let control_server = transport.byte_server(&SIM_CONTROL)?;
+    // Until the executive speaks: hold everything, the head where it is.
+    let mut command = MotorCommand::HOLD;
+    command.head = world.head();
+    let mut received = 0u64;
+    let mut overruns = 0u64;
+    publish(&sensors, &world)?;
+    writeln!(
+        out,
+        "sim ready: group {}, layout {}, seed {}, {}",
+        options.group,
+        world.layout_name(),
+        options.seed,
+        match options.pacing {
+            Pacing::Realtime => "realtime 30 Hz",
+            Pacing::Lockstep => "lockstep",
+        }
+    )
+    .and_then(|()| out.flush())
+    .map_err(SimError::Output)?;
+    tracing::info!(group = %options.group, layout = world.layout_name(), seed = options.seed, "sim running");
+
+    let period = Duration::from_nanos(1_000_000_000 / u64::from(TICK_HZ));
+    let start = Instant::now();
+    let mut deadline_index = 0u32;
+    let done = |world: &World| STOP.load(Ordering::SeqCst) || options.max_ticks.is_some_and(|m| world.tick() >= m);
+    while !done(&world) {
+        if DUMP.swap(false, Ordering::SeqCst) {
+            write_truth(out, &world)?;
+        }
+        match options.pacing {
+            Pacing::Realtime => {
+                if let Some(sample) = commands.latest()? {
+                    command = *sample;
+                    received += 1;
+                }
+                serve_control(&control_server, &mut world, &mut command)?;
+                world.step(&command);
+                publish(&sensors, &world)?;
+                deadline_index = deadline_index.saturating_add(1);
+                let deadline = start + period * deadline_index;
+                let now = Instant::now();
+                if deadline > now {
+                    std::thread::sleep(deadline - now);
+                } else {
+                    overruns += 1;
+                }
+            }
+            Pacing::Lockstep => {
+                // A signal interrupts the wait: look at the flags again.
+                let woken = match commands.wait(Duration::from_millis(100)) {
+                    Ok(woken) => woken,
+                    Err(PortError::Wait(_)) => true,
+                    Err(e) => return Err(e.into()),
+                };
+                if serve_control(&control_server, &mut world, &mut command)? || !woken {
+                    // Idle or reset: send the current frame (again: same sequence) so
+                    // that a subscriber that connected after the last send gets it; the
+                    // publisher only hands its history to new subscribers when it sends.
+                    publish(&sensors, &world)?;
+                }
+                while let Some(sample) = commands.receive()? {
+                    command = *sample;
+                    received += 1;
+                    world.step(&command);
+                    publish(&sensors, &world)?;
+                    if done(&world) {
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    let truth = write_truth(out, &world)?;
+    tracing::info!(ticks = world.tick(), overruns, commands = received, "sim stopped");
+    Ok(SimReport { ticks: world.tick(), overruns, commands: received, truth })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_options_are_reported_before_any_ipc() {
+        let options = SimOptions { layout: "breakfast".into(), ..SimOptions::default() };
+        assert!(matches!(build_world(&options), Err(SimError::Layout(_))));
+        let options = SimOptions { faults: "slip@soon".into(), ..SimOptions::default() };
+        let err = build_world(&options).unwrap_err();
+        assert!(matches!(&err, SimError::Faults(e) if e.column == 6), "{err}");
+        let options = SimOptions { dropout: 2.0, ..SimOptions::default() };
+        assert!(matches!(build_world(&options), Err(SimError::World(_))));
+    }
+
+    #[test]
+    fn jitter_moves_the_objects_deterministically() {
+        let plain = build_world(&SimOptions::default()).unwrap();
+        let options = SimOptions { jitter_m: 0.05, seed: 9, ..SimOptions::default() };
+        let a = build_world(&options).unwrap();
+        let b = build_world(&options).unwrap();
+        assert_eq!(a.object_position("cup1"), b.object_position("cup1"));
+        assert_ne!(a.object_position("cup1"), plain.object_position("cup1"));
+    }
+}

@@ -1,0 +1,662 @@
+//! Fault injection: what can go wrong in the kitchen, and when.
+//!
+//! A [`Fault`] is applied at once with [`World::inject`](crate::World::inject); a
+//! [`FaultSchedule`] applies faults at given ticks while the world steps. The
+//! schedule parses from the short spec that `spoac sim --faults` takes:
+//!
+//! ```text
+//! spec   := entry (',' entry)*
+//! entry  := fault '@' time ('-' time)?
+//! time   := number ('s' | 'ms' | 't')          seconds, milliseconds or 30 Hz ticks
+//! fault  := 'slip' (':' hand)?                  the held object falls out now
+//!         | 'slip' (':' hand)? ':after=' N      the next grasp slips N ticks after closing
+//!         | 'move:' object ':' workspace        a person carries it to that workspace
+//!         | 'hide:' object                      the camera stops seeing it
+//!         | 'block-door' (':' angle_rad)?       the fridge door cannot open past the angle
+//!         | 'noise:' sigma_m                    detection noise σ (m) from now on
+//!         | 'dropout:' probability              each visible object is missed with this probability
+//! hand   := 'right' | 'left'
+//! ```
+//!
+//! A range `@a-b` ends the fault at `b` (hide, block-door, slip after N; noise and
+//! dropout return to the world's configured values); instant faults (slip, move)
+//! take a single time. Example:
+//! `slip@20s,move:cup1:Sideboard@40s,hide:applejuice@10s-15s,block-door@0s`.
+//! Errors name the column (1-based, in characters) of the offending token.
+
+use core::fmt;
+use core::str::FromStr;
+
+use spoac_ipc_schema::{LEFT_HAND, NAME_CAPACITY, Name, RIGHT_HAND};
+
+use crate::world::TICK_HZ;
+use spoac_perception::kitchen::Workspace;
+
+/// Angle (rad) a blocked door stops at unless the spec says otherwise.
+pub const DEFAULT_BLOCKED_DOOR_ANGLE: f32 = 0.1;
+
+/// One thing that goes wrong.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fault {
+    /// The object held in `hand` (`None`: in every hand) falls out now.
+    Slip {
+        /// [`RIGHT_HAND`], [`LEFT_HAND`] or every hand.
+        hand: Option<usize>,
+    },
+    /// The next grasp of `hand` (`None`: of either hand) slips `ticks` after the
+    /// fingers close on the object.
+    SlipAfter {
+        /// Which hand.
+        hand: Option<usize>,
+        /// Ticks between closing and slipping.
+        ticks: u32,
+    },
+    /// Cancels a pending [`Fault::SlipAfter`].
+    CancelSlip {
+        /// Which hand.
+        hand: Option<usize>,
+    },
+    /// A person takes the object (out of a hand, if held) and puts it on the
+    /// surface of workspace `to`.
+    MoveObject {
+        /// Object id.
+        object: Name,
+        /// Destination (must have a surface: not `DeliverNode`).
+        to: Workspace,
+    },
+    /// The camera stops recognising the object.
+    Hide {
+        /// Object id.
+        object: Name,
+    },
+    /// Ends a [`Fault::Hide`].
+    Show {
+        /// Object id.
+        object: Name,
+    },
+    /// The fridge door cannot open beyond `max_angle_rad`.
+    BlockDoor {
+        /// Largest angle (rad).
+        max_angle_rad: f32,
+    },
+    /// Ends a [`Fault::BlockDoor`].
+    UnblockDoor,
+    /// Detection noise becomes `sigma_m` (a flickering lamp, a smeared lens).
+    Noise {
+        /// Standard deviation (m) of each detected point's axes, at least 0.
+        sigma_m: f32,
+    },
+    /// Ends a [`Fault::Noise`]: back to the configured noise.
+    EndNoise,
+    /// Each visible object is missed with `probability` per frame.
+    Dropout {
+        /// 0 to 1.
+        probability: f32,
+    },
+    /// Ends a [`Fault::Dropout`]: back to the configured dropout.
+    EndDropout,
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let hand = |h: &Option<usize>| match h {
+            Some(RIGHT_HAND) => ":right",
+            Some(_) => ":left",
+            None => "",
+        };
+        match self {
+            Fault::Slip { hand: h } => write!(f, "slip{}", hand(h)),
+            Fault::SlipAfter { hand: h, ticks } => write!(f, "slip{}:after={ticks}", hand(h)),
+            Fault::CancelSlip { hand: h } => write!(f, "cancel-slip{}", hand(h)),
+            Fault::MoveObject { object, to } => write!(f, "move:{object}:{to}"),
+            Fault::Hide { object } => write!(f, "hide:{object}"),
+            Fault::Show { object } => write!(f, "show:{object}"),
+            Fault::BlockDoor { max_angle_rad } => write!(f, "block-door:{max_angle_rad}"),
+            Fault::UnblockDoor => f.write_str("unblock-door"),
+            Fault::Noise { sigma_m } => write!(f, "noise:{sigma_m}"),
+            Fault::EndNoise => f.write_str("end-noise"),
+            Fault::Dropout { probability } => write!(f, "dropout:{probability}"),
+            Fault::EndDropout => f.write_str("end-dropout"),
+        }
+    }
+}
+
+/// A fault due at a tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScheduledFault {
+    /// Tick (30 Hz, from 0) at which it applies, before that tick's motion.
+    pub tick: u64,
+    /// The fault.
+    pub fault: Fault,
+}
+
+/// Faults in tick order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FaultSchedule {
+    entries: Vec<ScheduledFault>,
+}
+
+impl FaultSchedule {
+    /// No faults.
+    pub fn new() -> FaultSchedule {
+        FaultSchedule::default()
+    }
+
+    /// Adds `fault` at `tick` (kept in tick order; same-tick faults in insertion order).
+    pub fn at(mut self, tick: u64, fault: Fault) -> FaultSchedule {
+        self.push(tick, fault);
+        self
+    }
+
+    /// Adds `fault` at `tick`.
+    pub fn push(&mut self, tick: u64, fault: Fault) {
+        let index = self.entries.partition_point(|e| e.tick <= tick);
+        self.entries.insert(index, ScheduledFault { tick, fault });
+    }
+
+    /// The entries in tick order.
+    pub fn entries(&self) -> &[ScheduledFault] {
+        &self.entries
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// This schedule with every entry `ticks` later (a spec relative to "now"
+    /// applied to a world that has already run `ticks`).
+    pub fn shifted(&self, ticks: u64) -> FaultSchedule {
+        let entries =
+            self.entries.iter().map(|e| ScheduledFault { tick: e.tick.saturating_add(ticks), ..*e }).collect();
+        FaultSchedule { entries }
+    }
+
+    /// Adds every entry of `other` (same-tick entries of `other` after ours).
+    pub fn merge(&mut self, other: &FaultSchedule) {
+        for entry in &other.entries {
+            self.push(entry.tick, entry.fault);
+        }
+    }
+
+    /// Parses a spec (see the module docs). The empty spec is the empty schedule.
+    pub fn parse(spec: &str) -> Result<FaultSchedule, FaultSpecError> {
+        let mut schedule = FaultSchedule::new();
+        if spec.trim().is_empty() {
+            return Ok(schedule);
+        }
+        let mut offset = 0;
+        for raw in spec.split(',') {
+            let entry = Entry { spec, raw, start: offset };
+            offset += raw.len() + 1;
+            entry.parse_into(&mut schedule)?;
+        }
+        Ok(schedule)
+    }
+}
+
+impl FromStr for FaultSchedule {
+    type Err = FaultSpecError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        FaultSchedule::parse(s)
+    }
+}
+
+/// A fault spec could not be parsed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("fault spec column {column} (in `{entry}`): {kind}")]
+pub struct FaultSpecError {
+    /// 1-based character column of the offending token in the whole spec.
+    pub column: usize,
+    /// The entry (between commas) it is in, trimmed.
+    pub entry: String,
+    /// What is wrong.
+    pub kind: FaultSpecErrorKind,
+}
+
+/// What is wrong with a fault spec entry.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FaultSpecErrorKind {
+    /// Nothing between two commas.
+    #[error("empty entry (two commas in a row, or a trailing comma)")]
+    EmptyEntry,
+    /// No `@time`.
+    #[error("missing `@time` (e.g. `@20s`)")]
+    MissingTime,
+    /// A time that is not a number with a unit.
+    #[error("bad time `{text}`: expected a number with unit s, ms or t (ticks), e.g. `20s`, `500ms`, `90t`")]
+    BadTime {
+        /// The text.
+        text: String,
+    },
+    /// A range whose end is not after its start.
+    #[error("the range ends at tick {end}, not after its start at tick {start}")]
+    EmptyRange {
+        /// Start tick.
+        start: u64,
+        /// End tick.
+        end: u64,
+    },
+    /// A range on a fault that happens at an instant.
+    #[error(
+        "`{fault}` happens at an instant and takes no range; ranges are for hide, block-door, noise, dropout \
+         and slip:after=N"
+    )]
+    RangeNotAllowed {
+        /// The fault name.
+        fault: &'static str,
+    },
+    /// The fault name is unknown.
+    #[error("unknown fault `{name}`: expected slip, move, hide, block-door, noise or dropout")]
+    UnknownFault {
+        /// The name.
+        name: String,
+    },
+    /// An argument is missing.
+    #[error("`{fault}` needs {what}")]
+    MissingArgument {
+        /// The fault name.
+        fault: &'static str,
+        /// What is missing (`an object id`).
+        what: &'static str,
+    },
+    /// An extra or unknown argument.
+    #[error("unexpected argument `{text}` for `{fault}`")]
+    UnexpectedArgument {
+        /// The fault name.
+        fault: &'static str,
+        /// The argument.
+        text: String,
+    },
+    /// A workspace name that is not on the map.
+    #[error("unknown workspace `{name}`: expected Sideboard, Stove or Fridge")]
+    UnknownWorkspace {
+        /// The name.
+        name: String,
+    },
+    /// `DeliverNode` has no surface to put things on.
+    #[error("`{name}` has no surface to put an object on: expected Sideboard, Stove or Fridge")]
+    NoSurface {
+        /// The name.
+        name: String,
+    },
+    /// A number that does not parse or is out of range.
+    #[error("bad number `{text}`: expected {expected}")]
+    BadNumber {
+        /// The text.
+        text: String,
+        /// What was expected.
+        expected: &'static str,
+    },
+    /// An object id longer than the name capacity.
+    #[error("object id `{text}` is longer than {NAME_CAPACITY} bytes")]
+    NameTooLong {
+        /// The id.
+        text: String,
+    },
+}
+
+struct Entry<'a> {
+    spec: &'a str,
+    raw: &'a str,
+    /// Byte offset of `raw` in `spec`.
+    start: usize,
+}
+
+impl Entry<'_> {
+    /// An error at byte `at` of `raw`.
+    fn error(&self, at: usize, kind: FaultSpecErrorKind) -> FaultSpecError {
+        let byte = (self.start + at).min(self.spec.len());
+        let column = self.spec[..byte].chars().count() + 1;
+        FaultSpecError { column, entry: self.raw.trim().to_owned(), kind }
+    }
+
+    fn parse_into(&self, schedule: &mut FaultSchedule) -> Result<(), FaultSpecError> {
+        let lead = self.raw.len() - self.raw.trim_start().len();
+        let body = self.raw.trim();
+        if body.is_empty() {
+            return Err(self.error(lead, FaultSpecErrorKind::EmptyEntry));
+        }
+        let Some(at) = body.find('@') else {
+            return Err(self.error(lead + body.len(), FaultSpecErrorKind::MissingTime));
+        };
+        let (fault_text, when_text) = (&body[..at], &body[at + 1..]);
+        let when_at = lead + at + 1;
+        let (start, end) = match when_text.find('-') {
+            Some(dash) => {
+                let start = self.time(&when_text[..dash], when_at)?;
+                let end = self.time(&when_text[dash + 1..], when_at + dash + 1)?;
+                if end <= start {
+                    return Err(self.error(when_at + dash + 1, FaultSpecErrorKind::EmptyRange { start, end }));
+                }
+                (start, Some(end))
+            }
+            None => (self.time(when_text, when_at)?, None),
+        };
+        let mut args = Args { entry: self, text: fault_text, base: lead, pos: 0 };
+        let (name, name_at) = args.next().unwrap_or(("", lead));
+        let range_error = |fault| self.error(when_at, FaultSpecErrorKind::RangeNotAllowed { fault });
+        match name {
+            "slip" => {
+                let mut hand = None;
+                let mut after = None;
+                while let Some((arg, arg_at)) = args.next() {
+                    if let Some(n) = arg.strip_prefix("after=") {
+                        let ticks = n.parse::<u32>().map_err(|_| {
+                            self.error(
+                                arg_at + 6,
+                                FaultSpecErrorKind::BadNumber {
+                                    text: n.to_owned(),
+                                    expected: "a whole number of ticks",
+                                },
+                            )
+                        })?;
+                        after = Some(ticks);
+                    } else if hand.is_none() && after.is_none() && (arg == "right" || arg == "left") {
+                        hand = Some(if arg == "right" { RIGHT_HAND } else { LEFT_HAND });
+                    } else {
+                        return Err(self.error(
+                            arg_at,
+                            FaultSpecErrorKind::UnexpectedArgument { fault: "slip", text: arg.to_owned() },
+                        ));
+                    }
+                }
+                match after {
+                    Some(ticks) => {
+                        schedule.push(start, Fault::SlipAfter { hand, ticks });
+                        if let Some(end) = end {
+                            schedule.push(end, Fault::CancelSlip { hand });
+                        }
+                    }
+                    None if end.is_some() => return Err(range_error("slip")),
+                    None => schedule.push(start, Fault::Slip { hand }),
+                }
+            }
+            "move" => {
+                let object = args.object("move")?;
+                let Some((place, place_at)) = args.next() else {
+                    return Err(self.error(
+                        lead + fault_text.len(),
+                        FaultSpecErrorKind::MissingArgument { fault: "move", what: "a destination workspace" },
+                    ));
+                };
+                let to = match Workspace::from_id(place) {
+                    Some(Workspace::DeliverNode) => {
+                        return Err(self.error(place_at, FaultSpecErrorKind::NoSurface { name: place.to_owned() }));
+                    }
+                    Some(w) => w,
+                    None => {
+                        return Err(
+                            self.error(place_at, FaultSpecErrorKind::UnknownWorkspace { name: place.to_owned() })
+                        );
+                    }
+                };
+                args.finish("move")?;
+                if end.is_some() {
+                    return Err(range_error("move"));
+                }
+                schedule.push(start, Fault::MoveObject { object, to });
+            }
+            "hide" => {
+                let object = args.object("hide")?;
+                args.finish("hide")?;
+                schedule.push(start, Fault::Hide { object });
+                if let Some(end) = end {
+                    schedule.push(end, Fault::Show { object });
+                }
+            }
+            "block-door" => {
+                let max_angle_rad = match args.next() {
+                    Some((text, text_at)) => match text.parse::<f32>() {
+                        Ok(a) if a.is_finite() && a >= 0.0 => a,
+                        _ => {
+                            return Err(self.error(
+                                text_at,
+                                FaultSpecErrorKind::BadNumber {
+                                    text: text.to_owned(),
+                                    expected: "an angle in rad, at least 0",
+                                },
+                            ));
+                        }
+                    },
+                    None => DEFAULT_BLOCKED_DOOR_ANGLE,
+                };
+                args.finish("block-door")?;
+                schedule.push(start, Fault::BlockDoor { max_angle_rad });
+                if let Some(end) = end {
+                    schedule.push(end, Fault::UnblockDoor);
+                }
+            }
+            "noise" | "dropout" => {
+                let noise = name == "noise";
+                let fault_name = if noise { "noise" } else { "dropout" };
+                let Some((text, text_at)) = args.next() else {
+                    let what = if noise { "a standard deviation in m" } else { "a probability" };
+                    return Err(self.error(
+                        lead + fault_text.len(),
+                        FaultSpecErrorKind::MissingArgument { fault: fault_name, what },
+                    ));
+                };
+                let value = text.parse::<f32>().ok().filter(|v| v.is_finite() && *v >= 0.0 && (noise || *v <= 1.0));
+                let Some(value) = value else {
+                    let expected =
+                        if noise { "a standard deviation in m, at least 0" } else { "a probability, 0 to 1" };
+                    return Err(self.error(text_at, FaultSpecErrorKind::BadNumber { text: text.to_owned(), expected }));
+                };
+                args.finish(fault_name)?;
+                let (set, end_fault) = if noise {
+                    (Fault::Noise { sigma_m: value }, Fault::EndNoise)
+                } else {
+                    (Fault::Dropout { probability: value }, Fault::EndDropout)
+                };
+                schedule.push(start, set);
+                if let Some(end) = end {
+                    schedule.push(end, end_fault);
+                }
+            }
+            other => {
+                return Err(self.error(name_at, FaultSpecErrorKind::UnknownFault { name: other.to_owned() }));
+            }
+        }
+        Ok(())
+    }
+
+    /// Parses a time at byte `at` of `raw` into a tick.
+    fn time(&self, text: &str, at: usize) -> Result<u64, FaultSpecError> {
+        let bad = || self.error(at, FaultSpecErrorKind::BadTime { text: text.to_owned() });
+        let (number, ticks_per_unit) = if let Some(n) = text.strip_suffix("ms") {
+            (n, f64::from(TICK_HZ) / 1000.0)
+        } else if let Some(n) = text.strip_suffix('s') {
+            (n, f64::from(TICK_HZ))
+        } else if let Some(n) = text.strip_suffix('t') {
+            let ticks = n.parse::<u64>().map_err(|_| bad())?;
+            return Ok(ticks);
+        } else {
+            return Err(bad());
+        };
+        let value = number.parse::<f64>().map_err(|_| bad())?;
+        if !value.is_finite() || !(0.0..=1e9).contains(&value) {
+            return Err(bad());
+        }
+        Ok((value * ticks_per_unit).round() as u64)
+    }
+}
+
+/// The `:`-separated words of a fault, with their byte offsets in the entry.
+struct Args<'a, 'e> {
+    entry: &'e Entry<'a>,
+    text: &'a str,
+    base: usize,
+    pos: usize,
+}
+
+impl<'a> Args<'a, '_> {
+    fn next(&mut self) -> Option<(&'a str, usize)> {
+        if self.pos > self.text.len() {
+            return None;
+        }
+        let rest = &self.text[self.pos..];
+        let at = self.base + self.pos;
+        let word = match rest.find(':') {
+            Some(i) => {
+                self.pos += i + 1;
+                &rest[..i]
+            }
+            None => {
+                self.pos = self.text.len() + 1;
+                rest
+            }
+        };
+        Some((word, at))
+    }
+
+    fn object(&mut self, fault: &'static str) -> Result<Name, FaultSpecError> {
+        match self.next() {
+            Some((id, at)) if !id.is_empty() => {
+                Name::new(id).map_err(|_| self.entry.error(at, FaultSpecErrorKind::NameTooLong { text: id.to_owned() }))
+            }
+            other => {
+                let at = other.map_or(self.base + self.text.len(), |(_, at)| at);
+                Err(self.entry.error(at, FaultSpecErrorKind::MissingArgument { fault, what: "an object id" }))
+            }
+        }
+    }
+
+    fn finish(&mut self, fault: &'static str) -> Result<(), FaultSpecError> {
+        match self.next() {
+            Some((text, at)) => {
+                Err(self.entry.error(at, FaultSpecErrorKind::UnexpectedArgument { fault, text: text.to_owned() }))
+            }
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn name(s: &str) -> Name {
+        Name::new(s).unwrap()
+    }
+
+    #[test]
+    fn the_example_spec_parses_into_ticks() {
+        let schedule =
+            FaultSchedule::parse("slip@20s,move:cup1:Sideboard@40s,hide:applejuice@10s-15s,block-door@0s").unwrap();
+        let entries: Vec<(u64, Fault)> = schedule.entries().iter().map(|e| (e.tick, e.fault)).collect();
+        assert_eq!(
+            entries,
+            vec![
+                (0, Fault::BlockDoor { max_angle_rad: DEFAULT_BLOCKED_DOOR_ANGLE }),
+                (300, Fault::Hide { object: name("applejuice") }),
+                (450, Fault::Show { object: name("applejuice") }),
+                (600, Fault::Slip { hand: None }),
+                (1200, Fault::MoveObject { object: name("cup1"), to: Workspace::Sideboard }),
+            ]
+        );
+    }
+
+    #[test]
+    fn units_hands_and_options() {
+        let schedule =
+            FaultSchedule::parse(" slip:right@500ms , slip:left:after=45@2s-4s, block-door:0.3@90t ").unwrap();
+        let entries: Vec<(u64, Fault)> = schedule.entries().iter().map(|e| (e.tick, e.fault)).collect();
+        assert_eq!(
+            entries,
+            vec![
+                (15, Fault::Slip { hand: Some(RIGHT_HAND) }),
+                (60, Fault::SlipAfter { hand: Some(LEFT_HAND), ticks: 45 }),
+                (90, Fault::BlockDoor { max_angle_rad: 0.3 }),
+                (120, Fault::CancelSlip { hand: Some(LEFT_HAND) }),
+            ]
+        );
+        assert!(FaultSchedule::parse("").unwrap().is_empty());
+        assert!(FaultSchedule::parse("   ").unwrap().is_empty());
+    }
+
+    fn error(spec: &str) -> FaultSpecError {
+        FaultSchedule::parse(spec).expect_err(spec)
+    }
+
+    #[test]
+    fn malformed_specs_name_the_column_and_the_problem() {
+        let cases: &[(&str, usize, &str)] = &[
+            ("slip", 5, "missing `@time`"),
+            ("slip@20", 6, "bad time `20`"),
+            ("slip@abcs", 6, "bad time `abcs`"),
+            ("slip@-3s", 6, "bad time"),
+            ("slip@20s,,hide:cup1@1s", 10, "empty entry"),
+            ("slip@20s,", 10, "empty entry"),
+            ("slip@1s,jump@2s", 9, "unknown fault `jump`"),
+            ("move:cup1:Kitchen@40s", 11, "unknown workspace `Kitchen`"),
+            ("move:cup1:DeliverNode@40s", 11, "no surface"),
+            ("move:cup1@40s", 10, "needs a destination workspace"),
+            ("move@40s", 5, "needs an object id"),
+            ("hide:@1s", 6, "needs an object id"),
+            ("hide:cup1:extra@1s", 11, "unexpected argument `extra`"),
+            ("slip:middle@1s", 6, "unexpected argument `middle`"),
+            ("slip:after=x@1s", 12, "bad number `x`"),
+            ("slip@1s-2s", 6, "happens at an instant"),
+            ("move:cup1:Stove@1s-2s", 17, "happens at an instant"),
+            ("hide:cup1@5s-2s", 14, "not after its start"),
+            ("block-door:wide@0s", 12, "bad number `wide`"),
+            ("hide:a_name_that_is_far_too_long_for_stm@1s", 6, "longer than 31 bytes"),
+            ("noise@1s", 6, "`noise` needs a standard deviation"),
+            ("noise:-0.1@1s", 7, "bad number `-0.1`"),
+            ("noise:NaN@1s", 7, "bad number `NaN`"),
+            ("noise:0.01:x@1s", 12, "unexpected argument `x`"),
+            ("dropout:1.5@1s", 9, "bad number `1.5`: expected a probability"),
+            ("dropout:@1s", 9, "bad number ``"),
+            ("dropout@1s", 8, "`dropout` needs a probability"),
+        ];
+        for (spec, column, message) in cases {
+            let err = error(spec);
+            assert_eq!(err.column, *column, "{spec}: {err}");
+            assert!(err.to_string().contains(message), "{spec}: {err}");
+        }
+    }
+
+    #[test]
+    fn noise_and_dropout_hold_for_their_range() {
+        let schedule = FaultSchedule::parse("noise:0.02@1s-2s,dropout:0.5@3s,dropout:0@90t").unwrap();
+        let entries: Vec<(u64, Fault)> = schedule.entries().iter().map(|e| (e.tick, e.fault)).collect();
+        assert_eq!(
+            entries,
+            vec![
+                (30, Fault::Noise { sigma_m: 0.02 }),
+                (60, Fault::EndNoise),
+                (90, Fault::Dropout { probability: 0.5 }),
+                (90, Fault::Dropout { probability: 0.0 }),
+            ]
+        );
+        assert_eq!(Fault::Noise { sigma_m: 0.02 }.to_string(), "noise:0.02");
+    }
+
+    #[test]
+    fn a_schedule_shifts_and_merges_in_tick_order() {
+        let mut base = FaultSchedule::parse("hide:cup1@1s-3s").unwrap();
+        let later = FaultSchedule::parse("slip@0s,move:cup1:Stove@2s").unwrap().shifted(30);
+        base.merge(&later);
+        let ticks: Vec<(u64, String)> = base.entries().iter().map(|e| (e.tick, e.fault.to_string())).collect();
+        assert_eq!(
+            ticks,
+            vec![
+                (30, "hide:cup1".to_owned()),
+                (30, "slip".to_owned()),
+                (90, "show:cup1".to_owned()),
+                (90, "move:cup1:Stove".to_owned()),
+            ]
+        );
+    }
+
+    #[test]
+    fn columns_count_characters_in_the_whole_spec() {
+        let err = error("hide:cup1@1s, move:cup1:Küche@2s");
+        assert_eq!(err.column, 25);
+        assert_eq!(err.entry, "move:cup1:Küche@2s");
+        let err = error("hide:cup1@1s,hide:ä@1s,jump@1s");
+        assert_eq!(err.column, 24);
+    }
+}

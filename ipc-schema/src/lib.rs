@@ -36,6 +36,7 @@ pub mod ltm_client;
 mod name;
 mod oac;
 mod plan;
+pub mod ready;
 mod robot;
 pub mod services;
 pub mod shutdown;

@@ -166,7 +166,8 @@ impl RunSummary {
 
 /// Runs the executive until SIGINT/SIGTERM (or `max_ticks`).
 pub fn run(options: ExecutiveOptions) -> Result<RunSummary, ExecutiveError> {
-    spoac_ipc_schema::shutdown::install();
+    spoac_ipc_schema::shutdown::install()
+        .map_err(|e| ExecutiveError::Io(format!("cannot install the stop signals: {e}")))?;
     let scenario = load_scenario(&options)?;
     let handoff = Arc::new(Handoff::new());
     let mut cea = build_cea(&scenario, HandoffConfigSource::new(Arc::clone(&handoff)), monotonic_ns())?;

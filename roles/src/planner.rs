@@ -100,6 +100,9 @@ pub enum PlannerError {
         /// What went wrong.
         message: String,
     },
+    /// The stop signals could not be installed.
+    #[error("planner: cannot install the stop signals: {0}")]
+    Signals(#[source] std::io::Error),
 }
 
 /// The scenario's planning symbols.
@@ -793,7 +796,7 @@ fn ask_executive(transport: &Transport) -> Result<Option<CeaInfoResponse>, Strin
 
 /// Runs the planner process until SIGINT/SIGTERM.
 pub fn run(options: PlannerOptions) -> Result<(), PlannerError> {
-    spoac_ipc_schema::shutdown::install();
+    spoac_ipc_schema::shutdown::install().map_err(PlannerError::Signals)?;
     let transport = Transport::open(&options.group, Role::Planner)?;
     let (scenario, actions) = fetch_scenario(&transport, &options.scenario, options.ltm_timeout)?;
     let mut core = PlannerCore::new(scenario, actions, options.policy, options.search.clone())

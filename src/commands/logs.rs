@@ -90,7 +90,7 @@ pub fn run(args: LogsArgs) -> anyhow::Result<ExitCode> {
     if !args.follow {
         return Ok(ExitCode::SUCCESS);
     }
-    spoac_ipc_schema::shutdown::install();
+    spoac_ipc_schema::shutdown::install().context("installing the SIGINT/SIGTERM handlers")?;
     while !spoac_ipc_schema::shutdown::requested() {
         std::thread::sleep(FOLLOW_POLL);
         for log in &mut followed {

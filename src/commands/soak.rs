@@ -74,7 +74,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("soak-{group}")));
     std::fs::create_dir_all(&out).with_context(|| format!("create the report directory {}", out.display()))?;
     let text = args.format == "text";
-    spoac_ipc_schema::shutdown::install();
+    spoac_ipc_schema::shutdown::install().context("installing the SIGINT/SIGTERM handlers")?;
     let started_unix_ms = spoac_group::unix_ms();
     let options = SoakOptions {
         group: group.clone(),

@@ -120,7 +120,7 @@ pub fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     if args.detach && !args.supervise {
         return detach(&spec, args.file.as_deref());
     }
-    spoac_ipc_schema::shutdown::install();
+    spoac_ipc_schema::shutdown::install().context("installing the SIGINT/SIGTERM handlers")?;
     let mut options = SupervisorOptions::for_group(&spec.group)?;
     options.launch_file = args.file.as_ref().map(|f| std::fs::canonicalize(f).unwrap_or_else(|_| f.clone()));
     let run_dir = options.run_dir.clone();

@@ -136,7 +136,7 @@ pub fn find_calls(text: &str) -> impl Iterator<Item = Call<'_>> {
         if name.is_empty() {
             return None;
         }
-        let close = open + text[open..].find([')', '('].as_slice()).filter(|&i| i > 0)?;
+        let close = open + 1 + text[open + 1..].find([')', '('])?;
         if text.as_bytes()[close] != b')' {
             return None;
         }

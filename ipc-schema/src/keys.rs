@@ -319,6 +319,48 @@ mod tests {
         assert_eq!(stm_key("sim.private"), None);
     }
 
+    /// The keys of the tables under the `## heading` of `docs/stm-keys.md`.
+    fn documented_keys(doc: &str, heading: &str) -> Vec<String> {
+        let section =
+            doc.split("\n## ").find(|s| s.starts_with(heading)).unwrap_or_else(|| panic!("no section {heading}"));
+        section
+            .lines()
+            .filter_map(|line| line.strip_prefix("| `"))
+            .filter_map(|rest| rest.split_once('`').map(|(key, _)| key.to_owned()))
+            .collect()
+    }
+
+    #[test]
+    fn the_stm_keys_document_lists_exactly_the_registry() {
+        let doc = include_str!("../../docs/stm-keys.md");
+        let visible = documented_keys(doc, "Planner-visible keys");
+        let raw = documented_keys(doc, "Geometry and raw perception keys");
+        for key in &visible {
+            let entry = stm_key(key).unwrap_or_else(|| panic!("docs/stm-keys.md lists {key}, the registry does not"));
+            assert!(entry.planner_visible, "{key} is documented as planner-visible, registered as not");
+        }
+        for key in &raw {
+            let entry = stm_key(key).unwrap_or_else(|| panic!("docs/stm-keys.md lists {key}, the registry does not"));
+            assert!(!entry.planner_visible, "{key} is documented as raw, registered as planner-visible");
+        }
+        for entry in STM_KEYS {
+            assert!(
+                visible.iter().chain(&raw).any(|k| k == entry.key),
+                "the registry has {}, docs/stm-keys.md does not document it",
+                entry.key
+            );
+        }
+        let decay = doc.split("\n## ").find(|s| s.starts_with("Decay")).expect("a Decay section");
+        let never = decay.split("never decay").next().unwrap_or_default();
+        for entry in STM_KEYS.iter().filter(|k| k.assumption) {
+            assert!(
+                never.contains(&format!("`{}`", entry.key)),
+                "{} is an assumption: the Decay section must say so",
+                entry.key
+            );
+        }
+    }
+
     #[test]
     fn hand_ids_follow_the_sensor_frame_indices() {
         assert_eq!(ids::HANDS[crate::RIGHT_HAND], ids::RIGHT_HAND);

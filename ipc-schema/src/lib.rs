@@ -61,9 +61,9 @@ pub use robot::{
 };
 pub use stm::{Property, StmObject, StmSnapshot, Value};
 pub use transport::{
-    CleanupReport, GROUP_NAME_CAPACITY, InPlace, Ipc, PortError, Role, RpcClient, RpcServer, TopicPublisher,
-    TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place, validate_group, wait_response,
-    wait_response_bytes,
+    ByteRequest, CleanupReport, GROUP_NAME_CAPACITY, InPlace, Ipc, Pending, PortError, Request, Role, RpcClient,
+    RpcServer, TopicPublisher, TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place,
+    validate_group, wait_response, wait_response_bytes,
 };
 
 /// The schema version every payload type name carries (`spoac.v1.*`).

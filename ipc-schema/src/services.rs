@@ -68,8 +68,12 @@ pub struct Rpc<Req: ?Sized, Resp: ?Sized> {
     pub max_active_requests_per_client: usize,
     /// Responses buffered per request.
     pub max_response_buffer: usize,
-    _payload: PhantomData<fn() -> (Box<Req>, Box<Resp>)>,
+    _payload: PhantomData<PayloadMarker<Req, Resp>>,
 }
+
+/// Ties an [`Rpc`] to its payload types without owning one (`fn` keeps it `Send`,
+/// `Sync` and covariant; `Box` admits the unsized `[u8]`).
+type PayloadMarker<Req, Resp> = fn() -> (Box<Req>, Box<Resp>);
 
 impl<T: ?Sized> Topic<T> {
     const fn new(

@@ -34,6 +34,18 @@ use crate::services::{MAX_NODES_PER_SERVICE, Rpc, Topic, service_name};
 /// The iceoryx2 service variant SPOAC uses between processes.
 pub type Ipc = ipc::Service;
 
+/// A request a server received and has not answered yet (no user header).
+pub type Request<Req, Resp> = ActiveRequest<Ipc, Req, (), Resp, ()>;
+/// A request a client sent, waiting for its response (no user header).
+pub type Pending<Req, Resp> = PendingResponse<Ipc, Req, (), Resp, ()>;
+type PubSubFactory<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
+type RpcFactory<Req, Resp> = iceoryx2::service::port_factory::request_response::PortFactory<Ipc, Req, (), Resp, ()>;
+type ByteRpcFactory = RpcFactory<[u8], [u8]>;
+/// A byte request a server received (postcard documents).
+pub type ByteRequest = Request<[u8], [u8]>;
+/// A service's full name, its iceoryx2 name and the opened factory.
+type Opened<F> = (String, ServiceName, F);
+
 /// Longest process-group name.
 pub const GROUP_NAME_CAPACITY: usize = 32;
 
@@ -268,10 +280,7 @@ impl Transport {
     fn pubsub<T: Debug + ZeroCopySend + 'static>(
         &self,
         topic: &Topic<T>,
-    ) -> Result<
-        (String, ServiceName, iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>),
-        TransportError,
-    > {
+    ) -> Result<Opened<PubSubFactory<T>>, TransportError> {
         let (full, name) = self.name(topic.path)?;
         let result = self
             .node
@@ -299,10 +308,7 @@ impl Transport {
     fn rpc_factory<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static>(
         &self,
         rpc: &Rpc<Req, Resp>,
-    ) -> Result<
-        (String, ServiceName, iceoryx2::service::port_factory::request_response::PortFactory<Ipc, Req, (), Resp, ()>),
-        TransportError,
-    > {
+    ) -> Result<Opened<RpcFactory<Req, Resp>>, TransportError> {
         let (full, name) = self.name(rpc.path)?;
         let result = self
             .node
@@ -326,13 +332,7 @@ impl Transport {
         }
     }
 
-    fn byte_rpc_factory(
-        &self,
-        rpc: &Rpc<[u8], [u8]>,
-    ) -> Result<
-        (String, ServiceName, iceoryx2::service::port_factory::request_response::PortFactory<Ipc, [u8], (), [u8], ()>),
-        TransportError,
-    > {
+    fn byte_rpc_factory(&self, rpc: &Rpc<[u8], [u8]>) -> Result<Opened<ByteRpcFactory>, TransportError> {
         let (full, name) = self.name(rpc.path)?;
         let result = self
             .node
@@ -658,21 +658,21 @@ impl<
 
 impl<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static> RpcServer<Req, Resp> {
     /// The next request, if any (non-blocking).
-    pub fn receive(&self) -> Result<Option<ActiveRequest<Ipc, Req, (), Resp, ()>>, PortError> {
+    pub fn receive(&self) -> Result<Option<Request<Req, Resp>>, PortError> {
         self.server.receive().map_err(PortError::Receive)
     }
 }
 
 impl RpcServer<[u8], [u8]> {
     /// The next byte request, if any (non-blocking).
-    pub fn receive_bytes(&self) -> Result<Option<ActiveRequest<Ipc, [u8], (), [u8], ()>>, PortError> {
+    pub fn receive_bytes(&self) -> Result<Option<ByteRequest>, PortError> {
         self.server.receive().map_err(PortError::Receive)
     }
 }
 
 /// Answers a fixed-size request with a response written in place by `write`.
 pub fn respond_in_place<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static>(
-    request: &ActiveRequest<Ipc, Req, (), Resp, ()>,
+    request: &Request<Req, Resp>,
     write: impl FnOnce(&mut MaybeUninit<Resp>) -> InPlace,
 ) -> Result<(), PortError> {
     let mut response = request.loan_uninit().map_err(PortError::Loan)?;
@@ -683,7 +683,7 @@ pub fn respond_in_place<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroC
 }
 
 /// Answers a byte request with `bytes`.
-pub fn respond_bytes(request: &ActiveRequest<Ipc, [u8], (), [u8], ()>, bytes: &[u8]) -> Result<(), PortError> {
+pub fn respond_bytes(request: &Request<[u8], [u8]>, bytes: &[u8]) -> Result<(), PortError> {
     let response = request.loan_slice_uninit(bytes.len()).map_err(PortError::Loan)?;
     response.write_from_slice(bytes).send().map_err(PortError::Send)
 }
@@ -715,7 +715,7 @@ impl<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static> 
     pub fn request_in_place(
         &self,
         write: impl FnOnce(&mut MaybeUninit<Req>) -> InPlace,
-    ) -> Result<PendingResponse<Ipc, Req, (), Resp, ()>, PortError> {
+    ) -> Result<Pending<Req, Resp>, PortError> {
         let mut request = self.client.loan_uninit().map_err(PortError::Loan)?;
         let InPlace(()) = write(request.payload_mut());
         // SAFETY: `write` returned an `InPlace` token (see `InPlace::written`).
@@ -726,7 +726,7 @@ impl<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static> 
     }
 
     /// Sends a copy of `value` and wakes the server.
-    pub fn request(&self, value: Req) -> Result<PendingResponse<Ipc, Req, (), Resp, ()>, PortError> {
+    pub fn request(&self, value: Req) -> Result<Pending<Req, Resp>, PortError> {
         let pending = self.client.send_copy(value).map_err(PortError::RequestSend)?;
         self.notifier.notify().map_err(PortError::Notify)?;
         Ok(pending)
@@ -735,7 +735,7 @@ impl<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static> 
 
 impl RpcClient<[u8], [u8]> {
     /// Sends `bytes` and wakes the server.
-    pub fn request_bytes(&self, bytes: &[u8]) -> Result<PendingResponse<Ipc, [u8], (), [u8], ()>, PortError> {
+    pub fn request_bytes(&self, bytes: &[u8]) -> Result<Pending<[u8], [u8]>, PortError> {
         let request = self.client.loan_slice_uninit(bytes.len()).map_err(PortError::Loan)?;
         let pending = request.write_from_slice(bytes).send().map_err(PortError::RequestSend)?;
         self.notifier.notify().map_err(PortError::Notify)?;
@@ -746,7 +746,7 @@ impl RpcClient<[u8], [u8]> {
 /// Waits for the first response to `pending`, sleeping `poll` between checks, for
 /// at most `timeout`. For tools and non-real-time processes only.
 pub fn wait_response<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static>(
-    pending: &PendingResponse<Ipc, Req, (), Resp, ()>,
+    pending: &Pending<Req, Resp>,
     timeout: Duration,
 ) -> Result<Option<Response<Ipc, Resp, ()>>, PortError> {
     let deadline = std::time::Instant::now() + timeout;
@@ -764,7 +764,7 @@ pub fn wait_response<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopy
 /// Waits for the first byte response to `pending`, sleeping `poll` between checks, for
 /// at most `timeout`. For tools and non-real-time processes only.
 pub fn wait_response_bytes(
-    pending: &PendingResponse<Ipc, [u8], (), [u8], ()>,
+    pending: &Pending<[u8], [u8]>,
     timeout: Duration,
 ) -> Result<Option<Response<Ipc, [u8], ()>>, PortError> {
     let deadline = std::time::Instant::now() + timeout;

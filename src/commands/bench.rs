@@ -61,8 +61,8 @@ pub enum BenchWhat {
 #[derive(Debug, Clone, clap::Args)]
 pub struct OutputArgs {
     /// Output on stdout: text or json (every figure and ratio).
-    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
-    pub format: String,
+    #[arg(long, value_enum, default_value_t)]
+    pub format: super::Format,
     /// Also write report.md, report.json and SVG plots into this directory.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -249,7 +249,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         BenchWhat::All(args) => {
             let machine = Machine::describe();
             let progress = |what: &str| {
-                if args.output.format != "json" {
+                if args.output.format != super::Format::Json {
                     eprintln!("spoac bench all: {what}");
                 }
             };
@@ -300,7 +300,7 @@ fn transport_section(args: &TransportArgs, output: &OutputArgs) -> anyhow::Resul
     config.event_gap_us = args.event_gap_us;
     config.busy_gap_us = args.busy_gap_us;
     config.realtime = args.realtime;
-    let quiet = output.format == "json";
+    let quiet = output.format == super::Format::Json;
     let results = transport::run(&config, |cell| {
         if !quiet {
             let s = cell.latency.summary();
@@ -358,7 +358,7 @@ fn planner_section(args: &PlannerArgs) -> anyhow::Result<Section> {
 fn emit(mut machine: Machine, sections: Vec<Section>, output: &OutputArgs) -> anyhow::Result<ExitCode> {
     machine.finish();
     let report = Report { machine, sections };
-    if output.format == "json" {
+    if output.format == super::Format::Json {
         println!("{}", report.json());
     } else {
         for section in &report.sections {
@@ -379,7 +379,7 @@ fn emit(mut machine: Machine, sections: Vec<Section>, output: &OutputArgs) -> an
     }
     if let Some(dir) = &output.out {
         let written = report.write(dir).with_context(|| format!("writing the report to {}", dir.display()))?;
-        if output.format != "json" {
+        if output.format != super::Format::Json {
             println!("wrote {} files to {}", written.len(), dir.display());
         }
     }

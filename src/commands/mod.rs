@@ -20,6 +20,8 @@ pub mod validate;
 
 use std::process::ExitCode;
 
+use spoac_planner::monitor::{POLICIES, Policy};
+
 use crate::cli::Command;
 
 /// Runs the chosen subcommand and returns the process exit code.
@@ -50,4 +52,39 @@ pub struct GroupArg {
     /// Process group (service prefix `spoac/<group>/`).
     #[arg(long, env = "SPOAC_GROUP", default_value = "default")]
     pub group: String,
+}
+
+/// `--format` of every command that can print JSON instead of text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Format {
+    /// Progress and results for a person.
+    #[default]
+    Text,
+    /// One JSON object on stdout.
+    Json,
+}
+
+/// `--policy`: a plan execution monitor policy, by the planner's own names
+/// ([`POLICIES`]), so the CLI cannot offer a policy the planner lacks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PolicyArg(pub Policy);
+
+const POLICY_ARGS: [PolicyArg; POLICIES.len()] = {
+    let mut args = [PolicyArg(Policy::Equal); POLICIES.len()];
+    let mut i = 0;
+    while i < POLICIES.len() {
+        args[i] = PolicyArg(POLICIES[i].0);
+        i += 1;
+    }
+    args
+};
+
+impl clap::ValueEnum for PolicyArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &POLICY_ARGS
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.0.name()))
+    }
 }

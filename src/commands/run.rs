@@ -56,14 +56,14 @@ pub struct RunArgs {
     #[arg(long = "also")]
     pub also: Vec<String>,
     /// Monitor policy of the planner.
-    #[arg(long, default_value = "preconds-true")]
-    pub policy: String,
+    #[arg(long, value_enum, default_value = "preconds-true")]
+    pub policy: super::PolicyArg,
     /// Give up after this many seconds.
     #[arg(long, default_value_t = 400.0)]
     pub timeout_s: f64,
     /// Output: text (progress and summary) or json (one summary object on stdout).
-    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
-    pub format: String,
+    #[arg(long, value_enum, default_value_t)]
+    pub format: super::Format,
     /// Do not ask for SCHED_FIFO in the executive.
     #[arg(long)]
     pub no_realtime: bool,
@@ -193,7 +193,7 @@ fn stats_json(stats: &LoopStats) -> Json {
 
 /// Runs `spoac run`.
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
-    let text = args.format == "text";
+    let text = args.format == super::Format::Text;
     let group = args.group.clone().unwrap_or_else(|| format!("run-{}", std::process::id()));
     spoac_ipc_schema::validate_group(&group)?;
     let say = |line: String| {
@@ -230,7 +230,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     }
     let mut executive = Role_::spawn("executive", &executive_args)?;
     let mut planner_args = g.clone();
-    planner_args.extend(["--policy".into(), args.policy.clone()]);
+    planner_args.extend(["--policy".into(), args.policy.0.name().into()]);
     let mut planner = Role_::spawn("planner", &planner_args)?;
     planner.wait_for("planner ready", Duration::from_secs(30))?;
 

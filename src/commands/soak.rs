@@ -32,8 +32,8 @@ pub struct SoakArgs {
     #[arg(long, default_value = "every=60s")]
     pub faults: String,
     /// Output: text (a line per task, fault and window, then the verdicts) or json (the summary).
-    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
-    pub format: String,
+    #[arg(long, value_enum, default_value_t)]
+    pub format: super::Format,
     /// Directory for report.md, summary.json and the plots (default: soak-<group>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -73,7 +73,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
     let faults = plan.schedule(args.seed, args.duration);
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("soak-{group}")));
     std::fs::create_dir_all(&out).with_context(|| format!("create the report directory {}", out.display()))?;
-    let text = args.format == "text";
+    let text = args.format == super::Format::Text;
     spoac_ipc_schema::shutdown::install().context("installing the SIGINT/SIGTERM handlers")?;
     let started_unix_ms = spoac_group::unix_ms();
     let options = SoakOptions {

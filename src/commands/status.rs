@@ -23,8 +23,8 @@ pub struct StatusArgs {
     #[command(flatten)]
     group: super::GroupArg,
     /// Output: text, or one JSON object on stdout.
-    #[arg(long, default_value = "text", value_parser = ["text", "json"])]
-    format: String,
+    #[arg(long, value_enum, default_value_t)]
+    format: super::Format,
     /// How long to wait for each service's answer, seconds.
     #[arg(long, default_value_t = 2.0)]
     timeout_s: f64,
@@ -135,7 +135,7 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
     let infos = ask_infos(&transport, Duration::from_secs_f64(args.timeout_s))?;
     drop(transport);
     let found = supervisor.is_some() || infos.cea.is_some() || infos.planner.is_some();
-    if args.format == "json" {
+    if args.format == super::Format::Json {
         println!("{}", status_json(&group, supervisor.as_ref(), &infos));
     } else {
         print_text(&group, &run_dir, supervisor.as_ref(), &infos);

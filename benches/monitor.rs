@@ -1,4 +1,4 @@
-//! Replanning benchmarks (issue 7 target: replanning under 1 ms for make-drink).
+//! Replanning benchmarks (target: replanning under 1 ms for make-drink).
 //!
 //! The planner process's state machine (`PlannerCore`, no IPC) on constructed STM
 //! snapshots with the shipped library: one replan is the work the planner does
@@ -21,6 +21,7 @@ use std::time::Instant;
 
 use criterion::{BatchSize, Criterion};
 use hdrhistogram::Histogram;
+use spoac_ipc_schema::keys::{self, TICK_NS, ids};
 use spoac_ipc_schema::{ActionOutcome, CeaCommandKind, FailureReason, Name, StmSnapshot, Value};
 use spoac_memory::{DecayTable, Library, SELF_ID, Stm, default_library_dir};
 use spoac_planner::SearchConfig;
@@ -29,9 +30,8 @@ use spoac_roles::planner::PlannerCore;
 
 const GOAL: &str = "K(objLocation(cup1, Sideboard)) & K(objLocation(applejuice, Sideboard)) & \
                     !K(objOpen(Fridge)) & !K(objPartialOpen(Fridge))";
-const TICK_NS: u64 = 33_333_333;
 const RUNS: usize = 2_000;
-/// Issue 7's target for one replan.
+/// The target for one replan: within one millisecond.
 const TARGET_NS: u64 = 1_000_000;
 
 /// Where things are in a constructed snapshot.
@@ -42,29 +42,29 @@ struct Scene {
     juice_in_left_hand: bool,
 }
 
-const START: Scene = Scene { robot_at: "Sideboard", cup_at: Some("Stove"), juice_in_left_hand: false };
+const START: Scene = Scene { robot_at: ids::SIDEBOARD, cup_at: Some(ids::STOVE), juice_in_left_hand: false };
 
 fn snapshot(scene: Scene, tick: u64) -> Box<StmSnapshot> {
     let name = |s: &str| Name::new(s).unwrap();
     let mut stm = Stm::new(DecayTable::default());
     let now = tick * TICK_NS;
-    for location in ["Sideboard", "Stove", "Fridge", "DeliverNode"] {
-        stm.set(location, "isLocation", Value::Bool(true), now).unwrap();
+    for location in ids::WORKSPACES {
+        stm.set(location, keys::IS_LOCATION, Value::Bool(true), now).unwrap();
     }
-    for hand in ["rightHand", "leftHand"] {
-        stm.set(hand, "isHand", Value::Bool(true), now).unwrap();
+    for hand in ids::HANDS {
+        stm.set(hand, keys::IS_HAND, Value::Bool(true), now).unwrap();
     }
-    stm.set("rightHand", "handEmpty", Value::Bool(true), now).unwrap();
-    stm.set("leftHand", "handEmpty", Value::Bool(!scene.juice_in_left_hand), now).unwrap();
-    stm.set(SELF_ID, "robotLocation", Value::Ref(name(scene.robot_at)), now).unwrap();
-    stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
+    stm.set(ids::RIGHT_HAND, keys::HAND_EMPTY, Value::Bool(true), now).unwrap();
+    stm.set(ids::LEFT_HAND, keys::HAND_EMPTY, Value::Bool(!scene.juice_in_left_hand), now).unwrap();
+    stm.set(SELF_ID, keys::ROBOT_LOCATION, Value::Ref(name(scene.robot_at)), now).unwrap();
+    stm.set("cup1", keys::IS_OBJECT, Value::Bool(true), now).unwrap();
     if let Some(at) = scene.cup_at {
-        stm.set("cup1", "objLocation", Value::Ref(name(at)), now).unwrap();
-        stm.set("cup1", "onSurface", Value::Bool(true), now).unwrap();
+        stm.set("cup1", keys::OBJ_LOCATION, Value::Ref(name(at)), now).unwrap();
+        stm.set("cup1", keys::ON_SURFACE, Value::Bool(true), now).unwrap();
     }
     if scene.juice_in_left_hand {
-        stm.set("applejuice", "isObject", Value::Bool(true), now).unwrap();
-        stm.set("applejuice", "inHand", Value::Ref(name("leftHand")), now).unwrap();
+        stm.set("applejuice", keys::IS_OBJECT, Value::Bool(true), now).unwrap();
+        stm.set("applejuice", keys::IN_HAND, Value::Ref(name(ids::LEFT_HAND)), now).unwrap();
     }
     let mut slot = Box::<StmSnapshot>::new_uninit();
     stm.write_snapshot(&mut slot, tick, tick, now);
@@ -85,7 +85,7 @@ fn core_at_the_grasp() -> (PlannerCore, u64) {
     let mut core = new_core();
     core.set_goal(GOAL).unwrap();
     core.start_plan();
-    let at_stove = Scene { robot_at: "Stove", cup_at: Some("Stove"), juice_in_left_hand: true };
+    let at_stove = Scene { robot_at: ids::STOVE, cup_at: Some(ids::STOVE), juice_in_left_hand: true };
     core.snapshot(&snapshot(at_stove, 100));
     let grasp = core.commands.iter().find(|c| c.kind == CeaCommandKind::StartAction).expect("a plan").action;
     assert_eq!(grasp.name.as_str(), "grasp", "the plan from the Stove starts with the grasp");
@@ -110,8 +110,8 @@ fn plan_from_start(core: &mut PlannerCore, start: &StmSnapshot) {
 
 fn criterion_benches(c: &mut Criterion) {
     let start = snapshot(START, 1);
-    let failed = snapshot(Scene { robot_at: "Stove", cup_at: Some("Stove"), juice_in_left_hand: true }, 111);
-    let moved = snapshot(Scene { robot_at: "Stove", cup_at: Some("Sideboard"), juice_in_left_hand: true }, 111);
+    let failed = snapshot(Scene { robot_at: ids::STOVE, cup_at: Some(ids::STOVE), juice_in_left_hand: true }, 111);
+    let moved = snapshot(Scene { robot_at: ids::STOVE, cup_at: Some(ids::SIDEBOARD), juice_in_left_hand: true }, 111);
     let mut group = c.benchmark_group("monitor");
     group.bench_function("plan-from-start (baseline)", |b| {
         b.iter_batched(new_core, |mut core| plan_from_start(&mut core, black_box(&start)), BatchSize::LargeInput)
@@ -143,8 +143,8 @@ fn percentiles(mut run: impl FnMut() -> u64) -> Histogram<u64> {
 
 fn table() {
     let start = snapshot(START, 1);
-    let failed = snapshot(Scene { robot_at: "Stove", cup_at: Some("Stove"), juice_in_left_hand: true }, 111);
-    let moved = snapshot(Scene { robot_at: "Stove", cup_at: Some("Sideboard"), juice_in_left_hand: true }, 111);
+    let failed = snapshot(Scene { robot_at: ids::STOVE, cup_at: Some(ids::STOVE), juice_in_left_hand: true }, 111);
+    let moved = snapshot(Scene { robot_at: ids::STOVE, cup_at: Some(ids::SIDEBOARD), juice_in_left_hand: true }, 111);
     let baseline = percentiles(|| {
         let mut core = new_core();
         let t = Instant::now();

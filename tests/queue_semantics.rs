@@ -504,7 +504,7 @@ fn an_assume_command_tells_stm_a_fact_and_one_stm_cannot_hold_is_rejected() {
     assert_eq!(rig.cea.stm().reference("cup1", "inHand").unwrap().as_str(), "rightHand");
 }
 
-/// Regression (issue 7): the look-around a controller injects on an arrival
+/// Regression: the look-around a controller injects on an arrival
 /// started a tick late (the injection came after the tick's start phase).
 #[test]
 fn a_look_around_injected_on_arrival_starts_on_the_arrival_tick() {

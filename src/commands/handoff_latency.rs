@@ -1,5 +1,5 @@
 //! How fast work is handed from one action to the next, read off the executive's
-//! event stream (issue 7's targets): from the goal to the first `actionStarted`
+//! event stream (the handoff targets): from the goal to the first `actionStarted`
 //! (≤ 2 ticks), and from an `actionFinished` to the next `actionStarted`
 //! (≤ 1 tick, "the robot never idles more than a tick between actions").
 //!

@@ -17,7 +17,10 @@ use anyhow::{Context, bail};
 use serde_json::{Value as Json, json};
 use spoac_ipc_schema::call::find_calls;
 use spoac_ipc_schema::keys::{self, ids};
-use spoac_ipc_schema::{ActionOutcome, CeaEventKind, LoopStats, PlannerEventKind, Role, Transport, services};
+use spoac_ipc_schema::{
+    ActionOutcome, CeaEvent, CeaEventKind, LoopStats, PlannerEvent, PlannerEventKind, Role, TopicSubscriber, Transport,
+    services,
+};
 use spoac_sim::GroundTruth;
 
 use spoac_executive::rt::monotonic_ns;
@@ -193,54 +196,140 @@ fn stats_json(stats: &LoopStats) -> Json {
 
 /// Runs `spoac run`.
 pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
-    let text = args.format == super::Format::Text;
+    let say = Say { text: args.format == super::Format::Text };
     let group = args.group.clone().unwrap_or_else(|| format!("run-{}", std::process::id()));
     spoac_ipc_schema::validate_group(&group)?;
-    let say = |line: String| {
-        if text {
-            println!("{line}");
-        }
-    };
     let assumptions = if args.assume.is_empty() { operator_assumptions(&args.layout) } else { args.assume.clone() };
     for fact in &assumptions {
         // Checked here so that a typo is reported before any process starts.
         spoac_executive::assume::parse_assumption(fact)?;
     }
     let started = Instant::now();
-    let g = vec!["--group".to_owned(), group.clone()];
-    let mut ltm = Role_::spawn("ltm", &g)?;
-    ltm.wait_for("ltm ready", Duration::from_secs(30))?;
-    let mut sim_args = g.clone();
-    sim_args.extend(["--seed".into(), args.seed.to_string(), "--layout".into(), args.layout.clone()]);
-    if !args.faults.is_empty() {
-        sim_args.extend(["--faults".into(), args.faults.clone()]);
-    }
-    let mut sim = Role_::spawn("sim", &sim_args)?;
-    sim.wait_for("sim ready", Duration::from_secs(30))?;
-    let mut executive_args = g.clone();
-    executive_args.push("--json".into());
-    for fact in &assumptions {
-        executive_args.extend(["--assume".into(), fact.clone()]);
-    }
-    if args.no_prefetch {
-        executive_args.push("--no-prefetch".into());
-    }
-    if args.no_realtime {
-        executive_args.push("--no-realtime".into());
-    }
-    let mut executive = Role_::spawn("executive", &executive_args)?;
-    let mut planner_args = g.clone();
-    planner_args.extend(["--policy".into(), args.policy.0.name().into()]);
-    let mut planner = Role_::spawn("planner", &planner_args)?;
-    planner.wait_for("planner ready", Duration::from_secs(30))?;
+    let mut group_processes = GroupProcesses::start(&args, &group, &assumptions)?;
 
     let transport = Transport::open(&group, Role::Cli)?;
-    let plan_events = transport.subscriber(&services::PLAN_EVENTS)?;
-    let cea_events = transport.subscriber(&services::CEA_EVENTS)?;
-    let cea_stats = transport.subscriber(&services::CEA_STATS)?;
-    let scenario = fetch_scenario(&transport, "make-drink", Duration::from_secs(10))?;
+    let mut watch = Watch::open(&transport, started, say)?;
+    let formula = task_goal(&transport, &args, &group)?;
+    say.line(format!("spoac run: group {group}, layout {}, seed {}, faults {:?}", args.layout, args.seed, args.faults));
+    say.line(format!("goal: {}", one_line(&formula)));
+    watch.handoff.goal_sent(monotonic_ns());
+    send_goal(&transport, &formula, true, Duration::from_secs(30))?;
+
+    let deadline = started + Duration::from_secs_f64(args.timeout_s);
+    let fail_reason = watch.until_done(&mut group_processes, deadline, args.timeout_s);
+    // Let the last motor commands settle, then read the world's ground truth.
+    std::thread::sleep(Duration::from_millis(300));
+    let ended = group_processes.stop();
+    let world_problems = match &ended.truth {
+        Some(truth) => truth.delivery_problems(&sideboard_objects(&formula), true),
+        None => vec!["the simulator's ground truth was not available".to_owned()],
+    };
+    let failure = fail_reason.or_else(|| {
+        (!world_problems.is_empty())
+            .then(|| format!("the planner believes the goal holds, but {}", world_problems.join("; ")))
+    });
+    let summary = Summary { args: &args, group: &group, formula: &formula, watch: &watch, ended: &ended, failure };
+    if say.text {
+        summary.print(started.elapsed().as_secs_f64());
+    } else {
+        println!("{}", summary.to_json(started.elapsed().as_secs_f64()));
+    }
+    Ok(if summary.failure.is_none() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Progress lines, printed only in text mode.
+#[derive(Debug, Clone, Copy)]
+struct Say {
+    text: bool,
+}
+
+impl Say {
+    fn line(self, line: String) {
+        if self.text {
+            println!("{line}");
+        }
+    }
+}
+
+fn one_line(text: &str) -> String {
+    text.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// The four role processes of the run's group, started in order, each once the
+/// one before is ready (the executive is not waited for: the planner's ready line
+/// comes after it found the executive's services).
+struct GroupProcesses {
+    ltm: Role_,
+    sim: Role_,
+    executive: Role_,
+    planner: Role_,
+}
+
+/// What the processes said when they stopped.
+struct Ended {
+    truth: Option<GroundTruth>,
+    loop_stats: Option<Json>,
+}
+
+impl GroupProcesses {
+    fn start(args: &RunArgs, group: &str, assumptions: &[String]) -> anyhow::Result<GroupProcesses> {
+        let g = vec!["--group".to_owned(), group.to_owned()];
+        let mut ltm = Role_::spawn("ltm", &g)?;
+        ltm.wait_for("ltm ready", Duration::from_secs(30))?;
+        let mut sim_args = g.clone();
+        sim_args.extend(["--seed".into(), args.seed.to_string(), "--layout".into(), args.layout.clone()]);
+        if !args.faults.is_empty() {
+            sim_args.extend(["--faults".into(), args.faults.clone()]);
+        }
+        let mut sim = Role_::spawn("sim", &sim_args)?;
+        sim.wait_for("sim ready", Duration::from_secs(30))?;
+        let mut executive_args = g.clone();
+        executive_args.push("--json".into());
+        for fact in assumptions {
+            executive_args.extend(["--assume".into(), fact.clone()]);
+        }
+        if args.no_prefetch {
+            executive_args.push("--no-prefetch".into());
+        }
+        if args.no_realtime {
+            executive_args.push("--no-realtime".into());
+        }
+        let executive = Role_::spawn("executive", &executive_args)?;
+        let mut planner_args = g;
+        planner_args.extend(["--policy".into(), args.policy.0.name().into()]);
+        let mut planner = Role_::spawn("planner", &planner_args)?;
+        planner.wait_for("planner ready", Duration::from_secs(30))?;
+        Ok(GroupProcesses { ltm, sim, executive, planner })
+    }
+
+    /// The first process that exited, with its exit status.
+    fn exited(&mut self) -> Option<String> {
+        [&mut self.ltm, &mut self.sim, &mut self.executive, &mut self.planner].into_iter().find_map(|r| {
+            r.child.try_wait().ok().flatten().map(|s| format!("spoac {} exited during the run ({s})", r.name))
+        })
+    }
+
+    /// Stops the group in reverse order and reads the sim's ground truth and the
+    /// executive's statistics from their last JSON lines.
+    fn stop(mut self) -> Ended {
+        self.planner.stop(Duration::from_secs(3));
+        let executive_lines = self.executive.stop(Duration::from_secs(3));
+        let sim_lines = self.sim.stop(Duration::from_secs(3));
+        let _ = self.ltm.stop(Duration::from_secs(3));
+        let last_json = |lines: &[String]| lines.iter().rev().find(|l| l.starts_with('{')).cloned();
+        Ended {
+            truth: last_json(&sim_lines).and_then(|l| serde_json::from_str(&l).ok()),
+            loop_stats: last_json(&executive_lines).and_then(|l| serde_json::from_str(&l).ok()),
+        }
+    }
+}
+
+/// The goal formula of the run: the scenario's goal template bound to the
+/// objects of the arguments, with any `--also` conjuncts; checked before it is sent.
+fn task_goal(transport: &Transport, args: &RunArgs, group: &str) -> anyhow::Result<String> {
+    let scenario = fetch_scenario(transport, "make-drink", Duration::from_secs(10))?;
     let goal_args = GoalArgs {
-        group: super::GroupArg { group: group.clone() },
+        group: super::GroupArg { group: group.to_owned() },
         scenario: scenario.name.clone(),
         goal: args.goal.clone(),
         cup: Some(args.cup.clone()),
@@ -254,111 +343,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
         formula = format!("{formula} & {extra}");
     }
     spoac_planner::pks::parse_formula(&formula).with_context(|| format!("goal {formula:?}"))?;
-    say(format!("spoac run: group {group}, layout {}, seed {}, faults {:?}", args.layout, args.seed, args.faults));
-    say(format!("goal: {}", formula.split_whitespace().collect::<Vec<_>>().join(" ")));
-    let mut handoff = HandoffLatency::new(spoac_roles::executive::DEFAULT_PERIOD_NS);
-    handoff.goal_sent(monotonic_ns());
-    send_goal(&transport, &formula, true, Duration::from_secs(30))?;
+    Ok(formula)
+}
 
-    let mut plans: Vec<String> = Vec::new();
-    let mut replans: Vec<Json> = Vec::new();
-    let mut actions: Vec<Json> = Vec::new();
-    let mut unreachable: Option<String> = None;
-    let mut reached = false;
-    let mut latest_stats: Option<LoopStats> = None;
-    let deadline = started + Duration::from_secs_f64(args.timeout_s);
-    let fail_reason = loop {
-        if Instant::now() >= deadline {
-            break Some(format!(
-                "timed out after {:.0} s{}",
-                args.timeout_s,
-                unreachable.as_ref().map(|u| format!("; the planner last said: {u}")).unwrap_or_default()
-            ));
-        }
-        if let Some(status) = [&mut ltm, &mut sim, &mut executive, &mut planner]
-            .into_iter()
-            .find_map(|r| r.child.try_wait().ok().flatten().map(|s| (r.name, s)))
-        {
-            break Some(format!("spoac {} exited during the run ({})", status.0, status.1));
-        }
-        let _ = plan_events.wait(Duration::from_millis(20));
-        while let Ok(Some(event)) = plan_events.receive() {
-            match event.kind {
-                PlannerEventKind::GoalSet => handoff.goal_received(event.timestamp_ns),
-                PlannerEventKind::PlanFound => {
-                    handoff.plan_found(event.timestamp_ns);
-                    let steps: Vec<&str> = event.text.as_str().split("; ").collect();
-                    say(format!("plan ({} steps, found in {:.2} ms):", steps.len(), event.search_ns as f64 / 1e6));
-                    for (i, step) in steps.iter().enumerate() {
-                        say(format!("  {:>2}. {step}", i + 1));
-                    }
-                    plans.push(event.text.as_str().to_owned());
-                    unreachable = None;
-                }
-                PlannerEventKind::Replanned => {
-                    say(format!("replan #{}: {}", event.replans, event.text));
-                    replans.push(json!({ "replan": event.replans, "cause": event.text.as_str() }));
-                }
-                PlannerEventKind::GoalUnreachable => {
-                    if unreachable.is_none() {
-                        say(format!(
-                            "planner: goal not reachable yet ({}); the robot explores or waits",
-                            short(event.text.as_str())
-                        ));
-                    }
-                    unreachable = Some(event.text.as_str().to_owned());
-                }
-                PlannerEventKind::GoalReached => {
-                    say(format!("planner: {}", event.text.as_str().split_whitespace().collect::<Vec<_>>().join(" ")));
-                    reached = true;
-                }
-                _ => {}
-            }
-        }
-        while let Ok(Some(event)) = cea_events.receive() {
-            handoff.event(&event);
-            let elapsed = started.elapsed().as_secs_f64();
-            match event.kind {
-                CeaEventKind::ActionStarted => say(format!("[{elapsed:6.1} s] start  {}", event.action)),
-                CeaEventKind::ActionFinished | CeaEventKind::ActionStopped => {
-                    let outcome = match event.outcome {
-                        ActionOutcome::Succeeded => "done".to_owned(),
-                        other => format!("{other:?} ({})", event.reason).to_lowercase(),
-                    };
-                    say(format!(
-                        "[{elapsed:6.1} s] {:<6} {}",
-                        if event.outcome == ActionOutcome::Succeeded { "done" } else { "ended" },
-                        event.action
-                    ));
-                    actions.push(json!({
-                        "action": event.action.to_string(),
-                        "outcome": outcome,
-                        "tick": event.tick,
-                    }));
-                }
-                _ => {}
-            }
-        }
-        while let Ok(Some(stats)) = cea_stats.receive() {
-            latest_stats = Some(*stats);
-        }
-        if reached {
-            break None;
-        }
-    };
-    // Let the last motor commands settle, then read the world's ground truth.
-    std::thread::sleep(Duration::from_millis(300));
-    planner.stop(Duration::from_secs(3));
-    let executive_lines = executive.stop(Duration::from_secs(3));
-    let sim_lines = sim.stop(Duration::from_secs(3));
-    let _ = ltm.stop(Duration::from_secs(3));
-    let truth: Option<GroundTruth> =
-        sim_lines.iter().rev().find(|l| l.starts_with('{')).and_then(|l| serde_json::from_str(l).ok());
-    let loop_stats: Option<Json> =
-        executive_lines.iter().rev().find(|l| l.starts_with('{')).and_then(|l| serde_json::from_str(l).ok());
-    // Every object the goal wants on the sideboard is checked in the world.
+/// Every object the goal wants on the sideboard (`objLocation(x, Sideboard)`).
+fn sideboard_objects(formula: &str) -> Vec<&str> {
     let mut objects: Vec<&str> = Vec::new();
-    for atom in find_calls(&formula) {
+    for atom in find_calls(formula) {
         if let [object, location] = atom.args.as_slice()
             && atom.name == keys::OBJ_LOCATION
             && location.text == ids::SIDEBOARD
@@ -367,69 +358,196 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
             objects.push(object.text);
         }
     }
-    let world_problems = match &truth {
-        Some(truth) => truth.delivery_problems(&objects, true),
-        None => vec!["the simulator's ground truth was not available".to_owned()],
-    };
-    let failure = fail_reason.or_else(|| {
-        (!world_problems.is_empty())
-            .then(|| format!("the planner believes the goal holds, but {}", world_problems.join("; ")))
-    });
-    let elapsed = started.elapsed().as_secs_f64();
-    let summary = json!({
-        "goal_achieved": failure.is_none(),
-        "failure": failure,
-        "group": group,
-        "layout": args.layout,
-        "seed": args.seed,
-        "faults": args.faults,
-        "goal": formula.split_whitespace().collect::<Vec<_>>().join(" "),
-        "plan": plans.last(),
-        "plans": plans,
-        "actions_executed": actions,
-        "replans": replans,
-        "elapsed_s": elapsed,
-        "handoff": handoff.to_json(),
-        "loop": loop_stats.clone().or_else(|| latest_stats.as_ref().map(stats_json)),
-        "world": truth,
-    });
-    if text {
+    objects
+}
+
+/// What the run saw on the group's event streams.
+struct Watch {
+    plan_events: TopicSubscriber<PlannerEvent>,
+    cea_events: TopicSubscriber<CeaEvent>,
+    cea_stats: TopicSubscriber<LoopStats>,
+    started: Instant,
+    say: Say,
+    handoff: HandoffLatency,
+    plans: Vec<String>,
+    replans: Vec<Json>,
+    actions: Vec<Json>,
+    unreachable: Option<String>,
+    reached: bool,
+    latest_stats: Option<LoopStats>,
+}
+
+impl Watch {
+    fn open(transport: &Transport, started: Instant, say: Say) -> anyhow::Result<Watch> {
+        Ok(Watch {
+            plan_events: transport.subscriber(&services::PLAN_EVENTS)?,
+            cea_events: transport.subscriber(&services::CEA_EVENTS)?,
+            cea_stats: transport.subscriber(&services::CEA_STATS)?,
+            started,
+            say,
+            handoff: HandoffLatency::new(keys::TICK_NS),
+            plans: Vec::new(),
+            replans: Vec::new(),
+            actions: Vec::new(),
+            unreachable: None,
+            reached: false,
+            latest_stats: None,
+        })
+    }
+
+    /// Follows the streams until the planner reports the goal reached (`None`),
+    /// or returns why the run failed: the timeout or a process that exited.
+    fn until_done(&mut self, processes: &mut GroupProcesses, deadline: Instant, timeout_s: f64) -> Option<String> {
+        loop {
+            if Instant::now() >= deadline {
+                let last = self.unreachable.as_ref().map(|u| format!("; the planner last said: {u}"));
+                return Some(format!("timed out after {timeout_s:.0} s{}", last.unwrap_or_default()));
+            }
+            if let Some(exited) = processes.exited() {
+                return Some(exited);
+            }
+            let _ = self.plan_events.wait(Duration::from_millis(20));
+            while let Ok(Some(event)) = self.plan_events.receive() {
+                self.on_planner_event(&event);
+            }
+            while let Ok(Some(event)) = self.cea_events.receive() {
+                self.on_cea_event(&event);
+            }
+            while let Ok(Some(stats)) = self.cea_stats.receive() {
+                self.latest_stats = Some(*stats);
+            }
+            if self.reached {
+                return None;
+            }
+        }
+    }
+
+    fn on_planner_event(&mut self, event: &PlannerEvent) {
+        let say = self.say;
+        match event.kind {
+            PlannerEventKind::GoalSet => self.handoff.goal_received(event.timestamp_ns),
+            PlannerEventKind::PlanFound => {
+                self.handoff.plan_found(event.timestamp_ns);
+                let steps: Vec<&str> = event.text.as_str().split("; ").collect();
+                say.line(format!("plan ({} steps, found in {:.2} ms):", steps.len(), event.search_ns as f64 / 1e6));
+                for (i, step) in steps.iter().enumerate() {
+                    say.line(format!("  {:>2}. {step}", i + 1));
+                }
+                self.plans.push(event.text.as_str().to_owned());
+                self.unreachable = None;
+            }
+            PlannerEventKind::Replanned => {
+                say.line(format!("replan #{}: {}", event.replans, event.text));
+                self.replans.push(json!({ "replan": event.replans, "cause": event.text.as_str() }));
+            }
+            PlannerEventKind::GoalUnreachable => {
+                if self.unreachable.is_none() {
+                    say.line(format!(
+                        "planner: goal not reachable yet ({}); the robot explores or waits",
+                        short(event.text.as_str())
+                    ));
+                }
+                self.unreachable = Some(event.text.as_str().to_owned());
+            }
+            PlannerEventKind::GoalReached => {
+                say.line(format!("planner: {}", one_line(event.text.as_str())));
+                self.reached = true;
+            }
+            _ => {}
+        }
+    }
+
+    fn on_cea_event(&mut self, event: &CeaEvent) {
+        self.handoff.event(event);
+        let elapsed = self.started.elapsed().as_secs_f64();
+        match event.kind {
+            CeaEventKind::ActionStarted => self.say.line(format!("[{elapsed:6.1} s] start  {}", event.action)),
+            CeaEventKind::ActionFinished | CeaEventKind::ActionStopped => {
+                let succeeded = event.outcome == ActionOutcome::Succeeded;
+                let outcome = if succeeded {
+                    "done".to_owned()
+                } else {
+                    format!("{:?} ({})", event.outcome, event.reason).to_lowercase()
+                };
+                self.say.line(format!(
+                    "[{elapsed:6.1} s] {:<6} {}",
+                    if succeeded { "done" } else { "ended" },
+                    event.action
+                ));
+                self.actions
+                    .push(json!({ "action": event.action.to_string(), "outcome": outcome, "tick": event.tick }));
+            }
+            _ => {}
+        }
+    }
+}
+
+/// The run's result, as text or as one JSON object.
+struct Summary<'a> {
+    args: &'a RunArgs,
+    group: &'a str,
+    formula: &'a str,
+    watch: &'a Watch,
+    ended: &'a Ended,
+    failure: Option<String>,
+}
+
+impl Summary<'_> {
+    fn to_json(&self, elapsed_s: f64) -> Json {
+        let watch = self.watch;
+        json!({
+            "goal_achieved": self.failure.is_none(),
+            "failure": self.failure,
+            "group": self.group,
+            "layout": self.args.layout,
+            "seed": self.args.seed,
+            "faults": self.args.faults,
+            "goal": one_line(self.formula),
+            "plan": watch.plans.last(),
+            "plans": watch.plans,
+            "actions_executed": watch.actions,
+            "replans": watch.replans,
+            "elapsed_s": elapsed_s,
+            "handoff": watch.handoff.to_json(),
+            "loop": self.ended.loop_stats.clone().or_else(|| watch.latest_stats.as_ref().map(stats_json)),
+            "world": self.ended.truth,
+        })
+    }
+
+    fn print(&self, elapsed_s: f64) {
+        let watch = self.watch;
         println!("--- summary ---");
-        match &failure {
-            None => println!("goal achieved in the simulated world in {elapsed:.1} s"),
+        match &self.failure {
+            None => println!("goal achieved in the simulated world in {elapsed_s:.1} s"),
             Some(reason) => println!("goal NOT achieved: {reason}"),
         }
-        println!("actions executed: {}, replans: {}", actions.len(), replans.len());
-        for replan in &replans {
+        println!("actions executed: {}, replans: {}", watch.actions.len(), watch.replans.len());
+        for replan in &watch.replans {
             println!("  replan {}: {}", replan["replan"], replan["cause"].as_str().unwrap_or(""));
         }
-        println!("{}", handoff.line());
-        if let Some(counters) = loop_stats.as_ref().map(|s| &s["counters"]) {
-            println!(
-                "configurations fetched ahead: {} of {} OAC starts; LTM waits {}, dropped commands {}, dropped events {}",
-                counters["prefetch_hits"],
-                counters["prefetch_hits"].as_u64().unwrap_or(0) + counters["prefetch_misses"].as_u64().unwrap_or(0),
-                counters["ltm_waits"],
-                counters["commands_dropped"],
-                counters["events_dropped"],
-            );
-        }
-        if let Some(stats) = &loop_stats {
-            println!(
-                "executive loop: {} ticks, {} loop allocations, {} missed deadlines, tick p99 {:.0} us, wake-up lateness p50 {:.0} us / p99 {:.0} us / p99.9 {:.0} us",
-                stats["ticks"],
-                stats["loop_allocations"],
-                stats["missed_deadlines"],
-                stats["tick_ns"]["p99"].as_f64().unwrap_or(0.0) / 1e3,
-                stats["lateness_ns"]["p50"].as_f64().unwrap_or(0.0) / 1e3,
-                stats["lateness_ns"]["p99"].as_f64().unwrap_or(0.0) / 1e3,
-                stats["lateness_ns"]["p999"].as_f64().unwrap_or(0.0) / 1e3,
-            );
-        }
-    } else {
-        println!("{summary}");
+        println!("{}", watch.handoff.line());
+        let Some(stats) = &self.ended.loop_stats else { return };
+        let counters = &stats["counters"];
+        println!(
+            "configurations fetched ahead: {} of {} OAC starts; LTM waits {}, dropped commands {}, dropped events {}",
+            counters["prefetch_hits"],
+            counters["prefetch_hits"].as_u64().unwrap_or(0) + counters["prefetch_misses"].as_u64().unwrap_or(0),
+            counters["ltm_waits"],
+            counters["commands_dropped"],
+            counters["events_dropped"],
+        );
+        let us = |v: &Json| v.as_f64().unwrap_or(0.0) / 1e3;
+        println!(
+            "executive loop: {} ticks, {} loop allocations, {} missed deadlines, tick p99 {:.0} us, wake-up lateness p50 {:.0} us / p99 {:.0} us / p99.9 {:.0} us",
+            stats["ticks"],
+            stats["loop_allocations"],
+            stats["missed_deadlines"],
+            us(&stats["tick_ns"]["p99"]),
+            us(&stats["lateness_ns"]["p50"]),
+            us(&stats["lateness_ns"]["p99"]),
+            us(&stats["lateness_ns"]["p999"]),
+        );
     }
-    Ok(if failure.is_none() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 fn short(text: &str) -> &str {

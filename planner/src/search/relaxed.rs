@@ -1,0 +1,259 @@
+//! Delete-relaxation heuristics: h^max and FF with preferred operators.
+
+use super::INF;
+use crate::ground::{GOp, GroundTask};
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+/// Which relaxed heuristic to compute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum HKind {
+    Max,
+    Ff,
+}
+
+struct RAct {
+    pre: Vec<u32>,
+    add: Vec<u32>,
+    cost: i64,
+    op: u32,
+}
+
+/// Delete-relaxation heuristics (h^max, FF with preferred operators).
+pub(crate) struct Relaxed {
+    acts: Vec<RAct>,
+    pre_of: Vec<Vec<u32>>,
+    no_pre: Vec<u32>,
+    goal: Vec<u32>,
+    atom_cost: Vec<i64>,
+    unsat: Vec<u32>,
+    acc: Vec<i64>,
+    supporter: Vec<u32>,
+    heap: BinaryHeap<Reverse<(i64, u32)>>,
+    /// Bucket queue used instead of the heap when costs are small integers.
+    buckets: Vec<Vec<u32>>,
+    use_buckets: bool,
+    init_unsat: Vec<u32>,
+    is_goal: Vec<bool>,
+    marked: Vec<bool>,
+    act_marked: Vec<bool>,
+}
+
+impl Relaxed {
+    pub fn new(gt: &GroundTask, unit: bool) -> Self {
+        let mut acts = Vec::new();
+        let cost_of = |op: &GOp| {
+            if op.schema == u32::MAX {
+                0
+            } else if unit {
+                1
+            } else {
+                op.cost
+            }
+        };
+        for (i, op) in gt.ops.iter().enumerate() {
+            let mut pre = op.pre_pos.clone();
+            pre.sort_unstable();
+            pre.dedup();
+            let mut add = op.add.clone();
+            for (p, n) in &op.sense {
+                add.push(*p);
+                add.extend(n);
+            }
+            if !add.is_empty() {
+                acts.push(RAct { pre: pre.clone(), add, cost: cost_of(op), op: i as u32 });
+            }
+            for ce in &op.cond {
+                let mut p = pre.clone();
+                p.extend(&ce.pos);
+                p.sort_unstable();
+                p.dedup();
+                if !ce.add.is_empty() {
+                    acts.push(RAct { pre: p, add: ce.add.clone(), cost: cost_of(op), op: i as u32 });
+                }
+            }
+        }
+        for r in &gt.rules {
+            let mut p = r.pos.clone();
+            p.sort_unstable();
+            p.dedup();
+            if !r.add.is_empty() {
+                acts.push(RAct { pre: p, add: r.add.clone(), cost: 0, op: u32::MAX });
+            }
+        }
+        let n = gt.atoms.len();
+        let mut pre_of = vec![Vec::new(); n];
+        let mut no_pre = Vec::new();
+        for (i, a) in acts.iter().enumerate() {
+            if a.pre.is_empty() {
+                no_pre.push(i as u32);
+            }
+            for &p in &a.pre {
+                pre_of[p as usize].push(i as u32);
+            }
+        }
+        let mut goal = gt.goal_pos.clone();
+        goal.sort_unstable();
+        goal.dedup();
+        let na = acts.len();
+        let init_unsat: Vec<u32> = acts.iter().map(|a| a.pre.len() as u32).collect();
+        let mut is_goal = vec![false; n];
+        for &g in &goal {
+            is_goal[g as usize] = true;
+        }
+        let use_buckets = unit;
+        Relaxed {
+            buckets: Vec::new(),
+            use_buckets,
+            init_unsat,
+            is_goal,
+            acts,
+            pre_of,
+            no_pre,
+            goal,
+            atom_cost: vec![INF; n],
+            unsat: vec![0; na],
+            acc: vec![0; na],
+            supporter: vec![u32::MAX; n],
+            heap: BinaryHeap::new(),
+            marked: vec![false; n],
+            act_marked: vec![false; na],
+        }
+    }
+
+    /// Heuristic value of `s`, `None` for a (relaxed) dead end. With FF,
+    /// `preferred` receives the operators of the relaxed plan applicable in `s`.
+    pub fn eval(&mut self, s: &[u64], kind: HKind, mut preferred: Option<&mut Vec<u32>>) -> Option<i64> {
+        let combine_max = kind == HKind::Max;
+        self.atom_cost.fill(INF);
+        self.supporter.fill(u32::MAX);
+        self.heap.clear();
+        for b in &mut self.buckets {
+            b.clear();
+        }
+        self.unsat.copy_from_slice(&self.init_unsat);
+        self.acc.fill(0);
+        for (w, &word) in s.iter().enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                let a = (w * 64) as u32 + bits.trailing_zeros();
+                bits &= bits - 1;
+                if (a as usize) < self.atom_cost.len() {
+                    self.atom_cost[a as usize] = 0;
+                    self.push(0, a);
+                }
+            }
+        }
+        for i in 0..self.no_pre.len() {
+            let ai = self.no_pre[i];
+            self.fire(ai, 0);
+        }
+        let mut goals_left = self.goal.iter().filter(|&&g| self.atom_cost[g as usize] != 0).count();
+        let mut bucket = 0usize;
+        let mut cursor = 0usize;
+        loop {
+            let (c, atom) = if self.use_buckets {
+                // FIFO within a bucket: ties go to the earliest achiever.
+                while bucket < self.buckets.len() && cursor >= self.buckets[bucket].len() {
+                    bucket += 1;
+                    cursor = 0;
+                }
+                match self.buckets.get(bucket).and_then(|b| b.get(cursor)) {
+                    Some(&a) => {
+                        cursor += 1;
+                        (bucket as i64, a)
+                    }
+                    None => break,
+                }
+            } else {
+                match self.heap.pop() {
+                    Some(Reverse(x)) => x,
+                    None => break,
+                }
+            };
+            if c > self.atom_cost[atom as usize] {
+                continue;
+            }
+            if c > 0 && self.is_goal[atom as usize] {
+                goals_left -= 1;
+                if goals_left == 0 {
+                    break;
+                }
+            }
+            for k in 0..self.pre_of[atom as usize].len() {
+                let ai = self.pre_of[atom as usize][k] as usize;
+                self.unsat[ai] -= 1;
+                self.acc[ai] = if combine_max { self.acc[ai].max(c) } else { self.acc[ai] + c };
+                if self.unsat[ai] == 0 {
+                    let base = self.acc[ai];
+                    self.fire(ai as u32, base);
+                }
+            }
+        }
+        let mut h = 0i64;
+        for &g in &self.goal {
+            let c = self.atom_cost[g as usize];
+            if c >= INF {
+                return None;
+            }
+            h = h.max(c);
+        }
+        if kind == HKind::Max {
+            return Some(h);
+        }
+        // FF: extract a relaxed plan from best supporters.
+        self.marked.fill(false);
+        self.act_marked.fill(false);
+        let mut stack: Vec<u32> = self.goal.clone();
+        let mut total = 0i64;
+        while let Some(a) = stack.pop() {
+            if self.marked[a as usize] {
+                continue;
+            }
+            self.marked[a as usize] = true;
+            if self.atom_cost[a as usize] == 0 {
+                continue;
+            }
+            let sup = self.supporter[a as usize];
+            if sup == u32::MAX || self.act_marked[sup as usize] {
+                continue;
+            }
+            self.act_marked[sup as usize] = true;
+            let act = &self.acts[sup as usize];
+            total += act.cost;
+            if let Some(p) = preferred.as_deref_mut()
+                && act.op != u32::MAX
+                && act.pre.iter().all(|&q| self.atom_cost[q as usize] == 0)
+            {
+                p.push(act.op);
+            }
+            stack.extend_from_slice(&act.pre);
+        }
+        Some(total)
+    }
+
+    #[inline]
+    fn push(&mut self, cost: i64, atom: u32) {
+        if self.use_buckets {
+            let c = cost as usize;
+            if c >= self.buckets.len() {
+                self.buckets.resize_with(c + 1, Vec::new);
+            }
+            self.buckets[c].push(atom);
+        } else {
+            self.heap.push(Reverse((cost, atom)));
+        }
+    }
+
+    fn fire(&mut self, ai: u32, base: i64) {
+        let cand = base + self.acts[ai as usize].cost;
+        for k in 0..self.acts[ai as usize].add.len() {
+            let a = self.acts[ai as usize].add[k];
+            if cand < self.atom_cost[a as usize] {
+                self.atom_cost[a as usize] = cand;
+                self.supporter[a as usize] = ai;
+                self.push(cand, a);
+            }
+        }
+    }
+}

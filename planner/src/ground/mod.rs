@@ -1,0 +1,251 @@
+//! Grounding: from the lifted [`Task`] to a [`GroundTask`] over interned atom ids.
+//!
+//! Actions are instantiated by a semi-naive relaxed-reachability fixpoint (like
+//! Fast Downward's translator): an action is instantiated only once every
+//! positive top-level precondition atom is reachable, found by joining against
+//! the atoms reached so far. Static atoms (never changed by any effect) are
+//! evaluated away; unreachable atoms make positive literals false. When the goal
+//! mentions an unreachable atom, the task is proved unsolvable before search.
+//!
+//! Phases: which predicates are fluent (`fluent_predicates`), the reachability
+//! fixpoint (`reach`), interning the reached fluent atoms, grounding operators
+//! and rules (`instantiate`, using `cond` for conditions and effects), the
+//! initial bitset state and the goal. `h2` prunes the result further.
+
+mod cond;
+mod h2;
+mod instantiate;
+mod reach;
+
+pub(crate) use h2::h2_prune;
+
+use crate::ir::{GAtom, LEff, ObjId, PredId, Task};
+use cond::{Ctx, dnf};
+use reach::{Reach, schema_infos};
+use std::collections::{HashMap, HashSet};
+
+/// A ground literal: atom id and polarity.
+pub(crate) type GLit = (u32, bool);
+
+/// A conditional effect of a ground operator (or a ground update rule).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct CondEff {
+    pub pos: Vec<u32>,
+    pub neg: Vec<u32>,
+    pub add: Vec<u32>,
+    pub del: Vec<u32>,
+}
+
+/// A ground operator (one disjunct of a disjunctive precondition).
+#[derive(Debug, Clone)]
+pub(crate) struct GOp {
+    /// Index of the schema in [`Task::schemas`], or `u32::MAX` for the
+    /// artificial goal operator (never printed).
+    pub schema: u32,
+    pub args: Vec<ObjId>,
+    pub pre_pos: Vec<u32>,
+    pub pre_neg: Vec<u32>,
+    pub add: Vec<u32>,
+    pub del: Vec<u32>,
+    pub cond: Vec<CondEff>,
+    /// Sensed facts: positive atom and its negative twin, if any.
+    pub sense: Vec<(u32, Option<u32>)>,
+    pub cost: i64,
+}
+
+/// The grounded task the search works on.
+#[derive(Debug, Clone)]
+pub(crate) struct GroundTask {
+    pub atoms: Vec<GAtom>,
+    pub atom_index: HashMap<GAtom, u32>,
+    pub ops: Vec<GOp>,
+    pub rules: Vec<CondEff>,
+    pub init: Vec<u64>,
+    pub words: usize,
+    pub goal_pos: Vec<u32>,
+    pub goal_neg: Vec<u32>,
+    /// The goal needs an atom no action can reach: unsolvable.
+    pub goal_unreachable: bool,
+    pub has_sensing: bool,
+    pub unit_cost: bool,
+}
+
+/// Grounding failed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GroundError {
+    /// A precondition, condition or goal expands into too many disjuncts.
+    #[error("the {what} of {name} expands into more than {limit} disjuncts")]
+    TooDisjunctive {
+        /// Precondition, goal or condition.
+        what: &'static str,
+        /// Action name (or `goal`).
+        name: String,
+        /// The cap.
+        limit: usize,
+    },
+    /// Grounding would exceed the operator limit.
+    #[error("grounding produced more than {limit} operators")]
+    TooManyOperators {
+        /// The cap.
+        limit: usize,
+    },
+}
+
+const DNF_LIMIT: usize = 256;
+const OP_LIMIT: usize = 5_000_000;
+
+/// Grounds a lifted task.
+pub(crate) fn ground(task: &Task) -> Result<GroundTask, GroundError> {
+    let fluent = fluent_predicates(task);
+    let init_atoms = initial_atoms(task);
+    let init_static: HashSet<GAtom> = init_atoms.iter().filter(|a| !fluent[a.pred as usize]).cloned().collect();
+    let ctx = Ctx { task, fluent, init_static, reached: None };
+    let infos = schema_infos(task);
+    let (reached, inst_order) = Reach::new(&ctx, &infos).run(init_atoms)?;
+
+    // Intern reachable fluent atoms.
+    let mut atoms: Vec<GAtom> = reached.iter().filter(|a| ctx.fluent[a.pred as usize]).cloned().collect();
+    atoms.sort();
+    let atom_index: HashMap<GAtom, u32> = atoms.iter().enumerate().map(|(i, a)| (a.clone(), i as u32)).collect();
+    let words = atoms.len().div_ceil(64).max(1);
+    let final_ctx = Ctx { reached: Some(&reached), ..ctx };
+
+    let (ops, rules) = final_ctx.instantiate(inst_order, &atom_index)?;
+    let init = initial_state(task, &atom_index, words);
+    let mut gt = GroundTask {
+        atoms,
+        atom_index,
+        has_sensing: ops.iter().any(|o| !o.sense.is_empty()),
+        unit_cost: ops.iter().all(|o| o.cost == 1),
+        ops,
+        rules,
+        init,
+        words,
+        goal_pos: vec![],
+        goal_neg: vec![],
+        goal_unreachable: false,
+    };
+    final_ctx.set_goal(&mut gt)?;
+    Ok(gt)
+}
+
+/// Predicates some effect (or an exclusive set) can change; all others are
+/// static and evaluated away during grounding.
+fn fluent_predicates(task: &Task) -> Vec<bool> {
+    let mut fluent = vec![false; task.preds.len()];
+    for s in task.schemas.iter().chain(&task.rules) {
+        collect_fluent(&s.eff, &mut fluent);
+    }
+    for group in &task.exclusive {
+        for (p, n) in group {
+            fluent[p.pred as usize] = true;
+            if let Some(n) = n {
+                fluent[n.pred as usize] = true;
+            }
+        }
+    }
+    fluent
+}
+
+fn collect_fluent(effs: &[LEff], fluent: &mut [bool]) {
+    for e in effs {
+        match e {
+            LEff::Add(a) | LEff::Del(a) => fluent[a.pred as usize] = true,
+            LEff::Sense(p, n) => {
+                fluent[p.pred as usize] = true;
+                if let Some(n) = n {
+                    fluent[n.pred as usize] = true;
+                }
+            }
+            LEff::When(_, inner) | LEff::Forall(_, inner) => collect_fluent(inner, fluent),
+            LEff::Cost(_) => {}
+        }
+    }
+}
+
+/// The initial atoms plus one type atom per object and type.
+fn initial_atoms(task: &Task) -> Vec<GAtom> {
+    let mut init_atoms: Vec<GAtom> = task.init.clone();
+    for t in &task.types {
+        for &o in &t.objects {
+            init_atoms.push(GAtom { pred: t.pred, args: vec![o] });
+        }
+    }
+    init_atoms
+}
+
+/// The initial bitset state, closed under the exclusive sets.
+fn initial_state(task: &Task, atom_index: &HashMap<GAtom, u32>, words: usize) -> Vec<u64> {
+    let mut init = vec![0u64; words];
+    for a in &task.init {
+        if let Some(&id) = atom_index.get(a) {
+            init[id as usize / 64] |= 1 << (id % 64);
+        }
+    }
+    // Exclusive-set closure on the initial state.
+    for group in &task.exclusive {
+        if let Some((p, _)) =
+            group.iter().find(|(p, _)| atom_index.get(p).is_some_and(|&i| init[i as usize / 64] >> (i % 64) & 1 == 1))
+        {
+            for (q, n) in group {
+                if q != p {
+                    if let Some(&i) = atom_index.get(q) {
+                        init[i as usize / 64] &= !(1 << (i % 64));
+                    }
+                    if let Some(&i) = n.as_ref().and_then(|n| atom_index.get(n)) {
+                        init[i as usize / 64] |= 1 << (i % 64);
+                    }
+                }
+            }
+        }
+    }
+    init
+}
+
+impl Ctx<'_> {
+    /// Grounds the goal into `gt`: a conjunction becomes `goal_pos`/`goal_neg`,
+    /// an unsatisfiable goal sets `goal_unreachable`, and a disjunctive goal
+    /// becomes an artificial atom reached by one zero-cost operator per disjunct.
+    fn set_goal(&self, gt: &mut GroundTask) -> Result<(), GroundError> {
+        let mut binding = vec![0; self.task.goal_vars];
+        let goal = self.simplify(&self.task.goal, &mut binding);
+        let goal_dnf = dnf(&goal, &gt.atom_index).ok_or_else(|| GroundError::TooDisjunctive {
+            what: "goal",
+            name: "the task".into(),
+            limit: DNF_LIMIT,
+        })?;
+        match goal_dnf.len() {
+            0 => gt.goal_unreachable = true,
+            1 => {
+                for &(a, p) in &goal_dnf[0] {
+                    if p { gt.goal_pos.push(a) } else { gt.goal_neg.push(a) }
+                }
+            }
+            _ => {
+                // Disjunctive goal: an artificial atom reached by zero-cost operators.
+                let id = gt.atoms.len() as u32;
+                gt.atoms.push(GAtom { pred: PredId::MAX, args: vec![] });
+                gt.words = gt.atoms.len().div_ceil(64).max(1);
+                gt.init.resize(gt.words, 0);
+                for conj in goal_dnf {
+                    let (pos, neg): (Vec<GLit>, Vec<GLit>) = conj.into_iter().partition(|l| l.1);
+                    gt.ops.push(GOp {
+                        schema: u32::MAX,
+                        args: vec![],
+                        pre_pos: pos.into_iter().map(|l| l.0).collect(),
+                        pre_neg: neg.into_iter().map(|l| l.0).collect(),
+                        add: vec![id],
+                        del: vec![],
+                        cond: vec![],
+                        sense: vec![],
+                        cost: 0,
+                    });
+                }
+                gt.goal_pos.push(id);
+                gt.unit_cost = false;
+            }
+        }
+        Ok(())
+    }
+}

@@ -497,7 +497,17 @@ impl Cx<'_> {
     }
 }
 
-fn compile(dr: &Reader, pr: &Reader, d: &DomainDef, prob: &SExpr) -> Result<PddlTask, PddlError> {
+/// The sections of a problem file.
+struct ProblemDef<'a> {
+    name: String,
+    objects: Vec<TypedName>,
+    init: Option<&'a SExpr>,
+    goal: &'a SExpr,
+    metric: bool,
+}
+
+/// Reads the problem header and sections (checking they are for domain `d`).
+fn parse_problem<'a>(pr: &Reader, d: &DomainDef, prob: &'a SExpr) -> Result<ProblemDef<'a>, PddlError> {
     let items = expect_list(pr, prob, "'(define (problem ...) ...)'")?;
     if items.first().and_then(SExpr::sym) != Some("define") {
         return Err(pr.err(prob.pos(), "expected '(define (problem NAME) ...)'"));
@@ -507,7 +517,7 @@ fn compile(dr: &Reader, pr: &Reader, d: &DomainDef, prob: &SExpr) -> Result<Pddl
     if h.first().and_then(SExpr::sym) != Some("problem") || h.len() != 2 {
         return Err(pr.err(header.pos(), "expected '(problem NAME)' (is this a domain file?)"));
     }
-    let problem_name = expect_sym(pr, &h[1], "a problem name")?.to_string();
+    let name = expect_sym(pr, &h[1], "a problem name")?.to_string();
     let mut objects: Vec<TypedName> = Vec::new();
     let mut init: Option<&SExpr> = None;
     let mut goal: Option<&SExpr> = None;
@@ -545,8 +555,19 @@ fn compile(dr: &Reader, pr: &Reader, d: &DomainDef, prob: &SExpr) -> Result<Pddl
         }
     }
     let goal = goal.ok_or_else(|| pr.err(prob.pos(), "expected a ':goal' section"))?;
+    Ok(ProblemDef { name, objects, init, goal, metric })
+}
+
+/// A task with the objects (domain constants, then problem objects) and one
+/// type per declared type, holding the objects of it and its subtypes.
+fn types_and_objects(
+    dr: &Reader,
+    pr: &Reader,
+    d: &DomainDef,
+    objects: &[TypedName],
+) -> Result<(Task, HashMap<String, TypeId>), PddlError> {
     let mut task = Task::new(Dialect::Pddl);
-    // Types: parents, then objects of each type including subtypes.
+    // Parents, then objects of each type including subtypes.
     let mut parent: HashMap<String, String> = HashMap::new();
     parent.insert("object".into(), String::new());
     for (t, p) in &d.types {
@@ -590,8 +611,37 @@ fn compile(dr: &Reader, pr: &Reader, d: &DomainDef, prob: &SExpr) -> Result<Pddl
         let id = task.add_type(t, members);
         type_ids.insert(t.clone(), id);
     }
+    Ok((task, type_ids))
+}
+
+fn compile(dr: &Reader, pr: &Reader, d: &DomainDef, prob: &SExpr) -> Result<PddlTask, PddlError> {
+    let problem = parse_problem(pr, d, prob)?;
+    let (task, type_ids) = types_and_objects(dr, pr, d, &problem.objects)?;
     let mut cx = Cx { r: dr, task, type_ids, arity: d.predicates.clone(), functions: d.functions.clone() };
     for a in &d.actions {
+        cx.action(a)?;
+    }
+    // Problem parts: errors point into the problem file.
+    cx.r = pr;
+    if let Some(init) = problem.init {
+        for fact in &init.list().unwrap_or(&[])[1..] {
+            cx.init_fact(fact)?;
+        }
+    }
+    let goal = problem.goal;
+    let gl = expect_list(pr, goal, "'(:goal CONDITION)'")?;
+    let gexpr = gl.get(1).ok_or_else(|| pr.err(goal.pos(), "expected a condition in ':goal'"))?;
+    let mut vars = Vars { names: vec![], next: 0 };
+    cx.task.goal = cx.cond(gexpr, true, &mut vars)?;
+    cx.task.goal_vars = vars.next as usize;
+    cx.task.use_costs = problem.metric;
+    Ok(PddlTask { domain_name: d.name.clone(), problem_name: problem.name, task: cx.task })
+}
+
+impl Cx<'_> {
+    /// Compiles one `(:action ...)` into a schema of the task.
+    fn action(&mut self, a: &SExpr) -> Result<(), PddlError> {
+        let dr = self.r;
         let l = a.list().unwrap_or(&[]);
         let name = expect_sym(dr, l.get(1).unwrap_or(a), "an action name")?.to_string();
         let mut vars = Vars { names: vec![], next: 0 };
@@ -604,11 +654,11 @@ fn compile(dr: &Reader, pr: &Reader, d: &DomainDef, prob: &SExpr) -> Result<Pddl
             let val = l.get(i + 1).ok_or_else(|| dr.err(l[i].pos(), format!("expected a value after '{key}'")))?;
             match key {
                 ":parameters" => {
-                    let slots = cx.bind(val, &mut vars)?;
+                    let slots = self.bind(val, &mut vars)?;
                     params = slots.iter().map(|&(s, t)| (vars.names[s as usize].0.clone(), t)).collect();
                 }
-                ":precondition" => pre = cx.cond(val, true, &mut vars)?,
-                ":effect" => cx.effect(val, &mut vars, &mut eff)?,
+                ":precondition" => pre = self.cond(val, true, &mut vars)?,
+                ":effect" => self.effect(val, &mut vars, &mut eff)?,
                 _ => {
                     return Err(dr.err(
                         l[i].pos(),
@@ -622,58 +672,54 @@ fn compile(dr: &Reader, pr: &Reader, d: &DomainDef, prob: &SExpr) -> Result<Pddl
         while var_names.len() < vars.next as usize {
             var_names.push(format!("?q{}", var_names.len()));
         }
-        cx.task.schemas.push(Schema { name, params, var_names, pre, eff });
+        self.task.schemas.push(Schema { name, params, var_names, pre, eff });
+        Ok(())
     }
-    // Problem parts: errors point into the problem file.
-    cx.r = pr;
-    if let Some(init) = init {
-        for fact in &init.list().unwrap_or(&[])[1..] {
-            let fl = expect_list(pr, fact, "an initial fact '(p ...)'")?;
-            match fact.head() {
-                Some("=") => {
-                    let (Some(lhs), Some(rhs)) = (fl.get(1), fl.get(2)) else {
-                        return Err(pr.err(fact.pos(), "expected '(= (f args) NUMBER)'"));
-                    };
-                    let ll = expect_list(pr, lhs, "a function term '(f args)'")?;
-                    let fname = expect_sym(pr, &ll[0], "a function name")?.to_string();
-                    let mut args = Vec::new();
-                    for a in &ll[1..] {
-                        let s = expect_sym(pr, a, "an object")?;
-                        args.push(
-                            *cx.task
-                                .object_index
-                                .get(s)
-                                .ok_or_else(|| pr.err(a.pos(), format!("unknown object '{s}'")))?,
-                        );
-                    }
-                    let v = expect_sym(pr, rhs, "a number")?;
-                    let v: f64 = v.parse().map_err(|_| pr.err(rhs.pos(), format!("expected a number, found '{v}'")))?;
-                    cx.task.numeric.insert((fname, args), v as i64);
+
+    /// Adds one initial fact: an atom, a `(= (f args) N)` function value, or
+    /// a `(not ...)` (closed world: nothing to add).
+    fn init_fact(&mut self, fact: &SExpr) -> Result<(), PddlError> {
+        let pr = self.r;
+        let fl = expect_list(pr, fact, "an initial fact '(p ...)'")?;
+        match fact.head() {
+            Some("=") => {
+                let (Some(lhs), Some(rhs)) = (fl.get(1), fl.get(2)) else {
+                    return Err(pr.err(fact.pos(), "expected '(= (f args) NUMBER)'"));
+                };
+                let ll = expect_list(pr, lhs, "a function term '(f args)'")?;
+                let fname = expect_sym(pr, &ll[0], "a function name")?.to_string();
+                let mut args = Vec::new();
+                for a in &ll[1..] {
+                    let s = expect_sym(pr, a, "an object")?;
+                    args.push(
+                        *self
+                            .task
+                            .object_index
+                            .get(s)
+                            .ok_or_else(|| pr.err(a.pos(), format!("unknown object '{s}'")))?,
+                    );
                 }
-                Some("not") => {}
-                _ => {
-                    let vars = Vars { names: vec![], next: 0 };
-                    let a = cx.atom(fl, fact, &vars)?;
-                    let args = a
-                        .args
-                        .iter()
-                        .map(|t| match t {
-                            LTerm::Obj(o) => *o,
-                            LTerm::Var(_) => 0,
-                        })
-                        .collect();
-                    cx.task.init.push(GAtom { pred: a.pred, args });
-                }
+                let v = expect_sym(pr, rhs, "a number")?;
+                let v: f64 = v.parse().map_err(|_| pr.err(rhs.pos(), format!("expected a number, found '{v}'")))?;
+                self.task.numeric.insert((fname, args), v as i64);
+            }
+            Some("not") => {}
+            _ => {
+                let vars = Vars { names: vec![], next: 0 };
+                let a = self.atom(fl, fact, &vars)?;
+                let args = a
+                    .args
+                    .iter()
+                    .map(|t| match t {
+                        LTerm::Obj(o) => *o,
+                        LTerm::Var(_) => 0,
+                    })
+                    .collect();
+                self.task.init.push(GAtom { pred: a.pred, args });
             }
         }
+        Ok(())
     }
-    let gl = expect_list(pr, goal, "'(:goal CONDITION)'")?;
-    let gexpr = gl.get(1).ok_or_else(|| pr.err(goal.pos(), "expected a condition in ':goal'"))?;
-    let mut vars = Vars { names: vec![], next: 0 };
-    cx.task.goal = cx.cond(gexpr, true, &mut vars)?;
-    cx.task.goal_vars = vars.next as usize;
-    cx.task.use_costs = metric;
-    Ok(PddlTask { domain_name: d.name.clone(), problem_name, task: cx.task })
 }
 
 /// Plans a PDDL task.

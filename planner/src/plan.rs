@@ -3,6 +3,7 @@
 
 use crate::ground::{GroundError, GroundTask, ground};
 use crate::ir::{Dialect, Task};
+use crate::pks::{ParseError, parse_ground_call};
 use crate::search::{Limit, RawOutcome, RawPlan, SearchConfig, SearchStats, search};
 use std::fmt;
 use std::time::Instant;
@@ -235,36 +236,35 @@ pub struct PlanParseError {
     pub message: String,
 }
 
+impl From<ParseError> for PlanParseError {
+    fn from(e: ParseError) -> Self {
+        PlanParseError { line: e.line, column: e.column, message: e.message }
+    }
+}
+
 /// Reads a linear plan, one step a line, in PKS form `name(a, b)` or PDDL form
 /// `(name a b)`. Blank lines and `;`/`#` comments are skipped (so the output of
-/// `spoac plan` reads back).
+/// `spoac plan` reads back). PKS-form steps are read with the PKS lexer, so
+/// names follow PKS rules; PDDL-form names are any whitespace-separated words.
 pub fn parse_plan(text: &str) -> Result<Vec<PlanStep>, PlanParseError> {
     let mut steps = Vec::new();
     for (i, raw) in text.lines().enumerate() {
+        let line_no = i as u32 + 1;
         let line = raw.split([';', '#']).next().unwrap_or("");
         let t = line.trim();
         if t.is_empty() {
             continue;
         }
-        let column = (line.len() - line.trim_start().len()) as u32 + 1;
-        let err = |m: &str| PlanParseError { line: i as u32 + 1, column, message: m.to_string() };
         let step = if let Some(inner) = t.strip_prefix('(') {
+            let column = (line.len() - line.trim_start().len()) as u32 + 1;
+            let err = |m: &str| PlanParseError { line: line_no, column, message: m.to_string() };
             let inner = inner.strip_suffix(')').ok_or_else(|| err("expected ')' at the end of a PDDL step"))?;
             let mut words = inner.split_whitespace();
             let name = words.next().ok_or_else(|| err("expected an action name after '('"))?;
             PlanStep { action: name.to_string(), args: words.map(str::to_string).collect() }
         } else {
-            let open = t.find('(');
-            match open {
-                None => PlanStep { action: t.to_string(), args: vec![] },
-                Some(p) => {
-                    let inner =
-                        t[p + 1..].strip_suffix(')').ok_or_else(|| err("expected ')' at the end of the step"))?;
-                    let args: Vec<String> =
-                        inner.split(',').map(|a| a.trim().to_string()).filter(|a| !a.is_empty()).collect();
-                    PlanStep { action: t[..p].trim().to_string(), args }
-                }
-            }
+            let (action, args) = parse_ground_call(line).map_err(|e| e.offset_by(line_no, 1))?;
+            PlanStep { action, args }
         };
         steps.push(step);
     }

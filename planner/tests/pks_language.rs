@@ -1,6 +1,9 @@
 //! PKS notation: parsing, printing (round trip) and malformed input.
 
-use spoac_planner::pks::{Formula, Lit, parse_domain, parse_effects, parse_formula, substitute_placeholders};
+use spoac_planner::pks::{
+    Formula, Lit, parse_domain, parse_effects, parse_formula, parse_task, substitute_placeholders,
+};
+use spoac_planner::{PlanStep, parse_plan};
 
 fn fixture(name: &str) -> String {
     std::fs::read_to_string(format!("{}/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
@@ -68,14 +71,22 @@ fn malformed_inputs_report_position_and_expectation() {
     for line in cases.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty()) {
         let parts: Vec<&str> = line.splitn(4, "@@").collect();
         let (kind, src, pos, msg) = (parts[0], parts[1].replace("\\n", "\n"), parts[2], parts[3]);
-        let err = match kind {
-            "formula" => parse_formula(&src).err(),
-            _ => parse_effects(&src).err(),
+        let shown = match kind {
+            "formula" | "effects" => {
+                let err = if kind == "formula" { parse_formula(&src).err() } else { parse_effects(&src).err() }
+                    .unwrap_or_else(|| panic!("{src:?} should not parse"));
+                assert_eq!(format!("{}:{}", err.line, err.column), pos, "{src:?}: {err}");
+                assert!(err.message.contains(msg), "{src:?}: got '{err}', want '{msg}'");
+                Some(err.to_string())
+            }
+            "domain" => parse_domain(&src).err().map(|e| e.to_string()),
+            "task" => parse_task(&src).err().map(|e| e.to_string()),
+            "plan" => parse_plan(&src).err().map(|e| e.to_string()),
+            other => panic!("unknown case kind '{other}'"),
         }
-        .unwrap_or_else(|| panic!("{src:?} should not parse"));
-        assert_eq!(format!("{}:{}", err.line, err.column), pos, "{src:?}: {err}");
-        assert!(err.message.contains(msg), "{src:?}: got '{err}', want '{msg}'");
-        assert!(err.to_string().starts_with(&format!("{pos}: ")), "{err}");
+        .unwrap_or_else(|| panic!("{kind} {src:?} should not parse"));
+        assert!(shown.starts_with(&format!("{pos}: ")), "{kind} {src:?}: got '{shown}', want position {pos}");
+        assert!(shown.contains(msg), "{kind} {src:?}: got '{shown}', want '{msg}'");
         n += 1;
     }
     assert!(n >= 15);
@@ -100,4 +111,19 @@ fn domain_file_errors_are_file_relative() {
     assert_eq!(e.to_string(), "3:21: expected ',' or end of effect list, found 'del'");
     let e = parse_domain("domian d\n").unwrap_err();
     assert!(e.to_string().starts_with("1:1: expected a section keyword"), "{e}");
+}
+
+#[test]
+fn action_headers_and_plan_steps_read_every_form_they_are_written_in() {
+    let d =
+        parse_domain("action go(a, ?b)\neff: add(Kf, at(?b))\naction wait()\nrule tidy # why\neff: add(Kf, tidy)\n")
+            .unwrap();
+    assert_eq!(d.actions[0].params, ["a", "b"]);
+    assert!(d.actions[1].params.is_empty());
+    assert_eq!(d.rules[0].name, "tidy");
+    // `Display` prints a step without arguments as `wait()`; it must read back.
+    let steps = vec![PlanStep::new("open", &["fridge"]), PlanStep::new("wait", &[])];
+    let printed: String = steps.iter().map(|s| format!("  {s}  # comment\n")).collect();
+    assert_eq!(parse_plan(&printed).unwrap(), steps);
+    assert_eq!(parse_plan("wait\n\n(open fridge) ; PDDL form\n").unwrap(), [steps[1].clone(), steps[0].clone()]);
 }

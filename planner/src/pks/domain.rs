@@ -24,7 +24,7 @@
 //! ```
 
 use super::ast::{Effect, Formula, Lit, Term};
-use super::parser::{ParseError, parse_effects, parse_formula, substitute_placeholders};
+use super::parser::{ParseError, parse_effects, parse_formula, parse_signature, substitute_placeholders};
 use super::state::{Ground, KnowledgeState};
 use std::collections::BTreeSet;
 
@@ -162,6 +162,17 @@ pub enum FileError {
         /// What was expected.
         message: String,
     },
+    /// The `init:` section is not ground knowledge; the position is where
+    /// the section's formula starts.
+    #[error("{line}:{column}: {source}")]
+    Init {
+        /// 1-based line in the file.
+        line: u32,
+        /// 1-based column.
+        column: u32,
+        /// The conjunct that is not ground knowledge.
+        source: InitError,
+    },
 }
 
 impl From<ParseError> for FileError {
@@ -271,28 +282,9 @@ fn field<T>(
     parse(&text).map_err(|e| e.offset_by(s.line, s.rest_col).into())
 }
 
-/// Parses `name(?a, ?b)` or `name`.
+/// The name and parameters of an `action` or `rule` header.
 fn signature(s: &Section) -> Result<(String, Vec<String>), FileError> {
-    let text = s.rest.as_str();
-    let (name, params) = match text.find('(') {
-        None => (text.trim(), ""),
-        Some(p) => {
-            let close = text
-                .rfind(')')
-                .ok_or_else(|| syntax(s.line, s.rest_col + text.len() as u32, "expected ')' after the parameters"))?;
-            (text[..p].trim(), &text[p + 1..close])
-        }
-    };
-    if name.is_empty() {
-        return Err(syntax(s.line, s.rest_col, "expected a name after the keyword"));
-    }
-    let params: Vec<String> = params
-        .split(',')
-        .map(|p| p.trim())
-        .filter(|p| !p.is_empty())
-        .map(|p| p.trim_start_matches('?').to_string())
-        .collect();
-    Ok((name.to_string(), params))
+    parse_signature(&s.rest, &s.keyword).map_err(|e| e.offset_by(s.line, s.rest_col).into())
 }
 
 /// Parses a domain file.
@@ -369,7 +361,11 @@ pub fn parse_task(src: &str) -> Result<PksTask, FileError> {
             "lcw" => s.rest.split_whitespace().for_each(|c| task.state.set_closed_world(c)),
             "init:" => {
                 let f = field(s, &b, parse_formula)?;
-                init_from_formula(&mut task.state, &f).map_err(|m| syntax(s.line, s.rest_col, m))?;
+                init_from_formula(&mut task.state, &f).map_err(|source| FileError::Init {
+                    line: s.line,
+                    column: s.rest_col,
+                    source,
+                })?;
             }
             "kx:" => {
                 let f = field(s, &b, parse_formula)?;
@@ -417,11 +413,22 @@ fn ground_atom(a: &super::ast::Atom) -> Option<Ground> {
     Some(Ground { name: a.pred.clone(), args: a.args.iter().map(ground_term_name).collect::<Option<_>>()? })
 }
 
-/// Fills a state from a conjunction of ground `K(…)`, `Kw(…)`, `Kv(…)`.
-pub fn init_from_formula(state: &mut KnowledgeState, f: &Formula) -> Result<(), String> {
-    let bad = |f: &Formula| {
-        format!("expected ground K(fact), K(!fact), K(f = c), Kw(fact) or Kv(f) in the initial state, found {f}")
-    };
+/// A formula cannot describe an initial knowledge state.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum InitError {
+    /// A conjunct is not ground knowledge of one of the accepted forms.
+    #[error("expected ground K(fact), K(!fact), K(f = c), Kw(fact) or Kv(f) in the initial state, found {conjunct}")]
+    NotGroundKnowledge {
+        /// The offending conjunct, printed in PKS notation.
+        conjunct: String,
+    },
+}
+
+/// Fills a state from a conjunction of ground `K(…)`, `Kw(…)`, `Kv(…)`; on
+/// failure the error prints the first conjunct that is not of these forms.
+pub fn init_from_formula(state: &mut KnowledgeState, f: &Formula) -> Result<(), InitError> {
+    let bad = |f: &Formula| InitError::NotGroundKnowledge { conjunct: f.to_string() };
     match f {
         Formula::True => {}
         Formula::And(items) => {

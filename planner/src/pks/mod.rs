@@ -10,8 +10,10 @@ mod state;
 pub use ast::{Atom, Db, Effect, EffectLit, Formula, Lit, Term, effects_to_string};
 pub use compile::CompileError;
 pub use domain::{
-    ActionDef, ActionError, Domain, FileError, PksTask, UpdateRule, init_from_formula, parse_domain, parse_task,
+    ActionDef, ActionError, Domain, FileError, InitError, PksTask, UpdateRule, init_from_formula, parse_domain,
+    parse_task,
 };
+pub(crate) use parser::parse_ground_call;
 pub use parser::{ParseError, parse_effects, parse_formula, substitute_placeholders};
 pub use state::{EvalError, Ground, KnowledgeState};
 

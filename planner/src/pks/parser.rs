@@ -13,6 +13,8 @@
 //!           | 'forallK' '(' vars ')' effect
 //!           | '(' 'forallK' '(' vars ')' effect ')'
 //!           | '(' formula '=>' effects ')'
+//! header   := name ['(' [param (',' param)*] ')']      (action/rule header; param: '?x' or 'x')
+//! step     := name ['(' [const (',' const)*] ')']      (plan step in PKS form)
 //! ```
 //! Errors carry the 1-based line and column relative to the parsed text.
 
@@ -563,6 +565,58 @@ impl Parser {
         }
     }
 
+    /// `name` or `name(arg, ...)` (an action header or a plan step), each
+    /// argument read by `arg`; `what` describes the expected name.
+    fn call(&mut self, what: &str, arg: fn(&mut Self) -> PResult<String>) -> PResult<(String, Vec<String>)> {
+        let Tok::Ident(name) = self.peek().clone() else { return Err(self.error(what)) };
+        self.bump();
+        let mut args = Vec::new();
+        if *self.peek() != Tok::LParen {
+            return Ok((name, args));
+        }
+        self.bump();
+        if *self.peek() == Tok::RParen {
+            self.bump();
+            return Ok((name, args));
+        }
+        loop {
+            args.push(arg(self)?);
+            match self.peek() {
+                Tok::Comma => {
+                    self.bump();
+                }
+                Tok::RParen => {
+                    self.bump();
+                    return Ok((name, args));
+                }
+                _ => return Err(self.error(&format!("',' or ')' after an argument of '{name}'"))),
+            }
+        }
+    }
+
+    /// A parameter of an action header: `?name`, or `name` as in [`ActionDef::parse`](super::ActionDef::parse).
+    fn parameter(&mut self) -> PResult<String> {
+        match self.peek().clone() {
+            Tok::Var(v) | Tok::Ident(v) => {
+                self.bump();
+                Ok(v)
+            }
+            _ => Err(self.error("a parameter ('?name')")),
+        }
+    }
+
+    /// An argument of a plan step: a constant.
+    fn constant(&mut self) -> PResult<String> {
+        match self.peek().clone() {
+            Tok::Ident(c) => {
+                self.bump();
+                Ok(c)
+            }
+            Tok::Var(_) => Err(self.error("a constant (plan steps are ground)")),
+            _ => Err(self.error("a constant")),
+        }
+    }
+
     fn expect_eof(&self, what: &str) -> PResult<()> {
         if *self.peek() == Tok::Eof { Ok(()) } else { Err(self.error(what)) }
     }
@@ -595,6 +649,25 @@ pub fn parse_effects(src: &str) -> Result<Vec<Effect>, ParseError> {
     let e = p.effects()?;
     p.expect_eof("',' or end of effect list")?;
     Ok(e)
+}
+
+/// Parses an action or rule header `name(?a, ?b)` or `name` into the name
+/// and the parameter names (without `?`); `keyword` (`action`, `rule`) names
+/// the header in messages.
+pub(crate) fn parse_signature(src: &str, keyword: &str) -> Result<(String, Vec<String>), ParseError> {
+    let mut p = Parser::new(src)?;
+    let signature = p.call(&format!("a name after '{keyword}'"), Parser::parameter)?;
+    p.expect_eof(&format!("end of the '{keyword}' header"))?;
+    Ok(signature)
+}
+
+/// Parses a ground call `name(a, b)`, `name()` or `name` (a plan step in PKS
+/// form) into the name and the constant arguments.
+pub(crate) fn parse_ground_call(src: &str) -> Result<(String, Vec<String>), ParseError> {
+    let mut p = Parser::new(src)?;
+    let call = p.call("an action name", Parser::constant)?;
+    p.expect_eof("end of the step")?;
+    Ok(call)
 }
 
 /// Replaces every `$NAME` placeholder with its constant (`$CUP` → `cup1`).

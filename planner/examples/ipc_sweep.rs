@@ -1,5 +1,6 @@
 //! Runs the planner on every instance under a benchmark folder and prints one
-//! line per instance: `cargo run --release -p spoac-planner --example ipc_sweep -- DIR [SECONDS] [opt]`.
+//! line per instance: `cargo run --release -p spoac-planner --example ipc_sweep -- [DIR] [SECONDS] [opt]`.
+//! `DIR` defaults to `$SPOAC_BENCHMARKS`, else `shared/benchmarks/pddl` beside the repository.
 
 use spoac_planner::pddl::{PddlTask, plan, validate};
 use spoac_planner::{PlanOutcome, SearchConfig, SearchMode};
@@ -8,7 +9,12 @@ use std::time::{Duration, Instant};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let root = PathBuf::from(args.get(1).map(String::as_str).unwrap_or("/work/shared/benchmarks/pddl"));
+    let root = match args.get(1) {
+        Some(dir) => PathBuf::from(dir),
+        None => std::env::var("SPOAC_BENCHMARKS")
+            .map(PathBuf::from)
+            .unwrap_or_else(|_| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/pddl")),
+    };
     let secs: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10.0);
     let mode =
         if args.get(3).map(String::as_str) == Some("opt") { SearchMode::Optimal } else { SearchMode::Satisficing };

@@ -12,11 +12,14 @@
 //! * [`pddl`]: STRIPS, typing with hierarchies, negative preconditions,
 //!   equality, `forall`/`exists`, `when`, action costs; [`pddl::plan`] and
 //!   [`pddl::validate`] (names the first failing precondition or unmet goal).
-//! * Search ([`SearchConfig`]): optimal A* with h^max, or satisficing lazy
-//!   greedy best-first search with FF and preferred operators; sensing (`Kw`)
-//!   effects give branching plans via AND-OR search. Every run is bounded by
-//!   time, node and memory limits and returns a [`PlanOutcome`]: solved,
-//!   unsolvable, or limit reached.
+//! * Search ([`SearchConfig`]): optimal A* with LM-cut (h^max on tiny
+//!   tasks), or satisficing lazy greedy best-first search with FF and
+//!   preferred operators; sensing (`Kw`) effects give branching plans via
+//!   AND-OR search. Every run is bounded by time, node and memory limits and
+//!   returns a [`PlanOutcome`]: solved, unsolvable, or limit reached.
+//! * [`parse_plan`] reads a plan back (PKS form `name(a, b)` or PDDL form
+//!   `(name a b)`, errors with line:column); [`monitor`] holds the execution
+//!   monitor's policies for comparing predicted and observed states.
 //!
 //! ## For the planner process and the execution monitor
 //!

@@ -11,13 +11,12 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// The shared IPC benchmark set: `$SPOAC_BENCHMARKS`, else `shared/` beside the
-/// repository (where CI puts it), else the workplace copy. Missing is a failure:
-/// these tests must not pass without their fixtures.
+/// repository (where CI puts it). Missing is a failure: these tests must not
+/// pass without their fixtures.
 fn bench_dir() -> PathBuf {
     let candidates = [
         std::env::var("SPOAC_BENCHMARKS").ok().map(PathBuf::from),
         Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/pddl")),
-        Some(PathBuf::from("/work/shared/benchmarks/pddl")),
     ];
     candidates
         .into_iter()

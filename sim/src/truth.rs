@@ -39,7 +39,7 @@ pub struct HandTruth {
     pub position: [f32; 3],
     /// `open`, `moving`, `closed-empty`, `closed-on-object`.
     pub grip: String,
-    /// The object id held, `Fridge.handle`, or nothing.
+    /// The object id held, [`FRIDGE_HANDLE_ID`], or nothing.
     pub holding: Option<String>,
 }
 
@@ -90,7 +90,11 @@ impl GroundTruth {
                 ));
             }
         }
-        if fridge_closed && !(self.fridge_door_angle.abs() < DOOR_CLOSED_RAD) {
+        // A NaN angle (the door's state is unknown) counts as open: the goal is not
+        // proved to hold.
+        let angle = self.fridge_door_angle;
+        let door_open = angle.is_nan() || angle.abs() >= DOOR_CLOSED_RAD;
+        if fridge_closed && door_open {
             problems.push(format!("the fridge door stands open at {:.2} rad in the world", self.fridge_door_angle));
         }
         problems
@@ -99,6 +103,10 @@ impl GroundTruth {
 
 /// A door angle below which the fridge counts as closed in a goal check (rad).
 pub const DOOR_CLOSED_RAD: f32 = 0.1;
+
+/// What [`HandTruth::holding`] says for a hand on the fridge door's handle: the
+/// fridge's id with a `.handle` suffix, which no object id has.
+pub const FRIDGE_HANDLE_ID: &str = "Fridge.handle";
 
 #[cfg(test)]
 mod tests {
@@ -144,5 +152,14 @@ mod tests {
         assert!(done.delivery_problems(&["cup2"], true)[0].contains("cup2 is on nothing"));
         let nan = truth(&[], f32::NAN);
         assert_eq!(nan.delivery_problems(&[], true).len(), 1, "an unknown door angle is not closed");
+        let edge = truth(&[], DOOR_CLOSED_RAD);
+        assert_eq!(edge.delivery_problems(&[], true).len(), 1, "the closed range excludes its bound");
+        let minus = truth(&[], -0.05);
+        assert!(minus.delivery_problems(&[], true).is_empty(), "a door a little past closed is closed");
+    }
+
+    #[test]
+    fn the_handle_id_is_the_fridge_s_own() {
+        assert_eq!(FRIDGE_HANDLE_ID.strip_suffix(".handle"), Some(ids::FRIDGE));
     }
 }

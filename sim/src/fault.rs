@@ -27,9 +27,9 @@
 use core::fmt;
 use core::str::FromStr;
 
+use spoac_ipc_schema::keys::TICK_HZ;
 use spoac_ipc_schema::{LEFT_HAND, NAME_CAPACITY, Name, RIGHT_HAND};
 
-use crate::world::TICK_HZ;
 use spoac_perception::kitchen::Workspace;
 
 /// Angle (rad) a blocked door stops at unless the spec says otherwise.
@@ -297,6 +297,16 @@ pub enum FaultSpecErrorKind {
     },
 }
 
+/// When an entry's fault applies, in ticks.
+#[derive(Debug, Clone, Copy)]
+struct When {
+    start: u64,
+    /// The end of a range `@start-end`.
+    end: Option<u64>,
+    /// Byte offset of the time in the entry's raw text.
+    at: usize,
+}
+
 struct Entry<'a> {
     spec: &'a str,
     raw: &'a str,
@@ -322,142 +332,170 @@ impl Entry<'_> {
             return Err(self.error(lead + body.len(), FaultSpecErrorKind::MissingTime));
         };
         let (fault_text, when_text) = (&body[..at], &body[at + 1..]);
-        let when_at = lead + at + 1;
-        let (start, end) = match when_text.find('-') {
-            Some(dash) => {
-                let start = self.time(&when_text[..dash], when_at)?;
-                let end = self.time(&when_text[dash + 1..], when_at + dash + 1)?;
-                if end <= start {
-                    return Err(self.error(when_at + dash + 1, FaultSpecErrorKind::EmptyRange { start, end }));
-                }
-                (start, Some(end))
-            }
-            None => (self.time(when_text, when_at)?, None),
-        };
+        let when = self.when(when_text, lead + at + 1)?;
         let mut args = Args { entry: self, text: fault_text, base: lead, pos: 0 };
         let (name, name_at) = args.next().unwrap_or(("", lead));
-        let range_error = |fault| self.error(when_at, FaultSpecErrorKind::RangeNotAllowed { fault });
         match name {
-            "slip" => {
-                let mut hand = None;
-                let mut after = None;
-                while let Some((arg, arg_at)) = args.next() {
-                    if let Some(n) = arg.strip_prefix("after=") {
-                        let ticks = n.parse::<u32>().map_err(|_| {
-                            self.error(
-                                arg_at + 6,
-                                FaultSpecErrorKind::BadNumber {
-                                    text: n.to_owned(),
-                                    expected: "a whole number of ticks",
-                                },
-                            )
-                        })?;
-                        after = Some(ticks);
-                    } else if hand.is_none() && after.is_none() && (arg == "right" || arg == "left") {
-                        hand = Some(if arg == "right" { RIGHT_HAND } else { LEFT_HAND });
-                    } else {
-                        return Err(self.error(
-                            arg_at,
-                            FaultSpecErrorKind::UnexpectedArgument { fault: "slip", text: arg.to_owned() },
-                        ));
-                    }
-                }
-                match after {
-                    Some(ticks) => {
-                        schedule.push(start, Fault::SlipAfter { hand, ticks });
-                        if let Some(end) = end {
-                            schedule.push(end, Fault::CancelSlip { hand });
-                        }
-                    }
-                    None if end.is_some() => return Err(range_error("slip")),
-                    None => schedule.push(start, Fault::Slip { hand }),
-                }
-            }
-            "move" => {
-                let object = args.object("move")?;
-                let Some((place, place_at)) = args.next() else {
-                    return Err(self.error(
-                        lead + fault_text.len(),
-                        FaultSpecErrorKind::MissingArgument { fault: "move", what: "a destination workspace" },
-                    ));
-                };
-                let to = match Workspace::from_id(place) {
-                    Some(Workspace::DeliverNode) => {
-                        return Err(self.error(place_at, FaultSpecErrorKind::NoSurface { name: place.to_owned() }));
-                    }
-                    Some(w) => w,
-                    None => {
-                        return Err(
-                            self.error(place_at, FaultSpecErrorKind::UnknownWorkspace { name: place.to_owned() })
-                        );
-                    }
-                };
-                args.finish("move")?;
-                if end.is_some() {
-                    return Err(range_error("move"));
-                }
-                schedule.push(start, Fault::MoveObject { object, to });
-            }
+            "slip" => self.slip(&mut args, when, schedule),
+            "move" => self.move_object(&mut args, when, schedule),
             "hide" => {
                 let object = args.object("hide")?;
                 args.finish("hide")?;
-                schedule.push(start, Fault::Hide { object });
-                if let Some(end) = end {
+                schedule.push(when.start, Fault::Hide { object });
+                if let Some(end) = when.end {
                     schedule.push(end, Fault::Show { object });
                 }
+                Ok(())
             }
-            "block-door" => {
-                let max_angle_rad = match args.next() {
-                    Some((text, text_at)) => match text.parse::<f32>() {
-                        Ok(a) if a.is_finite() && a >= 0.0 => a,
-                        _ => {
-                            return Err(self.error(
-                                text_at,
-                                FaultSpecErrorKind::BadNumber {
-                                    text: text.to_owned(),
-                                    expected: "an angle in rad, at least 0",
-                                },
-                            ));
-                        }
-                    },
-                    None => DEFAULT_BLOCKED_DOOR_ANGLE,
-                };
-                args.finish("block-door")?;
-                schedule.push(start, Fault::BlockDoor { max_angle_rad });
-                if let Some(end) = end {
-                    schedule.push(end, Fault::UnblockDoor);
+            "block-door" => self.block_door(&mut args, when, schedule),
+            "noise" => self.noise_or_dropout(&mut args, true, when, schedule),
+            "dropout" => self.noise_or_dropout(&mut args, false, when, schedule),
+            other => Err(self.error(name_at, FaultSpecErrorKind::UnknownFault { name: other.to_owned() })),
+        }
+    }
+
+    /// Parses the `@time` or `@start-end` part, which begins at byte `at` of `raw`.
+    fn when(&self, text: &str, at: usize) -> Result<When, FaultSpecError> {
+        match text.find('-') {
+            Some(dash) => {
+                let start = self.time(&text[..dash], at)?;
+                let end = self.time(&text[dash + 1..], at + dash + 1)?;
+                if end <= start {
+                    return Err(self.error(at + dash + 1, FaultSpecErrorKind::EmptyRange { start, end }));
+                }
+                Ok(When { start, end: Some(end), at })
+            }
+            None => Ok(When { start: self.time(text, at)?, end: None, at }),
+        }
+    }
+
+    /// The error for a range on a fault that happens at an instant.
+    fn range_error(&self, when: When, fault: &'static str) -> FaultSpecError {
+        self.error(when.at, FaultSpecErrorKind::RangeNotAllowed { fault })
+    }
+
+    /// `slip`, `slip:right`, `slip:left:after=N`: now, or armed for the next grasp.
+    fn slip(&self, args: &mut Args<'_, '_>, when: When, schedule: &mut FaultSchedule) -> Result<(), FaultSpecError> {
+        let mut hand = None;
+        let mut after = None;
+        while let Some((arg, arg_at)) = args.next() {
+            if let Some(n) = arg.strip_prefix("after=") {
+                let ticks = n.parse::<u32>().map_err(|_| {
+                    self.error(
+                        arg_at + "after=".len(),
+                        FaultSpecErrorKind::BadNumber { text: n.to_owned(), expected: "a whole number of ticks" },
+                    )
+                })?;
+                after = Some(ticks);
+            } else if hand.is_none() && after.is_none() && (arg == "right" || arg == "left") {
+                hand = Some(if arg == "right" { RIGHT_HAND } else { LEFT_HAND });
+            } else {
+                return Err(
+                    self.error(arg_at, FaultSpecErrorKind::UnexpectedArgument { fault: "slip", text: arg.to_owned() })
+                );
+            }
+        }
+        match after {
+            Some(ticks) => {
+                schedule.push(when.start, Fault::SlipAfter { hand, ticks });
+                if let Some(end) = when.end {
+                    schedule.push(end, Fault::CancelSlip { hand });
                 }
             }
-            "noise" | "dropout" => {
-                let noise = name == "noise";
-                let fault_name = if noise { "noise" } else { "dropout" };
-                let Some((text, text_at)) = args.next() else {
-                    let what = if noise { "a standard deviation in m" } else { "a probability" };
+            None if when.end.is_some() => return Err(self.range_error(when, "slip")),
+            None => schedule.push(when.start, Fault::Slip { hand }),
+        }
+        Ok(())
+    }
+
+    /// `move:object:workspace`, at an instant.
+    fn move_object(
+        &self,
+        args: &mut Args<'_, '_>,
+        when: When,
+        schedule: &mut FaultSchedule,
+    ) -> Result<(), FaultSpecError> {
+        let object = args.object("move")?;
+        let Some((place, place_at)) = args.next() else {
+            return Err(self.error(
+                args.end(),
+                FaultSpecErrorKind::MissingArgument { fault: "move", what: "a destination workspace" },
+            ));
+        };
+        let to = match Workspace::from_id(place) {
+            Some(Workspace::DeliverNode) => {
+                return Err(self.error(place_at, FaultSpecErrorKind::NoSurface { name: place.to_owned() }));
+            }
+            Some(w) => w,
+            None => {
+                return Err(self.error(place_at, FaultSpecErrorKind::UnknownWorkspace { name: place.to_owned() }));
+            }
+        };
+        args.finish("move")?;
+        if when.end.is_some() {
+            return Err(self.range_error(when, "move"));
+        }
+        schedule.push(when.start, Fault::MoveObject { object, to });
+        Ok(())
+    }
+
+    /// `block-door` or `block-door:angle_rad`.
+    fn block_door(
+        &self,
+        args: &mut Args<'_, '_>,
+        when: When,
+        schedule: &mut FaultSchedule,
+    ) -> Result<(), FaultSpecError> {
+        let max_angle_rad = match args.next() {
+            Some((text, text_at)) => match text.parse::<f32>() {
+                Ok(a) if a.is_finite() && a >= 0.0 => a,
+                _ => {
                     return Err(self.error(
-                        lead + fault_text.len(),
-                        FaultSpecErrorKind::MissingArgument { fault: fault_name, what },
+                        text_at,
+                        FaultSpecErrorKind::BadNumber {
+                            text: text.to_owned(),
+                            expected: "an angle in rad, at least 0",
+                        },
                     ));
-                };
-                let value = text.parse::<f32>().ok().filter(|v| v.is_finite() && *v >= 0.0 && (noise || *v <= 1.0));
-                let Some(value) = value else {
-                    let expected =
-                        if noise { "a standard deviation in m, at least 0" } else { "a probability, 0 to 1" };
-                    return Err(self.error(text_at, FaultSpecErrorKind::BadNumber { text: text.to_owned(), expected }));
-                };
-                args.finish(fault_name)?;
-                let (set, end_fault) = if noise {
-                    (Fault::Noise { sigma_m: value }, Fault::EndNoise)
-                } else {
-                    (Fault::Dropout { probability: value }, Fault::EndDropout)
-                };
-                schedule.push(start, set);
-                if let Some(end) = end {
-                    schedule.push(end, end_fault);
                 }
-            }
-            other => {
-                return Err(self.error(name_at, FaultSpecErrorKind::UnknownFault { name: other.to_owned() }));
-            }
+            },
+            None => DEFAULT_BLOCKED_DOOR_ANGLE,
+        };
+        args.finish("block-door")?;
+        schedule.push(when.start, Fault::BlockDoor { max_angle_rad });
+        if let Some(end) = when.end {
+            schedule.push(end, Fault::UnblockDoor);
+        }
+        Ok(())
+    }
+
+    /// `noise:sigma_m` (`noise` true) or `dropout:probability`.
+    fn noise_or_dropout(
+        &self,
+        args: &mut Args<'_, '_>,
+        noise: bool,
+        when: When,
+        schedule: &mut FaultSchedule,
+    ) -> Result<(), FaultSpecError> {
+        let fault_name = if noise { "noise" } else { "dropout" };
+        let Some((text, text_at)) = args.next() else {
+            let what = if noise { "a standard deviation in m" } else { "a probability" };
+            return Err(self.error(args.end(), FaultSpecErrorKind::MissingArgument { fault: fault_name, what }));
+        };
+        let value = text.parse::<f32>().ok().filter(|v| v.is_finite() && *v >= 0.0 && (noise || *v <= 1.0));
+        let Some(value) = value else {
+            let expected = if noise { "a standard deviation in m, at least 0" } else { "a probability, 0 to 1" };
+            return Err(self.error(text_at, FaultSpecErrorKind::BadNumber { text: text.to_owned(), expected }));
+        };
+        args.finish(fault_name)?;
+        let (set, end_fault) = if noise {
+            (Fault::Noise { sigma_m: value }, Fault::EndNoise)
+        } else {
+            (Fault::Dropout { probability: value }, Fault::EndDropout)
+        };
+        schedule.push(when.start, set);
+        if let Some(end) = when.end {
+            schedule.push(end, end_fault);
         }
         Ok(())
     }
@@ -492,6 +530,11 @@ struct Args<'a, 'e> {
 }
 
 impl<'a> Args<'a, '_> {
+    /// Byte offset just past the fault's words, where a missing argument belongs.
+    fn end(&self) -> usize {
+        self.base + self.text.len()
+    }
+
     fn next(&mut self) -> Option<(&'a str, usize)> {
         if self.pos > self.text.len() {
             return None;
@@ -517,7 +560,7 @@ impl<'a> Args<'a, '_> {
                 Name::new(id).map_err(|_| self.entry.error(at, FaultSpecErrorKind::NameTooLong { text: id.to_owned() }))
             }
             other => {
-                let at = other.map_or(self.base + self.text.len(), |(_, at)| at);
+                let at = other.map_or(self.end(), |(_, at)| at);
                 Err(self.entry.error(at, FaultSpecErrorKind::MissingArgument { fault, what: "an object id" }))
             }
         }
@@ -616,6 +659,37 @@ mod tests {
             assert_eq!(err.column, *column, "{spec}: {err}");
             assert!(err.to_string().contains(message), "{spec}: {err}");
         }
+    }
+
+    #[test]
+    fn each_fault_s_arguments_and_range_are_checked_where_they_stand() {
+        let cases: &[(&str, usize, &str)] = &[
+            ("hide:cup1@1s-2x", 14, "bad time `2x`"),
+            ("noise:0.01@1s-1s", 15, "not after its start"),
+            ("slip:right:left@1s", 12, "unexpected argument `left`"),
+            ("slip:after=3:right@1s", 14, "unexpected argument `right`"),
+            ("move:cup1:Stove:x@1s", 17, "unexpected argument `x`"),
+            ("block-door:0.1:x@1s", 16, "unexpected argument `x`"),
+            ("block-door:-1@0s", 12, "bad number `-1`: expected an angle in rad"),
+            ("dropout:0.5:x@1s", 13, "unexpected argument `x`"),
+            ("@1s", 1, "unknown fault ``"),
+        ];
+        for (spec, column, message) in cases {
+            let err = error(spec);
+            assert_eq!(err.column, *column, "{spec}: {err}");
+            assert!(err.to_string().contains(message), "{spec}: {err}");
+        }
+        let schedule = FaultSchedule::parse("block-door:0.4@1s-2s,slip:after=3@0s-1s").unwrap();
+        let entries: Vec<(u64, Fault)> = schedule.entries().iter().map(|e| (e.tick, e.fault)).collect();
+        assert_eq!(
+            entries,
+            vec![
+                (0, Fault::SlipAfter { hand: None, ticks: 3 }),
+                (30, Fault::BlockDoor { max_angle_rad: 0.4 }),
+                (30, Fault::CancelSlip { hand: None }),
+                (60, Fault::UnblockDoor),
+            ]
+        );
     }
 
     #[test]

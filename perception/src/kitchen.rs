@@ -25,6 +25,8 @@
 use core::f32::consts::FRAC_PI_2;
 use core::fmt;
 
+use spoac_ipc_schema::keys::ids;
+
 /// The workspaces ARMAR-III moves between (thesis section 5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Workspace {
@@ -42,13 +44,13 @@ impl Workspace {
     /// Every workspace, in map order.
     pub const ALL: [Workspace; 4] = [Workspace::Sideboard, Workspace::Stove, Workspace::Fridge, Workspace::DeliverNode];
 
-    /// The STM id (`Sideboard`).
+    /// The STM id (`Sideboard`), from [`ids`].
     pub const fn id(self) -> &'static str {
         match self {
-            Workspace::Sideboard => "Sideboard",
-            Workspace::Stove => "Stove",
-            Workspace::Fridge => "Fridge",
-            Workspace::DeliverNode => "DeliverNode",
+            Workspace::Sideboard => ids::SIDEBOARD,
+            Workspace::Stove => ids::STOVE,
+            Workspace::Fridge => ids::FRIDGE,
+            Workspace::DeliverNode => ids::DELIVER_NODE,
         }
     }
 
@@ -103,11 +105,12 @@ impl Surface {
     /// Every surface.
     pub const ALL: [Surface; 4] = [Surface::Sideboard, Surface::Stove, Surface::FridgeShelf, Surface::Floor];
 
-    /// Name for reports (`Sideboard`, `FridgeShelf`, `Floor`).
+    /// Name for reports (`Sideboard`, `FridgeShelf`, `Floor`). A counter is named
+    /// after its workspace, so a ground-truth surface compares with a workspace id.
     pub const fn name(self) -> &'static str {
         match self {
-            Surface::Sideboard => "Sideboard",
-            Surface::Stove => "Stove",
+            Surface::Sideboard => ids::SIDEBOARD,
+            Surface::Stove => ids::STOVE,
             Surface::FridgeShelf => "FridgeShelf",
             Surface::Floor => "Floor",
         }
@@ -268,6 +271,14 @@ mod tests {
             assert_eq!(workspace_at(workspace.standing_pose()), Some(workspace));
         }
         assert_eq!(workspace_at([1.0, 0.5, 0.0]), None, "between workspaces");
+    }
+
+    #[test]
+    fn the_map_s_workspaces_are_the_registered_ids() {
+        assert_eq!(Workspace::ALL.map(Workspace::id), ids::WORKSPACES);
+        assert_eq!(Workspace::Stove.id(), "Stove");
+        assert_eq!(Surface::Sideboard.name(), Workspace::Sideboard.id());
+        assert_eq!(Surface::FridgeShelf.name(), "FridgeShelf");
     }
 
     #[test]

@@ -31,6 +31,7 @@
 //! ## Example
 //!
 //! ```
+//! use spoac_ipc_schema::keys::{self, ids};
 //! use spoac_ipc_schema::{BaseMode, MotorCommand, SensorFrame};
 //! use spoac_sim::{Layout, Surface, World, WorldConfig, Workspace};
 //!
@@ -53,7 +54,7 @@
 //! let mut chain = spoac_perception::PerceptionChain::thesis();
 //! chain.start(&mut stm, 0)?;
 //! chain.perceive(&frame, &mut stm, frame.time_ns)?;
-//! assert_eq!(stm.bool("rightHand", "handEmpty"), Some(true));
+//! assert_eq!(stm.bool(ids::RIGHT_HAND, keys::HAND_EMPTY), Some(true));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

@@ -1,7 +1,7 @@
 //! `PlannerExport` (the thesis's `PlanNetworkPerceptionHandler`, 5.3): the export
 //! processor at the end of the chain (3.2.2).
 
-use spoac_ipc_schema::SensorFrame;
+use spoac_ipc_schema::{SensorFrame, keys};
 use spoac_memory::{Stm, StmError};
 
 use super::PerceptionHandler;
@@ -25,7 +25,7 @@ pub struct PlannerExport {
 
 impl core::fmt::Debug for PlannerExport {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("PlannerExport")
+        f.debug_struct(Self::NAME)
             .field("pending", &self.pending)
             .field("exports", &self.exports)
             .field("sink", &self.sink.is_some())
@@ -34,6 +34,10 @@ impl core::fmt::Debug for PlannerExport {
 }
 
 impl PlannerExport {
+    /// The handler's name in scenarios (the thesis's is
+    /// [`PLAN_NETWORK_ALIAS`](keys::PLAN_NETWORK_ALIAS)).
+    pub const NAME: &'static str = keys::HANDLERS[4];
+
     /// A handler without a sink.
     pub fn new() -> PlannerExport {
         PlannerExport::default()
@@ -57,7 +61,7 @@ impl PlannerExport {
 
 impl PerceptionHandler for PlannerExport {
     fn name(&self) -> &'static str {
-        "PlannerExport"
+        Self::NAME
     }
 
     fn perceive(&mut self, _frame: &SensorFrame, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {

@@ -1,8 +1,9 @@
 //! `IVTPerceptor`: camera detections → graspable objects (thesis 5.1 `isObject`,
 //! `objLocation`; listing 1).
 
+use spoac_ipc_schema::keys::{self, ids};
 use spoac_ipc_schema::{Name, SensorFrame, Value};
-use spoac_memory::{SELF_ID, Stm, StmError};
+use spoac_memory::{Stm, StmError};
 
 use super::PerceptionHandler;
 use crate::kitchen;
@@ -20,6 +21,9 @@ pub const MIN_CONFIDENCE: f32 = 0.5;
 pub struct IVTPerceptor;
 
 impl IVTPerceptor {
+    /// The handler's name in scenarios.
+    pub const NAME: &'static str = keys::HANDLERS[2];
+
     /// A new handler.
     pub fn new() -> IVTPerceptor {
         IVTPerceptor
@@ -28,7 +32,7 @@ impl IVTPerceptor {
 
 impl PerceptionHandler for IVTPerceptor {
     fn name(&self) -> &'static str {
-        "IVTPerceptor"
+        Self::NAME
     }
 
     fn perceive(&mut self, frame: &SensorFrame, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
@@ -39,20 +43,20 @@ impl PerceptionHandler for IVTPerceptor {
             }
             let id = detection.id.as_str();
             // Not a graspable object: a detection named like the robot or a workspace.
-            if id == SELF_ID || kitchen::Workspace::from_id(id).is_some() {
+            if id == ids::SELF || kitchen::Workspace::from_id(id).is_some() {
                 continue;
             }
-            if stm.value(id, "inHand").is_some() {
+            if stm.value(id, keys::IN_HAND).is_some() {
                 continue;
             }
-            stm.set(id, "isObject", Value::Bool(true), now_ns)?;
-            stm.set(id, "ivt.name", Value::Symbol(detection.class), now_ns)?;
-            stm.set(id, "ivt.color", Value::Symbol(detection.colour), now_ns)?;
-            stm.set(id, "ivt.world_point", Value::Vec3(detection.world_point), now_ns)?;
-            stm.set(id, "ivt.size", Value::Vec3(detection.size), now_ns)?;
-            stm.set(id, "ivt.seen", Value::Bool(true), now_ns)?;
+            stm.set(id, keys::IS_OBJECT, Value::Bool(true), now_ns)?;
+            stm.set(id, keys::IVT_NAME, Value::Symbol(detection.class), now_ns)?;
+            stm.set(id, keys::IVT_COLOR, Value::Symbol(detection.colour), now_ns)?;
+            stm.set(id, keys::IVT_WORLD_POINT, Value::Vec3(detection.world_point), now_ns)?;
+            stm.set(id, keys::IVT_SIZE, Value::Vec3(detection.size), now_ns)?;
+            stm.set(id, keys::IVT_SEEN, Value::Bool(true), now_ns)?;
             if let Some(workspace) = location {
-                stm.set(id, "objLocation", Value::Ref(Name::from_static(workspace.id())), now_ns)?;
+                stm.set(id, keys::OBJ_LOCATION, Value::Ref(Name::from_static(workspace.id())), now_ns)?;
             }
         }
         Ok(())

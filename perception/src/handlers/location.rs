@@ -1,6 +1,7 @@
 //! `LocationPerceptor`: the workspaces from the kitchen map and the fridge door
 //! from the sensors (thesis 5.1 `isLocation`).
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{SensorFrame, Value};
 use spoac_memory::{Stm, StmError};
 
@@ -16,6 +17,9 @@ use crate::kitchen::{self, Workspace};
 pub struct LocationPerceptor;
 
 impl LocationPerceptor {
+    /// The handler's name in scenarios.
+    pub const NAME: &'static str = keys::HANDLERS[1];
+
     /// A new handler.
     pub fn new() -> LocationPerceptor {
         LocationPerceptor
@@ -24,19 +28,19 @@ impl LocationPerceptor {
     fn write_map(stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
         for workspace in Workspace::ALL {
             let id = workspace.id();
-            stm.set(id, "isLocation", Value::Bool(true), now_ns)?;
-            stm.set(id, "base.pose", Value::Vec3(workspace.standing_pose()), now_ns)?;
+            stm.set(id, keys::IS_LOCATION, Value::Bool(true), now_ns)?;
+            stm.set(id, keys::BASE_POSE, Value::Vec3(workspace.standing_pose()), now_ns)?;
             match workspace {
                 Workspace::Sideboard | Workspace::Stove => {
                     let surface = workspace.surface().expect("counters have surfaces");
-                    stm.set(id, "surface.height", Value::Float(f64::from(surface.height())), now_ns)?;
-                    stm.set(id, "surface.place", Value::Vec3(surface.place_point()), now_ns)?;
+                    stm.set(id, keys::SURFACE_HEIGHT, Value::Float(f64::from(surface.height())), now_ns)?;
+                    stm.set(id, keys::SURFACE_PLACE, Value::Vec3(surface.place_point()), now_ns)?;
                 }
                 Workspace::Fridge => {
                     let shelf = kitchen::Surface::FridgeShelf.place_point();
-                    stm.set(id, "shelf.point", Value::Vec3(shelf), now_ns)?;
+                    stm.set(id, keys::SHELF_POINT, Value::Vec3(shelf), now_ns)?;
                     let hinge = [kitchen::DOOR_HINGE[0], kitchen::DOOR_HINGE[1], kitchen::HANDLE_Z];
-                    stm.set(id, "door.hinge", Value::Vec3(hinge), now_ns)?;
+                    stm.set(id, keys::DOOR_HINGE, Value::Vec3(hinge), now_ns)?;
                 }
                 Workspace::DeliverNode => {}
             }
@@ -47,7 +51,7 @@ impl LocationPerceptor {
 
 impl PerceptionHandler for LocationPerceptor {
     fn name(&self) -> &'static str {
-        "LocationPerceptor"
+        Self::NAME
     }
 
     fn start(&mut self, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
@@ -62,8 +66,8 @@ impl PerceptionHandler for LocationPerceptor {
             if Workspace::from_id(id).is_none() {
                 continue;
             }
-            stm.set(id, "door.angle", Value::Float(f64::from(door.angle_rad)), now_ns)?;
-            stm.set(id, "door.handle", Value::Vec3(door.handle), now_ns)?;
+            stm.set(id, keys::DOOR_ANGLE, Value::Float(f64::from(door.angle_rad)), now_ns)?;
+            stm.set(id, keys::DOOR_HANDLE, Value::Vec3(door.handle), now_ns)?;
         }
         Ok(())
     }

@@ -18,7 +18,7 @@
 
 use core::any::Any;
 
-use spoac_ipc_schema::SensorFrame;
+use spoac_ipc_schema::{SensorFrame, keys};
 use spoac_memory::{Stm, StmError};
 
 mod export;
@@ -36,13 +36,13 @@ pub use self_perceptor::SelfPerceptor;
 /// Handlers one chain holds.
 pub const MAX_HANDLERS: usize = 8;
 
-/// Names [`PerceptionChain::from_names`] knows, in thesis order.
-pub const HANDLER_NAMES: [&str; 5] =
-    ["SelfPerceptor", "LocationPerceptor", "IVTPerceptor", "RelativePositionPerceptor", "PlannerExport"];
+/// Names [`PerceptionChain::from_names`] knows, in thesis order: the registry's
+/// [`keys::HANDLERS`] (a test checks that each one builds).
+pub const HANDLER_NAMES: [&str; 5] = keys::HANDLERS;
 
 /// The thesis's name of the export handler (section 5.3), accepted as an alias of
 /// `PlannerExport`.
-pub const PLAN_NETWORK_ALIAS: &str = "PlanNetworkPerceptionHandler";
+pub const PLAN_NETWORK_ALIAS: &str = keys::PLAN_NETWORK_ALIAS;
 
 /// A perception handler: one processor of the chain.
 pub trait PerceptionHandler: Any + Send {
@@ -75,8 +75,8 @@ pub struct HandlerError {
 pub enum ChainError {
     /// A handler name that is not known.
     #[error(
-        "unknown perception handler {name:?} (entry {index} of the list): expected one of SelfPerceptor, \
-         LocationPerceptor, IVTPerceptor, RelativePositionPerceptor, PlannerExport"
+        "unknown perception handler {name:?} (entry {index} of the list): expected one of {}",
+        keys::HANDLERS.join(", ")
     )]
     UnknownHandler {
         /// The name.
@@ -162,17 +162,17 @@ impl PerceptionChain {
 
     /// The five handlers of the thesis's `make-drink` scenario, in order.
     pub fn thesis() -> PerceptionChain {
-        PerceptionChain::from_names(&HANDLER_NAMES).expect("the built-in names are known")
+        PerceptionChain::from_names(&keys::HANDLERS).expect("the registered names are built in")
     }
 
     /// A built-in handler by name (`PlanNetworkPerceptionHandler` is `PlannerExport`).
     pub fn builtin(name: &str) -> Option<Box<dyn PerceptionHandler>> {
         Some(match name {
-            "SelfPerceptor" => Box::new(SelfPerceptor::new()),
-            "LocationPerceptor" => Box::new(LocationPerceptor::new()),
-            "IVTPerceptor" => Box::new(IVTPerceptor::new()),
-            "RelativePositionPerceptor" => Box::new(RelativePositionPerceptor::new()),
-            "PlannerExport" | PLAN_NETWORK_ALIAS => Box::new(PlannerExport::new()),
+            SelfPerceptor::NAME => Box::new(SelfPerceptor::new()),
+            LocationPerceptor::NAME => Box::new(LocationPerceptor::new()),
+            IVTPerceptor::NAME => Box::new(IVTPerceptor::new()),
+            RelativePositionPerceptor::NAME => Box::new(RelativePositionPerceptor::new()),
+            PlannerExport::NAME | PLAN_NETWORK_ALIAS => Box::new(PlannerExport::new()),
             _ => return None,
         })
     }
@@ -230,7 +230,7 @@ impl PerceptionChain {
     }
 
     fn slot_mut(&mut self, name: &str) -> Result<&mut Slot, ChainError> {
-        let canonical = if name == PLAN_NETWORK_ALIAS { "PlannerExport" } else { name };
+        let canonical = if name == PLAN_NETWORK_ALIAS { PlannerExport::NAME } else { name };
         let index = self.position(canonical).ok_or_else(|| ChainError::NotInChain { name: name.to_owned() })?;
         Ok(&mut self.slots[index])
     }
@@ -338,6 +338,37 @@ mod tests {
         assert_eq!(chain.names().collect::<Vec<_>>(), ["SelfPerceptor", "IVTPerceptor", "PlannerExport"]);
         assert!(!chain.is_enabled("SelfPerceptor"));
         assert!(chain.is_enabled("IVTPerceptor"));
+    }
+
+    #[test]
+    fn every_registered_handler_builds_and_an_unknown_one_is_refused() {
+        for name in keys::HANDLERS {
+            let chain = PerceptionChain::from_names(&[name]).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(chain.names().collect::<Vec<_>>(), [name]);
+            assert!(chain.is_enabled(name));
+        }
+        let all = PerceptionChain::from_names(&keys::HANDLERS).unwrap();
+        assert_eq!(all.names().collect::<Vec<_>>(), keys::HANDLERS);
+        assert_eq!(HANDLER_NAMES, keys::HANDLERS);
+        let alias = PerceptionChain::from_names(&[keys::PLAN_NETWORK_ALIAS]).unwrap();
+        assert_eq!(alias.names().collect::<Vec<_>>(), [PlannerExport::NAME]);
+
+        let err = PerceptionChain::from_names(&["MindReader"]).unwrap_err();
+        assert_eq!(err, ChainError::UnknownHandler { name: "MindReader".into(), index: 1 });
+        for name in keys::HANDLERS {
+            assert!(err.to_string().contains(name), "{err} lists {name}");
+        }
+        assert!(PerceptionChain::builtin("selfperceptor").is_none(), "names are case-sensitive");
+    }
+
+    #[test]
+    fn each_handler_carries_its_thesis_name() {
+        assert_eq!(SelfPerceptor::new().name(), "SelfPerceptor");
+        assert_eq!(LocationPerceptor::new().name(), "LocationPerceptor");
+        assert_eq!(IVTPerceptor::new().name(), "IVTPerceptor");
+        assert_eq!(RelativePositionPerceptor::new().name(), "RelativePositionPerceptor");
+        assert_eq!(PlannerExport::new().name(), "PlannerExport");
+        assert_eq!(PLAN_NETWORK_ALIAS, "PlanNetworkPerceptionHandler");
     }
 
     #[test]

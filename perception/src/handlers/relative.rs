@@ -1,6 +1,7 @@
 //! `RelativePositionPerceptor`: which graspable objects stand on which (thesis 3.2.3,
 //! 5.1 `onTopOf`, `onSurface`).
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{Name, STM_MAX_OBJECTS, SensorFrame, Value};
 use spoac_memory::{Stm, StmError};
 
@@ -31,6 +32,9 @@ const NO_CANDIDATE: Candidate = Candidate { id: Name::EMPTY, point: [0.0; 3], si
 pub struct RelativePositionPerceptor;
 
 impl RelativePositionPerceptor {
+    /// The handler's name in scenarios.
+    pub const NAME: &'static str = keys::HANDLERS[3];
+
     /// A new handler.
     pub fn new() -> RelativePositionPerceptor {
         RelativePositionPerceptor
@@ -47,17 +51,18 @@ fn vec3(stm_object: &spoac_ipc_schema::StmObject, key: &str) -> Option<([f32; 3]
 
 impl PerceptionHandler for RelativePositionPerceptor {
     fn name(&self) -> &'static str {
-        "RelativePositionPerceptor"
+        Self::NAME
     }
 
     fn perceive(&mut self, _frame: &SensorFrame, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
         let mut candidates = [NO_CANDIDATE; STM_MAX_OBJECTS];
         let mut count = 0;
         for object in stm.objects() {
-            if object.value("isObject") != Some(Value::Bool(true)) || object.get("inHand").is_some() {
+            if object.value(keys::IS_OBJECT) != Some(Value::Bool(true)) || object.get(keys::IN_HAND).is_some() {
                 continue;
             }
-            let (Some((point, stamp)), Some((size, _))) = (vec3(object, "ivt.world_point"), vec3(object, "ivt.size"))
+            let (Some((point, stamp)), Some((size, _))) =
+                (vec3(object, keys::IVT_WORLD_POINT), vec3(object, keys::IVT_SIZE))
             else {
                 continue;
             };
@@ -82,12 +87,12 @@ impl PerceptionHandler for RelativePositionPerceptor {
             let id = top.id.as_str();
             match below {
                 Some(b) => {
-                    stm.set(id, "onTopOf", Value::Ref(b.id), now_ns)?;
-                    stm.unset(id, "onSurface");
+                    stm.set(id, keys::ON_TOP_OF, Value::Ref(b.id), now_ns)?;
+                    stm.unset(id, keys::ON_SURFACE);
                 }
                 None => {
-                    stm.set(id, "onSurface", Value::Bool(true), now_ns)?;
-                    stm.unset(id, "onTopOf");
+                    stm.set(id, keys::ON_SURFACE, Value::Bool(true), now_ns)?;
+                    stm.unset(id, keys::ON_TOP_OF);
                 }
             }
         }

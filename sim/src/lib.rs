@@ -31,6 +31,7 @@
 //! ## Example
 //!
 //! ```
+//! use spoac_ipc_schema::keys::{self, ids};
 //! use spoac_ipc_schema::{BaseMode, MotorCommand, SensorFrame};
 //! use spoac_sim::{Layout, Surface, World, WorldConfig, Workspace};
 //!
@@ -53,7 +54,7 @@
 //! let mut chain = spoac_perception::PerceptionChain::thesis();
 //! chain.start(&mut stm, 0)?;
 //! chain.perceive(&frame, &mut stm, frame.time_ns)?;
-//! assert_eq!(stm.bool("rightHand", "handEmpty"), Some(true));
+//! assert_eq!(stm.bool(ids::RIGHT_HAND, keys::HAND_EMPTY), Some(true));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -72,7 +73,7 @@ pub use layout::{
 };
 pub use rng::SplitMix64;
 pub use spoac_perception::kitchen::{self, Surface, Workspace};
-pub use truth::{GroundTruth, HandTruth, ObjectTruth};
+pub use truth::{DOOR_CLOSED_RAD, FRIDGE_HANDLE_ID, GroundTruth, HandTruth, ObjectTruth};
 pub use variant::{
     Cup, MAX_VARIANT_JITTER_M, RANDOM_JITTER_M, SECOND_CUP_OFFSET_M, SIDEBOARD_CUP_OFFSET_M, Variant, VariantSpecError,
     VariantSpecErrorKind, VariantTask,

@@ -10,7 +10,9 @@
 //! the planner reads (`p(x)` = `x.p` true, `!p(x)` = `x.p` false, `p(x, y)` =
 //! `x.p` → `y`), and from then on perception and skills own it like any fact.
 
+use spoac_ipc_schema::call::{Arg, parse_call};
 use spoac_ipc_schema::{CapacityError, CeaCommand, Name, OacInstance, Value};
+use spoac_memory::{Stm, StmError};
 
 /// One fact told at start-up.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,6 +50,11 @@ impl Assumption {
         }
     }
 
+    /// Writes the fact into `stm` (at start-up, after the perception handlers' start).
+    pub fn tell(&self, stm: &mut Stm, now_ns: u64) -> Result<(), StmError> {
+        stm.set(self.object.as_str(), self.key.as_str(), self.value, now_ns)
+    }
+
     /// The `assume` command that tells this fact.
     pub fn command(&self, sequence: u64) -> Result<CeaCommand, CapacityError> {
         let object = self.object.as_str();
@@ -72,52 +79,59 @@ pub struct AssumptionError {
     pub message: String,
 }
 
-/// Parses `[!]predicate(object[, object])`.
+/// Parses `[!]predicate(object[, object])` (the call syntax of
+/// [`spoac_ipc_schema::call`]); a malformed fact names the column of its problem.
 pub fn parse_assumption(text: &str) -> Result<Assumption, AssumptionError> {
-    let error = |column: usize, message: &str| AssumptionError {
+    let error = |byte: usize, message: String| AssumptionError {
         text: text.to_owned(),
-        column: column + 1,
-        message: message.to_owned(),
+        column: text[..byte.min(text.len())].chars().count() + 1,
+        message,
     };
     let start = text.len() - text.trim_start().len();
-    let body = text.trim();
-    let (negated, offset) = match body.strip_prefix('!') {
-        Some(_) => (true, start + 1),
-        None => (false, start),
+    let negated = text[start..].starts_with('!');
+    let offset = if negated { start + 1 } else { start };
+    let call = parse_call(&text[offset..]).map_err(|e| AssumptionError {
+        text: text.to_owned(),
+        column: text[..offset].chars().count() + e.column,
+        message: call_message(e.expected),
+    })?;
+    // Columns of the call's parts, in the whole text.
+    let column_of = |call_column: usize| text[..offset].chars().count() + call_column;
+    let at = |call_column: usize, message: &str| AssumptionError {
+        text: text.to_owned(),
+        column: column_of(call_column),
+        message: message.to_owned(),
     };
-    let rest = &text[offset..];
-    let open = rest.find('(').ok_or_else(|| error(offset + rest.len(), "expected `(` after the predicate name"))?;
-    let name = rest[..open].trim();
-    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.') {
-        return Err(error(offset, "expected a predicate name (letters, digits, `-`, `_`, `.`)"));
-    }
-    let close = rest.rfind(')').ok_or_else(|| error(text.trim_end().len(), "expected `)` at the end"))?;
-    if close < open || !rest[close + 1..].trim().is_empty() {
-        return Err(error(offset + close + 1, "nothing may follow the closing `)`"));
-    }
-    let args: Vec<(usize, &str)> = {
-        let inner = &rest[open + 1..close];
-        let mut column = offset + open + 1;
-        inner
-            .split(',')
-            .map(|part| {
-                let at = column + (part.len() - part.trim_start().len());
-                column += part.len() + 1;
-                (at, part.trim())
-            })
-            .collect()
+    let key = Name::new(call.name).map_err(|_| at(call.column, "predicate names have at most 31 bytes"))?;
+    let object = |arg: &Arg<'_>| {
+        if arg.text.starts_with('?') {
+            return Err(at(arg.column, "expected an object name, not a variable (a told fact is ground)"));
+        }
+        Name::new(arg.text).map_err(|_| at(arg.column, "object names have at most 31 bytes"))
     };
-    if let Some((column, _)) = args.iter().find(|(_, a)| a.is_empty()) {
-        return Err(error(*column, "expected an object name"));
+    match (call.args.as_slice(), negated) {
+        ([only], _) => Ok(Assumption { object: object(only)?, key, value: Value::Bool(!negated) }),
+        ([first, second], false) => Ok(Assumption { object: object(first)?, key, value: Value::Ref(object(second)?) }),
+        ([_, _], true) => {
+            Err(error(start, "a negated fact with two objects cannot be told (STM keeps one value per key)".to_owned()))
+        }
+        _ => {
+            let open = text.find('(').unwrap_or(text.len());
+            Err(error(open + 1, "expected one or two objects".to_owned()))
+        }
     }
-    let name_of =
-        |(column, arg): (usize, &str)| Name::new(arg).map_err(|_| error(column, "object names have at most 31 bytes"));
-    let key = Name::new(name).map_err(|_| error(offset, "predicate names have at most 31 bytes"))?;
-    match (args.len(), negated) {
-        (1, _) => Ok(Assumption { object: name_of(args[0])?, key, value: Value::Bool(!negated) }),
-        (2, false) => Ok(Assumption { object: name_of(args[0])?, key, value: Value::Ref(name_of(args[1])?) }),
-        (2, true) => Err(error(start, "a negated fact with two objects cannot be told (STM keeps one value per key)")),
-        _ => Err(error(offset + open + 1, "expected one or two objects")),
+}
+
+/// The message of a call syntax error, in the words of a fact.
+fn call_message(expected: &str) -> String {
+    if expected.starts_with("a name") {
+        "expected a predicate name (letters, digits, `-`, `_`, `.`)".to_owned()
+    } else if expected.starts_with("an argument") {
+        "expected an object name (letters, digits, `-`, `_`, `.`)".to_owned()
+    } else if expected.starts_with("nothing after") {
+        "nothing may follow the closing `)`".to_owned()
+    } else {
+        format!("expected {expected}")
     }
 }
 
@@ -171,10 +185,19 @@ mod tests {
             ("(cup1)", 1, "predicate name"),
             ("inHand(cup1, )", 14, "object name"),
             ("inHand(cup1", 12, "expected `)`"),
-            ("inHand(cup1) x", 13, "nothing may follow"),
+            ("inHand(cup1) x", 14, "nothing may follow"),
             ("!inHand(cup1, rightHand)", 1, "negated fact with two objects"),
             ("on(a, b, c)", 4, "one or two objects"),
             ("isObject(an-object-name-that-is-far-too-long-for-stm)", 10, "at most 31 bytes"),
+            ("", 1, "expected `(`"),
+            ("in Hand(cup1)", 3, "predicate name"),
+            ("  !(cup1)", 4, "predicate name"),
+            ("inHand(cu p1, rightHand)", 10, "object name"),
+            ("inHand(, rightHand)", 8, "object name"),
+            ("isObject()", 10, "one or two objects"),
+            ("isObject(?x)", 10, "not a variable"),
+            ("  !inHand(cup1, rightHand)", 3, "negated fact with two objects"),
+            ("a-predicate-name-that-is-far-too-long(cup1)", 1, "at most 31 bytes"),
         ];
         for (text, column, message) in cases {
             let e = parse_assumption(text).expect_err(text);

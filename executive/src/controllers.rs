@@ -14,10 +14,12 @@
 //! Controllers run inside the 30 Hz loop: bounded work, no allocation; their
 //! outputs go into a fixed [`Instructions`] buffer that the executive applies.
 
+use spoac_ipc_schema::call::find_calls;
+use spoac_ipc_schema::keys::{self, grip, ids};
 use spoac_ipc_schema::{
     ActionOutcome, CeaEvent, CeaEventKind, FailureReason, Name, OacInstance, PlanCommand, PlanCommandKind, Value,
 };
-use spoac_memory::{SELF_ID, Stm};
+use spoac_memory::Stm;
 
 use crate::fixed::FixedVec;
 use crate::queue::OacQueue;
@@ -43,19 +45,8 @@ pub type WantedObjects = FixedVec<Name, MAX_WANTED_OBJECTS>;
 /// skipped. Run by the I/O thread when a goal is announced, not in the loop.
 pub fn goal_constants(goal: &str) -> WantedObjects {
     let mut out = WantedObjects::default();
-    let bytes = goal.as_bytes();
-    for (open, _) in goal.match_indices('(') {
-        let preceded = open > 0 && (bytes[open - 1].is_ascii_alphanumeric() || bytes[open - 1] == b'_');
-        let Some(len) = goal[open + 1..].find([')', '(']) else { continue };
-        let inner = &goal[open + 1..open + 1 + len];
-        if !preceded || goal.as_bytes()[open + 1 + len] != b')' {
-            continue;
-        }
-        for arg in inner.split(',').map(str::trim) {
-            let plain = !arg.is_empty() && arg.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
-            if !plain || arg.starts_with('?') {
-                continue;
-            }
+    for atom in find_calls(goal) {
+        for arg in atom.arg_texts().filter(|arg| !arg.starts_with('?')) {
             if let Ok(name) = Name::new(arg)
                 && !out.contains_by(|n| *n == name)
             {
@@ -66,8 +57,18 @@ pub fn goal_constants(goal: &str) -> WantedObjects {
     out
 }
 
-/// Names of the controllers a scenario may list.
-pub const CONTROLLER_NAMES: [&str; 3] = ["PlannerBridge", "SearchObjectsController", "DropRecoveryController"];
+/// Names of the controllers a scenario may list: the registry's, which a test
+/// ties to [`Controller::by_name`] and to what the LTM loader accepts.
+pub const CONTROLLER_NAMES: [&str; 3] = keys::CONTROLLERS;
+
+/// [`PlannerBridge`]'s name.
+pub const PLANNER_BRIDGE: &str = keys::CONTROLLERS[0];
+/// [`SearchObjectsController`]'s name.
+pub const SEARCH_OBJECTS: &str = keys::CONTROLLERS[1];
+/// [`DropRecoveryController`]'s name.
+pub const DROP_RECOVERY: &str = keys::CONTROLLERS[2];
+/// The thesis's names of the planner link ([`PlannerBridge`]), still accepted.
+pub const PLANNER_BRIDGE_ALIASES: [&str; 2] = ["PlanNetwork", "IceNetwork"];
 
 /// What the executive shows a controller.
 #[derive(Debug, Clone, Copy)]
@@ -94,6 +95,9 @@ impl View<'_> {
 }
 
 /// A controller's answer at `actionStarting`.
+// `Replace` carries a whole OAC by value: the verdict is returned inside the loop,
+// where boxing it would allocate.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Verdict {
     /// Let it start.
@@ -184,7 +188,7 @@ pub struct PlannerBridge {
 
 impl ActivityController for PlannerBridge {
     fn name(&self) -> &'static str {
-        "PlannerBridge"
+        PLANNER_BRIDGE
     }
 
     fn on_event(&mut self, event: &CeaEvent, _view: &View<'_>, out: &mut Instructions) {
@@ -221,14 +225,15 @@ pub struct SearchObjectsController {
 /// gives up (the planner then reports the goal unreachable and the robot waits).
 pub const MAX_SEARCH_ROUNDS: u32 = 2;
 
-const LOOK_AROUND: &str = "look-around";
+/// The OAC that sweeps the head over the workspace (the library's name).
+pub const LOOK_AROUND: &str = "look-around";
 const MOVE: &str = "move";
 /// Workspaces the search never explores (the operator's place).
-const NOT_EXPLORED: [&str; 1] = ["DeliverNode"];
+const NOT_EXPLORED: [&str; 1] = [ids::DELIVER_NODE];
 
 impl SearchObjectsController {
     fn knows_any_object(stm: &Stm) -> bool {
-        stm.objects().iter().any(|o| o.value("isObject") == Some(Value::Bool(true)))
+        stm.objects().iter().any(|o| o.value(keys::IS_OBJECT) == Some(Value::Bool(true)))
     }
 
     /// A known object with no location that no hand holds (and that was not handed over).
@@ -236,10 +241,10 @@ impl SearchObjectsController {
         stm.objects()
             .iter()
             .find(|o| {
-                o.value("isObject") == Some(Value::Bool(true))
-                    && o.get("objLocation").is_none()
-                    && o.get("inHand").is_none()
-                    && o.value("handedOver") != Some(Value::Bool(true))
+                o.value(keys::IS_OBJECT) == Some(Value::Bool(true))
+                    && o.get(keys::OBJ_LOCATION).is_none()
+                    && o.get(keys::IN_HAND).is_none()
+                    && o.value(keys::HANDED_OVER) != Some(Value::Bool(true))
             })
             .map(|o| *o.id())
     }
@@ -250,7 +255,9 @@ impl SearchObjectsController {
             .iter()
             .find(|name| {
                 stm.object(name.as_str()).is_none_or(|o| {
-                    ["isObject", "isLocation", "isHand"].iter().all(|key| o.value(key) != Some(Value::Bool(true)))
+                    [keys::IS_OBJECT, keys::IS_LOCATION, keys::IS_HAND]
+                        .iter()
+                        .all(|key| o.value(key) != Some(Value::Bool(true)))
                 })
             })
             .copied()
@@ -259,7 +266,7 @@ impl SearchObjectsController {
 
 impl ActivityController for SearchObjectsController {
     fn name(&self) -> &'static str {
-        "SearchObjectsController"
+        SEARCH_OBJECTS
     }
 
     fn on_event(&mut self, event: &CeaEvent, view: &View<'_>, out: &mut Instructions) {
@@ -287,7 +294,7 @@ impl ActivityController for SearchObjectsController {
             self.searching_for = None;
             return;
         }
-        let Some(here) = view.stm.reference(SELF_ID, "robotLocation") else {
+        let Some(here) = view.stm.reference(ids::SELF, keys::ROBOT_LOCATION) else {
             return;
         };
         if let Some(object) = lost
@@ -310,7 +317,7 @@ impl ActivityController for SearchObjectsController {
             return;
         }
         let next = view.stm.objects().iter().find(|o| {
-            o.value("isLocation") == Some(Value::Bool(true))
+            o.value(keys::IS_LOCATION) == Some(Value::Bool(true))
                 && !NOT_EXPLORED.contains(&o.id().as_str())
                 && !self.visited.contains_by(|v| v == o.id())
         });
@@ -345,7 +352,7 @@ pub struct DropRecoveryController {
 
 impl ActivityController for DropRecoveryController {
     fn name(&self) -> &'static str {
-        "DropRecoveryController"
+        DROP_RECOVERY
     }
 
     fn observe(&mut self, stm: &mut Stm, running: Option<&OacInstance>, now_ns: u64, out: &mut Instructions) {
@@ -354,17 +361,17 @@ impl ActivityController for DropRecoveryController {
         }
         let mut dropped: Option<(Name, Name)> = None;
         for object in stm.objects() {
-            let Some(Value::Ref(hand)) = object.value("inHand") else { continue };
-            let grip = stm.reference(hand.as_str(), "hand.grip");
-            let holding = grip.is_none_or(|g| g == "closed-on-object" || g == "moving");
+            let Some(Value::Ref(hand)) = object.value(keys::IN_HAND) else { continue };
+            let grip = stm.reference(hand.as_str(), keys::HAND_GRIP);
+            let holding = grip.is_none_or(|g| g == grip::CLOSED_ON_OBJECT || g == grip::MOVING);
             if !holding {
                 dropped = Some((*object.id(), hand));
                 break;
             }
         }
         let Some((object, hand)) = dropped else { return };
-        stm.unset(object.as_str(), "inHand");
-        if stm.set(hand.as_str(), "handEmpty", Value::Bool(true), now_ns).is_err() {
+        stm.unset(object.as_str(), keys::IN_HAND);
+        if stm.set(hand.as_str(), keys::HAND_EMPTY, Value::Bool(true), now_ns).is_err() {
             out.overflows += 1;
         }
         self.recoveries += 1;
@@ -373,6 +380,9 @@ impl ActivityController for DropRecoveryController {
 }
 
 /// The controllers of a scenario, by value (no boxing in the loop).
+// The search controller's fixed buffers make its variant the largest; boxing it
+// would put a pointer chase into every tick and the controllers are few.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Controller {
     /// See [`PlannerBridge`].
@@ -385,16 +395,17 @@ pub enum Controller {
 
 /// A scenario named a controller the executive does not have.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown activity controller {0:?}; known: PlannerBridge, SearchObjectsController, DropRecoveryController")]
+#[error("unknown activity controller {0:?}; known: {known}", known = CONTROLLER_NAMES.join(", "))]
 pub struct UnknownController(pub String);
 
 impl Controller {
     /// The controller of `name`.
     pub fn by_name(name: &str) -> Result<Controller, UnknownController> {
         match name {
-            "PlannerBridge" | "PlanNetwork" | "IceNetwork" => Ok(Controller::PlannerBridge(PlannerBridge::default())),
-            "SearchObjectsController" => Ok(Controller::SearchObjects(SearchObjectsController::default())),
-            "DropRecoveryController" => Ok(Controller::DropRecovery(DropRecoveryController::default())),
+            PLANNER_BRIDGE => Ok(Controller::PlannerBridge(PlannerBridge::default())),
+            alias if PLANNER_BRIDGE_ALIASES.contains(&alias) => Ok(Controller::PlannerBridge(PlannerBridge::default())),
+            SEARCH_OBJECTS => Ok(Controller::SearchObjects(SearchObjectsController::default())),
+            DROP_RECOVERY => Ok(Controller::DropRecovery(DropRecoveryController::default())),
             other => Err(UnknownController(other.to_owned())),
         }
     }
@@ -466,6 +477,26 @@ mod tests {
         }
         let many: String = (0..20).map(|i| format!("K(p(o{i}))&")).collect();
         assert_eq!(goal_constants(&many).len(), MAX_WANTED_OBJECTS, "bounded");
+    }
+
+    #[test]
+    fn a_malformed_atom_is_skipped_whole_and_the_rest_of_the_goal_still_counts() {
+        assert_eq!(names(&goal_constants("K(p(a b, c)) & K(q(d))")), ["d"]);
+        assert!(goal_constants("K(p(x,,y)) & K(q(r").is_empty(), "an empty argument, no `)`: no atoms");
+        let long = "K(p(an-object-name-that-is-far-too-long-for-a-name, cup1))";
+        assert_eq!(names(&goal_constants(long)), ["cup1"], "a name that does not fit is skipped");
+    }
+
+    #[test]
+    fn every_registered_controller_name_builds_that_controller() {
+        for name in CONTROLLER_NAMES {
+            assert_eq!(Controller::by_name(name).unwrap().name(), name);
+        }
+        for alias in PLANNER_BRIDGE_ALIASES {
+            assert_eq!(Controller::by_name(alias).unwrap().name(), PLANNER_BRIDGE);
+        }
+        let error = Controller::by_name("Juggler").unwrap_err().to_string();
+        assert!(error.contains("\"Juggler\"") && CONTROLLER_NAMES.iter().all(|n| error.contains(n)), "{error}");
     }
 
     #[test]

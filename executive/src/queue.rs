@@ -45,6 +45,10 @@ impl OacQueue {
     }
 
     /// Appends (startAction).
+    // The refused OAC comes back in the error so the caller can report it (a
+    // `QueueFull` event names it) without a copy kept aside; boxing it would
+    // allocate in the loop, and the error is as large as the OAC by design.
+    #[allow(clippy::result_large_err)]
     pub fn push_back(&mut self, oac: OacInstance) -> Result<(), QueueFull> {
         if self.is_full() {
             return Err(QueueFull(oac));
@@ -56,6 +60,10 @@ impl OacQueue {
     }
 
     /// Puts in front (injectAction, yield).
+    // The refused OAC comes back in the error so the caller can report it (a
+    // `QueueFull` event names it) without a copy kept aside; boxing it would
+    // allocate in the loop, and the error is as large as the OAC by design.
+    #[allow(clippy::result_large_err)]
     pub fn push_front(&mut self, oac: OacInstance) -> Result<(), QueueFull> {
         if self.is_full() {
             return Err(QueueFull(oac));

@@ -111,6 +111,28 @@ pub fn describe(stats: &LoopStats) -> String {
     )
 }
 
+/// The statistics as one JSON object (for `--json` and reports).
+pub fn to_json(stats: &LoopStats, realtime: &str, allocation_audit: bool) -> String {
+    serde_json::json!({
+        "period_ns": stats.period_ns,
+        "ticks": stats.ticks,
+        "overruns": stats.overruns,
+        "missed_deadlines": stats.missed_deadlines,
+        "loop_allocations": stats.loop_allocations,
+        "queue_overflows": stats.queue_overflows,
+        "tick_ns": { "p50": stats.tick_ns_p50, "p99": stats.tick_ns_p99, "p999": stats.tick_ns_p999, "max": stats.tick_ns_max },
+        "lateness_ns": {
+            "p50": stats.lateness_ns_p50, "p99": stats.lateness_ns_p99,
+            "p999": stats.lateness_ns_p999, "max": stats.lateness_ns_max
+        },
+        "realtime_scheduling": stats.realtime_scheduling,
+        "memory_locked": stats.memory_locked,
+        "realtime": realtime,
+        "allocation_audit": allocation_audit,
+    })
+    .to_string()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -135,26 +157,4 @@ mod tests {
         assert_eq!(stats.lateness_buckets[16], 1);
         assert_eq!(stats.lateness_buckets.iter().sum::<u64>(), stats.ticks);
     }
-}
-
-/// The statistics as one JSON object (for `--json` and reports).
-pub fn to_json(stats: &LoopStats, realtime: &str, allocation_audit: bool) -> String {
-    serde_json::json!({
-        "period_ns": stats.period_ns,
-        "ticks": stats.ticks,
-        "overruns": stats.overruns,
-        "missed_deadlines": stats.missed_deadlines,
-        "loop_allocations": stats.loop_allocations,
-        "queue_overflows": stats.queue_overflows,
-        "tick_ns": { "p50": stats.tick_ns_p50, "p99": stats.tick_ns_p99, "p999": stats.tick_ns_p999, "max": stats.tick_ns_max },
-        "lateness_ns": {
-            "p50": stats.lateness_ns_p50, "p99": stats.lateness_ns_p99,
-            "p999": stats.lateness_ns_p999, "max": stats.lateness_ns_max
-        },
-        "realtime_scheduling": stats.realtime_scheduling,
-        "memory_locked": stats.memory_locked,
-        "realtime": realtime,
-        "allocation_audit": allocation_audit,
-    })
-    .to_string()
 }

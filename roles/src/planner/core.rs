@@ -1,0 +1,614 @@
+//! The planner's state machine, without IPC ([`PlannerCore`]): goals and plan
+//! commands come in, snapshots and the executive's ends of OACs are judged by the
+//! monitor, and the commands for the executive and the events for `plan/events`
+//! go out in [`PlannerCore::commands`] and [`PlannerCore::events`] for the
+//! process to send.
+
+use std::collections::BTreeSet;
+use std::time::Instant;
+
+use spoac_ipc_schema::docs::{
+    ActionDefinition, PlannerDefinitionsRequest, PlannerDefinitionsResponse, ScenarioDefinition, SymbolDefinitions,
+};
+use spoac_ipc_schema::{
+    ActionOutcome, CeaCommand, CeaCommandKind, FailureReason, Name, OacInstance, PlannerEvent, PlannerEventKind,
+    PlannerInfoResponse, PlannerState, StmSnapshot, Text,
+};
+use spoac_planner::monitor::{Comparison, Policy, UnknownPolicy, judge};
+use spoac_planner::pks::{self, ActionDef, ActionError, Domain, Formula, KnowledgeState, ParseError, parse_formula};
+use spoac_planner::{PlanOutcome, PlanStep, SearchConfig};
+
+use super::observe::{Symbols, observe_with_defaults};
+use super::{
+    PLANNER_INSTANCE_BASE, PLANNER_INSTANCE_LIMIT, TRANSIENT_FAILURES, TRANSIENT_RETRIES, TRANSIENT_RETRY_DELAY_NS,
+    instance_base,
+};
+
+/// An OAC definition does not make a planning action.
+#[derive(Debug, thiserror::Error)]
+#[error("scenario {scenario:?}: OAC {oac} is not a planning action")]
+pub struct DomainError {
+    /// The scenario.
+    pub scenario: String,
+    /// The OAC.
+    pub oac: String,
+    /// What is wrong with its precondition or effect.
+    #[source]
+    pub source: ActionError,
+}
+
+/// A goal that is not a PKS formula.
+#[derive(Debug, thiserror::Error)]
+#[error("goal {text:?} is not a PKS formula")]
+pub struct GoalError {
+    /// The goal as given.
+    pub text: String,
+    /// Where and why it does not parse.
+    #[source]
+    pub source: ParseError,
+}
+
+/// Builds the planning domain from OAC definitions (the plannable ones).
+pub fn build_domain(scenario: &str, actions: &[ActionDefinition]) -> Result<Domain, DomainError> {
+    let mut domain = Domain::new(scenario);
+    for action in actions.iter().filter(|a| a.plannable) {
+        let params: Vec<&str> = action.params.iter().map(String::as_str).collect();
+        let def = ActionDef::parse(&action.name, &params, &action.precondition, &action.effect).map_err(|source| {
+            DomainError { scenario: scenario.to_owned(), oac: action.name.clone(), source }
+        })?;
+        domain.add_action(def);
+    }
+    Ok(domain)
+}
+
+/// A step that ended, waiting for the first snapshot taken after it.
+#[derive(Debug, Clone, Copy)]
+struct Boundary {
+    tick: u64,
+    outcome: ActionOutcome,
+    reason: FailureReason,
+}
+
+/// The planner's state machine, without IPC (the process feeds it).
+pub struct PlannerCore {
+    scenario: ScenarioDefinition,
+    actions: Vec<ActionDefinition>,
+    domain: Domain,
+    symbols: Symbols,
+    policy: Policy,
+    search: SearchConfig,
+    state: PlannerState,
+    goal_text: String,
+    goal: Option<Formula>,
+    plan: Vec<PlanStep>,
+    predicted: Vec<KnowledgeState>,
+    next_step: usize,
+    in_flight: Option<(u64, usize)>,
+    boundary: Option<Boundary>,
+    observed: Option<KnowledgeState>,
+    observed_tick: u64,
+    /// Snapshot time of `observed` (ns).
+    observed_ns: u64,
+    /// Background facts `observed` holds because perception said nothing.
+    defaults_applied: Vec<usize>,
+    /// Transient failures retried in a row (see [`TRANSIENT_FAILURES`]).
+    transient_retries: u32,
+    /// Planning waits for a snapshot taken at or after this time (a transient retry).
+    retry_at_ns: Option<u64>,
+    unreachable_at: Option<BTreeSet<String>>,
+    replans: u32,
+    last_cause: String,
+    /// The last failed step, its reason and the knowledge it failed in.
+    last_failure: Option<(PlanStep, FailureReason, BTreeSet<String>)>,
+    next_instance: u64,
+    /// An OAC that was already running when this planner took the task up (after a
+    /// restart); planning waits until it has ended and its effects are observed.
+    awaiting: Option<u64>,
+    resume_after_tick: Option<u64>,
+    /// Commands for the executive, taken by the process.
+    pub commands: Vec<CeaCommand>,
+    /// Events for `plan/events`, taken by the process.
+    pub events: Vec<PlannerEvent>,
+    command_sequence: u64,
+    event_sequence: u64,
+    last_search_ns: u64,
+}
+
+impl PlannerCore {
+    /// A planner for a scenario and its OAC definitions.
+    pub fn new(
+        scenario: ScenarioDefinition,
+        actions: Vec<ActionDefinition>,
+        policy: Policy,
+        search: SearchConfig,
+    ) -> Result<PlannerCore, DomainError> {
+        let domain = build_domain(&scenario.name, &actions)?;
+        let symbols = Symbols::of(&scenario);
+        Ok(PlannerCore {
+            scenario,
+            actions,
+            domain,
+            symbols,
+            policy,
+            search,
+            state: PlannerState::Idle,
+            goal_text: String::new(),
+            goal: None,
+            plan: Vec::new(),
+            predicted: Vec::new(),
+            next_step: 0,
+            in_flight: None,
+            boundary: None,
+            observed: None,
+            observed_tick: 0,
+            observed_ns: 0,
+            defaults_applied: Vec::new(),
+            transient_retries: 0,
+            retry_at_ns: None,
+            unreachable_at: None,
+            replans: 0,
+            last_cause: String::new(),
+            last_failure: None,
+            next_instance: instance_base(),
+            awaiting: None,
+            resume_after_tick: None,
+            commands: Vec::new(),
+            events: Vec::new(),
+            command_sequence: 0,
+            event_sequence: 0,
+            last_search_ns: 0,
+        })
+    }
+
+    /// The state.
+    pub fn state(&self) -> PlannerState {
+        self.state
+    }
+
+    /// The current plan.
+    pub fn plan(&self) -> &[PlanStep] {
+        &self.plan
+    }
+
+    /// Replans since the goal was set.
+    pub fn replans(&self) -> u32 {
+        self.replans
+    }
+
+    /// The monitor policy.
+    pub fn policy(&self) -> Policy {
+        self.policy
+    }
+
+    fn event(&mut self, kind: PlannerEventKind, action: OacInstance, text: &str) {
+        self.event_sequence += 1;
+        let mut body = Text::EMPTY;
+        // Longer texts are cut; the log has the full text.
+        body.set_truncated(text);
+        self.events.push(PlannerEvent {
+            sequence: self.event_sequence,
+            timestamp_ns: spoac_ipc_schema::monotonic_ns(),
+            kind,
+            step_index: self.in_flight.map_or(self.next_step as u32, |(_, i)| i as u32),
+            plan_length: self.plan.len() as u32,
+            replans: self.replans,
+            search_ns: self.last_search_ns,
+            action,
+            text: body,
+        });
+    }
+
+    fn command(&mut self, kind: CeaCommandKind, action: OacInstance) {
+        self.command_sequence += 1;
+        self.commands.push(CeaCommand::with_action(self.command_sequence, kind, action));
+    }
+
+    /// setGoal: `text` is a PKS formula (placeholders already substituted).
+    pub fn set_goal(&mut self, text: &str) -> Result<(), GoalError> {
+        let goal = parse_formula(text).map_err(|source| GoalError { text: text.to_owned(), source })?;
+        self.stop_plan();
+        self.goal_text = text.to_owned();
+        self.goal = Some(goal);
+        self.replans = 0;
+        self.transient_retries = 0;
+        self.retry_at_ns = None;
+        self.last_failure = None;
+        if self.symbols.defeated.iter().any(|d| *d) {
+            // What was observed was derived without the retracted defaults: plan
+            // from the next snapshot instead.
+            self.symbols.restore_background();
+            self.observed = None;
+        }
+        self.last_cause.clear();
+        self.state = PlannerState::Idle;
+        self.event(PlannerEventKind::GoalSet, OacInstance::NONE, text);
+        Ok(())
+    }
+
+    /// startPlan.
+    pub fn start_plan(&mut self) {
+        if self.goal.is_none() {
+            self.last_cause = "startPlan without a goal".into();
+            return;
+        }
+        self.state = PlannerState::Planning;
+        self.unreachable_at = None;
+        if self.observed.is_some() && self.awaiting.is_none() {
+            self.plan_now();
+        }
+    }
+
+    /// Takes up a task another planner process was working on (this one was
+    /// restarted): the goal the executive kept, the OAC it is running (planning
+    /// waits until that one has ended) and the OACs still queued from the old plan
+    /// (stopped: the new plan replaces them). `base` is the first instance id this
+    /// planner may use (above every id the executive knows).
+    pub fn resume(&mut self, goal: &str, running: Option<u64>, queued: &[OacInstance]) -> Result<(), GoalError> {
+        self.set_goal(goal)?;
+        for oac in queued {
+            if oac.instance_id >= PLANNER_INSTANCE_BASE && oac.instance_id < PLANNER_INSTANCE_LIMIT {
+                self.command(CeaCommandKind::StopAction, *oac);
+            }
+        }
+        let highest = queued.iter().map(|o| o.instance_id).chain(running).filter(|id| *id < PLANNER_INSTANCE_LIMIT);
+        self.next_instance = self.next_instance.max(highest.max().unwrap_or(0));
+        self.awaiting = running;
+        let cause = match running {
+            Some(id) => format!("resumed after a planner restart; waiting for OAC #{id} to end"),
+            None => "resumed after a planner restart".to_owned(),
+        };
+        self.last_cause = cause.clone();
+        tracing::info!("{cause}; goal {goal}");
+        self.start_plan();
+        Ok(())
+    }
+
+    /// stopPlan: stop the running OAC and forget the plan.
+    pub fn stop_plan(&mut self) {
+        self.stop_in_flight();
+        let was_running = matches!(self.state, PlannerState::Executing | PlannerState::Planning);
+        self.plan.clear();
+        self.predicted.clear();
+        self.boundary = None;
+        self.state = PlannerState::Idle;
+        if was_running {
+            self.event(PlannerEventKind::PlanStopped, OacInstance::NONE, "stopPlan");
+        }
+    }
+
+    /// resetState: forget the knowledge and the plan.
+    pub fn reset_state(&mut self) {
+        let had_goal = self.goal.is_some() && self.state == PlannerState::Idle;
+        self.stop_plan();
+        if had_goal {
+            // stopPlan announced nothing (nothing ran); the goal is dropped all the same.
+            self.event(PlannerEventKind::PlanStopped, OacInstance::NONE, "resetState");
+        }
+        self.awaiting = None;
+        self.resume_after_tick = None;
+        self.retry_at_ns = None;
+        self.symbols.restore_background();
+        self.observed = None;
+        self.goal = None;
+        self.goal_text.clear();
+    }
+
+    /// setPolicy.
+    pub fn set_policy(&mut self, name: &str) -> Result<(), UnknownPolicy> {
+        self.policy = Policy::parse(name)?;
+        Ok(())
+    }
+
+    fn oac_of(&self, index: usize) -> OacInstance {
+        let step = &self.plan[index];
+        let args: Vec<&str> = step.args.iter().map(String::as_str).collect();
+        OacInstance::new(0, &step.action, &args).unwrap_or(OacInstance::NONE)
+    }
+
+    /// The executive ended an OAC (its actionFinished/actionStopped event).
+    pub fn action_ended(&mut self, instance_id: u64, tick: u64, outcome: ActionOutcome, reason: FailureReason) {
+        if self.awaiting == Some(instance_id) {
+            self.awaiting = None;
+            // Plan on the first snapshot taken after the OAC's end.
+            self.resume_after_tick = Some(tick);
+        }
+        if self.in_flight.is_some_and(|(id, _)| id == instance_id) {
+            self.boundary = Some(Boundary { tick, outcome, reason });
+        }
+    }
+
+    /// A new snapshot arrived.
+    pub fn snapshot(&mut self, snapshot: &StmSnapshot) {
+        let (observed, defaults) = observe_with_defaults(snapshot, &self.symbols);
+        self.observed = Some(observed);
+        self.defaults_applied = defaults;
+        self.observed_tick = snapshot.tick;
+        self.observed_ns = snapshot.timestamp_ns;
+        match self.state {
+            PlannerState::Planning => {
+                let settled = self.resume_after_tick.is_none_or(|t| snapshot.tick >= t)
+                    && self.retry_at_ns.is_none_or(|t| snapshot.timestamp_ns >= t);
+                if self.awaiting.is_none() && settled {
+                    self.resume_after_tick = None;
+                    self.retry_at_ns = None;
+                    self.plan_now();
+                }
+            }
+            PlannerState::GoalUnreachable => {
+                // Replan only when what is known has changed.
+                let now = self.observed_literals();
+                if self.unreachable_at.as_ref() != Some(&now) {
+                    self.plan_now();
+                }
+            }
+            PlannerState::Executing => {
+                if let Some(boundary) = self.boundary {
+                    if snapshot.tick >= boundary.tick {
+                        self.boundary = None;
+                        self.at_boundary(boundary);
+                    }
+                } else if self.in_flight.is_some() && self.goal_holds() {
+                    // The plan changed under the running OAC: someone else finished
+                    // the task. Stop the OAC; nothing is left to do.
+                    let step = self.in_flight.map(|(_, i)| self.plan[i].to_string()).unwrap_or_default();
+                    self.stop_in_flight();
+                    self.last_cause = format!("the goal holds while {step} was running: stopped it");
+                    tracing::info!("{}", self.last_cause);
+                    self.reach_goal();
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// Stops the planner's running OAC (if any) without changing the state.
+    fn stop_in_flight(&mut self) {
+        if let Some((id, index)) = self.in_flight.take() {
+            let mut oac = self.oac_of(index);
+            oac.instance_id = id;
+            self.command(CeaCommandKind::StopAction, oac);
+        }
+    }
+
+    fn observed_literals(&self) -> BTreeSet<String> {
+        let names = self.symbols.names();
+        self.observed.as_ref().map(|o| spoac_planner::monitor::literals(o, &names)).unwrap_or_default()
+    }
+
+    fn goal_holds(&self) -> bool {
+        match (&self.goal, &self.observed) {
+            (Some(goal), Some(observed)) => observed.holds(goal).unwrap_or(false),
+            _ => false,
+        }
+    }
+
+    fn reach_goal(&mut self) {
+        self.state = PlannerState::GoalReached;
+        self.plan_done();
+        // Nothing is left to do: plan/info lists no next action.
+        self.next_step = self.plan.len();
+        self.command(CeaCommandKind::TaskComplete, OacInstance::NONE);
+        let text = format!("goal holds: {}", self.goal_text);
+        self.event(PlannerEventKind::GoalReached, OacInstance::NONE, &text);
+    }
+
+    fn plan_done(&mut self) {
+        self.in_flight = None;
+        self.boundary = None;
+    }
+
+    fn at_boundary(&mut self, boundary: Boundary) {
+        let Some((_, index)) = self.in_flight.take() else { return };
+        if self.goal_holds() {
+            self.reach_goal();
+            return;
+        }
+        if boundary.outcome != ActionOutcome::Succeeded {
+            self.step_failed(index, boundary);
+            return;
+        }
+        self.next_step = index + 1;
+        self.last_failure = None;
+        self.transient_retries = 0;
+        let (Some(goal), Some(observed)) = (self.goal.clone(), self.observed.clone()) else { return };
+        let Some(predicted) = self.predicted.get(self.next_step) else {
+            self.replan("no predicted state for the step");
+            return;
+        };
+        let names = self.symbols.names();
+        let comparison = Comparison {
+            domain: &self.domain,
+            predicted,
+            observed: &observed,
+            next: self.plan.get(self.next_step),
+            goal: &goal,
+            symbols: &names,
+        };
+        let verdict = judge(self.policy, &comparison);
+        if verdict.matched && self.next_step < self.plan.len() {
+            self.send_next();
+        } else if verdict.matched {
+            self.replan(&format!("plan exhausted but the goal does not hold ({})", verdict.cause()));
+        } else {
+            self.replan(&verdict.cause());
+        }
+    }
+
+    /// Step `index` failed or was stopped: try it again later when the failure
+    /// says nothing about the world, wait for new observations when it failed the
+    /// same way from the same knowledge before, replan otherwise.
+    fn step_failed(&mut self, index: usize, boundary: Boundary) {
+        let step = self.plan[index].clone();
+        let cause = format!("{step} {}: {}", outcome_word(boundary.outcome), boundary.reason);
+        if TRANSIENT_FAILURES.contains(&boundary.reason) && self.transient_retries < TRANSIENT_RETRIES {
+            // Nothing learnt about the world: the same plan, a little later.
+            self.transient_retries += 1;
+            self.replans += 1;
+            self.plan.clear();
+            self.predicted.clear();
+            self.state = PlannerState::Planning;
+            self.retry_at_ns = Some(self.observed_ns.saturating_add(TRANSIENT_RETRY_DELAY_NS));
+            self.last_cause = format!(
+                "{cause} (transient: trying again after {} ms, {}/{TRANSIENT_RETRIES})",
+                TRANSIENT_RETRY_DELAY_NS / 1_000_000,
+                self.transient_retries
+            );
+            tracing::info!(replans = self.replans, "{}", self.last_cause);
+            let text = self.last_cause.clone();
+            self.event(PlannerEventKind::Replanned, OacInstance::NONE, &text);
+            return;
+        }
+        if boundary.reason == FailureReason::TargetNotSeen {
+            self.defeat_defaults(&step);
+        }
+        let known = self.observed_literals();
+        let again =
+            self.last_failure.as_ref().is_some_and(|(s, r, k)| *s == step && *r == boundary.reason && *k == known);
+        if again {
+            // The same step failed the same way from the same knowledge: a new
+            // plan would repeat it. Wait for the knowledge to change instead.
+            self.replans += 1;
+            self.plan.clear();
+            self.predicted.clear();
+            self.state = PlannerState::GoalUnreachable;
+            self.unreachable_at = Some(known);
+            self.last_cause = format!("{cause} twice from the same knowledge; waiting for new observations");
+            tracing::warn!("{}", self.last_cause);
+            let text = self.last_cause.clone();
+            self.event(PlannerEventKind::GoalUnreachable, OacInstance::NONE, &text);
+            return;
+        }
+        self.last_failure = Some((step, boundary.reason, known));
+        self.replan(&cause);
+    }
+
+    /// The target of `step` was not seen where the plan expected it: a background
+    /// (default) fact relating the step's objects that perception never confirmed is
+    /// retracted, so that the next plan does not rely on it (the apple juice the
+    /// scenario assumes in the fridge was taken away by someone).
+    fn defeat_defaults(&mut self, step: &PlanStep) {
+        let Some(observed) = self.observed.as_mut() else { return };
+        for &index in &self.defaults_applied {
+            let Some((predicate, args)) = self.symbols.background.get(index) else { continue };
+            if args.len() >= 2 && args.iter().all(|a| step.args.contains(a)) {
+                let parts: Vec<&str> = args.iter().map(String::as_str).collect();
+                observed.forget_fact(predicate, &parts);
+                tracing::info!("{step} did not find its target: no longer assuming {predicate}({})", parts.join(", "));
+                if let Some(defeated) = self.symbols.defeated.get_mut(index) {
+                    *defeated = true;
+                }
+            }
+        }
+    }
+
+    fn replan(&mut self, cause: &str) {
+        self.replans += 1;
+        self.last_cause = cause.to_owned();
+        tracing::info!(replans = self.replans, "replanning: {cause}");
+        self.event(PlannerEventKind::Replanned, OacInstance::NONE, cause);
+        self.plan_now();
+    }
+
+    fn plan_now(&mut self) {
+        let (Some(goal), Some(observed)) = (self.goal.clone(), self.observed.clone()) else { return };
+        if observed.holds(&goal).unwrap_or(false) {
+            self.reach_goal();
+            return;
+        }
+        let started = Instant::now();
+        let outcome = pks::plan(&self.domain, &observed, &goal, &self.search);
+        self.last_search_ns = started.elapsed().as_nanos() as u64;
+        let unreachable = |core: &mut PlannerCore, why: String| {
+            core.plan.clear();
+            core.predicted.clear();
+            core.state = PlannerState::GoalUnreachable;
+            core.unreachable_at = Some(core.observed_literals());
+            core.last_cause = why.clone();
+            tracing::warn!("goal unreachable: {why}");
+            core.event(PlannerEventKind::GoalUnreachable, OacInstance::NONE, &why);
+        };
+        match outcome {
+            Ok(PlanOutcome::Solved { plan, .. }) => {
+                let steps = plan.steps.clone();
+                match pks::replay(&self.domain, &observed, &goal, &plan) {
+                    Ok(predicted) => {
+                        self.plan = steps;
+                        self.predicted = predicted;
+                        self.next_step = 0;
+                        self.state = PlannerState::Executing;
+                        let text: Vec<String> = self.plan.iter().map(ToString::to_string).collect();
+                        self.event(PlannerEventKind::PlanFound, OacInstance::NONE, &text.join("; "));
+                        if self.plan.is_empty() {
+                            self.reach_goal();
+                        } else {
+                            self.send_next();
+                        }
+                    }
+                    Err(e) => unreachable(self, format!("the plan found does not replay: {e}")),
+                }
+            }
+            Ok(PlanOutcome::Unsolvable { .. }) => {
+                let known: Vec<String> = self.observed_literals().into_iter().collect();
+                unreachable(self, format!("no plan reaches the goal from what is known: {}", known.join(", ")))
+            }
+            Ok(PlanOutcome::LimitReached { limit, .. }) => unreachable(self, format!("search stopped: {limit:?}")),
+            Ok(other) => unreachable(self, format!("the planner gave no plan: {other:?}")),
+            Err(e) => unreachable(self, format!("planning failed: {e}")),
+        }
+    }
+
+    fn send_next(&mut self) {
+        let index = self.next_step;
+        let mut oac = self.oac_of(index);
+        self.next_instance += 1;
+        oac.instance_id = self.next_instance;
+        self.in_flight = Some((oac.instance_id, index));
+        self.command(CeaCommandKind::StartAction, oac);
+        self.event(PlannerEventKind::StepSent, oac, &self.plan[index].to_string());
+    }
+
+    /// The fixed-size `plan/info` answer.
+    pub fn info(&self) -> PlannerInfoResponse {
+        let mut info = PlannerInfoResponse::EMPTY;
+        info.state = self.state;
+        info.scenario = Name::new(&self.scenario.name).unwrap_or_default();
+        info.policy = Name::new(self.policy.name()).unwrap_or_default();
+        info.replans = self.replans;
+        if let Some((id, index)) = self.in_flight {
+            info.current = self.oac_of(index);
+            info.current.instance_id = id;
+        }
+        let _ = info.goal.set(&self.goal_text);
+        info.last_replan_cause.set_truncated(&self.last_cause);
+        let start = self.in_flight.map_or(self.next_step, |(_, i)| i);
+        for index in start..self.plan.len() {
+            if info.push_next(self.oac_of(index)).is_err() {
+                break;
+            }
+        }
+        info
+    }
+
+    /// `plan/definitions` answers.
+    pub fn definitions(&self, request: &PlannerDefinitionsRequest) -> PlannerDefinitionsResponse {
+        match request {
+            PlannerDefinitionsRequest::ActionDefinitions => {
+                PlannerDefinitionsResponse::ActionDefinitions(self.actions.clone())
+            }
+            PlannerDefinitionsRequest::Symbols => PlannerDefinitionsResponse::Symbols(SymbolDefinitions {
+                predicates: self.scenario.predicates.clone(),
+                functions: self.scenario.functions.clone(),
+                constants: self.observed.as_ref().map(|o| o.constants().into_iter().collect()).unwrap_or_default(),
+            }),
+        }
+    }
+}
+
+fn outcome_word(outcome: ActionOutcome) -> &'static str {
+    match outcome {
+        ActionOutcome::Failed => "failed",
+        ActionOutcome::Stopped => "was stopped",
+        _ => "ended",
+    }
+}
+

@@ -136,8 +136,8 @@ fn stop_plan_stops_the_running_oac() {
 #[test]
 fn an_unknown_policy_and_a_malformed_goal_are_refused_with_a_message() {
     let mut core = core();
-    assert!(core.set_policy("sometimes").unwrap_err().contains("sometimes"));
-    let err = core.set_goal("K(objLocation(cup1, Sideboard) &").unwrap_err();
+    assert!(core.set_policy("sometimes").unwrap_err().to_string().contains("sometimes"));
+    let err = core.set_goal("K(objLocation(cup1, Sideboard) &").unwrap_err().to_string();
     assert!(err.contains("goal"), "{err}");
     let _ = MaybeUninit::<u8>::uninit();
 }

@@ -1,26 +1,36 @@
-//! The `spoac ltm` process: serves a loaded [`Library`] on the group's
-//! `ltm/query` (postcard bytes: getScenario, getAction, …) and `ltm/action-config`
-//! (fixed size: getActionConfig, answered in place) services.
+//! The `spoac ltm` role: serves a loaded [`Library`] on the group's `ltm/query`
+//! (postcard bytes: getScenario, getAction, …) and `ltm/action-config` (fixed
+//! size: getActionConfig, answered in place) services.
 //!
-//! The process sleeps on an iceoryx2 waitset over both servers' wake-up listeners
-//! and wakes when a client notifies (or every [`IDLE_WAKE`] to check the stop
-//! flag); it never spins. SIGINT and SIGTERM set a flag ([`install_stop_signals`])
-//! and the loop returns cleanly. This is the only module of the crate that does IPC.
+//! [`LtmRole::open`] loads the library and refuses to start when it has problems
+//! ([`LtmError::Problems`] carries the report). Serving sleeps on an iceoryx2
+//! waitset over both servers' wake-up listeners and wakes when a client notifies
+//! (or every [`IDLE_WAKE`] to look at the stop flag); it never spins.
 
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
+use std::path::PathBuf;
 
-use spoac_ipc_schema::iceoryx2::prelude::{SignalHandlingMode, WaitSetBuilder};
+use spoac_ipc_schema::iceoryx2::prelude::{CallbackProgression, SignalHandlingMode, WaitSetBuilder};
+use spoac_ipc_schema::iceoryx2::waitset::{WaitSet, WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 use spoac_ipc_schema::services::{LTM_ACTION_CONFIG, LTM_QUERY};
 use spoac_ipc_schema::{
-    ActionConfigRequest, ActionConfigResponse, InPlace, Ipc, PortError, Role, RpcServer, Transport, TransportError,
+    ActionConfigRequest, ActionConfigResponse, InPlace, Ipc, PortError, RpcServer, Transport, TransportError,
     respond_bytes, respond_in_place,
 };
+use spoac_memory::{Library, LibraryError, Report};
 
-use spoac_memory::Library;
+use crate::role::Role;
 
 /// Longest sleep between two looks at the stop flag when no request comes.
 pub const IDLE_WAKE: Duration = Duration::from_millis(100);
+
+/// What `spoac ltm` was asked to serve.
+#[derive(Debug, Clone, Default)]
+pub struct LtmOptions {
+    /// Library directory; `None` = [`spoac_memory::default_library_dir`].
+    pub library: Option<PathBuf>,
+}
 
 /// Counters of a service run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -35,15 +45,40 @@ pub struct ServiceStats {
     pub wakeups: u64,
 }
 
-/// The service could not start or its ports failed.
+impl core::fmt::Display for ServiceStats {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "{} queries, {} action configurations, {} failed responses, {} wake-ups",
+            self.queries, self.action_configs, self.failed_responses, self.wakeups
+        )
+    }
+}
+
+/// The LTM could not start or its ports failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum ServiceError {
-    /// Opening the node or a server failed (bad group, schema mismatch, a second LTM).
+pub enum LtmError {
+    /// The library directory could not be read.
+    #[error("cannot load the LTM library {}", dir.display())]
+    Load {
+        /// The directory.
+        dir: PathBuf,
+        /// What went wrong.
+        #[source]
+        source: LibraryError,
+    },
+    /// The library has problems; the report lists them (`spoac validate` checks it).
+    #[error("the LTM library {} has problems:\n{report}", report.dir.display())]
+    Problems {
+        /// Every problem found.
+        report: Box<Report>,
+    },
+    /// Opening a server failed (schema mismatch, a second LTM).
     #[error(transparent)]
     Transport(#[from] TransportError),
     /// Receiving a request failed.
-    #[error("ltm: receiving from {service} failed: {source}")]
+    #[error("receiving from {service} failed")]
     Receive {
         /// The full service name.
         service: String,
@@ -51,38 +86,21 @@ pub enum ServiceError {
         #[source]
         source: PortError,
     },
-    /// The waitset could not be created or waited on.
-    #[error("ltm: waitset failed: {0}")]
-    WaitSet(String),
-    /// The stop signals could not be installed.
-    #[error("ltm: cannot install the SIGINT/SIGTERM handlers: {0}")]
-    Signals(#[source] std::io::Error),
-}
-
-static STOP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_stop_signal(_signal: libc::c_int) {
-    // Only an atomic store: async-signal-safe.
-    STOP.store(true, Ordering::SeqCst);
-}
-
-/// Installs SIGINT and SIGTERM handlers that set the returned flag (without
-/// `SA_RESTART`, so a sleeping wait returns at once).
-pub fn install_stop_signals() -> Result<&'static AtomicBool, ServiceError> {
-    for signal in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: a zeroed sigaction is a valid "no flags, empty mask" value; the
-        // handler only stores to an atomic, which is async-signal-safe.
-        let result = unsafe {
-            let mut action: libc::sigaction = core::mem::zeroed();
-            action.sa_sigaction = on_stop_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
-            libc::sigemptyset(&mut action.sa_mask);
-            libc::sigaction(signal, &action, core::ptr::null_mut())
-        };
-        if result != 0 {
-            return Err(ServiceError::Signals(std::io::Error::last_os_error()));
-        }
-    }
-    Ok(&STOP)
+    /// The waitset could not be created.
+    #[error("cannot create the waitset")]
+    WaitSetCreate(#[source] WaitSetCreateError),
+    /// A server's listener could not be attached to the waitset.
+    #[error("cannot attach {service} to the waitset")]
+    WaitSetAttach {
+        /// The full service name.
+        service: String,
+        /// iceoryx2's error.
+        #[source]
+        source: WaitSetAttachmentError,
+    },
+    /// Waiting on the waitset failed.
+    #[error("waiting on the waitset failed")]
+    WaitSetRun(#[source] WaitSetRunError),
 }
 
 /// The two servers of the LTM role.
@@ -102,19 +120,19 @@ impl core::fmt::Debug for LtmServers {
 
 impl LtmServers {
     /// Opens `ltm/query` and `ltm/action-config` on `transport`.
-    pub fn open(transport: &Transport) -> Result<LtmServers, ServiceError> {
+    pub fn open(transport: &Transport) -> Result<LtmServers, LtmError> {
         Ok(LtmServers { query: transport.byte_server(&LTM_QUERY)?, config: transport.server(&LTM_ACTION_CONFIG)? })
     }
 
     /// Answers every request waiting on both servers; returns how many.
-    pub fn serve_pending(&self, library: &Library, stats: &mut ServiceStats) -> Result<usize, ServiceError> {
+    pub fn serve_pending(&self, library: &Library, stats: &mut ServiceStats) -> Result<usize, LtmError> {
         let mut served = 0;
         loop {
             let mut progress = false;
             let received = self
                 .query
                 .receive_bytes()
-                .map_err(|source| ServiceError::Receive { service: self.query.service().to_owned(), source })?;
+                .map_err(|source| LtmError::Receive { service: self.query.service().to_owned(), source })?;
             if let Some(request) = received {
                 let answer = library.answer_bytes(request.payload());
                 match respond_bytes(&request, &answer) {
@@ -127,7 +145,7 @@ impl LtmServers {
             let received = self
                 .config
                 .receive()
-                .map_err(|source| ServiceError::Receive { service: self.config.service().to_owned(), source })?;
+                .map_err(|source| LtmError::Receive { service: self.config.service().to_owned(), source })?;
             if let Some(request) = received {
                 let sent = respond_in_place(&request, |slot| {
                     library.action_config(request.payload(), slot);
@@ -155,44 +173,77 @@ impl LtmServers {
     }
 }
 
-/// Serves `library` in `group` until `stop` is set.
-pub fn serve(library: &Library, group: &str, stop: &AtomicBool) -> Result<ServiceStats, ServiceError> {
-    let transport = Transport::open(group, Role::Ltm)?;
-    let servers = LtmServers::open(&transport)?;
-    serve_on(library, &servers, stop, || {})
+/// The `spoac ltm` process: a clean library on its two servers.
+pub struct LtmRole {
+    library: Library,
+    dir: PathBuf,
+    group: String,
+    servers: LtmServers,
+    waitset: WaitSet<Ipc>,
 }
 
-/// Serves `library` on already opened servers until `stop` is set; calls `ready`
-/// once the waitset is set up (a launcher's readiness line, a test's barrier).
-pub fn serve_on(
-    library: &Library,
-    servers: &LtmServers,
-    stop: &AtomicBool,
-    ready: impl FnOnce(),
-) -> Result<ServiceStats, ServiceError> {
-    let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<Ipc>()
-        .map_err(|e| ServiceError::WaitSet(format!("{e:?}")))?;
-    let _query_guard = waitset
-        .attach_notification(servers.query.listener())
-        .map_err(|e| ServiceError::WaitSet(format!("attach {}: {e:?}", servers.query.service())))?;
-    let _config_guard = waitset
-        .attach_notification(servers.config.listener())
-        .map_err(|e| ServiceError::WaitSet(format!("attach {}: {e:?}", servers.config.service())))?;
-    let mut stats = ServiceStats::default();
-    ready();
-    while !stop.load(Ordering::SeqCst) {
-        servers.clear_wakeups();
-        servers.serve_pending(library, &mut stats)?;
-        // Returns on a wake-up, after IDLE_WAKE, or when a signal interrupts it.
-        waitset
-            .wait_and_process_once_with_timeout(
-                |_| spoac_ipc_schema::iceoryx2::prelude::CallbackProgression::Continue,
-                IDLE_WAKE,
-            )
-            .map_err(|e| ServiceError::WaitSet(format!("{e:?}")))?;
-        stats.wakeups += 1;
+impl core::fmt::Debug for LtmRole {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("LtmRole").field("dir", &self.dir).field("servers", &self.servers).finish_non_exhaustive()
     }
-    Ok(stats)
+}
+
+impl LtmRole {
+    /// Loads the library `options` name; refuses one with problems.
+    pub fn load(options: &LtmOptions) -> Result<(PathBuf, Library), LtmError> {
+        let dir = options.library.clone().unwrap_or_else(spoac_memory::default_library_dir);
+        let loaded = Library::load(&dir).map_err(|source| LtmError::Load { dir: dir.clone(), source })?;
+        let library = loaded.into_clean().map_err(|report| LtmError::Problems { report: Box::new(report) })?;
+        Ok((dir, library))
+    }
+
+    /// The library served.
+    pub fn library(&self) -> &Library {
+        &self.library
+    }
+}
+
+impl Role for LtmRole {
+    const NAME: &'static str = "ltm";
+    const TRANSPORT: spoac_ipc_schema::Role = spoac_ipc_schema::Role::Ltm;
+    type Options = LtmOptions;
+    type Summary = ServiceStats;
+    type Error = LtmError;
+
+    fn open(options: LtmOptions, transport: &Transport) -> Result<LtmRole, LtmError> {
+        let (dir, library) = LtmRole::load(&options)?;
+        let servers = LtmServers::open(transport)?;
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>()
+            .map_err(LtmError::WaitSetCreate)?;
+        Ok(LtmRole { library, dir, group: transport.group().to_owned(), servers, waitset })
+    }
+
+    fn ready_detail(&self) -> String {
+        let oacs = self.library.oac_names().count();
+        let scenarios = self.library.scenario_names().count();
+        format!("group {}, library {} ({oacs} OACs, {scenarios} scenario(s))", self.group, self.dir.display())
+    }
+
+    fn serve(self, stop: &AtomicBool) -> Result<ServiceStats, LtmError> {
+        let LtmRole { library, servers, waitset, .. } = &self;
+        let _query_guard = waitset
+            .attach_notification(servers.query.listener())
+            .map_err(|source| LtmError::WaitSetAttach { service: servers.query.service().to_owned(), source })?;
+        let _config_guard = waitset
+            .attach_notification(servers.config.listener())
+            .map_err(|source| LtmError::WaitSetAttach { service: servers.config.service().to_owned(), source })?;
+        let mut stats = ServiceStats::default();
+        while !stop.load(Ordering::SeqCst) {
+            servers.clear_wakeups();
+            servers.serve_pending(library, &mut stats)?;
+            // Returns on a wake-up, after IDLE_WAKE, or when a signal interrupts it.
+            waitset
+                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, IDLE_WAKE)
+                .map_err(LtmError::WaitSetRun)?;
+            stats.wakeups += 1;
+        }
+        Ok(stats)
+    }
 }

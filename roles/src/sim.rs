@@ -1,4 +1,4 @@
-//! The `spoac sim` process: the [`World`] as the robot of a process group.
+//! The `spoac sim` role: the [`World`] as the robot of a process group.
 //!
 //! Publishes one [`SensorFrame`] per tick on `robot/sensors` and reads the newest
 //! [`MotorCommand`] from `robot/commands`. Two pacings:
@@ -12,9 +12,10 @@
 //!
 //! Ground truth for end-to-end tests: one line of JSON ([`GroundTruth`]) on the
 //! output when the process stops (SIGINT, SIGTERM, `max_ticks`) and whenever it
-//! receives SIGUSR1. Every other line it prints starts with `sim ` (the
-//! `sim ready: …` line once it publishes), so a reader takes the lines starting
-//! with `{`. Nothing here is on the executive's hot path.
+//! is asked for a report (SIGUSR1, [`shutdown::take_report_request`]). Every other
+//! line it prints starts with `sim ` (the `sim ready: …` line once it publishes
+//! its first frame), so a reader takes the lines starting with `{`. Nothing here
+//! is on the executive's hot path.
 //!
 //! Test harnesses (the soak driver) use `sim/control` ([`SimRequest`]): reset the
 //! kitchen to another layout or variant without restarting the process (the clock
@@ -30,14 +31,16 @@ use std::time::Instant;
 use spoac_ipc_schema::docs::{self, SimRequest, SimResponse};
 use spoac_ipc_schema::services::{ROBOT_COMMANDS, ROBOT_SENSORS, SIM_CONTROL};
 use spoac_ipc_schema::{
-    InPlace, MotorCommand, PortError, Role, RpcServer, SensorFrame, TopicPublisher, Transport, TransportError,
-    respond_bytes,
+    InPlace, MotorCommand, PortError, RpcServer, SensorFrame, TopicPublisher, TopicSubscriber, Transport,
+    TransportError, respond_bytes, shutdown,
 };
 
 use spoac_sim::GroundTruth;
 use spoac_sim::{FaultSchedule, FaultSpecError};
 use spoac_sim::{Layout, LayoutError};
 use spoac_sim::{TICK_HZ, World, WorldConfig, WorldError};
+
+use crate::role::Role;
 
 /// How the simulator paces its ticks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,8 +54,6 @@ pub enum Pacing {
 /// What `spoac sim` was asked to do.
 #[derive(Debug, Clone)]
 pub struct SimOptions {
-    /// Process group.
-    pub group: String,
     /// Seed.
     pub seed: u64,
     /// Layout preset name or variant spec ([`Layout::from_spec`]).
@@ -74,7 +75,6 @@ pub struct SimOptions {
 impl Default for SimOptions {
     fn default() -> Self {
         SimOptions {
-            group: "default".to_owned(),
             seed: 0,
             layout: "make-drink".to_owned(),
             jitter_m: 0.0,
@@ -106,15 +106,12 @@ pub enum SimError {
     /// Sending or receiving.
     #[error("sending or receiving on a robot topic failed")]
     Port(#[from] PortError),
-    /// Installing the signal handlers.
-    #[error("cannot install signal handlers: {0}")]
-    Signals(std::io::Error),
     /// Writing the ground truth.
-    #[error("cannot write the ground truth: {0}")]
-    Output(std::io::Error),
+    #[error("cannot write the ground truth")]
+    Output(#[source] std::io::Error),
 }
 
-/// Why the simulator stopped, and what it did.
+/// What the simulator did.
 #[derive(Debug, Clone)]
 pub struct SimReport {
     /// Ticks stepped.
@@ -127,39 +124,10 @@ pub struct SimReport {
     pub truth: GroundTruth,
 }
 
-static STOP: AtomicBool = AtomicBool::new(false);
-static DUMP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(signal: libc::c_int) {
-    // Only atomic stores: async-signal-safe.
-    if signal == libc::SIGUSR1 {
-        DUMP.store(true, Ordering::SeqCst);
-    } else {
-        STOP.store(true, Ordering::SeqCst);
+impl core::fmt::Display for SimReport {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{} ticks, {} overruns, {} commands", self.ticks, self.overruns, self.commands)
     }
-}
-
-/// Installs SIGINT/SIGTERM (stop) and SIGUSR1 (print the ground truth) handlers.
-pub fn install_signals() -> Result<(), SimError> {
-    for signal in [libc::SIGINT, libc::SIGTERM, libc::SIGUSR1] {
-        // SAFETY: a zeroed sigaction is "no flags, empty mask"; the handler only
-        // stores to atomics.
-        let result = unsafe {
-            let mut action: libc::sigaction = core::mem::zeroed();
-            action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
-            libc::sigemptyset(&mut action.sa_mask);
-            libc::sigaction(signal, &action, core::ptr::null_mut())
-        };
-        if result != 0 {
-            return Err(SimError::Signals(std::io::Error::last_os_error()));
-        }
-    }
-    Ok(())
-}
-
-/// Asks a running [`run`] in this process to stop (as SIGTERM does).
-pub fn request_stop() {
-    STOP.store(true, Ordering::SeqCst);
 }
 
 /// The world configuration `options` describe (no IPC).
@@ -203,7 +171,7 @@ fn control(world: &mut World, command: &mut MotorCommand, request: &SimRequest) 
                     tracing::info!(layout = %layout, seed, tick = world.tick(), "sim reset");
                     SimResponse::Done { tick: world.tick() }
                 }
-                Err(e) => SimResponse::Error(format!("reset refused: {}", error_chain(&e))),
+                Err(e) => SimResponse::Error(format!("reset refused: {}", crate::error_chain(&e))),
             }
         }
         SimRequest::Inject { faults } => {
@@ -212,22 +180,11 @@ fn control(world: &mut World, command: &mut MotorCommand, request: &SimRequest) 
                 .and_then(|schedule| Ok(world.schedule(&schedule)?));
             match result {
                 Ok(()) => SimResponse::Done { tick: world.tick() },
-                Err(e) => SimResponse::Error(format!("faults {faults:?} refused: {}", error_chain(&e))),
+                Err(e) => SimResponse::Error(format!("faults {faults:?} refused: {}", crate::error_chain(&e))),
             }
         }
         SimRequest::Truth => SimResponse::Truth { tick: world.tick(), json: world.truth().to_json() },
     }
-}
-
-fn error_chain(error: &dyn std::error::Error) -> String {
-    let mut text = error.to_string();
-    let mut source = error.source();
-    while let Some(cause) = source {
-        text.push_str(": ");
-        text.push_str(&cause.to_string());
-        source = cause.source();
-    }
-    text
 }
 
 /// Asking the sim over `sim/control` failed.
@@ -332,90 +289,154 @@ fn write_truth(out: &mut dyn Write, world: &World) -> Result<GroundTruth, SimErr
     Ok(truth)
 }
 
-/// Runs the simulator until SIGINT/SIGTERM, [`request_stop`] or `max_ticks`;
-/// writes the `sim ready` line and ground-truth lines to `out`. Install the signal
-/// handlers first ([`install_signals`]) when running as a process.
-pub fn run(options: &SimOptions, out: &mut dyn Write) -> Result<SimReport, SimError> {
-    let mut world = build_world(options)?;
-    let transport = Transport::open(&options.group, Role::Sim)?;
-    let sensors = transport.publisher(&ROBOT_SENSORS)?;
-    let commands = transport.subscriber(&ROBOT_COMMANDS)?;
-    let control_server = transport.byte_server(&SIM_CONTROL)?;
-    // Until the executive speaks: hold everything, the head where it is.
-    let mut command = MotorCommand::HOLD;
-    command.head = world.head();
-    let mut received = 0u64;
-    let mut overruns = 0u64;
-    publish(&sensors, &world)?;
-    writeln!(
-        out,
-        "sim ready: group {}, layout {}, seed {}, {}",
-        options.group,
-        world.layout_name(),
-        options.seed,
-        match options.pacing {
+/// The `spoac sim` process: the world and its three ports.
+pub struct SimRole {
+    world: World,
+    sensors: TopicPublisher<SensorFrame>,
+    commands: TopicSubscriber<MotorCommand>,
+    control: RpcServer<[u8], [u8]>,
+    /// The motor command applied until the next one arrives.
+    command: MotorCommand,
+    group: String,
+    seed: u64,
+    pacing: Pacing,
+    max_ticks: Option<u64>,
+}
+
+impl core::fmt::Debug for SimRole {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SimRole")
+            .field("group", &self.group)
+            .field("tick", &self.world.tick())
+            .field("pacing", &self.pacing)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Role for SimRole {
+    const NAME: &'static str = "sim";
+    const TRANSPORT: spoac_ipc_schema::Role = spoac_ipc_schema::Role::Sim;
+    type Options = SimOptions;
+    type Summary = SimReport;
+    type Error = SimError;
+
+    /// Builds the world (bad options are refused here), opens the ports and
+    /// publishes the first frame.
+    fn open(options: SimOptions, transport: &Transport) -> Result<SimRole, SimError> {
+        let world = build_world(&options)?;
+        let sensors = transport.publisher(&ROBOT_SENSORS)?;
+        let commands = transport.subscriber(&ROBOT_COMMANDS)?;
+        let control = transport.byte_server(&SIM_CONTROL)?;
+        // Until the executive speaks: hold everything, the head where it is.
+        let mut command = MotorCommand::HOLD;
+        command.head = world.head();
+        publish(&sensors, &world)?;
+        tracing::info!(group = %transport.group(), layout = world.layout_name(), seed = options.seed, "sim running");
+        Ok(SimRole {
+            world,
+            sensors,
+            commands,
+            control,
+            command,
+            group: transport.group().to_owned(),
+            seed: options.seed,
+            pacing: options.pacing,
+            max_ticks: options.max_ticks,
+        })
+    }
+
+    fn ready_detail(&self) -> String {
+        let pacing = match self.pacing {
             Pacing::Realtime => "realtime 30 Hz",
             Pacing::Lockstep => "lockstep",
-        }
-    )
-    .and_then(|()| out.flush())
-    .map_err(SimError::Output)?;
-    tracing::info!(group = %options.group, layout = world.layout_name(), seed = options.seed, "sim running");
+        };
+        format!("group {}, layout {}, seed {}, {pacing}", self.group, self.world.layout_name(), self.seed)
+    }
 
-    let period = Duration::from_nanos(1_000_000_000 / u64::from(TICK_HZ));
-    let start = Instant::now();
-    let mut deadline_index = 0u32;
-    let done = |world: &World| STOP.load(Ordering::SeqCst) || options.max_ticks.is_some_and(|m| world.tick() >= m);
-    while !done(&world) {
-        if DUMP.swap(false, Ordering::SeqCst) {
-            write_truth(out, &world)?;
-        }
-        match options.pacing {
-            Pacing::Realtime => {
-                if let Some(sample) = commands.latest()? {
-                    command = *sample;
-                    received += 1;
-                }
-                serve_control(&control_server, &mut world, &mut command)?;
-                world.step(&command);
-                publish(&sensors, &world)?;
-                deadline_index = deadline_index.saturating_add(1);
-                let deadline = start + period * deadline_index;
-                let now = Instant::now();
-                if deadline > now {
-                    std::thread::sleep(deadline - now);
-                } else {
-                    overruns += 1;
-                }
+    /// Serves, printing ground-truth lines on standard output.
+    fn serve(self, stop: &AtomicBool) -> Result<SimReport, SimError> {
+        self.serve_to(stop, &mut std::io::stdout())
+    }
+}
+
+impl SimRole {
+    /// Runs the simulator until `stop`, or `max_ticks`; writes the ground-truth
+    /// lines to `out` (on a report request and at the end).
+    pub fn serve_to(mut self, stop: &AtomicBool, out: &mut dyn Write) -> Result<SimReport, SimError> {
+        let mut received = 0u64;
+        let mut overruns = 0u64;
+        let period = Duration::from_nanos(1_000_000_000 / u64::from(TICK_HZ));
+        let start = Instant::now();
+        let mut deadline_index = 0u32;
+        while !self.done(stop) {
+            if shutdown::take_report_request() {
+                write_truth(out, &self.world)?;
             }
-            Pacing::Lockstep => {
-                // A signal interrupts the wait: look at the flags again.
-                let woken = match commands.wait(Duration::from_millis(100)) {
-                    Ok(woken) => woken,
-                    Err(PortError::Wait(_)) => true,
-                    Err(e) => return Err(e.into()),
-                };
-                if serve_control(&control_server, &mut world, &mut command)? || !woken {
-                    // Idle or reset: send the current frame (again: same sequence) so
-                    // that a subscriber that connected after the last send gets it; the
-                    // publisher only hands its history to new subscribers when it sends.
-                    publish(&sensors, &world)?;
-                }
-                while let Some(sample) = commands.receive()? {
-                    command = *sample;
-                    received += 1;
-                    world.step(&command);
-                    publish(&sensors, &world)?;
-                    if done(&world) {
-                        break;
+            match self.pacing {
+                Pacing::Realtime => {
+                    received += self.realtime_tick()?;
+                    deadline_index = deadline_index.saturating_add(1);
+                    let deadline = start + period * deadline_index;
+                    let now = Instant::now();
+                    if deadline > now {
+                        std::thread::sleep(deadline - now);
+                    } else {
+                        overruns += 1;
                     }
                 }
+                Pacing::Lockstep => received += self.lockstep_ticks(stop)?,
             }
         }
+        let truth = write_truth(out, &self.world)?;
+        let ticks = self.world.tick();
+        tracing::info!(ticks, overruns, commands = received, "sim stopped");
+        Ok(SimReport { ticks, overruns, commands: received, truth })
     }
-    let truth = write_truth(out, &world)?;
-    tracing::info!(ticks = world.tick(), overruns, commands = received, "sim stopped");
-    Ok(SimReport { ticks: world.tick(), overruns, commands: received, truth })
+
+    fn done(&self, stop: &AtomicBool) -> bool {
+        stop.load(Ordering::SeqCst) || self.max_ticks.is_some_and(|m| self.world.tick() >= m)
+    }
+
+    /// One wall-clock tick: the newest command, `sim/control`, a step, a frame.
+    /// Returns how many commands arrived (0 or 1).
+    fn realtime_tick(&mut self) -> Result<u64, SimError> {
+        let mut received = 0;
+        if let Some(sample) = self.commands.latest()? {
+            self.command = *sample;
+            received = 1;
+        }
+        serve_control(&self.control, &mut self.world, &mut self.command)?;
+        self.world.step(&self.command);
+        publish(&self.sensors, &self.world)?;
+        Ok(received)
+    }
+
+    /// Waits for commands and steps once for each; returns how many arrived.
+    fn lockstep_ticks(&mut self, stop: &AtomicBool) -> Result<u64, SimError> {
+        // A signal interrupts the wait: look at the flags again.
+        let woken = match self.commands.wait(Duration::from_millis(100)) {
+            Ok(woken) => woken,
+            Err(PortError::Wait(_)) => true,
+            Err(e) => return Err(e.into()),
+        };
+        if serve_control(&self.control, &mut self.world, &mut self.command)? || !woken {
+            // Idle or reset: send the current frame (again: same sequence) so
+            // that a subscriber that connected after the last send gets it; the
+            // publisher only hands its history to new subscribers when it sends.
+            publish(&self.sensors, &self.world)?;
+        }
+        let mut received = 0;
+        while let Some(sample) = self.commands.receive()? {
+            self.command = *sample;
+            received += 1;
+            self.world.step(&self.command);
+            publish(&self.sensors, &self.world)?;
+            if self.done(stop) {
+                break;
+            }
+        }
+        Ok(received)
+    }
 }
 
 #[cfg(test)]

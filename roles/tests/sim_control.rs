@@ -1,12 +1,14 @@
 //! `sim/control` of the `spoac sim` process loop, in-process: reset the kitchen to
 //! a variant without restarting, schedule faults relative to now, read the ground
-//! truth, and refuse bad requests without changing anything. Its own test binary:
-//! `sim::request_stop` stops every sim loop of the process.
+//! truth, and refuse bad requests without changing anything.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use spoac_ipc_schema::{Role, Transport};
-use spoac_roles::sim::{self, Pacing, SimOptions};
+use spoac_roles::Role as _;
+use spoac_roles::sim::{Pacing, SimOptions, SimRole};
 use spoac_sim::GroundTruth;
 
 #[test]
@@ -15,12 +17,19 @@ fn sim_control_resets_the_kitchen_injects_faults_and_answers_the_truth() {
     use spoac_roles::sim::SimControl;
 
     let group = format!("perception-ctl-{}", std::process::id());
-    let options = SimOptions { group: group.clone(), pacing: Pacing::Realtime, ..SimOptions::default() };
-    let sim = std::thread::spawn(move || {
-        let mut out = Vec::new();
-        let report = sim::run(&options, &mut out).map_err(|e| format!("{e:#?}"));
-        (report, String::from_utf8(out).unwrap())
-    });
+    let options = SimOptions { pacing: Pacing::Realtime, ..SimOptions::default() };
+    let stop = Arc::new(AtomicBool::new(false));
+    let sim = {
+        let (group, stop) = (group.clone(), Arc::clone(&stop));
+        std::thread::spawn(move || {
+            let transport = Transport::open(&group, SimRole::TRANSPORT).unwrap();
+            let mut out = Vec::new();
+            let report = SimRole::open(options, &transport)
+                .and_then(|sim| sim.serve_to(&stop, &mut out))
+                .map_err(|e| format!("{e:#?}"));
+            (report, String::from_utf8(out).unwrap())
+        })
+    };
     let transport = Transport::open(&group, Role::Cli).unwrap();
     let control = SimControl::open(&transport).unwrap();
     let timeout = Duration::from_secs(10);
@@ -89,7 +98,7 @@ fn sim_control_resets_the_kitchen_injects_faults_and_answers_the_truth() {
     let SimResponse::Truth { json, .. } = control.ask(&SimRequest::Truth, timeout).unwrap() else { panic!() };
     assert_eq!(serde_json::from_str::<GroundTruth>(&json).unwrap().layout, "variant", "still the reset kitchen");
 
-    sim::request_stop();
+    stop.store(true, Ordering::SeqCst);
     let (report, _out) = sim.join().unwrap();
     report.unwrap();
 }

@@ -1,11 +1,12 @@
-//! `spoac executive`: the Central Executive Agent role (a thin call of
-//! `spoac_roles::executive::run`).
+//! `spoac executive`: the Central Executive Agent role ([`spoac_roles::executive`]).
+//! Prints `executive ready: …` once its I/O thread serves, and the final
+//! statistics (a line, or one JSON object with `--json`) when it stops.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use spoac_roles::executive::{self, DEFAULT_PERIOD_NS, ExecutiveOptions};
+use spoac_roles::executive::{DEFAULT_PERIOD_NS, ExecutiveOptions, ExecutiveRole};
 
 /// Arguments of `spoac executive`.
 #[derive(Debug, clap::Args)]
@@ -55,7 +56,6 @@ pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
         .map(|text| spoac_executive::assume::parse_assumption(text))
         .collect::<Result<Vec<_>, _>>()?;
     let options = ExecutiveOptions {
-        group: args.group.group,
         scenario: args.scenario,
         library: args.library,
         period_ns: if (args.rate_hz - 30.0).abs() < f64::EPSILON {
@@ -69,11 +69,11 @@ pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
         prefetch_config: !args.no_prefetch,
         assumptions,
     };
-    let summary = executive::run(options)?;
+    let summary = spoac_roles::run::<ExecutiveRole>(&args.group.group, options)?;
     if args.json {
         println!("{}", summary.to_json());
     } else {
-        println!("{}", executive::summary_line(&summary));
+        println!("{summary}");
     }
     Ok(ExitCode::SUCCESS)
 }

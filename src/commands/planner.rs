@@ -1,12 +1,12 @@
-//! `spoac planner`: the planner and plan execution monitor role (a thin call of
-//! `spoac_roles::planner::run`).
+//! `spoac planner`: the planner and plan execution monitor role
+//! ([`spoac_roles::planner`]).
 
 use std::process::ExitCode;
 use std::time::Duration;
 
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
-use spoac_roles::planner::{self, PlannerOptions};
+use spoac_roles::planner::{PlannerOptions, PlannerRole};
 
 /// Arguments of `spoac planner`.
 #[derive(Debug, clap::Args)]
@@ -36,12 +36,12 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<ExitCode> {
     let policy = Policy::parse(&args.policy)?;
     let mut search = if args.satisficing { SearchConfig::satisficing() } else { SearchConfig::default() };
     search.time_limit = Some(Duration::from_secs_f64(args.time_limit_s));
-    planner::run(PlannerOptions {
-        group: args.group.group,
+    let options = PlannerOptions {
         scenario: args.scenario,
         policy,
         search,
         ltm_timeout: Duration::from_secs_f64(args.ltm_timeout_s),
-    })?;
+    };
+    spoac_roles::run::<PlannerRole>(&args.group.group, options)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -6,8 +6,7 @@
 
 use std::process::ExitCode;
 
-use anyhow::Context as _;
-use spoac_roles::sim::{self, Pacing, SimOptions};
+use spoac_roles::sim::{Pacing, SimOptions, SimRole};
 
 /// Arguments of `spoac sim`.
 #[derive(Debug, clap::Args)]
@@ -47,7 +46,6 @@ pub struct SimArgs {
 /// Runs `spoac sim`.
 pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
     let options = SimOptions {
-        group: args.group.group,
         seed: args.seed,
         layout: args.layout,
         jitter_m: args.jitter,
@@ -57,11 +55,6 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         pacing: if args.no_realtime && !args.realtime { Pacing::Lockstep } else { Pacing::Realtime },
         max_ticks: args.max_ticks,
     };
-    // Reject bad arguments before touching shared memory.
-    sim::build_world(&options)?;
-    sim::install_signals()?;
-    let mut stdout = std::io::stdout().lock();
-    let report = sim::run(&options, &mut stdout).context("running the simulated kitchen")?;
-    tracing::info!(ticks = report.ticks, overruns = report.overruns, "spoac sim done");
+    spoac_roles::run::<SimRole>(&args.group.group, options)?;
     Ok(ExitCode::SUCCESS)
 }

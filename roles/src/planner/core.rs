@@ -53,9 +53,8 @@ pub fn build_domain(scenario: &str, actions: &[ActionDefinition]) -> Result<Doma
     let mut domain = Domain::new(scenario);
     for action in actions.iter().filter(|a| a.plannable) {
         let params: Vec<&str> = action.params.iter().map(String::as_str).collect();
-        let def = ActionDef::parse(&action.name, &params, &action.precondition, &action.effect).map_err(|source| {
-            DomainError { scenario: scenario.to_owned(), oac: action.name.clone(), source }
-        })?;
+        let def = ActionDef::parse(&action.name, &params, &action.precondition, &action.effect)
+            .map_err(|source| DomainError { scenario: scenario.to_owned(), oac: action.name.clone(), source })?;
         domain.add_action(def);
     }
     Ok(domain)
@@ -611,4 +610,3 @@ fn outcome_word(outcome: ActionOutcome) -> &'static str {
         _ => "ended",
     }
 }
-

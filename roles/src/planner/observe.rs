@@ -1,0 +1,170 @@
+//! What the planner knows: the scenario's planning symbols ([`Symbols`]) and the
+//! observed knowledge a snapshot of the executive's STM gives ([`observe`]).
+
+use std::collections::BTreeMap;
+
+use spoac_ipc_schema::call::{CallError, parse_call};
+use spoac_ipc_schema::docs::ScenarioDefinition;
+use spoac_ipc_schema::keys::ids;
+use spoac_ipc_schema::{StmSnapshot, Value};
+use spoac_planner::pks::KnowledgeState;
+
+/// The scenario's planning symbols.
+#[derive(Debug, Clone, Default)]
+pub struct Symbols {
+    pub(super) predicates: BTreeMap<String, u8>,
+    pub(super) functions: BTreeMap<String, u8>,
+    pub(super) background: Vec<(String, Vec<String>)>,
+    /// Background facts a failure contradicted ([`PlannerCore`](super::PlannerCore)
+    /// retracts a default the robot did not find true); they no longer apply until
+    /// the next goal.
+    pub(super) defeated: Vec<bool>,
+}
+
+impl Symbols {
+    /// From a scenario. A background fact that is not a call `p(a, b)` is left
+    /// out (the LTM loader refuses such a library; this is for hand-made scenarios).
+    pub fn of(scenario: &ScenarioDefinition) -> Symbols {
+        let background: Vec<_> = scenario
+            .background
+            .iter()
+            .filter_map(|fact| {
+                parse_fact(fact)
+                    .inspect_err(|e| tracing::warn!(scenario = %scenario.name, "background fact left out: {e}"))
+                    .ok()
+            })
+            .collect();
+        Symbols {
+            predicates: scenario.predicates.iter().map(|s| (s.name.clone(), s.arity)).collect(),
+            functions: scenario.functions.iter().map(|s| (s.name.clone(), s.arity)).collect(),
+            defeated: vec![false; background.len()],
+            background,
+        }
+    }
+
+    /// Every background fact applies again (a new goal, a reset).
+    pub fn restore_background(&mut self) {
+        self.defeated.iter_mut().for_each(|d| *d = false);
+    }
+
+    /// Predicate and function names (what the monitor compares).
+    pub fn names(&self) -> Vec<&str> {
+        self.predicates.keys().chain(self.functions.keys()).map(String::as_str).collect()
+    }
+
+    /// The background facts, parsed (`objLocation(applejuice, Fridge)` →
+    /// `("objLocation", ["applejuice", "Fridge"])`).
+    pub fn background(&self) -> &[(String, Vec<String>)] {
+        &self.background
+    }
+}
+
+/// A ground fact `name(a, b)` as its predicate and arguments.
+pub fn parse_fact(fact: &str) -> Result<(String, Vec<String>), CallError> {
+    let call = parse_call(fact)?;
+    Ok((call.name.to_owned(), call.arg_texts().map(str::to_owned).collect()))
+}
+
+/// The observed knowledge in a snapshot: the scenario's predicates (1-ary from
+/// `Bool(true)`, 2-ary from references) and functions (0-ary on `self`), only
+/// while fresh, every object id as a constant, and the background facts whose
+/// predicate perception says nothing about for their first argument.
+pub fn observe(snapshot: &StmSnapshot, symbols: &Symbols) -> KnowledgeState {
+    observe_with_defaults(snapshot, symbols).0
+}
+
+/// [`observe`], and which background facts (indices into the scenario's list) it
+/// filled in because perception said nothing.
+pub fn observe_with_defaults(snapshot: &StmSnapshot, symbols: &Symbols) -> (KnowledgeState, Vec<usize>) {
+    let now = snapshot.timestamp_ns;
+    let mut state = KnowledgeState::new();
+    for name in symbols.functions.keys() {
+        state.declare_function(name);
+    }
+    for object in snapshot.objects() {
+        let id = object.id().as_str();
+        if id != ids::SELF {
+            state.add_constant(id);
+        }
+        for property in object.properties() {
+            if !property.is_fresh(now) {
+                continue;
+            }
+            let key = property.key.as_str();
+            if let Some(&arity) = symbols.predicates.get(key) {
+                match (arity, property.value) {
+                    (1, Value::Bool(true)) => state.set_fact(key, &[id], true),
+                    (2, Value::Ref(target)) => {
+                        state.add_constant(target.as_str());
+                        state.set_fact(key, &[id, target.as_str()], true);
+                    }
+                    _ => {}
+                }
+            } else if let Some(&arity) = symbols.functions.get(key)
+                && let (0, Value::Ref(value) | Value::Symbol(value)) = (arity, property.value)
+            {
+                state.add_constant(value.as_str());
+                state.set_function(key, &[], value.as_str());
+            }
+        }
+    }
+    let mut applied = Vec::new();
+    for (index, (predicate, args)) in symbols.background.iter().enumerate() {
+        let Some(first) = args.first() else { continue };
+        if symbols.defeated.get(index).copied().unwrap_or(false) {
+            continue;
+        }
+        let perceived = snapshot.object(first).and_then(|o| o.get(predicate)).is_some_and(|p| p.is_fresh(now));
+        if !perceived {
+            for arg in args {
+                state.add_constant(arg);
+            }
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            state.set_fact(predicate, &args, true);
+            applied.push(index);
+        }
+    }
+    (state, applied)
+}
+
+#[cfg(test)]
+mod tests {
+    use spoac_ipc_schema::docs::{ScenarioDefinition, SymbolArity};
+
+    use super::*;
+
+    fn scenario(background: &[&str]) -> ScenarioDefinition {
+        ScenarioDefinition {
+            name: "t".into(),
+            activity_controllers: vec![],
+            perception_handlers: vec![],
+            predicates: vec![SymbolArity { name: "objLocation".into(), arity: 2 }],
+            functions: vec![],
+            oacs: vec![],
+            goals: vec![],
+            update_rules: vec![],
+            decay_horizons: vec![],
+            background: background.iter().map(|f| (*f).to_owned()).collect(),
+        }
+    }
+
+    #[test]
+    fn a_background_fact_parses_into_its_predicate_and_arguments() {
+        assert_eq!(
+            parse_fact(" objLocation( applejuice ,Fridge ) ").unwrap(),
+            ("objLocation".to_owned(), vec!["applejuice".to_owned(), "Fridge".to_owned()])
+        );
+        assert_eq!(parse_fact("handEmpty()").unwrap(), ("handEmpty".to_owned(), vec![]));
+    }
+
+    #[test]
+    fn malformed_background_facts_name_the_column_and_are_left_out() {
+        for (fact, column) in [("objLocation", 12), ("objLocation(cup1,,Fridge)", 18), ("objLocation(cup1) x", 19)] {
+            assert_eq!(parse_fact(fact).unwrap_err().column, column, "{fact}");
+        }
+        let symbols = Symbols::of(&scenario(&["objLocation(applejuice, Fridge)", "objLocation(cup1,", "x y(z)"]));
+        assert_eq!(symbols.background().len(), 1);
+        assert_eq!(symbols.background()[0].1, ["applejuice", "Fridge"]);
+        assert_eq!(symbols.defeated.len(), 1);
+    }
+}

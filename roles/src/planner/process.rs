@@ -1,0 +1,321 @@
+//! The planner's process: its iceoryx2 ports around a [`PlannerCore`].
+
+use core::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use spoac_ipc_schema::docs::{
+    self, ActionDefinition, LtmRequest, LtmResponse, PlannerDefinitionsRequest, PlannerDefinitionsResponse,
+    ScenarioDefinition,
+};
+use spoac_ipc_schema::ltm_client::{LtmQueryError, ask_ltm, get_scenario};
+use spoac_ipc_schema::services;
+use spoac_ipc_schema::{
+    CeaCommand, CeaEvent, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, InPlace, PlanCommand,
+    PlanCommandKind, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse, PortError, RpcServer, StmSnapshot,
+    TopicPublisher, TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place,
+};
+use spoac_planner::SearchConfig;
+use spoac_planner::monitor::Policy;
+
+use super::WAKE_TIMEOUT;
+use super::core::{DomainError, PlannerCore};
+use crate::role::Role;
+
+/// How long a starting planner waits for the executive's `cea/info` answer.
+pub const EXECUTIVE_INFO_TIMEOUT: Duration = Duration::from_millis(500);
+
+/// How to run the planner.
+#[derive(Debug, Clone)]
+pub struct PlannerOptions {
+    /// Scenario to load at start.
+    pub scenario: String,
+    /// Monitor policy.
+    pub policy: Policy,
+    /// Search settings for every (re)planning run.
+    pub search: SearchConfig,
+    /// How long to wait for `spoac ltm` at start.
+    pub ltm_timeout: Duration,
+}
+
+/// The planner could not start, or could not load a scenario.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlannerError {
+    /// iceoryx2 refused a node or port.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// Long-term memory did not give the scenario or its OACs.
+    #[error("scenario {scenario:?}: asking long-term memory failed")]
+    Scenario {
+        /// Scenario name.
+        scenario: String,
+        /// What went wrong.
+        #[source]
+        source: LtmQueryError,
+    },
+    /// The scenario's OACs do not make a planning domain.
+    #[error(transparent)]
+    Domain(#[from] DomainError),
+}
+
+/// Asking the executive for its state failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum AskExecutiveError {
+    /// The `cea/info` client could not be opened.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// Sending the request or receiving the answer failed.
+    #[error(transparent)]
+    Port(#[from] PortError),
+}
+
+/// What a planner run did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PlannerSummary {
+    /// Commands sent to the executive.
+    pub commands_sent: u64,
+    /// Events published on `plan/events`.
+    pub events_published: u64,
+    /// Snapshots judged.
+    pub snapshots: u64,
+    /// Replans since the last goal was set.
+    pub replans: u32,
+}
+
+impl core::fmt::Display for PlannerSummary {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "{} commands sent, {} events, {} snapshots, {} replans for the last goal",
+            self.commands_sent, self.events_published, self.snapshots, self.replans
+        )
+    }
+}
+
+/// Asks `spoac ltm` for the scenario and its OAC definitions, retrying until `timeout`.
+pub fn fetch_scenario(
+    transport: &Transport,
+    scenario: &str,
+    timeout: Duration,
+) -> Result<(ScenarioDefinition, Vec<ActionDefinition>), PlannerError> {
+    let error = |source: LtmQueryError| PlannerError::Scenario { scenario: scenario.to_owned(), source };
+    let definition = get_scenario(transport, scenario, timeout).map_err(error)?;
+    let actions = match ask_ltm(transport, &LtmRequest::GetScenarioActions(scenario.to_owned()), timeout) {
+        Ok(LtmResponse::Actions(actions)) => actions,
+        Ok(other) => return Err(error(LtmQueryError::Unexpected(Box::new(other)))),
+        Err(e) => return Err(error(e)),
+    };
+    Ok((definition, actions))
+}
+
+/// The executive's state, if an executive answers (`None` when there is none yet).
+fn ask_executive(transport: &Transport) -> Result<Option<CeaInfoResponse>, AskExecutiveError> {
+    let client = transport.client(&services::CEA_INFO)?;
+    let pending = client.request(CeaInfoRequest { query: CeaInfoQuery::All })?;
+    if pending.number_of_server_connections() == 0 {
+        return Ok(None);
+    }
+    let answer = spoac_ipc_schema::wait_response(&pending, EXECUTIVE_INFO_TIMEOUT)?;
+    Ok(answer.map(|a| *a))
+}
+
+/// Logs what failed with its causes; the planner goes on.
+fn report(what: &str, error: &dyn std::error::Error) {
+    tracing::warn!("planner: {what}: {}", crate::error_chain(error));
+}
+
+/// Every port of the planner.
+struct Ports {
+    snapshots: TopicSubscriber<StmSnapshot>,
+    cea_events: TopicSubscriber<CeaEvent>,
+    plan_commands: TopicSubscriber<PlanCommand>,
+    cea_commands: TopicPublisher<CeaCommand>,
+    plan_events: TopicPublisher<PlannerEvent>,
+    info: RpcServer<PlannerInfoRequest, PlannerInfoResponse>,
+    definitions: RpcServer<[u8], [u8]>,
+}
+
+impl Ports {
+    fn open(transport: &Transport) -> Result<Ports, TransportError> {
+        Ok(Ports {
+            snapshots: transport.subscriber(&services::CEA_SNAPSHOT)?,
+            cea_events: transport.subscriber(&services::CEA_EVENTS)?,
+            plan_commands: transport.subscriber(&services::PLAN_COMMANDS)?,
+            cea_commands: transport.publisher(&services::CEA_COMMANDS)?,
+            plan_events: transport.publisher(&services::PLAN_EVENTS)?,
+            info: transport.server(&services::PLAN_INFO)?,
+            definitions: transport.byte_server(&services::PLAN_DEFINITIONS)?,
+        })
+    }
+}
+
+/// The `spoac planner` process: the state machine and its ports.
+pub struct PlannerRole {
+    core: PlannerCore,
+    ports: Ports,
+    group: String,
+    scenario: String,
+    search: SearchConfig,
+    ltm_timeout: Duration,
+    summary: PlannerSummary,
+}
+
+impl core::fmt::Debug for PlannerRole {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("PlannerRole")
+            .field("group", &self.group)
+            .field("scenario", &self.scenario)
+            .field("state", &self.core.state())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Role for PlannerRole {
+    const NAME: &'static str = "planner";
+    const TRANSPORT: spoac_ipc_schema::Role = spoac_ipc_schema::Role::Planner;
+    type Options = PlannerOptions;
+    type Summary = PlannerSummary;
+    type Error = PlannerError;
+
+    /// Loads the scenario, opens the ports, and takes up the goal an executive is
+    /// already working on (this planner was restarted).
+    fn open(options: PlannerOptions, transport: &Transport) -> Result<PlannerRole, PlannerError> {
+        let (scenario, actions) = fetch_scenario(transport, &options.scenario, options.ltm_timeout)?;
+        let mut core = PlannerCore::new(scenario, actions, options.policy, options.search.clone())?;
+        let ports = Ports::open(transport)?;
+        // The executive kept the goal of the planner before this one.
+        match ask_executive(transport) {
+            Ok(Some(info)) if info.goal_active => {
+                let running = (info.current.instance_id != 0).then_some(info.current.instance_id);
+                if let Err(e) = core.resume(info.goal.as_str(), running, info.queue()) {
+                    report("resuming the executive's goal", &e);
+                }
+            }
+            Ok(_) => {}
+            Err(e) => report("asking the executive for its goal", &e),
+        }
+        Ok(PlannerRole {
+            core,
+            ports,
+            group: transport.group().to_owned(),
+            scenario: options.scenario,
+            search: options.search,
+            ltm_timeout: options.ltm_timeout,
+            summary: PlannerSummary::default(),
+        })
+    }
+
+    fn ready_detail(&self) -> String {
+        format!("group {}, scenario {}, policy {}", self.group, self.scenario, self.core.policy())
+    }
+
+    fn serve(mut self, stop: &AtomicBool) -> Result<PlannerSummary, PlannerError> {
+        while !stop.load(Ordering::SeqCst) {
+            if let Err(e) = self.ports.snapshots.wait(WAKE_TIMEOUT) {
+                report("waiting", &e);
+            }
+            // Commands first, then the executive's events, then the newest snapshot:
+            // a boundary is judged on a snapshot taken after the event.
+            self.take_plan_commands();
+            self.follow_executive();
+            self.send_outputs();
+            self.answer_info();
+            self.answer_definitions();
+            let _ = self.ports.cea_events.clear_wakeups();
+            let _ = self.ports.plan_commands.clear_wakeups();
+            let _ = self.ports.info.clear_wakeups();
+            let _ = self.ports.definitions.clear_wakeups();
+        }
+        self.summary.replans = self.core.replans();
+        Ok(self.summary)
+    }
+}
+
+impl PlannerRole {
+    fn take_plan_commands(&mut self) {
+        while let Ok(Some(command)) = self.ports.plan_commands.receive() {
+            match command.kind {
+                PlanCommandKind::SetGoal => {
+                    if let Err(e) = self.core.set_goal(command.text.as_str()) {
+                        report("setGoal", &e);
+                    }
+                }
+                PlanCommandKind::StartPlan => self.core.start_plan(),
+                PlanCommandKind::StopPlan => self.core.stop_plan(),
+                PlanCommandKind::ResetState => self.core.reset_state(),
+                PlanCommandKind::SetPolicy => {
+                    if let Err(e) = self.core.set_policy(command.text.as_str()) {
+                        report("setPolicy", &e);
+                    }
+                }
+                PlanCommandKind::LoadScenario => match self.load_scenario(command.text.as_str()) {
+                    Ok(core) => self.core = core,
+                    Err(e) => report("loadScenario", &e),
+                },
+                // The planner follows the executive's events directly; the bridge's
+                // copies and explicit updateState requests need nothing more.
+                PlanCommandKind::ActionFinished | PlanCommandKind::UpdateState => {}
+            }
+        }
+    }
+
+    /// A planner for another scenario, asked of long-term memory on a node of its
+    /// own (loading a scenario is rare; the process keeps no idle node for it).
+    fn load_scenario(&self, scenario: &str) -> Result<PlannerCore, PlannerError> {
+        let transport = Transport::open(&self.group, spoac_ipc_schema::Role::Planner)?;
+        let (definition, actions) = fetch_scenario(&transport, scenario, self.ltm_timeout)?;
+        Ok(PlannerCore::new(definition, actions, self.core.policy(), self.search.clone())?)
+    }
+
+    /// The executive's ends of OACs, then the newest snapshot.
+    fn follow_executive(&mut self) {
+        while let Ok(Some(event)) = self.ports.cea_events.receive() {
+            if matches!(event.kind, CeaEventKind::ActionFinished | CeaEventKind::ActionStopped) {
+                self.core.action_ended(event.action.instance_id, event.tick, event.outcome, event.reason);
+            }
+        }
+        if let Ok(Some(snapshot)) = self.ports.snapshots.latest() {
+            self.core.snapshot(&snapshot);
+            self.summary.snapshots += 1;
+        }
+    }
+
+    fn send_outputs(&mut self) {
+        for command in self.core.commands.drain(..) {
+            match self.ports.cea_commands.publish(command) {
+                Ok(_) => self.summary.commands_sent += 1,
+                Err(e) => report("sending a command", &e),
+            }
+        }
+        for event in self.core.events.drain(..) {
+            match self.ports.plan_events.publish(event) {
+                Ok(_) => self.summary.events_published += 1,
+                Err(e) => report("publishing an event", &e),
+            }
+        }
+    }
+
+    fn answer_info(&self) {
+        while let Ok(Some(request)) = self.ports.info.receive() {
+            let answer = self.core.info();
+            let _ = respond_in_place(&request, |slot| {
+                slot.write(answer);
+                // SAFETY: the whole value was written.
+                unsafe { InPlace::written() }
+            });
+        }
+    }
+
+    fn answer_definitions(&self) {
+        while let Ok(Some(request)) = self.ports.definitions.receive_bytes() {
+            let answer = match docs::decode::<PlannerDefinitionsRequest>(request.payload()) {
+                Ok(asked) => self.core.definitions(&asked),
+                Err(e) => PlannerDefinitionsResponse::Error(e.to_string()),
+            };
+            if let Ok(bytes) = docs::encode(&answer) {
+                let _ = respond_bytes(&request, &bytes);
+            }
+        }
+    }
+}

@@ -121,6 +121,6 @@ pub fn run<R: Role>(group: &str, options: R::Options) -> Result<R::Summary, RunE
     ready::announce(R::NAME, &role.ready_detail()).map_err(|source| RunError::Announce { role: R::NAME, source })?;
     tracing::info!(group, "{} serving", R::NAME);
     let summary = role.serve(shutdown::flag()).map_err(|source| RunError::Serve { role: R::NAME, source })?;
-    tracing::info!("{} stopped: {summary}", R::NAME);
+    tracing::info!(role = R::NAME, "stopped: {summary}");
     Ok(summary)
 }

@@ -29,6 +29,7 @@ use std::io::Write;
 use std::time::Instant;
 
 use spoac_ipc_schema::docs::{self, SimRequest, SimResponse};
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::services::{ROBOT_COMMANDS, ROBOT_SENSORS, SIM_CONTROL};
 use spoac_ipc_schema::{
     InPlace, MotorCommand, PortError, RpcServer, SensorFrame, TopicPublisher, TopicSubscriber, Transport,
@@ -347,8 +348,8 @@ impl Role for SimRole {
 
     fn ready_detail(&self) -> String {
         let pacing = match self.pacing {
-            Pacing::Realtime => "realtime 30 Hz",
-            Pacing::Lockstep => "lockstep",
+            Pacing::Realtime => format!("realtime {TICK_HZ} Hz"),
+            Pacing::Lockstep => "lockstep".to_owned(),
         };
         format!("group {}, layout {}, seed {}, {pacing}", self.group, self.world.layout_name(), self.seed)
     }
@@ -365,7 +366,7 @@ impl SimRole {
     pub fn serve_to(mut self, stop: &AtomicBool, out: &mut dyn Write) -> Result<SimReport, SimError> {
         let mut received = 0u64;
         let mut overruns = 0u64;
-        let period = Duration::from_nanos(1_000_000_000 / u64::from(TICK_HZ));
+        let period = Duration::from_nanos(keys::TICK_NS);
         let start = Instant::now();
         let mut deadline_index = 0u32;
         while !self.done(stop) {

@@ -1,239 +1,63 @@
-//! The `spoac planner` process: the PKS-style planner with its plan execution
-//! monitor, connected to the executive (thesis 2.1.1, 3.2.3, 4.2, 4.6.4–4.6.5).
-//!
-//! * At start it asks long-term memory (`ltm/query`) for the scenario and its OAC
-//!   definitions and builds the planning domain from the plannable ones.
-//! * Every `StmSnapshot` becomes the observed knowledge: only the predicates and
-//!   functions the scenario exposes, only facts within their decay horizon, plus
-//!   the scenario's background knowledge where perception says nothing.
-//! * `PlanCommand`s: setGoal, startPlan, stopPlan, resetState, loadScenario,
-//!   setPolicy (actionFinished is read from the executive's events directly).
-//! * Executing: one OAC at a time as `startAction`; at every boundary (the
-//!   executive's actionFinished/actionStopped, judged on the first snapshot taken
-//!   after it) the monitor compares predicted and observed knowledge with the
-//!   policy in force and continues, or replans from the observed state and says
-//!   why on `plan/events`. An unreachable goal is reported once and the planner
-//!   sends nothing until the observed knowledge changes.
-//! * `plan/info` and `plan/definitions` answer late joiners.
-//!
-//! The process sleeps on the snapshot topic's wake-ups; it never spins.
+//! The planner's state machine, without IPC ([`PlannerCore`]): goals and plan
+//! commands come in, snapshots and the executive's ends of OACs are judged by the
+//! monitor, and the commands for the executive and the events for `plan/events`
+//! go out in [`PlannerCore::commands`] and [`PlannerCore::events`] for the
+//! process to send.
 
-use std::collections::BTreeMap;
-use std::time::{Duration, Instant};
+use std::collections::BTreeSet;
+use std::time::Instant;
 
 use spoac_ipc_schema::docs::{
-    self, ActionDefinition, LtmRequest, LtmResponse, PlannerDefinitionsRequest, PlannerDefinitionsResponse,
-    ScenarioDefinition, SymbolDefinitions,
+    ActionDefinition, PlannerDefinitionsRequest, PlannerDefinitionsResponse, ScenarioDefinition, SymbolDefinitions,
 };
-use spoac_ipc_schema::ltm_client::{ask_ltm, get_scenario};
-use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
-    ActionOutcome, CeaCommand, CeaCommandKind, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse,
-    FailureReason, InPlace, Name, OacInstance, PlanCommandKind, PlannerEvent, PlannerEventKind, PlannerInfoResponse,
-    PlannerState, Role, StmSnapshot, Text, Transport, TransportError, Value, respond_bytes, respond_in_place,
+    ActionOutcome, CeaCommand, CeaCommandKind, FailureReason, Name, OacInstance, PlannerEvent, PlannerEventKind,
+    PlannerInfoResponse, PlannerState, StmSnapshot, Text,
+};
+use spoac_planner::monitor::{Comparison, Policy, UnknownPolicy, judge};
+use spoac_planner::pks::{self, ActionDef, ActionError, Domain, Formula, KnowledgeState, ParseError, parse_formula};
+use spoac_planner::{PlanOutcome, PlanStep, SearchConfig};
+
+use super::observe::{Symbols, observe_with_defaults};
+use super::{
+    PLANNER_INSTANCE_BASE, PLANNER_INSTANCE_LIMIT, TRANSIENT_FAILURES, TRANSIENT_RETRIES, TRANSIENT_RETRY_DELAY_NS,
+    instance_base,
 };
 
-use spoac_planner::PlanStep;
-use spoac_planner::monitor::{Comparison, Policy, judge};
-use spoac_planner::pks::{self, ActionDef, Domain, Formula, KnowledgeState, parse_formula};
-use spoac_planner::{PlanOutcome, SearchConfig};
-
-/// Longest sleep between two looks at the inputs.
-pub const WAKE_TIMEOUT: Duration = Duration::from_millis(5);
-/// Instance ids of the planner's OACs start here (the executive's own start at 2^62).
-pub const PLANNER_INSTANCE_BASE: u64 = 1 << 40;
-/// Instance ids at and above this are not the planner's (the executive's own start at 2^62).
-pub const PLANNER_INSTANCE_LIMIT: u64 = 1 << 62;
-/// Instance ids one planner process may use before another one started a
-/// millisecond later would reach them.
-pub const PLANNER_INSTANCE_SPAN_BITS: u32 = 16;
-
-/// The first instance id of a planner started now: each process numbers from its
-/// own start time (milliseconds of `CLOCK_MONOTONIC`), so a restarted planner never
-/// reuses an id the executive has already run (the soak found one executed twice).
-pub fn instance_base() -> u64 {
-    let ms = spoac_ipc_schema::monotonic_ns() / 1_000_000;
-    PLANNER_INSTANCE_BASE + ((ms << PLANNER_INSTANCE_SPAN_BITS) % (PLANNER_INSTANCE_LIMIT - PLANNER_INSTANCE_BASE))
-}
-/// Failures that say nothing about the world: a process that was stopped or
-/// starved (the long-term memory did not answer, no sensor frames, a skill ran out
-/// of time), a full queue. The planner tries the step again after
-/// [`TRANSIENT_RETRY_DELAY_NS`] instead of counting a repeat as "the same failure
-/// from the same knowledge", at most [`TRANSIENT_RETRIES`] times in a row.
-pub const TRANSIENT_FAILURES: [FailureReason; 4] =
-    [FailureReason::LtmTimeout, FailureReason::SensorsLost, FailureReason::QueueFull, FailureReason::Timeout];
-/// See [`TRANSIENT_FAILURES`].
-pub const TRANSIENT_RETRIES: u32 = 5;
-/// See [`TRANSIENT_FAILURES`] (snapshot time, ns).
-pub const TRANSIENT_RETRY_DELAY_NS: u64 = 1_000_000_000;
-
-/// The id of the robot's own STM object.
-const SELF_ID: &str = "self";
-
-/// How to run the planner.
-#[derive(Debug, Clone)]
-pub struct PlannerOptions {
-    /// Process group.
-    pub group: String,
-    /// Scenario to load at start.
-    pub scenario: String,
-    /// Monitor policy.
-    pub policy: Policy,
-    /// Search settings for every (re)planning run.
-    pub search: SearchConfig,
-    /// How long to wait for `spoac ltm` at start.
-    pub ltm_timeout: Duration,
-}
-
-/// The planner could not start.
+/// An OAC definition does not make a planning action.
 #[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum PlannerError {
-    /// iceoryx2 refused a node or port.
-    #[error(transparent)]
-    Transport(#[from] TransportError),
-    /// The scenario or its OACs could not be obtained or used.
-    #[error("scenario {scenario:?}: {message}")]
-    Scenario {
-        /// Scenario name.
-        scenario: String,
-        /// What went wrong.
-        message: String,
-    },
-    /// The stop signals could not be installed.
-    #[error("planner: cannot install the stop signals: {0}")]
-    Signals(#[source] std::io::Error),
+#[error("scenario {scenario:?}: OAC {oac} is not a planning action")]
+pub struct DomainError {
+    /// The scenario.
+    pub scenario: String,
+    /// The OAC.
+    pub oac: String,
+    /// What is wrong with its precondition or effect.
+    #[source]
+    pub source: ActionError,
 }
 
-/// The scenario's planning symbols.
-#[derive(Debug, Clone, Default)]
-pub struct Symbols {
-    predicates: BTreeMap<String, u8>,
-    functions: BTreeMap<String, u8>,
-    background: Vec<(String, Vec<String>)>,
-    /// Background facts a failure contradicted ([`PlannerCore`] retracts a default
-    /// the robot did not find true); they no longer apply until the next goal.
-    defeated: Vec<bool>,
-}
-
-impl Symbols {
-    /// From a scenario.
-    pub fn of(scenario: &ScenarioDefinition) -> Symbols {
-        let background: Vec<_> = scenario.background.iter().filter_map(|fact| parse_fact(fact)).collect();
-        Symbols {
-            predicates: scenario.predicates.iter().map(|s| (s.name.clone(), s.arity)).collect(),
-            functions: scenario.functions.iter().map(|s| (s.name.clone(), s.arity)).collect(),
-            defeated: vec![false; background.len()],
-            background,
-        }
-    }
-
-    /// Every background fact applies again (a new goal, a reset).
-    pub fn restore_background(&mut self) {
-        self.defeated.iter_mut().for_each(|d| *d = false);
-    }
-
-    /// Predicate and function names (what the monitor compares).
-    pub fn names(&self) -> Vec<&str> {
-        self.predicates.keys().chain(self.functions.keys()).map(String::as_str).collect()
-    }
-}
-
-fn parse_fact(fact: &str) -> Option<(String, Vec<String>)> {
-    let (name, rest) = fact.trim().split_once('(')?;
-    let args = rest.strip_suffix(')')?;
-    let args = args.split(',').map(|a| a.trim().to_owned()).filter(|a| !a.is_empty()).collect();
-    Some((name.trim().to_owned(), args))
-}
-
-/// The observed knowledge in a snapshot: the scenario's predicates (1-ary from
-/// `Bool(true)`, 2-ary from references) and functions (0-ary on `self`), only
-/// while fresh, every object id as a constant, and the background facts whose
-/// predicate perception says nothing about for their first argument.
-pub fn observe(snapshot: &StmSnapshot, symbols: &Symbols) -> KnowledgeState {
-    observe_with_defaults(snapshot, symbols).0
-}
-
-/// [`observe`], and which background facts (indices into the scenario's list) it
-/// filled in because perception said nothing.
-pub fn observe_with_defaults(snapshot: &StmSnapshot, symbols: &Symbols) -> (KnowledgeState, Vec<usize>) {
-    let now = snapshot.timestamp_ns;
-    let mut state = KnowledgeState::new();
-    for name in symbols.functions.keys() {
-        state.declare_function(name);
-    }
-    for object in snapshot.objects() {
-        let id = object.id().as_str();
-        if id != SELF_ID {
-            state.add_constant(id);
-        }
-        for property in object.properties() {
-            if !property.is_fresh(now) {
-                continue;
-            }
-            let key = property.key.as_str();
-            if let Some(&arity) = symbols.predicates.get(key) {
-                match (arity, property.value) {
-                    (1, Value::Bool(true)) => state.set_fact(key, &[id], true),
-                    (2, Value::Ref(target)) => {
-                        state.add_constant(target.as_str());
-                        state.set_fact(key, &[id, target.as_str()], true);
-                    }
-                    _ => {}
-                }
-            } else if let Some(&arity) = symbols.functions.get(key)
-                && let (0, Value::Ref(value) | Value::Symbol(value)) = (arity, property.value)
-            {
-                state.add_constant(value.as_str());
-                state.set_function(key, &[], value.as_str());
-            }
-        }
-    }
-    let mut applied = Vec::new();
-    for (index, (predicate, args)) in symbols.background.iter().enumerate() {
-        let Some(first) = args.first() else { continue };
-        if symbols.defeated.get(index).copied().unwrap_or(false) {
-            continue;
-        }
-        let perceived = snapshot.object(first).and_then(|o| o.get(predicate)).is_some_and(|p| p.is_fresh(now));
-        if !perceived {
-            for arg in args {
-                state.add_constant(arg);
-            }
-            let args: Vec<&str> = args.iter().map(String::as_str).collect();
-            state.set_fact(predicate, &args, true);
-            applied.push(index);
-        }
-    }
-    (state, applied)
+/// A goal that is not a PKS formula.
+#[derive(Debug, thiserror::Error)]
+#[error("goal {text:?} is not a PKS formula")]
+pub struct GoalError {
+    /// The goal as given.
+    pub text: String,
+    /// Where and why it does not parse.
+    #[source]
+    pub source: ParseError,
 }
 
 /// Builds the planning domain from OAC definitions (the plannable ones).
-pub fn build_domain(scenario: &str, actions: &[ActionDefinition]) -> Result<Domain, String> {
+pub fn build_domain(scenario: &str, actions: &[ActionDefinition]) -> Result<Domain, DomainError> {
     let mut domain = Domain::new(scenario);
     for action in actions.iter().filter(|a| a.plannable) {
         let params: Vec<&str> = action.params.iter().map(String::as_str).collect();
         let def = ActionDef::parse(&action.name, &params, &action.precondition, &action.effect)
-            .map_err(|e| format!("OAC {}: {e}", action.name))?;
+            .map_err(|source| DomainError { scenario: scenario.to_owned(), oac: action.name.clone(), source })?;
         domain.add_action(def);
     }
     Ok(domain)
-}
-
-/// Asks `spoac ltm` for the scenario and its OAC definitions, retrying until `timeout`.
-pub fn fetch_scenario(
-    transport: &Transport,
-    scenario: &str,
-    timeout: Duration,
-) -> Result<(ScenarioDefinition, Vec<ActionDefinition>), PlannerError> {
-    let error = |message: String| PlannerError::Scenario { scenario: scenario.to_owned(), message };
-    let definition = get_scenario(transport, scenario, timeout).map_err(|e| error(e.to_string()))?;
-    let actions = match ask_ltm(transport, &LtmRequest::GetScenarioActions(scenario.to_owned()), timeout) {
-        Ok(LtmResponse::Actions(actions)) => actions,
-        Ok(other) => return Err(error(format!("long-term memory answered {other:?}"))),
-        Err(e) => return Err(error(e.to_string())),
-    };
-    Ok((definition, actions))
 }
 
 /// A step that ended, waiting for the first snapshot taken after it.
@@ -270,11 +94,11 @@ pub struct PlannerCore {
     transient_retries: u32,
     /// Planning waits for a snapshot taken at or after this time (a transient retry).
     retry_at_ns: Option<u64>,
-    unreachable_at: Option<std::collections::BTreeSet<String>>,
+    unreachable_at: Option<BTreeSet<String>>,
     replans: u32,
     last_cause: String,
     /// The last failed step, its reason and the knowledge it failed in.
-    last_failure: Option<(PlanStep, FailureReason, std::collections::BTreeSet<String>)>,
+    last_failure: Option<(PlanStep, FailureReason, BTreeSet<String>)>,
     next_instance: u64,
     /// An OAC that was already running when this planner took the task up (after a
     /// restart); planning waits until it has ended and its effects are observed.
@@ -296,7 +120,7 @@ impl PlannerCore {
         actions: Vec<ActionDefinition>,
         policy: Policy,
         search: SearchConfig,
-    ) -> Result<PlannerCore, String> {
+    ) -> Result<PlannerCore, DomainError> {
         let domain = build_domain(&scenario.name, &actions)?;
         let symbols = Symbols::of(&scenario);
         Ok(PlannerCore {
@@ -379,8 +203,8 @@ impl PlannerCore {
     }
 
     /// setGoal: `text` is a PKS formula (placeholders already substituted).
-    pub fn set_goal(&mut self, text: &str) -> Result<(), String> {
-        let goal = parse_formula(text).map_err(|e| format!("goal {text:?}: {e}"))?;
+    pub fn set_goal(&mut self, text: &str) -> Result<(), GoalError> {
+        let goal = parse_formula(text).map_err(|source| GoalError { text: text.to_owned(), source })?;
         self.stop_plan();
         self.goal_text = text.to_owned();
         self.goal = Some(goal);
@@ -418,7 +242,7 @@ impl PlannerCore {
     /// waits until that one has ended) and the OACs still queued from the old plan
     /// (stopped: the new plan replaces them). `base` is the first instance id this
     /// planner may use (above every id the executive knows).
-    pub fn resume(&mut self, goal: &str, running: Option<u64>, queued: &[OacInstance]) -> Result<(), String> {
+    pub fn resume(&mut self, goal: &str, running: Option<u64>, queued: &[OacInstance]) -> Result<(), GoalError> {
         self.set_goal(goal)?;
         for oac in queued {
             if oac.instance_id >= PLANNER_INSTANCE_BASE && oac.instance_id < PLANNER_INSTANCE_LIMIT {
@@ -469,8 +293,8 @@ impl PlannerCore {
     }
 
     /// setPolicy.
-    pub fn set_policy(&mut self, name: &str) -> Result<(), String> {
-        self.policy = Policy::parse(name).map_err(|e| e.to_string())?;
+    pub fn set_policy(&mut self, name: &str) -> Result<(), UnknownPolicy> {
+        self.policy = Policy::parse(name)?;
         Ok(())
     }
 
@@ -545,7 +369,7 @@ impl PlannerCore {
         }
     }
 
-    fn observed_literals(&self) -> std::collections::BTreeSet<String> {
+    fn observed_literals(&self) -> BTreeSet<String> {
         let names = self.symbols.names();
         self.observed.as_ref().map(|o| spoac_planner::monitor::literals(o, &names)).unwrap_or_default()
     }
@@ -579,48 +403,7 @@ impl PlannerCore {
             return;
         }
         if boundary.outcome != ActionOutcome::Succeeded {
-            let step = self.plan[index].clone();
-            let cause = format!("{step} {}: {}", outcome_word(boundary.outcome), boundary.reason);
-            if TRANSIENT_FAILURES.contains(&boundary.reason) && self.transient_retries < TRANSIENT_RETRIES {
-                // Nothing learnt about the world: the same plan, a little later.
-                self.transient_retries += 1;
-                self.replans += 1;
-                self.plan.clear();
-                self.predicted.clear();
-                self.state = PlannerState::Planning;
-                self.retry_at_ns = Some(self.observed_ns.saturating_add(TRANSIENT_RETRY_DELAY_NS));
-                self.last_cause = format!(
-                    "{cause} (transient: trying again after {} ms, {}/{TRANSIENT_RETRIES})",
-                    TRANSIENT_RETRY_DELAY_NS / 1_000_000,
-                    self.transient_retries
-                );
-                tracing::info!(replans = self.replans, "{}", self.last_cause);
-                let text = self.last_cause.clone();
-                self.event(PlannerEventKind::Replanned, OacInstance::NONE, &text);
-                return;
-            }
-            if boundary.reason == FailureReason::TargetNotSeen {
-                self.defeat_defaults(&step);
-            }
-            let known = self.observed_literals();
-            let again =
-                self.last_failure.as_ref().is_some_and(|(s, r, k)| *s == step && *r == boundary.reason && *k == known);
-            if again {
-                // The same step failed the same way from the same knowledge: a new
-                // plan would repeat it. Wait for the knowledge to change instead.
-                self.replans += 1;
-                self.plan.clear();
-                self.predicted.clear();
-                self.state = PlannerState::GoalUnreachable;
-                self.unreachable_at = Some(known);
-                self.last_cause = format!("{cause} twice from the same knowledge; waiting for new observations");
-                tracing::warn!("{}", self.last_cause);
-                let text = self.last_cause.clone();
-                self.event(PlannerEventKind::GoalUnreachable, OacInstance::NONE, &text);
-                return;
-            }
-            self.last_failure = Some((step, boundary.reason, known));
-            self.replan(&cause);
+            self.step_failed(index, boundary);
             return;
         }
         self.next_step = index + 1;
@@ -648,6 +431,54 @@ impl PlannerCore {
         } else {
             self.replan(&verdict.cause());
         }
+    }
+
+    /// Step `index` failed or was stopped: try it again later when the failure
+    /// says nothing about the world, wait for new observations when it failed the
+    /// same way from the same knowledge before, replan otherwise.
+    fn step_failed(&mut self, index: usize, boundary: Boundary) {
+        let step = self.plan[index].clone();
+        let cause = format!("{step} {}: {}", outcome_word(boundary.outcome), boundary.reason);
+        if TRANSIENT_FAILURES.contains(&boundary.reason) && self.transient_retries < TRANSIENT_RETRIES {
+            // Nothing learnt about the world: the same plan, a little later.
+            self.transient_retries += 1;
+            self.replans += 1;
+            self.plan.clear();
+            self.predicted.clear();
+            self.state = PlannerState::Planning;
+            self.retry_at_ns = Some(self.observed_ns.saturating_add(TRANSIENT_RETRY_DELAY_NS));
+            self.last_cause = format!(
+                "{cause} (transient: trying again after {} ms, {}/{TRANSIENT_RETRIES})",
+                TRANSIENT_RETRY_DELAY_NS / 1_000_000,
+                self.transient_retries
+            );
+            tracing::info!(replans = self.replans, "{}", self.last_cause);
+            let text = self.last_cause.clone();
+            self.event(PlannerEventKind::Replanned, OacInstance::NONE, &text);
+            return;
+        }
+        if boundary.reason == FailureReason::TargetNotSeen {
+            self.defeat_defaults(&step);
+        }
+        let known = self.observed_literals();
+        let again =
+            self.last_failure.as_ref().is_some_and(|(s, r, k)| *s == step && *r == boundary.reason && *k == known);
+        if again {
+            // The same step failed the same way from the same knowledge: a new
+            // plan would repeat it. Wait for the knowledge to change instead.
+            self.replans += 1;
+            self.plan.clear();
+            self.predicted.clear();
+            self.state = PlannerState::GoalUnreachable;
+            self.unreachable_at = Some(known);
+            self.last_cause = format!("{cause} twice from the same knowledge; waiting for new observations");
+            tracing::warn!("{}", self.last_cause);
+            let text = self.last_cause.clone();
+            self.event(PlannerEventKind::GoalUnreachable, OacInstance::NONE, &text);
+            return;
+        }
+        self.last_failure = Some((step, boundary.reason, known));
+        self.replan(&cause);
     }
 
     /// The target of `step` was not seen where the plan expected it: a background
@@ -778,124 +609,4 @@ fn outcome_word(outcome: ActionOutcome) -> &'static str {
         ActionOutcome::Stopped => "was stopped",
         _ => "ended",
     }
-}
-
-/// How long a starting planner waits for the executive's `cea/info` answer.
-pub const EXECUTIVE_INFO_TIMEOUT: Duration = Duration::from_millis(500);
-
-/// The executive's state, if an executive answers (`None` when there is none yet).
-fn ask_executive(transport: &Transport) -> Result<Option<CeaInfoResponse>, String> {
-    let client = transport.client(&services::CEA_INFO).map_err(|e| e.to_string())?;
-    let pending = client.request(CeaInfoRequest { query: CeaInfoQuery::All }).map_err(|e| e.to_string())?;
-    if pending.number_of_server_connections() == 0 {
-        return Ok(None);
-    }
-    let answer = spoac_ipc_schema::wait_response(&pending, EXECUTIVE_INFO_TIMEOUT).map_err(|e| e.to_string())?;
-    Ok(answer.map(|a| *a))
-}
-
-/// Runs the planner process until SIGINT/SIGTERM.
-pub fn run(options: PlannerOptions) -> Result<(), PlannerError> {
-    spoac_ipc_schema::shutdown::install().map_err(PlannerError::Signals)?;
-    let transport = Transport::open(&options.group, Role::Planner)?;
-    let (scenario, actions) = fetch_scenario(&transport, &options.scenario, options.ltm_timeout)?;
-    let mut core = PlannerCore::new(scenario, actions, options.policy, options.search.clone())
-        .map_err(|message| PlannerError::Scenario { scenario: options.scenario.clone(), message })?;
-    let snapshots = transport.subscriber(&services::CEA_SNAPSHOT)?;
-    let cea_events = transport.subscriber(&services::CEA_EVENTS)?;
-    let plan_commands = transport.subscriber(&services::PLAN_COMMANDS)?;
-    let cea_commands = transport.publisher(&services::CEA_COMMANDS)?;
-    let plan_events = transport.publisher(&services::PLAN_EVENTS)?;
-    let info = transport.server(&services::PLAN_INFO)?;
-    let definitions = transport.byte_server(&services::PLAN_DEFINITIONS)?;
-    let report = |what: &str, e: &dyn std::fmt::Display| tracing::warn!("planner: {what}: {e}");
-    // A planner that starts while the executive is working on a goal (this one
-    // was restarted) takes the task up: the executive kept the goal.
-    match ask_executive(&transport) {
-        Ok(Some(info)) if info.goal_active => {
-            let running = (info.current.instance_id != 0).then_some(info.current.instance_id);
-            if let Err(e) = core.resume(info.goal.as_str(), running, info.queue()) {
-                report("resuming the executive's goal", &e);
-            }
-        }
-        Ok(_) => {}
-        Err(e) => report("asking the executive for its goal", &e),
-    }
-    println!("planner ready: group {}, scenario {}, policy {}", options.group, options.scenario, core.policy());
-    while !spoac_ipc_schema::shutdown::requested() {
-        if let Err(e) = snapshots.wait(WAKE_TIMEOUT) {
-            report("waiting", &e);
-        }
-        // Commands first, then the executive's events, then the newest snapshot:
-        // a boundary is judged on a snapshot taken after the event.
-        while let Ok(Some(command)) = plan_commands.receive() {
-            match command.kind {
-                PlanCommandKind::SetGoal => {
-                    if let Err(e) = core.set_goal(command.text.as_str()) {
-                        report("setGoal", &e);
-                    }
-                }
-                PlanCommandKind::StartPlan => core.start_plan(),
-                PlanCommandKind::StopPlan => core.stop_plan(),
-                PlanCommandKind::ResetState => core.reset_state(),
-                PlanCommandKind::SetPolicy => {
-                    if let Err(e) = core.set_policy(command.text.as_str()) {
-                        report("setPolicy", &e);
-                    }
-                }
-                PlanCommandKind::LoadScenario => {
-                    match fetch_scenario(&transport, command.text.as_str(), options.ltm_timeout)
-                        .map_err(|e| e.to_string())
-                        .and_then(|(s, a)| PlannerCore::new(s, a, core.policy(), options.search.clone()))
-                    {
-                        Ok(new_core) => core = new_core,
-                        Err(e) => report("loadScenario", &e),
-                    }
-                }
-                // The planner follows the executive's events directly; the bridge's
-                // copies and explicit updateState requests need nothing more.
-                PlanCommandKind::ActionFinished | PlanCommandKind::UpdateState => {}
-            }
-        }
-        while let Ok(Some(event)) = cea_events.receive() {
-            if matches!(event.kind, CeaEventKind::ActionFinished | CeaEventKind::ActionStopped) {
-                core.action_ended(event.action.instance_id, event.tick, event.outcome, event.reason);
-            }
-        }
-        if let Ok(Some(snapshot)) = snapshots.latest() {
-            core.snapshot(&snapshot);
-        }
-        for command in core.commands.drain(..) {
-            if let Err(e) = cea_commands.publish(command) {
-                report("sending a command", &e);
-            }
-        }
-        for event in core.events.drain(..) {
-            if let Err(e) = plan_events.publish(event) {
-                report("publishing an event", &e);
-            }
-        }
-        while let Ok(Some(request)) = info.receive() {
-            let answer = core.info();
-            let _ = respond_in_place(&request, |slot| {
-                slot.write(answer);
-                // SAFETY: the whole value was written.
-                unsafe { InPlace::written() }
-            });
-        }
-        while let Ok(Some(request)) = definitions.receive_bytes() {
-            let answer = match docs::decode::<PlannerDefinitionsRequest>(request.payload()) {
-                Ok(asked) => core.definitions(&asked),
-                Err(e) => PlannerDefinitionsResponse::Error(e.to_string()),
-            };
-            if let Ok(bytes) = docs::encode(&answer) {
-                let _ = respond_bytes(&request, &bytes);
-            }
-        }
-        let _ = cea_events.clear_wakeups();
-        let _ = plan_commands.clear_wakeups();
-        let _ = info.clear_wakeups();
-        let _ = definitions.clear_wakeups();
-    }
-    Ok(())
 }

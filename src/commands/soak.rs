@@ -28,7 +28,7 @@ pub struct SoakArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Fault plan, e.g. `every=60s`, `none`, `every=30s,kinds=slip+kill:planner`, `stall@5m`
-    /// (see src/soak/plan.rs).
+    /// (grammar in soak/src/plan.rs).
     #[arg(long, default_value = "every=60s")]
     pub faults: String,
     /// Output: text (a line per task, fault and window, then the verdicts) or json (the summary).

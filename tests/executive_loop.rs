@@ -72,10 +72,10 @@ fn the_loop_allocates_nothing_while_peers_join_leave_and_commands_flow() {
         }
         commands.publish(CeaCommand::simple(id, CeaCommandKind::Pause)).unwrap();
         commands.publish(CeaCommand::simple(id + 1, CeaCommandKind::Unpause)).unwrap();
-        if let Ok(pending) = info.request(CeaInfoRequest { query: CeaInfoQuery::All }) {
-            if let Ok(Some(_)) = wait_response(&pending, Duration::from_secs(2)) {
-                infos += 1;
-            }
+        if let Ok(pending) = info.request(CeaInfoRequest { query: CeaInfoQuery::All })
+            && let Ok(Some(_)) = wait_response(&pending, Duration::from_secs(2))
+        {
+            infos += 1;
         }
         std::thread::sleep(Duration::from_millis(400));
         while let Ok(Some(_)) = snapshots.receive() {}

@@ -34,10 +34,10 @@ pub struct SoakArgs {
     /// Output: text (a line per task, fault and window, then the verdicts) or json (the summary).
     #[arg(long, value_enum, default_value_t)]
     pub format: super::Format,
-    /// Directory for report.md, summary.json and the plots (default: soak-<group>).
+    /// Directory for report.md, summary.json and the plots (default: `soak-<group>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Process group (default: soak-<pid>).
+    /// Process group (default: `soak-<pid>`).
     #[arg(long)]
     pub group: Option<String>,
     /// Window length of the report (e.g. `60s`).

@@ -13,6 +13,10 @@
 //!   ([`Library::scenario`]), getAction ([`Library::action`]) and getActionConfig
 //!   ([`Library::action_config`], `match` rules compiled at load time, no
 //!   allocation per query).
+//! * Every name a document uses (actions, perception handlers, activity
+//!   controllers, action-configuration keys with the kind and symbols each takes)
+//!   is checked against the shared registry `spoac_ipc_schema::keys`
+//!   ([`KNOWN_ACTIONS`], [`ACTION_CONFIG_KEYS`]); memory keeps no list of its own.
 //! * The ARMAR-III library of thesis section 5 ships in `library/`
 //!   ([`default_library_dir`], overridable with `SPOAC_LIBRARY`).
 //!
@@ -21,15 +25,16 @@
 //!
 //! ```
 //! use core::mem::MaybeUninit;
+//! use spoac_ipc_schema::keys::{self, ids};
 //! use spoac_ipc_schema::{ActionConfigRequest, ConfigStatus, Name, OacInstance, Value};
 //! use spoac_memory::{BUILTIN_LIBRARY_DIR, Library};
 //!
 //! let library = Library::load(BUILTIN_LIBRARY_DIR)?.into_clean().expect("the shipped library is clean");
 //! assert!(library.action("grasp").unwrap().plannable);
 //!
-//! let oac = OacInstance::new(1, "grasp", &["burti1", "Stove", "rightHand"])?;
+//! let oac = OacInstance::new(1, "grasp", &["burti1", ids::STOVE, ids::RIGHT_HAND])?;
 //! let mut request = ActionConfigRequest::new_boxed(7, oac);
-//! request.push_object(Name::new("burti1")?)?.set(Name::new("ivt.name")?, Value::Symbol(Name::new("burti")?), 0, 0)?;
+//! request.push_object(Name::new("burti1")?)?.set(Name::new(keys::IVT_NAME)?, Value::Symbol(Name::new("burti")?), 0, 0)?;
 //! let mut slot = MaybeUninit::uninit();
 //! let response = library.action_config(&request, &mut slot);
 //! assert_eq!((response.status, response.action.as_str()), (ConfigStatus::Matched, "BoxGrasp"));

@@ -11,10 +11,11 @@
 
 use core::mem::MaybeUninit;
 
-use spoac_ipc_schema::{CapacityError, Name, StmObject, StmSnapshot, Value};
+use spoac_ipc_schema::{CapacityError, Name, StmObject, StmSnapshot, Value, keys};
 
-/// Id of the object that stands for the robot itself (thesis 4.4: `self`).
-pub const SELF_ID: &str = "self";
+/// Id of the object that stands for the robot itself (thesis 4.4: `self`), as
+/// the shared registry names it ([`keys::ids::SELF`]).
+pub const SELF_ID: &str = keys::ids::SELF;
 
 /// Keys whose decay horizon can be configured.
 pub const DECAY_TABLE_CAPACITY: usize = 32;

@@ -8,7 +8,7 @@
 //!
 //! getActionConfig ([`Library::action_config`]) runs on compiled rules and
 //! allocates nothing; the other queries clone documents and are cold-path. This
-//! module makes no IPC calls (that is [`crate::service`]).
+//! module makes no IPC calls (the `spoac ltm` role of `spoac-roles` serves it).
 
 mod json;
 mod load;
@@ -20,7 +20,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use spoac_ipc_schema::docs::{self, ActionDefinition, LtmRequest, LtmResponse, ScenarioDefinition};
-use spoac_ipc_schema::{ActionConfigRequest, ActionConfigResponse, CapacityError, ConfigStatus};
+use spoac_ipc_schema::{ActionConfigRequest, ActionConfigResponse, CapacityError, ConfigStatus, keys};
 
 pub use json::Pos;
 pub use report::{DocKind, Problem, ProblemKind, Report};
@@ -29,50 +29,27 @@ use crate::stm::DecayTable;
 use load::{Checked, check_oac, check_scenario, cross_check, document_name};
 use rules::CompiledOac;
 
-/// The executive's skills (DESIGN 2, skills crate): an OAC's `action` and every
+// The names the loader checks against are the shared registry, so that a skill,
+// handler or controller cannot be renamed in one place only.
+
+/// The executive's skills ([`keys::ACTIONS`]): an OAC's `action` and every
 /// `match` rule's `action` must be one of these.
-pub const KNOWN_ACTIONS: &[&str] = &[
-    "GoTo",
-    "Grasp",
-    "BoxGrasp",
-    "Place",
-    "OpenDoor",
-    "CloseDoor",
-    "PassObject",
-    "HandOverObject",
-    "LookAround",
-    SUPER_OAC_ACTION,
-];
+pub const KNOWN_ACTIONS: &[&str] = &keys::ACTIONS;
 
-/// The action of a super-OAC: runs its `sequence` of sub-OACs in order (thesis 4.5).
-pub const SUPER_OAC_ACTION: &str = "SuperOAC";
+pub use keys::SUPER_OAC_ACTION;
 
-/// Activity controllers a scenario may enable. `PlannerBridge` is the thesis's
-/// `IceNetwork`/`PlanNetwork` pair (the link to the planner).
-pub const KNOWN_ACTIVITY_CONTROLLERS: &[&str] = &["PlannerBridge", "SearchObjectsController", "DropRecoveryController"];
+/// Activity controllers a scenario may enable ([`keys::CONTROLLERS`]).
+/// `PlannerBridge` is the thesis's `IceNetwork`/`PlanNetwork` pair (the link to the planner).
+pub const KNOWN_ACTIVITY_CONTROLLERS: &[&str] = &keys::CONTROLLERS;
 
-/// Perception handlers a scenario may chain. `PlannerExport` is the thesis's
-/// `PlanNetworkPerceptionHandler`.
-pub const KNOWN_PERCEPTION_HANDLERS: &[&str] =
-    &["SelfPerceptor", "LocationPerceptor", "IVTPerceptor", "RelativePositionPerceptor", "PlannerExport"];
+/// Perception handlers a scenario may chain ([`keys::HANDLERS`]). `PlannerExport`
+/// is the thesis's `PlanNetworkPerceptionHandler`.
+pub const KNOWN_PERCEPTION_HANDLERS: &[&str] = &keys::HANDLERS;
 
-/// A configuration key an action reads, with the values it accepts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct ConfigKeySpec {
-    /// The action (`OpenDoor`).
-    pub action: &'static str,
-    /// The key (`mode`).
-    pub key: &'static str,
-    /// The symbols it accepts.
-    pub values: &'static [&'static str],
-    /// Whether every outcome selecting the action must give it.
-    pub required: bool,
-}
-
-/// Configuration keys the loader checks. Other keys are passed to the action as
-/// they are (an action ignores what it does not know).
-pub const ACTION_CONFIG_KEYS: &[ConfigKeySpec] =
-    &[ConfigKeySpec { action: "OpenDoor", key: "mode", values: &["partial", "complete"], required: true }];
+/// Configuration keys the loader checks: a required key must be given, a symbol
+/// must be one of its `values`, a number must be a number. Other keys are passed
+/// to the action as they are (an action ignores what it does not know).
+pub use keys::{ACTION_CONFIG_KEYS, ConfigKeySpec};
 
 /// The environment variable that overrides [`default_library_dir`].
 pub const LIBRARY_ENV: &str = "SPOAC_LIBRARY";
@@ -334,3 +311,6 @@ pub fn decay_table(scenario: &ScenarioDefinition) -> Result<DecayTable, Capacity
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod config_tests;

@@ -121,6 +121,23 @@ pub enum ProblemKind {
         /// [`super::KNOWN_ACTIONS`], comma-separated.
         known: String,
     },
+    /// An action-configuration value the action does not accept: a symbol outside
+    /// the key's values, or a value of the wrong kind ([`super::ACTION_CONFIG_KEYS`]).
+    #[error("{context} of OAC {oac}: config {key:?} of action {action} is {found}; expected {expected}")]
+    ConfigValue {
+        /// The OAC.
+        oac: String,
+        /// Where the outcome is (`the default`, `match rule 2`).
+        context: String,
+        /// The action the outcome selects.
+        action: String,
+        /// The configuration key.
+        key: String,
+        /// The value as written (`"sideways"`, `0.3`).
+        found: String,
+        /// What the action accepts (`one of front, horizontal, top`, `a number`).
+        expected: String,
+    },
     /// A second document with a name already taken.
     #[error("duplicate {kind} name {name:?}: already defined at {first}")]
     DuplicateName {

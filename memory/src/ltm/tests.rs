@@ -7,19 +7,19 @@ use spoac_ipc_schema::{ActionConfigRequest, ActionConfigResponse, ConfigStatus, 
 
 use super::*;
 
-fn shipped() -> Library {
+pub(super) fn shipped() -> Library {
     match Library::load(BUILTIN_LIBRARY_DIR).unwrap().into_clean() {
         Ok(library) => library,
         Err(report) => panic!("{report}"),
     }
 }
 
-fn name(s: &str) -> Name {
+pub(super) fn name(s: &str) -> Name {
     Name::new(s).unwrap()
 }
 
 /// A request for `oac(params)` carrying objects with (key, value) properties.
-fn request(oac: &str, params: &[&str], objects: &[(&str, &[(&str, Value)])]) -> Box<ActionConfigRequest> {
+pub(super) fn request(oac: &str, params: &[&str], objects: &[(&str, &[(&str, Value)])]) -> Box<ActionConfigRequest> {
     let mut request = ActionConfigRequest::new_boxed(42, OacInstance::new(9, oac, params).unwrap());
     for (id, props) in objects {
         let object = request.push_object(name(id)).unwrap();
@@ -30,17 +30,17 @@ fn request(oac: &str, params: &[&str], objects: &[(&str, &[(&str, Value)])]) -> 
     request
 }
 
-fn configure(library: &Library, request: &ActionConfigRequest) -> ActionConfigResponse {
+pub(super) fn configure(library: &Library, request: &ActionConfigRequest) -> ActionConfigResponse {
     let mut slot = MaybeUninit::uninit();
     *library.action_config(request, &mut slot)
 }
 
-fn sym(s: &str) -> Value {
+pub(super) fn sym(s: &str) -> Value {
     Value::Symbol(name(s))
 }
 
 /// 1-based line and column (characters) of the unique occurrence of `needle`.
-fn pos_of(text: &str, needle: &str) -> (u32, u32) {
+pub(super) fn pos_of(text: &str, needle: &str) -> (u32, u32) {
     assert_eq!(text.matches(needle).count(), 1, "{needle:?} must occur once");
     let offset = text.find(needle).unwrap();
     let before = &text[..offset];
@@ -49,12 +49,12 @@ fn pos_of(text: &str, needle: &str) -> (u32, u32) {
     (line, column)
 }
 
-fn problems_in<'a>(report: &'a Report, file: &str) -> Vec<&'a Problem> {
+pub(super) fn problems_in<'a>(report: &'a Report, file: &str) -> Vec<&'a Problem> {
     report.problems.iter().filter(|p| p.file == Path::new(file)).collect()
 }
 
 /// The only problem of `file`, at the position of `needle` in `text`.
-fn only_problem<'a>(report: &'a Report, file: &str, text: &str, needle: &str) -> &'a ProblemKind {
+pub(super) fn only_problem<'a>(report: &'a Report, file: &str, text: &str, needle: &str) -> &'a ProblemKind {
     let problems = problems_in(report, file);
     assert_eq!(problems.len(), 1, "{file}: expected one problem, got {problems:#?}");
     let (line, column) = pos_of(text, needle);

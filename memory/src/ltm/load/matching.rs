@@ -5,11 +5,11 @@
 use spoac_ipc_schema::Name;
 
 use super::doc::Doc;
-use super::oac::{check_outcome, outcome};
+use super::oac::{ReadOutcome, check_outcome, outcome};
 use super::value::expected_value;
 use super::{Reference, Scope};
 use crate::ltm::json::{Json, Member, Node};
-use crate::ltm::rules::{CmpOp, Condition, Expected, Outcome, Rule, Subject};
+use crate::ltm::rules::{CmpOp, Condition, Expected, Rule, Subject};
 use crate::stm::SELF_ID;
 
 /// Keys of a `cmp` expression.
@@ -21,7 +21,7 @@ pub(super) fn match_rules(
     doc: &mut Doc<'_>,
     scope: &Scope<'_>,
     matches: &Member,
-    default: Option<&Outcome>,
+    default: Option<&ReadOutcome>,
     default_ok: bool,
     references: &mut Vec<Reference>,
 ) -> Vec<Rule> {
@@ -41,7 +41,7 @@ fn match_rule(
     scope: &Scope<'_>,
     node: &Node,
     index: usize,
-    default: Option<&Outcome>,
+    default: Option<&ReadOutcome>,
     default_ok: bool,
     references: &mut Vec<Reference>,
 ) -> Option<Rule> {
@@ -86,12 +86,12 @@ fn match_rule(
         ok = false;
     }
     let base = default?;
-    let outcome = outcome(doc, scope, [action, config, sequence], Some(base), references)?;
+    let mut read = outcome(doc, scope, [action, config, sequence], Some(base), references)?;
     let pos = action.or(config).or(sequence).map_or(node.pos, |m| m.value.pos);
     if default_ok {
-        ok &= check_outcome(doc, &outcome, pos, &context);
+        ok &= check_outcome(doc, scope, &mut read, pos, &context);
     }
-    ok.then_some(Rule { conditions, outcome })
+    ok.then_some(Rule { conditions, outcome: read.outcome })
 }
 
 /// `{"ivt.name": "burti", "battery": {"cmp": "<", "val": 10}}` for one subject.

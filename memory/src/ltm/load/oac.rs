@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use spoac_ipc_schema::docs::ActionDefinition;
-use spoac_ipc_schema::{Name, OAC_MAX_PARAMS, Value};
+use spoac_ipc_schema::{Name, OAC_MAX_PARAMS};
 
 use super::doc::{Doc, PksText, parse_root};
 use super::matching::match_rules;
@@ -51,9 +51,9 @@ pub(crate) fn check_oac(file: &Path, text: &str, problems: &mut Vec<Problem>) ->
         doc.report(root.pos, ProblemKind::MissingKey { key: "action", context: CONTEXT.into() });
     }
     let mut references = Vec::new();
-    let default = outcome(&mut doc, &scope, [action, config, sequence], None, &mut references);
+    let mut default = outcome(&mut doc, &scope, [action, config, sequence], None, &mut references);
     let default_pos = action.map_or(root.pos, |m| m.value.pos);
-    let default_ok = default.as_ref().is_some_and(|d| check_outcome(&mut doc, d, default_pos, "the default"));
+    let default_ok = default.as_mut().is_some_and(|d| check_outcome(&mut doc, &scope, d, default_pos, "the default"));
 
     let rules = matches
         .map_or_else(Vec::new, |m| match_rules(&mut doc, &scope, m, default.as_ref(), default_ok, &mut references));
@@ -74,7 +74,7 @@ pub(crate) fn check_oac(file: &Path, text: &str, problems: &mut Vec<Problem>) ->
             effect: eff.map(|e| e.text).unwrap_or_default(),
             plannable,
         },
-        compiled: CompiledOac { param_count: param_names.len(), default, rules },
+        compiled: CompiledOac { param_count: param_names.len(), default: default.outcome, rules },
         references,
     })
 }
@@ -133,35 +133,48 @@ fn planner_side(
     (pre, eff)
 }
 
+/// An outcome as read, with where each of its config values is written, for
+/// problems about them (`config_pos[i]` is the position of `outcome.config[i]`).
+#[derive(Debug, Clone)]
+pub(super) struct ReadOutcome {
+    pub outcome: Outcome,
+    pub config_pos: Vec<Pos>,
+}
+
 /// Reads `[action, config, sequence]` (of the document or of a rule), on top of
 /// `base` (the default outcome, for rules).
 pub(super) fn outcome(
     doc: &mut Doc<'_>,
     scope: &Scope<'_>,
     [action, config, sequence]: [Option<&Member>; 3],
-    base: Option<&Outcome>,
+    base: Option<&ReadOutcome>,
     references: &mut Vec<Reference>,
-) -> Option<Outcome> {
+) -> Option<ReadOutcome> {
     let mut ok = true;
     let action_name = match action {
         Some(m) => action_name(doc, &m.value),
-        None => base.map(|b| b.action),
+        None => base.map(|b| b.outcome.action),
     };
     ok &= action_name.is_some();
 
-    let mut entries: Vec<(Name, Value)> = base.map(|b| b.config.clone()).unwrap_or_default();
-    if let Some(m) = config {
-        ok &= read_config(doc, m, &mut entries);
-    }
-    let steps = match sequence {
-        None => base.map(|b| b.sequence.clone()).unwrap_or_default(),
-        Some(m) => read_sequence(doc, scope, m, references).unwrap_or_else(|| {
-            ok = false;
-            Vec::new()
-        }),
+    let mut read = match base {
+        Some(base) => base.clone(),
+        None => ReadOutcome {
+            outcome: Outcome { action: Name::EMPTY, config: Vec::new(), sequence: Vec::new() },
+            config_pos: Vec::new(),
+        },
     };
-    let action = action_name?;
-    ok.then_some(Outcome { action, config: entries, sequence: steps })
+    if let Some(m) = config {
+        ok &= read_config(doc, m, &mut read);
+    }
+    if let Some(m) = sequence {
+        match read_sequence(doc, scope, m, references) {
+            Some(steps) => read.outcome.sequence = steps,
+            None => ok = false,
+        }
+    }
+    read.outcome.action = action_name?;
+    ok.then_some(read)
 }
 
 /// An `action`: one the executive has a skill for.
@@ -177,21 +190,28 @@ fn action_name(doc: &mut Doc<'_>, node: &Node) -> Option<Name> {
 }
 
 /// Rules that hold between an outcome's action, its configuration and its sequence.
-pub(super) fn check_outcome(doc: &mut Doc<'_>, outcome: &Outcome, pos: Pos, context: &str) -> bool {
+pub(super) fn check_outcome(
+    doc: &mut Doc<'_>,
+    scope: &Scope<'_>,
+    read: &mut ReadOutcome,
+    pos: Pos,
+    context: &str,
+) -> bool {
     let mut ok = true;
+    let outcome = &read.outcome;
     let is_super = outcome.action == SUPER_OAC_ACTION;
     if is_super && outcome.sequence.is_empty() {
-        doc.invalid(pos, format!("{context} action SuperOAC"), "needs a \"sequence\" of sub-OACs");
+        doc.invalid(pos, format!("{context} action {SUPER_OAC_ACTION}"), "needs a \"sequence\" of sub-OACs");
         ok = false;
     }
     if !is_super && !outcome.sequence.is_empty() {
         doc.invalid(
             pos,
             format!("{context} action {}", outcome.action),
-            "has a \"sequence\", which only SuperOAC runs",
+            format!("has a \"sequence\", which only {SUPER_OAC_ACTION} runs"),
         );
         ok = false;
     }
-    ok &= check_config_keys(doc, outcome, pos, context);
+    ok &= check_config_keys(doc, read, pos, context, scope.oac);
     ok
 }

@@ -1,18 +1,22 @@
 //! JSON values as the values they stand for: an outcome's `config` entries
-//! ([`Value`]) checked against the registry of action-configuration keys, and the
-//! value a `match` condition compares against ([`Expected`]).
+//! ([`Value`]) checked against the registry of action-configuration keys
+//! (`keys::ACTION_CONFIG_KEYS`: which keys an action reads, of which kind, which
+//! symbols it accepts), and the value a `match` condition compares against
+//! ([`Expected`]).
 
+use spoac_ipc_schema::keys::{ConfigKeySpec, ValueKind};
 use spoac_ipc_schema::{CONFIG_CAPACITY, Name, Value};
 
 use super::doc::Doc;
+use super::oac::ReadOutcome;
 use crate::ltm::ACTION_CONFIG_KEYS;
 use crate::ltm::json::{Json, Member, Node, Pos};
 use crate::ltm::report::ProblemKind;
-use crate::ltm::rules::{Expected, Outcome};
+use crate::ltm::rules::Expected;
 
-/// Reads a `config` object into `entries` (a rule's entries replace the default's
-/// of the same key); false when it has problems (all reported).
-pub(super) fn read_config(doc: &mut Doc<'_>, config: &Member, entries: &mut Vec<(Name, Value)>) -> bool {
+/// Reads a `config` object into `read` (a rule's entries replace the default's of
+/// the same key); false when it has problems (all reported).
+pub(super) fn read_config(doc: &mut Doc<'_>, config: &Member, read: &mut ReadOutcome) -> bool {
     let Some(members) = config.value.as_object() else {
         doc.wrong_type(&config.value, "config", "an object of key: value");
         return false;
@@ -33,15 +37,23 @@ pub(super) fn read_config(doc: &mut Doc<'_>, config: &Member, entries: &mut Vec<
             ok = false;
             continue;
         };
-        match entries.iter_mut().find(|(k, _)| *k == key) {
-            Some(entry) => entry.1 = value,
-            None => entries.push((key, value)),
+        let entries = &mut read.outcome.config;
+        match entries.iter().position(|(k, _)| *k == key) {
+            Some(i) => {
+                entries[i].1 = value;
+                read.config_pos[i] = member.value.pos;
+            }
+            None => {
+                entries.push((key, value));
+                read.config_pos.push(member.value.pos);
+            }
         }
     }
-    if entries.len() > CONFIG_CAPACITY {
+    let count = read.outcome.config.len();
+    if count > CONFIG_CAPACITY {
         doc.report(
             config.value.pos,
-            ProblemKind::Capacity { what: "config".into(), found: entries.len(), capacity: CONFIG_CAPACITY },
+            ProblemKind::Capacity { what: "config".into(), found: count, capacity: CONFIG_CAPACITY },
         );
         ok = false;
     }
@@ -85,33 +97,81 @@ fn config_value(doc: &mut Doc<'_>, node: &Node, key: &str) -> Option<Value> {
     }
 }
 
-/// The configuration keys the action of `outcome` reads ([`ACTION_CONFIG_KEYS`]):
-/// the required ones are given and the values are ones the action accepts.
-pub(super) fn check_config_keys(doc: &mut Doc<'_>, outcome: &Outcome, pos: Pos, context: &str) -> bool {
+/// The configuration keys the action of `read` reads ([`ACTION_CONFIG_KEYS`]): a
+/// required key is given, and each value is of the key's kind (a symbol one of its
+/// values). An integer given for a number key is stored as a float, the kind the
+/// action reads. `context` says which outcome of OAC `oac` it is.
+pub(super) fn check_config_keys(doc: &mut Doc<'_>, read: &mut ReadOutcome, pos: Pos, context: &str, oac: &str) -> bool {
     let mut ok = true;
-    for spec in ACTION_CONFIG_KEYS.iter().filter(|s| outcome.action == s.action) {
-        match outcome.config.iter().find(|(k, _)| *k == spec.key) {
-            None if spec.required => {
+    for spec in ACTION_CONFIG_KEYS.iter().filter(|s| read.outcome.action == s.action) {
+        let Some(i) = read.outcome.config.iter().position(|(k, _)| *k == spec.key) else {
+            if spec.required {
                 doc.invalid(
                     pos,
                     format!("{context} action {}", spec.action),
-                    format!("needs config {:?}: one of {}", spec.key, spec.values.join(", ")),
+                    format!("needs config {:?}: {}", spec.key, expected(spec)),
                 );
                 ok = false;
             }
-            None => {}
-            Some((_, Value::Symbol(v))) if spec.values.contains(&v.as_str()) => {}
-            Some((_, value)) => {
-                doc.invalid(
-                    pos,
-                    format!("{context} config {:?} of {}", spec.key, spec.action),
-                    format!("is {value:?}; expected one of {}", spec.values.join(", ")),
+            continue;
+        };
+        let value = &mut read.outcome.config[i].1;
+        match accepted(spec, *value) {
+            Some(accepted) => *value = accepted,
+            None => {
+                doc.report(
+                    read.config_pos[i],
+                    ProblemKind::ConfigValue {
+                        oac: oac.to_owned(),
+                        context: context.to_owned(),
+                        action: spec.action.to_owned(),
+                        key: spec.key.to_owned(),
+                        found: written(*value),
+                        expected: expected(spec),
+                    },
                 );
                 ok = false;
             }
         }
     }
     ok
+}
+
+/// `value` as the action reads it, if `spec` accepts it.
+fn accepted(spec: &ConfigKeySpec, value: Value) -> Option<Value> {
+    match (spec.kind, value) {
+        (ValueKind::Symbol, Value::Symbol(s)) if spec.values.is_empty() || spec.values.contains(&s.as_str()) => {
+            Some(value)
+        }
+        (ValueKind::Float, Value::Float(_)) => Some(value),
+        (ValueKind::Float, Value::Int(i)) => Some(Value::Float(i as f64)),
+        (ValueKind::Bool, Value::Bool(_)) | (ValueKind::Vec3, Value::Vec3(_)) => Some(value),
+        (ValueKind::Ref, Value::Symbol(_) | Value::Ref(_)) => Some(value),
+        _ => None,
+    }
+}
+
+/// What `spec` accepts, for problems.
+fn expected(spec: &ConfigKeySpec) -> String {
+    match spec.kind {
+        ValueKind::Symbol if spec.values.is_empty() => "a string".to_owned(),
+        ValueKind::Symbol => format!("one of {}", spec.values.join(", ")),
+        ValueKind::Float => "a number".to_owned(),
+        ValueKind::Bool => "true or false".to_owned(),
+        ValueKind::Vec3 => "an array of 3 numbers".to_owned(),
+        ValueKind::Ref => "an object id".to_owned(),
+    }
+}
+
+/// A configuration value as it is written in a document.
+fn written(value: Value) -> String {
+    match value {
+        Value::Bool(b) => b.to_string(),
+        Value::Int(i) => i.to_string(),
+        Value::Float(f) => f.to_string(),
+        Value::Symbol(name) | Value::Ref(name) => format!("{name:?}"),
+        Value::Vec3([x, y, z]) => format!("[{x}, {y}, {z}]"),
+    }
 }
 
 /// The value a `match` condition compares against: a boolean, a number or a name.

@@ -12,7 +12,7 @@ use spoac_ipc_schema::{
 use spoac_memory::{SELF_ID, Stm, StmError};
 
 use crate::action::ActionContext;
-use crate::geom::{self, Vec3};
+use crate::geom::{self, Pose, Vec3};
 
 /// STM id of the right hand.
 pub const RIGHT_HAND_ID: &str = "rightHand";
@@ -88,19 +88,19 @@ pub fn require_robot_at(stm: &Stm, location: &Name) -> Result<(), FailureReason>
 }
 
 /// Base pose (x, y, heading): `self.base.pose`, else the sensed pose.
-pub fn base_pose(ctx: &ActionContext<'_>) -> Vec3 {
+pub fn base_pose(ctx: &ActionContext<'_>) -> Pose {
     ctx.stm.vec3(SELF_ID, "base.pose").unwrap_or(ctx.sensors.base.pose)
 }
 
 /// Base position as a point on the floor.
 pub fn base_point(ctx: &ActionContext<'_>) -> Vec3 {
     let p = base_pose(ctx);
-    [p[0], p[1], 0.0]
+    Vec3::new(p[0], p[1], 0.0)
 }
 
 /// Hand tool-centre point: `<hand>.hand.position`, else sensed.
 pub fn hand_position(ctx: &ActionContext<'_>, hand: usize) -> Vec3 {
-    ctx.stm.vec3(hand_id(hand), "hand.position").unwrap_or(ctx.sensors.hands[hand].position)
+    Vec3::from(ctx.stm.vec3(hand_id(hand), "hand.position").unwrap_or(ctx.sensors.hands[hand].position))
 }
 
 /// Finger state: `<hand>.hand.grip`, else sensed.
@@ -141,7 +141,7 @@ pub fn perceived_vec3(ctx: &ActionContext<'_>, id: &str, key: &str) -> Option<(V
         return None;
     }
     match property.value {
-        Value::Vec3(v) => Some((v, ctx.now_ns.saturating_sub(property.stamp_ns))),
+        Value::Vec3(v) => Some((Vec3::from(v), ctx.now_ns.saturating_sub(property.stamp_ns))),
         _ => None,
     }
 }
@@ -155,17 +155,17 @@ pub fn fresh_vec3(ctx: &ActionContext<'_>, id: &str, key: &str, max_age_ns: u64)
 /// when the target is straight above the base).
 pub fn direction_from_base(ctx: &ActionContext<'_>, target: Vec3) -> Vec3 {
     let pose = base_pose(ctx);
-    geom::unit_xy(geom::sub(target, [pose[0], pose[1], target[2]])).unwrap_or_else(|| geom::heading_dir(pose[2]))
+    geom::unit_xy(target - Vec3::new(pose[0], pose[1], target.z)).unwrap_or_else(|| geom::heading_dir(pose[2]))
 }
 
 /// Command one arm to reach `target` at `speed` with `grip`.
 pub fn reach(ctx: &mut ActionContext<'_>, hand: usize, target: Vec3, speed: f32, grip: GripCommand) {
-    ctx.motor.hands[hand] = HandCommand { mode: ArmMode::Reach, grip, target, max_speed: speed };
+    ctx.motor.hands[hand] = HandCommand { mode: ArmMode::Reach, grip, target: target.to_array(), max_speed: speed };
 }
 
 /// Command one arm to keep its pose (fingers as they are: a held object stays held).
 pub fn hold_arm(ctx: &mut ActionContext<'_>, hand: usize) {
-    let target = hand_position(ctx, hand);
+    let target = hand_position(ctx, hand).to_array();
     ctx.motor.hands[hand] = HandCommand { mode: ArmMode::Hold, grip: GripCommand::Keep, target, max_speed: 0.0 };
 }
 
@@ -177,7 +177,7 @@ pub fn hold_arm_grip(ctx: &mut ActionContext<'_>, hand: usize, grip: GripCommand
 
 /// Command one arm to its rest pose beside the body (fingers as they are).
 pub fn rest_arm(ctx: &mut ActionContext<'_>, hand: usize) {
-    let target = hand_position(ctx, hand);
+    let target = hand_position(ctx, hand).to_array();
     ctx.motor.hands[hand] =
         HandCommand { mode: ArmMode::Rest, grip: GripCommand::Keep, target, max_speed: ARM_SPEED_M_S };
 }
@@ -196,8 +196,8 @@ pub fn tuck_point(ctx: &ActionContext<'_>, hand: usize) -> Vec3 {
     let pose = base_pose(ctx);
     let forward = geom::heading_dir(pose[2]);
     let side = if hand == LEFT_HAND { -TUCK_SIDE_M } else { TUCK_SIDE_M };
-    let front = geom::add_scaled([pose[0], pose[1], TUCK_HEIGHT_M], forward, TUCK_FORWARD_M);
-    geom::add_scaled(front, geom::right_of(forward), side)
+    let front = Vec3::new(pose[0], pose[1], TUCK_HEIGHT_M) + forward * TUCK_FORWARD_M;
+    front + geom::right_of(forward) * side
 }
 
 /// Command `hand` to its tucked pose (fingers as they are).
@@ -237,11 +237,11 @@ pub const CAMERA_HEIGHT_M: f32 = 1.55;
 /// (ARMAR-III's head convention, as the simulator's).
 pub fn gaze_at(ctx: &ActionContext<'_>, target: Vec3) -> [f32; 2] {
     let pose = base_pose(ctx);
-    let camera = geom::add_scaled([pose[0], pose[1], CAMERA_HEIGHT_M], geom::heading_dir(pose[2]), CAMERA_FORWARD_M);
-    let dx = target[0] - camera[0];
-    let dy = target[1] - camera[1];
+    let camera = Vec3::new(pose[0], pose[1], CAMERA_HEIGHT_M) + geom::heading_dir(pose[2]) * CAMERA_FORWARD_M;
+    let dx = target.x - camera.x;
+    let dy = target.y - camera.y;
     let pan = geom::wrap_angle(dy.atan2(dx) - pose[2]);
-    let tilt = (camera[2] - target[2]).atan2(dx.hypot(dy).max(0.05));
+    let tilt = (camera.z - target.z).atan2(dx.hypot(dy).max(0.05));
     [pan, tilt]
 }
 
@@ -286,8 +286,8 @@ pub const GRASP_OFFSET_KEY: &str = "grasp.offset";
 
 /// The held object's centre: the hand's tool point minus its `grasp.offset`.
 pub fn held_object_centre(ctx: &ActionContext<'_>, object: &str, hand: usize) -> Vec3 {
-    let offset = ctx.stm.vec3(object, GRASP_OFFSET_KEY).unwrap_or([0.0; 3]);
-    geom::sub(hand_position(ctx, hand), offset)
+    let offset = ctx.stm.vec3(object, GRASP_OFFSET_KEY).map_or(Vec3::ZERO, Vec3::from);
+    hand_position(ctx, hand) - offset
 }
 
 /// `Value::Ref` of a hand.

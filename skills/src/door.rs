@@ -93,23 +93,18 @@ pub struct DoorArc {
 impl DoorArc {
     /// The arc through `handle` at opening `angle` around the vertical axis through
     /// `hinge`, opening in `sense` (+1 counter-clockwise seen from above, z up).
-    /// `None` when the handle sits on the axis.
-    pub fn new(hinge: Vec3, handle: Vec3, angle: f32, sense: f32) -> Option<DoorArc> {
+    /// `None` when the handle sits on the axis. Hinge and handle are perceived
+    /// points: vectors or the `[f32; 3]` of STM and the sensor frame.
+    pub fn new(hinge: impl Into<Vec3>, handle: impl Into<Vec3>, angle: f32, sense: f32) -> Option<DoorArc> {
+        let (hinge, handle) = (hinge.into(), handle.into());
         let radius = geom::dist_xy(handle, hinge);
         if radius < 0.05 {
             return None;
         }
-        let rel = geom::sub(handle, hinge);
-        let phase = rel[1].atan2(rel[0]);
+        let rel = handle - hinge;
+        let phase = rel.y.atan2(rel.x);
         let sense = if sense < 0.0 { -1.0 } else { 1.0 };
-        Some(DoorArc {
-            hinge,
-            radius,
-            closed_phase: phase - sense * angle,
-            sense,
-            height: handle[2],
-            panel_offset: 0.0,
-        })
+        Some(DoorArc { hinge, radius, closed_phase: phase - sense * angle, sense, height: handle.z, panel_offset: 0.0 })
     }
 
     /// The sense of opening of a door hinged on the right (`true`) or left, as seen
@@ -148,19 +143,19 @@ impl DoorArc {
     /// The point at door `angle`, distance `radius` from the axis, at handle height.
     pub fn point(&self, angle: f32, radius: f32) -> Vec3 {
         let phase = self.closed_phase + self.sense * angle;
-        [self.hinge[0] + radius * phase.cos(), self.hinge[1] + radius * phase.sin(), self.height]
+        Vec3::new(self.hinge.x + radius * phase.cos(), self.hinge.y + radius * phase.sin(), self.height)
     }
 
     /// The unit direction in which the door at `angle` moves when opening.
     pub fn tangent(&self, angle: f32) -> Vec3 {
         let phase = self.closed_phase + self.sense * angle;
-        [-self.sense * phase.sin(), self.sense * phase.cos(), 0.0]
+        Vec3::new(-self.sense * phase.sin(), self.sense * phase.cos(), 0.0)
     }
 
     /// The door angle of the radial line through `p`.
     pub fn angle_of(&self, p: Vec3) -> f32 {
-        let rel = geom::sub(p, self.hinge);
-        self.sense * geom::wrap_angle(rel[1].atan2(rel[0]) - self.closed_phase)
+        let rel = p - self.hinge;
+        self.sense * geom::wrap_angle(rel.y.atan2(rel.x) - self.closed_phase)
     }
 }
 
@@ -222,7 +217,7 @@ impl DoorMotion {
             hand: 0,
             mode: DoorMode::Partial,
             arc: DoorArc {
-                hinge: [0.0; 3],
+                hinge: Vec3::ZERO,
                 radius: 0.0,
                 closed_phase: 0.0,
                 sense: 1.0,
@@ -284,7 +279,7 @@ impl DoorMotion {
             return Err(FailureReason::HandNotEmpty);
         }
         let l = location.as_str();
-        let hinge = ctx.stm.vec3(l, "door.hinge").ok_or(FailureReason::WrongLocation)?;
+        let hinge = ctx.stm.vec3(l, "door.hinge").map(Vec3::from).ok_or(FailureReason::WrongLocation)?;
         let handle = door_handle(ctx, l).ok_or(FailureReason::WrongLocation)?;
         let angle = door_angle(ctx, l).ok_or(FailureReason::WrongLocation)?;
         let right_hinged = match config.config_value("hinge_side") {
@@ -351,14 +346,12 @@ impl DoorMotion {
         match self.mode {
             DoorMode::Partial => {
                 let handle = door_handle(ctx, self.location.as_str()).unwrap_or(self.arc.point(angle, self.arc.radius));
-                geom::add_scaled(handle, self.arc.tangent(angle), DOOR_PRE_CONTACT_M)
+                handle + self.arc.tangent(angle) * DOOR_PRE_CONTACT_M
             }
             DoorMode::Complete => {
                 self.arc.point(self.start_angle * GAP_ENTRY_FRACTION, self.arc.radius + GAP_ENTRY_MARGIN_M)
             }
-            DoorMode::Close => {
-                geom::add_scaled(self.arc.point(angle, self.push_radius()), self.arc.tangent(angle), DOOR_PRE_CONTACT_M)
-            }
+            DoorMode::Close => self.arc.point(angle, self.push_radius()) + self.arc.tangent(angle) * DOOR_PRE_CONTACT_M,
         }
     }
 
@@ -484,11 +477,9 @@ impl DoorMotion {
             DoorPhase::BackOff => {
                 let goal = match self.mode {
                     DoorMode::Complete => self.arc.point(angle - GAP_BACK_OFF_RAD, self.push_radius()),
-                    DoorMode::Partial | DoorMode::Close => geom::add_scaled(
-                        self.arc.point(angle, self.arc.radius),
-                        self.arc.tangent(angle),
-                        DOOR_BACK_OFF_M,
-                    ),
+                    DoorMode::Partial | DoorMode::Close => {
+                        self.arc.point(angle, self.arc.radius) + self.arc.tangent(angle) * DOOR_BACK_OFF_M
+                    }
                 };
                 body::reach(ctx, hand, goal, ARM_SPEED_M_S, GripCommand::Open);
                 if geom::dist(at, goal) <= body::REACH_TOLERANCE_M * 2.0 {
@@ -526,7 +517,7 @@ pub fn door_angle(ctx: &ActionContext<'_>, location: &str) -> Option<f32> {
 
 /// `l.door.handle`, else the sensed door of that name.
 pub fn door_handle(ctx: &ActionContext<'_>, location: &str) -> Option<Vec3> {
-    ctx.stm.vec3(location, "door.handle").or_else(|| ctx.sensors.door(location).map(|d| d.handle))
+    ctx.stm.vec3(location, "door.handle").or_else(|| ctx.sensors.door(location).map(|d| d.handle)).map(Vec3::from)
 }
 
 /// Opens a door partially (right hand pulls the handle) or completely (left hand

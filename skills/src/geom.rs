@@ -1,70 +1,51 @@
-//! Small `[f32; 3]` vector helpers (world frame, metres, radians; z up).
+//! Vector helpers on [`glam::Vec3`] (world frame, metres, radians; z up) for what
+//! glam does not say in one call: horizontal distances and directions, the
+//! robot's right, headings, angle wrapping, bounded steps and smoothing.
+//!
+//! Skills compute with [`Vec3`]. STM values and the `SensorFrame`/`MotorCommand`
+//! fields stay `[f32; 3]` (fixed-layout contracts shared with other processes), so
+//! they are converted where they are read or written (`Vec3::from`, `to_array`);
+//! [`dist`] and [`dist_xy`] take either. A base pose is not a vector: it stays a
+//! [`Pose`] `[x, y, heading]`.
 //!
 //! Every direction the skills use is derived from perceived geometry (base pose,
 //! object, hinge), never from a fixed axis, so the skills hold in any right-handed
 //! world frame with z up.
 
-/// A point or direction in the world frame.
-pub type Vec3 = [f32; 3];
+pub use glam::Vec3;
+
+/// A base pose `[x, y, heading]` as STM `base.pose` and the sensor frame hold it.
+pub type Pose = [f32; 3];
 
 /// Straight up.
-pub const UP: Vec3 = [0.0, 0.0, 1.0];
+pub const UP: Vec3 = Vec3::Z;
 
-/// `a + b`.
-pub fn add(a: Vec3, b: Vec3) -> Vec3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+/// Distance between two points (vectors or `[f32; 3]` values).
+pub fn dist(a: impl Into<Vec3>, b: impl Into<Vec3>) -> f32 {
+    a.into().distance(b.into())
 }
 
-/// `a - b`.
-pub fn sub(a: Vec3, b: Vec3) -> Vec3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-/// `a * k`.
-pub fn scale(a: Vec3, k: f32) -> Vec3 {
-    [a[0] * k, a[1] * k, a[2] * k]
-}
-
-/// `a + b * k`.
-pub fn add_scaled(a: Vec3, b: Vec3, k: f32) -> Vec3 {
-    add(a, scale(b, k))
-}
-
-/// Dot product.
-pub fn dot(a: Vec3, b: Vec3) -> f32 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-/// Euclidean length.
-pub fn norm(a: Vec3) -> f32 {
-    dot(a, a).sqrt()
-}
-
-/// Distance between two points.
-pub fn dist(a: Vec3, b: Vec3) -> f32 {
-    norm(sub(a, b))
-}
-
-/// Distance in the horizontal plane.
-pub fn dist_xy(a: Vec3, b: Vec3) -> f32 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
+/// Distance in the horizontal plane (vectors, `[f32; 3]` values or poses).
+pub fn dist_xy(a: impl Into<Vec3>, b: impl Into<Vec3>) -> f32 {
+    let (a, b) = (a.into(), b.into());
+    (a.x - b.x).hypot(a.y - b.y)
 }
 
 /// The horizontal unit vector of `v`, or `None` when `v` is (nearly) vertical.
 pub fn unit_xy(v: Vec3) -> Option<Vec3> {
-    let len = v[0].hypot(v[1]);
-    (len > 1e-6).then(|| [v[0] / len, v[1] / len, 0.0])
+    let len = v.x.hypot(v.y);
+    (len > 1e-6).then(|| Vec3::new(v.x / len, v.y / len, 0.0))
 }
 
 /// The horizontal direction 90° clockwise of `forward` seen from above: the
 /// robot's right when it faces `forward` (z up, right-handed frame).
 pub fn right_of(forward: Vec3) -> Vec3 {
-    [forward[1], -forward[0], 0.0]
+    Vec3::new(forward.y, -forward.x, 0.0)
 }
 
 /// The unit direction of a heading angle (counter-clockwise from +x).
 pub fn heading_dir(heading: f32) -> Vec3 {
-    [heading.cos(), heading.sin(), 0.0]
+    Vec3::new(heading.cos(), heading.sin(), 0.0)
 }
 
 /// `a` wrapped into (-π, π].
@@ -79,16 +60,18 @@ pub fn wrap_angle(a: f32) -> f32 {
     w
 }
 
-/// Moves `from` toward `to` by at most `step`.
+/// Moves `from` toward `to` by at most `step`. (`Vec3::move_towards` snaps to `to`
+/// within 0.1 mm; this steps down to 1e-9 m, as the skills' timings assume.)
 pub fn step_toward(from: Vec3, to: Vec3, step: f32) -> Vec3 {
-    let d = sub(to, from);
-    let len = norm(d);
-    if len <= step || len < 1e-9 { to } else { add_scaled(from, d, step / len) }
+    let d = to - from;
+    let len = d.length();
+    if len <= step || len < 1e-9 { to } else { from + d * (step / len) }
 }
 
 /// Exponential smoothing of a noisy measurement: `prev + (new - prev) * alpha`.
+/// (`Vec3::lerp` computes `prev * (1 - alpha) + new * alpha`, which rounds differently.)
 pub fn smooth(prev: Vec3, new: Vec3, alpha: f32) -> Vec3 {
-    add_scaled(prev, sub(new, prev), alpha)
+    prev + (new - prev) * alpha
 }
 
 #[cfg(test)]
@@ -98,9 +81,9 @@ mod tests {
     #[test]
     fn right_of_forward_is_clockwise_in_both_project_frames() {
         // robot.rs frame: x forward, y left → right is -y.
-        assert_eq!(right_of([1.0, 0.0, 0.0]), [0.0, -1.0, 0.0]);
+        assert_eq!(right_of(Vec3::X), Vec3::new(0.0, -1.0, 0.0));
         // stm-keys frame: x right, y forward → right is +x.
-        assert_eq!(right_of([0.0, 1.0, 0.0]), [1.0, -0.0, 0.0]);
+        assert_eq!(right_of(Vec3::Y), Vec3::new(1.0, -0.0, 0.0));
     }
 
     #[test]
@@ -112,8 +95,14 @@ mod tests {
 
     #[test]
     fn step_toward_never_overshoots() {
-        assert_eq!(step_toward([0.0; 3], [0.1, 0.0, 0.0], 0.5), [0.1, 0.0, 0.0]);
-        let p = step_toward([0.0; 3], [1.0, 0.0, 0.0], 0.25);
+        assert_eq!(step_toward(Vec3::ZERO, Vec3::new(0.1, 0.0, 0.0), 0.5), Vec3::new(0.1, 0.0, 0.0));
+        let p = step_toward(Vec3::ZERO, Vec3::X, 0.25);
         assert!((p[0] - 0.25).abs() < 1e-6);
+    }
+
+    #[test]
+    fn distances_take_vectors_and_contract_arrays_alike() {
+        assert_eq!(dist([0.0, 0.0, 0.0], Vec3::new(3.0, 4.0, 0.0)), 5.0);
+        assert_eq!(dist_xy([0.0, 0.0, 1.0], [3.0, 4.0, -1.0]), 5.0);
     }
 }

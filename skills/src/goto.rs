@@ -8,7 +8,7 @@ use spoac_ipc_schema::{ActionConfigResponse, BaseMode, FailureReason, LEFT_HAND,
 
 use crate::action::{Action, ActionContext, Status};
 use crate::body::{self, TICK_HZ, Ticks};
-use crate::geom::{self, Vec3};
+use crate::geom::{self, Pose};
 
 /// Base speed limit (m/s).
 pub const BASE_SPEED_M_S: f32 = 0.4;
@@ -29,7 +29,7 @@ pub const GOTO_HEAD: [f32; 2] = [0.0, 0.4];
 /// Drives the base to a workspace's standing pose.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct GoTo {
-    target: Vec3,
+    target: Pose,
     budget_ticks: u32,
     elapsed: Ticks,
     settled: Ticks,
@@ -42,11 +42,11 @@ impl GoTo {
     }
 
     /// The standing pose it drives to (x, y, heading).
-    pub fn target(&self) -> Vec3 {
+    pub fn target(&self) -> Pose {
         self.target
     }
 
-    fn arrived(&self, pose: Vec3) -> bool {
+    fn arrived(&self, pose: Pose) -> bool {
         geom::dist_xy(pose, self.target) <= BASE_POSITION_TOLERANCE_M
             && geom::wrap_angle(pose[2] - self.target[2]).abs() <= BASE_HEADING_TOLERANCE_RAD
     }

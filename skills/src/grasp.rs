@@ -138,12 +138,12 @@ impl GraspCore {
             location: Name::EMPTY,
             hand: 0,
             approach: Approach::Front,
-            dir: [1.0, 0.0, 0.0],
-            size: [0.0; 3],
-            target: [0.0; 3],
-            lift_goal: [0.0; 3],
-            retract_goal: [0.0; 3],
-            grip_offset: [0.0; 3],
+            dir: Vec3::X,
+            size: Vec3::ZERO,
+            target: Vec3::ZERO,
+            lift_goal: Vec3::ZERO,
+            retract_goal: Vec3::ZERO,
+            grip_offset: Vec3::ZERO,
             unseen: Ticks(0),
             phase: GraspPhase::Idle,
             phase_ticks: Ticks(0),
@@ -179,7 +179,7 @@ impl GraspCore {
         let (point, phase) = match body::perceived_vec3(ctx, object.as_str(), "ivt.world_point") {
             Some((point, _age)) => (point, GraspPhase::PreGrasp),
             None => (
-                ctx.stm.vec3(object.as_str(), "ivt.world_point").ok_or(FailureReason::TargetNotSeen)?,
+                ctx.stm.vec3(object.as_str(), "ivt.world_point").map(Vec3::from).ok_or(FailureReason::TargetNotSeen)?,
                 GraspPhase::Verify,
             ),
         };
@@ -193,7 +193,7 @@ impl GraspCore {
             hand,
             approach,
             dir: body::direction_from_base(ctx, point),
-            size: ctx.stm.vec3(object.as_str(), "ivt.size").unwrap_or([0.0; 3]),
+            size: ctx.stm.vec3(object.as_str(), "ivt.size").map_or(Vec3::ZERO, Vec3::from),
             target: point,
             phase,
             ..GraspCore::new()
@@ -206,7 +206,7 @@ impl GraspCore {
             Approach::Front | Approach::Horizontal => self.target,
             Approach::TopDown => {
                 let above = (self.size[2] * 0.5 - BOX_GRIP_DEPTH_M).clamp(0.0, BOX_GRIP_ABOVE_CENTRE_MAX_M);
-                geom::add_scaled(self.target, UP, above)
+                self.target + UP * above
             }
         }
     }
@@ -214,11 +214,9 @@ impl GraspCore {
     fn pregrasp_point(&self) -> Vec3 {
         let grasp = self.grasp_point();
         match self.approach {
-            Approach::Front => {
-                geom::add_scaled(geom::add_scaled(grasp, self.dir, -PREGRASP_DISTANCE_M), UP, PREGRASP_LIFT_M)
-            }
-            Approach::Horizontal => geom::add_scaled(grasp, self.dir, -FRIDGE_PREGRASP_DISTANCE_M),
-            Approach::TopDown => geom::add_scaled(grasp, UP, BOX_PREGRASP_HEIGHT_M),
+            Approach::Front => grasp + self.dir * -PREGRASP_DISTANCE_M + UP * PREGRASP_LIFT_M,
+            Approach::Horizontal => grasp + self.dir * -FRIDGE_PREGRASP_DISTANCE_M,
+            Approach::TopDown => grasp + UP * BOX_PREGRASP_HEIGHT_M,
         }
     }
 
@@ -257,7 +255,7 @@ impl GraspCore {
         let x = self.object.as_str();
         body::write(ctx.stm, x, "inHand", body::hand_ref(self.hand), ctx.now_ns)?;
         body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(false), ctx.now_ns)?;
-        body::write(ctx.stm, x, body::GRASP_OFFSET_KEY, Value::Vec3(self.grip_offset), ctx.now_ns)?;
+        body::write(ctx.stm, x, body::GRASP_OFFSET_KEY, Value::Vec3(self.grip_offset.to_array()), ctx.now_ns)?;
         ctx.stm.unset(x, "objLocation");
         ctx.stm.unset(x, "onSurface");
         ctx.stm.unset(x, "onTopOf");
@@ -315,13 +313,13 @@ impl GraspCore {
                 body::hold_arm_grip(ctx, hand, GripCommand::Close);
                 match grip {
                     GripState::ClosedOnObject => {
-                        self.grip_offset = geom::sub(at, self.target);
+                        self.grip_offset = at - self.target;
                         self.lift_goal = match self.approach {
-                            Approach::Horizontal => geom::add_scaled(at, UP, FRIDGE_LIFT_M),
-                            Approach::Front | Approach::TopDown => geom::add_scaled(at, UP, LIFT_M),
+                            Approach::Horizontal => at + UP * FRIDGE_LIFT_M,
+                            Approach::Front | Approach::TopDown => at + UP * LIFT_M,
                         };
                         let back = if self.approach == Approach::Horizontal { FRIDGE_RETRACT_M } else { RETRACT_M };
-                        self.retract_goal = geom::add_scaled(self.lift_goal, self.dir, -back);
+                        self.retract_goal = self.lift_goal + self.dir * -back;
                         self.enter(GraspPhase::Lift);
                     }
                     GripState::ClosedEmpty => return self.fail(ctx, FailureReason::GraspMissed),
@@ -449,8 +447,8 @@ mod tests {
     use crate::rig::{Rig, config, config_with, oac, sym};
     use spoac_ipc_schema::{LEFT_HAND, RIGHT_HAND};
 
-    const CUP: Vec3 = [0.55, -0.15, 0.95];
-    const CUP_SIZE: Vec3 = [0.08, 0.08, 0.10];
+    const CUP: [f32; 3] = [0.55, -0.15, 0.95];
+    const CUP_SIZE: [f32; 3] = [0.08, 0.08, 0.10];
 
     fn rig_with_cup() -> (Rig, usize) {
         let mut rig = Rig::kitchen();
@@ -493,7 +491,7 @@ mod tests {
         let mut grasp = Grasp::new();
         rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "leftHand"]), &config()).unwrap();
         run_until_phase(&mut rig, &mut grasp, GraspPhase::Approach);
-        rig.objects[cup].pos = geom::add(CUP, [0.0, 0.05, 0.0]);
+        rig.objects[cup].pos = [CUP[0], CUP[1] + 0.05, CUP[2]];
         assert_eq!(rig.run(&mut grasp, 2000).0, Status::Succeeded);
         assert_eq!(rig.stm.reference("cup1", "inHand").unwrap().as_str(), "leftHand");
     }

@@ -74,8 +74,8 @@ impl HandOverObject {
         HandOverObject {
             object: Name::EMPTY,
             hand: 0,
-            offer: [0.0; 3],
-            withdraw: [0.0; 3],
+            offer: Vec3::ZERO,
+            withdraw: Vec3::ZERO,
             force_sum: 0.0,
             baseline_n: 0.0,
             pulled: Ticks(0),
@@ -136,13 +136,13 @@ impl Action for HandOverObject {
         let forward = geom::heading_dir(pose[2]);
         let right = geom::right_of(forward);
         let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
-        let front = geom::add_scaled([pose[0], pose[1], HANDOVER_HEIGHT_M], forward, HANDOVER_REACH_M);
-        let offer = geom::add_scaled(front, right, side * HANDOVER_SIDE_M);
+        let front = Vec3::new(pose[0], pose[1], HANDOVER_HEIGHT_M) + forward * HANDOVER_REACH_M;
+        let offer = front + right * (side * HANDOVER_SIDE_M);
         *self = HandOverObject {
             object,
             hand,
             offer,
-            withdraw: geom::add_scaled(offer, forward, -HANDOVER_WITHDRAW_M),
+            withdraw: offer + forward * -HANDOVER_WITHDRAW_M,
             phase: HandOverPhase::Settle,
             ..HandOverObject::new()
         };

@@ -69,10 +69,10 @@ impl PassObject {
             object: Name::EMPTY,
             giver: 0,
             receiver: 1,
-            meet: [0.0; 3],
-            giver_side: [0.0; 3],
-            withdraw: [0.0; 3],
-            receiver_offset: [0.0; 3],
+            meet: Vec3::ZERO,
+            giver_side: Vec3::ZERO,
+            withdraw: Vec3::ZERO,
+            receiver_offset: Vec3::ZERO,
             phase: PassPhase::Idle,
             phase_ticks: Ticks(0),
         }
@@ -104,7 +104,7 @@ impl PassObject {
         let now = ctx.now_ns;
         let x = self.object.as_str();
         body::write(ctx.stm, x, "inHand", body::hand_ref(self.receiver), now)?;
-        body::write(ctx.stm, x, body::GRASP_OFFSET_KEY, Value::Vec3(self.receiver_offset), now)?;
+        body::write(ctx.stm, x, body::GRASP_OFFSET_KEY, Value::Vec3(self.receiver_offset.to_array()), now)?;
         body::write(ctx.stm, body::hand_id(self.giver), "handEmpty", Value::Bool(true), now)?;
         body::write(ctx.stm, body::hand_id(self.receiver), "handEmpty", Value::Bool(false), now)
     }
@@ -133,15 +133,15 @@ impl Action for PassObject {
         let pose = body::base_pose(ctx);
         let forward = geom::heading_dir(pose[2]);
         let right = geom::right_of(forward);
-        let giver_side = if giver == spoac_ipc_schema::LEFT_HAND { geom::scale(right, -1.0) } else { right };
-        let meet = geom::add_scaled([pose[0], pose[1], PASS_HEIGHT_M], forward, PASS_REACH_M);
+        let giver_side = if giver == spoac_ipc_schema::LEFT_HAND { -right } else { right };
+        let meet = Vec3::new(pose[0], pose[1], PASS_HEIGHT_M) + forward * PASS_REACH_M;
         *self = PassObject {
             object,
             giver,
             receiver,
             meet,
             giver_side,
-            withdraw: geom::add_scaled(meet, giver_side, PASS_WITHDRAW_M),
+            withdraw: meet + giver_side * PASS_WITHDRAW_M,
             phase: PassPhase::Meet,
             ..PassObject::new()
         };
@@ -158,7 +158,7 @@ impl Action for PassObject {
         let giver_grip = body::hand_grip(ctx, giver);
         let receiver_grip = body::hand_grip(ctx, receiver);
         // The receiver comes from the side opposite the giver's.
-        let receiver_side = geom::scale(self.giver_side, -1.0);
+        let receiver_side = -self.giver_side;
         let timeout = if matches!(self.phase, PassPhase::Close | PassPhase::Release) {
             GRIP_TIMEOUT_TICKS
         } else {
@@ -178,7 +178,7 @@ impl Action for PassObject {
                 return Status::Failed(FailureReason::InvalidCommand);
             }
             PassPhase::Meet => {
-                let wait = geom::add_scaled(self.meet, receiver_side, PASS_WAIT_SIDE_M);
+                let wait = self.meet + receiver_side * PASS_WAIT_SIDE_M;
                 body::reach(ctx, giver, self.meet, ARM_SPEED_M_S, GripCommand::Close);
                 body::reach(ctx, receiver, wait, ARM_SPEED_M_S, GripCommand::Open);
                 if geom::dist(giver_at, self.meet) <= body::REACH_TOLERANCE_M
@@ -189,7 +189,7 @@ impl Action for PassObject {
                 }
             }
             PassPhase::Receive => {
-                let goal = geom::add_scaled(self.object_point(ctx), receiver_side, PASS_GRIP_SIDE_M);
+                let goal = self.object_point(ctx) + receiver_side * PASS_GRIP_SIDE_M;
                 body::hold_arm_grip(ctx, giver, GripCommand::Close);
                 body::reach(ctx, receiver, goal, FINE_SPEED_M_S, GripCommand::Open);
                 if geom::dist(receiver_at, goal) <= body::REACH_TOLERANCE_M * 0.75 {
@@ -201,7 +201,7 @@ impl Action for PassObject {
                 body::hold_arm_grip(ctx, receiver, GripCommand::Close);
                 match receiver_grip {
                     GripState::ClosedOnObject => {
-                        self.receiver_offset = geom::sub(receiver_at, self.object_point(ctx));
+                        self.receiver_offset = receiver_at - self.object_point(ctx);
                         self.enter(PassPhase::Release);
                     }
                     GripState::ClosedEmpty => return self.fail(ctx, FailureReason::GraspMissed),

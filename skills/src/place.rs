@@ -81,9 +81,9 @@ impl Place {
             object: Name::EMPTY,
             location: Name::EMPTY,
             hand: 0,
-            release_at: [0.0; 3],
-            grip_offset: [0.0; 3],
-            dir: [1.0, 0.0, 0.0],
+            release_at: Vec3::ZERO,
+            grip_offset: Vec3::ZERO,
+            dir: Vec3::X,
             phase: PlacePhase::Idle,
             phase_ticks: Ticks(0),
         }
@@ -116,7 +116,13 @@ impl Place {
         ctx.stm.unset(x, body::GRASP_OFFSET_KEY);
         body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(true), ctx.now_ns)?;
         body::write(ctx.stm, x, "objLocation", Value::Ref(self.location), ctx.now_ns)?;
-        body::write(ctx.stm, x, PLACED_AT_KEY, Value::Vec3(geom::sub(self.release_at, self.grip_offset)), ctx.now_ns)?;
+        body::write(
+            ctx.stm,
+            x,
+            PLACED_AT_KEY,
+            Value::Vec3((self.release_at - self.grip_offset).to_array()),
+            ctx.now_ns,
+        )?;
         body::write(ctx.stm, x, "onSurface", Value::Bool(true), ctx.now_ns)
     }
 }
@@ -164,26 +170,27 @@ impl Action for Place {
         {
             return Err(FailureReason::NotHolding);
         }
-        let place = ctx.stm.vec3(location.as_str(), "surface.place").ok_or(FailureReason::WrongLocation)?;
-        let surface_z = ctx.stm.float(location.as_str(), "surface.height").map_or(place[2], |h| h as f32);
+        let place =
+            ctx.stm.vec3(location.as_str(), "surface.place").map(Vec3::from).ok_or(FailureReason::WrongLocation)?;
+        let surface_z = ctx.stm.float(location.as_str(), "surface.height").map_or(place.z, |h| h as f32);
         // Where in the hand the object sits (the camera does not see it there).
-        let grip_offset = ctx.stm.vec3(object.as_str(), body::GRASP_OFFSET_KEY).unwrap_or([0.0; 3]);
+        let grip_offset = ctx.stm.vec3(object.as_str(), body::GRASP_OFFSET_KEY).map_or(Vec3::ZERO, Vec3::from);
         let half_height = ctx.stm.vec3(object.as_str(), "ivt.size").map_or(UNKNOWN_HALF_HEIGHT_M, |s| s[2] * 0.5);
         let dir = body::direction_from_base(ctx, place);
         let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
-        let object_goal = [place[0], place[1], surface_z + half_height + PLACE_CLEARANCE_M];
-        let default_goal = geom::add_scaled(object_goal, geom::right_of(dir), side * PLACE_LATERAL_OFFSET_M);
+        let object_goal = Vec3::new(place.x, place.y, surface_z + half_height + PLACE_CLEARANCE_M);
+        let default_goal = object_goal + geom::right_of(dir) * (side * PLACE_LATERAL_OFFSET_M);
         // Not onto something already standing there (an object put down before).
         let object_goal = PLACE_SHIFTS
             .iter()
-            .map(|k| geom::add_scaled(default_goal, geom::right_of(dir), side * k * PLACE_SPACING_M))
+            .map(|k| default_goal + geom::right_of(dir) * (side * k * PLACE_SPACING_M))
             .find(|candidate| place_is_free(ctx, &object, &location, *candidate))
             .unwrap_or(default_goal);
         *self = Place {
             object,
             location,
             hand,
-            release_at: geom::add(object_goal, grip_offset),
+            release_at: object_goal + grip_offset,
             grip_offset,
             dir,
             phase: PlacePhase::Carry,
@@ -213,7 +220,7 @@ impl Action for Place {
                 return Status::Failed(FailureReason::InvalidCommand);
             }
             PlacePhase::Carry => {
-                let goal = geom::add_scaled(self.release_at, UP, PLACE_ABOVE_M);
+                let goal = self.release_at + UP * PLACE_ABOVE_M;
                 body::reach(ctx, hand, goal, ARM_SPEED_M_S, GripCommand::Close);
                 if geom::dist(at, goal) <= body::REACH_TOLERANCE_M {
                     self.enter(PlacePhase::Lower);
@@ -232,8 +239,8 @@ impl Action for Place {
                 }
             }
             PlacePhase::Retract => {
-                let back = geom::add_scaled(self.release_at, self.dir, -PLACE_RETRACT_BACK_M);
-                let goal = geom::add_scaled(back, UP, PLACE_RETRACT_UP_M);
+                let back = self.release_at + self.dir * -PLACE_RETRACT_BACK_M;
+                let goal = back + UP * PLACE_RETRACT_UP_M;
                 body::reach(ctx, hand, goal, ARM_SPEED_M_S, GripCommand::Open);
                 if geom::dist(at, goal) <= body::REACH_TOLERANCE_M {
                     body::hold_arm(ctx, hand);

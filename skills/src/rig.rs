@@ -16,6 +16,9 @@ use crate::action::{Action, ActionContext, Status};
 use crate::body::{TICK_NS, hand_id};
 use crate::geom::{self, Vec3};
 
+/// A point of the rig's world, as the sensor frame and STM carry it.
+type Point = [f32; 3];
+
 pub const DT: f32 = 1.0 / 30.0;
 /// Ticks the fingers take to open or close.
 pub const FINGER_TICKS: u32 = 5;
@@ -26,15 +29,15 @@ pub const OBJECT_WEIGHT_N: f32 = 3.0;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Held {
-    Object(usize, Vec3),
+    Object(usize, Point),
     Handle,
 }
 
 #[derive(Debug, Clone)]
 pub struct SimObject {
     pub id: &'static str,
-    pub pos: Vec3,
-    pub size: Vec3,
+    pub pos: Point,
+    pub size: Point,
     pub visible: bool,
     pub taken: bool,
 }
@@ -42,7 +45,7 @@ pub struct SimObject {
 #[derive(Debug, Clone)]
 pub struct SimDoor {
     pub arc: DoorArc,
-    pub hinge: Vec3,
+    pub hinge: Point,
     pub angle: f32,
     pub max_angle: f32,
     /// Fault: the door does not move at all.
@@ -73,7 +76,7 @@ pub struct Rig {
     pub operator_pulls_after: Option<u32>,
     still_ticks: [u32; 2],
     /// Workspaces: id and base pose.
-    pub workspaces: Vec<(&'static str, Vec3)>,
+    pub workspaces: Vec<(&'static str, Point)>,
     /// Ticks of the base-GoTo fault: the base stops short by this much (m).
     pub base_blocked_at: Option<f32>,
     pub mirror_self: bool,
@@ -81,9 +84,9 @@ pub struct Rig {
     pub head_frozen: bool,
 }
 
-pub const STOVE_PLACE: Vec3 = [0.6, 0.0, 0.9];
-pub const FRIDGE_HINGE: Vec3 = [0.7, -0.3, 1.0];
-pub const FRIDGE_HANDLE_CLOSED: Vec3 = [0.7, 0.15, 1.0];
+pub const STOVE_PLACE: Point = [0.6, 0.0, 0.9];
+pub const FRIDGE_HINGE: Point = [0.7, -0.3, 1.0];
+pub const FRIDGE_HANDLE_CLOSED: Point = [0.7, 0.15, 1.0];
 
 impl Rig {
     /// Robot at the origin facing +x, arms at rest, at the Stove (surface ahead).
@@ -146,7 +149,7 @@ impl Rig {
         self
     }
 
-    pub fn add_object(&mut self, id: &'static str, pos: Vec3, size: Vec3) -> usize {
+    pub fn add_object(&mut self, id: &'static str, pos: Point, size: Point) -> usize {
         self.objects.push(SimObject { id, pos, size, visible: true, taken: false });
         self.stm.set(id, "isObject", Value::Bool(true), self.now_ns).unwrap();
         self.perceive();
@@ -249,7 +252,11 @@ impl Rig {
                     target = pose;
                 }
             }
-            let p = geom::step_toward([pose[0], pose[1], 0.0], [target[0], target[1], 0.0], cmd.max_speed * DT);
+            let p = geom::step_toward(
+                Vec3::new(pose[0], pose[1], 0.0),
+                Vec3::new(target[0], target[1], 0.0),
+                cmd.max_speed * DT,
+            );
             let dh = geom::wrap_angle(target[2] - pose[2]);
             next = [p[0], p[1], pose[2] + dh.clamp(-DT, DT)];
         }
@@ -277,19 +284,19 @@ impl Rig {
         let at = self.sensors.hands[hand].position;
         let pose = self.sensors.base.pose;
         let target = match cmd.mode {
-            ArmMode::Hold => at,
-            ArmMode::Reach => cmd.target,
+            ArmMode::Hold => Vec3::from(at),
+            ArmMode::Reach => Vec3::from(cmd.target),
             ArmMode::Rest => {
                 let side = if hand == LEFT_HAND { 0.25 } else { -0.25 };
                 let f = geom::heading_dir(pose[2]);
-                let left = [-f[1], f[0], 0.0];
-                geom::add_scaled(geom::add_scaled([pose[0], pose[1], 0.9], f, 0.1), left, side)
+                let left = Vec3::new(-f.y, f.x, 0.0);
+                Vec3::new(pose[0], pose[1], 0.9) + f * 0.1 + left * side
             }
         };
         let speed = if cmd.mode == ArmMode::Rest { 0.25 } else { cmd.max_speed };
-        let next = geom::step_toward(at, target, speed * DT);
+        let next = geom::step_toward(Vec3::from(at), target, speed * DT);
         self.sensors.hands[hand].moving = geom::dist(next, at) > 1e-5;
-        self.sensors.hands[hand].position = next;
+        self.sensors.hands[hand].position = next.to_array();
         if self.sensors.hands[hand].moving {
             self.still_ticks[hand] = 0;
         } else {
@@ -333,7 +340,7 @@ impl Rig {
         if let Some((i, d)) = nearest
             && d <= GRASP_RADIUS_M
         {
-            self.held[hand] = Some(Held::Object(i, geom::sub(self.objects[i].pos, at)));
+            self.held[hand] = Some(Held::Object(i, (Vec3::from(self.objects[i].pos) - Vec3::from(at)).to_array()));
             return GripState::ClosedOnObject;
         }
         if let Some(d) = &self.door
@@ -354,7 +361,7 @@ impl Rig {
                 let other = self.held[1 - hand];
                 let carried_by_other = matches!(other, Some(Held::Object(j, _)) if j == i) && hand == LEFT_HAND;
                 if !carried_by_other {
-                    self.objects[i].pos = geom::add(at, offset);
+                    self.objects[i].pos = (Vec3::from(at) + Vec3::from(offset)).to_array();
                 }
                 force = OBJECT_WEIGHT_N;
                 // The operator takes hold of an object held out to them, still.
@@ -391,7 +398,7 @@ impl Rig {
         let mut angle = d.angle;
         for hand in [RIGHT_HAND, LEFT_HAND] {
             let at = self.sensors.hands[hand].position;
-            let alpha = d.arc.angle_of(at);
+            let alpha = d.arc.angle_of(Vec3::from(at));
             let rho = geom::dist_xy(at, d.hinge);
             if self.held[hand] == Some(Held::Handle) {
                 angle = alpha.clamp(0.0, d.max_angle);
@@ -456,10 +463,14 @@ impl Rig {
         if let Some(d) = &self.door {
             let handle = d.arc.point(d.angle, d.arc.radius());
             self.sensors
-                .push_door(DoorState { name: Name::new("Fridge").unwrap(), angle_rad: d.angle, handle })
+                .push_door(DoorState {
+                    name: Name::new("Fridge").unwrap(),
+                    angle_rad: d.angle,
+                    handle: handle.to_array(),
+                })
                 .unwrap();
             self.stm.set("Fridge", "door.angle", Value::Float(f64::from(d.angle)), now).unwrap();
-            self.stm.set("Fridge", "door.handle", Value::Vec3(handle), now).unwrap();
+            self.stm.set("Fridge", "door.handle", Value::Vec3(handle.to_array()), now).unwrap();
         }
         for o in &self.objects {
             if o.visible {

@@ -1,28 +1,27 @@
 //! What every skill shares: resolving parameters (hands, known objects), reading
-//! the robot's own state (STM keys of stm-keys.md first, the raw [`SensorFrame`]
-//! when the SelfPerceptor has not written them), reading perceived geometry with
-//! its age, writing motor commands and assumption effects.
+//! the robot's own state (STM keys of stm-keys.md first, the raw
+//! [`SensorFrame`](spoac_ipc_schema::SensorFrame) when the SelfPerceptor has not
+//! written them), reading perceived geometry with its age, writing motor commands
+//! and assumption effects.
 //!
 //! All of it is allocation-free and loop-free except over fixed small arrays.
 
+use spoac_ipc_schema::keys::{self, ids};
 use spoac_ipc_schema::{
     ArmMode, BaseMode, FailureReason, GripCommand, GripState, HandCommand, LEFT_HAND, Name, OacInstance, RIGHT_HAND,
     Value,
 };
-use spoac_memory::{SELF_ID, Stm, StmError};
+use spoac_memory::{Stm, StmError};
 
 use crate::action::ActionContext;
 use crate::geom::{self, Pose, Vec3};
 
 /// STM id of the right hand.
-pub const RIGHT_HAND_ID: &str = "rightHand";
+pub const RIGHT_HAND_ID: &str = ids::RIGHT_HAND;
 /// STM id of the left hand.
-pub const LEFT_HAND_ID: &str = "leftHand";
+pub const LEFT_HAND_ID: &str = ids::LEFT_HAND;
 
-/// Executive ticks per second.
-pub const TICK_HZ: u32 = 30;
-/// Nanoseconds per executive tick.
-pub const TICK_NS: u64 = 1_000_000_000 / TICK_HZ as u64;
+pub use spoac_ipc_schema::keys::{TICK_HZ, TICK_NS};
 
 /// Arm speed for transfers (m/s).
 pub const ARM_SPEED_M_S: f32 = 0.25;
@@ -50,7 +49,7 @@ pub fn hand_index(param: &Name) -> Option<usize> {
 
 /// The canonical STM id of a hand index.
 pub fn hand_id(hand: usize) -> &'static str {
-    if hand == LEFT_HAND { LEFT_HAND_ID } else { RIGHT_HAND_ID }
+    ids::hand(hand)
 }
 
 /// The other hand.
@@ -81,7 +80,7 @@ pub fn require_object(stm: &Stm, id: &Name) -> Result<(), FailureReason> {
 
 /// Fails with `WrongLocation` unless `self.robotLocation` is `location`.
 pub fn require_robot_at(stm: &Stm, location: &Name) -> Result<(), FailureReason> {
-    match stm.reference(SELF_ID, "robotLocation") {
+    match stm.reference(ids::SELF, keys::ROBOT_LOCATION) {
         Some(at) if at.as_str() == location.as_str() => Ok(()),
         _ => Err(FailureReason::WrongLocation),
     }
@@ -89,7 +88,7 @@ pub fn require_robot_at(stm: &Stm, location: &Name) -> Result<(), FailureReason>
 
 /// Base pose (x, y, heading): `self.base.pose`, else the sensed pose.
 pub fn base_pose(ctx: &ActionContext<'_>) -> Pose {
-    ctx.stm.vec3(SELF_ID, "base.pose").unwrap_or(ctx.sensors.base.pose)
+    ctx.stm.vec3(ids::SELF, keys::BASE_POSE).unwrap_or(ctx.sensors.base.pose)
 }
 
 /// Base position as a point on the floor.
@@ -100,12 +99,12 @@ pub fn base_point(ctx: &ActionContext<'_>) -> Vec3 {
 
 /// Hand tool-centre point: `<hand>.hand.position`, else sensed.
 pub fn hand_position(ctx: &ActionContext<'_>, hand: usize) -> Vec3 {
-    Vec3::from(ctx.stm.vec3(hand_id(hand), "hand.position").unwrap_or(ctx.sensors.hands[hand].position))
+    Vec3::from(ctx.stm.vec3(hand_id(hand), keys::HAND_POSITION).unwrap_or(ctx.sensors.hands[hand].position))
 }
 
 /// Finger state: `<hand>.hand.grip`, else sensed.
 pub fn hand_grip(ctx: &ActionContext<'_>, hand: usize) -> GripState {
-    match ctx.stm.reference(hand_id(hand), "hand.grip") {
+    match ctx.stm.reference(hand_id(hand), keys::HAND_GRIP) {
         Some(symbol) => grip_from_symbol(symbol.as_str()).unwrap_or(ctx.sensors.hands[hand].grip),
         None => ctx.sensors.hands[hand].grip,
     }
@@ -113,24 +112,21 @@ pub fn hand_grip(ctx: &ActionContext<'_>, hand: usize) -> GripState {
 
 /// Wrist force (N): `<hand>.hand.force`, else sensed.
 pub fn hand_force(ctx: &ActionContext<'_>, hand: usize) -> f32 {
-    ctx.stm.float(hand_id(hand), "hand.force").map_or(ctx.sensors.hands[hand].wrist_force_n, |f| f as f32)
+    ctx.stm.float(hand_id(hand), keys::HAND_FORCE).map_or(ctx.sensors.hands[hand].wrist_force_n, |f| f as f32)
 }
 
-/// The `hand.grip` symbols of stm-keys.md.
+/// The grip state of a `hand.grip` symbol ([`keys::grip`]): the inverse of
+/// [`keys::grip_symbol`].
 pub fn grip_from_symbol(symbol: &str) -> Option<GripState> {
-    match symbol {
-        "open" => Some(GripState::Open),
-        "moving" => Some(GripState::Moving),
-        "closed-empty" => Some(GripState::ClosedEmpty),
-        "closed-on-object" => Some(GripState::ClosedOnObject),
-        _ => None,
-    }
+    [GripState::Open, GripState::Moving, GripState::ClosedEmpty, GripState::ClosedOnObject]
+        .into_iter()
+        .find(|&state| keys::grip_symbol(state) == symbol)
 }
 
 /// Whether STM believes `hand` holds something: `handEmpty` = false, or the
 /// fingers are closed on an object.
 pub fn hand_busy(ctx: &ActionContext<'_>, hand: usize) -> bool {
-    ctx.stm.bool(hand_id(hand), "handEmpty") == Some(false) || hand_grip(ctx, hand) == GripState::ClosedOnObject
+    ctx.stm.bool(hand_id(hand), keys::HAND_EMPTY) == Some(false) || hand_grip(ctx, hand) == GripState::ClosedOnObject
 }
 
 /// A perceived `Vec3` key with the age of its last write (ns), if it is within its

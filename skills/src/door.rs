@@ -28,6 +28,7 @@
 //! hand lets go and backs off, then the skill reports `DoorDidNotOpen` /
 //! `DoorDidNotClose`, leaving the arm free for the planner's next attempt.
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
 
 use crate::action::{Action, ActionContext, Status};
@@ -279,16 +280,16 @@ impl DoorMotion {
             return Err(FailureReason::HandNotEmpty);
         }
         let l = location.as_str();
-        let hinge = ctx.stm.vec3(l, "door.hinge").map(Vec3::from).ok_or(FailureReason::WrongLocation)?;
+        let hinge = ctx.stm.vec3(l, keys::DOOR_HINGE).map(Vec3::from).ok_or(FailureReason::WrongLocation)?;
         let handle = door_handle(ctx, l).ok_or(FailureReason::WrongLocation)?;
         let angle = door_angle(ctx, l).ok_or(FailureReason::WrongLocation)?;
-        let right_hinged = match config.config_value("hinge_side") {
+        let right_hinged = match config.config_value(keys::config::HINGE_SIDE) {
             Some(Value::Symbol(side)) if side == "left" => false,
             Some(Value::Symbol(side)) if side == "right" => true,
             Some(_) => return Err(FailureReason::InvalidCommand),
             None => DOOR_RIGHT_HINGED,
         };
-        let standoff = match config.config_value("handle_standoff") {
+        let standoff = match config.config_value(keys::config::HANDLE_STANDOFF) {
             Some(Value::Float(m)) => m as f32,
             _ => DOOR_HANDLE_STANDOFF_M,
         };
@@ -329,11 +330,11 @@ impl DoorMotion {
         let l = self.location.as_str();
         let now = ctx.now_ns;
         let written = match self.mode {
-            DoorMode::Partial => body::write(ctx.stm, l, "objPartialOpen", Value::Bool(true), now),
-            DoorMode::Complete => body::write(ctx.stm, l, "objOpen", Value::Bool(true), now)
-                .and_then(|()| body::write(ctx.stm, l, "objPartialOpen", Value::Bool(false), now)),
-            DoorMode::Close => body::write(ctx.stm, l, "objOpen", Value::Bool(false), now)
-                .and_then(|()| body::write(ctx.stm, l, "objPartialOpen", Value::Bool(false), now)),
+            DoorMode::Partial => body::write(ctx.stm, l, keys::OBJ_PARTIAL_OPEN, Value::Bool(true), now),
+            DoorMode::Complete => body::write(ctx.stm, l, keys::OBJ_OPEN, Value::Bool(true), now)
+                .and_then(|()| body::write(ctx.stm, l, keys::OBJ_PARTIAL_OPEN, Value::Bool(false), now)),
+            DoorMode::Close => body::write(ctx.stm, l, keys::OBJ_OPEN, Value::Bool(false), now)
+                .and_then(|()| body::write(ctx.stm, l, keys::OBJ_PARTIAL_OPEN, Value::Bool(false), now)),
         };
         match written {
             Ok(()) => Status::Succeeded,
@@ -512,12 +513,15 @@ impl DoorMotion {
 
 /// `l.door.angle`, else the sensed door of that name.
 pub fn door_angle(ctx: &ActionContext<'_>, location: &str) -> Option<f32> {
-    ctx.stm.float(location, "door.angle").map(|a| a as f32).or_else(|| ctx.sensors.door(location).map(|d| d.angle_rad))
+    ctx.stm
+        .float(location, keys::DOOR_ANGLE)
+        .map(|a| a as f32)
+        .or_else(|| ctx.sensors.door(location).map(|d| d.angle_rad))
 }
 
 /// `l.door.handle`, else the sensed door of that name.
 pub fn door_handle(ctx: &ActionContext<'_>, location: &str) -> Option<Vec3> {
-    ctx.stm.vec3(location, "door.handle").or_else(|| ctx.sensors.door(location).map(|d| d.handle)).map(Vec3::from)
+    ctx.stm.vec3(location, keys::DOOR_HANDLE).or_else(|| ctx.sensors.door(location).map(|d| d.handle)).map(Vec3::from)
 }
 
 /// Opens a door partially (right hand pulls the handle) or completely (left hand
@@ -546,7 +550,7 @@ impl Action for OpenDoor {
         config: &ActionConfigResponse,
         ctx: &mut ActionContext<'_>,
     ) -> Result<(), FailureReason> {
-        let mode = match config.config_value("mode") {
+        let mode = match config.config_value(keys::config::MODE) {
             Some(Value::Symbol(s)) if s == "partial" => DoorMode::Partial,
             Some(Value::Symbol(s)) if s == "complete" => DoorMode::Complete,
             Some(_) => return Err(FailureReason::InvalidCommand),

@@ -4,6 +4,7 @@
 //! State machine: `Driving` (base GoTo the pose; within tolerance and not moving for
 //! [`GOTO_SETTLE_TICKS`]) → success; out of time → `BaseNotArrived`.
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{ActionConfigResponse, BaseMode, FailureReason, LEFT_HAND, OacInstance, RIGHT_HAND};
 
 use crate::action::{Action, ActionContext, Status};
@@ -61,7 +62,7 @@ impl Action for GoTo {
     ) -> Result<(), FailureReason> {
         let [_from, to] = body::params::<2>(oac)?;
         body::require_object(ctx.stm, &to)?;
-        let target = ctx.stm.vec3(to.as_str(), "base.pose").ok_or(FailureReason::WrongLocation)?;
+        let target = ctx.stm.vec3(to.as_str(), keys::BASE_POSE).ok_or(FailureReason::WrongLocation)?;
         let distance = geom::dist_xy(body::base_pose(ctx), target);
         let drive_ticks = distance / BASE_SPEED_M_S * TICK_HZ as f32 * GOTO_TIMEOUT_SLACK;
         *self = GoTo { target, budget_ticks: GOTO_BASE_TIMEOUT_TICKS + drive_ticks as u32, ..GoTo::new() };

@@ -27,6 +27,7 @@
 //! opening). LTM configuration `approach` = `front`/`horizontal`/`top` overrides
 //! the default.
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
 
 use crate::action::{Action, ActionContext, Status};
@@ -176,14 +177,17 @@ impl GraspCore {
             return Err(FailureReason::HandNotEmpty);
         }
         // Seen within its decay horizon: servo at once; seen before: look first.
-        let (point, phase) = match body::perceived_vec3(ctx, object.as_str(), "ivt.world_point") {
+        let (point, phase) = match body::perceived_vec3(ctx, object.as_str(), keys::IVT_WORLD_POINT) {
             Some((point, _age)) => (point, GraspPhase::PreGrasp),
             None => (
-                ctx.stm.vec3(object.as_str(), "ivt.world_point").map(Vec3::from).ok_or(FailureReason::TargetNotSeen)?,
+                ctx.stm
+                    .vec3(object.as_str(), keys::IVT_WORLD_POINT)
+                    .map(Vec3::from)
+                    .ok_or(FailureReason::TargetNotSeen)?,
                 GraspPhase::Verify,
             ),
         };
-        let approach = match config.config_value("approach") {
+        let approach = match config.config_value(keys::config::APPROACH) {
             Some(Value::Symbol(s)) => Approach::from_symbol(s.as_str()).unwrap_or(default_approach),
             _ => default_approach,
         };
@@ -193,7 +197,7 @@ impl GraspCore {
             hand,
             approach,
             dir: body::direction_from_base(ctx, point),
-            size: ctx.stm.vec3(object.as_str(), "ivt.size").map_or(Vec3::ZERO, Vec3::from),
+            size: ctx.stm.vec3(object.as_str(), keys::IVT_SIZE).map_or(Vec3::ZERO, Vec3::from),
             target: point,
             phase,
             ..GraspCore::new()
@@ -229,7 +233,7 @@ impl GraspCore {
         body::hold_arm(ctx, self.hand);
         self.phase = GraspPhase::Done;
         if reason == FailureReason::TargetNotSeen
-            && ctx.stm.value(self.object.as_str(), "objLocation") == Some(Value::Ref(self.location))
+            && ctx.stm.value(self.object.as_str(), keys::OBJ_LOCATION) == Some(Value::Ref(self.location))
         {
             // The camera looked where STM places it and did not see it there.
             for key in crate::look::LOCATION_FACTS {
@@ -241,7 +245,7 @@ impl GraspCore {
 
     /// Follows the object while it is seen; `false` when it has been lost too long.
     fn track(&mut self, ctx: &ActionContext<'_>) -> bool {
-        match body::fresh_vec3(ctx, self.object.as_str(), "ivt.world_point", TARGET_FRESH_NS) {
+        match body::fresh_vec3(ctx, self.object.as_str(), keys::IVT_WORLD_POINT, TARGET_FRESH_NS) {
             Some(point) => {
                 self.target = geom::smooth(self.target, point, TARGET_SMOOTHING);
                 self.unseen = Ticks(0);
@@ -253,12 +257,12 @@ impl GraspCore {
 
     fn write_effects(&self, ctx: &mut ActionContext<'_>) -> Result<(), FailureReason> {
         let x = self.object.as_str();
-        body::write(ctx.stm, x, "inHand", body::hand_ref(self.hand), ctx.now_ns)?;
-        body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(false), ctx.now_ns)?;
+        body::write(ctx.stm, x, keys::IN_HAND, body::hand_ref(self.hand), ctx.now_ns)?;
+        body::write(ctx.stm, body::hand_id(self.hand), keys::HAND_EMPTY, Value::Bool(false), ctx.now_ns)?;
         body::write(ctx.stm, x, body::GRASP_OFFSET_KEY, Value::Vec3(self.grip_offset.to_array()), ctx.now_ns)?;
-        ctx.stm.unset(x, "objLocation");
-        ctx.stm.unset(x, "onSurface");
-        ctx.stm.unset(x, "onTopOf");
+        ctx.stm.unset(x, keys::OBJ_LOCATION);
+        ctx.stm.unset(x, keys::ON_SURFACE);
+        ctx.stm.unset(x, keys::ON_TOP_OF);
         Ok(())
     }
 
@@ -277,7 +281,8 @@ impl GraspCore {
             GraspPhase::Verify => {
                 body::hold_arm(ctx, hand);
                 body::look_at(ctx, self.target);
-                if let Some(point) = body::fresh_vec3(ctx, self.object.as_str(), "ivt.world_point", TARGET_FRESH_NS) {
+                if let Some(point) = body::fresh_vec3(ctx, self.object.as_str(), keys::IVT_WORLD_POINT, TARGET_FRESH_NS)
+                {
                     self.target = point;
                     self.unseen = Ticks(0);
                     self.dir = body::direction_from_base(ctx, point);

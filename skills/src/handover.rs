@@ -11,6 +11,7 @@
 //! (fingers open) → `Withdraw` → success, writing `handedOver(x)`,
 //! `handEmpty(h)` and removing `inHand(x)`.
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
 
 use crate::action::{Action, ActionContext, Status};
@@ -107,10 +108,10 @@ impl HandOverObject {
 
     fn write_effects(&self, ctx: &mut ActionContext<'_>) -> Result<(), FailureReason> {
         let x = self.object.as_str();
-        body::write(ctx.stm, x, "handedOver", Value::Bool(true), ctx.now_ns)?;
-        ctx.stm.unset(x, "inHand");
+        body::write(ctx.stm, x, keys::HANDED_OVER, Value::Bool(true), ctx.now_ns)?;
+        ctx.stm.unset(x, keys::IN_HAND);
         ctx.stm.unset(x, body::GRASP_OFFSET_KEY);
-        body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(true), ctx.now_ns)
+        body::write(ctx.stm, body::hand_id(self.hand), keys::HAND_EMPTY, Value::Bool(true), ctx.now_ns)
     }
 }
 
@@ -126,7 +127,7 @@ impl Action for HandOverObject {
         body::require_object(ctx.stm, &object)?;
         body::require_object(ctx.stm, &location)?;
         body::require_robot_at(ctx.stm, &location)?;
-        let believed = ctx.stm.reference(object.as_str(), "inHand");
+        let believed = ctx.stm.reference(object.as_str(), keys::IN_HAND);
         if believed.is_none_or(|h| body::hand_index(&h) != Some(hand))
             || body::hand_grip(ctx, hand) != GripState::ClosedOnObject
         {

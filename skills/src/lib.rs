@@ -12,7 +12,10 @@
 //!   refreshed by the perception handlers this tick), the sensor frame, and the
 //!   [`MotorCommand`](spoac_ipc_schema::MotorCommand) the skill writes in place.
 //! * [`Skill`] holds any of the ten skills by value; [`Skill::for_action`] picks one
-//!   by the LTM action name ([`ACTION_NAMES`]).
+//!   by the LTM action name ([`ACTION_NAMES`], the shared registry's
+//!   `keys::ACTIONS`). A skill reads its configuration only under the keys
+//!   registered for its action in `keys::ACTION_CONFIG_KEYS` (`keys::config::*`),
+//!   the same registry the LTM loader checks OACs against.
 //! * The skills: [`GoTo`], [`Grasp`] / [`BoxGrasp`] (visual servoing on
 //!   `ivt.world_point`), [`Place`], [`OpenDoor`] (partial / complete) and
 //!   [`CloseDoor`] (along the door's arc around `door.hinge`, checked on
@@ -21,11 +24,11 @@
 //!
 //! Skills read perceived state and write the thesis's assumption-only effects
 //! (`inHand`, `handEmpty`, `handedOver`, `objOpen`, `objPartialOpen`, section 5.1)
-//! with the keys of `docs/stm-keys.md`, and only on success; a failure says what the
-//! skill detected. Inside `start` and the hooks nothing allocates, blocks, logs or
-//! loops without a bound (tested with a counting allocator). Time limits and
-//! tolerances are named constants in each skill's module, in ticks at
-//! [`TICK_HZ`](body::TICK_HZ) and SI units.
+//! with the keys of `docs/stm-keys.md` (the constants of `spoac_ipc_schema::keys`),
+//! and only on success; a failure says what the skill detected. Inside `start` and
+//! the hooks nothing allocates, blocks, logs or loops without a bound (tested with
+//! a counting allocator). Time limits and tolerances are named constants in each
+//! skill's module, in ticks at [`TICK_HZ`](body::TICK_HZ) and SI units.
 //!
 //! An STM write that fails for capacity (an object already holding all its
 //! properties) has no reason code of its own in `FailureReason`; the skills report it
@@ -67,6 +70,9 @@ mod super_oac;
 
 #[cfg(test)]
 mod rig;
+
+#[cfg(test)]
+mod config_tests;
 
 pub use action::{Action, ActionContext, Status};
 pub use door::{

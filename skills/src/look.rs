@@ -15,8 +15,8 @@
 //! are removed (a person moved it), so the planner stops planning with a stale
 //! location and the robot searches for it instead.
 
+use spoac_ipc_schema::keys::{self, ids};
 use spoac_ipc_schema::{ActionConfigResponse, FailureReason, Name, OacInstance, Value};
-use spoac_memory::SELF_ID;
 
 use crate::action::{Action, ActionContext, Status};
 use crate::body::{self, TICK_HZ, Ticks};
@@ -39,7 +39,7 @@ pub const HEAD_TURN_TIMEOUT_TICKS: u32 = 3 * TICK_HZ;
 /// Objects one sweep can find missing (more are left for the next sweep).
 pub const MAX_MISSING_PER_SWEEP: usize = 8;
 /// The facts a sweep removes from an object that was not where STM placed it.
-pub const LOCATION_FACTS: [&str; 3] = ["objLocation", "onSurface", "onTopOf"];
+pub const LOCATION_FACTS: [&str; 3] = [keys::OBJ_LOCATION, keys::ON_SURFACE, keys::ON_TOP_OF];
 
 /// Sweeps the head over the workspace.
 #[derive(Debug, Clone, Copy, Default)]
@@ -91,13 +91,13 @@ fn config_angle(config: &ActionConfigResponse, key: &str, default: f32) -> f32 {
 /// was not seen since `since_ns` (held objects are exempt: IVT does not see them).
 /// Returns how many were found missing.
 pub fn forget_unseen(ctx: &mut ActionContext<'_>, since_ns: u64) -> usize {
-    let Some(here) = ctx.stm.reference(SELF_ID, "robotLocation") else { return 0 };
+    let Some(here) = ctx.stm.reference(ids::SELF, keys::ROBOT_LOCATION) else { return 0 };
     let mut missing = [Name::EMPTY; MAX_MISSING_PER_SWEEP];
     let mut count = 0;
     for object in ctx.stm.objects() {
-        let placed_here = object.value("objLocation") == Some(Value::Ref(here));
-        let held = object.get("inHand").is_some();
-        let seen = object.get("ivt.seen").is_some_and(|p| p.stamp_ns >= since_ns);
+        let placed_here = object.value(keys::OBJ_LOCATION) == Some(Value::Ref(here));
+        let held = object.get(keys::IN_HAND).is_some();
+        let seen = object.get(keys::IVT_SEEN).is_some_and(|p| p.stamp_ns >= since_ns);
         if placed_here && !held && !seen && count < MAX_MISSING_PER_SWEEP {
             missing[count] = *object.id();
             count += 1;
@@ -120,8 +120,8 @@ impl Action for LookAround {
     ) -> Result<(), FailureReason> {
         body::params::<0>(oac)?;
         *self = LookAround {
-            pan_rad: config_angle(config, "pan", DEFAULT_PAN_RAD),
-            tilt_rad: config_angle(config, "tilt", DEFAULT_TILT_RAD),
+            pan_rad: config_angle(config, keys::config::PAN, DEFAULT_PAN_RAD),
+            tilt_rad: config_angle(config, keys::config::TILT, DEFAULT_TILT_RAD),
             started: true,
             started_ns: ctx.now_ns,
             ..LookAround::new()

@@ -9,6 +9,7 @@
 //! receiver must still hold, else `ObjectSlipped`) → success, writing
 //! `inHand(x) = h2`, `handEmpty(h1)`, `handEmpty(h2)` = false.
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
 
 use crate::action::{Action, ActionContext, Status};
@@ -103,10 +104,10 @@ impl PassObject {
     fn write_effects(&self, ctx: &mut ActionContext<'_>) -> Result<(), FailureReason> {
         let now = ctx.now_ns;
         let x = self.object.as_str();
-        body::write(ctx.stm, x, "inHand", body::hand_ref(self.receiver), now)?;
+        body::write(ctx.stm, x, keys::IN_HAND, body::hand_ref(self.receiver), now)?;
         body::write(ctx.stm, x, body::GRASP_OFFSET_KEY, Value::Vec3(self.receiver_offset.to_array()), now)?;
-        body::write(ctx.stm, body::hand_id(self.giver), "handEmpty", Value::Bool(true), now)?;
-        body::write(ctx.stm, body::hand_id(self.receiver), "handEmpty", Value::Bool(false), now)
+        body::write(ctx.stm, body::hand_id(self.giver), keys::HAND_EMPTY, Value::Bool(true), now)?;
+        body::write(ctx.stm, body::hand_id(self.receiver), keys::HAND_EMPTY, Value::Bool(false), now)
     }
 }
 
@@ -121,7 +122,7 @@ impl Action for PassObject {
         let giver = body::require_hand(&giver)?;
         let receiver = body::require_hand(&receiver)?;
         body::require_object(ctx.stm, &object)?;
-        let believed = ctx.stm.reference(object.as_str(), "inHand");
+        let believed = ctx.stm.reference(object.as_str(), keys::IN_HAND);
         if believed.is_none_or(|h| body::hand_index(&h) != Some(giver))
             || body::hand_grip(ctx, giver) != GripState::ClosedOnObject
         {

@@ -8,6 +8,7 @@
 //! `onSurface(x)` and removing `inHand(x)`. Not holding at start → `NotHolding`;
 //! the object leaving the fingers before `Release` → `ObjectSlipped`.
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
 
 use crate::action::{Action, ActionContext, Status};
@@ -112,10 +113,10 @@ impl Place {
 
     fn write_effects(&self, ctx: &mut ActionContext<'_>) -> Result<(), FailureReason> {
         let x = self.object.as_str();
-        ctx.stm.unset(x, "inHand");
+        ctx.stm.unset(x, keys::IN_HAND);
         ctx.stm.unset(x, body::GRASP_OFFSET_KEY);
-        body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(true), ctx.now_ns)?;
-        body::write(ctx.stm, x, "objLocation", Value::Ref(self.location), ctx.now_ns)?;
+        body::write(ctx.stm, body::hand_id(self.hand), keys::HAND_EMPTY, Value::Bool(true), ctx.now_ns)?;
+        body::write(ctx.stm, x, keys::OBJ_LOCATION, Value::Ref(self.location), ctx.now_ns)?;
         body::write(
             ctx.stm,
             x,
@@ -123,7 +124,7 @@ impl Place {
             Value::Vec3((self.release_at - self.grip_offset).to_array()),
             ctx.now_ns,
         )?;
-        body::write(ctx.stm, x, "onSurface", Value::Bool(true), ctx.now_ns)
+        body::write(ctx.stm, x, keys::ON_SURFACE, Value::Bool(true), ctx.now_ns)
     }
 }
 
@@ -131,11 +132,11 @@ impl Place {
 /// [`PLACE_CLEARANCE_XY_M`] of `point` (its last seen or placed position).
 fn place_is_free(ctx: &ActionContext<'_>, object: &Name, location: &Name, point: Vec3) -> bool {
     ctx.stm.objects().iter().all(|other| {
-        if other.id() == object || other.value("objLocation") != Some(Value::Ref(*location)) {
+        if other.id() == object || other.value(keys::OBJ_LOCATION) != Some(Value::Ref(*location)) {
             return true;
         }
         // The newer of where it was put and where it was last seen.
-        let newest = match (other.get(PLACED_AT_KEY), other.get("ivt.world_point")) {
+        let newest = match (other.get(PLACED_AT_KEY), other.get(keys::IVT_WORLD_POINT)) {
             (Some(placed), Some(seen)) => Some(if placed.stamp_ns >= seen.stamp_ns { placed } else { seen }),
             (placed, seen) => placed.or(seen),
         };
@@ -164,18 +165,18 @@ impl Action for Place {
         body::require_object(ctx.stm, &object)?;
         body::require_object(ctx.stm, &location)?;
         body::require_robot_at(ctx.stm, &location)?;
-        let believed = ctx.stm.reference(object.as_str(), "inHand");
+        let believed = ctx.stm.reference(object.as_str(), keys::IN_HAND);
         if believed.is_none_or(|h| body::hand_index(&h) != Some(hand))
             || body::hand_grip(ctx, hand) != GripState::ClosedOnObject
         {
             return Err(FailureReason::NotHolding);
         }
         let place =
-            ctx.stm.vec3(location.as_str(), "surface.place").map(Vec3::from).ok_or(FailureReason::WrongLocation)?;
-        let surface_z = ctx.stm.float(location.as_str(), "surface.height").map_or(place.z, |h| h as f32);
+            ctx.stm.vec3(location.as_str(), keys::SURFACE_PLACE).map(Vec3::from).ok_or(FailureReason::WrongLocation)?;
+        let surface_z = ctx.stm.float(location.as_str(), keys::SURFACE_HEIGHT).map_or(place.z, |h| h as f32);
         // Where in the hand the object sits (the camera does not see it there).
         let grip_offset = ctx.stm.vec3(object.as_str(), body::GRASP_OFFSET_KEY).map_or(Vec3::ZERO, Vec3::from);
-        let half_height = ctx.stm.vec3(object.as_str(), "ivt.size").map_or(UNKNOWN_HALF_HEIGHT_M, |s| s[2] * 0.5);
+        let half_height = ctx.stm.vec3(object.as_str(), keys::IVT_SIZE).map_or(UNKNOWN_HALF_HEIGHT_M, |s| s[2] * 0.5);
         let dir = body::direction_from_base(ctx, place);
         let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
         let object_goal = Vec3::new(place.x, place.y, surface_z + half_height + PLACE_CLEARANCE_M);

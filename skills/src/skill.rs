@@ -2,24 +2,14 @@
 //! the executive can hold the running action in place — enum dispatch, no `Box`,
 //! no allocation when an OAC starts.
 
-use spoac_ipc_schema::{ActionConfigResponse, ActionOutcome, FailureReason, OacInstance};
+use spoac_ipc_schema::{ActionConfigResponse, ActionOutcome, FailureReason, OacInstance, keys};
 
 use crate::action::{Action, ActionContext, Status};
 use crate::{BoxGrasp, CloseDoor, GoTo, Grasp, HandOverObject, LookAround, OpenDoor, PassObject, Place, SuperOac};
 
-/// The LTM action names the skills implement, in [`Skill`] order.
-pub const ACTION_NAMES: [&str; 10] = [
-    "GoTo",
-    "Grasp",
-    "BoxGrasp",
-    "Place",
-    "OpenDoor",
-    "CloseDoor",
-    "PassObject",
-    "HandOverObject",
-    "LookAround",
-    "SuperOAC",
-];
+/// The LTM action names the skills implement, in [`Skill`] order: the shared
+/// registry's [`keys::ACTIONS`], which the LTM loader checks OACs against.
+pub const ACTION_NAMES: [&str; 10] = keys::ACTIONS;
 
 /// One of the ten skills, ready to start.
 #[derive(Debug, Clone, Copy)]
@@ -47,28 +37,36 @@ pub enum Skill {
     SuperOac(SuperOac),
 }
 
+/// Every skill unstarted, at the index of its name in [`ACTION_NAMES`] (a static:
+/// one copy, copied out when an OAC starts).
+static UNSTARTED: [Skill; ACTION_NAMES.len()] = [
+    Skill::GoTo(GoTo::new()),
+    Skill::Grasp(Grasp::new()),
+    Skill::BoxGrasp(BoxGrasp::new()),
+    Skill::Place(Place::new()),
+    Skill::OpenDoor(OpenDoor::new()),
+    Skill::CloseDoor(CloseDoor::new()),
+    Skill::PassObject(PassObject::new()),
+    Skill::HandOverObject(HandOverObject::new()),
+    Skill::LookAround(LookAround::new()),
+    Skill::SuperOac(SuperOac::new()),
+];
+
 impl Skill {
     /// The unstarted skill for an LTM action name (`"GoTo"`, `"BoxGrasp"`,
     /// `"SuperOAC"`, …); `None` for a name no skill implements.
     pub fn for_action(name: &str) -> Option<Skill> {
-        Some(match name {
-            "GoTo" => Skill::GoTo(GoTo::new()),
-            "Grasp" => Skill::Grasp(Grasp::new()),
-            "BoxGrasp" => Skill::BoxGrasp(BoxGrasp::new()),
-            "Place" => Skill::Place(Place::new()),
-            "OpenDoor" => Skill::OpenDoor(OpenDoor::new()),
-            "CloseDoor" => Skill::CloseDoor(CloseDoor::new()),
-            "PassObject" => Skill::PassObject(PassObject::new()),
-            "HandOverObject" => Skill::HandOverObject(HandOverObject::new()),
-            "LookAround" => Skill::LookAround(LookAround::new()),
-            "SuperOAC" => Skill::SuperOac(SuperOac::new()),
-            _ => return None,
-        })
+        ACTION_NAMES.iter().position(|action| *action == name).map(|index| UNSTARTED[index])
     }
 
     /// The LTM action name of this skill.
     pub fn action_name(&self) -> &'static str {
-        ACTION_NAMES[match self {
+        ACTION_NAMES[self.index()]
+    }
+
+    /// The index of this skill's variant in [`ACTION_NAMES`] and `UNSTARTED`.
+    fn index(&self) -> usize {
+        match self {
             Skill::GoTo(_) => 0,
             Skill::Grasp(_) => 1,
             Skill::BoxGrasp(_) => 2,
@@ -79,7 +77,7 @@ impl Skill {
             Skill::HandOverObject(_) => 7,
             Skill::LookAround(_) => 8,
             Skill::SuperOac(_) => 9,
-        }]
+        }
     }
 }
 
@@ -143,6 +141,25 @@ mod tests {
         }
         assert!(Skill::for_action("Teleport").is_none());
         assert!(Skill::for_action("goto").is_none(), "LTM action names are case-sensitive");
+    }
+
+    #[test]
+    fn each_registered_action_has_exactly_one_skill_variant() {
+        assert_eq!(ACTION_NAMES, keys::ACTIONS);
+        let variants: Vec<core::mem::Discriminant<Skill>> = keys::ACTIONS
+            .iter()
+            .map(|name| {
+                core::mem::discriminant(&Skill::for_action(name).unwrap_or_else(|| panic!("no skill for {name}")))
+            })
+            .collect();
+        for (i, variant) in variants.iter().enumerate() {
+            assert!(!variants[i + 1..].contains(variant), "{} shares a skill with another action", keys::ACTIONS[i]);
+        }
+        for (index, skill) in UNSTARTED.iter().enumerate() {
+            assert_eq!(skill.index(), index, "UNSTARTED[{index}] is {skill:?}");
+            assert_eq!(skill.action_name(), keys::ACTIONS[index]);
+        }
+        assert_eq!(Skill::for_action(keys::SUPER_OAC_ACTION).map(|s| s.action_name()), Some(keys::SUPER_OAC_ACTION));
     }
 }
 

@@ -28,6 +28,7 @@
 //! hand lets go and backs off, then the skill reports `DoorDidNotOpen` /
 //! `DoorDidNotClose`, leaving the arm free for the planner's next attempt.
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
 
 use crate::action::{Action, ActionContext, Status};
@@ -93,23 +94,18 @@ pub struct DoorArc {
 impl DoorArc {
     /// The arc through `handle` at opening `angle` around the vertical axis through
     /// `hinge`, opening in `sense` (+1 counter-clockwise seen from above, z up).
-    /// `None` when the handle sits on the axis.
-    pub fn new(hinge: Vec3, handle: Vec3, angle: f32, sense: f32) -> Option<DoorArc> {
+    /// `None` when the handle sits on the axis. Hinge and handle are perceived
+    /// points: vectors or the `[f32; 3]` of STM and the sensor frame.
+    pub fn new(hinge: impl Into<Vec3>, handle: impl Into<Vec3>, angle: f32, sense: f32) -> Option<DoorArc> {
+        let (hinge, handle) = (hinge.into(), handle.into());
         let radius = geom::dist_xy(handle, hinge);
         if radius < 0.05 {
             return None;
         }
-        let rel = geom::sub(handle, hinge);
-        let phase = rel[1].atan2(rel[0]);
+        let rel = handle - hinge;
+        let phase = rel.y.atan2(rel.x);
         let sense = if sense < 0.0 { -1.0 } else { 1.0 };
-        Some(DoorArc {
-            hinge,
-            radius,
-            closed_phase: phase - sense * angle,
-            sense,
-            height: handle[2],
-            panel_offset: 0.0,
-        })
+        Some(DoorArc { hinge, radius, closed_phase: phase - sense * angle, sense, height: handle.z, panel_offset: 0.0 })
     }
 
     /// The sense of opening of a door hinged on the right (`true`) or left, as seen
@@ -148,19 +144,19 @@ impl DoorArc {
     /// The point at door `angle`, distance `radius` from the axis, at handle height.
     pub fn point(&self, angle: f32, radius: f32) -> Vec3 {
         let phase = self.closed_phase + self.sense * angle;
-        [self.hinge[0] + radius * phase.cos(), self.hinge[1] + radius * phase.sin(), self.height]
+        Vec3::new(self.hinge.x + radius * phase.cos(), self.hinge.y + radius * phase.sin(), self.height)
     }
 
     /// The unit direction in which the door at `angle` moves when opening.
     pub fn tangent(&self, angle: f32) -> Vec3 {
         let phase = self.closed_phase + self.sense * angle;
-        [-self.sense * phase.sin(), self.sense * phase.cos(), 0.0]
+        Vec3::new(-self.sense * phase.sin(), self.sense * phase.cos(), 0.0)
     }
 
     /// The door angle of the radial line through `p`.
     pub fn angle_of(&self, p: Vec3) -> f32 {
-        let rel = geom::sub(p, self.hinge);
-        self.sense * geom::wrap_angle(rel[1].atan2(rel[0]) - self.closed_phase)
+        let rel = p - self.hinge;
+        self.sense * geom::wrap_angle(rel.y.atan2(rel.x) - self.closed_phase)
     }
 }
 
@@ -222,7 +218,7 @@ impl DoorMotion {
             hand: 0,
             mode: DoorMode::Partial,
             arc: DoorArc {
-                hinge: [0.0; 3],
+                hinge: Vec3::ZERO,
                 radius: 0.0,
                 closed_phase: 0.0,
                 sense: 1.0,
@@ -284,16 +280,16 @@ impl DoorMotion {
             return Err(FailureReason::HandNotEmpty);
         }
         let l = location.as_str();
-        let hinge = ctx.stm.vec3(l, "door.hinge").ok_or(FailureReason::WrongLocation)?;
+        let hinge = ctx.stm.vec3(l, keys::DOOR_HINGE).map(Vec3::from).ok_or(FailureReason::WrongLocation)?;
         let handle = door_handle(ctx, l).ok_or(FailureReason::WrongLocation)?;
         let angle = door_angle(ctx, l).ok_or(FailureReason::WrongLocation)?;
-        let right_hinged = match config.config_value("hinge_side") {
+        let right_hinged = match config.config_value(keys::config::HINGE_SIDE) {
             Some(Value::Symbol(side)) if side == "left" => false,
             Some(Value::Symbol(side)) if side == "right" => true,
             Some(_) => return Err(FailureReason::InvalidCommand),
             None => DOOR_RIGHT_HINGED,
         };
-        let standoff = match config.config_value("handle_standoff") {
+        let standoff = match config.config_value(keys::config::HANDLE_STANDOFF) {
             Some(Value::Float(m)) => m as f32,
             _ => DOOR_HANDLE_STANDOFF_M,
         };
@@ -334,11 +330,11 @@ impl DoorMotion {
         let l = self.location.as_str();
         let now = ctx.now_ns;
         let written = match self.mode {
-            DoorMode::Partial => body::write(ctx.stm, l, "objPartialOpen", Value::Bool(true), now),
-            DoorMode::Complete => body::write(ctx.stm, l, "objOpen", Value::Bool(true), now)
-                .and_then(|()| body::write(ctx.stm, l, "objPartialOpen", Value::Bool(false), now)),
-            DoorMode::Close => body::write(ctx.stm, l, "objOpen", Value::Bool(false), now)
-                .and_then(|()| body::write(ctx.stm, l, "objPartialOpen", Value::Bool(false), now)),
+            DoorMode::Partial => body::write(ctx.stm, l, keys::OBJ_PARTIAL_OPEN, Value::Bool(true), now),
+            DoorMode::Complete => body::write(ctx.stm, l, keys::OBJ_OPEN, Value::Bool(true), now)
+                .and_then(|()| body::write(ctx.stm, l, keys::OBJ_PARTIAL_OPEN, Value::Bool(false), now)),
+            DoorMode::Close => body::write(ctx.stm, l, keys::OBJ_OPEN, Value::Bool(false), now)
+                .and_then(|()| body::write(ctx.stm, l, keys::OBJ_PARTIAL_OPEN, Value::Bool(false), now)),
         };
         match written {
             Ok(()) => Status::Succeeded,
@@ -351,14 +347,12 @@ impl DoorMotion {
         match self.mode {
             DoorMode::Partial => {
                 let handle = door_handle(ctx, self.location.as_str()).unwrap_or(self.arc.point(angle, self.arc.radius));
-                geom::add_scaled(handle, self.arc.tangent(angle), DOOR_PRE_CONTACT_M)
+                handle + self.arc.tangent(angle) * DOOR_PRE_CONTACT_M
             }
             DoorMode::Complete => {
                 self.arc.point(self.start_angle * GAP_ENTRY_FRACTION, self.arc.radius + GAP_ENTRY_MARGIN_M)
             }
-            DoorMode::Close => {
-                geom::add_scaled(self.arc.point(angle, self.push_radius()), self.arc.tangent(angle), DOOR_PRE_CONTACT_M)
-            }
+            DoorMode::Close => self.arc.point(angle, self.push_radius()) + self.arc.tangent(angle) * DOOR_PRE_CONTACT_M,
         }
     }
 
@@ -484,11 +478,9 @@ impl DoorMotion {
             DoorPhase::BackOff => {
                 let goal = match self.mode {
                     DoorMode::Complete => self.arc.point(angle - GAP_BACK_OFF_RAD, self.push_radius()),
-                    DoorMode::Partial | DoorMode::Close => geom::add_scaled(
-                        self.arc.point(angle, self.arc.radius),
-                        self.arc.tangent(angle),
-                        DOOR_BACK_OFF_M,
-                    ),
+                    DoorMode::Partial | DoorMode::Close => {
+                        self.arc.point(angle, self.arc.radius) + self.arc.tangent(angle) * DOOR_BACK_OFF_M
+                    }
                 };
                 body::reach(ctx, hand, goal, ARM_SPEED_M_S, GripCommand::Open);
                 if geom::dist(at, goal) <= body::REACH_TOLERANCE_M * 2.0 {
@@ -521,12 +513,15 @@ impl DoorMotion {
 
 /// `l.door.angle`, else the sensed door of that name.
 pub fn door_angle(ctx: &ActionContext<'_>, location: &str) -> Option<f32> {
-    ctx.stm.float(location, "door.angle").map(|a| a as f32).or_else(|| ctx.sensors.door(location).map(|d| d.angle_rad))
+    ctx.stm
+        .float(location, keys::DOOR_ANGLE)
+        .map(|a| a as f32)
+        .or_else(|| ctx.sensors.door(location).map(|d| d.angle_rad))
 }
 
 /// `l.door.handle`, else the sensed door of that name.
 pub fn door_handle(ctx: &ActionContext<'_>, location: &str) -> Option<Vec3> {
-    ctx.stm.vec3(location, "door.handle").or_else(|| ctx.sensors.door(location).map(|d| d.handle))
+    ctx.stm.vec3(location, keys::DOOR_HANDLE).or_else(|| ctx.sensors.door(location).map(|d| d.handle)).map(Vec3::from)
 }
 
 /// Opens a door partially (right hand pulls the handle) or completely (left hand
@@ -555,7 +550,7 @@ impl Action for OpenDoor {
         config: &ActionConfigResponse,
         ctx: &mut ActionContext<'_>,
     ) -> Result<(), FailureReason> {
-        let mode = match config.config_value("mode") {
+        let mode = match config.config_value(keys::config::MODE) {
             Some(Value::Symbol(s)) if s == "partial" => DoorMode::Partial,
             Some(Value::Symbol(s)) if s == "complete" => DoorMode::Complete,
             Some(_) => return Err(FailureReason::InvalidCommand),

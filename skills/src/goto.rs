@@ -4,11 +4,12 @@
 //! State machine: `Driving` (base GoTo the pose; within tolerance and not moving for
 //! [`GOTO_SETTLE_TICKS`]) → success; out of time → `BaseNotArrived`.
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{ActionConfigResponse, BaseMode, FailureReason, LEFT_HAND, OacInstance, RIGHT_HAND};
 
 use crate::action::{Action, ActionContext, Status};
 use crate::body::{self, TICK_HZ, Ticks};
-use crate::geom::{self, Vec3};
+use crate::geom::{self, Pose};
 
 /// Base speed limit (m/s).
 pub const BASE_SPEED_M_S: f32 = 0.4;
@@ -29,7 +30,7 @@ pub const GOTO_HEAD: [f32; 2] = [0.0, 0.4];
 /// Drives the base to a workspace's standing pose.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct GoTo {
-    target: Vec3,
+    target: Pose,
     budget_ticks: u32,
     elapsed: Ticks,
     settled: Ticks,
@@ -42,11 +43,11 @@ impl GoTo {
     }
 
     /// The standing pose it drives to (x, y, heading).
-    pub fn target(&self) -> Vec3 {
+    pub fn target(&self) -> Pose {
         self.target
     }
 
-    fn arrived(&self, pose: Vec3) -> bool {
+    fn arrived(&self, pose: Pose) -> bool {
         geom::dist_xy(pose, self.target) <= BASE_POSITION_TOLERANCE_M
             && geom::wrap_angle(pose[2] - self.target[2]).abs() <= BASE_HEADING_TOLERANCE_RAD
     }
@@ -61,7 +62,7 @@ impl Action for GoTo {
     ) -> Result<(), FailureReason> {
         let [_from, to] = body::params::<2>(oac)?;
         body::require_object(ctx.stm, &to)?;
-        let target = ctx.stm.vec3(to.as_str(), "base.pose").ok_or(FailureReason::WrongLocation)?;
+        let target = ctx.stm.vec3(to.as_str(), keys::BASE_POSE).ok_or(FailureReason::WrongLocation)?;
         let distance = geom::dist_xy(body::base_pose(ctx), target);
         let drive_ticks = distance / BASE_SPEED_M_S * TICK_HZ as f32 * GOTO_TIMEOUT_SLACK;
         *self = GoTo { target, budget_ticks: GOTO_BASE_TIMEOUT_TICKS + drive_ticks as u32, ..GoTo::new() };

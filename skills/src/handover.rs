@@ -11,6 +11,7 @@
 //! (fingers open) → `Withdraw` → success, writing `handedOver(x)`,
 //! `handEmpty(h)` and removing `inHand(x)`.
 
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripState, Name, OacInstance, Value};
 
 use crate::action::{Action, ActionContext, Status};
@@ -74,8 +75,8 @@ impl HandOverObject {
         HandOverObject {
             object: Name::EMPTY,
             hand: 0,
-            offer: [0.0; 3],
-            withdraw: [0.0; 3],
+            offer: Vec3::ZERO,
+            withdraw: Vec3::ZERO,
             force_sum: 0.0,
             baseline_n: 0.0,
             pulled: Ticks(0),
@@ -107,10 +108,10 @@ impl HandOverObject {
 
     fn write_effects(&self, ctx: &mut ActionContext<'_>) -> Result<(), FailureReason> {
         let x = self.object.as_str();
-        body::write(ctx.stm, x, "handedOver", Value::Bool(true), ctx.now_ns)?;
-        ctx.stm.unset(x, "inHand");
+        body::write(ctx.stm, x, keys::HANDED_OVER, Value::Bool(true), ctx.now_ns)?;
+        ctx.stm.unset(x, keys::IN_HAND);
         ctx.stm.unset(x, body::GRASP_OFFSET_KEY);
-        body::write(ctx.stm, body::hand_id(self.hand), "handEmpty", Value::Bool(true), ctx.now_ns)
+        body::write(ctx.stm, body::hand_id(self.hand), keys::HAND_EMPTY, Value::Bool(true), ctx.now_ns)
     }
 }
 
@@ -126,7 +127,7 @@ impl Action for HandOverObject {
         body::require_object(ctx.stm, &object)?;
         body::require_object(ctx.stm, &location)?;
         body::require_robot_at(ctx.stm, &location)?;
-        let believed = ctx.stm.reference(object.as_str(), "inHand");
+        let believed = ctx.stm.reference(object.as_str(), keys::IN_HAND);
         if believed.is_none_or(|h| body::hand_index(&h) != Some(hand))
             || body::hand_grip(ctx, hand) != GripState::ClosedOnObject
         {
@@ -136,13 +137,13 @@ impl Action for HandOverObject {
         let forward = geom::heading_dir(pose[2]);
         let right = geom::right_of(forward);
         let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
-        let front = geom::add_scaled([pose[0], pose[1], HANDOVER_HEIGHT_M], forward, HANDOVER_REACH_M);
-        let offer = geom::add_scaled(front, right, side * HANDOVER_SIDE_M);
+        let front = Vec3::new(pose[0], pose[1], HANDOVER_HEIGHT_M) + forward * HANDOVER_REACH_M;
+        let offer = front + right * (side * HANDOVER_SIDE_M);
         *self = HandOverObject {
             object,
             hand,
             offer,
-            withdraw: geom::add_scaled(offer, forward, -HANDOVER_WITHDRAW_M),
+            withdraw: offer + forward * -HANDOVER_WITHDRAW_M,
             phase: HandOverPhase::Settle,
             ..HandOverObject::new()
         };

@@ -80,7 +80,10 @@ pub fn parse_call(text: &str) -> Result<Call<'_>, CallError> {
     };
     let start = text.len() - text.trim_start().len();
     let Some(open) = text.find('(') else {
-        return Err(error(text.trim_end().len(), "`(` after the name"));
+        // Point just past the name (and any space after it), where `(` belongs.
+        let name_end = text[start..].find(|c: char| !is_name_char(c)).map_or(text.len(), |i| start + i);
+        let at = name_end + (text[name_end..].len() - text[name_end..].trim_start().len());
+        return Err(error(at.min(text.trim_end().len()), "`(` after the name"));
     };
     let name = text[start..open].trim_end();
     if name.is_empty() {
@@ -160,8 +163,9 @@ mod tests {
 
     #[test]
     fn malformed_calls_name_the_column_and_what_was_expected() {
-        let cases: [(&str, usize, &str); 8] = [
+        let cases: [(&str, usize, &str); 9] = [
             ("inHand", 7, "`(` after the name"),
+            ("inHand cup1", 8, "`(` after the name"),
             ("(cup1)", 1, "a name"),
             ("in Hand(cup1)", 3, "a name"),
             ("inHand(cup1", 12, "`)` at the end"),

@@ -741,3 +741,32 @@ fn background_facts_must_be_ground_pks_atoms() {
     assert!(report.contains("background fact 3"), "{report}");
     assert!(!report.contains("background fact 1"), "the good fact is accepted: {report}");
 }
+
+#[test]
+fn a_malformed_sequence_entry_is_reported_at_its_column() {
+    // Each entry is parsed by the one `name(a, b)` parser of the contracts; the
+    // problem points into the entry's string, and the other documents still load.
+    let cases: [(&str, &str, &str); 4] = [
+        ("open-door(l,)", ")\"]", "an argument"),
+        ("open-door l, h", "l, h\"", "`(` after the name"),
+        ("open-door(l, h) x", "x\"]", "nothing after `)`"),
+        ("(l, h)", "(l, h)", "a name"),
+    ];
+    for (entry, needle, expected) in cases {
+        let text = format!(
+            r#"{{
+  "name": "open-broken",
+  "params": ["l", "h"],
+  "action": "SuperOAC",
+  "sequence": ["{entry}"]
+}}"#
+        );
+        let loaded = Library::from_texts(
+            "lib",
+            &[("lib/oacs/open-door.json", OPEN_DOOR), ("lib/oacs/open-broken.json", text.as_str())],
+        );
+        let kind = only_problem(&loaded.report, "lib/oacs/open-broken.json", &text, needle);
+        assert!(kind.to_string().contains(expected), "{entry:?}: {kind}");
+        assert!(loaded.library.action("open-door").is_some(), "{entry:?}: the good document still loads");
+    }
+}

@@ -89,64 +89,24 @@ struct Call {
     args: Vec<(usize, String)>,
 }
 
-/// Splits `name(a, b)` into its name and arguments with their character offsets;
-/// the problem, if any, as (offset, message).
+/// Splits `name(a, b)` into its name and arguments with their character offsets
+/// (through the one call parser of the contracts); the problem, if any, as
+/// (offset, message).
 fn parse_call(text: &str) -> (Call, Option<(usize, String)>) {
-    let chars: Vec<char> = text.chars().collect();
-    let mut call = Call { name: (0, String::new()), args: Vec::new() };
-    let mut i = 0;
-    let skip = |i: &mut usize| {
-        while *i < chars.len() && chars[*i].is_whitespace() {
-            *i += 1;
+    let parsed = match spoac_ipc_schema::call::parse_call(text) {
+        Ok(parsed) => parsed,
+        Err(error) => {
+            let empty = Call { name: (0, String::new()), args: Vec::new() };
+            return (empty, Some((error.column - 1, format!("expected {}", error.expected))));
         }
     };
-    let word = |i: &mut usize| -> (usize, String) {
-        let start = *i;
-        while *i < chars.len() && (chars[*i].is_alphanumeric() || chars[*i] == '_' || chars[*i] == '-') {
-            *i += 1;
-        }
-        (start, chars[start..*i].iter().collect())
+    let call = Call {
+        name: (parsed.column - 1, parsed.name.to_owned()),
+        args: parsed.args.iter().map(|a| (a.column - 1, a.text.to_owned())).collect(),
     };
-    let fail = |call, offset: usize, message: &str| (call, Some((offset, message.to_owned())));
-    skip(&mut i);
-    call.name = word(&mut i);
-    if call.name.1.is_empty() {
-        return fail(call, i, "expected an OAC name, as in \"look-around()\" or \"open-complete-not-looking(l, h)\"");
-    }
-    if let Some(message) = identifier_error(&call.name.1) {
+    if let Some(message) = identifier_error(parsed.name) {
         let offset = call.name.0;
-        return fail(call, offset, &format!("OAC name {message}"));
-    }
-    skip(&mut i);
-    if chars.get(i) != Some(&'(') {
-        return fail(call, i, "expected '(' after the OAC name (write \"look-around()\" for no arguments)");
-    }
-    i += 1;
-    skip(&mut i);
-    if chars.get(i) == Some(&')') {
-        i += 1;
-    } else {
-        loop {
-            skip(&mut i);
-            let arg = word(&mut i);
-            if arg.1.is_empty() {
-                return fail(call, i, "expected a parameter name");
-            }
-            call.args.push(arg);
-            skip(&mut i);
-            match chars.get(i) {
-                Some(',') => i += 1,
-                Some(')') => {
-                    i += 1;
-                    break;
-                }
-                _ => return fail(call, i, "expected ',' or ')'"),
-            }
-        }
-    }
-    skip(&mut i);
-    if i < chars.len() {
-        return fail(call, i, "unexpected text after ')'");
+        return (call, Some((offset, format!("OAC name {message}"))));
     }
     (call, None)
 }

@@ -181,7 +181,7 @@ mod tests {
     #[test]
     fn malformed_assumptions_name_the_column() {
         let cases = [
-            ("inHand cup1", 12, "expected `(`"),
+            ("inHand cup1", 8, "expected `(`"),
             ("(cup1)", 1, "predicate name"),
             ("inHand(cup1, )", 14, "object name"),
             ("inHand(cup1", 12, "expected `)`"),

@@ -41,43 +41,83 @@ pub struct ProcSample {
 
 /// `/proc/<pid>/…` could not be read or parsed.
 #[derive(Debug, thiserror::Error)]
-#[error("/proc/{pid}/{file}: {message}")]
+#[error("/proc/{pid}/{file}: {problem}")]
 pub struct ProcError {
     /// The process.
     pub pid: u32,
     /// `status`, `stat` or `fd`.
     pub file: &'static str,
     /// What went wrong.
-    pub message: String,
+    pub problem: ProcProblem,
+}
+
+/// What was wrong with a `/proc/<pid>/` file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProcProblem {
+    /// It could not be read (the process is gone, or it is not ours).
+    #[error("{0}")]
+    Read(#[from] std::io::Error),
+    /// It did not parse.
+    #[error(transparent)]
+    Parse(#[from] ProcParseError),
+}
+
+/// A `/proc/<pid>/status` or `stat` text that does not say what the soak reads.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProcParseError {
+    /// A `status` line is missing.
+    #[error("no {0} line (a zombie or kernel thread?)")]
+    NoLine(&'static str),
+    /// A value is not what the kernel writes.
+    #[error("{field} `{value}`: expected {expected}")]
+    BadValue {
+        /// The field (`VmRSS:`).
+        field: &'static str,
+        /// What it says.
+        value: String,
+        /// What was expected.
+        expected: &'static str,
+    },
+    /// The `stat` line has no end of the command name.
+    #[error("no `)` after the command name")]
+    NoCommandEnd,
+    /// A `stat` field is missing.
+    #[error("no numeric {0} field")]
+    NoField(&'static str),
 }
 
 /// `VmRSS`, `RssAnon` (KiB) and `Threads` of a `/proc/<pid>/status` text.
-pub fn parse_status(text: &str) -> Result<(u64, u64, u32), String> {
+pub fn parse_status(text: &str) -> Result<(u64, u64, u32), ProcParseError> {
     let field = |name: &str| text.lines().find_map(|l| l.strip_prefix(name)).map(str::trim);
-    let kib = |name: &str| -> Result<u64, String> {
-        let value = field(name).ok_or_else(|| format!("no {name} line (a zombie or kernel thread?)"))?;
-        value
-            .strip_suffix("kB")
-            .map(str::trim)
-            .and_then(|n| n.parse::<u64>().ok())
-            .ok_or_else(|| format!("{name} `{value}`: expected `<number> kB`"))
-    };
+    let kib =
+        |name: &'static str| -> Result<u64, ProcParseError> {
+            let value = field(name).ok_or(ProcParseError::NoLine(name))?;
+            value.strip_suffix("kB").map(str::trim).and_then(|n| n.parse::<u64>().ok()).ok_or_else(|| {
+                ProcParseError::BadValue { field: name, value: value.to_owned(), expected: "`<number> kB`" }
+            })
+        };
     let rss_kib = kib("VmRSS:")?;
     let anon_kib = kib("RssAnon:")?;
-    let threads = field("Threads:").ok_or("no Threads line")?;
-    let threads = threads.parse::<u32>().map_err(|_| format!("Threads `{threads}`: expected a number"))?;
+    let threads = field("Threads:").ok_or(ProcParseError::NoLine("Threads"))?;
+    let threads = threads.parse::<u32>().map_err(|_| ProcParseError::BadValue {
+        field: "Threads",
+        value: threads.to_owned(),
+        expected: "a number",
+    })?;
     Ok((rss_kib, anon_kib, threads))
 }
 
 /// State letter and utime + stime (clock ticks) of a `/proc/<pid>/stat` line.
-pub fn parse_stat(text: &str) -> Result<(char, u64), String> {
+pub fn parse_stat(text: &str) -> Result<(char, u64), ProcParseError> {
     // The command name is in parentheses and may hold spaces: split after the last ')'.
-    let rest = text.rsplit_once(')').map(|(_, r)| r).ok_or("no `)` after the command name")?;
+    let rest = text.rsplit_once(')').map(|(_, r)| r).ok_or(ProcParseError::NoCommandEnd)?;
     let fields: Vec<&str> = rest.split_whitespace().collect();
     // After the name: state (3rd field of the line), …, utime (14th), stime (15th).
-    let state = fields.first().and_then(|s| s.chars().next()).ok_or("no state field")?;
-    let number = |i: usize, what: &str| {
-        fields.get(i).and_then(|f| f.parse::<u64>().ok()).ok_or_else(|| format!("no numeric {what} field"))
+    let state = fields.first().and_then(|s| s.chars().next()).ok_or(ProcParseError::NoField("state"))?;
+    let number = |i: usize, what: &'static str| {
+        fields.get(i).and_then(|f| f.parse::<u64>().ok()).ok_or(ProcParseError::NoField(what))
     };
     Ok((state, number(11, "utime")? + number(12, "stime")?))
 }
@@ -85,15 +125,11 @@ pub fn parse_stat(text: &str) -> Result<(char, u64), String> {
 /// Samples process `pid` under `proc_root` (`/proc`).
 pub fn sample_process_in(proc_root: &Path, pid: u32) -> Result<ProcSample, ProcError> {
     let dir = proc_root.join(pid.to_string());
-    let read = |file: &'static str| {
-        std::fs::read_to_string(dir.join(file)).map_err(|e| ProcError { pid, file, message: e.to_string() })
-    };
-    let (rss_kib, rss_anon_kib, threads) =
-        parse_status(&read("status")?).map_err(|message| ProcError { pid, file: "status", message })?;
-    let (state, cpu_ticks) = parse_stat(&read("stat")?).map_err(|message| ProcError { pid, file: "stat", message })?;
-    let fds = std::fs::read_dir(dir.join("fd"))
-        .map_err(|e| ProcError { pid, file: "fd", message: e.to_string() })?
-        .count() as u32;
+    let failed = |file: &'static str| move |problem: ProcProblem| ProcError { pid, file, problem };
+    let read = |file: &'static str| std::fs::read_to_string(dir.join(file)).map_err(|e| failed(file)(e.into()));
+    let (rss_kib, rss_anon_kib, threads) = parse_status(&read("status")?).map_err(|e| failed("status")(e.into()))?;
+    let (state, cpu_ticks) = parse_stat(&read("stat")?).map_err(|e| failed("stat")(e.into()))?;
+    let fds = std::fs::read_dir(dir.join("fd")).map_err(|e| failed("fd")(e.into()))?.count() as u32;
     Ok(ProcSample {
         pid,
         rss_kib,
@@ -239,16 +275,18 @@ mod tests {
     fn status_and_stat_parse_and_malformed_ones_say_why() {
         let status = "Name:\tspoac\nVmPeak:\t  9 kB\nVmRSS:\t   30512 kB\nRssAnon:\t 8000 kB\nThreads:\t7\n";
         assert_eq!(parse_status(status).unwrap(), (30512, 8000, 7));
-        assert!(parse_status("Name:\tkworker\n").unwrap_err().contains("no VmRSS"));
-        assert!(parse_status("VmRSS:\t12 MB\nThreads:\t1\n").unwrap_err().contains("expected `<number> kB`"));
-        assert!(parse_status("VmRSS:\t12 kB\nThreads:\t1\n").unwrap_err().contains("no RssAnon"));
+        assert!(parse_status("Name:\tkworker\n").unwrap_err().to_string().contains("no VmRSS"));
+        assert!(
+            parse_status("VmRSS:\t12 MB\nThreads:\t1\n").unwrap_err().to_string().contains("expected `<number> kB`")
+        );
+        assert!(parse_status("VmRSS:\t12 kB\nThreads:\t1\n").unwrap_err().to_string().contains("no RssAnon"));
         let many = "VmRSS:\t12 kB\nRssAnon:\t1 kB\nThreads:\tmany\n";
-        assert!(parse_status(many).unwrap_err().contains("Threads `many`"));
+        assert!(parse_status(many).unwrap_err().to_string().contains("Threads `many`"));
         let stat = "6098 (spoac sim) S 6053 6053 3362 0 -1 4194304 101 0 0 0 250 50 0 0 20 0 1 0 1051891";
         assert_eq!(parse_stat(stat).unwrap(), ('S', 300));
         assert_eq!(parse_stat("7 (a) b) T 1 1 1 0 -1 0 0 0 0 0 1 2").unwrap(), ('T', 3));
-        assert!(parse_stat("6098 spoac S").unwrap_err().contains("no `)`"));
-        assert!(parse_stat("6098 (spoac) S 1 2").unwrap_err().contains("utime"));
+        assert!(parse_stat("6098 spoac S").unwrap_err().to_string().contains("no `)`"));
+        assert!(parse_stat("6098 (spoac) S 1 2").unwrap_err().to_string().contains("utime"));
     }
 
     #[test]

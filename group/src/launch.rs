@@ -20,7 +20,9 @@
 //! name = "ltm"                # unique; names the log file and `spoac logs ltm`
 //! role = "ltm"                # ltm | sim | executive | planner
 //! args = []                   # extra arguments of `spoac <role>`
-//! ready = "ltm ready"         # a stdout line that says the process serves
+//! ready = "ltm ready"         # a stdout line that says the process serves: the
+//!                             # role's ready line when it is `<role> ready`, else
+//!                             # any line containing the text
 //! ```
 //!
 //! Processes start in file order, each once the one before is ready, and stop in
@@ -32,6 +34,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use spoac_ipc_schema::Role;
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
@@ -74,10 +77,10 @@ impl GroupRole {
     /// The subcommand name (`executive`).
     pub const fn as_str(self) -> &'static str {
         match self {
-            GroupRole::Ltm => "ltm",
-            GroupRole::Sim => "sim",
-            GroupRole::Executive => "executive",
-            GroupRole::Planner => "planner",
+            GroupRole::Ltm => Role::Ltm.as_str(),
+            GroupRole::Sim => Role::Sim.as_str(),
+            GroupRole::Executive => Role::Executive.as_str(),
+            GroupRole::Planner => Role::Planner.as_str(),
         }
     }
 

@@ -29,6 +29,12 @@
 //!   cleanup and reports in [`StopReport::stale`] whatever of the group is still in
 //!   `/dev/shm` or `/tmp/iceoryx2` ([`group_resources`]).
 //!
+//! * [`Launch`] / [`ChildProcess`] — the one way every launcher starts a child
+//!   and waits for its ready line ([`ReadyWhen`]): `spoac run`, the benchmarks'
+//!   peers and servers; the supervisor builds its children's commands with it.
+//!   A child that does not get ready is a [`ChildError`] naming it and what it
+//!   waited for.
+//!
 //! Children run in their own process group (a terminal's Ctrl-C reaches only the
 //! supervisor, which stops them in order) and get SIGTERM if the supervisor dies
 //! (`PR_SET_PDEATHSIG`), so a crashed supervisor leaves no orphans.
@@ -36,7 +42,7 @@
 //! ```no_run
 //! use std::time::Duration;
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
-//! use crate::{Fault, LaunchSpec, ProcessState, Supervisor, SupervisorOptions};
+//! use spoac_group::{Fault, LaunchSpec, ProcessState, Supervisor, SupervisorOptions};
 //!
 //! let spec = LaunchSpec::shipped_default().with_group("soak-1")?;
 //! let supervisor = Supervisor::start(spec, SupervisorOptions::for_group("soak-1")?)?;
@@ -52,17 +58,24 @@
 //! # Ok(()) }
 //! ```
 
+#![warn(missing_docs)]
+
+pub mod child;
 pub mod launch;
 pub mod rundir;
 pub mod shm;
 pub mod supervisor;
 
+pub use child::{
+    ChildError, ChildProcess, DEFAULT_READY_TIMEOUT, ExitInfo, Launch, ReadyWhen, Stderr, StopMethod, StopStep,
+    Stopped, stop_escalating,
+};
 pub use launch::{
     GroupRole, LaunchError, LaunchErrors, LaunchSpec, ProcessSpec, RestartPolicy, RestartSpec, SourcePos,
 };
 pub use rundir::{RunDir, RunLock};
 pub use shm::{IpcResource, group_resources};
 pub use supervisor::{
-    EventKind, ExitInfo, Fault, GroupPhase, GroupStatus, ProcessState, ProcessStatus, StopMethod, StopReport,
-    StoppedProcess, Supervisor, SupervisorError, SupervisorEvent, SupervisorOptions, log_tail, unix_ms,
+    EventKind, Fault, GroupPhase, GroupStatus, ProcessState, ProcessStatus, StopReport, StoppedProcess, Supervisor,
+    SupervisorError, SupervisorEvent, SupervisorOptions, log_tail, unix_ms,
 };

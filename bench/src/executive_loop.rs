@@ -28,7 +28,7 @@ use spoac_ipc_schema::{Role, Transport};
 
 use crate::BenchError;
 use crate::machine::{monotonic_ns, sleep_until_ns};
-use crate::process::{ChildProcess, READY_TIMEOUT};
+use crate::process::{self, READY_TIMEOUT};
 use crate::stats::Latency;
 
 /// The loop period (30 Hz), as the executive's default.
@@ -151,7 +151,7 @@ impl LoopResults {
 fn snapshot_reader(
     group: String,
     stop: Arc<AtomicBool>,
-    ready: std::sync::mpsc::Sender<Result<(), String>>,
+    ready: std::sync::mpsc::Sender<Result<(), BenchError>>,
 ) -> Vec<ObservedTick> {
     let setup = || -> Result<_, BenchError> {
         let transport = Transport::open(&group, Role::Bench)?;
@@ -164,7 +164,7 @@ fn snapshot_reader(
             ports
         }
         Err(e) => {
-            let _ = ready.send(Err(e.to_string()));
+            let _ = ready.send(Err(e));
             return Vec::new();
         }
     };
@@ -214,18 +214,11 @@ fn baseline(ticks: u64) -> Baseline {
 pub fn run(config: &LoopConfig) -> Result<LoopResults, BenchError> {
     let exe = &config.exe;
     let group = format!("bl{}-{}", std::process::id(), config.label());
-    let mut ltm = ChildProcess::spawn("spoac ltm", exe, &["ltm", "--group", &group], None)?;
-    ltm.wait_for_line("ltm ready", READY_TIMEOUT)?;
-    let _sim = ChildProcess::spawn("spoac sim", exe, &["sim", "--group", &group], None)?;
-    std::thread::sleep(Duration::from_millis(500));
-    let mut planner = None;
-    if config.plan {
-        let mut child = ChildProcess::spawn("spoac planner", exe, &["planner", "--group", &group], None)?;
-        child.wait_for_line("planner ready", READY_TIMEOUT)?;
-        planner = Some(child);
-    }
-    let _burners: Vec<ChildProcess> = (0..config.load)
-        .map(|_| ChildProcess::spawn("CPU burner", std::path::Path::new("sh"), &["-c", "while :; do :; done"], None))
+    let _ltm = process::spawn_role(exe, Role::Ltm, &group, &[], None)?;
+    let _sim = process::spawn_role(exe, Role::Sim, &group, &[], None)?;
+    let planner = if config.plan { Some(process::spawn_role(exe, Role::Planner, &group, &[], None)?) } else { None };
+    let _burners: Vec<_> = (0..config.load)
+        .map(|_| process::spawn("CPU burner", std::path::Path::new("sh"), &["-c", "while :; do :; done"], None))
         .collect::<Result<_, _>>()?;
     if config.plan {
         let status = Command::new(exe)
@@ -245,13 +238,13 @@ pub fn run(config: &LoopConfig) -> Result<LoopResults, BenchError> {
     };
     match ready_rx.recv_timeout(READY_TIMEOUT) {
         Ok(Ok(())) => {}
-        Ok(Err(message)) => return Err(BenchError::Failed { what: "snapshot reader".into(), message }),
+        Ok(Err(error)) => return Err(error),
         Err(_) => return Err(BenchError::Failed { what: "snapshot reader".into(), message: "did not start".into() }),
     }
     let ticks = config.ticks;
     let baseline = std::thread::spawn(move || baseline(ticks));
     let output = Command::new(exe)
-        .args(["executive", "--group", &group, "--ticks", &ticks.to_string(), "--json"])
+        .args([Role::Executive.as_str(), "--group", &group, "--ticks", &ticks.to_string(), "--json"])
         .stderr(Stdio::piped())
         .output()
         .map_err(|source| BenchError::Io { what: "running spoac executive".into(), source })?;

@@ -12,10 +12,26 @@
 //! | [`planner`] | the make-drink tasks and IPC instances, repeated | satisficing search; Fast Downward (opt-in) |
 //!
 //! [`report`] turns results into text, JSON and a Markdown report with SVG plots
-//! ([`svg`]). [`payload`] holds the benchmark payload types; [`machine`] the CPU
-//! pinning and machine description; [`process`] the child-process handling.
+//! (drawn by `spoac_plot`). [`payload`] holds the benchmark payload types;
+//! [`machine`] the CPU pinning and machine description; [`process`] the child
+//! processes (started with `spoac_group::Launch`); [`stats`] the HDR histograms.
 //!
 //! Busy-polling happens only here, only while a benchmark cell runs.
+//!
+//! ```
+//! use spoac_bench::stats::Latency;
+//! use spoac_bench::transport::{Mode, PathKind, parse_list};
+//!
+//! let modes = parse_list("--modes", "busy,event", Mode::parse)?;
+//! assert_eq!(modes, [Mode::Busy, Mode::Event]);
+//! assert!(PathKind::parse("zmq").unwrap_err().to_string().contains("\"zmq\""));
+//! let mut latency = Latency::new();
+//! latency.record(1_500);
+//! assert_eq!(latency.summary().count, 1);
+//! # Ok::<(), spoac_bench::ArgError>(())
+//! ```
+
+#![warn(missing_docs)]
 
 pub mod executive_loop;
 pub mod machine;
@@ -28,10 +44,43 @@ pub mod stats;
 
 pub mod transport;
 
+/// A command-line value of a benchmark that does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ArgError {
+    /// Not one of the names.
+    #[error("unknown {what} {text:?}: expected {expected}")]
+    Unknown {
+        /// What was given (`mode`, `payload size`).
+        what: &'static str,
+        /// The text.
+        text: String,
+        /// What it may be.
+        expected: &'static str,
+    },
+    /// A list option with no item.
+    #[error("{option}: empty list")]
+    EmptyList {
+        /// The option (`--paths`).
+        option: String,
+    },
+    /// An item of a list option.
+    #[error("{option}: {source}")]
+    InList {
+        /// The option (`--paths`).
+        option: String,
+        /// Why the item does not parse.
+        source: Box<ArgError>,
+    },
+}
+
 /// A benchmark could not run. Cold path.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum BenchError {
+    /// A child process did not start, get ready or answer.
+    #[error(transparent)]
+    Child(#[from] spoac_group::ChildError),
     /// Opening the iceoryx2 transport failed.
     #[error(transparent)]
     Transport(#[from] spoac_ipc_schema::TransportError),

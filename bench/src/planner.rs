@@ -116,9 +116,19 @@ fn failed(what: String, message: String) -> BenchError {
     BenchError::Failed { what, message }
 }
 
-fn time_runs(runs: usize, mut plan: impl FnMut() -> Result<PlanOutcome, String>) -> Result<(usize, Latency), String> {
-    let outcome = plan()?; // once untimed: checks that there is a plan and warms caches
-    let length = outcome.plan().map(|p| p.steps.len()).ok_or_else(|| format!("no plan: {outcome:?}"))?;
+/// Plans once untimed (there must be a plan; it warms caches), then `runs` times
+/// timed: the plan's length and the times. Errors say they were `what`.
+fn time_runs<E: std::fmt::Display>(
+    what: &str,
+    runs: usize,
+    mut plan: impl FnMut() -> Result<PlanOutcome, E>,
+) -> Result<(usize, Latency), BenchError> {
+    let mut plan = || plan().map_err(|e| failed(what.to_owned(), e.to_string()));
+    let outcome = plan()?;
+    let length = outcome
+        .plan()
+        .map(|p| p.steps.len())
+        .ok_or_else(|| failed(what.to_owned(), format!("no plan: {outcome:?}")))?;
     let mut latency = Latency::new();
     for _ in 0..runs {
         let start = Instant::now();
@@ -145,10 +155,9 @@ pub fn run(config: &PlannerConfig) -> Result<PlannerResults, BenchError> {
         let name = file.trim_end_matches(".pks").to_owned();
         let timing = |mode: SearchMode| -> Result<TaskTiming, BenchError> {
             let search = SearchConfig { mode, ..SearchConfig::default() };
-            let (plan_length, latency) = time_runs(config.runs, || {
-                pks::plan(&domain, &task.state, &task.goal, &search).map_err(|e| e.to_string())
-            })
-            .map_err(|e| failed(format!("planning {name} ({mode:?})"), e))?;
+            let (plan_length, latency) = time_runs(&format!("planning {name} ({mode:?})"), config.runs, || {
+                pks::plan(&domain, &task.state, &task.goal, &search)
+            })?;
             Ok(TaskTiming { task: name.clone(), mode, plan_length, latency })
         };
         let optimal = timing(SearchMode::Optimal)?;
@@ -176,8 +185,7 @@ pub fn run(config: &PlannerConfig) -> Result<PlannerResults, BenchError> {
                     .map_err(|e| failed(format!("parsing {}", problem_file.display()), e.to_string()))?;
                 let search = SearchConfig { mode, ..SearchConfig::default() };
                 let (plan_length, latency) =
-                    time_runs(config.ipc_runs, || pddl::plan(&task, &search).map_err(|e| e.to_string()))
-                        .map_err(|e| failed(format!("planning {dom}/{prob}"), e))?;
+                    time_runs(&format!("planning {dom}/{prob}"), config.ipc_runs, || pddl::plan(&task, &search))?;
                 ipc.push(TaskTiming {
                     task: format!("{dom}/{}", prob.trim_end_matches(".pddl")),
                     mode,

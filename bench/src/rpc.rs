@@ -19,6 +19,8 @@ use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use spoac_group::ReadyWhen;
+use spoac_ipc_schema::keys::{self, ids};
 use spoac_ipc_schema::services::{LTM_ACTION_CONFIG, PLAN_INFO};
 use spoac_ipc_schema::{
     ActionConfigRequest, ActionConfigResponse, ConfigStatus, InPlace, Name, OacInstance, PLAN_LIST_CAPACITY,
@@ -29,10 +31,10 @@ use spoac_memory::Library;
 use iceoryx2::prelude::{CallbackProgression, SignalHandlingMode, WaitSetBuilder};
 use spoac_ipc_schema::Ipc;
 
-use crate::BenchError;
 use crate::machine::{PinGuard, monotonic_ns};
-use crate::process::{ChildProcess, READY_TIMEOUT};
+use crate::process::{self, READY_TIMEOUT};
 use crate::stats::Latency;
+use crate::{ArgError, BenchError};
 
 /// How long one round trip may take before the run fails.
 pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(10);
@@ -40,15 +42,15 @@ pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(10);
 pub const CLIENT_CPU: usize = 0;
 /// The CPU of every server process.
 pub const SERVER_CPU: usize = 1;
-/// The readiness line of a socket server.
-pub const SERVER_READY: &str = "rpc server ready";
+/// The role name in a socket server's ready line (`rpc server ready: ltm`).
+pub const SERVER_ROLE: &str = "rpc server";
 
 /// The getActionConfig requests, cycled: (label, OAC, parameters, the first
 /// parameter's `ivt.name`).
 pub const LTM_CASES: [(&str, &str, &[&str], Option<&str>); 3] = [
-    ("grasp burti (rule 2 matches)", "grasp", &["burti1", "Stove", "rightHand"], Some("burti")),
-    ("grasp cup (no rule, default)", "grasp", &["cup1", "Stove", "rightHand"], Some("cup")),
-    ("open-complete (super-OAC)", "open-complete", &["Fridge", "leftHand"], None),
+    ("grasp burti (rule 2 matches)", "grasp", &["burti1", ids::STOVE, ids::RIGHT_HAND], Some("burti")),
+    ("grasp cup (no rule, default)", "grasp", &["cup1", ids::STOVE, ids::RIGHT_HAND], Some("cup")),
+    ("open-complete (super-OAC)", "open-complete", &[ids::FRIDGE, ids::LEFT_HAND], None),
 ];
 
 /// Writes getActionConfig request `id` for one of [`LTM_CASES`] into `slot`:
@@ -64,11 +66,11 @@ pub fn fill_action_config_request<'a>(
     let request = ActionConfigRequest::init(slot, id, OacInstance::new(id, oac, params).expect("benchmark OAC"));
     if let Some(ivt_name) = ivt_name {
         let object = request.push_object(name(params[0])).expect("capacity");
-        object.set(name("ivt.name"), Value::Symbol(name(ivt_name)), 0, 0).expect("capacity");
-        object.set(name("isObject"), Value::Bool(true), 0, 0).expect("capacity");
+        object.set(name(keys::IVT_NAME), Value::Symbol(name(ivt_name)), 0, 0).expect("capacity");
+        object.set(name(keys::IS_OBJECT), Value::Bool(true), 0, 0).expect("capacity");
     }
-    let robot = request.push_object(name("self")).expect("capacity");
-    robot.set(name("robotLocation"), Value::Ref(name("Stove")), 0, 0).expect("capacity");
+    let robot = request.push_object(name(ids::SELF)).expect("capacity");
+    robot.set(name(keys::ROBOT_LOCATION), Value::Ref(name(ids::STOVE)), 0, 0).expect("capacity");
     request
 }
 
@@ -240,16 +242,9 @@ fn port_error(what: &'static str) -> impl Fn(PortError) -> BenchError {
 }
 
 /// A real `spoac ltm` serving the configured library in `group`, on the server CPU, ready.
-fn spawn_ltm(config: &RpcConfig, group: &str) -> Result<ChildProcess, BenchError> {
+fn spawn_ltm(config: &RpcConfig, group: &str) -> Result<spoac_group::ChildProcess, BenchError> {
     let library = config.library.to_string_lossy().into_owned();
-    let mut ltm = ChildProcess::spawn(
-        "spoac ltm",
-        &config.exe,
-        &["ltm", "--group", group, "--library", &library],
-        Some(SERVER_CPU),
-    )?;
-    ltm.wait_for_line("ltm ready", READY_TIMEOUT)?;
-    Ok(ltm)
+    process::spawn_role(&config.exe, Role::Ltm, group, &["--library", &library], Some(SERVER_CPU))
 }
 
 /// getActionConfig round trips through iceoryx2 to a real `spoac ltm`, then
@@ -319,9 +314,7 @@ fn check_config(response: &ActionConfigResponse, id: u64) -> Result<(), BenchErr
 pub fn planner_round_trips(config: &RpcConfig) -> Result<(Latency, Latency), BenchError> {
     let group = group("planner");
     let ltm = spawn_ltm(config, &group)?;
-    let mut planner =
-        ChildProcess::spawn("spoac planner", &config.exe, &["planner", "--group", &group], Some(SERVER_CPU))?;
-    planner.wait_for_line("planner ready", READY_TIMEOUT)?;
+    let planner = process::spawn_role(&config.exe, Role::Planner, &group, &[], Some(SERVER_CPU))?;
     let _pin = PinGuard::pin(CLIENT_CPU);
     let transport = Transport::open(&group, Role::Bench)?;
     let client = transport.client(&PLAN_INFO)?;
@@ -382,7 +375,7 @@ fn uds_round_trips<T>(
         .map_err(|source| BenchError::Io { what: format!("binding {}", path.display()), source })?;
     let socket = path.to_string_lossy().into_owned();
     let library = config.library.to_string_lossy().into_owned();
-    let mut server = ChildProcess::spawn(
+    let mut server = process::spawn(
         "socket server",
         &config.exe,
         &["bench", "rpc-server", "--serve", serve, "--socket", &socket, "--library", &library],
@@ -390,30 +383,30 @@ fn uds_round_trips<T>(
     )?;
     let accepted = accept_within(&listener, READY_TIMEOUT);
     let _ = std::fs::remove_file(&path);
-    let Some(mut stream) = accepted else { return Err(server.failure("did not connect")) };
+    let Some(mut stream) = accepted else { return Err(server.failure("did not connect").into()) };
     let io = |source| BenchError::Io { what: format!("{serve} socket client"), source };
     if let Some(template) = template {
         // SAFETY: a fully initialised repr(C) value of this binary.
         stream.write_all(unsafe { as_bytes(template) }).map_err(io)?;
     }
-    server.wait_for_line(SERVER_READY, READY_TIMEOUT)?;
+    server.wait_ready(&ReadyWhen::role(SERVER_ROLE), READY_TIMEOUT)?;
     let _pin = PinGuard::pin(CLIENT_CPU);
     stream.set_nonblocking(true).map_err(io)?;
     let mut latency = Latency::new();
     for i in 0..(warmup + requests) as u64 {
         let (start, end, valid) = match round_trip(&mut stream, i) {
             Ok(r) => r,
-            Err(e) => return Err(server.failure(&format!("round trip {i}: {e}"))),
+            Err(e) => return Err(server.failure(format!("round trip {i}: {e}")).into()),
         };
         if !valid {
-            return Err(server.failure(&format!("round trip {i}: wrong answer")));
+            return Err(server.failure(format!("round trip {i}: wrong answer")).into());
         }
         if i >= warmup as u64 {
             latency.record_interval(start, end);
         }
     }
     drop(stream);
-    server.finish(Duration::from_secs(5))?;
+    process::finish(server, Duration::from_secs(5))?;
     Ok(latency)
 }
 
@@ -498,16 +491,25 @@ pub enum Serve {
 
 impl Serve {
     /// Parses `ltm` or `planner-info`.
-    pub fn parse(text: &str) -> Result<Serve, String> {
-        match text {
-            "ltm" => Ok(Serve::Ltm),
-            "planner-info" => Ok(Serve::PlannerInfo),
-            _ => Err(format!("unknown --serve {text:?}: expected ltm or planner-info")),
+    pub fn parse(text: &str) -> Result<Serve, ArgError> {
+        [Serve::Ltm, Serve::PlannerInfo].into_iter().find(|s| s.as_str() == text).ok_or_else(|| ArgError::Unknown {
+            what: "--serve",
+            text: text.to_owned(),
+            expected: "ltm or planner-info",
+        })
+    }
+
+    /// The command-line name.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Serve::Ltm => "ltm",
+            Serve::PlannerInfo => "planner-info",
         }
     }
 }
 
-/// Runs a socket server: connects to `socket`, prints [`SERVER_READY`], answers
+/// Runs a socket server: connects to `socket`, prints its ready line
+/// ([`SERVER_ROLE`]), answers
 /// fixed-size requests with blocking reads until the client closes.
 pub fn run_rpc_server(serve: Serve, socket: &Path, library: &Path) -> Result<(), BenchError> {
     let io = |what: &str| {
@@ -523,8 +525,7 @@ pub fn run_rpc_server(serve: Serve, socket: &Path, library: &Path) -> Result<(),
                     message: "the library does not load cleanly (`spoac validate` says why)".into(),
                 }
             })?;
-            println!("{SERVER_READY}");
-            let _ = std::io::stdout().flush();
+            let _ = spoac_ipc_schema::ready::announce(SERVER_ROLE, serve.as_str());
             let mut request = zeroed_box::<ActionConfigRequest>();
             let mut response = zeroed_box::<ActionConfigResponse>();
             loop {
@@ -542,8 +543,7 @@ pub fn run_rpc_server(serve: Serve, socket: &Path, library: &Path) -> Result<(),
             let mut answer = zeroed_box::<PlannerInfoResponse>();
             // SAFETY: zeroed storage of exactly one response.
             stream.read_exact(unsafe { as_bytes_mut(&mut answer) }).map_err(io("reading the template answer"))?;
-            println!("{SERVER_READY}");
-            let _ = std::io::stdout().flush();
+            let _ = spoac_ipc_schema::ready::announce(SERVER_ROLE, serve.as_str());
             let mut request = zeroed_box::<PlannerInfoRequest>();
             loop {
                 // SAFETY: zeroed storage of exactly one request.
@@ -575,6 +575,6 @@ mod tests {
     #[test]
     fn serve_names_parse_and_bad_ones_are_named() {
         assert_eq!(Serve::parse("ltm").unwrap(), Serve::Ltm);
-        assert!(Serve::parse("dns").unwrap_err().contains("\"dns\""));
+        assert!(Serve::parse("dns").unwrap_err().to_string().contains("\"dns\""));
     }
 }

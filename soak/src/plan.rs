@@ -23,6 +23,7 @@
 use core::fmt;
 use std::time::Duration;
 
+use spoac_ipc_schema::Role;
 use spoac_sim::SplitMix64;
 
 /// Most faults one plan may hold (a bound on memory and on the report's length).
@@ -47,19 +48,14 @@ impl Target {
     /// The process name in the group (`planner`).
     pub const fn name(self) -> &'static str {
         match self {
-            Target::Planner => "planner",
-            Target::Ltm => "ltm",
-            Target::Sim => "sim",
+            Target::Planner => Role::Planner.as_str(),
+            Target::Ltm => Role::Ltm.as_str(),
+            Target::Sim => Role::Sim.as_str(),
         }
     }
 
     fn parse(text: &str) -> Option<Target> {
-        match text {
-            "planner" => Some(Target::Planner),
-            "ltm" => Some(Target::Ltm),
-            "sim" => Some(Target::Sim),
-            _ => None,
-        }
+        [Target::Planner, Target::Ltm, Target::Sim].into_iter().find(|t| t.name() == text)
     }
 }
 

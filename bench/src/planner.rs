@@ -37,14 +37,14 @@ pub const IPC_INSTANCES: [(&str, &str, SearchMode); 6] = [
 
 /// The fixtures shipped with the planner crate.
 pub fn default_fixtures() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("planner/fixtures/armar3")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../planner/fixtures/armar3")
 }
 
-/// `shared/benchmarks/pddl` beside the repository (as CI lays it out), else the
-/// workplace copy; `None` when neither exists.
+/// `shared/benchmarks/pddl` beside the repository (as CI lays it out); `None`
+/// when it is not there.
 pub fn default_ipc_dir() -> Option<PathBuf> {
-    let beside = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/benchmarks/pddl");
-    [beside, PathBuf::from("/work/shared/benchmarks/pddl")].into_iter().find(|p| p.is_dir())
+    let beside = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/pddl");
+    beside.is_dir().then_some(beside)
 }
 
 /// The opt-in Fast Downward comparison.

@@ -54,7 +54,7 @@ pub const MAX_DURATION_S: f64 = 86_400.0;
 /// The launch file shipped with SPOAC: the make-drink kitchen with its four roles.
 pub const SHIPPED_DEFAULT: &str = include_str!("../../launch/default.toml");
 /// Where [`SHIPPED_DEFAULT`] lives in the source tree (for messages and `spoac validate`).
-pub const SHIPPED_DEFAULT_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/launch/default.toml");
+pub const SHIPPED_DEFAULT_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../launch/default.toml");
 
 /// The roles a launch file may start (`spoac <role> --group G …`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]

@@ -8,13 +8,12 @@
 //! the goal was not reached (with the reason), 2 on bad input or a process that
 //! failed to start.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, ChildStdout, Command, ExitCode, Stdio};
-use std::sync::mpsc;
+use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use serde_json::{Value as Json, json};
+use spoac_group::{ChildProcess, Launch, ReadyWhen};
 use spoac_ipc_schema::call::find_calls;
 use spoac_ipc_schema::keys::{self, ids};
 use spoac_ipc_schema::{
@@ -88,94 +87,6 @@ pub fn operator_assumptions(layout: &str) -> Vec<String> {
             ["inHand(cup1, rightHand)", "!handEmpty(rightHand)", "isObject(cup1)"].map(str::to_owned).to_vec()
         }
         _ => Vec::new(),
-    }
-}
-
-/// A child process of the group; killed on drop.
-struct Role_ {
-    name: &'static str,
-    child: Child,
-    lines: mpsc::Receiver<String>,
-}
-
-impl Role_ {
-    fn spawn(name: &'static str, args: &[String]) -> anyhow::Result<Role_> {
-        let exe = std::env::current_exe().context("locate the spoac binary")?;
-        let mut child = Command::new(exe)
-            .arg(name)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .with_context(|| format!("start spoac {name}"))?;
-        let stdout = child.stdout.take().context("child stdout")?;
-        let (tx, rx) = mpsc::channel();
-        std::thread::spawn(move || forward_lines(stdout, tx));
-        Ok(Role_ { name, child, lines: rx })
-    }
-
-    /// Waits for a stdout line containing `marker`.
-    fn wait_for(&mut self, marker: &str, timeout: Duration) -> anyhow::Result<String> {
-        let deadline = Instant::now() + timeout;
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            match self.lines.recv_timeout(left) {
-                Ok(line) if line.contains(marker) => return Ok(line),
-                Ok(_) => {}
-                Err(mpsc::RecvTimeoutError::Timeout) => {
-                    bail!("spoac {} did not say {marker:?} within {timeout:?}", self.name)
-                }
-                Err(mpsc::RecvTimeoutError::Disconnected) => {
-                    let status = self.child.wait().ok();
-                    bail!("spoac {} exited before it was ready ({status:?})", self.name)
-                }
-            }
-        }
-    }
-
-    fn terminate(&mut self) {
-        if self.child.try_wait().ok().flatten().is_none() {
-            // SAFETY: plain syscall on our own child's pid.
-            unsafe { libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM) };
-        }
-    }
-
-    /// SIGTERM, then wait up to `grace` (then SIGKILL); returns the stdout lines after `marker`.
-    fn stop(&mut self, grace: Duration) -> Vec<String> {
-        self.terminate();
-        let deadline = Instant::now() + grace;
-        while self.child.try_wait().ok().flatten().is_none() {
-            if Instant::now() >= deadline {
-                let _ = self.child.kill();
-                let _ = self.child.wait();
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let mut lines = Vec::new();
-        while let Ok(line) = self.lines.recv_timeout(Duration::from_millis(200)) {
-            lines.push(line);
-        }
-        lines
-    }
-}
-
-impl Drop for Role_ {
-    fn drop(&mut self) {
-        if self.child.try_wait().ok().flatten().is_none() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-    }
-}
-
-fn forward_lines(stdout: ChildStdout, tx: mpsc::Sender<String>) {
-    for line in BufReader::new(stdout).lines() {
-        let Ok(line) = line else { break };
-        if tx.send(line).is_err() {
-            break;
-        }
     }
 }
 
@@ -256,13 +167,12 @@ fn one_line(text: &str) -> String {
 }
 
 /// The four role processes of the run's group, started in order, each once the
-/// one before is ready (the executive is not waited for: the planner's ready line
-/// comes after it found the executive's services).
+/// one before printed its ready line; stopped in reverse order (and on drop).
 struct GroupProcesses {
-    ltm: Role_,
-    sim: Role_,
-    executive: Role_,
-    planner: Role_,
+    ltm: ChildProcess,
+    sim: ChildProcess,
+    executive: ChildProcess,
+    planner: ChildProcess,
 }
 
 /// What the processes said when they stopped.
@@ -274,15 +184,13 @@ struct Ended {
 impl GroupProcesses {
     fn start(args: &RunArgs, group: &str, assumptions: &[String]) -> anyhow::Result<GroupProcesses> {
         let g = vec!["--group".to_owned(), group.to_owned()];
-        let mut ltm = Role_::spawn("ltm", &g)?;
-        ltm.wait_for("ltm ready", Duration::from_secs(30))?;
+        let ltm = start_role("ltm", &g)?;
         let mut sim_args = g.clone();
         sim_args.extend(["--seed".into(), args.seed.to_string(), "--layout".into(), args.layout.clone()]);
         if !args.faults.is_empty() {
             sim_args.extend(["--faults".into(), args.faults.clone()]);
         }
-        let mut sim = Role_::spawn("sim", &sim_args)?;
-        sim.wait_for("sim ready", Duration::from_secs(30))?;
+        let sim = start_role("sim", &sim_args)?;
         let mut executive_args = g.clone();
         executive_args.push("--json".into());
         for fact in assumptions {
@@ -294,34 +202,45 @@ impl GroupProcesses {
         if args.no_realtime {
             executive_args.push("--no-realtime".into());
         }
-        let executive = Role_::spawn("executive", &executive_args)?;
+        let executive = start_role("executive", &executive_args)?;
         let mut planner_args = g;
         planner_args.extend(["--policy".into(), args.policy.0.name().into()]);
-        let mut planner = Role_::spawn("planner", &planner_args)?;
-        planner.wait_for("planner ready", Duration::from_secs(30))?;
+        let planner = start_role("planner", &planner_args)?;
         Ok(GroupProcesses { ltm, sim, executive, planner })
     }
 
     /// The first process that exited, with its exit status.
     fn exited(&mut self) -> Option<String> {
-        [&mut self.ltm, &mut self.sim, &mut self.executive, &mut self.planner].into_iter().find_map(|r| {
-            r.child.try_wait().ok().flatten().map(|s| format!("spoac {} exited during the run ({s})", r.name))
-        })
+        [&mut self.ltm, &mut self.sim, &mut self.executive, &mut self.planner]
+            .into_iter()
+            .find_map(|child| child.try_exit().map(|exit| format!("{} exited during the run ({exit})", child.name())))
     }
 
     /// Stops the group in reverse order and reads the sim's ground truth and the
     /// executive's statistics from their last JSON lines.
     fn stop(mut self) -> Ended {
-        self.planner.stop(Duration::from_secs(3));
-        let executive_lines = self.executive.stop(Duration::from_secs(3));
-        let sim_lines = self.sim.stop(Duration::from_secs(3));
-        let _ = self.ltm.stop(Duration::from_secs(3));
+        self.planner.stop(STOP_GRACE);
+        let executive_lines = self.executive.stop(STOP_GRACE).lines;
+        let sim_lines = self.sim.stop(STOP_GRACE).lines;
+        self.ltm.stop(STOP_GRACE);
         let last_json = |lines: &[String]| lines.iter().rev().find(|l| l.starts_with('{')).cloned();
         Ended {
             truth: last_json(&sim_lines).and_then(|l| serde_json::from_str(&l).ok()),
             loop_stats: last_json(&executive_lines).and_then(|l| serde_json::from_str(&l).ok()),
         }
     }
+}
+
+/// How long a role may take to print its ready line.
+const READY_TIMEOUT: Duration = Duration::from_secs(30);
+/// How long a role may take to stop after the stop request, before SIGKILL.
+const STOP_GRACE: Duration = Duration::from_secs(3);
+
+/// Starts `spoac <role> <args>` and waits for its ready line.
+fn start_role(role: &str, args: &[String]) -> anyhow::Result<ChildProcess> {
+    let mut child = Launch::role(role)?.args(args).spawn()?;
+    child.wait_ready(&ReadyWhen::role(role), READY_TIMEOUT)?;
+    Ok(child)
 }
 
 /// The goal formula of the run: the scenario's goal template bound to the

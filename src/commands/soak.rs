@@ -61,8 +61,13 @@ pub struct SoakArgs {
     pub no_hold_variants: bool,
 }
 
-pub(crate) fn parse_duration(text: &str) -> Result<std::time::Duration, String> {
-    duration(text).ok_or_else(|| format!("bad duration {text:?}: expected a number with unit ms, s, m or h"))
+/// A `--duration` that is not a number with a unit.
+#[derive(Debug, thiserror::Error)]
+#[error("bad duration {0:?}: expected a number with unit ms, s, m or h")]
+pub(crate) struct BadDuration(String);
+
+pub(crate) fn parse_duration(text: &str) -> Result<std::time::Duration, BadDuration> {
+    duration(text).ok_or_else(|| BadDuration(text.to_owned()))
 }
 
 /// Runs `spoac soak`.

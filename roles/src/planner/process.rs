@@ -212,7 +212,10 @@ impl Role for PlannerRole {
 
     fn serve(mut self, stop: &AtomicBool) -> Result<PlannerSummary, PlannerError> {
         while !stop.load(Ordering::SeqCst) {
-            if let Err(e) = self.ports.snapshots.wait(WAKE_TIMEOUT) {
+            // The stop signal also interrupts the wait: that is the way out, not a problem.
+            if let Err(e) = self.ports.snapshots.wait(WAKE_TIMEOUT)
+                && !stop.load(Ordering::SeqCst)
+            {
                 report("waiting", &e);
             }
             // Commands first, then the executive's events, then the newest snapshot:

@@ -23,7 +23,7 @@ use criterion::{BatchSize, Criterion};
 use hdrhistogram::Histogram;
 use spoac_ipc_schema::keys::{self, TICK_NS, ids};
 use spoac_ipc_schema::{ActionOutcome, CeaCommandKind, FailureReason, Name, StmSnapshot, Value};
-use spoac_memory::{DecayTable, Library, SELF_ID, Stm, default_library_dir};
+use spoac_memory::{DecayTable, Library, Stm, default_library_dir};
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
 use spoac_roles::planner::PlannerCore;
@@ -56,7 +56,7 @@ fn snapshot(scene: Scene, tick: u64) -> Box<StmSnapshot> {
     }
     stm.set(ids::RIGHT_HAND, keys::HAND_EMPTY, Value::Bool(true), now).unwrap();
     stm.set(ids::LEFT_HAND, keys::HAND_EMPTY, Value::Bool(!scene.juice_in_left_hand), now).unwrap();
-    stm.set(SELF_ID, keys::ROBOT_LOCATION, Value::Ref(name(scene.robot_at)), now).unwrap();
+    stm.set(ids::SELF, keys::ROBOT_LOCATION, Value::Ref(name(scene.robot_at)), now).unwrap();
     stm.set("cup1", keys::IS_OBJECT, Value::Bool(true), now).unwrap();
     if let Some(at) = scene.cup_at {
         stm.set("cup1", keys::OBJ_LOCATION, Value::Ref(name(at)), now).unwrap();

@@ -6,10 +6,11 @@
 
 use std::mem::MaybeUninit;
 
+use spoac_ipc_schema::keys::ids;
 use spoac_ipc_schema::{
     ActionOutcome, CeaCommandKind, FailureReason, Name, PlannerEventKind, PlannerState, StmSnapshot, Value,
 };
-use spoac_memory::{DecayTable, Library, SELF_ID, Stm, default_library_dir};
+use spoac_memory::{DecayTable, Library, Stm, default_library_dir};
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
 use spoac_roles::planner::PlannerCore;
@@ -30,7 +31,7 @@ fn snapshot(tick: u64, robot_at: &str, more: impl FnOnce(&mut Stm, u64)) -> Box<
         stm.set(hand, "isHand", Value::Bool(true), now).unwrap();
         stm.set(hand, "handEmpty", Value::Bool(true), now).unwrap();
     }
-    stm.set(SELF_ID, "robotLocation", Value::Ref(name(robot_at)), now).unwrap();
+    stm.set(ids::SELF, "robotLocation", Value::Ref(name(robot_at)), now).unwrap();
     more(&mut stm, now);
     let mut slot = Box::<StmSnapshot>::new_uninit();
     stm.write_snapshot(&mut slot, tick, tick, now);

@@ -4,11 +4,12 @@
 //! reset, a full queue, an LTM that does not answer, lost sensors.
 
 use spoac_executive::{Cea, Controller, LTM_TIMEOUT_TICKS, LocalLtm, TickInput};
+use spoac_ipc_schema::keys::ids;
 use spoac_ipc_schema::{
     ActionOutcome, BaseMode, CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, FailureReason, OAC_QUEUE_CAPACITY,
     OacInstance, SensorFrame,
 };
-use spoac_memory::{Library, SELF_ID, Stm, decay_table, default_library_dir};
+use spoac_memory::{Library, Stm, decay_table, default_library_dir};
 use spoac_perception::PerceptionChain;
 use spoac_sim::{Layout, World, WorldConfig};
 
@@ -286,7 +287,7 @@ fn reset_aborts_clears_queue_and_stm_and_broadcasts_resetted() {
     assert!(rig.events.iter().any(|e| e.kind == CeaEventKind::Resetted));
     assert!(rig.cea.queue().is_empty() && rig.cea.running().is_none());
     assert!(!rig.cea.stm().contains("cup9"), "STM cleared");
-    assert!(rig.cea.stm().contains(SELF_ID) && rig.cea.stm().contains("rightHand"), "start-up objects are back");
+    assert!(rig.cea.stm().contains(ids::SELF) && rig.cea.stm().contains("rightHand"), "start-up objects are back");
 }
 
 #[test]

@@ -5,8 +5,9 @@
 
 use core::mem::MaybeUninit;
 
+use spoac_ipc_schema::keys::ids;
 use spoac_ipc_schema::{ActionConfigRequest, ActionConfigResponse, OacInstance, StmSnapshot};
-use spoac_memory::{Library, SELF_ID, Stm};
+use spoac_memory::{Library, Stm};
 use spoac_perception::PerceptionChain;
 
 use crate::cea::{ConfigSource, Perception};
@@ -21,7 +22,7 @@ pub fn fill_request(request: &mut ActionConfigRequest, oac: &OacInstance, stm: &
     for param in oac.params() {
         push_object(request, stm, param.as_str());
     }
-    push_object(request, stm, SELF_ID);
+    push_object(request, stm, ids::SELF);
 }
 
 fn push_object(request: &mut ActionConfigRequest, stm: &Stm, id: &str) {
@@ -51,7 +52,7 @@ pub fn fill_request_from_snapshot(request: &mut ActionConfigRequest, oac: &OacIn
     for param in oac.params() {
         push(param.as_str());
     }
-    push(SELF_ID);
+    push(ids::SELF);
 }
 
 /// Long-term memory in the executive's own process: answers each request at once

@@ -66,7 +66,7 @@ impl fmt::Display for CallError {
 impl std::error::Error for CallError {}
 
 /// Whether `c` may stand in a name or an argument.
-pub fn is_name_char(c: char) -> bool {
+fn is_name_char(c: char) -> bool {
     c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.' | '?')
 }
 

@@ -4,8 +4,7 @@
 //!
 //! The handlers only store to atomics (async-signal-safe) and are installed
 //! without `SA_RESTART`, so a sleeping wait returns at once. In-process callers
-//! (tests, a benchmark running a role on a thread) stop a role with
-//! [`request_stop`], exactly as the signal would.
+//! (tests, benchmarks) serve a role with a stop flag of their own instead.
 //!
 //! ```
 //! use spoac_ipc_schema::shutdown;
@@ -46,7 +45,7 @@ pub fn install() -> std::io::Result<()> {
     Ok(())
 }
 
-/// Whether a stop was asked for (SIGINT, SIGTERM or [`request_stop`]).
+/// Whether a stop was asked for (SIGINT or SIGTERM).
 pub fn requested() -> bool {
     STOP.load(Ordering::SeqCst)
 }
@@ -54,11 +53,6 @@ pub fn requested() -> bool {
 /// The stop flag itself, for loops that take a `&AtomicBool`.
 pub fn flag() -> &'static AtomicBool {
     &STOP
-}
-
-/// Asks every role in this process to stop, as SIGTERM does.
-pub fn request_stop() {
-    STOP.store(true, Ordering::SeqCst);
 }
 
 /// Whether a report was asked for (SIGUSR1) since the last call; clears the request.

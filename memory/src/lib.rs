@@ -52,4 +52,4 @@ pub use ltm::{
     KNOWN_PERCEPTION_HANDLERS, LIBRARY_ENV, Library, LibraryError, Loaded, Pos, Problem, ProblemKind, Report,
     SUPER_OAC_ACTION, decay_table, default_library_dir,
 };
-pub use stm::{DECAY_TABLE_CAPACITY, DecayTable, SELF_ID, Stm, StmError};
+pub use stm::{DECAY_TABLE_CAPACITY, DecayTable, Stm, StmError};

@@ -11,11 +11,7 @@
 
 use core::mem::MaybeUninit;
 
-use spoac_ipc_schema::{CapacityError, Name, StmObject, StmSnapshot, Value, keys};
-
-/// Id of the object that stands for the robot itself (thesis 4.4: `self`), as
-/// the shared registry names it ([`keys::ids::SELF`]).
-pub const SELF_ID: &str = keys::ids::SELF;
+use spoac_ipc_schema::{CapacityError, Name, StmObject, StmSnapshot, Value};
 
 /// Keys whose decay horizon can be configured.
 pub const DECAY_TABLE_CAPACITY: usize = 32;
@@ -239,6 +235,7 @@ impl Stm {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use spoac_ipc_schema::keys::ids;
 
     #[test]
     fn writes_are_stamped_and_decay_makes_them_stale() {
@@ -317,7 +314,7 @@ mod tests {
     #[test]
     fn snapshot_round_trip_preserves_every_property() {
         let mut stm = Stm::new(DecayTable::default());
-        stm.set(SELF_ID, "robotLocation", Value::Ref(Name::new("Sideboard").unwrap()), 5).unwrap();
+        stm.set(ids::SELF, "robotLocation", Value::Ref(Name::new("Sideboard").unwrap()), 5).unwrap();
         stm.set("cup1", "ivt.world_point", Value::Vec3([1.0, 2.0, 0.9]), 6).unwrap();
         let mut slot = Box::<StmSnapshot>::new_uninit();
         stm.write_snapshot(&mut slot, 3, 4, 7);

@@ -3,8 +3,9 @@
 //! global allocator of `spoac_ipc_schema::alloc_audit`.
 
 use spoac_ipc_schema::alloc_audit::{self, CountingAllocator};
+use spoac_ipc_schema::keys::ids;
 use spoac_ipc_schema::{Name, StmSnapshot, Value};
-use spoac_memory::{DecayTable, SELF_ID, Stm};
+use spoac_memory::{DecayTable, Stm};
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
@@ -21,7 +22,7 @@ fn populated() -> Stm {
         stm.set(&id, "ivt.world_point", Value::Vec3([0.1, 0.2, 0.9]), 1).unwrap();
         stm.set(&id, "ivt.seen", Value::Bool(true), 1).unwrap();
     }
-    stm.set(SELF_ID, "robotLocation", Value::Ref(stove), 1).unwrap();
+    stm.set(ids::SELF, "robotLocation", Value::Ref(stove), 1).unwrap();
     stm.set("Fridge", "door.angle", Value::Float(0.0), 1).unwrap();
     stm
 }
@@ -47,7 +48,7 @@ fn snapshot_write_and_load_and_updates_of_existing_keys_allocate_nothing() {
             seen += u64::from(stm.vec3(id, "ivt.world_point").is_some());
             seen += u64::from(stm.reference(id, "objLocation").is_some());
         }
-        stm.set(SELF_ID, "robotLocation", Value::Ref(sideboard), now_ns).unwrap();
+        stm.set(ids::SELF, "robotLocation", Value::Ref(sideboard), now_ns).unwrap();
         stm.set("Fridge", "door.angle", Value::Float(tick as f64 * 0.01), now_ns).unwrap();
         seen += u64::from(stm.float("Fridge", "door.angle").is_some());
         stm.ensure_object("Fridge").unwrap();
@@ -61,7 +62,7 @@ fn snapshot_write_and_load_and_updates_of_existing_keys_allocate_nothing() {
 
     assert_eq!(allocations, 0, "STM operations on existing keys allocated {allocations} times in 200 ticks");
     assert_eq!(copy.objects(), stm.objects(), "the loaded copy equals the original");
-    assert_eq!(copy.reference(SELF_ID, "robotLocation"), Some(sideboard));
+    assert_eq!(copy.reference(ids::SELF, "robotLocation"), Some(sideboard));
     assert!(seen > 0);
 }
 

@@ -3,8 +3,9 @@
 mod common;
 
 use common::*;
+use spoac_ipc_schema::keys::ids;
 use spoac_ipc_schema::{Detection, Name, RIGHT_HAND, SensorFrame, Value};
-use spoac_memory::{DecayTable, SELF_ID, Stm};
+use spoac_memory::{DecayTable, Stm};
 use spoac_perception::{ChainError, IVTPerceptor, PerceptionChain, PerceptionHandler, PlannerExport};
 use spoac_sim::{Layout, Workspace, World, WorldConfig};
 
@@ -48,7 +49,7 @@ fn start_up_enters_the_robot_its_hands_and_the_workspaces() {
         assert!(r.stm.vec3(ws, "base.pose").is_some());
         assert_eq!(r.stm.value(ws, "isObject"), None, "a workspace is not graspable");
     }
-    assert_eq!(r.reference(SELF_ID, "robotLocation").as_deref(), Some("Sideboard"));
+    assert_eq!(r.reference(ids::SELF, "robotLocation").as_deref(), Some("Sideboard"));
     assert!(r.stm.float("Stove", "surface.height").is_some() && r.stm.vec3("Stove", "surface.place").is_some());
     assert!(r.stm.vec3("Fridge", "shelf.point").is_some() && r.stm.vec3("Fridge", "door.hinge").is_some());
     assert_eq!(r.stm.float("Fridge", "door.angle"), Some(0.0));
@@ -62,7 +63,7 @@ fn cup1_seen_from_the_stove_is_located_at_the_stove_and_on_a_surface() {
     let mut r = Robot::new("make-drink");
     go_to(&mut r.world, Workspace::Stove);
     r.perceive();
-    assert_eq!(r.reference(SELF_ID, "robotLocation").as_deref(), Some("Stove"));
+    assert_eq!(r.reference(ids::SELF, "robotLocation").as_deref(), Some("Stove"));
     let cup = r.world.object_position("cup1").unwrap();
     look(&mut r.world, cup);
     r.perceive();
@@ -84,8 +85,8 @@ fn robot_location_is_unknown_between_workspaces() {
     cmd.base.target = Workspace::Stove.standing_pose();
     run(&mut r.world, &cmd, 75);
     r.perceive();
-    assert_eq!(r.stm.value(SELF_ID, "robotLocation"), None);
-    assert!(r.stm.vec3(SELF_ID, "base.pose").unwrap()[0] > 0.5);
+    assert_eq!(r.stm.value(ids::SELF, "robotLocation"), None);
+    assert!(r.stm.vec3(ids::SELF, "base.pose").unwrap()[0] > 0.5);
 }
 
 #[test]
@@ -190,7 +191,7 @@ fn the_export_handler_raises_its_flag_and_calls_its_sink_each_time_it_runs() {
     let calls = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     let seen = calls.clone();
     chain.handler_mut::<PlannerExport>().unwrap().set_sink(Box::new(move |stm: &Stm, _| {
-        assert!(stm.contains(SELF_ID));
+        assert!(stm.contains(ids::SELF));
         seen.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     }));
     let world = World::new(WorldConfig::default()).unwrap();

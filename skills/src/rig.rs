@@ -5,11 +5,12 @@
 //! pushing against it, and a mini perception mirrors all of it into STM with the
 //! keys of stm-keys.md. Faults are switches on the rig.
 
+use spoac_ipc_schema::keys::ids;
 use spoac_ipc_schema::{
     ActionConfigResponse, ArmMode, BaseMode, ConfigStatus, DoorState, GripCommand, GripState, LEFT_HAND, MotorCommand,
     Name, OacInstance, RIGHT_HAND, SensorFrame, Value,
 };
-use spoac_memory::{DecayTable, SELF_ID, Stm};
+use spoac_memory::{DecayTable, Stm};
 
 use crate::DoorArc;
 use crate::action::{Action, ActionContext, Status};
@@ -435,14 +436,14 @@ impl Rig {
         let now = self.now_ns;
         let pose = self.sensors.base.pose;
         if self.mirror_self {
-            self.stm.set(SELF_ID, "base.pose", Value::Vec3(pose), now).unwrap();
+            self.stm.set(ids::SELF, "base.pose", Value::Vec3(pose), now).unwrap();
             let at = self.workspaces.iter().find(|(_, p)| geom::dist_xy(*p, pose) <= 0.3);
             match at {
                 Some((id, _)) => {
-                    self.stm.set(SELF_ID, "robotLocation", Value::Ref(Name::new(id).unwrap()), now).unwrap()
+                    self.stm.set(ids::SELF, "robotLocation", Value::Ref(Name::new(id).unwrap()), now).unwrap()
                 }
                 None => {
-                    self.stm.unset(SELF_ID, "robotLocation");
+                    self.stm.unset(ids::SELF, "robotLocation");
                 }
             }
             for hand in [RIGHT_HAND, LEFT_HAND] {

@@ -9,9 +9,9 @@ use core::mem::MaybeUninit;
 
 use spoac_ipc_schema::{ActionConfigRequest, ActionConfigResponse, ConfigStatus, Name, OacInstance, StmObject, Value};
 
-use crate::stm::SELF_ID;
+use spoac_ipc_schema::keys::ids;
 
-const SELF_NAME: Name = Name::from_static(SELF_ID);
+const SELF_NAME: Name = Name::from_static(ids::SELF);
 
 /// Whose property a condition tests.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -152,7 +152,7 @@ impl CompiledOac {
             let all = rule.conditions.iter().all(|condition| {
                 let id = match condition.subject {
                     Subject::Param(i) => params.get(i).map_or("", |n| n.as_str()),
-                    Subject::Robot => SELF_ID,
+                    Subject::Robot => ids::SELF,
                 };
                 condition.holds(request.object(id))
             });

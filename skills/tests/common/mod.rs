@@ -9,11 +9,12 @@
 use core::mem::MaybeUninit;
 
 use spoac_ipc_schema::alloc_audit::thread_allocations;
+use spoac_ipc_schema::keys::ids;
 use spoac_ipc_schema::{
     ActionConfigRequest, ActionConfigResponse, ActionOutcome, ConfigStatus, FailureReason, MotorCommand, Name,
     OacInstance, SensorFrame,
 };
-use spoac_memory::{BUILTIN_LIBRARY_DIR, Library, SELF_ID, Stm, decay_table};
+use spoac_memory::{BUILTIN_LIBRARY_DIR, Library, Stm, decay_table};
 use spoac_perception::PerceptionChain;
 use spoac_sim::{FaultSchedule, Layout, World, WorldConfig};
 use spoac_skills::{Action, ActionContext, Skill, Status};
@@ -124,7 +125,7 @@ impl Kitchen {
     /// `self`'s STM data in the request, as the executive sends it.
     pub fn config(&self, oac: &OacInstance) -> ActionConfigResponse {
         let mut request = ActionConfigRequest::new_boxed(oac.instance_id, *oac);
-        let self_id = Name::new(SELF_ID).unwrap();
+        let self_id = Name::new(ids::SELF).unwrap();
         for id in oac.params().iter().chain(core::iter::once(&self_id)) {
             if let Some(object) = self.stm.object(id.as_str())
                 && request.object(id.as_str()).is_none()

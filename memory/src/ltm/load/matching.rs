@@ -10,7 +10,7 @@ use super::value::expected_value;
 use super::{Reference, Scope};
 use crate::ltm::json::{Json, Member, Node};
 use crate::ltm::rules::{CmpOp, Condition, Expected, Rule, Subject};
-use crate::stm::SELF_ID;
+use spoac_ipc_schema::keys::ids;
 
 /// Keys of a `cmp` expression.
 const CMP_KEYS: &[&str] = &["cmp", "val"];
@@ -64,7 +64,7 @@ fn match_rule(
             "config" => config = Some(member),
             "sequence" => sequence = Some(member),
             subject_name => {
-                let subject = if subject_name == SELF_ID {
+                let subject = if subject_name == ids::SELF {
                     Subject::Robot
                 } else if let Some(i) = scope.params.iter().position(|p| p == subject_name) {
                     Subject::Param(i)

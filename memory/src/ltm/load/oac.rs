@@ -17,7 +17,7 @@ use crate::ltm::json::{Member, Node, Pos};
 use crate::ltm::report::{DocKind, Problem, ProblemKind};
 use crate::ltm::rules::{CompiledOac, Outcome};
 use crate::ltm::{KNOWN_ACTIONS, SUPER_OAC_ACTION};
-use crate::stm::SELF_ID;
+use spoac_ipc_schema::keys::ids;
 
 /// Top-level keys of an OAC document.
 const OAC_KEYS: &[&str] =
@@ -91,7 +91,7 @@ fn read_params(doc: &mut Doc<'_>, params: &Member) -> Vec<String> {
     }
     for item in items {
         let Some(p) = doc.identifier(item, "parameter") else { continue };
-        if p == SELF_ID || RULE_OUTCOME_KEYS.contains(&p) {
+        if p == ids::SELF || RULE_OUTCOME_KEYS.contains(&p) {
             doc.invalid(item.pos, format!("parameter {p:?}"), "is reserved (self, action, config, sequence)");
         } else if names.iter().any(|q| q == p) {
             doc.invalid(item.pos, format!("parameter {p:?}"), "appears twice");

@@ -9,7 +9,7 @@ use super::{Reference, Scope};
 use crate::ltm::json::{Member, Node};
 use crate::ltm::report::ProblemKind;
 use crate::ltm::rules::{ArgRef, SubOac};
-use crate::stm::SELF_ID;
+use spoac_ipc_schema::keys::ids;
 
 /// The sub-OACs of a `sequence` array; `None` when it has problems (all reported).
 /// Every entry is remembered in `references` for the cross-checks.
@@ -62,7 +62,7 @@ fn sub_oac(
     let mut resolved = Vec::new();
     let mut ok = true;
     for (offset, arg) in &args {
-        if *arg == SELF_ID {
+        if *arg == ids::SELF {
             resolved.push(ArgRef::Robot);
         } else if let Some(i) = scope.params.iter().position(|p| p == arg) {
             resolved.push(ArgRef::Param(i));

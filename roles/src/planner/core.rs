@@ -11,8 +11,8 @@ use spoac_ipc_schema::docs::{
     ActionDefinition, PlannerDefinitionsRequest, PlannerDefinitionsResponse, ScenarioDefinition, SymbolDefinitions,
 };
 use spoac_ipc_schema::{
-    ActionOutcome, CeaCommand, CeaCommandKind, FailureReason, Name, OacInstance, PlannerEvent, PlannerEventKind,
-    PlannerInfoResponse, PlannerState, StmSnapshot, Text,
+    ActionOutcome, CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, FailureReason, Name, OacInstance, PlanCommand,
+    PlanCommandKind, PlannerEvent, PlannerEventKind, PlannerInfoResponse, PlannerState, StmSnapshot, Text,
 };
 use spoac_planner::monitor::{Comparison, Policy, UnknownPolicy, judge};
 use spoac_planner::pks::{self, ActionDef, ActionError, Domain, Formula, KnowledgeState, ParseError, parse_formula};
@@ -46,6 +46,28 @@ pub struct GoalError {
     /// Where and why it does not parse.
     #[source]
     pub source: ParseError,
+}
+
+/// A plan command the core could not carry out.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanCommandError {
+    /// setGoal with a text that is not a PKS formula.
+    #[error("setGoal: {0}")]
+    Goal(#[from] GoalError),
+    /// setPolicy with a name no policy has.
+    #[error("setPolicy: {0}")]
+    Policy(#[from] UnknownPolicy),
+}
+
+/// What is left to the caller after [`PlannerCore::plan_command`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum PlanCommandFollowUp {
+    /// Nothing: the core has taken the command.
+    Done,
+    /// loadScenario: the caller asks long-term memory for this scenario and
+    /// replaces the core (the core cannot reach long-term memory).
+    LoadScenario(String),
 }
 
 /// Builds the planning domain from OAC definitions (the plannable ones).
@@ -177,6 +199,47 @@ impl PlannerCore {
     /// The monitor policy.
     pub fn policy(&self) -> Policy {
         self.policy
+    }
+
+    /// The literals of the observed knowledge over the scenario's symbols
+    /// (`objLocation(cup1, Stove)`, `!objOpen(Fridge)`): what the planner knew
+    /// after the last snapshot, empty before the first one or after a reset.
+    pub fn observed_facts(&self) -> BTreeSet<String> {
+        self.observed_literals()
+    }
+
+    /// Numbers the planner's OACs from `base + 1` on. A planner process numbers
+    /// from its start time ([`instance_base`]); a replay of a recorded run numbers
+    /// like the run did, so that the recorded executive events name its OACs.
+    pub fn set_instance_base(&mut self, base: u64) {
+        self.next_instance = base;
+    }
+
+    /// Carries out a `plan/commands` message, the one mapping from a received
+    /// command to the core (the process and the decision replay both use it, so
+    /// that a replay decides as the live planner did).
+    pub fn plan_command(&mut self, command: &PlanCommand) -> Result<PlanCommandFollowUp, PlanCommandError> {
+        match command.kind {
+            PlanCommandKind::SetGoal => self.set_goal(command.text.as_str())?,
+            PlanCommandKind::StartPlan => self.start_plan(),
+            PlanCommandKind::StopPlan => self.stop_plan(),
+            PlanCommandKind::ResetState => self.reset_state(),
+            PlanCommandKind::SetPolicy => self.set_policy(command.text.as_str())?,
+            PlanCommandKind::LoadScenario => {
+                return Ok(PlanCommandFollowUp::LoadScenario(command.text.as_str().to_owned()));
+            }
+            // The planner follows the executive's events directly; the bridge's
+            // copies and explicit updateState requests need nothing more.
+            PlanCommandKind::ActionFinished | PlanCommandKind::UpdateState => {}
+        }
+        Ok(PlanCommandFollowUp::Done)
+    }
+
+    /// Takes a `cea/events` message: the ends of OACs matter, the rest does not.
+    pub fn cea_event(&mut self, event: &CeaEvent) {
+        if matches!(event.kind, CeaEventKind::ActionFinished | CeaEventKind::ActionStopped) {
+            self.action_ended(event.action.instance_id, event.tick, event.outcome, event.reason);
+        }
     }
 
     fn event(&mut self, kind: PlannerEventKind, action: OacInstance, text: &str) {
@@ -312,7 +375,16 @@ impl PlannerCore {
             self.resume_after_tick = Some(tick);
         }
         if self.in_flight.is_some_and(|(id, _)| id == instance_id) {
-            self.boundary = Some(Boundary { tick, outcome, reason });
+            let boundary = Boundary { tick, outcome, reason };
+            if self.state == PlannerState::Executing && self.observed.is_some() && self.observed_tick >= tick {
+                // A snapshot taken after the end was already read (the event came
+                // late): judge on it now. The verdict then does not depend on
+                // whether the event or that snapshot was read first, which a
+                // recording's receive order cannot promise to repeat.
+                self.at_boundary(boundary);
+            } else {
+                self.boundary = Some(boundary);
+            }
         }
     }
 

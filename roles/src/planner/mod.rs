@@ -16,17 +16,20 @@
 //!   reported once and the planner sends nothing until the observed knowledge changes.
 //! * `plan/info` and `plan/definitions` answer late joiners.
 //!
+//! * [`replay`] re-runs the core on a recording's inputs and compares its decisions.
+//!
 //! The process ([`PlannerRole`]) sleeps on the snapshot topic's wake-ups; it never spins.
 
 mod core;
 mod observe;
 mod process;
+pub mod replay;
 
 use std::time::Duration;
 
 use spoac_ipc_schema::FailureReason;
 
-pub use self::core::{DomainError, GoalError, PlannerCore, build_domain};
+pub use self::core::{DomainError, GoalError, PlanCommandError, PlanCommandFollowUp, PlannerCore, build_domain};
 pub use observe::{Symbols, observe, observe_with_defaults, parse_fact};
 pub use process::{
     AskExecutiveError, EXECUTIVE_INFO_TIMEOUT, PlannerError, PlannerOptions, PlannerRole, PlannerSummary,

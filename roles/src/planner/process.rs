@@ -10,15 +10,15 @@ use spoac_ipc_schema::docs::{
 use spoac_ipc_schema::ltm_client::{LtmQueryError, ask_ltm, get_scenario};
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
-    CeaCommand, CeaEvent, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, InPlace, PlanCommand,
-    PlanCommandKind, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse, PortError, RpcServer, StmSnapshot,
-    TopicPublisher, TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place,
+    CeaCommand, CeaEvent, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, InPlace, PlanCommand, PlannerEvent,
+    PlannerInfoRequest, PlannerInfoResponse, PortError, RpcServer, StmSnapshot, TopicPublisher, TopicSubscriber,
+    Transport, TransportError, respond_bytes, respond_in_place,
 };
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
 
 use super::WAKE_TIMEOUT;
-use super::core::{DomainError, PlannerCore};
+use super::core::{DomainError, PlanCommandFollowUp, PlannerCore};
 use crate::role::Role;
 
 /// How long a starting planner waits for the executive's `cea/info` answer.
@@ -238,27 +238,13 @@ impl Role for PlannerRole {
 impl PlannerRole {
     fn take_plan_commands(&mut self) {
         while let Ok(Some(command)) = self.ports.plan_commands.receive() {
-            match command.kind {
-                PlanCommandKind::SetGoal => {
-                    if let Err(e) = self.core.set_goal(command.text.as_str()) {
-                        report("setGoal", &e);
-                    }
-                }
-                PlanCommandKind::StartPlan => self.core.start_plan(),
-                PlanCommandKind::StopPlan => self.core.stop_plan(),
-                PlanCommandKind::ResetState => self.core.reset_state(),
-                PlanCommandKind::SetPolicy => {
-                    if let Err(e) = self.core.set_policy(command.text.as_str()) {
-                        report("setPolicy", &e);
-                    }
-                }
-                PlanCommandKind::LoadScenario => match self.load_scenario(command.text.as_str()) {
+            match self.core.plan_command(&command) {
+                Ok(PlanCommandFollowUp::Done) => {}
+                Ok(PlanCommandFollowUp::LoadScenario(scenario)) => match self.load_scenario(&scenario) {
                     Ok(core) => self.core = core,
                     Err(e) => report("loadScenario", &e),
                 },
-                // The planner follows the executive's events directly; the bridge's
-                // copies and explicit updateState requests need nothing more.
-                PlanCommandKind::ActionFinished | PlanCommandKind::UpdateState => {}
+                Err(e) => report("a plan command", &e),
             }
         }
     }
@@ -274,9 +260,7 @@ impl PlannerRole {
     /// The executive's ends of OACs, then the newest snapshot.
     fn follow_executive(&mut self) {
         while let Ok(Some(event)) = self.ports.cea_events.receive() {
-            if matches!(event.kind, CeaEventKind::ActionFinished | CeaEventKind::ActionStopped) {
-                self.core.action_ended(event.action.instance_id, event.tick, event.outcome, event.reason);
-            }
+            self.core.cea_event(&event);
         }
         if let Ok(Some(snapshot)) = self.ports.snapshots.latest() {
             self.core.snapshot(&snapshot);

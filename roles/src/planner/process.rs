@@ -159,6 +159,8 @@ pub struct PlannerRole {
     search: SearchConfig,
     ltm_timeout: Duration,
     summary: PlannerSummary,
+    /// The executive's events of one wake-up (kept to reuse its allocation).
+    events: Vec<CeaEvent>,
 }
 
 impl core::fmt::Debug for PlannerRole {
@@ -203,6 +205,7 @@ impl Role for PlannerRole {
             search: options.search,
             ltm_timeout: options.ltm_timeout,
             summary: PlannerSummary::default(),
+            events: Vec::new(),
         })
     }
 
@@ -218,8 +221,8 @@ impl Role for PlannerRole {
             {
                 report("waiting", &e);
             }
-            // Commands first, then the executive's events, then the newest snapshot:
-            // a boundary is judged on a snapshot taken after the event.
+            // Commands first, then the executive's events and snapshots in tick
+            // order: a boundary is judged on a snapshot taken after the event.
             self.take_plan_commands();
             self.follow_executive();
             self.send_outputs();
@@ -257,14 +260,27 @@ impl PlannerRole {
         Ok(PlannerCore::new(definition, actions, self.core.policy(), self.search.clone())?)
     }
 
-    /// The executive's ends of OACs, then the newest snapshot.
+    /// Every buffered snapshot, each after the executive's events of the ticks up
+    /// to its own, then the events of later ticks: the order the executive
+    /// published them in, which the decision replay repeats
+    /// ([`executive_order`](super::replay::executive_order)), so that the two decide
+    /// alike whichever of the two topics was read first.
     fn follow_executive(&mut self) {
+        self.events.clear();
         while let Ok(Some(event)) = self.ports.cea_events.receive() {
-            self.core.cea_event(&event);
+            self.events.push(*event);
         }
-        if let Ok(Some(snapshot)) = self.ports.snapshots.latest() {
+        let mut next = 0;
+        while let Ok(Some(snapshot)) = self.ports.snapshots.receive() {
+            while let Some(event) = self.events.get(next).filter(|e| e.tick <= snapshot.tick) {
+                self.core.cea_event(event);
+                next += 1;
+            }
             self.core.snapshot(&snapshot);
             self.summary.snapshots += 1;
+        }
+        for event in &self.events[next..] {
+            self.core.cea_event(event);
         }
     }
 

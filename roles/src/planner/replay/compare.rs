@@ -2,11 +2,10 @@
 //! rules are in the [module docs](super)).
 
 use core::fmt;
-use std::collections::HashMap;
-
 use spoac_ipc_schema::{CeaCommandKind, OacInstance, PlannerEventKind};
 
 use super::{Decision, Timed, UnsupportedInput, is_planner_decision};
+use crate::planner::{PLANNER_INSTANCE_BASE, PLANNER_INSTANCE_LIMIT, WAKE_TIMEOUT};
 
 /// The outcome of comparing recorded and replayed decisions.
 #[derive(Debug, Clone, PartialEq)]
@@ -200,24 +199,41 @@ struct Normalised<'a> {
     events: Vec<(usize, &'a Timed<Decision>, Fields)>,
 }
 
-/// Instance ids by order of first appearance.
-#[derive(Default)]
-struct Ordinals(HashMap<u64, usize>);
+/// Instance ids as offsets from the lowest planner id of the stream: a planner
+/// numbers from its start time, one more for each OAC it sends.
+struct Ids {
+    base: u64,
+}
 
-impl Ordinals {
-    fn of(&mut self, oac: &OacInstance) -> String {
+impl Ids {
+    fn of(stream: &[Timed<Decision>]) -> Ids {
+        let planner = |oac: &OacInstance| (PLANNER_INSTANCE_BASE..PLANNER_INSTANCE_LIMIT).contains(&oac.instance_id);
+        let lowest = stream
+            .iter()
+            .filter_map(|d| match &d.value {
+                Decision::Command(c) => Some(c.action),
+                Decision::Event(e) => Some(e.action),
+            })
+            .filter(planner)
+            .map(|oac| oac.instance_id)
+            .min();
+        Ids { base: lowest.map_or(0, |id| id - 1) }
+    }
+
+    fn of_oac(&self, oac: &OacInstance) -> String {
         if oac.instance_id == 0 {
             return "none".to_owned();
         }
-        let next = self.0.len() + 1;
-        let ordinal = *self.0.entry(oac.instance_id).or_insert(next);
-        format!("id {ordinal} of the run")
+        match oac.instance_id.checked_sub(self.base) {
+            Some(offset) if self.base > 0 => format!("id {offset} of the run"),
+            _ => format!("#{}", oac.instance_id),
+        }
     }
 }
 
 impl<'a> Normalised<'a> {
     fn of(stream: &'a [Timed<Decision>]) -> Normalised<'a> {
-        let mut ids = Ordinals::default();
+        let ids = Ids::of(stream);
         let mut commands = Vec::new();
         for (index, decision) in stream.iter().enumerate() {
             if let Decision::Command(c) = &decision.value
@@ -226,7 +242,7 @@ impl<'a> Normalised<'a> {
                 let fields = vec![
                     ("kind", command_word(c.kind).to_owned()),
                     ("action", call(&c.action)),
-                    ("instance", ids.of(&c.action)),
+                    ("instance", ids.of_oac(&c.action)),
                 ];
                 commands.push((index, decision, fields));
             }
@@ -240,7 +256,7 @@ impl<'a> Normalised<'a> {
                     ("plan length", e.plan_length.to_string()),
                     ("replans", e.replans.to_string()),
                     ("action", call(&e.action)),
-                    ("instance", ids.of(&e.action)),
+                    ("instance", ids.of_oac(&e.action)),
                     ("text", e.text.as_str().to_owned()),
                 ];
                 events.push((index, decision, fields));
@@ -314,8 +330,12 @@ pub fn compare(recorded: &[Timed<Decision>], replayed: &[Timed<Decision>]) -> Co
     let rep = Normalised::of(replayed);
     let commands = first_on(&rec.commands, &rep.commands);
     let events = first_on(&rec.events, &rep.events);
+    // One wake-up's commands and events are sent together: an event that differs
+    // within a wake-up of a differing command is the same difference, and the
+    // event says more (the plan, the cause).
+    let same_wake_ns = WAKE_TIMEOUT.as_nanos() as u64;
     let first = match (commands, events) {
-        (Some(c), Some(e)) => Some(if e.at_ns < c.at_ns { e } else { c }),
+        (Some(c), Some(e)) => Some(if e.at_ns <= c.at_ns.saturating_add(same_wake_ns) { e } else { c }),
         (c, e) => c.or(e),
     };
     match first {

@@ -14,7 +14,7 @@
 //! says what the planner knew) finds the first decision that differs.
 //!
 //! ```no_run
-//! # use spoac_roles::planner::replay::{Replay, Timed, Input, Decision, instance_base_of};
+//! # use spoac_roles::planner::replay::{Replay, Timed, Input, Decision, executive_order, instance_base_of};
 //! # fn inputs() -> Vec<Timed<Input>> { vec![] }
 //! # fn recorded() -> Vec<Timed<Decision>> { vec![] }
 //! # fn definitions() -> (spoac_ipc_schema::docs::ScenarioDefinition, Vec<spoac_ipc_schema::docs::ActionDefinition>) { unimplemented!() }
@@ -25,35 +25,41 @@
 //! if let Some(base) = instance_base_of(&recorded) {
 //!     replay = replay.with_instance_base(base);
 //! }
-//! for input in inputs() {
+//! let mut inputs = inputs();
+//! executive_order(&mut inputs);
+//! for input in inputs {
 //!     replay.feed(input);
 //! }
 //! println!("{}", replay.compare(&recorded));
 //! # Ok::<(), spoac_roles::planner::DomainError>(())
 //! ```
 //!
-//! # Every snapshot, or only the newest
+//! # The order of the inputs, and which snapshots
 //!
-//! The live planner reads only the newest snapshot at each wake-up (its
-//! subscriber keeps two and drops older ones, so which snapshots it saw depends on
-//! timing and is not in any recording); the replay feeds every recorded snapshot.
-//! Both decide the same because the core reacts to a snapshot only through the
-//! knowledge observed in it and a few thresholds:
+//! The planner process reads, at each wake-up, its plan commands, then every
+//! snapshot its subscriber still holds (two at most; older ones are dropped)
+//! merged by tick with the executive's events (an event of tick `t` before a
+//! snapshot of tick `t` or later). A recorder's receive order can put an event and
+//! a snapshot of nearby ticks either way round, so [`executive_order`] puts a
+//! recording's inputs into that same order before they are fed.
+//!
+//! The replay then feeds every recorded snapshot, where the live planner may have
+//! missed some. Both decide the same because the core reacts to a snapshot only
+//! through the knowledge observed in it and a few thresholds:
 //!
 //! * a snapshot whose observed knowledge equals the previous one's decides
 //!   nothing new (planning, a goal that holds and a changed knowledge after an
 //!   unreachable goal all look at the knowledge only);
 //! * a threshold — the first snapshot taken at or after an OAC's end, after a
 //!   transient retry's delay, after a resumed OAC's end — is crossed by the
-//!   replay on the first such snapshot and by the live planner on the newest one
-//!   of that wake-up, a few milliseconds later; with the same knowledge in both
-//!   the decision is the same;
-//! * whether an OAC's end or the snapshot after it is read first does not matter:
-//!   an end whose "after" snapshot was already read is judged on it at once.
+//!   replay on the first such snapshot and by the live planner on the first one
+//!   it kept, a few milliseconds later; with the same knowledge in both the
+//!   decision is the same;
+//! * an OAC's end whose "after" snapshot was already read is judged on it at once.
 //!
-//! So a replay differs only where the knowledge changed between two snapshots the
-//! live planner read in one wake-up — a real race in the run, which the replay
-//! reports with what the planner knew.
+//! So a replay differs only where the knowledge in a snapshot the live planner
+//! missed differs from the next one it read and decided on — a race in the run,
+//! which the replay reports with what the planner knew.
 //!
 //! # What is compared
 //!
@@ -62,9 +68,11 @@
 //! * dropped: wall-clock stamps (`timestamp_ns`, `search_ns`), sequence numbers
 //!   and receive times (a decision's time is only reported);
 //! * instance ids: a planner numbers its OACs from its start time
-//!   ([`instance_base`](super::instance_base)), so ids are compared by their
-//!   order of first appearance (commands first, then events): the first id of
-//!   each run matches the first id of the other, and so on;
+//!   ([`instance_base`](super::instance_base)), one more for each it sends, so an
+//!   id is compared as its offset from the lowest planner id of its stream;
+//! * one wake-up's commands and events go out together: when both topics differ
+//!   within [`WAKE_TIMEOUT`](super::WAKE_TIMEOUT), the event is reported (it
+//!   carries the plan and the cause);
 //! * kept: the kind of each decision, the OAC's name and arguments, event texts
 //!   (plan text, replan cause, why a goal is unreachable), step indices, plan
 //!   lengths and replan counts.
@@ -155,6 +163,55 @@ pub fn instance_base_of(recorded: &[Timed<Decision>]) -> Option<u64> {
         }
         _ => None,
     })
+}
+
+/// Puts a recording's inputs (in receive order) into the order the planner
+/// process reads them: each executive event just before the first snapshot of
+/// its tick or later (and after every earlier one), plan commands before the
+/// next snapshot received after them; among inputs before the same snapshot,
+/// receive order. Snapshots keep their order. A moved input takes the time of
+/// the input after it where its own would run backwards, so times never decrease.
+pub fn executive_order(inputs: &mut [Timed<Input>]) {
+    let ticks: Vec<u64> = inputs
+        .iter()
+        .filter_map(|i| match &i.value {
+            Input::Snapshot(s) => Some(s.tick),
+            _ => None,
+        })
+        .collect();
+    let mut seen = 0;
+    let mut keys = Vec::with_capacity(inputs.len());
+    for input in inputs.iter() {
+        keys.push(match &input.value {
+            Input::Snapshot(_) => {
+                seen += 1;
+                (seen - 1, 1)
+            }
+            Input::Plan(_) => (seen, 0),
+            Input::Cea(event) => {
+                // The first snapshot of the event's tick or later, looked for near
+                // where it was received and never across a restart of the
+                // executive (where ticks start again).
+                let mut at = seen;
+                while at > 0 && ticks[at - 1] >= event.tick && (at == 1 || ticks[at - 2] <= ticks[at - 1]) {
+                    at -= 1;
+                }
+                while at < ticks.len() && ticks[at] < event.tick && (at == 0 || ticks[at - 1] <= ticks[at]) {
+                    at += 1;
+                }
+                (at, 0)
+            }
+        });
+    }
+    let mut order: Vec<usize> = (0..inputs.len()).collect();
+    order.sort_by_key(|&i| keys[i]);
+    let mut sorted: Vec<Timed<Input>> = order.iter().map(|&i| inputs[i].clone()).collect();
+    for i in (0..sorted.len().saturating_sub(1)).rev() {
+        sorted[i].at_ns = sorted[i].at_ns.min(sorted[i + 1].at_ns);
+    }
+    for (slot, input) in inputs.iter_mut().zip(sorted) {
+        *slot = input;
+    }
 }
 
 /// An input the replay cannot carry out as the live planner did.

@@ -210,9 +210,9 @@ impl Ids {
         let planner = |oac: &OacInstance| (PLANNER_INSTANCE_BASE..PLANNER_INSTANCE_LIMIT).contains(&oac.instance_id);
         let lowest = stream
             .iter()
-            .filter_map(|d| match &d.value {
-                Decision::Command(c) => Some(c.action),
-                Decision::Event(e) => Some(e.action),
+            .map(|d| match &d.value {
+                Decision::Command(c) => c.action,
+                Decision::Event(e) => e.action,
             })
             .filter(planner)
             .map(|oac| oac.instance_id)

@@ -100,6 +100,10 @@ use super::core::{DomainError, PlanCommandFollowUp, PlannerCore};
 use super::{PLANNER_INSTANCE_BASE, PLANNER_INSTANCE_LIMIT};
 
 /// A message the planner received.
+// A plan command is 1.3 KiB, moved once from the reader into the core; boxing
+// it would buy nothing but an allocation per message (the snapshot, 100 times
+// larger, is boxed).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone)]
 pub enum Input {
     /// On `plan/commands`.
@@ -130,6 +134,9 @@ pub struct Timed<T> {
 }
 
 /// Something the planner decided.
+// Both are the payloads as published (an event 1.4 KiB, a command 0.3 KiB);
+// a run decides a few hundred times, so the padding does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Decision {
     /// A command for the executive (`cea/commands`).

@@ -420,3 +420,23 @@ fn only_the_planners_commands_count_as_its_decisions() {
     assert_eq!(compare(&recorded, &[]), Comparison::Agree { count: 0 });
     assert_eq!(instance_base_of(&[]), None);
 }
+
+#[test]
+fn an_oac_end_read_after_a_later_snapshot_is_judged_on_it_at_once() {
+    let (scenario, actions) = definitions();
+    let mut core = PlannerCore::new(scenario, actions, Policy::PrecondsTrue, SearchConfig::default()).unwrap();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&kitchen(1, false));
+    let first = core.commands.drain(..).find(|c| c.kind == CeaCommandKind::StartAction).unwrap().action;
+    core.events.clear();
+    // The snapshot of tick 10 is read before the event of the end at tick 9.
+    core.snapshot(&kitchen(10, false));
+    assert!(core.commands.is_empty());
+    core.cea_event(&ended(9, first, ActionOutcome::Succeeded, FailureReason::None));
+    let next = core.commands.drain(..).find(|c| c.kind == CeaCommandKind::StartAction);
+    assert!(
+        next.is_some_and(|c| c.action.instance_id != first.instance_id),
+        "judged without waiting for another snapshot"
+    );
+}

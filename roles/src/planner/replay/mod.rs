@@ -81,6 +81,9 @@
 //! does not keep, so each is compared in its own order; the first difference is
 //! the earliest of the two. `loadScenario` needs long-term memory and is not
 //! replayed: it is reported as an unsupported input ([`DifferenceKind::Unsupported`]).
+//! A planner that took a task up after a restart ([`PlannerCore::resume`]) learnt
+//! it from the executive's `cea/info`, which no recording holds: replay a
+//! recording from a planner's start.
 //!
 //! The replay never opens a port and never reads a clock for a decision.
 

@@ -15,7 +15,7 @@ use crate::planner::PlannerCore;
 
 const TICK_NS: u64 = 33_333_333;
 const MS: u64 = 1_000_000;
-/// Snapshots per wake-up of the live-style planner (it reads only the newest).
+/// Snapshots per wake-up of the live-style planner (it keeps the two newest).
 const PER_WAKE: u64 = 3;
 /// The cup is put on the sideboard by someone at this tick: the goal holds.
 const CUP_MOVED_AT: u64 = 61;
@@ -187,7 +187,7 @@ fn the_live_style_run_decides_something_worth_replaying() {
 }
 
 #[test]
-fn replaying_every_snapshot_agrees_with_a_planner_that_read_only_the_newest() {
+fn replaying_every_snapshot_agrees_with_a_planner_that_missed_some() {
     let run = live_run();
     let replay = replay(&run.inputs, &run.recorded);
     let comparison = replay.compare(&run.recorded);

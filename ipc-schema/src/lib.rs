@@ -31,6 +31,7 @@ mod capacity;
 mod cea;
 mod config;
 pub mod docs;
+pub mod exact;
 pub mod keys;
 pub mod ltm_client;
 mod name;
@@ -48,6 +49,7 @@ pub use cea::{
     CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse,
     LATENESS_BUCKETS, LoopStats, bucket_quantile_ns,
 };
+pub use exact::{ExactBytes, ExactError, check_schema, schema_of};
 pub use config::{ActionConfigRequest, ActionConfigResponse, ConfigEntry, ConfigStatus};
 pub use name::{Name, Text};
 pub use oac::{ActionOutcome, FailureReason, OacInstance};

@@ -59,6 +59,11 @@ use layout::Shape;
 #[cfg(doc)]
 use crate::{CeaCommand, CeaEvent, LoopStats, MotorCommand, PlanCommand, PlannerEvent, SensorFrame, StmSnapshot};
 
+/// The message encoding a recording names for channels of exact bytes.
+pub const MESSAGE_ENCODING: &str = "spoac-exact-bytes";
+/// The schema encoding a recording names for the text of [`ExactBytes::layout`].
+pub const SCHEMA_ENCODING: &str = "spoac-exact-layout";
+
 /// A fixed-size payload stored as the exact bytes of its `#[repr(C)]` layout.
 pub trait ExactBytes: Sized {
     /// The schema name: the type's iceoryx2 type name, e.g. `"spoac.v1.StmSnapshot"`.
@@ -186,7 +191,9 @@ pub enum Problem {
     },
     /// A byte this build writes as zero (padding, an unused slot, the tail of a
     /// name) is not zero: the bytes come from another layout or are corrupt.
-    #[error("byte 0x{found:02x} where this build writes 0x{expected:02x} (padding, unused slots and name tails are zero)")]
+    #[error(
+        "byte 0x{found:02x} where this build writes 0x{expected:02x} (padding, unused slots and name tails are zero)"
+    )]
     NotCanonical {
         /// The byte found.
         found: u8,

@@ -49,8 +49,8 @@ pub use cea::{
     CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse,
     LATENESS_BUCKETS, LoopStats, bucket_quantile_ns,
 };
-pub use exact::{ExactBytes, ExactError, check_schema, schema_of};
 pub use config::{ActionConfigRequest, ActionConfigResponse, ConfigEntry, ConfigStatus};
+pub use exact::{ExactBytes, ExactError, check_schema, schema_of};
 pub use name::{Name, Text};
 pub use oac::{ActionOutcome, FailureReason, OacInstance};
 pub use plan::{

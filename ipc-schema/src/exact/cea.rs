@@ -10,71 +10,82 @@ use crate::cea::{CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, LATENESS_BU
 use crate::name::Name;
 use crate::oac::OacInstance;
 
-tags!(CEA_COMMAND_KIND, cea_command_kind, CeaCommandKind {
-    StartAction,
-    InjectAction,
-    StopAction,
-    TaskComplete,
-    Pause,
-    Unpause,
-    Reset,
-    Assume,
-});
+tags!(
+    CEA_COMMAND_KIND,
+    cea_command_kind,
+    CeaCommandKind { StartAction, InjectAction, StopAction, TaskComplete, Pause, Unpause, Reset, Assume }
+);
 
-tags!(CEA_EVENT_KIND, cea_event_kind, CeaEventKind {
-    ActionStarting,
-    ActionStarted,
-    ActionFinished,
-    ActionStopped,
-    TaskCompleted,
-    Paused,
-    Unpaused,
-    Resetted,
-    QueueFull,
-    CommandRejected,
-    QueueEmpty,
-    ActionQueued,
-});
+tags!(
+    CEA_EVENT_KIND,
+    cea_event_kind,
+    CeaEventKind {
+        ActionStarting,
+        ActionStarted,
+        ActionFinished,
+        ActionStopped,
+        TaskCompleted,
+        Paused,
+        Unpaused,
+        Resetted,
+        QueueFull,
+        CommandRejected,
+        QueueEmpty,
+        ActionQueued,
+    }
+);
 
-const COMMAND_SHAPE: Shape = shape!(CeaCommand, "CeaCommand", [
-    field!(CeaCommand, sequence, Ty::Prim(Prim::U64)),
-    field!(CeaCommand, kind, Ty::Enum(&CEA_COMMAND_KIND)),
-    field!(CeaCommand, action, OAC),
-]);
+const COMMAND_SHAPE: Shape = shape!(
+    CeaCommand,
+    "CeaCommand",
+    [
+        field!(CeaCommand, sequence, Ty::Prim(Prim::U64)),
+        field!(CeaCommand, kind, Ty::Enum(&CEA_COMMAND_KIND)),
+        field!(CeaCommand, action, OAC),
+    ]
+);
 
-const EVENT_SHAPE: Shape = shape!(CeaEvent, "CeaEvent", [
-    field!(CeaEvent, sequence, Ty::Prim(Prim::U64)),
-    field!(CeaEvent, tick, Ty::Prim(Prim::U64)),
-    field!(CeaEvent, timestamp_ns, Ty::Prim(Prim::U64)),
-    field!(CeaEvent, kind, Ty::Enum(&CEA_EVENT_KIND)),
-    field!(CeaEvent, outcome, Ty::Enum(&ACTION_OUTCOME)),
-    field!(CeaEvent, reason, Ty::Enum(&FAILURE_REASON)),
-    field!(CeaEvent, queue_len, Ty::Prim(Prim::U32)),
-    field!(CeaEvent, action, OAC),
-    field!(CeaEvent, detail, NAME),
-]);
+const EVENT_SHAPE: Shape = shape!(
+    CeaEvent,
+    "CeaEvent",
+    [
+        field!(CeaEvent, sequence, Ty::Prim(Prim::U64)),
+        field!(CeaEvent, tick, Ty::Prim(Prim::U64)),
+        field!(CeaEvent, timestamp_ns, Ty::Prim(Prim::U64)),
+        field!(CeaEvent, kind, Ty::Enum(&CEA_EVENT_KIND)),
+        field!(CeaEvent, outcome, Ty::Enum(&ACTION_OUTCOME)),
+        field!(CeaEvent, reason, Ty::Enum(&FAILURE_REASON)),
+        field!(CeaEvent, queue_len, Ty::Prim(Prim::U32)),
+        field!(CeaEvent, action, OAC),
+        field!(CeaEvent, detail, NAME),
+    ]
+);
 
 const U64: Ty = Ty::Prim(Prim::U64);
 
-const STATS_SHAPE: Shape = shape!(LoopStats, "LoopStats", [
-    field!(LoopStats, period_ns, U64),
-    field!(LoopStats, ticks, U64),
-    field!(LoopStats, overruns, U64),
-    field!(LoopStats, missed_deadlines, U64),
-    field!(LoopStats, loop_allocations, U64),
-    field!(LoopStats, tick_ns_p50, U64),
-    field!(LoopStats, tick_ns_p99, U64),
-    field!(LoopStats, tick_ns_p999, U64),
-    field!(LoopStats, tick_ns_max, U64),
-    field!(LoopStats, lateness_ns_p50, U64),
-    field!(LoopStats, lateness_ns_p99, U64),
-    field!(LoopStats, lateness_ns_p999, U64),
-    field!(LoopStats, lateness_ns_max, U64),
-    field!(LoopStats, queue_overflows, U64),
-    field!(LoopStats, realtime_scheduling, Ty::Prim(Prim::Bool)),
-    field!(LoopStats, memory_locked, Ty::Prim(Prim::Bool)),
-    field!(LoopStats, lateness_buckets, Ty::Array(LATENESS_BUCKETS, &U64)),
-]);
+const STATS_SHAPE: Shape = shape!(
+    LoopStats,
+    "LoopStats",
+    [
+        field!(LoopStats, period_ns, U64),
+        field!(LoopStats, ticks, U64),
+        field!(LoopStats, overruns, U64),
+        field!(LoopStats, missed_deadlines, U64),
+        field!(LoopStats, loop_allocations, U64),
+        field!(LoopStats, tick_ns_p50, U64),
+        field!(LoopStats, tick_ns_p99, U64),
+        field!(LoopStats, tick_ns_p999, U64),
+        field!(LoopStats, tick_ns_max, U64),
+        field!(LoopStats, lateness_ns_p50, U64),
+        field!(LoopStats, lateness_ns_p99, U64),
+        field!(LoopStats, lateness_ns_p999, U64),
+        field!(LoopStats, lateness_ns_max, U64),
+        field!(LoopStats, queue_overflows, U64),
+        field!(LoopStats, realtime_scheduling, Ty::Prim(Prim::Bool)),
+        field!(LoopStats, memory_locked, Ty::Prim(Prim::Bool)),
+        field!(LoopStats, lateness_buckets, Ty::Array(LATENESS_BUCKETS, &U64)),
+    ]
+);
 
 impl Part for CeaCommand {
     const SHAPE: &'static Shape = &COMMAND_SHAPE;

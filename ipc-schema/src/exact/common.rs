@@ -47,52 +47,68 @@ const OAC_PARAM_COUNT: usize = core::mem::offset_of!(OacFields, param_count);
 const OAC_PARAMS: usize = core::mem::offset_of!(OacFields, params);
 
 pub(crate) const NAME: Ty = Ty::Struct(&NAME_SHAPE);
-const NAME_SHAPE: Shape = shape!(Name, "Name", [
-    field!(NameFields, len, Ty::Count { prim: Prim::U8, capacity: NAME_CAPACITY, of: "bytes (UTF-8)" }),
-    field!(NameFields, bytes, Ty::Array(NAME_CAPACITY, &Ty::Prim(Prim::U8))),
-]);
+const NAME_SHAPE: Shape = shape!(
+    Name,
+    "Name",
+    [
+        field!(NameFields, len, Ty::Count { prim: Prim::U8, capacity: NAME_CAPACITY, of: "bytes" }),
+        field!(NameFields, bytes, Ty::Array(NAME_CAPACITY, &Ty::Prim(Prim::U8))),
+    ]
+);
 
 pub(crate) const TEXT: Ty = Ty::Struct(&TEXT_SHAPE);
-const TEXT_SHAPE: Shape = shape!(Text, "Text", [
-    field!(TextFields, len, Ty::Count { prim: Prim::U16, capacity: TEXT_CAPACITY, of: "bytes (UTF-8)" }),
-    field!(TextFields, bytes, Ty::Array(TEXT_CAPACITY, &Ty::Prim(Prim::U8))),
-]);
+const TEXT_SHAPE: Shape = shape!(
+    Text,
+    "Text",
+    [
+        field!(TextFields, len, Ty::Count { prim: Prim::U16, capacity: TEXT_CAPACITY, of: "bytes" }),
+        field!(TextFields, bytes, Ty::Array(TEXT_CAPACITY, &Ty::Prim(Prim::U8))),
+    ]
+);
 
 pub(crate) const OAC: Ty = Ty::Struct(&OAC_SHAPE);
-const OAC_SHAPE: Shape = shape!(OacInstance, "OacInstance", [
-    field!(OacFields, instance_id, Ty::Prim(Prim::U64)),
-    field!(OacFields, name, NAME),
-    field!(OacFields, param_count, Ty::Count { prim: Prim::U8, capacity: OAC_MAX_PARAMS, of: "params" }),
-    field!(OacFields, params, Ty::Array(OAC_MAX_PARAMS, &NAME)),
-]);
+const OAC_SHAPE: Shape = shape!(
+    OacInstance,
+    "OacInstance",
+    [
+        field!(OacFields, instance_id, Ty::Prim(Prim::U64)),
+        field!(OacFields, name, NAME),
+        field!(OacFields, param_count, Ty::Count { prim: Prim::U8, capacity: OAC_MAX_PARAMS, of: "params" }),
+        field!(OacFields, params, Ty::Array(OAC_MAX_PARAMS, &NAME)),
+    ]
+);
 
 tags!(ACTION_OUTCOME, action_outcome, ActionOutcome { None, Succeeded, Failed, Stopped });
-tags!(FAILURE_REASON, failure_reason, FailureReason {
-    None,
-    TargetNotSeen,
-    GraspMissed,
-    ObjectSlipped,
-    DoorDidNotOpen,
-    DoorDidNotClose,
-    BaseNotArrived,
-    WrongLocation,
-    HandNotEmpty,
-    NotHolding,
-    Timeout,
-    LtmTimeout,
-    UnknownOac,
-    UnknownObject,
-    WrongArity,
-    UnknownAction,
-    Vetoed,
-    Aborted,
-    SensorsLost,
-    QueueFull,
-    GoalUnreachable,
-    NotTakenOver,
-    SubOacFailed,
-    InvalidCommand,
-});
+tags!(
+    FAILURE_REASON,
+    failure_reason,
+    FailureReason {
+        None,
+        TargetNotSeen,
+        GraspMissed,
+        ObjectSlipped,
+        DoorDidNotOpen,
+        DoorDidNotClose,
+        BaseNotArrived,
+        WrongLocation,
+        HandNotEmpty,
+        NotHolding,
+        Timeout,
+        LtmTimeout,
+        UnknownOac,
+        UnknownObject,
+        WrongArity,
+        UnknownAction,
+        Vetoed,
+        Aborted,
+        SensorsLost,
+        QueueFull,
+        GoalUnreachable,
+        NotTakenOver,
+        SubOacFailed,
+        InvalidCommand,
+    }
+);
 
 impl Part for Name {
     const SHAPE: &'static Shape = &NAME_SHAPE;
@@ -108,9 +124,8 @@ impl Part for Name {
     fn read(r: &Reader<'_>, at: usize) -> Result<Name, Fault> {
         let len = usize::from(r.u8(at + NAME_LEN));
         let text = r.utf8(at + NAME_LEN, len, at + NAME_BYTES, NAME_CAPACITY)?;
-        Name::new(text).map_err(|_| {
-            Fault::new(at + NAME_LEN, Problem::LengthOverCapacity { len, capacity: NAME_CAPACITY })
-        })
+        Name::new(text)
+            .map_err(|_| Fault::new(at + NAME_LEN, Problem::LengthOverCapacity { len, capacity: NAME_CAPACITY }))
     }
 }
 
@@ -126,9 +141,8 @@ impl Part for Text {
     fn read(r: &Reader<'_>, at: usize) -> Result<Text, Fault> {
         let len = usize::from(r.u16(at + TEXT_LEN));
         let text = r.utf8(at + TEXT_LEN, len, at + TEXT_BYTES, TEXT_CAPACITY)?;
-        Text::new(text).map_err(|_| {
-            Fault::new(at + TEXT_LEN, Problem::LengthOverCapacity { len, capacity: TEXT_CAPACITY })
-        })
+        Text::new(text)
+            .map_err(|_| Fault::new(at + TEXT_LEN, Problem::LengthOverCapacity { len, capacity: TEXT_CAPACITY }))
     }
 }
 

@@ -62,12 +62,20 @@ pub(crate) struct Variant {
 pub(crate) enum Ty {
     Prim(Prim),
     /// How many slots of the array `of` are used (or a name's length in bytes).
-    Count { prim: Prim, capacity: usize, of: &'static str },
+    Count {
+        prim: Prim,
+        capacity: usize,
+        of: &'static str,
+    },
     Enum(&'static EnumDesc),
     Struct(&'static Shape),
     Array(usize, &'static Ty),
     /// The payload of a data-carrying enum: which member is live is said by `tag`.
-    Union { tag: &'static str, size: usize, variants: &'static [Variant] },
+    Union {
+        tag: &'static str,
+        size: usize,
+        variants: &'static [Variant],
+    },
 }
 
 impl Ty {
@@ -89,7 +97,8 @@ impl Ty {
             Ty::Struct(shape) => format!("struct {}", shape.name),
             Ty::Array(len, elem) => format!("[{}; {len}], stride {}", elem.describe(), elem.size()),
             Ty::Union { tag, variants, .. } => {
-                let members: Vec<String> = variants.iter().map(|v| format!("{}: {}", v.name, v.ty.describe())).collect();
+                let members: Vec<String> =
+                    variants.iter().map(|v| format!("{}: {}", v.name, v.ty.describe())).collect();
                 format!("union chosen by `{tag}`, each member at its start, rest zero: {}", members.join(" | "))
             }
         }
@@ -182,7 +191,8 @@ pub(crate) fn render(schema: &str, top: &Shape) -> String {
     let _ = writeln!(out, "{schema}: the exact bytes of struct {}, {} bytes, align {}", top.name, top.size, top.align);
     out.push_str(
         "Layout: #[repr(C)] of this build, little-endian; integers as two's complement, floats as IEEE 754 bits.\n\
-         A bool is one byte, 0 or 1; an enum is a u32 tag from its list below.\n\
+         A bool is one byte, 0 or 1; an enum is a u32 tag from its list below; a name or text is\n\
+         its length in bytes, then that many bytes of UTF-8.\n\
          Padding, array slots past their used length, bytes of a name or text past its length\n\
          and union bytes past the live member are zero.\n",
     );
@@ -194,7 +204,8 @@ pub(crate) fn render(schema: &str, top: &Shape) -> String {
             if field.offset > end {
                 let _ = writeln!(out, "  {end:>6}  {:>6}  {:<20}  zero", field.offset - end, "(padding)");
             }
-            let _ = writeln!(out, "  {:>6}  {:>6}  {:<20}  {}", field.offset, field.size, field.name, field.ty.describe());
+            let _ =
+                writeln!(out, "  {:>6}  {:>6}  {:<20}  {}", field.offset, field.size, field.name, field.ty.describe());
             end = field.offset + field.size;
         }
         if shape.size > end {

@@ -10,47 +10,46 @@ use crate::name::Text;
 use crate::oac::OacInstance;
 use crate::plan::{PlanCommand, PlanCommandKind, PlannerEvent, PlannerEventKind};
 
-tags!(PLAN_COMMAND_KIND, plan_command_kind, PlanCommandKind {
-    SetGoal,
-    UpdateState,
-    ActionFinished,
-    StartPlan,
-    StopPlan,
-    ResetState,
-    LoadScenario,
-    SetPolicy,
-});
+tags!(
+    PLAN_COMMAND_KIND,
+    plan_command_kind,
+    PlanCommandKind { SetGoal, UpdateState, ActionFinished, StartPlan, StopPlan, ResetState, LoadScenario, SetPolicy }
+);
 
-tags!(PLANNER_EVENT_KIND, planner_event_kind, PlannerEventKind {
-    GoalSet,
-    PlanFound,
-    StepSent,
-    Replanned,
-    GoalReached,
-    GoalUnreachable,
-    PlanStopped,
-});
+tags!(
+    PLANNER_EVENT_KIND,
+    planner_event_kind,
+    PlannerEventKind { GoalSet, PlanFound, StepSent, Replanned, GoalReached, GoalUnreachable, PlanStopped }
+);
 
-const COMMAND_SHAPE: Shape = shape!(PlanCommand, "PlanCommand", [
-    field!(PlanCommand, sequence, Ty::Prim(Prim::U64)),
-    field!(PlanCommand, kind, Ty::Enum(&PLAN_COMMAND_KIND)),
-    field!(PlanCommand, outcome, Ty::Enum(&ACTION_OUTCOME)),
-    field!(PlanCommand, reason, Ty::Enum(&FAILURE_REASON)),
-    field!(PlanCommand, action, OAC),
-    field!(PlanCommand, text, TEXT),
-]);
+const COMMAND_SHAPE: Shape = shape!(
+    PlanCommand,
+    "PlanCommand",
+    [
+        field!(PlanCommand, sequence, Ty::Prim(Prim::U64)),
+        field!(PlanCommand, kind, Ty::Enum(&PLAN_COMMAND_KIND)),
+        field!(PlanCommand, outcome, Ty::Enum(&ACTION_OUTCOME)),
+        field!(PlanCommand, reason, Ty::Enum(&FAILURE_REASON)),
+        field!(PlanCommand, action, OAC),
+        field!(PlanCommand, text, TEXT),
+    ]
+);
 
-const EVENT_SHAPE: Shape = shape!(PlannerEvent, "PlannerEvent", [
-    field!(PlannerEvent, sequence, Ty::Prim(Prim::U64)),
-    field!(PlannerEvent, timestamp_ns, Ty::Prim(Prim::U64)),
-    field!(PlannerEvent, kind, Ty::Enum(&PLANNER_EVENT_KIND)),
-    field!(PlannerEvent, step_index, Ty::Prim(Prim::U32)),
-    field!(PlannerEvent, plan_length, Ty::Prim(Prim::U32)),
-    field!(PlannerEvent, replans, Ty::Prim(Prim::U32)),
-    field!(PlannerEvent, search_ns, Ty::Prim(Prim::U64)),
-    field!(PlannerEvent, action, OAC),
-    field!(PlannerEvent, text, TEXT),
-]);
+const EVENT_SHAPE: Shape = shape!(
+    PlannerEvent,
+    "PlannerEvent",
+    [
+        field!(PlannerEvent, sequence, Ty::Prim(Prim::U64)),
+        field!(PlannerEvent, timestamp_ns, Ty::Prim(Prim::U64)),
+        field!(PlannerEvent, kind, Ty::Enum(&PLANNER_EVENT_KIND)),
+        field!(PlannerEvent, step_index, Ty::Prim(Prim::U32)),
+        field!(PlannerEvent, plan_length, Ty::Prim(Prim::U32)),
+        field!(PlannerEvent, replans, Ty::Prim(Prim::U32)),
+        field!(PlannerEvent, search_ns, Ty::Prim(Prim::U64)),
+        field!(PlannerEvent, action, OAC),
+        field!(PlannerEvent, text, TEXT),
+    ]
+);
 
 impl Part for PlanCommand {
     const SHAPE: &'static Shape = &COMMAND_SHAPE;

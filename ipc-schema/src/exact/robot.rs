@@ -33,73 +33,96 @@ struct FrameFields {
     detection_count: u32,
     detections: [Detection; MAX_DETECTIONS],
 }
-const _: () =
-    assert!(size_of::<FrameFields>() == size_of::<SensorFrame>() && align_of::<FrameFields>() == align_of::<SensorFrame>());
+const _: () = assert!(
+    size_of::<FrameFields>() == size_of::<SensorFrame>() && align_of::<FrameFields>() == align_of::<SensorFrame>()
+);
 
 const F32: Ty = Ty::Prim(Prim::F32);
 const VEC3: Ty = Ty::Array(3, &F32);
 const BOOL: Ty = Ty::Prim(Prim::Bool);
 
-const HAND_STATE_SHAPE: Shape = shape!(HandState, "HandState", [
-    field!(HandState, position, VEC3),
-    field!(HandState, grip, Ty::Enum(&GRIP_STATE)),
-    field!(HandState, moving, BOOL),
-    field!(HandState, wrist_force_n, F32),
-]);
+const HAND_STATE_SHAPE: Shape = shape!(
+    HandState,
+    "HandState",
+    [
+        field!(HandState, position, VEC3),
+        field!(HandState, grip, Ty::Enum(&GRIP_STATE)),
+        field!(HandState, moving, BOOL),
+        field!(HandState, wrist_force_n, F32),
+    ]
+);
 
-const BASE_STATE_SHAPE: Shape = shape!(BaseState, "BaseState", [
-    field!(BaseState, pose, VEC3),
-    field!(BaseState, moving, BOOL),
-]);
+const BASE_STATE_SHAPE: Shape =
+    shape!(BaseState, "BaseState", [field!(BaseState, pose, VEC3), field!(BaseState, moving, BOOL),]);
 
-const DOOR_SHAPE: Shape = shape!(DoorState, "DoorState", [
-    field!(DoorState, name, NAME),
-    field!(DoorState, angle_rad, F32),
-    field!(DoorState, handle, VEC3),
-]);
+const DOOR_SHAPE: Shape = shape!(
+    DoorState,
+    "DoorState",
+    [field!(DoorState, name, NAME), field!(DoorState, angle_rad, F32), field!(DoorState, handle, VEC3),]
+);
 
-const DETECTION_SHAPE: Shape = shape!(Detection, "Detection", [
-    field!(Detection, id, NAME),
-    field!(Detection, class, NAME),
-    field!(Detection, colour, NAME),
-    field!(Detection, world_point, VEC3),
-    field!(Detection, size, VEC3),
-    field!(Detection, confidence, F32),
-]);
+const DETECTION_SHAPE: Shape = shape!(
+    Detection,
+    "Detection",
+    [
+        field!(Detection, id, NAME),
+        field!(Detection, class, NAME),
+        field!(Detection, colour, NAME),
+        field!(Detection, world_point, VEC3),
+        field!(Detection, size, VEC3),
+        field!(Detection, confidence, F32),
+    ]
+);
 
-const FRAME_SHAPE: Shape = shape!(SensorFrame, "SensorFrame", [
-    field!(SensorFrame, sequence, Ty::Prim(Prim::U64)),
-    field!(SensorFrame, time_ns, Ty::Prim(Prim::U64)),
-    field!(SensorFrame, base, Ty::Struct(&BASE_STATE_SHAPE)),
-    field!(SensorFrame, hands, Ty::Array(HAND_COUNT, &Ty::Struct(&HAND_STATE_SHAPE))),
-    field!(SensorFrame, head, Ty::Array(2, &F32)),
-    field!(SensorFrame, head_moving, BOOL),
-    field!(FrameFields, door_count, Ty::Count { prim: Prim::U32, capacity: MAX_DOORS, of: "doors" }),
-    field!(FrameFields, doors, Ty::Array(MAX_DOORS, &Ty::Struct(&DOOR_SHAPE))),
-    field!(FrameFields, detection_count, Ty::Count { prim: Prim::U32, capacity: MAX_DETECTIONS, of: "detections" }),
-    field!(FrameFields, detections, Ty::Array(MAX_DETECTIONS, &Ty::Struct(&DETECTION_SHAPE))),
-]);
+const FRAME_SHAPE: Shape = shape!(
+    SensorFrame,
+    "SensorFrame",
+    [
+        field!(SensorFrame, sequence, Ty::Prim(Prim::U64)),
+        field!(SensorFrame, time_ns, Ty::Prim(Prim::U64)),
+        field!(SensorFrame, base, Ty::Struct(&BASE_STATE_SHAPE)),
+        field!(SensorFrame, hands, Ty::Array(HAND_COUNT, &Ty::Struct(&HAND_STATE_SHAPE))),
+        field!(SensorFrame, head, Ty::Array(2, &F32)),
+        field!(SensorFrame, head_moving, BOOL),
+        field!(FrameFields, door_count, Ty::Count { prim: Prim::U32, capacity: MAX_DOORS, of: "doors" }),
+        field!(FrameFields, doors, Ty::Array(MAX_DOORS, &Ty::Struct(&DOOR_SHAPE))),
+        field!(FrameFields, detection_count, Ty::Count { prim: Prim::U32, capacity: MAX_DETECTIONS, of: "detections" }),
+        field!(FrameFields, detections, Ty::Array(MAX_DETECTIONS, &Ty::Struct(&DETECTION_SHAPE))),
+    ]
+);
 
-const BASE_COMMAND_SHAPE: Shape = shape!(BaseCommand, "BaseCommand", [
-    field!(BaseCommand, mode, Ty::Enum(&BASE_MODE)),
-    field!(BaseCommand, target, VEC3),
-    field!(BaseCommand, max_speed, F32),
-]);
+const BASE_COMMAND_SHAPE: Shape = shape!(
+    BaseCommand,
+    "BaseCommand",
+    [
+        field!(BaseCommand, mode, Ty::Enum(&BASE_MODE)),
+        field!(BaseCommand, target, VEC3),
+        field!(BaseCommand, max_speed, F32),
+    ]
+);
 
-const HAND_COMMAND_SHAPE: Shape = shape!(HandCommand, "HandCommand", [
-    field!(HandCommand, mode, Ty::Enum(&ARM_MODE)),
-    field!(HandCommand, grip, Ty::Enum(&GRIP_COMMAND)),
-    field!(HandCommand, target, VEC3),
-    field!(HandCommand, max_speed, F32),
-]);
+const HAND_COMMAND_SHAPE: Shape = shape!(
+    HandCommand,
+    "HandCommand",
+    [
+        field!(HandCommand, mode, Ty::Enum(&ARM_MODE)),
+        field!(HandCommand, grip, Ty::Enum(&GRIP_COMMAND)),
+        field!(HandCommand, target, VEC3),
+        field!(HandCommand, max_speed, F32),
+    ]
+);
 
-const MOTOR_SHAPE: Shape = shape!(MotorCommand, "MotorCommand", [
-    field!(MotorCommand, sequence, Ty::Prim(Prim::U64)),
-    field!(MotorCommand, tick, Ty::Prim(Prim::U64)),
-    field!(MotorCommand, base, Ty::Struct(&BASE_COMMAND_SHAPE)),
-    field!(MotorCommand, hands, Ty::Array(HAND_COUNT, &Ty::Struct(&HAND_COMMAND_SHAPE))),
-    field!(MotorCommand, head, Ty::Array(2, &F32)),
-]);
+const MOTOR_SHAPE: Shape = shape!(
+    MotorCommand,
+    "MotorCommand",
+    [
+        field!(MotorCommand, sequence, Ty::Prim(Prim::U64)),
+        field!(MotorCommand, tick, Ty::Prim(Prim::U64)),
+        field!(MotorCommand, base, Ty::Struct(&BASE_COMMAND_SHAPE)),
+        field!(MotorCommand, hands, Ty::Array(HAND_COUNT, &Ty::Struct(&HAND_COMMAND_SHAPE))),
+        field!(MotorCommand, head, Ty::Array(2, &F32)),
+    ]
+);
 
 impl Part for HandState {
     const SHAPE: &'static Shape = &HAND_STATE_SHAPE;

@@ -32,7 +32,8 @@ pub(crate) struct ValueFields {
     tag: u32,
     payload: ValuePayload,
 }
-const _: () = assert!(size_of::<ValueFields>() == size_of::<Value>() && align_of::<ValueFields>() == align_of::<Value>());
+const _: () =
+    assert!(size_of::<ValueFields>() == size_of::<Value>() && align_of::<ValueFields>() == align_of::<Value>());
 const _: () = assert!(size_of::<Value>() == 40 && align_of::<Value>() == 8);
 
 /// [`StmObject`]'s fields (private there) in their order; `MaybeUninit<Property>`
@@ -44,8 +45,9 @@ struct ObjectFields {
     property_count: u32,
     properties: [Property; STM_MAX_PROPERTIES],
 }
-const _: () =
-    assert!(size_of::<ObjectFields>() == size_of::<StmObject>() && align_of::<ObjectFields>() == align_of::<StmObject>());
+const _: () = assert!(
+    size_of::<ObjectFields>() == size_of::<StmObject>() && align_of::<ObjectFields>() == align_of::<StmObject>()
+);
 
 /// [`StmSnapshot`]'s fields in their order (the public ones are taken from the
 /// type itself).
@@ -59,7 +61,8 @@ struct SnapshotFields {
     objects: [StmObject; STM_MAX_OBJECTS],
 }
 const _: () = assert!(
-    size_of::<SnapshotFields>() == size_of::<StmSnapshot>() && align_of::<SnapshotFields>() == align_of::<StmSnapshot>()
+    size_of::<SnapshotFields>() == size_of::<StmSnapshot>()
+        && align_of::<SnapshotFields>() == align_of::<StmSnapshot>()
 );
 
 pub(crate) const VALUE_TAG_AT: usize = core::mem::offset_of!(ValueFields, tag);
@@ -86,46 +89,66 @@ pub(crate) const VALUE_TAG: EnumDesc = EnumDesc {
     ],
 };
 
-const VALUE_SHAPE: Shape = shape!(Value, "Value", [
-    field!(ValueFields, tag, Ty::Enum(&VALUE_TAG)),
-    field!(ValueFields, payload, Ty::Union {
-        tag: "tag",
-        size: size_of::<ValuePayload>(),
-        variants: &[
-            Variant { name: "Bool", ty: Ty::Prim(Prim::Bool) },
-            Variant { name: "Int", ty: Ty::Prim(Prim::I64) },
-            Variant { name: "Float", ty: Ty::Prim(Prim::F64) },
-            Variant { name: "Symbol", ty: NAME },
-            Variant { name: "Ref", ty: NAME },
-            Variant { name: "Vec3", ty: Ty::Array(3, &Ty::Prim(Prim::F32)) },
-        ],
-    }),
-]);
+const VALUE_SHAPE: Shape = shape!(
+    Value,
+    "Value",
+    [
+        field!(ValueFields, tag, Ty::Enum(&VALUE_TAG)),
+        field!(
+            ValueFields,
+            payload,
+            Ty::Union {
+                tag: "tag",
+                size: size_of::<ValuePayload>(),
+                variants: &[
+                    Variant { name: "Bool", ty: Ty::Prim(Prim::Bool) },
+                    Variant { name: "Int", ty: Ty::Prim(Prim::I64) },
+                    Variant { name: "Float", ty: Ty::Prim(Prim::F64) },
+                    Variant { name: "Symbol", ty: NAME },
+                    Variant { name: "Ref", ty: NAME },
+                    Variant { name: "Vec3", ty: Ty::Array(3, &Ty::Prim(Prim::F32)) },
+                ],
+            }
+        ),
+    ]
+);
 
-const PROPERTY_SHAPE: Shape = shape!(Property, "Property", [
-    field!(Property, key, NAME),
-    field!(Property, value, Ty::Struct(&VALUE_SHAPE)),
-    field!(Property, stamp_ns, Ty::Prim(Prim::U64)),
-    field!(Property, horizon_ms, Ty::Prim(Prim::U32)),
-]);
+const PROPERTY_SHAPE: Shape = shape!(
+    Property,
+    "Property",
+    [
+        field!(Property, key, NAME),
+        field!(Property, value, Ty::Struct(&VALUE_SHAPE)),
+        field!(Property, stamp_ns, Ty::Prim(Prim::U64)),
+        field!(Property, horizon_ms, Ty::Prim(Prim::U32)),
+    ]
+);
 
-const OBJECT_SHAPE: Shape = shape!(StmObject, "StmObject", [
-    field!(ObjectFields, id, NAME),
-    field!(ObjectFields, property_count, Ty::Count {
-        prim: Prim::U32,
-        capacity: STM_MAX_PROPERTIES,
-        of: "properties"
-    }),
-    field!(ObjectFields, properties, Ty::Array(STM_MAX_PROPERTIES, &Ty::Struct(&PROPERTY_SHAPE))),
-]);
+const OBJECT_SHAPE: Shape = shape!(
+    StmObject,
+    "StmObject",
+    [
+        field!(ObjectFields, id, NAME),
+        field!(
+            ObjectFields,
+            property_count,
+            Ty::Count { prim: Prim::U32, capacity: STM_MAX_PROPERTIES, of: "properties" }
+        ),
+        field!(ObjectFields, properties, Ty::Array(STM_MAX_PROPERTIES, &Ty::Struct(&PROPERTY_SHAPE))),
+    ]
+);
 
-const SNAPSHOT_SHAPE: Shape = shape!(StmSnapshot, "StmSnapshot", [
-    field!(StmSnapshot, sequence, Ty::Prim(Prim::U64)),
-    field!(StmSnapshot, tick, Ty::Prim(Prim::U64)),
-    field!(StmSnapshot, timestamp_ns, Ty::Prim(Prim::U64)),
-    field!(SnapshotFields, object_count, Ty::Count { prim: Prim::U32, capacity: STM_MAX_OBJECTS, of: "objects" }),
-    field!(SnapshotFields, objects, Ty::Array(STM_MAX_OBJECTS, &Ty::Struct(&OBJECT_SHAPE))),
-]);
+const SNAPSHOT_SHAPE: Shape = shape!(
+    StmSnapshot,
+    "StmSnapshot",
+    [
+        field!(StmSnapshot, sequence, Ty::Prim(Prim::U64)),
+        field!(StmSnapshot, tick, Ty::Prim(Prim::U64)),
+        field!(StmSnapshot, timestamp_ns, Ty::Prim(Prim::U64)),
+        field!(SnapshotFields, object_count, Ty::Count { prim: Prim::U32, capacity: STM_MAX_OBJECTS, of: "objects" }),
+        field!(SnapshotFields, objects, Ty::Array(STM_MAX_OBJECTS, &Ty::Struct(&OBJECT_SHAPE))),
+    ]
+);
 
 const OBJECT_ID: usize = core::mem::offset_of!(ObjectFields, id);
 const OBJECT_PROPERTY_COUNT: usize = core::mem::offset_of!(ObjectFields, property_count);

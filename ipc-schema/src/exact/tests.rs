@@ -169,7 +169,9 @@ pub(super) fn sensor_frame(doors: usize, detections: usize) -> SensorFrame {
     frame.head = [0.25, -0.5];
     frame.head_moving = true;
     for i in 0..doors {
-        frame.push_door(DoorState { name: name(&format!("door{i}")), angle_rad: 1.5, handle: [i as f32, 1.0, 0.9] }).unwrap();
+        frame
+            .push_door(DoorState { name: name(&format!("door{i}")), angle_rad: 1.5, handle: [i as f32, 1.0, 0.9] })
+            .unwrap();
     }
     for i in 0..detections {
         frame.push_detection(detection(i)).unwrap();
@@ -255,7 +257,10 @@ fn a_schema_that_drifted_from_the_type_name_is_caught() {
 fn check_schema_names_both_versions() {
     check_schema::<StmSnapshot>("spoac.v1.StmSnapshot").unwrap();
     let err = check_schema::<StmSnapshot>("spoac.v0.StmSnapshot").unwrap_err();
-    assert_eq!(err, ExactError::SchemaMismatch { found: "spoac.v0.StmSnapshot".into(), expected: "spoac.v1.StmSnapshot" });
+    assert_eq!(
+        err,
+        ExactError::SchemaMismatch { found: "spoac.v0.StmSnapshot".into(), expected: "spoac.v1.StmSnapshot" }
+    );
     assert_eq!(err.to_string(), "recording has spoac.v0.StmSnapshot, this build reads spoac.v1.StmSnapshot");
 }
 

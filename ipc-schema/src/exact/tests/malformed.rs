@@ -12,8 +12,13 @@ fn at(shape: &Shape, path: &str) -> usize {
     layout::offset_of_path(shape, path).unwrap_or_else(|| panic!("no field {path}"))
 }
 
+/// The offset, field, problem and message of an `Invalid` error.
+type Found = (usize, String, Problem, String);
+/// [`invalid`] of one payload type.
+type Decode = fn(&[u8]) -> Found;
+
 /// Decodes `bytes` and returns the `Invalid` error's offset, field and problem.
-fn invalid<T: ExactBytes + core::fmt::Debug>(bytes: &[u8]) -> (usize, String, Problem, String) {
+fn invalid<T: ExactBytes + core::fmt::Debug>(bytes: &[u8]) -> Found {
     match T::decode(bytes) {
         Err(err @ ExactError::Invalid { .. }) => {
             let message = err.to_string();
@@ -42,7 +47,10 @@ fn a_length_other_than_the_size_is_refused_with_both_sizes() {
     let mut longer = bytes;
     longer.push(0);
     let err = StmSnapshot::decode(&longer).unwrap_err();
-    assert_eq!(err.to_string(), "spoac.v1.StmSnapshot: 182817 bytes, but this build's spoac.v1.StmSnapshot is exactly 182816 bytes");
+    assert_eq!(
+        err.to_string(),
+        "spoac.v1.StmSnapshot: 182817 bytes, but this build's spoac.v1.StmSnapshot is exactly 182816 bytes"
+    );
     assert!(matches!(MotorCommand::decode(&[0; 3]), Err(ExactError::Length { expected: 96, found: 3, .. })));
 }
 
@@ -54,18 +62,27 @@ fn an_unknown_value_tag_names_the_object_the_property_and_the_tag() {
     let (found_at, field, problem, message) = invalid::<StmSnapshot>(&bytes);
     assert_eq!((found_at, field.as_str()), (offset, "objects[2].properties[1].value.tag"));
     assert_eq!(problem, Problem::UnknownTag { enum_name: "Value", tag: 9 });
-    assert_eq!(message, format!("spoac.v1.StmSnapshot: byte {offset} (objects[2].properties[1].value.tag): unknown Value tag 9"));
+    assert_eq!(
+        message,
+        format!("spoac.v1.StmSnapshot: byte {offset} (objects[2].properties[1].value.tag): unknown Value tag 9")
+    );
 }
 
 #[test]
 fn unknown_enum_tags_are_refused_in_every_payload() {
-    let cases: [(&str, Vec<u8>, &dyn Fn(&[u8]) -> (usize, String, Problem, String), &Shape, &str); 6] = [
-        ("kind", cea_event().encode(), &invalid::<CeaEvent>, CeaEvent::SHAPE, "CeaEventKind"),
-        ("reason", cea_event().encode(), &invalid::<CeaEvent>, CeaEvent::SHAPE, "FailureReason"),
-        ("kind", CeaCommand::simple(1, crate::CeaCommandKind::Pause).encode(), &invalid::<CeaCommand>, CeaCommand::SHAPE, "CeaCommandKind"),
-        ("outcome", plan_command().encode(), &invalid::<PlanCommand>, PlanCommand::SHAPE, "ActionOutcome"),
-        ("hands[1].grip", sensor_frame(0, 0).encode(), &invalid::<SensorFrame>, SensorFrame::SHAPE, "GripState"),
-        ("hands[0].mode", motor_command().encode(), &invalid::<MotorCommand>, MotorCommand::SHAPE, "ArmMode"),
+    let cases: [(&str, Vec<u8>, Decode, &Shape, &str); 6] = [
+        ("kind", cea_event().encode(), invalid::<CeaEvent>, CeaEvent::SHAPE, "CeaEventKind"),
+        ("reason", cea_event().encode(), invalid::<CeaEvent>, CeaEvent::SHAPE, "FailureReason"),
+        (
+            "kind",
+            CeaCommand::simple(1, crate::CeaCommandKind::Pause).encode(),
+            invalid::<CeaCommand>,
+            CeaCommand::SHAPE,
+            "CeaCommandKind",
+        ),
+        ("outcome", plan_command().encode(), invalid::<PlanCommand>, PlanCommand::SHAPE, "ActionOutcome"),
+        ("hands[1].grip", sensor_frame(0, 0).encode(), invalid::<SensorFrame>, SensorFrame::SHAPE, "GripState"),
+        ("hands[0].mode", motor_command().encode(), invalid::<MotorCommand>, MotorCommand::SHAPE, "ArmMode"),
     ];
     for (path, mut bytes, decode, shape, enum_name) in cases {
         let offset = at(shape, path);
@@ -94,7 +111,10 @@ fn a_bool_byte_of_two_is_refused() {
     assert_eq!(bytes[offset], 1, "isObject is Bool(true)");
     bytes[offset] = 2;
     let (found_at, field, problem, _) = invalid::<StmSnapshot>(&bytes);
-    assert_eq!((found_at, field.as_str(), problem), (offset, "objects[0].properties[0].value.payload", Problem::NotBool { byte: 2 }));
+    assert_eq!(
+        (found_at, field.as_str(), problem),
+        (offset, "objects[0].properties[0].value.payload", Problem::NotBool { byte: 2 })
+    );
 
     let mut bytes = sensor_frame(1, 1).encode();
     let offset = at(SensorFrame::SHAPE, "hands[1].moving");

@@ -216,24 +216,59 @@ fn cuboid(physics: &mut PhysicsWorld, body: RigidBodyHandle, min: [f32; 3], max:
     );
 }
 
-fn build_kitchen(physics: &mut PhysicsWorld, body: RigidBodyHandle) {
-    // Floor.
-    cuboid(physics, body, [-10.0, -10.0, -0.1], [10.0, 10.0, 0.0]);
-    // Counters.
-    for surface in [Surface::Sideboard, Surface::Stove] {
-        let [x0, x1, y0, y1] = surface.footprint();
-        cuboid(physics, body, [x0, y0, 0.0], [x1, y1, COUNTER_HEIGHT]);
-    }
-    // Fridge cabinet, open at the front (the door closes it).
+/// What one fixed box of the kitchen is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KitchenPart {
+    /// The floor slab.
+    Floor,
+    /// A counter under its top surface (sideboard, stove).
+    Counter(Surface),
+    /// A wall, the floor or the roof of the fridge cabinet.
+    FridgeCabinet,
+    /// The shelf board inside the fridge.
+    FridgeShelf,
+    /// The wall right of the fridge.
+    Wall,
+}
+
+/// One fixed box of the kitchen: what it is and its corners (world, m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KitchenBox {
+    /// What it is.
+    pub part: KitchenPart,
+    /// Lowest corner.
+    pub min: [f32; 3],
+    /// Highest corner.
+    pub max: [f32; 3],
+}
+
+/// Every fixed box the world builds a collider for (the fridge door is not one: it
+/// swings). Read-only, so a viewer draws the kitchen the physics uses.
+pub fn kitchen_boxes() -> [KitchenBox; 10] {
+    let b = |part, min, max| KitchenBox { part, min, max };
+    let [sx0, sx1, sy0, sy1] = Surface::Sideboard.footprint();
+    let [tx0, tx1, ty0, ty1] = Surface::Stove.footprint();
+    // The fridge cabinet is open at the front (the door closes it).
     let (x0, x1, y0, y1, w) = (FRIDGE_X_MIN, FRIDGE_X_MAX, FRIDGE_FRONT_Y, FRIDGE_BACK_Y, FRIDGE_WALL);
-    cuboid(physics, body, [x0, y0, 0.0], [x0 + w, y1, FRIDGE_HEIGHT]);
-    cuboid(physics, body, [x1 - w, y0, 0.0], [x1, y1, FRIDGE_HEIGHT]);
-    cuboid(physics, body, [x0, y1 - w, 0.0], [x1, y1, FRIDGE_HEIGHT]);
-    cuboid(physics, body, [x0, y0, 0.0], [x1, y1, 0.05]);
-    cuboid(physics, body, [x0, y0, FRIDGE_HEIGHT - w], [x1, y1, FRIDGE_HEIGHT]);
-    cuboid(physics, body, [x0 + w, y0, FRIDGE_SHELF_HEIGHT - 0.02], [x1 - w, y1 - w, FRIDGE_SHELF_HEIGHT]);
-    // The wall right of the fridge.
-    cuboid(physics, body, [WALL_X, 0.5, 0.0], [WALL_X + 0.1, 3.0, 2.2]);
+    let cabinet = KitchenPart::FridgeCabinet;
+    [
+        b(KitchenPart::Floor, [-10.0, -10.0, -0.1], [10.0, 10.0, 0.0]),
+        b(KitchenPart::Counter(Surface::Sideboard), [sx0, sy0, 0.0], [sx1, sy1, COUNTER_HEIGHT]),
+        b(KitchenPart::Counter(Surface::Stove), [tx0, ty0, 0.0], [tx1, ty1, COUNTER_HEIGHT]),
+        b(cabinet, [x0, y0, 0.0], [x0 + w, y1, FRIDGE_HEIGHT]),
+        b(cabinet, [x1 - w, y0, 0.0], [x1, y1, FRIDGE_HEIGHT]),
+        b(cabinet, [x0, y1 - w, 0.0], [x1, y1, FRIDGE_HEIGHT]),
+        b(cabinet, [x0, y0, 0.0], [x1, y1, 0.05]),
+        b(cabinet, [x0, y0, FRIDGE_HEIGHT - w], [x1, y1, FRIDGE_HEIGHT]),
+        b(KitchenPart::FridgeShelf, [x0 + w, y0, FRIDGE_SHELF_HEIGHT - 0.02], [x1 - w, y1 - w, FRIDGE_SHELF_HEIGHT]),
+        b(KitchenPart::Wall, [WALL_X, 0.5, 0.0], [WALL_X + 0.1, 3.0, 2.2]),
+    ]
+}
+
+fn build_kitchen(physics: &mut PhysicsWorld, body: RigidBodyHandle) {
+    for part in kitchen_boxes() {
+        cuboid(physics, body, part.min, part.max);
+    }
 }
 
 fn build_door(physics: &mut PhysicsWorld, kitchen_body: RigidBodyHandle) -> Door {

@@ -54,6 +54,7 @@ mod motion;
 mod queries;
 mod sense;
 
+pub use build::{KitchenBox, KitchenPart, kitchen_boxes};
 pub use sense::look_at;
 
 /// Simulation rate (ticks per second), the executive's rate.

@@ -204,6 +204,8 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
         self.dispatched = 0;
         self.plan_commands.clear();
         self.motor.tick = self.tick;
+        // One command per tick; a receiver (the recorder) counts gaps in it.
+        self.motor.sequence += 1;
 
         // (1) commands
         for command in input.commands {

@@ -131,7 +131,7 @@ pub const CEA_SNAPSHOT: Topic<StmSnapshot> = Topic::new("cea/snapshot", 1, 2, 1,
 /// reader that sleeps between snapshots loses nothing in a burst.
 pub const CEA_EVENTS: Topic<CeaEvent> = Topic::new("cea/events", 0, 256, 1, 16);
 /// CEAControllerTopic: planner, CLI, controllers → executive.
-pub const CEA_COMMANDS: Topic<CeaCommand> = Topic::new("cea/commands", 0, 64, 16, 2);
+pub const CEA_COMMANDS: Topic<CeaCommand> = Topic::new("cea/commands", 0, 64, 16, 4);
 /// Loop statistics, once a second.
 pub const CEA_STATS: Topic<LoopStats> = Topic::new("cea/stats", 1, 4, 1, 16);
 /// CEAInfo.

@@ -66,6 +66,12 @@ pub enum Role {
     Monitor,
     /// A benchmark or test process.
     Bench,
+    /// The recorder (`spoac record`): subscribes to every service, writes MCAP.
+    Recorder,
+    /// The live Foxglove view (`spoac view`).
+    Viewer,
+    /// `spoac replay`: publishes a recording into a group.
+    Replay,
 }
 
 impl Role {
@@ -79,6 +85,9 @@ impl Role {
             Role::Cli => "cli",
             Role::Monitor => "monitor",
             Role::Bench => "bench",
+            Role::Recorder => "recorder",
+            Role::Viewer => "viewer",
+            Role::Replay => "replay",
         }
     }
 }

@@ -595,7 +595,9 @@ impl PlannerCore {
             core.state = PlannerState::GoalUnreachable;
             core.unreachable_at = Some(core.observed_literals());
             core.last_cause = why.clone();
-            tracing::warn!("goal unreachable: {why}");
+            // A normal state while the robot explores; the event carries it to
+            // every reader, so the log needs it only when asked for detail.
+            tracing::info!("goal unreachable: {why}");
             core.event(PlannerEventKind::GoalUnreachable, OacInstance::NONE, &why);
         };
         match outcome {

@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 
 use serde_json::Value as Json;
 
-const LIBRARIES: [&str; 8] = [
+const LIBRARIES: [&str; 9] = [
     "spoac-ipc-schema",
     "spoac-planner",
     "spoac-memory",
@@ -18,8 +18,9 @@ const LIBRARIES: [&str; 8] = [
     "spoac-skills",
     "spoac-executive",
     "spoac-plot",
+    "spoac-view",
 ];
-const TOOLS: [&str; 5] = ["spoac-roles", "spoac-group", "spoac-bench", "spoac-soak", "spoac"];
+const TOOLS: [&str; 6] = ["spoac-roles", "spoac-group", "spoac-bench", "spoac-soak", "spoac-record", "spoac"];
 
 /// Package name → names of its normal (not dev, not build) dependencies, for
 /// every package Cargo resolved.
@@ -165,5 +166,13 @@ fn libraries_never_depend_on_roles_or_tools() {
     // contracts links iceoryx2 directly.
     for library in LIBRARIES.iter().filter(|l| **l != "spoac-ipc-schema") {
         assert!(!graph.direct(library).contains("iceoryx2"), "{library} depends on iceoryx2 directly");
+    }
+}
+
+#[test]
+fn the_view_draws_and_opens_no_port() {
+    for needle in ["Transport", "TopicSubscriber", "TopicPublisher"] {
+        let hits = code_mentions(&root().join("view/src"), needle);
+        assert!(hits.is_empty(), "the view library names {needle}:\n{}", hits.join("\n"));
     }
 }

@@ -57,6 +57,8 @@ pub mod topics;
 
 pub use encode::{EncodedMessage, encode_message, timestamp};
 pub use error::ViewError;
+/// Re-exported so that dependants name the same Foxglove message types.
+pub use foxglove;
 pub use frames::{BASE_FRAME, DOOR_FRAME, WORLD_FRAME, frames};
 pub use live::{DEFAULT_ADDR, LIVE_VIEW_THREADS, LiveView};
 pub use logs::{cea_event_log, planner_event_log};

@@ -1,0 +1,75 @@
+//! The recorder's write thread: takes [`Item`]s off the queue, writes them, and
+//! writes the Foxglove channels derived from them.
+
+use std::time::Instant;
+
+use crossbeam::channel::{Receiver, RecvTimeoutError};
+
+use crate::channels::{POSTCARD_ENCODING, SCENARIO_SCHEMA, SCENARIO_TOPIC, TRUTH_SCHEMA, TRUTH_TOPIC};
+use crate::foxglove::{Derive, Out};
+use crate::recorder::Item;
+use crate::writer::{FLUSH_PERIOD, RecordingWriter, WriteError};
+
+/// Writes until the queue's senders are gone, then finishes the file; returns its size.
+pub fn write_loop(mut file: RecordingWriter, items: &Receiver<Item>, foxglove: bool) -> Result<u64, WriteError> {
+    let mut derive = foxglove.then(Derive::new);
+    let mut next_flush = Instant::now() + FLUSH_PERIOD;
+    loop {
+        match items.recv_timeout(FLUSH_PERIOD) {
+            Ok(item) => {
+                let derived = write_item(&mut file, &item, derive.as_mut())?;
+                for out in derived {
+                    write_derived(&mut file, &out)?;
+                }
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => break,
+        }
+        if Instant::now() >= next_flush {
+            next_flush = Instant::now() + FLUSH_PERIOD;
+            file.flush()?;
+        }
+    }
+    let path = file.path().to_owned();
+    file.finish()?;
+    Ok(std::fs::metadata(&path).map_or(0, |m| m.len()))
+}
+
+fn write_item(file: &mut RecordingWriter, item: &Item, derive: Option<&mut Derive>) -> Result<Vec<Out>, WriteError> {
+    match item {
+        Item::Message { topic, publish_ns, log_ns, bytes } => {
+            file.write(file.topic(*topic), *publish_ns, *log_ns, bytes)?;
+            Ok(derive.map(|d| d.message(*topic, bytes, *log_ns)).unwrap_or_default())
+        }
+        Item::Truth { log_ns, bytes } => {
+            let channel = file.channel(TRUTH_TOPIC, Some((TRUTH_SCHEMA, "", &[])), POSTCARD_ENCODING)?;
+            file.write(channel, *log_ns, *log_ns, bytes)?;
+            Ok(derive.map(|d| d.truth(bytes, *log_ns)).unwrap_or_default())
+        }
+        Item::Scenario { log_ns, bytes } => {
+            let channel = file.channel(SCENARIO_TOPIC, Some((SCENARIO_SCHEMA, "", &[])), POSTCARD_ENCODING)?;
+            file.write(channel, *log_ns, *log_ns, bytes)?;
+            Ok(Vec::new())
+        }
+        Item::Stats { log_ns, stats } => {
+            let json = serde_json::to_vec(stats).unwrap_or_default();
+            file.write(file.stats_channel(), *log_ns, *log_ns, &json)?;
+            Ok(Vec::new())
+        }
+    }
+}
+
+/// A derived message that does not encode is left out (the raw channels keep what
+/// it came from); one warning says so.
+fn write_derived(file: &mut RecordingWriter, out: &Out) -> Result<(), WriteError> {
+    let encoded = match out.encode() {
+        Ok(e) => e,
+        Err(e) => {
+            tracing::warn!("recorder: {} not written: {e}", out.topic());
+            return Ok(());
+        }
+    };
+    let schema = (encoded.schema_name.as_str(), encoded.schema_encoding.as_str(), &*encoded.schema_data);
+    let channel = file.channel(out.topic(), Some(schema), &encoded.message_encoding)?;
+    file.write(channel, out.at_ns, out.at_ns, &encoded.bytes)
+}

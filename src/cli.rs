@@ -53,4 +53,10 @@ pub enum Command {
     Monitor(commands::monitor::MonitorArgs),
     /// Soak test: the whole group through randomised tasks and injected faults; report and verdicts.
     Soak(commands::soak::SoakArgs),
+    /// Role: record every service of a group into an MCAP file (opens in Foxglove).
+    Record(commands::record::RecordArgs),
+    /// A recording's channels, counts, losses, where it ends, and the task timeline.
+    Inspect(commands::inspect::InspectArgs),
+    /// Publish a recording into a group, or re-run today's planner on it (`--decide planner`).
+    Replay(commands::replay::ReplayArgs),
 }

@@ -5,11 +5,14 @@ pub mod down;
 pub mod executive;
 pub mod goal;
 pub mod handoff_latency;
+pub mod inspect;
 pub mod logs;
 pub mod ltm;
 pub mod monitor;
 pub mod plan;
 pub mod planner;
+pub mod record;
+pub mod replay;
 pub mod run;
 pub mod sim;
 pub mod soak;
@@ -43,6 +46,9 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Logs(args) => logs::run(args),
         Command::Monitor(args) => monitor::run(args),
         Command::Soak(args) => soak::run(args),
+        Command::Record(args) => record::run(args),
+        Command::Inspect(args) => inspect::run(args),
+        Command::Replay(args) => replay::run(args),
     }
 }
 

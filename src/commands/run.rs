@@ -78,6 +78,9 @@ pub struct RunArgs {
     /// Baseline for the handoff figures: the executive does not fetch configurations ahead.
     #[arg(long)]
     pub no_prefetch: bool,
+    /// Record every service of the group into this MCAP file (`spoac inspect`, Foxglove).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<std::path::PathBuf>,
 }
 
 /// What the operator tells the robot at the start of a layout when `--assume` is not given.
@@ -169,6 +172,7 @@ fn one_line(text: &str) -> String {
 /// The four role processes of the run's group, started in order, each once the
 /// one before printed its ready line; stopped in reverse order (and on drop).
 struct GroupProcesses {
+    recorder: Option<ChildProcess>,
     ltm: ChildProcess,
     sim: ChildProcess,
     executive: ChildProcess,
@@ -184,6 +188,15 @@ struct Ended {
 impl GroupProcesses {
     fn start(args: &RunArgs, group: &str, assumptions: &[String]) -> anyhow::Result<GroupProcesses> {
         let g = vec!["--group".to_owned(), group.to_owned()];
+        // The recorder first, so that it sees the group from its first message.
+        let recorder = match &args.record {
+            Some(path) => {
+                let mut recorder_args = g.clone();
+                recorder_args.extend(["--output".into(), path.display().to_string()]);
+                Some(start_role("record", &recorder_args)?)
+            }
+            None => None,
+        };
         let ltm = start_role("ltm", &g)?;
         let mut sim_args = g.clone();
         sim_args.extend(["--seed".into(), args.seed.to_string(), "--layout".into(), args.layout.clone()]);
@@ -206,13 +219,14 @@ impl GroupProcesses {
         let mut planner_args = g;
         planner_args.extend(["--policy".into(), args.policy.0.name().into()]);
         let planner = start_role("planner", &planner_args)?;
-        Ok(GroupProcesses { ltm, sim, executive, planner })
+        Ok(GroupProcesses { recorder, ltm, sim, executive, planner })
     }
 
     /// The first process that exited, with its exit status.
     fn exited(&mut self) -> Option<String> {
         [&mut self.ltm, &mut self.sim, &mut self.executive, &mut self.planner]
             .into_iter()
+            .chain(self.recorder.as_mut())
             .find_map(|child| child.try_exit().map(|exit| format!("{} exited during the run ({exit})", child.name())))
     }
 
@@ -223,6 +237,9 @@ impl GroupProcesses {
         let executive_lines = self.executive.stop(STOP_GRACE).lines;
         let sim_lines = self.sim.stop(STOP_GRACE).lines;
         self.ltm.stop(STOP_GRACE);
+        if let Some(recorder) = self.recorder.as_mut() {
+            recorder.stop(RECORDER_STOP_GRACE);
+        }
         let last_json = |lines: &[String]| lines.iter().rev().find(|l| l.starts_with('{')).cloned();
         Ended {
             truth: last_json(&sim_lines).and_then(|l| serde_json::from_str(&l).ok()),
@@ -235,6 +252,8 @@ impl GroupProcesses {
 const READY_TIMEOUT: Duration = Duration::from_secs(30);
 /// How long a role may take to stop after the stop request, before SIGKILL.
 const STOP_GRACE: Duration = Duration::from_secs(3);
+/// The recorder writes its last chunk and the file's summary when it stops.
+const RECORDER_STOP_GRACE: Duration = Duration::from_secs(15);
 
 /// Starts `spoac <role> <args>` and waits for its ready line.
 fn start_role(role: &str, args: &[String]) -> anyhow::Result<ChildProcess> {

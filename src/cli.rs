@@ -59,4 +59,6 @@ pub enum Command {
     Inspect(commands::inspect::InspectArgs),
     /// Publish a recording into a group, or re-run today's planner on it (`--decide planner`).
     Replay(commands::replay::ReplayArgs),
+    /// Role: a running group live in Foxglove (a WebSocket server on localhost).
+    View(commands::view::ViewArgs),
 }

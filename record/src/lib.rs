@@ -38,4 +38,4 @@ pub mod writer;
 
 pub use background::Background;
 pub use reader::{End, Message, ReadError, Recording};
-pub use recorder::{Recorder, RecorderError, RecorderOptions, RecorderSummary};
+pub use recorder::{Destination, Recorder, RecorderError, RecorderOptions, RecorderSummary, ViewOptions, Viewer};

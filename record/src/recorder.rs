@@ -22,6 +22,7 @@
 //! the recorder cannot slow the executive down; what it loses shows up as a gap.
 
 use core::sync::atomic::{AtomicBool, Ordering};
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -38,6 +39,7 @@ use spoac_ipc_schema::{
 
 use crate::ask::{AskOptions, ask_loop};
 use crate::channels::{RECORDED_TOPICS, RecorderStats, TopicId, single_publisher, topic_id};
+use crate::write_loop::Sink;
 use crate::writer::{RecordingInfo, RecordingWriter, WriteError, monotonic_to_unix_ns, to_unix, unix_ns};
 
 /// Longest time between two looks at the subscribers: well inside the two-sample
@@ -50,11 +52,29 @@ pub const TRUTH_PERIOD: Duration = Duration::from_secs(1);
 /// How often the recorder's statistics are written.
 pub const STATS_PERIOD: Duration = Duration::from_secs(1);
 
+/// Where a recorder's messages go.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Destination {
+    /// An MCAP file (replaced if it exists).
+    File(PathBuf),
+    /// A live Foxglove WebSocket server on this address (`spoac view`).
+    Live(SocketAddr),
+}
+
+impl core::fmt::Display for Destination {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Destination::File(path) => write!(f, "{}", path.display()),
+            Destination::Live(addr) => write!(f, "ws://{addr}"),
+        }
+    }
+}
+
 /// How to record.
 #[derive(Debug, Clone)]
 pub struct RecorderOptions {
-    /// The MCAP file to write (replaced if it exists).
-    pub output: PathBuf,
+    /// Where to.
+    pub output: Destination,
     /// Ask the simulator for its ground truth (off for a real robot, which has none).
     pub truth: bool,
     /// Write Foxglove's well-known channels (scene, frames, logs, plan) beside the raw ones.
@@ -64,7 +84,7 @@ pub struct RecorderOptions {
 impl RecorderOptions {
     /// Everything on, to `output`.
     pub fn new(output: impl Into<PathBuf>) -> RecorderOptions {
-        RecorderOptions { output: output.into(), truth: true, foxglove: true }
+        RecorderOptions { output: Destination::File(output.into()), truth: true, foxglove: true }
     }
 }
 
@@ -78,6 +98,9 @@ pub enum RecorderError {
     /// The file could not be created or written.
     #[error(transparent)]
     Write(#[from] WriteError),
+    /// The live view's server did not start.
+    #[error(transparent)]
+    View(#[from] spoac_view::ViewError),
     /// A thread could not be started.
     #[error("cannot start the recorder's {thread} thread")]
     Thread {
@@ -246,7 +269,7 @@ impl Tally {
 pub struct Recorder {
     ports: Ports,
     tally: Tally,
-    output: PathBuf,
+    output: String,
     writer: JoinHandle<Result<u64, WriteError>>,
     asker: Option<JoinHandle<()>>,
     ask_stop: Arc<AtomicBool>,
@@ -272,8 +295,8 @@ impl core::fmt::Debug for Recorder {
 /// What a recording run did.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RecorderSummary {
-    /// The file.
-    pub output: PathBuf,
+    /// The file (or the live view's address).
+    pub output: String,
     /// Its counts.
     pub stats: RecorderStats,
     /// Bytes of the file.
@@ -286,7 +309,7 @@ impl core::fmt::Display for RecorderSummary {
         write!(
             f,
             "{}: {received} messages, {} missed, {} dropped, {} ground truths, {} bytes",
-            self.output.display(),
+            self.output,
             self.stats.missed.iter().sum::<u64>(),
             self.stats.dropped.iter().sum::<u64>(),
             self.stats.truths,
@@ -304,8 +327,17 @@ impl spoac_roles::Role for Recorder {
 
     fn open(options: RecorderOptions, transport: &Transport) -> Result<Recorder, RecorderError> {
         let offset = monotonic_to_unix_ns();
-        let info = RecordingInfo { group: transport.group().to_owned(), monotonic_to_unix_ns: offset };
-        let file = RecordingWriter::create(&options.output, &info)?;
+        let (file, output) = match &options.output {
+            Destination::File(path) => {
+                let info = RecordingInfo { group: transport.group().to_owned(), monotonic_to_unix_ns: offset };
+                (Sink::File(Box::new(RecordingWriter::create(path, &info)?)), path.display().to_string())
+            }
+            Destination::Live(addr) => {
+                let live = spoac_view::LiveView::start(*addr, &format!("spoac {}", transport.group()))?;
+                let url = live.url();
+                (Sink::Live(live), url)
+            }
+        };
         let ports = Ports::open(transport)?;
         let (queue, items) = bounded(WRITE_QUEUE_CAPACITY);
         let foxglove = options.foxglove;
@@ -332,20 +364,11 @@ impl spoac_roles::Role for Recorder {
             None
         };
         let tally = Tally { stats: RecorderStats::new(), last: [None; RECORDED_TOPICS.len()], offset, queue };
-        Ok(Recorder {
-            ports,
-            tally,
-            output: options.output,
-            writer,
-            asker,
-            ask_stop,
-            truths,
-            group: transport.group().to_owned(),
-        })
+        Ok(Recorder { ports, tally, output, writer, asker, ask_stop, truths, group: transport.group().to_owned() })
     }
 
     fn ready_detail(&self) -> String {
-        format!("group {}, writing {}", self.group, self.output.display())
+        format!("group {}, writing {}", self.group, self.output)
     }
 
     fn serve(mut self, stop: &AtomicBool) -> Result<RecorderSummary, RecorderError> {
@@ -405,5 +428,42 @@ impl Recorder {
         let stats = self.tally.stats.clone();
         // Statistics are not worth a wait: a full queue shows in the next ones.
         let _ = self.tally.queue.try_send(Item::Stats { log_ns: unix_ns(), stats });
+    }
+}
+
+/// How to run the live view.
+#[derive(Debug, Clone)]
+pub struct ViewOptions {
+    /// The Foxglove WebSocket server's address (`127.0.0.1:8765`; port 0 picks one).
+    pub addr: SocketAddr,
+    /// Ask the simulator for its ground truth (the scene's truth entities).
+    pub truth: bool,
+}
+
+/// The live view (`spoac view`): the recorder's receive and ask threads, with a
+/// Foxglove WebSocket server in place of the file, so that the Foxglove app shows a
+/// running group's scene, frames, logs and plan.
+#[derive(Debug)]
+pub struct Viewer(Recorder);
+
+impl spoac_roles::Role for Viewer {
+    const NAME: &'static str = "view";
+    const TRANSPORT: spoac_ipc_schema::Role = spoac_ipc_schema::Role::Viewer;
+    type Options = ViewOptions;
+    type Summary = RecorderSummary;
+    type Error = RecorderError;
+
+    fn open(options: ViewOptions, transport: &Transport) -> Result<Viewer, RecorderError> {
+        let recorder_options =
+            RecorderOptions { output: Destination::Live(options.addr), truth: options.truth, foxglove: true };
+        Ok(Viewer(Recorder::open(recorder_options, transport)?))
+    }
+
+    fn ready_detail(&self) -> String {
+        format!("group {}, Foxglove WebSocket server at {}", self.0.group, self.0.output)
+    }
+
+    fn serve(self, stop: &AtomicBool) -> Result<RecorderSummary, RecorderError> {
+        self.0.serve(stop)
     }
 }

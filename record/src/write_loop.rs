@@ -6,12 +6,53 @@ use std::time::Instant;
 use crossbeam::channel::{Receiver, RecvTimeoutError};
 
 use crate::channels::{POSTCARD_ENCODING, SCENARIO_SCHEMA, SCENARIO_TOPIC, TRUTH_SCHEMA, TRUTH_TOPIC};
-use crate::foxglove::{Derive, Out};
+use crate::foxglove::{Derive, Derived, Out};
 use crate::recorder::Item;
 use crate::writer::{FLUSH_PERIOD, RecordingWriter, WriteError};
 
-/// Writes until the queue's senders are gone, then finishes the file; returns its size.
-pub fn write_loop(mut file: RecordingWriter, items: &Receiver<Item>, foxglove: bool) -> Result<u64, WriteError> {
+/// Where the write thread puts what it gets.
+#[derive(Debug)]
+pub enum Sink {
+    /// An MCAP file: every message, and the Foxglove channels derived from them.
+    File(Box<RecordingWriter>),
+    /// A live Foxglove WebSocket server: the derived channels only.
+    Live(spoac_view::LiveView),
+}
+
+/// Writes until the queue's senders are gone, then finishes the file; returns its
+/// size (0 for a live view).
+pub fn write_loop(sink: Sink, items: &Receiver<Item>, foxglove: bool) -> Result<u64, WriteError> {
+    match sink {
+        Sink::File(file) => write_file(*file, items, foxglove),
+        Sink::Live(live) => {
+            publish_live(&live, items);
+            live.stop();
+            Ok(0)
+        }
+    }
+}
+
+/// Derives and publishes until the queue's senders are gone.
+fn publish_live(live: &spoac_view::LiveView, items: &Receiver<Item>) {
+    let mut derive = Derive::new();
+    while let Ok(item) = items.recv() {
+        let derived = match &item {
+            Item::Message { topic, log_ns, bytes, .. } => derive.message(*topic, bytes, *log_ns),
+            Item::Truth { log_ns, bytes } => derive.truth(bytes, *log_ns),
+            Item::Scenario { .. } | Item::Stats { .. } => Vec::new(),
+        };
+        for out in derived {
+            match &out.message {
+                Derived::Scene(m) => live.publish_scene(m, out.at_ns),
+                Derived::Frames(m) => live.publish_frames(m, out.at_ns),
+                Derived::Log(m) => live.publish_log(m, out.at_ns),
+                Derived::Plan(m) => live.publish_plan(m, out.at_ns),
+            }
+        }
+    }
+}
+
+fn write_file(mut file: RecordingWriter, items: &Receiver<Item>, foxglove: bool) -> Result<u64, WriteError> {
     let mut derive = foxglove.then(Derive::new);
     let mut next_flush = Instant::now() + FLUSH_PERIOD;
     loop {

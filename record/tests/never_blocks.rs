@@ -34,9 +34,10 @@ fn a_subscriber_that_never_reads_does_not_hold_up_the_publisher() {
     let slow = transport.subscriber(&services::CEA_EVENTS).unwrap();
     let publisher = transport.publisher(&services::CEA_EVENTS).unwrap();
     let sent = 10 * services::CEA_EVENTS.subscriber_buffer as u64;
-    let template = spoac_ipc_schema::exact::ExactBytes::decode(&[0; <CeaEvent as spoac_ipc_schema::exact::ExactBytes>::SIZE])
-        .map(|e: Box<CeaEvent>| *e)
-        .unwrap();
+    let template =
+        spoac_ipc_schema::exact::ExactBytes::decode(&[0; <CeaEvent as spoac_ipc_schema::exact::ExactBytes>::SIZE])
+            .map(|e: Box<CeaEvent>| *e)
+            .unwrap();
     for sequence in 1..=sent {
         publisher.publish(CeaEvent { sequence, ..template }).expect("a full subscriber refused nothing");
     }

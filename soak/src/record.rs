@@ -53,6 +53,8 @@ pub struct TaskRecord {
     pub oac_failures: Vec<String>,
     /// Faults injected during the task.
     pub faults: Vec<String>,
+    /// The task's MCAP recording, when one was kept (`spoac soak --record`).
+    pub recording: Option<String>,
 }
 
 /// One injected (or skipped) fault.

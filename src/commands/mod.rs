@@ -20,6 +20,7 @@ pub mod status;
 pub mod tell;
 pub mod up;
 pub mod validate;
+pub mod view;
 
 use std::process::ExitCode;
 
@@ -49,6 +50,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Record(args) => record::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::View(args) => view::run(args),
     }
 }
 

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use spoac_record::{Recorder, RecorderOptions};
+use spoac_record::{Destination, Recorder, RecorderOptions};
 
 /// Arguments of `spoac record`.
 #[derive(Debug, clap::Args)]
@@ -24,7 +24,8 @@ pub struct RecordArgs {
 
 /// Runs `spoac record`.
 pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
-    let options = RecorderOptions { output: args.output, truth: !args.no_truth, foxglove: !args.no_foxglove };
+    let options =
+        RecorderOptions { output: Destination::File(args.output), truth: !args.no_truth, foxglove: !args.no_foxglove };
     let summary = spoac_roles::run::<Recorder>(&args.group.group, options)?;
     eprintln!("recorded {summary}");
     Ok(ExitCode::SUCCESS)

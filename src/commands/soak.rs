@@ -59,6 +59,19 @@ pub struct SoakArgs {
     /// they are drawn, and the soak tells the executive what it holds after the reset).
     #[arg(long)]
     pub no_hold_variants: bool,
+    /// Record each task into `OUT/recordings/task-NNNN.mcap`: keep only the failed
+    /// tasks' files, or all of them.
+    #[arg(long, value_enum)]
+    pub record: Option<KeepArg>,
+}
+
+/// `--record failed|all`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum KeepArg {
+    /// Only the failed tasks' recordings.
+    Failed,
+    /// Every task's recording.
+    All,
 }
 
 /// A `--duration` that is not a number with a unit.
@@ -92,6 +105,18 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
         verbose: text,
         window: args.window,
         hold_variants: !args.no_hold_variants,
+        record: match args.record {
+            Some(keep) => {
+                let dir = out.join("recordings");
+                std::fs::create_dir_all(&dir).with_context(|| format!("create {}", dir.display()))?;
+                let keep = match keep {
+                    KeepArg::Failed => driver::KeepRecordings::Failed,
+                    KeepArg::All => driver::KeepRecordings::All,
+                };
+                Some(driver::RecordTasks { keep, dir })
+            }
+            None => None,
+        },
     };
     let outcome = driver::run(options)?;
 

@@ -94,6 +94,26 @@ pub struct SoakOptions {
     /// Keep the variants in which the robot starts with a cup in a hand (after the
     /// reset the soak tells the executive what it holds with `assume` commands).
     pub hold_variants: bool,
+    /// Record each task into its own MCAP file (`None`: no recording).
+    pub record: Option<RecordTasks>,
+}
+
+/// Which tasks' recordings to keep (`spoac soak --record failed|all`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KeepRecordings {
+    /// Only the failed tasks' files: what a person will want to look at.
+    Failed,
+    /// Every task's file.
+    All,
+}
+
+/// Recording the soak's tasks: one file per task (`task-0007.mcap`) in `dir`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RecordTasks {
+    /// Which files to keep.
+    pub keep: KeepRecordings,
+    /// Where.
+    pub dir: PathBuf,
 }
 
 /// A process fault in progress.
@@ -178,6 +198,8 @@ struct Driver {
     sequence: u64,
     next_window: Duration,
     planner_killed_at: Vec<Instant>,
+    /// The task's recorder and its file, while a task is recorded.
+    recording: Option<(spoac_record::Background, PathBuf)>,
 }
 
 fn secs(d: Duration) -> f64 {
@@ -326,6 +348,7 @@ impl Driver {
             sequence: 0,
             next_window: options.window,
             planner_killed_at: Vec::new(),
+            recording: None,
             supervisor,
             options,
         })

@@ -48,6 +48,7 @@ impl Driver {
     /// goal and waits until the planner has it.
     pub(super) fn begin_task(&mut self, index: usize, variant: Variant) -> Result<(), SoakError> {
         self.wait_group_running(index)?;
+        self.start_recording(index);
         let formula = goal_of(&self.scenario, &variant)?;
         let sequence = self.next_sequence();
         self.io.plan_out.publish(PlanCommand::simple(sequence, PlanCommandKind::ResetState))?;
@@ -215,6 +216,7 @@ impl Driver {
                 break (TaskOutcome::Failed, Some(reason));
             }
         };
+        let recording = self.stop_recording(outcome);
         let Some(task) = self.task.take() else { return };
         let ended_s = self.now_s();
         let started_s = secs(task.started.duration_since(self.started));
@@ -239,8 +241,38 @@ impl Driver {
                 replans: task.replans,
                 oac_failures: task.oac_failures,
                 faults: task.faults,
+                recording,
             });
         }
+    }
+
+    /// Starts recording task `index` into its own file; a recorder that does not
+    /// start is said and the task runs unrecorded.
+    fn start_recording(&mut self, index: usize) {
+        let Some(record) = &self.options.record else { return };
+        let path = record.dir.join(format!("task-{index:04}.mcap"));
+        match spoac_record::Background::start(&self.options.group, spoac_record::RecorderOptions::new(&path)) {
+            Ok(recorder) => self.recording = Some((recorder, path)),
+            Err(e) => self.say(format!("task {index} is not recorded: {e}")),
+        }
+    }
+
+    /// Finishes the task's file; keeps it if the options say so. Returns the kept file.
+    fn stop_recording(&mut self, outcome: TaskOutcome) -> Option<String> {
+        let (recorder, path) = self.recording.take()?;
+        let keep = self.options.record.as_ref().map(|r| r.keep);
+        match recorder.stop() {
+            Ok(summary) if summary.stats.lost() > 0 => {
+                self.say(format!("the recorder lost {} messages of this task", summary.stats.lost()));
+            }
+            Ok(_) => {}
+            Err(e) => self.say(format!("the task's recording did not finish cleanly: {e}")),
+        }
+        if outcome == TaskOutcome::Achieved && keep == Some(super::KeepRecordings::Failed) {
+            let _ = std::fs::remove_file(&path);
+            return None;
+        }
+        Some(path.display().to_string())
     }
 
     /// The planner reported the goal: does the world agree?

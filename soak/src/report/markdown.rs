@@ -189,6 +189,13 @@ fn tasks_table(md: &mut String, records: &Records) {
             t.reason.as_deref().unwrap_or("").replace('|', "\\|")
         );
     }
+    let recorded: Vec<_> = records.tasks.iter().filter_map(|t| Some((t.index, t.recording.as_deref()?))).collect();
+    if !recorded.is_empty() {
+        let _ = writeln!(md, "\nRecordings (`spoac inspect FILE`, `spoac replay FILE --decide planner`, Foxglove):\n");
+        for (index, path) in recorded {
+            let _ = writeln!(md, "* task {index}: `{path}`");
+        }
+    }
 }
 
 fn replan_causes(md: &mut String, records: &Records) {

@@ -65,6 +65,7 @@ fn records() -> Records {
         replans: 0,
         oac_failures: vec![],
         faults: vec![],
+        recording: None,
     });
     r.tasks.push(TaskRecord {
         index: 1,
@@ -79,6 +80,7 @@ fn records() -> Records {
         replans: 0,
         oac_failures: vec![],
         faults: vec![],
+        recording: None,
     });
     r.faults.push(FaultRecord {
         index: 0,

@@ -249,14 +249,16 @@ impl Launch {
             let queue = Arc::clone(&lines);
             std::thread::spawn(move || queue.fill_from(stdout));
         }
-        let stderr = child.stderr.take().map(|pipe| {
-            let kept = Arc::new(Mutex::new(String::new()));
-            let keep = Arc::clone(&kept);
-            std::thread::spawn(move || keep_tail(pipe, &keep));
-            kept
-        });
+        let (stderr, stderr_reader) = match child.stderr.take() {
+            Some(pipe) => {
+                let kept = Arc::new(Mutex::new(String::new()));
+                let keep = Arc::clone(&kept);
+                (Some(kept), Some(std::thread::spawn(move || keep_tail(pipe, &keep))))
+            }
+            None => (None, None),
+        };
         let stdin = child.stdin.take();
-        Ok(ChildProcess { name: self.name.clone(), child, stdin, lines, stderr, exit: None })
+        Ok(ChildProcess { name: self.name.clone(), child, stdin, lines, stderr, stderr_reader, exit: None })
     }
 }
 
@@ -378,6 +380,8 @@ pub struct ChildProcess {
     stdin: Option<ChildStdin>,
     lines: Arc<Lines>,
     stderr: Option<Arc<Mutex<String>>>,
+    /// The thread filling `stderr`; it ends when the pipe closes.
+    stderr_reader: Option<std::thread::JoinHandle<()>>,
     exit: Option<ExitInfo>,
 }
 
@@ -416,8 +420,10 @@ impl ChildProcess {
                     });
                 }
                 Next::Closed => {
-                    // The pipe closes as the child exits: give the exit a moment to land.
+                    // The pipe closes as the child exits: give the exit a moment to land,
+                    // and the stderr reader the moment to take in its last words.
                     let exit = self.wait_exit(Duration::from_secs(1)).ok();
+                    self.settle_stderr(Duration::from_secs(1));
                     return Err(ChildError::ExitedEarly {
                         name: self.name.clone(),
                         pid: self.pid(),
@@ -493,6 +499,20 @@ impl ChildProcess {
             return Err(io::Error::last_os_error());
         }
         Ok(())
+    }
+
+    /// Waits (at most `timeout`) for the stderr reader to reach the end of the pipe,
+    /// which closes when the child and whatever inherited it have exited.
+    fn settle_stderr(&mut self, timeout: Duration) {
+        let deadline = Instant::now() + timeout;
+        while self.stderr_reader.as_ref().is_some_and(|r| !r.is_finished()) && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        if self.stderr_reader.as_ref().is_some_and(std::thread::JoinHandle::is_finished)
+            && let Some(reader) = self.stderr_reader.take()
+        {
+            let _ = reader.join();
+        }
     }
 
     /// The end of its stderr ([`Stderr::Keep`]; empty otherwise).

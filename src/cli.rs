@@ -61,4 +61,6 @@ pub enum Command {
     Replay(commands::replay::ReplayArgs),
     /// Role: a running group live in Foxglove (a WebSocket server on localhost).
     View(commands::view::ViewArgs),
+    /// Cut a recording down to what `replay --decide planner` reads, packed small (a test fixture).
+    Trim(commands::trim::TrimArgs),
 }

@@ -68,11 +68,17 @@ pub enum GroupRole {
     Executive,
     /// The planner and plan execution monitor.
     Planner,
+    /// The recorder (`spoac record`): every service into an MCAP file.
+    Record,
 }
 
 impl GroupRole {
-    /// Every role, in the order a group usually starts them.
-    pub const ALL: [GroupRole; 4] = [GroupRole::Ltm, GroupRole::Sim, GroupRole::Executive, GroupRole::Planner];
+    /// Every role, in the order a group usually starts them (a recorder first, so
+    /// that it sees the group from its first message).
+    pub const ALL: [GroupRole; 5] =
+        [GroupRole::Record, GroupRole::Ltm, GroupRole::Sim, GroupRole::Executive, GroupRole::Planner];
+    /// The four roles of a robot's group, without which it does no task.
+    pub const ROBOT: [GroupRole; 4] = [GroupRole::Ltm, GroupRole::Sim, GroupRole::Executive, GroupRole::Planner];
 
     /// The subcommand name (`executive`).
     pub const fn as_str(self) -> &'static str {
@@ -81,6 +87,7 @@ impl GroupRole {
             GroupRole::Sim => Role::Sim.as_str(),
             GroupRole::Executive => Role::Executive.as_str(),
             GroupRole::Planner => Role::Planner.as_str(),
+            GroupRole::Record => Role::Recorder.as_str(),
         }
     }
 
@@ -732,7 +739,7 @@ mod tests {
         assert_eq!(spec.group, "default");
         assert_eq!(spec.scenario, "make-drink");
         let roles: Vec<GroupRole> = spec.processes.iter().map(|p| p.role).collect();
-        assert_eq!(roles, GroupRole::ALL);
+        assert_eq!(roles, GroupRole::ROBOT);
         let planner = spec.process("planner").unwrap();
         assert_eq!(
             planner.command_args("g", "make-drink")[..5],

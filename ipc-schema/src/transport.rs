@@ -85,8 +85,8 @@ impl Role {
             Role::Cli => "cli",
             Role::Monitor => "monitor",
             Role::Bench => "bench",
-            Role::Recorder => "recorder",
-            Role::Viewer => "viewer",
+            Role::Recorder => "record",
+            Role::Viewer => "view",
             Role::Replay => "replay",
         }
     }

@@ -254,10 +254,14 @@ impl Tally {
     }
 
     fn count_sequence(&mut self, id: TopicId, sequence: u64) {
+        // Many publishers number their own messages: neither a gap nor a step back means anything.
+        if !single_publisher(id) {
+            return;
+        }
         if let Some(last) = self.last[id] {
             if sequence <= last {
                 self.stats.restarts[id] += 1;
-            } else if single_publisher(id) {
+            } else {
                 self.stats.missed[id] += sequence - last - 1;
             }
         }

@@ -48,6 +48,22 @@ pub enum WriteError {
     },
 }
 
+/// How a file is chunked and compressed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Packing {
+    /// While recording: small chunks ([`CHUNK_SIZE`]), fast zstd, so a killed
+    /// recorder loses little and the recorder keeps up.
+    Live,
+    /// For keeping (a test's fixture): one big chunk per [`ARCHIVE_CHUNK_SIZE`] at
+    /// a high zstd level, so consecutive snapshots compress against each other.
+    Archive,
+}
+
+/// Uncompressed bytes per chunk of an [`Packing::Archive`] file.
+pub const ARCHIVE_CHUNK_SIZE: u64 = 1 << 30;
+/// zstd level of an [`Packing::Archive`] file.
+pub const ARCHIVE_ZSTD_LEVEL: u32 = 19;
+
 /// Who made the recording: the metadata record.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RecordingInfo {
@@ -82,13 +98,21 @@ impl RecordingWriter {
     /// Creates `path` (replacing it), writes the header, the metadata and the
     /// schema and channel of every recorded service.
     pub fn create(path: &Path, info: &RecordingInfo) -> Result<RecordingWriter, WriteError> {
+        RecordingWriter::create_packed(path, info, Packing::Live)
+    }
+
+    /// [`RecordingWriter::create`] with another packing.
+    pub fn create_packed(path: &Path, info: &RecordingInfo, packing: Packing) -> Result<RecordingWriter, WriteError> {
         let file = File::create(path).map_err(|source| WriteError::Create { path: path.to_owned(), source })?;
         let mcap_error = |source| WriteError::Mcap { path: path.to_owned(), source };
         let options = WriteOptions::new()
             .profile(PROFILE)
             .library(concat!("spoac-record ", env!("CARGO_PKG_VERSION")))
-            .compression(Some(Compression::Zstd))
-            .chunk_size(Some(CHUNK_SIZE));
+            .compression(Some(Compression::Zstd));
+        let options = match packing {
+            Packing::Live => options.chunk_size(Some(CHUNK_SIZE)),
+            Packing::Archive => options.chunk_size(Some(ARCHIVE_CHUNK_SIZE)).compression_level(ARCHIVE_ZSTD_LEVEL),
+        };
         let mut mcap = options.create(BufWriter::new(file)).map_err(mcap_error)?;
         let metadata = BTreeMap::from([
             ("group".to_owned(), info.group.clone()),
@@ -194,10 +218,20 @@ pub fn to_unix(monotonic_ns: u64, offset: i128) -> u64 {
 /// Writes `recording` (as read, perhaps edited in memory) to a new file `path`
 /// with the same channels, times and metadata: how a test edits a recording.
 pub fn rewrite(recording: &crate::Recording, path: &Path) -> Result<(), WriteError> {
+    rewrite_packed(recording, path, Packing::Live, |_| true)
+}
+
+/// Writes the messages of `recording` that `keep` accepts to `path`, packed so.
+pub fn rewrite_packed(
+    recording: &crate::Recording,
+    path: &Path,
+    packing: Packing,
+    keep: impl Fn(&crate::Message) -> bool,
+) -> Result<(), WriteError> {
     let offset = recording.metadata.get("monotonic_to_unix_ns").and_then(|v| v.parse().ok()).unwrap_or(0);
     let info = RecordingInfo { group: recording.group().unwrap_or_default().to_owned(), monotonic_to_unix_ns: offset };
-    let mut file = RecordingWriter::create(path, &info)?;
-    for message in &recording.messages {
+    let mut file = RecordingWriter::create_packed(path, &info, packing)?;
+    for message in recording.messages.iter().filter(|m| keep(m)) {
         let def = &recording.channels[&message.topic];
         let schema = (!def.schema_name.is_empty()).then_some((
             def.schema_name.as_str(),

@@ -18,6 +18,7 @@ pub mod sim;
 pub mod soak;
 pub mod status;
 pub mod tell;
+pub mod trim;
 pub mod up;
 pub mod validate;
 pub mod view;
@@ -51,6 +52,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Inspect(args) => inspect::run(args),
         Command::Replay(args) => replay::run(args),
         Command::View(args) => view::run(args),
+        Command::Trim(args) => trim::run(args),
     }
 }
 

@@ -158,3 +158,15 @@ pub fn decide(
         refused: replay.refused().iter().map(|r| r.value.clone()).collect(),
     })
 }
+
+/// The channels a decision replay of the planner reads: its inputs, its
+/// decisions and the scenario. A recording trimmed to them
+/// ([`crate::writer::rewrite_packed`]) is small enough to keep as a test fixture.
+pub const PLANNER_TOPICS: [&str; 6] = [
+    services::PLAN_COMMANDS.path,
+    services::CEA_EVENTS.path,
+    services::CEA_SNAPSHOT.path,
+    services::CEA_COMMANDS.path,
+    services::PLAN_EVENTS.path,
+    SCENARIO_TOPIC,
+];

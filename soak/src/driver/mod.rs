@@ -47,7 +47,7 @@ pub use error::{SoakError, WorldFaultError};
 /// The scenario every soak task comes from.
 pub const SCENARIO: &str = "make-drink";
 /// The processes the soak drives, by their launch-file names (their roles).
-pub const PROCESSES: [GroupRole; 4] = GroupRole::ALL;
+pub const PROCESSES: [GroupRole; 4] = GroupRole::ROBOT;
 
 /// The loop's sleep between looks at its inputs.
 pub const PUMP_INTERVAL: Duration = Duration::from_millis(20);

@@ -14,6 +14,9 @@
 //! with the verdicts. Not asserted: missed deadlines (timing, which a loaded CI
 //! machine decides; the soak reports them) and growth (a run this short is
 //! inconclusive by definition — the verdict says so).
+//!
+//! Every task is recorded (`--record all`): each task's file must be there, read
+//! back, and hold the task's goal.
 
 use std::process::Command;
 
@@ -28,7 +31,7 @@ fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
     let out = std::env::temp_dir().join(&group);
     let output = Command::new(env!("CARGO_BIN_EXE_spoac"))
         .args(["soak", "--duration", "140s", "--seed", "28", "--window", "30s", "--format", "json"])
-        .args(["--faults", PLAN, "--group", &group])
+        .args(["--faults", PLAN, "--group", &group, "--record", "all"])
         .arg("--out")
         .arg(&out)
         .output()
@@ -74,6 +77,15 @@ fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
     assert_eq!(output.status.code(), Some(if any_fail { 1 } else { 0 }), "{}", context());
     for file in ["report.md", "summary.json", "records.json", "rss.svg", "lateness.svg"] {
         assert!(out.join(file).is_file(), "{file} missing in {}", out.display());
+    }
+    let records: Value = serde_json::from_str(&std::fs::read_to_string(out.join("records.json")).unwrap()).unwrap();
+    let tasks = records["tasks"].as_array().unwrap();
+    assert!(!tasks.is_empty());
+    for task in tasks {
+        let path = task["recording"].as_str().unwrap_or_else(|| panic!("task not recorded: {task:#}"));
+        let recording = spoac_record::Recording::open(path.as_ref()).unwrap_or_else(|e| panic!("{path}: {e}"));
+        let goals = spoac_record::inspect::inspect(&recording).unwrap().timeline.into_iter().filter(|e| e.what == "goal");
+        assert!(goals.count() >= 1, "{path} holds no goal of its task");
     }
     let _ = std::fs::remove_dir_all(&out);
 }

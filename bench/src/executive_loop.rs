@@ -18,7 +18,7 @@
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::Duration;
 
 use serde_json::Value;
@@ -29,7 +29,11 @@ use spoac_ipc_schema::{Role, Transport};
 use crate::BenchError;
 use crate::machine::{monotonic_ns, sleep_until_ns};
 use crate::process::{self, READY_TIMEOUT};
+use crate::recording::{self, RecorderCounts};
 use crate::stats::Latency;
+
+/// Runs so far in this process: each gets a group of its own.
+static RUNS: AtomicU32 = AtomicU32::new(0);
 
 /// The loop period (30 Hz), as the executive's default.
 pub const PERIOD_NS: u64 = spoac_roles::executive::DEFAULT_PERIOD_NS;
@@ -49,6 +53,8 @@ pub struct LoopConfig {
     pub load: u32,
     /// Run the planner on the make-drink goal.
     pub plan: bool,
+    /// Record the group into this MCAP file with a `spoac record` child.
+    pub record: Option<PathBuf>,
 }
 
 impl LoopConfig {
@@ -88,6 +94,8 @@ pub struct LoopResults {
     pub start_ns: u64,
     /// Ticks seen by the snapshot reader.
     pub observed: Vec<ObservedTick>,
+    /// What the recorder wrote, when the phase was recorded.
+    pub recorder: Option<RecorderCounts>,
 }
 
 impl LoopResults {
@@ -213,7 +221,13 @@ fn baseline(ticks: u64) -> Baseline {
 /// Runs the group, the executive for `ticks` ticks, the baseline and the reader.
 pub fn run(config: &LoopConfig) -> Result<LoopResults, BenchError> {
     let exe = &config.exe;
-    let group = format!("bl{}-{}", std::process::id(), config.label());
+    let run = RUNS.fetch_add(1, Ordering::Relaxed);
+    let group = format!("bl{}-{}-{run}", std::process::id(), config.label());
+    // The recorder first, as `spoac run --record` starts it: it sees the group from its first message.
+    let recorder = match &config.record {
+        Some(path) => Some(recording::start_recorder(exe, &group, path, true)?),
+        None => None,
+    };
     let _ltm = process::spawn_role(exe, Role::Ltm, &group, &[], None)?;
     let _sim = process::spawn_role(exe, Role::Sim, &group, &[], None)?;
     let planner = if config.plan { Some(process::spawn_role(exe, Role::Planner, &group, &[], None)?) } else { None };
@@ -254,6 +268,10 @@ pub fn run(config: &LoopConfig) -> Result<LoopResults, BenchError> {
     stop.store(true, Ordering::Relaxed);
     let observed = reader.join().unwrap_or_default();
     drop(planner);
+    let recorder = match (recorder, &config.record) {
+        (Some(child), Some(path)) => Some(recording::stop_recorder(child, path)?),
+        _ => None,
+    };
     let stdout = String::from_utf8_lossy(&output.stdout);
     let executive = stdout
         .lines()
@@ -277,6 +295,7 @@ pub fn run(config: &LoopConfig) -> Result<LoopResults, BenchError> {
         baseline_fifo: baseline.fifo,
         start_ns: baseline.start_ns,
         observed,
+        recorder,
     })
 }
 
@@ -286,7 +305,7 @@ mod tests {
 
     fn results(observed: Vec<ObservedTick>) -> LoopResults {
         LoopResults {
-            config: LoopConfig { exe: PathBuf::new(), ticks: 0, load: 0, plan: false },
+            config: LoopConfig { exe: PathBuf::new(), ticks: 0, load: 0, plan: false, record: None },
             executive: serde_json::json!({ "lateness_ns": { "p50": 50_000 } }),
             baseline: Latency::new(),
             baseline_series: Vec::new(),
@@ -294,6 +313,7 @@ mod tests {
             baseline_fifo: false,
             start_ns: 0,
             observed,
+            recorder: None,
         }
     }
 

@@ -38,6 +38,7 @@ pub mod machine;
 pub mod payload;
 pub mod planner;
 pub mod process;
+pub mod recording;
 pub mod report;
 pub mod rpc;
 pub mod stats;

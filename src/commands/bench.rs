@@ -9,7 +9,12 @@
 //! * `spoac bench loop` — the executive's 30 Hz tick time and wake-up lateness
 //!   with the make-drink group running, idle or `--load N`, beside a bare timer
 //!   thread with the same deadlines;
+//!   (`--record`: alternating phases without and with a `spoac record` child,
+//!   and the p99 ratio recorded ÷ unrecorded);
 //! * `spoac bench planner` — the make-drink tasks and IPC instances, repeated;
+//! * `spoac bench record --duration D` — a recorder under every topic's real
+//!   traffic (a full snapshot at 30 Hz): received, lost, bytes per minute, and the
+//!   publisher's send time with and without it;
 //! * `spoac bench all --out DIR` — everything, one report.
 //!
 //! Every benchmark prints p50/p90/p99/p99.9/max and ratios against its baseline;
@@ -23,6 +28,8 @@ use anyhow::Context as _;
 use spoac_bench::executive_loop::{self, LoopConfig};
 use spoac_bench::machine::Machine;
 use spoac_bench::planner::{self, FdConfig, PlannerConfig};
+use spoac_bench::recording::load::{self, RecordLoadConfig};
+use spoac_bench::recording::loop_phases::{self, RecordedLoopConfig};
 use spoac_bench::report::{self, Report, Section};
 use spoac_bench::rpc;
 use spoac_bench::stats::micros;
@@ -47,6 +54,8 @@ pub enum BenchWhat {
     Loop(WithOutput<LoopArgs>),
     /// The make-drink tasks and IPC instances, repeated for percentiles.
     Planner(WithOutput<PlannerArgs>),
+    /// A recorder (`spoac record`) under every topic's real traffic, a full snapshot at 30 Hz.
+    Record(WithOutput<RecordArgs>),
     /// Everything above; one report.
     All(AllArgs),
     /// A sender peer of `spoac bench transport` (internal).
@@ -135,6 +144,27 @@ pub struct LoopArgs {
     /// The planner works on make-drink (the default; kept for old command lines).
     #[arg(long, hide = true)]
     pub plan: bool,
+    /// Alternate phases without and with a `spoac record` child on the group
+    /// (each phase --ticks ticks) and report the p99 ratio recorded ÷ unrecorded.
+    #[arg(long)]
+    pub record: bool,
+    /// Pairs of phases (unrecorded, recorded) for --record.
+    #[arg(long, default_value_t = 2)]
+    pub rounds: usize,
+}
+
+/// Arguments of `spoac bench record`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RecordArgs {
+    /// The recorded phase (`60s`, `10m`).
+    #[arg(long, default_value = "60s", value_parser = super::soak::parse_duration)]
+    pub duration: std::time::Duration,
+    /// The phase before it without a recorder (the publisher's baseline).
+    #[arg(long, default_value = "10s", value_parser = super::soak::parse_duration)]
+    pub baseline: std::time::Duration,
+    /// Keep the recording here (default: a temporary file, removed).
+    #[arg(long)]
+    pub keep: Option<PathBuf>,
 }
 
 /// Arguments of `spoac bench planner`.
@@ -236,6 +266,29 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             let sections = vec![rpc_section(&command.args)?];
             emit(machine, sections, &command.output)
         }
+        BenchWhat::Loop(command) if command.args.record => {
+            let machine = Machine::describe();
+            let args = &command.args;
+            anyhow::ensure!(args.ticks > 0 && args.rounds > 0, "--ticks and --rounds must be at least 1");
+            let config = RecordedLoopConfig {
+                base: LoopConfig {
+                    exe: std::env::current_exe()?,
+                    ticks: args.ticks,
+                    load: args.load,
+                    plan: !args.no_plan,
+                    record: None,
+                },
+                rounds: args.rounds,
+                dir: std::env::temp_dir(),
+            };
+            let quiet = command.output.format == super::Format::Json;
+            let run = loop_phases::run(&config, |index, phase| {
+                if !quiet {
+                    eprintln!("spoac bench loop --record: phase {index}, {}, {} ticks", phase.as_str(), args.ticks);
+                }
+            })?;
+            emit(machine, vec![loop_phases::section(&run)], &command.output)
+        }
         BenchWhat::Loop(command) => {
             let machine = Machine::describe();
             let phase = loop_phase(command.args.ticks, command.args.load, !command.args.no_plan)?;
@@ -245,6 +298,25 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             let machine = Machine::describe();
             let sections = vec![planner_section(&command.args)?];
             emit(machine, sections, &command.output)
+        }
+        BenchWhat::Record(command) => {
+            let machine = Machine::describe();
+            let args = &command.args;
+            anyhow::ensure!(!args.duration.is_zero(), "--duration must be more than 0");
+            let output = args.keep.clone().unwrap_or_else(|| {
+                std::env::temp_dir().join(format!("spoac-bench-record-{}.mcap", std::process::id()))
+            });
+            let config = RecordLoadConfig {
+                exe: std::env::current_exe()?,
+                duration: args.duration,
+                baseline: args.baseline,
+                output: output.clone(),
+            };
+            let results = load::run(&config);
+            if args.keep.is_none() {
+                let _ = std::fs::remove_file(&output);
+            }
+            emit(machine, vec![load::section(&results?)], &command.output)
         }
         BenchWhat::All(args) => {
             let machine = Machine::describe();
@@ -334,7 +406,7 @@ fn rpc_section(args: &RpcArgs) -> anyhow::Result<Section> {
 
 fn loop_phase(ticks: u64, load: u32, plan: bool) -> anyhow::Result<executive_loop::LoopResults> {
     anyhow::ensure!(ticks > 0, "--ticks must be at least 1");
-    let config = LoopConfig { exe: std::env::current_exe()?, ticks, load, plan };
+    let config = LoopConfig { exe: std::env::current_exe()?, ticks, load, plan, record: None };
     Ok(executive_loop::run(&config)?)
 }
 

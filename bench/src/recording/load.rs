@@ -51,7 +51,7 @@ pub type Published = [u64; 5];
 
 /// Which topics are due at `tick` (1-based), in [`PUBLISHED_TOPICS`] order.
 pub fn due(tick: u64) -> [bool; 5] {
-    [true, true, true, tick % EVENT_EVERY == 0, tick % STATS_EVERY == 0]
+    [true, true, true, tick.is_multiple_of(EVENT_EVERY), tick.is_multiple_of(STATS_EVERY)]
 }
 
 /// What to run.
@@ -102,7 +102,7 @@ impl SnapshotFiller {
             for (p, key) in self.keys.iter().enumerate() {
                 let t = tick as f32 / 30.0;
                 let value = match p % 6 {
-                    0 => Value::Bool((tick + p as u64) % 2 == 0),
+                    0 => Value::Bool((tick + p as u64).is_multiple_of(2)),
                     1 => Value::Int((tick * 1000 + (o * STM_MAX_PROPERTIES + p) as u64) as i64),
                     2 => Value::Float(t as f64 + o as f64 / 100.0),
                     3 => Value::Symbol(self.keys[(p + tick as usize) % STM_MAX_PROPERTIES]),
@@ -270,7 +270,10 @@ impl RecordLoadResults {
         (self.counts.file_bytes as f64 / minutes, self.counts.message_bytes as f64 / minutes)
     }
 
-    /// Per published topic: (topic, published, received by the recorder).
+    /// Per published topic: (topic, published in the recorded phase, received by
+    /// the recorder). A topic with a history (`cea/snapshot`, the robot topics,
+    /// `cea/stats`) hands the recorder the baseline phase's last sample when it
+    /// connects: one more received than published.
     pub fn per_topic(&self) -> Vec<(&'static str, u64, u64)> {
         PUBLISHED_TOPICS
             .iter()
@@ -397,7 +400,8 @@ mod tests {
         assert!(results.counts.file_bytes > 0 && results.counts.message_bytes > 0);
         let topics = results.per_topic();
         assert_eq!(topics[0].1, 90);
-        assert!(topics.iter().all(|(_, published, received)| received == published), "{topics:?}");
+        // Topics with a history hand a late subscriber the baseline phase's last sample too.
+        assert!(topics.iter().all(|(_, p, r)| r >= p && *r <= p + 1), "{topics:?}");
         let json = section(&results).json;
         assert_eq!(json["lost"], 0);
     }

@@ -15,6 +15,11 @@ use crate::channels::RECORDED_TOPICS;
 use crate::reader::{ReadError, Recording};
 use crate::recorder::Recorded;
 
+/// How long the ports stay open after the last message, so that the group's
+/// subscribers take the tail of the replay: a sample nobody has taken yet goes
+/// with its publisher.
+pub const DRAIN: Duration = Duration::from_millis(500);
+
 /// How fast to replay.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Rate {
@@ -124,7 +129,8 @@ fn send<T: Recorded + Copy>(port: &TopicPublisher<T>, value: &T, topic: &'static
 }
 
 /// Publishes the messages of `topics` from `recording` into the group of
-/// `transport`, until the end or `stop`.
+/// `transport`, until the end or `stop`; at the end the ports stay open for
+/// [`DRAIN`].
 pub fn publish(
     recording: &Recording,
     transport: &Transport,
@@ -164,6 +170,10 @@ pub fn publish(
         if let Some(i) = RECORDED_TOPICS.iter().position(|p| p == path) {
             published.sent[i] += 1;
         }
+    }
+    let drained = Instant::now() + DRAIN;
+    while !published.interrupted && Instant::now() < drained && !stop.load(Ordering::SeqCst) {
+        std::thread::sleep(Duration::from_millis(10));
     }
     Ok(published)
 }

@@ -163,7 +163,8 @@ fn wait_for_stdin_eof() {
 #[test]
 #[ignore = "entry point of the child processes that the other tests spawn"]
 fn child_process_entry() {
-    let role = std::env::var(CHILD_ROLE_ENV).expect("run only as a child of another test");
+    // Run by hand (`--include-ignored`) it has nothing to do: only a test spawns it with a role.
+    let Ok(role) = std::env::var(CHILD_ROLE_ENV) else { return };
     let group = std::env::var(CHILD_GROUP_ENV).unwrap();
     match role.as_str() {
         // Publishes snapshots 1, 2, 3, says so, and keeps connecting new
@@ -338,9 +339,10 @@ fn schema_mismatch_fails_cleanly_naming_service_and_versions() {
     peer.finish();
 }
 
-/// What one send and one receive of a snapshot cost in heap allocations, once
-/// connected: `(send side, receive side)` per cycle, over `cycles` cycles.
-fn allocations_per_cycle(objects: usize, cycles: u64) -> (u64, u64) {
+/// What `cycles` sends and receives of a snapshot cost in heap allocations, once
+/// connected: `(send side, receive side)` in total — totals, so that a single
+/// stray allocation in hundreds of cycles shows.
+fn allocations_over(objects: usize, cycles: u64) -> (u64, u64) {
     let group = unique_group("alloc");
     let publisher_side = Transport::open(&group, Role::Executive).unwrap();
     let subscriber_side = Transport::open(&group, Role::Planner).unwrap();
@@ -379,7 +381,7 @@ fn allocations_per_cycle(objects: usize, cycles: u64) -> (u64, u64) {
             receive_allocations += after - before_receive;
         }
     }
-    (send_allocations / cycles, receive_allocations / cycles)
+    (send_allocations, receive_allocations)
 }
 
 /// Receiving a snapshot allocates nothing once connected. Loaning + sending
@@ -392,12 +394,12 @@ fn allocations_per_cycle(objects: usize, cycles: u64) -> (u64, u64) {
 #[test]
 fn receiving_allocates_nothing_and_sending_costs_one_dependency_allocation_independent_of_size() {
     assert!(alloc_audit::is_installed(), "the counting allocator must be the global allocator");
-    let (small_send, small_receive) = allocations_per_cycle(4, 500);
-    let (full_send, full_receive) = allocations_per_cycle(STM_MAX_OBJECTS, 200);
-    assert_eq!((small_receive, full_receive), (0, 0), "receiving a snapshot must not allocate");
+    let (small_send, small_receive) = allocations_over(4, 500);
+    let (full_send, full_receive) = allocations_over(STM_MAX_OBJECTS, 200);
+    assert_eq!((small_receive, full_receive), (0, 0), "receiving a snapshot must not allocate, not once");
     assert_eq!(
         (small_send, full_send),
-        (1, 1),
+        (500, 200),
         "iceoryx2 0.10 allocates exactly once per loan; payload writes and send add nothing"
     );
 }

@@ -84,7 +84,8 @@ fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
     for task in tasks {
         let path = task["recording"].as_str().unwrap_or_else(|| panic!("task not recorded: {task:#}"));
         let recording = spoac_record::Recording::open(path.as_ref()).unwrap_or_else(|e| panic!("{path}: {e}"));
-        let goals = spoac_record::inspect::inspect(&recording).unwrap().timeline.into_iter().filter(|e| e.what == "goal");
+        let goals =
+            spoac_record::inspect::inspect(&recording).unwrap().timeline.into_iter().filter(|e| e.what == "goal");
         assert!(goals.count() >= 1, "{path} holds no goal of its task");
     }
     let _ = std::fs::remove_dir_all(&out);

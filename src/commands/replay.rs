@@ -34,7 +34,7 @@ pub struct ReplayArgs {
     topics: Vec<String>,
     /// Re-run this role on the recorded inputs instead, and compare its decisions
     /// with the recorded ones (exit 0 only when they agree).
-    #[arg(long, value_enum, conflicts_with = "group")]
+    #[arg(long, value_enum)]
     decide: Option<DecideRole>,
     /// With --decide planner: this monitor policy instead of the recorded one.
     #[arg(long, value_enum)]

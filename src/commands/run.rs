@@ -449,6 +449,7 @@ impl Summary<'_> {
             "handoff": watch.handoff.to_json(),
             "loop": self.ended.loop_stats.clone().or_else(|| watch.latest_stats.as_ref().map(stats_json)),
             "world": self.ended.truth,
+            "recording": self.args.record,
         })
     }
 

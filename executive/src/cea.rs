@@ -54,8 +54,9 @@ pub trait Perception {
 /// answered later.
 pub trait ConfigSource {
     /// Starts a getActionConfig for `oac` with the parameter objects' (and `self`'s)
-    /// data from `stm`; `false` when no request can be taken now (retried next tick).
-    fn request(&mut self, request_id: u64, oac: &OacInstance, stm: &Stm) -> bool;
+    /// data from `stm`, at the loop's `now_ns` (its clock: wall or virtual);
+    /// `false` when no request can be taken now (retried next tick).
+    fn request(&mut self, request_id: u64, oac: &OacInstance, stm: &Stm, now_ns: u64) -> bool;
     /// An answer, if one arrived.
     fn poll(&mut self) -> Option<ActionConfigResponse>;
     /// Whether the source is known to be gone (no long-term memory process is
@@ -568,7 +569,7 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
             return;
         }
         let request_id = self.next_request;
-        if !self.config.request(request_id, &oac, &self.stm) {
+        if !self.config.request(request_id, &oac, &self.stm, self.now_ns) {
             self.counters.config_backpressure += 1;
             let _ = self.queue.push_front(oac); // it was just taken from there: room is guaranteed
             return;

@@ -95,7 +95,7 @@ impl LocalLtm {
 }
 
 impl ConfigSource for LocalLtm {
-    fn request(&mut self, request_id: u64, oac: &OacInstance, stm: &Stm) -> bool {
+    fn request(&mut self, request_id: u64, oac: &OacInstance, stm: &Stm, _now_ns: u64) -> bool {
         let free = (0..LOCAL_LTM_PENDING).find(|&i| self.answers[i].is_none() && self.held[i].is_none());
         let Some(index) = free else {
             return false;

@@ -8,13 +8,14 @@
 //! constant; a full queue is counted, never waited on.
 
 use core::mem::MaybeUninit;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::thread::Thread;
 
 use crossbeam::queue::ArrayQueue;
 use spoac_ipc_schema::{
-    ActionConfigRequest, ActionConfigResponse, CeaCommand, CeaEvent, CeaInfoResponse, LoopStats, MotorCommand,
-    OacInstance, PlanCommand, SensorFrame, StmSnapshot,
+    ActionConfigRequest, ActionConfigResponse, CeaCommand, CeaEvent, CeaInfoResponse, ClockTick, LoopStats,
+    MotorCommand, OacInstance, PlanCommand, SensorFrame, StmSnapshot,
 };
 use spoac_memory::Stm;
 
@@ -42,6 +43,9 @@ pub const CONFIG_POOL: usize = 4;
 pub const PREFETCH_QUEUE: usize = 8;
 /// Prefetched configurations the loop keeps until their OAC starts.
 pub const PREFETCH_SLOTS: usize = 8;
+/// Virtual ticks the I/O thread may hand the loop ahead (it hands one, then
+/// waits for the loop to be done with it).
+pub const CLOCK_QUEUE: usize = 2;
 /// A prefetched configuration older than this is not used (the objects' STM data
 /// it was computed from may have changed); the loop asks again (100 ms = 3 ticks).
 pub const PREFETCH_MAX_AGE_NS: u64 = 100_000_000;
@@ -109,6 +113,13 @@ pub struct Handoff {
     pub config_full: ArrayQueue<Box<ActionConfigRequest>>,
     /// Free request buffers, I/O → loop.
     pub config_free: ArrayQueue<Box<ActionConfigRequest>>,
+    /// I/O → loop, virtual time only: run the tick of this clock sample now.
+    pub clock: ArrayQueue<ClockTick>,
+    /// Loop → I/O, virtual time only: the sim tick the loop is done with (its
+    /// outputs are in the queues above).
+    pub ticked: ArrayQueue<u64>,
+    /// The loop thread, for the I/O thread to wake it (virtual time).
+    pub loop_thread: OnceLock<Thread>,
     /// Set by the I/O thread when its last configuration request reached no
     /// long-term memory process (cleared when one reaches it again).
     pub ltm_absent: AtomicBool,
@@ -143,6 +154,9 @@ impl Handoff {
             info_free: ArrayQueue::new(INFO_POOL),
             config_full: ArrayQueue::new(CONFIG_POOL),
             config_free: ArrayQueue::new(CONFIG_POOL),
+            clock: ArrayQueue::new(CLOCK_QUEUE),
+            ticked: ArrayQueue::new(CLOCK_QUEUE),
+            loop_thread: OnceLock::new(),
             ltm_absent: AtomicBool::new(false),
             stop: AtomicBool::new(false),
             counters: HandoffCounters::default(),
@@ -254,8 +268,10 @@ impl HandoffConfigSource {
 }
 
 impl ConfigSource for HandoffConfigSource {
-    fn request(&mut self, request_id: u64, oac: &OacInstance, stm: &Stm) -> bool {
-        if let Some(mut response) = self.prefetched_for(oac.instance_id, crate::rt::monotonic_ns()) {
+    fn request(&mut self, request_id: u64, oac: &OacInstance, stm: &Stm, now_ns: u64) -> bool {
+        // The age of a prefetch is measured on the loop's clock, the one the I/O
+        // thread stamped it with (virtual time stamps it with the tick's time).
+        if let Some(mut response) = self.prefetched_for(oac.instance_id, now_ns) {
             response.request_id = request_id;
             if self.handoff.config_responses.push(response).is_ok() {
                 self.handoff.counters.prefetch_hits.fetch_add(1, Ordering::Relaxed);
@@ -312,12 +328,26 @@ mod tests {
         let mut source = HandoffConfigSource::new(Arc::clone(&handoff));
         let stm = Stm::new(DecayTable::default());
         handoff.prefetched.push(prefetched(41, monotonic_ns())).unwrap();
-        assert!(source.request(7, &grasp(41), &stm));
+        assert!(source.request(7, &grasp(41), &stm, monotonic_ns()));
         let answer = source.poll().expect("answered on the same tick");
         assert_eq!(answer.request_id, 7, "the loop's request id replaces the instance id");
         assert_eq!(answer.action.as_str(), "Grasp");
         assert!(handoff.config_full.is_empty(), "no request went to long-term memory");
         assert_eq!(handoff.counters.prefetch_hits.load(Ordering::Relaxed), 1);
+    }
+
+    #[test]
+    fn on_virtual_time_a_prefetch_is_as_old_as_the_ticks_between() {
+        let handoff = Arc::new(Handoff::new());
+        let mut source = HandoffConfigSource::new(Arc::clone(&handoff));
+        let stm = Stm::new(DecayTable::default());
+        // Stamped at tick 30's virtual time (1 s), asked for on the next tick.
+        handoff.prefetched.push(prefetched(41, 1_000_000_000)).unwrap();
+        assert!(source.request(7, &grasp(41), &stm, 1_033_333_333));
+        assert_eq!(source.poll().map(|a| a.request_id), Some(7), "a fresh prefetch answers on virtual time");
+        handoff.prefetched.push(prefetched(42, 1_000_000_000)).unwrap();
+        assert!(source.request(8, &grasp(42), &stm, 1_000_000_000 + PREFETCH_MAX_AGE_NS + 1));
+        assert!(source.poll().is_none(), "an old one does not");
     }
 
     #[test]
@@ -328,13 +358,13 @@ mod tests {
         let long_ago = monotonic_ns().saturating_sub(PREFETCH_MAX_AGE_NS + 1_000_000);
         handoff.prefetched.push(prefetched(41, long_ago)).unwrap();
         handoff.prefetched.push(prefetched(42, monotonic_ns())).unwrap();
-        assert!(source.request(8, &grasp(41), &stm));
+        assert!(source.request(8, &grasp(41), &stm, monotonic_ns()));
         assert!(source.poll().is_none(), "a stale configuration must not answer");
         let sent = handoff.config_full.pop().expect("the loop asked long-term memory");
         assert_eq!((sent.request_id, sent.oac.instance_id), (8, 41));
         assert_eq!(handoff.counters.prefetch_misses.load(Ordering::Relaxed), 1);
         // 42's configuration is still kept for its own start.
-        assert!(source.request(9, &grasp(42), &stm));
+        assert!(source.request(9, &grasp(42), &stm, monotonic_ns()));
         assert_eq!(source.poll().map(|a| a.request_id), Some(9));
     }
 
@@ -351,10 +381,10 @@ mod tests {
             }
         }
         source.take_prefetched();
-        assert!(source.request(1, &grasp(100), &stm));
+        assert!(source.request(1, &grasp(100), &stm, monotonic_ns()));
         assert!(source.poll().is_none(), "the oldest prefetch gave way");
         let newest = 100 + PREFETCH_SLOTS as u64 + 1;
-        assert!(source.request(2, &grasp(newest), &stm));
+        assert!(source.request(2, &grasp(newest), &stm, monotonic_ns()));
         assert_eq!(source.poll().map(|a| a.request_id), Some(2));
     }
 }

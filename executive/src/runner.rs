@@ -11,7 +11,9 @@ use core::sync::atomic::{AtomicBool, Ordering};
 use std::thread::Thread;
 
 use spoac_ipc_schema::docs::ScenarioDefinition;
-use spoac_ipc_schema::{CapacityError, CeaCommand, CeaCommandKind, LoopStats, SensorFrame, alloc_audit, keys};
+use spoac_ipc_schema::{
+    CapacityError, CeaCommand, CeaCommandKind, ClockKind, LoopStats, SensorFrame, alloc_audit, keys,
+};
 use spoac_memory::{Stm, decay_table};
 use spoac_perception::{ChainError, PerceptionChain};
 
@@ -100,13 +102,21 @@ pub struct LoopOptions {
     pub realtime: bool,
     /// Stop after this many ticks; `None` = until stopped.
     pub max_ticks: Option<u64>,
+    /// Wall: a tick per period from absolute deadlines. Virtual: a tick per
+    /// [`ClockTick`](spoac_ipc_schema::ClockTick) the I/O thread hands over
+    /// (`handoff.clock`), at its virtual time; the tick itself is the same code.
+    pub clock: ClockKind,
 }
 
 impl Default for LoopOptions {
     fn default() -> Self {
-        LoopOptions { period_ns: DEFAULT_PERIOD_NS, realtime: true, max_ticks: None }
+        LoopOptions { period_ns: DEFAULT_PERIOD_NS, realtime: true, max_ticks: None, clock: ClockKind::Wall }
     }
 }
+
+/// How long the loop thread parks at most while it waits for a virtual tick
+/// (it looks at the stop flags in between).
+pub const VIRTUAL_TICK_WAIT: core::time::Duration = core::time::Duration::from_millis(20);
 
 /// What the loop thread ran with and measured.
 #[derive(Debug, Clone)]
@@ -157,7 +167,8 @@ impl LoopThread {
     }
 }
 
-/// The loop: one [`Cea::tick`] per period from absolute deadlines, until `stop`,
+/// The loop: one [`Cea::tick`] per period from absolute deadlines (wall clock)
+/// or per virtual tick the I/O thread hands over (virtual clock), until `stop`,
 /// the handoff's stop flag or `options.max_ticks`. Unparks `io` after each tick.
 pub fn run_loop(
     cea: &mut Cea<PerceptionChain, HandoffConfigSource>,
@@ -172,15 +183,35 @@ pub fn run_loop(
     let mut frame = SensorFrame::EMPTY;
     let mut snapshot_sequence = 0u64;
     let mut latest_stats = recorder.snapshot();
+    let virtual_time = options.clock == ClockKind::Virtual;
+    if virtual_time {
+        let _ = handoff.loop_thread.set(std::thread::current());
+    }
     let mut deadline = monotonic_ns() + period;
     loop {
-        sleep_until_ns(deadline);
+        // Wall: sleep until the deadline, `now` is the wall clock. Virtual: wait
+        // for the I/O thread's tick (the frame and commands of that tick are in
+        // the queues before it), `now` is its virtual time.
+        let mut virtual_tick = None;
+        if virtual_time {
+            while virtual_tick.is_none() && !(stop.load(Ordering::SeqCst) || handoff.stopping()) {
+                virtual_tick = handoff.clock.pop();
+                if virtual_tick.is_none() {
+                    std::thread::park_timeout(VIRTUAL_TICK_WAIT);
+                }
+            }
+        } else {
+            sleep_until_ns(deadline);
+        }
         let woke = monotonic_ns();
         if stop.load(Ordering::SeqCst) || handoff.stopping() {
             break;
         }
         let allocations_before = alloc_audit::thread_allocations();
-        let lateness = woke.saturating_sub(deadline);
+        let (now_ns, lateness) = match virtual_tick {
+            Some(tick) => (tick.now_ns, 0),
+            None => (woke, woke.saturating_sub(deadline)),
+        };
 
         // Inputs.
         let mut count = 0;
@@ -197,10 +228,10 @@ pub fn run_loop(
         if let Some(wanted) = handoff.wanted.pop() {
             cea.set_wanted(wanted);
         }
-        cea.tick(TickInput { commands: &commands[..count], sensors: fresh.then_some(&frame), now_ns: woke });
+        cea.tick(TickInput { commands: &commands[..count], sensors: fresh.then_some(&frame), now_ns });
 
         // Outputs.
-        hand_outputs(cea, handoff, &mut snapshot_sequence, woke);
+        hand_outputs(cea, handoff, &mut snapshot_sequence, now_ns);
         if cea.ticks().is_multiple_of(STATS_EVERY_TICKS) {
             recorder.extra.queue_overflows = cea.counters().queue_overflows;
             latest_stats = recorder.snapshot();
@@ -213,14 +244,18 @@ pub fn run_loop(
                 let _ = handoff.info_free.push(info);
             }
         }
+        if let Some(tick) = virtual_tick {
+            let _ = handoff.ticked.force_push(tick.tick);
+        }
         io.unpark();
 
         let done = monotonic_ns();
         let allocations = alloc_audit::thread_allocations() - allocations_before;
-        // Next deadline: the next multiple of the period after now; skipped ones are missed.
+        // Next deadline: the next multiple of the period after now; skipped ones
+        // are missed. Virtual time has no deadline to miss.
         deadline += period;
         let mut missed = 0;
-        while deadline <= done {
+        while !virtual_time && deadline <= done {
             deadline += period;
             missed += 1;
         }

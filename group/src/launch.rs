@@ -5,6 +5,7 @@
 //! [group]
 //! name = "default"            # the group prefix of every service (spoac/<name>/…)
 //! scenario = "make-drink"     # given to the roles that take --scenario
+//! clock = "wall"              # wall | virtual: given as --clock to sim, executive, planner
 //! stop_grace_s = 3.0          # stop request (SIGINT) → SIGTERM
 //! term_grace_s = 2.0          # SIGTERM → SIGKILL
 //!
@@ -34,7 +35,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use spoac_ipc_schema::Role;
+use spoac_ipc_schema::{ClockKind, Role};
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
@@ -99,6 +100,11 @@ impl GroupRole {
     /// Whether `spoac <role>` takes `--scenario` (the launch file's scenario goes there).
     pub const fn takes_scenario(self) -> bool {
         matches!(self, GroupRole::Executive | GroupRole::Planner)
+    }
+
+    /// Whether `spoac <role>` keeps time and takes `--clock` (the launch file's clock goes there).
+    pub const fn takes_clock(self) -> bool {
+        matches!(self, GroupRole::Sim | GroupRole::Executive | GroupRole::Planner)
     }
 }
 
@@ -209,11 +215,14 @@ pub struct ProcessSpec {
 }
 
 impl ProcessSpec {
-    /// The arguments after the binary: `<role> --group G [--scenario S] args…`.
-    pub fn command_args(&self, group: &str, scenario: &str) -> Vec<String> {
+    /// The arguments after the binary: `<role> --group G [--scenario S] [--clock C] args…`.
+    pub fn command_args(&self, group: &str, scenario: &str, clock: ClockKind) -> Vec<String> {
         let mut argv = vec![self.role.as_str().to_owned(), "--group".to_owned(), group.to_owned()];
         if self.role.takes_scenario() {
             argv.extend(["--scenario".to_owned(), scenario.to_owned()]);
+        }
+        if self.role.takes_clock() {
+            argv.extend(["--clock".to_owned(), clock.to_string()]);
         }
         argv.extend(self.args.iter().cloned());
         argv
@@ -231,6 +240,8 @@ pub struct LaunchSpec {
     pub scenario: String,
     /// Where the scenario is named (for errors found later, e.g. not in the library).
     pub scenario_pos: SourcePos,
+    /// The group's clock: every role that keeps time gets it.
+    pub clock: ClockKind,
     /// Wait after the stop request (SIGINT) before SIGTERM.
     pub stop_grace: Duration,
     /// Wait after SIGTERM before SIGKILL.
@@ -347,7 +358,7 @@ pub fn position(source: &str, offset: usize) -> SourcePos {
     SourcePos { line, col: before[line_start..].chars().count() + 1 }
 }
 
-const GROUP_KEYS: [&str; 4] = ["name", "scenario", "stop_grace_s", "term_grace_s"];
+const GROUP_KEYS: [&str; 5] = ["name", "scenario", "clock", "stop_grace_s", "term_grace_s"];
 const RESTART_KEYS: [&str; 6] =
     ["restart", "max_restarts", "restart_window_s", "backoff_s", "backoff_max_s", "ready_timeout_s"];
 const PROCESS_KEYS: [&str; 4] = ["name", "role", "args", "ready"];
@@ -388,6 +399,7 @@ impl Checker<'_> {
         let group_span = root.get("group").map(|v| v.span()).unwrap_or(root_span.clone());
         let group_table = self.table(&root, "group", "group", true);
         let (mut group, mut scenario) = (None, None);
+        let mut clock = ClockKind::Wall;
         let (mut stop_grace, mut term_grace) = (Duration::from_secs(3), Duration::from_secs(2));
         if let Some(table) = group_table {
             self.unknown_keys(table, "group", &GROUP_KEYS);
@@ -407,6 +419,12 @@ impl Checker<'_> {
                 && text.is_empty()
             {
                 self.error(span.clone(), "group.scenario", "the scenario name is empty");
+            }
+            if let Some((text, span)) = self.string(table, "clock", "group.clock", false) {
+                match text.parse::<ClockKind>() {
+                    Ok(kind) => clock = kind,
+                    Err(e) => self.error(span, "group.clock", e.to_string()),
+                }
             }
             stop_grace = self.duration(table, "stop_grace_s", "group.stop_grace_s").unwrap_or(stop_grace);
             term_grace = self.duration(table, "term_grace_s", "group.term_grace_s").unwrap_or(term_grace);
@@ -476,6 +494,7 @@ impl Checker<'_> {
             group: group?.0,
             scenario_pos: scenario.as_ref().map(|(_, span)| position(self.source, span.start)).unwrap_or_default(),
             scenario: scenario?.0,
+            clock,
             stop_grace,
             term_grace,
             processes: processes.into_iter().map(|(p, _)| p).collect(),
@@ -571,7 +590,9 @@ impl Checker<'_> {
         if let Some(role) = role {
             for (i, arg) in args.iter().enumerate() {
                 let flag = arg.split('=').next().unwrap_or(arg);
-                let reserved = flag == "--group" || (role.takes_scenario() && flag == "--scenario");
+                let reserved = flag == "--group"
+                    || (role.takes_scenario() && flag == "--scenario")
+                    || (role.takes_clock() && flag == "--clock");
                 if reserved {
                     let span = table
                         .get("args")
@@ -734,6 +755,37 @@ mod tests {
         "[group]\nname = \"g\"\nscenario = \"make-drink\"\n\n[[process]]\nname = \"ltm\"\nrole = \"ltm\"\n";
 
     #[test]
+    fn the_group_clock_goes_to_every_role_that_keeps_time() {
+        let source = "[group]\nname = \"g\"\nscenario = \"s\"\nclock = \"virtual\"\n\n[[process]]\nname = \"ltm\"\nrole = \"ltm\"\n\n[[process]]\nname = \"sim\"\nrole = \"sim\"\n";
+        let spec = parse(source).unwrap();
+        assert_eq!(spec.clock, ClockKind::Virtual);
+        let sim = spec.process("sim").unwrap().command_args("g", "s", spec.clock);
+        assert_eq!(sim, ["sim", "--group", "g", "--clock", "virtual"]);
+        let ltm = spec.process("ltm").unwrap().command_args("g", "s", spec.clock);
+        assert!(!ltm.contains(&"--clock".to_owned()), "{ltm:?}");
+        assert_eq!(parse(MINIMAL).unwrap().clock, ClockKind::Wall, "wall unless the file says otherwise");
+    }
+
+    #[test]
+    fn an_unknown_clock_and_a_process_with_a_clock_of_its_own_are_refused_where_they_are() {
+        let source = "[group]\nname = \"g\"\nscenario = \"s\"\nclock = \"sim-time\"\n[[process]]\nname = \"sim\"\nrole = \"sim\"\n";
+        let errors = errors(source);
+        assert_eq!(
+            errors,
+            ["bad.toml:4:9: group.clock: unknown clock \"sim-time\": the clocks are \"wall\" and \"virtual\""]
+        );
+        // A launch file that mixes clocks: the group's, and one process's own.
+        let source = "[group]\nname = \"g\"\nscenario = \"s\"\nclock = \"virtual\"\n[[process]]\nname = \"exec\"\nrole = \"executive\"\nargs = [\"--clock\", \"wall\"]\n";
+        let errors = super::tests::errors(source);
+        assert_eq!(errors.len(), 1, "{errors:?}");
+        assert!(
+            errors[0]
+                .starts_with("bad.toml:8:9: process[1].args[1]: --clock is set by the launch file's [group] table"),
+            "{errors:?}"
+        );
+    }
+
+    #[test]
     fn the_shipped_launch_file_is_valid_and_starts_all_four_roles() {
         let spec = LaunchSpec::shipped_default();
         assert_eq!(spec.group, "default");
@@ -742,11 +794,11 @@ mod tests {
         assert_eq!(roles, GroupRole::ROBOT);
         let planner = spec.process("planner").unwrap();
         assert_eq!(
-            planner.command_args("g", "make-drink")[..5],
+            planner.command_args("g", "make-drink", ClockKind::Wall)[..5],
             ["planner", "--group", "g", "--scenario", "make-drink"]
         );
         let sim = spec.process("sim").unwrap();
-        assert!(!sim.command_args("g", "s").contains(&"--scenario".to_owned()));
+        assert!(!sim.command_args("g", "s", ClockKind::Wall).contains(&"--scenario".to_owned()));
     }
 
     #[test]

@@ -174,6 +174,10 @@ pub enum SimRequest {
     },
     /// The ground truth now.
     Truth,
+    /// Virtual time started with `hold`: let the clock run from tick 0 (a
+    /// harness sends its goal first, so the run does not depend on how fast it
+    /// was). Elsewhere: nothing happens.
+    StartClock,
 }
 
 /// The answer on `sim/control`.

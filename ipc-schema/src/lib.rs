@@ -29,6 +29,7 @@ pub mod alloc_audit;
 pub mod call;
 mod capacity;
 mod cea;
+pub mod clock;
 mod config;
 pub mod docs;
 pub mod exact;
@@ -49,6 +50,7 @@ pub use cea::{
     CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse,
     LATENESS_BUCKETS, LoopStats, bucket_quantile_ns,
 };
+pub use clock::{ClockAck, ClockKind, ClockMismatch, ClockPhase, ClockTick, UnknownClock};
 pub use config::{ActionConfigRequest, ActionConfigResponse, ConfigEntry, ConfigStatus};
 pub use exact::{ExactBytes, ExactError, check_schema, schema_of};
 pub use name::{Name, Text};
@@ -64,8 +66,8 @@ pub use robot::{
 pub use stm::{Property, StmObject, StmSnapshot, Value};
 pub use transport::{
     ByteRequest, CleanupReport, GROUP_NAME_CAPACITY, InPlace, Ipc, Pending, PortError, Request, Role, RpcClient,
-    RpcServer, TopicPublisher, TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place,
-    validate_group, wait_response, wait_response_bytes,
+    RpcServer, TopicPublisher, TopicSubscriber, Transport, TransportError, cleanup_dead_nodes, respond_bytes,
+    respond_in_place, validate_group, wait_response, wait_response_bytes,
 };
 
 /// The schema version every payload type name carries (`spoac.v1.*`).

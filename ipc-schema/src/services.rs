@@ -20,6 +20,9 @@
 //! | [`ROBOT_SENSORS`] | `robot/sensors` | pub/sub, history 1 |
 //! | [`ROBOT_COMMANDS`] | `robot/commands` | pub/sub, history 1 |
 //! | [`SIM_CONTROL`] | `sim/control` | request/response, bytes (test harnesses only) |
+//! | [`CLOCK_TICK`] | `clock/tick` | pub/sub, history 1 (virtual time only) |
+//! | [`CLOCK_EXECUTIVE`] | `clock/executive` | pub/sub (virtual time only) |
+//! | [`CLOCK_PLANNER`] | `clock/planner` | pub/sub (virtual time only) |
 //!
 //! Each service has a wake-up event service of the same name: publishers and
 //! clients notify it after sending, so readers that are not the 30 Hz loop can
@@ -28,6 +31,7 @@
 use core::marker::PhantomData;
 
 use crate::cea::{CeaCommand, CeaEvent, CeaInfoRequest, CeaInfoResponse, LoopStats};
+use crate::clock::{ClockAck, ClockTick};
 use crate::config::{ActionConfigRequest, ActionConfigResponse};
 use crate::plan::{PlanCommand, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse};
 use crate::robot::{MotorCommand, SensorFrame};
@@ -131,7 +135,7 @@ pub const CEA_SNAPSHOT: Topic<StmSnapshot> = Topic::new("cea/snapshot", 1, 2, 1,
 /// reader that sleeps between snapshots loses nothing in a burst.
 pub const CEA_EVENTS: Topic<CeaEvent> = Topic::new("cea/events", 0, 256, 1, 16);
 /// CEAControllerTopic: planner, CLI, controllers → executive.
-pub const CEA_COMMANDS: Topic<CeaCommand> = Topic::new("cea/commands", 0, 64, 16, 4);
+pub const CEA_COMMANDS: Topic<CeaCommand> = Topic::new("cea/commands", 0, 64, 16, 8);
 /// Loop statistics, once a second.
 pub const CEA_STATS: Topic<LoopStats> = Topic::new("cea/stats", 1, 4, 1, 16);
 /// CEAInfo.
@@ -158,8 +162,19 @@ pub const ROBOT_COMMANDS: Topic<MotorCommand> = Topic::new("robot/commands", 1, 
 /// bytes): soak tests and harnesses → sim. Not part of the robot's interface.
 pub const SIM_CONTROL: Rpc<[u8], [u8]> = Rpc::new("sim/control", 4, 2);
 
+/// Virtual time ([`crate::clock`]): sim → executive, planner and observers, one
+/// sample per phase of a tick. History 1: a participant that joins late starts
+/// from the newest.
+pub const CLOCK_TICK: Topic<ClockTick> = Topic::new("clock/tick", 1, 4, 1, 16);
+/// Virtual time: the executive is done with a tick's [`crate::ClockPhase::Act`].
+/// Two publishers: a restarted executive while its dead predecessor is not yet
+/// cleaned up.
+pub const CLOCK_EXECUTIVE: Topic<ClockAck> = Topic::new("clock/executive", 0, 4, 2, 2);
+/// Virtual time: the planner is done with a tick's [`crate::ClockPhase::Think`].
+pub const CLOCK_PLANNER: Topic<ClockAck> = Topic::new("clock/planner", 0, 4, 2, 2);
+
 /// Every service path, for tools that list or clean a group.
-pub const ALL_PATHS: [&str; 14] = [
+pub const ALL_PATHS: [&str; 17] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
@@ -174,6 +189,9 @@ pub const ALL_PATHS: [&str; 14] = [
     ROBOT_SENSORS.path,
     ROBOT_COMMANDS.path,
     SIM_CONTROL.path,
+    CLOCK_TICK.path,
+    CLOCK_EXECUTIVE.path,
+    CLOCK_PLANNER.path,
 ];
 
 /// The full iceoryx2 service name of `path` in `group`: `spoac/<group>/<path>`.

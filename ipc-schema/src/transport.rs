@@ -190,6 +190,22 @@ pub struct CleanupReport {
     pub failed: u64,
 }
 
+/// Removes the stale resources of every dead node on this host now, without a
+/// node of one's own (what [`Transport::cleanup_dead_nodes`] does). Cold path.
+pub fn cleanup_dead_nodes() -> CleanupReport {
+    let mut report = CleanupReport::default();
+    let _ = Node::<Ipc>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(dead) = state {
+            match dead.blocking_remove_stale_resources(Duration::ZERO) {
+                Ok(_) => report.cleaned += 1,
+                Err(_) => report.failed += 1,
+            }
+        }
+        CallbackProgression::Continue
+    });
+    report
+}
+
 /// Checks a process-group name.
 pub fn validate_group(group: &str) -> Result<(), TransportError> {
     let reason = if group.is_empty() {
@@ -416,7 +432,7 @@ impl Transport {
             .listener_builder()
             .create()
             .map_err(|e| port_error("listener", format!("{e:?}")))?;
-        Ok(TopicSubscriber { subscriber, listener, service: full })
+        Ok(TopicSubscriber { subscriber, listener, factory, service: full })
     }
 
     /// The server of `rpc`, with the listener that clients wake.
@@ -587,6 +603,7 @@ impl InPlace {
 pub struct TopicSubscriber<T: Debug + ZeroCopySend + 'static> {
     subscriber: Subscriber<Ipc, T, ()>,
     listener: Listener<Ipc>,
+    factory: PubSubFactory<T>,
     service: String,
 }
 
@@ -620,6 +637,13 @@ impl<T: Debug + ZeroCopySend + 'static> TopicSubscriber<T> {
     /// The wake-up listener, for attaching to a waitset.
     pub fn listener(&self) -> &Listener<Ipc> {
         &self.listener
+    }
+
+    /// Publishers on the service now (a dead process's publisher counts until its
+    /// node is cleaned up: [`Transport::cleanup_dead_nodes`]). Cold path.
+    pub fn publishers(&self) -> usize {
+        use iceoryx2::service::port_factory::PortFactory as _;
+        self.factory.dynamic_config().number_of_publishers()
     }
 
     /// The full service name.

@@ -30,6 +30,7 @@
 
 #![warn(missing_docs)]
 
+pub mod clock;
 pub mod executive;
 pub mod ltm;
 pub mod planner;

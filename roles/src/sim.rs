@@ -32,8 +32,8 @@ use spoac_ipc_schema::docs::{self, SimRequest, SimResponse};
 use spoac_ipc_schema::keys;
 use spoac_ipc_schema::services::{ROBOT_COMMANDS, ROBOT_SENSORS, SIM_CONTROL};
 use spoac_ipc_schema::{
-    InPlace, MotorCommand, PortError, RpcServer, SensorFrame, TopicPublisher, TopicSubscriber, Transport,
-    TransportError, respond_bytes, shutdown,
+    ClockKind, ClockMismatch, InPlace, MotorCommand, PortError, RpcServer, SensorFrame, TopicPublisher,
+    TopicSubscriber, Transport, TransportError, respond_bytes, shutdown,
 };
 
 use spoac_sim::GroundTruth;
@@ -41,6 +41,7 @@ use spoac_sim::{FaultSchedule, FaultSpecError};
 use spoac_sim::{Layout, LayoutError};
 use spoac_sim::{TICK_HZ, World, WorldConfig, WorldError};
 
+use crate::clock::{Conductor, ConductorStats, check_sim_clock};
 use crate::role::Role;
 
 /// How the simulator paces its ticks.
@@ -50,6 +51,21 @@ pub enum Pacing {
     Realtime,
     /// One tick per received command.
     Lockstep,
+    /// Virtual time, in lockstep with the executive and the planner.
+    Virtual {
+        /// Tick 0 waits for a [`SimRequest::StartClock`].
+        hold: bool,
+    },
+}
+
+impl Pacing {
+    /// The clock this pacing gives the group.
+    pub const fn clock(self) -> ClockKind {
+        match self {
+            Pacing::Realtime | Pacing::Lockstep => ClockKind::Wall,
+            Pacing::Virtual { .. } => ClockKind::Virtual,
+        }
+    }
 }
 
 /// What `spoac sim` was asked to do.
@@ -110,6 +126,9 @@ pub enum SimError {
     /// Writing the ground truth.
     #[error("cannot write the ground truth")]
     Output(#[source] std::io::Error),
+    /// The group runs on another clock.
+    #[error(transparent)]
+    Clock(#[from] ClockMismatch),
 }
 
 /// What the simulator did.
@@ -121,13 +140,23 @@ pub struct SimReport {
     pub overruns: u64,
     /// Commands received.
     pub commands: u64,
+    /// Virtual time: what the conductor saw of its participants.
+    pub clock: Option<ConductorStats>,
     /// The final ground truth (also printed).
     pub truth: GroundTruth,
 }
 
 impl core::fmt::Display for SimReport {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "{} ticks, {} overruns, {} commands", self.ticks, self.overruns, self.commands)
+        write!(f, "{} ticks, {} overruns, {} commands", self.ticks, self.overruns, self.commands)?;
+        if let Some(clock) = self.clock {
+            write!(
+                f,
+                ", virtual time: {} acks, {} phases without a participant, {} left",
+                clock.acks, clock.absent, clock.left
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -152,9 +181,14 @@ pub fn build_world(options: &SimOptions) -> Result<World, SimError> {
 }
 
 /// Serves one `sim/control` request on `world`; `command` is the motor command the
-/// sim applies until the next one arrives (a reset holds the robot still).
-fn control(world: &mut World, command: &mut MotorCommand, request: &SimRequest) -> SimResponse {
+/// sim applies until the next one arrives (a reset holds the robot still);
+/// `held` is whether a virtual clock still waits to start.
+fn control(world: &mut World, command: &mut MotorCommand, held: &mut bool, request: &SimRequest) -> SimResponse {
     match request {
+        SimRequest::StartClock => {
+            *held = false;
+            SimResponse::Done { tick: world.tick() }
+        }
         SimRequest::Reset { layout, seed, noise_m, dropout, faults } => {
             let options = SimOptions {
                 seed: *seed,
@@ -255,13 +289,14 @@ fn serve_control(
     server: &RpcServer<[u8], [u8]>,
     world: &mut World,
     command: &mut MotorCommand,
+    held: &mut bool,
 ) -> Result<bool, PortError> {
     let mut reset = false;
     while let Some(request) = server.receive_bytes()? {
         let response = match docs::decode::<SimRequest>(request.payload()) {
             Ok(asked) => {
                 reset |= matches!(asked, SimRequest::Reset { .. });
-                control(world, command, &asked)
+                control(world, command, held, &asked)
             }
             Err(e) => SimResponse::Error(format!("undecodable sim/control request: {e}")),
         };
@@ -302,6 +337,10 @@ pub struct SimRole {
     seed: u64,
     pacing: Pacing,
     max_ticks: Option<u64>,
+    /// Virtual time: the clock's ports.
+    conductor: Option<Conductor>,
+    /// Virtual time: tick 0 still waits for a start.
+    held: bool,
 }
 
 impl core::fmt::Debug for SimRole {
@@ -325,6 +364,13 @@ impl Role for SimRole {
     /// publishes the first frame.
     fn open(options: SimOptions, transport: &Transport) -> Result<SimRole, SimError> {
         let world = build_world(&options)?;
+        check_sim_clock(transport, options.pacing.clock())?;
+        // The clock before the frames: whoever sees frames sees the clock too.
+        let conductor = match options.pacing {
+            Pacing::Virtual { .. } => Some(Conductor::open(transport)?),
+            _ => None,
+        };
+        let held = matches!(options.pacing, Pacing::Virtual { hold: true });
         let sensors = transport.publisher(&ROBOT_SENSORS)?;
         let commands = transport.subscriber(&ROBOT_COMMANDS)?;
         let control = transport.byte_server(&SIM_CONTROL)?;
@@ -343,6 +389,8 @@ impl Role for SimRole {
             seed: options.seed,
             pacing: options.pacing,
             max_ticks: options.max_ticks,
+            conductor,
+            held,
         })
     }
 
@@ -350,6 +398,8 @@ impl Role for SimRole {
         let pacing = match self.pacing {
             Pacing::Realtime => format!("realtime {TICK_HZ} Hz"),
             Pacing::Lockstep => "lockstep".to_owned(),
+            Pacing::Virtual { hold: false } => "virtual time".to_owned(),
+            Pacing::Virtual { hold: true } => "virtual time, held until started".to_owned(),
         };
         format!("group {}, layout {}, seed {}, {pacing}", self.group, self.world.layout_name(), self.seed)
     }
@@ -386,12 +436,14 @@ impl SimRole {
                     }
                 }
                 Pacing::Lockstep => received += self.lockstep_ticks(stop)?,
+                Pacing::Virtual { .. } => received += self.virtual_tick(stop)?,
             }
         }
         let truth = write_truth(out, &self.world)?;
         let ticks = self.world.tick();
+        let clock = self.conductor.as_ref().map(Conductor::stats);
         tracing::info!(ticks, overruns, commands = received, "sim stopped");
-        Ok(SimReport { ticks, overruns, commands: received, truth })
+        Ok(SimReport { ticks, overruns, commands: received, clock, truth })
     }
 
     fn done(&self, stop: &AtomicBool) -> bool {
@@ -406,7 +458,38 @@ impl SimRole {
             self.command = *sample;
             received = 1;
         }
-        serve_control(&self.control, &mut self.world, &mut self.command)?;
+        serve_control(&self.control, &mut self.world, &mut self.command, &mut self.held)?;
+        self.world.step(&self.command);
+        publish(&self.sensors, &self.world)?;
+        Ok(received)
+    }
+
+    /// One virtual tick: the executive's and the planner's phase of the current
+    /// frame, then the newest command, `sim/control`, a step, the next frame.
+    /// Held (before the start): only `sim/control`, and the current frame again
+    /// for late subscribers. Returns how many commands arrived (0 or 1).
+    fn virtual_tick(&mut self, stop: &AtomicBool) -> Result<u64, SimError> {
+        let Some(conductor) = self.conductor.as_mut() else { return Ok(0) };
+        if self.held {
+            serve_control(&self.control, &mut self.world, &mut self.command, &mut self.held)?;
+            if self.held {
+                match self.control.wait(Duration::from_millis(20)) {
+                    Ok(_) | Err(PortError::Wait(_)) => {}
+                    Err(e) => return Err(e.into()),
+                }
+                self.sensors.update_connections()?;
+            }
+            return Ok(0);
+        }
+        if !conductor.run_tick(self.world.tick(), self.world.time_ns(), stop)? {
+            return Ok(0);
+        }
+        let mut received = 0;
+        if let Some(sample) = self.commands.latest()? {
+            self.command = *sample;
+            received = 1;
+        }
+        serve_control(&self.control, &mut self.world, &mut self.command, &mut self.held)?;
         self.world.step(&self.command);
         publish(&self.sensors, &self.world)?;
         Ok(received)
@@ -420,7 +503,7 @@ impl SimRole {
             Err(PortError::Wait(_)) => true,
             Err(e) => return Err(e.into()),
         };
-        if serve_control(&self.control, &mut self.world, &mut self.command)? || !woken {
+        if serve_control(&self.control, &mut self.world, &mut self.command, &mut self.held)? || !woken {
             // Idle or reset: send the current frame (again: same sequence) so
             // that a subscriber that connected after the last send gets it; the
             // publisher only hands its history to new subscribers when it sends.

@@ -13,6 +13,8 @@ use spoac_roles::executive::{DEFAULT_PERIOD_NS, ExecutiveOptions, ExecutiveRole}
 pub struct ExecutiveArgs {
     #[command(flatten)]
     group: super::GroupArg,
+    #[command(flatten)]
+    clock: super::ClockArg,
     /// Scenario to run.
     #[arg(long, default_value = "make-drink")]
     scenario: String,
@@ -68,6 +70,7 @@ pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
         ltm_timeout: Duration::from_secs_f64(args.ltm_timeout_s),
         prefetch_config: !args.no_prefetch,
         assumptions,
+        clock: args.clock.clock,
     };
     let summary = spoac_roles::run::<ExecutiveRole>(&args.group.group, options)?;
     if args.json {

@@ -1,6 +1,7 @@
 //! One module per subcommand. Each exposes an `Args` struct and a `run` function.
 
 pub mod bench;
+pub mod digest;
 pub mod down;
 pub mod executive;
 pub mod goal;
@@ -62,6 +63,16 @@ pub struct GroupArg {
     /// Process group (service prefix `spoac/<group>/`).
     #[arg(long, env = "SPOAC_GROUP", default_value = "default")]
     pub group: String,
+}
+
+/// `--clock` of every role and of the commands that start a group.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ClockArg {
+    /// Where time comes from: `wall` (real time, the default) or `virtual` (the
+    /// sim's ticks, in lockstep with executive and planner: as fast as the CPUs
+    /// allow, the same run every time). Every process of a group needs the same one.
+    #[arg(long, default_value = "wall", value_name = "wall|virtual")]
+    pub clock: spoac_ipc_schema::ClockKind,
 }
 
 /// `--format` of every command that can print JSON instead of text.

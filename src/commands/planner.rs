@@ -13,6 +13,8 @@ use spoac_roles::planner::{PlannerOptions, PlannerRole};
 pub struct PlannerArgs {
     #[command(flatten)]
     group: super::GroupArg,
+    #[command(flatten)]
+    clock: super::ClockArg,
     /// Scenario to load from long-term memory.
     #[arg(long, default_value = "make-drink")]
     scenario: String,
@@ -41,6 +43,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<ExitCode> {
         policy,
         search,
         ltm_timeout: Duration::from_secs_f64(args.ltm_timeout_s),
+        clock: args.clock.clock,
     };
     spoac_roles::run::<PlannerRole>(&args.group.group, options)?;
     Ok(ExitCode::SUCCESS)

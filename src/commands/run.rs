@@ -7,6 +7,11 @@
 //! truth), not only in the planner's belief. Exit 0 when the world agrees, 1 when
 //! the goal was not reached (with the reason), 2 on bad input or a process that
 //! failed to start.
+//!
+//! With `--clock virtual` the group runs on the sim's virtual time: the sim holds
+//! tick 0 until the goal is set, then every tick waits for the executive and the
+//! planner and nothing sleeps, so the run takes as long as its computation and
+//! repeats exactly for the same seed; the JSON summary's `digest` says so.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -15,15 +20,18 @@ use anyhow::Context;
 use serde_json::{Value as Json, json};
 use spoac_group::{ChildProcess, Launch, ReadyWhen};
 use spoac_ipc_schema::call::find_calls;
+use spoac_ipc_schema::docs::{SimRequest, SimResponse};
 use spoac_ipc_schema::keys::{self, ids};
 use spoac_ipc_schema::{
-    ActionOutcome, CeaEvent, CeaEventKind, LoopStats, PlannerEvent, PlannerEventKind, Role, TopicSubscriber, Transport,
-    services,
+    ActionOutcome, CeaCommand, CeaEvent, CeaEventKind, ClockKind, ClockTick, LoopStats, PlannerEvent, PlannerEventKind,
+    Role, TopicSubscriber, Transport, services,
 };
+use spoac_roles::sim::SimControl;
 use spoac_sim::GroundTruth;
 
 use spoac_executive::rt::monotonic_ns;
 
+use super::digest::Digest;
 use super::goal::{GoalArgs, fetch_scenario, goal_formula, send_goal};
 use super::handoff_latency::HandoffLatency;
 
@@ -81,6 +89,8 @@ pub struct RunArgs {
     /// Record every service of the group into this MCAP file (`spoac inspect`, Foxglove).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    pub clock: super::ClockArg,
 }
 
 /// What the operator tells the robot at the start of a layout when `--assume` is not given.
@@ -122,12 +132,23 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let mut group_processes = GroupProcesses::start(&args, &group, &assumptions)?;
 
     let transport = Transport::open(&group, Role::Cli)?;
-    let mut watch = Watch::open(&transport, started, say)?;
+    let clock = args.clock.clock;
+    let mut watch = Watch::open(&transport, started, say, clock)?;
     let formula = task_goal(&transport, &args, &group)?;
-    say.line(format!("spoac run: group {group}, layout {}, seed {}, faults {:?}", args.layout, args.seed, args.faults));
+    say.line(format!(
+        "spoac run: group {group}, layout {}, seed {}, faults {:?}, {} clock",
+        args.layout, args.seed, args.faults, clock
+    ));
     say.line(format!("goal: {}", one_line(&formula)));
     watch.handoff.goal_sent(monotonic_ns());
     send_goal(&transport, &formula, true, Duration::from_secs(30))?;
+    if clock == ClockKind::Virtual {
+        // The goal is set: now let time run (it was held at tick 0 so far).
+        match SimControl::open(&transport)?.ask(&SimRequest::StartClock, Duration::from_secs(10))? {
+            SimResponse::Done { .. } => {}
+            other => anyhow::bail!("the sim did not start its clock: {other:?}"),
+        }
+    }
 
     let deadline = started + Duration::from_secs_f64(args.timeout_s);
     let fail_reason = watch.until_done(&mut group_processes, deadline, args.timeout_s);
@@ -203,8 +224,14 @@ impl GroupProcesses {
         if !args.faults.is_empty() {
             sim_args.extend(["--faults".into(), args.faults.clone()]);
         }
+        let clock = vec!["--clock".to_owned(), args.clock.clock.to_string()];
+        sim_args.extend(clock.iter().cloned());
+        if args.clock.clock == ClockKind::Virtual {
+            sim_args.push("--hold".into());
+        }
         let sim = start_role("sim", &sim_args)?;
         let mut executive_args = g.clone();
+        executive_args.extend(clock.iter().cloned());
         executive_args.push("--json".into());
         for fact in assumptions {
             executive_args.extend(["--assume".into(), fact.clone()]);
@@ -217,6 +244,7 @@ impl GroupProcesses {
         }
         let executive = start_role("executive", &executive_args)?;
         let mut planner_args = g;
+        planner_args.extend(clock);
         planner_args.extend(["--policy".into(), args.policy.0.name().into()]);
         let planner = start_role("planner", &planner_args)?;
         Ok(GroupProcesses { recorder, ltm, sim, executive, planner })
@@ -303,7 +331,18 @@ fn sideboard_objects(formula: &str) -> Vec<&str> {
 struct Watch {
     plan_events: TopicSubscriber<PlannerEvent>,
     cea_events: TopicSubscriber<CeaEvent>,
+    cea_commands: TopicSubscriber<CeaCommand>,
     cea_stats: TopicSubscriber<LoopStats>,
+    /// Virtual time: the sim's clock, for the timeout and the speed.
+    clock_ticks: Option<TopicSubscriber<ClockTick>>,
+    /// Virtual time of the newest tick seen (ns).
+    virtual_now_ns: u64,
+    /// Virtual time the planner reported the goal reached at (ns).
+    reached_ns: Option<u64>,
+    /// The decision stream, for the digest.
+    seen_events: Vec<CeaEvent>,
+    seen_commands: Vec<CeaCommand>,
+    seen_planner_events: Vec<PlannerEvent>,
     started: Instant,
     say: Say,
     handoff: HandoffLatency,
@@ -316,11 +355,21 @@ struct Watch {
 }
 
 impl Watch {
-    fn open(transport: &Transport, started: Instant, say: Say) -> anyhow::Result<Watch> {
+    fn open(transport: &Transport, started: Instant, say: Say, clock: ClockKind) -> anyhow::Result<Watch> {
         Ok(Watch {
             plan_events: transport.subscriber(&services::PLAN_EVENTS)?,
             cea_events: transport.subscriber(&services::CEA_EVENTS)?,
+            cea_commands: transport.subscriber(&services::CEA_COMMANDS)?,
             cea_stats: transport.subscriber(&services::CEA_STATS)?,
+            clock_ticks: match clock {
+                ClockKind::Virtual => Some(transport.subscriber(&services::CLOCK_TICK)?),
+                ClockKind::Wall => None,
+            },
+            virtual_now_ns: 0,
+            reached_ns: None,
+            seen_events: Vec::new(),
+            seen_commands: Vec::new(),
+            seen_planner_events: Vec::new(),
             started,
             say,
             handoff: HandoffLatency::new(keys::TICK_NS),
@@ -335,37 +384,91 @@ impl Watch {
 
     /// Follows the streams until the planner reports the goal reached (`None`),
     /// or returns why the run failed: the timeout or a process that exited.
+    /// On virtual time the timeout counts virtual seconds (and, so that a group
+    /// that stopped ticking still ends, wall seconds too).
     fn until_done(&mut self, processes: &mut GroupProcesses, deadline: Instant, timeout_s: f64) -> Option<String> {
+        let virtual_timeout_ns = (timeout_s * 1e9) as u64;
         loop {
-            if Instant::now() >= deadline {
+            let virtual_out = self.clock_ticks.is_some() && self.virtual_now_ns >= virtual_timeout_ns;
+            if Instant::now() >= deadline || virtual_out {
                 let last = self.unreachable.as_ref().map(|u| format!("; the planner last said: {u}"));
-                return Some(format!("timed out after {timeout_s:.0} s{}", last.unwrap_or_default()));
+                let clock = if virtual_out { " of virtual time" } else { "" };
+                return Some(format!("timed out after {timeout_s:.0} s{clock}{}", last.unwrap_or_default()));
             }
             if let Some(exited) = processes.exited() {
                 return Some(exited);
             }
-            let _ = self.plan_events.wait(Duration::from_millis(20));
-            while let Ok(Some(event)) = self.plan_events.receive() {
-                self.on_planner_event(&event);
-            }
-            while let Ok(Some(event)) = self.cea_events.receive() {
-                self.on_cea_event(&event);
-            }
-            while let Ok(Some(stats)) = self.cea_stats.receive() {
-                self.latest_stats = Some(*stats);
-            }
+            // Virtual time runs fast: look often, so that no buffer overflows.
+            let wait = if self.clock_ticks.is_some() { Duration::from_millis(2) } else { Duration::from_millis(20) };
+            let _ = self.plan_events.wait(wait);
+            self.drain();
             if self.reached {
+                // What the planner decided with the goal is in the buffers by now.
+                self.drain();
                 return None;
             }
         }
     }
 
+    fn drain(&mut self) {
+        while let Ok(Some(event)) = self.plan_events.receive() {
+            self.seen_planner_events.push(*event);
+            self.on_planner_event(&event);
+        }
+        while let Ok(Some(event)) = self.cea_events.receive() {
+            self.seen_events.push(*event);
+            self.on_cea_event(&event);
+        }
+        while let Ok(Some(command)) = self.cea_commands.receive() {
+            self.seen_commands.push(*command);
+        }
+        while let Ok(Some(stats)) = self.cea_stats.receive() {
+            self.latest_stats = Some(*stats);
+        }
+        if let Some(ticks) = &self.clock_ticks
+            && let Ok(Some(tick)) = ticks.latest()
+        {
+            self.virtual_now_ns = self.virtual_now_ns.max(tick.now_ns);
+        }
+    }
+
+    /// The digest of what was decided up to the goal: planner events up to
+    /// `GoalReached`, the executive's events up to the virtual time of the
+    /// snapshot it was judged on, and the commands sent until then.
+    fn digest(&self) -> Digest {
+        let mut digest = Digest::default();
+        let mut planner_events = self.seen_planner_events.iter();
+        for event in planner_events.by_ref() {
+            digest.planner_event(event);
+            if event.kind == PlannerEventKind::GoalReached {
+                break;
+            }
+        }
+        let cut = self.reached_ns.filter(|_| self.clock_ticks.is_some()).unwrap_or(u64::MAX);
+        for event in self.seen_events.iter().filter(|e| e.timestamp_ns <= cut) {
+            digest.cea_event(event);
+        }
+        for command in &self.seen_commands {
+            digest.cea_command(command);
+        }
+        digest
+    }
+
+    /// Seconds into the run: wall seconds, or virtual seconds of a stamp.
+    fn seconds(&self, stamp_ns: u64) -> f64 {
+        if self.clock_ticks.is_some() { stamp_ns as f64 / 1e9 } else { self.started.elapsed().as_secs_f64() }
+    }
+
     fn on_planner_event(&mut self, event: &PlannerEvent) {
         let say = self.say;
+        let wall = self.clock_ticks.is_none();
         match event.kind {
-            PlannerEventKind::GoalSet => self.handoff.goal_received(event.timestamp_ns),
+            // The hand-over figures compare wall-clock stamps: not on virtual time.
+            PlannerEventKind::GoalSet if wall => self.handoff.goal_received(event.timestamp_ns),
             PlannerEventKind::PlanFound => {
-                self.handoff.plan_found(event.timestamp_ns);
+                if wall {
+                    self.handoff.plan_found(event.timestamp_ns);
+                }
                 let steps: Vec<&str> = event.text.as_str().split("; ").collect();
                 say.line(format!("plan ({} steps, found in {:.2} ms):", steps.len(), event.search_ns as f64 / 1e6));
                 for (i, step) in steps.iter().enumerate() {
@@ -390,14 +493,17 @@ impl Watch {
             PlannerEventKind::GoalReached => {
                 say.line(format!("planner: {}", one_line(event.text.as_str())));
                 self.reached = true;
+                self.reached_ns = Some(event.timestamp_ns);
             }
             _ => {}
         }
     }
 
     fn on_cea_event(&mut self, event: &CeaEvent) {
-        self.handoff.event(event);
-        let elapsed = self.started.elapsed().as_secs_f64();
+        if self.clock_ticks.is_none() {
+            self.handoff.event(event);
+        }
+        let elapsed = self.seconds(event.timestamp_ns);
         match event.kind {
             CeaEventKind::ActionStarted => self.say.line(format!("[{elapsed:6.1} s] start  {}", event.action)),
             CeaEventKind::ActionFinished | CeaEventKind::ActionStopped => {
@@ -446,25 +552,44 @@ impl Summary<'_> {
             "actions_executed": watch.actions,
             "replans": watch.replans,
             "elapsed_s": elapsed_s,
-            "handoff": watch.handoff.to_json(),
+            "clock": self.args.clock.clock.as_str(),
+            "virtual_s": self.virtual_s(),
+            "faster_than_real_time": self.virtual_s().map(|v| v / elapsed_s),
+            "digest": watch.digest().to_json(),
+            "handoff": (watch.clock_ticks.is_none()).then(|| watch.handoff.to_json()),
             "loop": self.ended.loop_stats.clone().or_else(|| watch.latest_stats.as_ref().map(stats_json)),
             "world": self.ended.truth,
             "recording": self.args.record,
         })
     }
 
+    /// Virtual seconds to the goal (or to the end), on virtual time.
+    fn virtual_s(&self) -> Option<f64> {
+        let watch = self.watch;
+        watch.clock_ticks.as_ref()?;
+        Some(watch.reached_ns.unwrap_or(watch.virtual_now_ns) as f64 / 1e9)
+    }
+
     fn print(&self, elapsed_s: f64) {
         let watch = self.watch;
         println!("--- summary ---");
+        let took = match self.virtual_s() {
+            Some(v) => format!("{v:.1} s of virtual time ({elapsed_s:.1} s wall, {:.1}x real time)", v / elapsed_s),
+            None => format!("{elapsed_s:.1} s"),
+        };
         match &self.failure {
-            None => println!("goal achieved in the simulated world in {elapsed_s:.1} s"),
+            None => println!("goal achieved in the simulated world in {took}"),
             Some(reason) => println!("goal NOT achieved: {reason}"),
         }
         println!("actions executed: {}, replans: {}", watch.actions.len(), watch.replans.len());
         for replan in &watch.replans {
             println!("  replan {}: {}", replan["replan"], replan["cause"].as_str().unwrap_or(""));
         }
-        println!("{}", watch.handoff.line());
+        if watch.clock_ticks.is_none() {
+            println!("{}", watch.handoff.line());
+        } else {
+            println!("decision digest: {}", watch.digest().hex());
+        }
         let Some(stats) = &self.ended.loop_stats else { return };
         let counters = &stats["counters"];
         println!(

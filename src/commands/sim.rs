@@ -6,6 +6,7 @@
 
 use std::process::ExitCode;
 
+use spoac_ipc_schema::ClockKind;
 use spoac_roles::sim::{Pacing, SimOptions, SimRole};
 
 /// Arguments of `spoac sim`.
@@ -13,6 +14,12 @@ use spoac_roles::sim::{Pacing, SimOptions, SimRole};
 pub struct SimArgs {
     #[command(flatten)]
     group: super::GroupArg,
+    #[command(flatten)]
+    clock: super::ClockArg,
+    /// With --clock virtual: hold tick 0 until a harness starts the clock
+    /// (`sim/control` StartClock), so that its goal is set before time runs.
+    #[arg(long)]
+    hold: bool,
     /// Seed of the sensor noise and layout jitter: the same seed and commands give the same run.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -45,6 +52,10 @@ pub struct SimArgs {
 
 /// Runs `spoac sim`.
 pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        !(args.hold && args.clock.clock == ClockKind::Wall),
+        "--hold holds a virtual clock: it needs --clock virtual"
+    );
     let options = SimOptions {
         seed: args.seed,
         layout: args.layout,
@@ -52,7 +63,11 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         faults: args.faults,
         noise: args.noise,
         dropout: args.dropout,
-        pacing: if args.no_realtime && !args.realtime { Pacing::Lockstep } else { Pacing::Realtime },
+        pacing: match args.clock.clock {
+            ClockKind::Virtual => Pacing::Virtual { hold: args.hold },
+            ClockKind::Wall if args.no_realtime && !args.realtime => Pacing::Lockstep,
+            ClockKind::Wall => Pacing::Realtime,
+        },
         max_ticks: args.max_ticks,
     };
     spoac_roles::run::<SimRole>(&args.group.group, options)?;

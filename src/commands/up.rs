@@ -71,7 +71,8 @@ pub fn prepare(file: Option<&Path>, group: Option<&str>) -> Result<LaunchSpec, L
 fn check_processes(spec: &LaunchSpec) -> Vec<LaunchError> {
     let mut errors = Vec::new();
     for (index, process) in spec.processes.iter().enumerate() {
-        let argv = std::iter::once("spoac".to_owned()).chain(process.command_args(&spec.group, &spec.scenario));
+        let argv =
+            std::iter::once("spoac".to_owned()).chain(process.command_args(&spec.group, &spec.scenario, spec.clock));
         if let Err(error) = crate::cli::Cli::try_parse_from(argv) {
             let rendered = error.render().to_string();
             let first = rendered.lines().next().unwrap_or("").trim_start_matches("error: ").to_owned();

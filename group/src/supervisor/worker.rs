@@ -159,7 +159,7 @@ impl Worker {
 
     fn spawn(&mut self, index: usize, now: Instant) -> Result<u32, ChildError> {
         let group = self.spec.group.clone();
-        let argv = self.procs[index].spec.command_args(&group, &self.spec.scenario);
+        let argv = self.procs[index].spec.command_args(&group, &self.spec.scenario, self.spec.clock);
         let proc = &mut self.procs[index];
         proc.starts += 1;
         let mut launch = Launch::new(proc.spec.name.clone(), &self.options.exe)

@@ -7,6 +7,13 @@
 //! start command waits here, briefly, for its configuration fetched ahead),
 //! forward the newest sensor frame, follow the planner's events, answer
 //! `cea/info`, and now and then remove what dead peers left behind.
+//!
+//! On virtual time the thread paces the loop instead ([`IoThread::run_virtual`]):
+//! for each tick of the clock's act phase it hands the loop every command and
+//! the configurations they need, the tick's frame and the tick itself, waits
+//! for the loop to be done, publishes what it produced, has every configuration
+//! request of the tick answered, and acks — so what the loop sees on a tick
+//! never depends on how fast a process was.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -26,7 +33,10 @@ use spoac_ipc_schema::{
     SensorFrame, StmSnapshot, TopicPublisher, TopicSubscriber, Transport, TransportError, respond_in_place,
 };
 
+use spoac_ipc_schema::{ClockKind, ClockPhase, ClockTick};
+
 use super::ExecutiveError;
+use crate::clock::ClockFollower;
 
 /// The I/O thread's longest sleep between looks at its inputs.
 pub const IO_POLL: Duration = Duration::from_millis(2);
@@ -47,6 +57,16 @@ pub const HELD_COMMANDS: usize = 16;
 const CLEANUP_EVERY: Duration = Duration::from_secs(1);
 /// How long a warm-up request may go unanswered before it is sent again.
 const WARM_UP_RESEND: Duration = Duration::from_secs(1);
+/// Virtual time: the longest wait for a clock tick before the thread answers
+/// `cea/info` and looks at its stop flag again.
+const CLOCK_WAIT: Duration = Duration::from_millis(10);
+/// Virtual time: how long a tick's configuration answers (and the loop's tick)
+/// are waited for at most. Long-term memory answers in microseconds; a
+/// process that does not answer in this long is not there, and the tick goes
+/// on without the answer (as it would on the wall clock).
+const TICK_ANSWER_WAIT: Duration = Duration::from_secs(2);
+/// Virtual time: the sleep between looks at answers that owe no wake-up event.
+const ANSWER_POLL: Duration = Duration::from_micros(20);
 
 /// An answer long-term memory still owes.
 type PendingConfig = Pending<ActionConfigRequest, ActionConfigResponse>;
@@ -76,9 +96,15 @@ struct Ports {
 }
 
 impl Ports {
-    fn open(group: &str) -> Result<Ports, TransportError> {
+    /// The ports, and on virtual time the clock's act phase — joined first, so
+    /// that nobody sees this executive publish without being on the clock.
+    fn open(group: &str, clock: ClockKind) -> Result<(Ports, Option<ClockFollower>), TransportError> {
         let transport = Transport::open(group, spoac_ipc_schema::Role::Executive)?;
-        Ok(Ports {
+        let follower = match clock {
+            ClockKind::Virtual => Some(ClockFollower::open(&transport, ClockPhase::Act)?),
+            ClockKind::Wall => None,
+        };
+        let ports = Ports {
             snapshot: transport.publisher(&services::CEA_SNAPSHOT)?,
             events: transport.publisher(&services::CEA_EVENTS)?,
             stats: transport.publisher(&services::CEA_STATS)?,
@@ -90,7 +116,8 @@ impl Ports {
             config: transport.client(&services::LTM_ACTION_CONFIG)?,
             planner_events: transport.subscriber(&services::PLAN_EVENTS)?,
             transport,
-        })
+        };
+        Ok((ports, follower))
     }
 }
 
@@ -120,16 +147,31 @@ pub(super) struct IoThread {
     prefetch_request: Box<ActionConfigRequest>,
     last_cleanup: Instant,
     warm_up: WarmUp,
+    /// Virtual time: the clock's act phase.
+    clock: Option<ClockFollower>,
+    /// On virtual time.
+    virtual_time: bool,
+    /// Virtual time: the time of the tick being run (the `now` of what the thread stamps).
+    virtual_now_ns: u64,
 }
 
 impl IoThread {
     /// Starts the I/O thread of group `group`; returns once its ports are open.
-    pub(super) fn spawn(group: &str, handoff: Arc<Handoff>, prefetch: bool) -> Result<JoinHandle<()>, ExecutiveError> {
+    pub(super) fn spawn(
+        group: &str,
+        handoff: Arc<Handoff>,
+        prefetch: bool,
+        clock: ClockKind,
+    ) -> Result<JoinHandle<()>, ExecutiveError> {
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let group = group.to_owned();
         let thread = std::thread::Builder::new()
             .name("executive-io".into())
-            .spawn(move || match IoThread::open(&group, handoff, prefetch) {
+            .spawn(move || match IoThread::open(&group, handoff, prefetch, clock) {
+                Ok(io) if clock == ClockKind::Virtual => {
+                    let _ = ready_tx.send(Ok(()));
+                    io.run_virtual();
+                }
                 Ok(io) => {
                     let _ = ready_tx.send(Ok(()));
                     io.run();
@@ -146,9 +188,13 @@ impl IoThread {
         }
     }
 
-    fn open(group: &str, handoff: Arc<Handoff>, prefetch: bool) -> Result<IoThread, TransportError> {
-        let ports = Ports::open(group)?;
+    fn open(group: &str, handoff: Arc<Handoff>, prefetch: bool, clock: ClockKind) -> Result<IoThread, TransportError> {
+        let clock_is_virtual = clock == ClockKind::Virtual;
+        let (ports, clock) = Ports::open(group, clock)?;
         Ok(IoThread {
+            clock,
+            virtual_time: clock_is_virtual,
+            virtual_now_ns: 0,
             ports,
             handoff,
             prefetch,
@@ -162,7 +208,8 @@ impl IoThread {
             last_cleanup: Instant::now(),
             warm_up: WarmUp {
                 sent: None,
-                done: !prefetch,
+                // Virtual time waits for every answer: nothing to warm up for.
+                done: !prefetch || clock_is_virtual,
                 answers: 0,
                 oac: OacInstance::new(0, LOOK_AROUND, &[]).unwrap_or(OacInstance::NONE),
             },
@@ -188,6 +235,79 @@ impl IoThread {
             if stopping {
                 return;
             }
+        }
+    }
+
+    /// Virtual time: one loop tick per tick of the clock's act phase, until the
+    /// loop asks the thread to stop.
+    fn run_virtual(mut self) {
+        let Some(clock) = self.clock.take() else { return self.run() };
+        while !self.handoff.stopping() {
+            let tick = match clock.next(CLOCK_WAIT) {
+                Ok(tick) => tick,
+                Err(e) => {
+                    error(&self.handoff, "waiting for the clock", &e);
+                    None
+                }
+            };
+            if let Some(tick) = tick {
+                self.virtual_now_ns = tick.now_ns;
+                self.run_tick(&tick);
+                if let Err(e) = clock.ack(&tick) {
+                    error(&self.handoff, "acknowledging a clock tick", &e);
+                }
+            }
+            self.answer_info();
+            self.clean_up_dead_peers();
+        }
+        // What the last tick produced.
+        self.publish_outputs();
+    }
+
+    /// Virtual time: the inputs of `tick`, the loop's tick, its outputs, and
+    /// the answers to the configuration requests it made.
+    fn run_tick(&mut self, tick: &ClockTick) {
+        // Every command published before this tick: the planner acked the tick before.
+        self.take_commands();
+        let waiting = Instant::now();
+        while !self.held.is_empty() && !self.handoff.stopping() {
+            self.release_held_until(|sent| sent.elapsed() < TICK_ANSWER_WAIT);
+            if !self.held.is_empty() {
+                std::thread::sleep(ANSWER_POLL);
+            }
+            if waiting.elapsed() >= TICK_ANSWER_WAIT * 2 {
+                break;
+            }
+        }
+        self.release_held();
+        self.forward_sensors();
+        self.follow_planner();
+        // The loop's tick.
+        while self.handoff.ticked.pop().is_some() {}
+        let _ = self.handoff.clock.force_push(*tick);
+        if let Some(thread) = self.handoff.loop_thread.get() {
+            thread.unpark();
+        }
+        let started = Instant::now();
+        while self.handoff.ticked.pop() != Some(tick.tick) {
+            if self.handoff.stopping() || started.elapsed() >= TICK_ANSWER_WAIT {
+                tracing::warn!(tick = tick.tick, "executive I/O: the loop did not run the virtual tick");
+                return;
+            }
+            std::thread::park_timeout(CLOCK_WAIT);
+        }
+        self.publish_outputs();
+        // Every configuration request of the tick answered before the tick ends.
+        let started = Instant::now();
+        loop {
+            self.send_config_requests();
+            self.receive_configs();
+            let owed = !self.pending.is_empty()
+                || (!self.unsent.is_empty() && !self.handoff.ltm_absent.load(Ordering::Relaxed));
+            if !owed || started.elapsed() >= TICK_ANSWER_WAIT || self.handoff.stopping() {
+                break;
+            }
+            std::thread::sleep(ANSWER_POLL);
         }
     }
 
@@ -387,19 +507,26 @@ impl IoThread {
     /// Hands held commands to the loop in order, each once its configuration
     /// fetched ahead has arrived or [`PREFETCH_WAIT`] has passed.
     fn release_held(&mut self) {
+        self.release_held_until(|sent| sent.elapsed() < PREFETCH_WAIT);
+    }
+
+    /// [`Self::release_held`], holding a command while `wait(sent)` is true and
+    /// its answer may still come.
+    fn release_held_until(&mut self, wait: impl Fn(&Instant) -> bool) {
+        let now_ns = if self.virtual_time { self.virtual_now_ns } else { monotonic_ns() };
         while let Some(front) = self.held.front_mut() {
             if let Some((request, sent)) = &front.prefetch {
                 match request.receive() {
                     Ok(Some(response)) => {
                         let prefetched = Prefetched {
                             instance_id: front.command.action.instance_id,
-                            received_ns: monotonic_ns(),
+                            received_ns: now_ns,
                             response: *response,
                         };
                         let _ = self.handoff.prefetched.push(prefetched);
                         tracing::debug!(oac = %front.command.action, after = ?sent.elapsed(), "configuration fetched ahead");
                     }
-                    Ok(None) if sent.elapsed() < PREFETCH_WAIT && request.is_connected() => break,
+                    Ok(None) if wait(sent) && request.is_connected() => break,
                     Ok(None) => tracing::debug!(
                         oac = %front.command.action,
                         after = ?sent.elapsed(),

@@ -18,7 +18,7 @@ use std::time::Duration;
 
 use spoac_ipc_schema::docs::ScenarioDefinition;
 use spoac_ipc_schema::ltm_client::{LtmQueryError, get_scenario};
-use spoac_ipc_schema::{Transport, TransportError};
+use spoac_ipc_schema::{ClockKind, ClockMismatch, Transport, TransportError};
 use spoac_memory::{Library, LibraryError, Report, StmError};
 use spoac_perception::PerceptionChain;
 
@@ -56,6 +56,9 @@ pub struct ExecutiveOptions {
     pub prefetch_config: bool,
     /// Facts told at start-up, written into STM after the handlers' start (see [`spoac_executive::assume`]).
     pub assumptions: Vec<Assumption>,
+    /// Wall clock (absolute deadlines) or the group's virtual time (a tick per
+    /// clock sample, in lockstep with the sim and the planner).
+    pub clock: ClockKind,
 }
 
 impl Default for ExecutiveOptions {
@@ -69,6 +72,7 @@ impl Default for ExecutiveOptions {
             ltm_timeout: Duration::from_secs(10),
             prefetch_config: true,
             assumptions: Vec::new(),
+            clock: ClockKind::Wall,
         }
     }
 }
@@ -139,6 +143,9 @@ pub enum ExecutiveError {
     /// The I/O thread panicked.
     #[error("the I/O thread panicked")]
     IoPanicked,
+    /// The group runs on another clock.
+    #[error(transparent)]
+    Clock(#[from] ClockMismatch),
 }
 
 /// Gets the scenario from `spoac ltm` on `transport` (retrying until the timeout)
@@ -187,10 +194,15 @@ impl Role for ExecutiveRole {
     type Error = ExecutiveError;
 
     fn open(options: ExecutiveOptions, transport: &Transport) -> Result<ExecutiveRole, ExecutiveError> {
+        crate::clock::check_group_clock(transport, "executive", options.clock)?;
         let scenario = load_scenario(&options, transport)?;
         let handoff = Arc::new(Handoff::new());
-        let mut cea = build_cea(&scenario, HandoffConfigSource::new(Arc::clone(&handoff)), monotonic_ns())?;
-        let now = monotonic_ns();
+        // Virtual time counts from the sim's start; the first tick brings it.
+        let now = match options.clock {
+            ClockKind::Wall => monotonic_ns(),
+            ClockKind::Virtual => 0,
+        };
+        let mut cea = build_cea(&scenario, HandoffConfigSource::new(Arc::clone(&handoff)), now)?;
         for told in &options.assumptions {
             told.tell(cea.stm_mut(), now).map_err(|source| ExecutiveError::Assumption {
                 scenario: scenario.name.clone(),
@@ -199,7 +211,7 @@ impl Role for ExecutiveRole {
             })?;
             tracing::info!(object = %told.object, key = %told.key, value = ?told.value, "told at start-up");
         }
-        let io = io::IoThread::spawn(transport.group(), Arc::clone(&handoff), options.prefetch_config)?;
+        let io = io::IoThread::spawn(transport.group(), Arc::clone(&handoff), options.prefetch_config, options.clock)?;
         Ok(ExecutiveRole {
             cea,
             handoff,
@@ -208,6 +220,7 @@ impl Role for ExecutiveRole {
                 period_ns: options.period_ns,
                 realtime: options.realtime,
                 max_ticks: options.max_ticks,
+                clock: options.clock,
             },
             group: transport.group().to_owned(),
             scenario: scenario.name,

@@ -133,6 +133,8 @@ pub struct PlannerCore {
     command_sequence: u64,
     event_sequence: u64,
     last_search_ns: u64,
+    /// Stamp events with the time of the newest snapshot (virtual time) instead of the wall clock.
+    snapshot_time_stamps: bool,
 }
 
 impl PlannerCore {
@@ -178,6 +180,7 @@ impl PlannerCore {
             command_sequence: 0,
             event_sequence: 0,
             last_search_ns: 0,
+            snapshot_time_stamps: false,
         })
     }
 
@@ -215,6 +218,17 @@ impl PlannerCore {
         self.next_instance = base;
     }
 
+    /// Whether the core has numbered an OAC yet (past `base`, or taken over a running one).
+    pub fn instance_id(&self) -> u64 {
+        self.next_instance
+    }
+
+    /// On virtual time, events carry the time of the snapshot they were decided
+    /// on (the group's clock), not the wall clock: a run repeats them exactly.
+    pub fn stamp_events_with_snapshot_time(&mut self) {
+        self.snapshot_time_stamps = true;
+    }
+
     /// Carries out a `plan/commands` message, the one mapping from a received
     /// command to the core (the process and the decision replay both use it, so
     /// that a replay decides as the live planner did).
@@ -249,7 +263,7 @@ impl PlannerCore {
         body.set_truncated(text);
         self.events.push(PlannerEvent {
             sequence: self.event_sequence,
-            timestamp_ns: spoac_ipc_schema::monotonic_ns(),
+            timestamp_ns: if self.snapshot_time_stamps { self.observed_ns } else { spoac_ipc_schema::monotonic_ns() },
             kind,
             step_index: self.in_flight.map_or(self.next_step as u32, |(_, i)| i as u32),
             plan_length: self.plan.len() as u32,

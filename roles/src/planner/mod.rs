@@ -50,7 +50,13 @@ pub const PLANNER_INSTANCE_SPAN_BITS: u32 = 16;
 /// own start time (milliseconds of `CLOCK_MONOTONIC`), so a restarted planner never
 /// reuses an id the executive has already run.
 pub fn instance_base() -> u64 {
-    let ms = spoac_ipc_schema::monotonic_ns() / 1_000_000;
+    instance_base_at(spoac_ipc_schema::monotonic_ns())
+}
+
+/// The first instance id of a planner that starts at `now_ns` of its clock (on
+/// virtual time: the first tick it sees, so two runs number alike).
+pub fn instance_base_at(now_ns: u64) -> u64 {
+    let ms = now_ns / 1_000_000;
     PLANNER_INSTANCE_BASE + ((ms << PLANNER_INSTANCE_SPAN_BITS) % (PLANNER_INSTANCE_LIMIT - PLANNER_INSTANCE_BASE))
 }
 

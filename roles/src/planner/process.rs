@@ -10,15 +10,16 @@ use spoac_ipc_schema::docs::{
 use spoac_ipc_schema::ltm_client::{LtmQueryError, ask_ltm, get_scenario};
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
-    CeaCommand, CeaEvent, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, InPlace, PlanCommand, PlannerEvent,
-    PlannerInfoRequest, PlannerInfoResponse, PortError, RpcServer, StmSnapshot, TopicPublisher, TopicSubscriber,
-    Transport, TransportError, respond_bytes, respond_in_place,
+    CeaCommand, CeaEvent, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, ClockKind, ClockMismatch, ClockPhase, InPlace,
+    PlanCommand, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse, PortError, RpcServer, StmSnapshot,
+    TopicPublisher, TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place,
 };
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
 
 use super::WAKE_TIMEOUT;
 use super::core::{DomainError, PlanCommandFollowUp, PlannerCore};
+use crate::clock::ClockFollower;
 use crate::role::Role;
 
 /// How long a starting planner waits for the executive's `cea/info` answer.
@@ -35,6 +36,10 @@ pub struct PlannerOptions {
     pub search: SearchConfig,
     /// How long to wait for `spoac ltm` at start.
     pub ltm_timeout: Duration,
+    /// Wall clock, or the group's virtual time: then the planner reads the
+    /// executive's output of a tick in the tick's think phase and acks it, so a
+    /// plan never takes virtual time.
+    pub clock: ClockKind,
 }
 
 /// The planner could not start, or could not load a scenario.
@@ -56,6 +61,9 @@ pub enum PlannerError {
     /// The scenario's OACs do not make a planning domain.
     #[error(transparent)]
     Domain(#[from] DomainError),
+    /// The group runs on another clock.
+    #[error(transparent)]
+    Clock(#[from] ClockMismatch),
 }
 
 /// Asking the executive for its state failed.
@@ -161,6 +169,8 @@ pub struct PlannerRole {
     summary: PlannerSummary,
     /// The executive's events of one wake-up (kept to reuse its allocation).
     events: Vec<CeaEvent>,
+    /// Virtual time: the clock's think phase.
+    clock: Option<ClockFollower>,
 }
 
 impl core::fmt::Debug for PlannerRole {
@@ -183,8 +193,14 @@ impl Role for PlannerRole {
     /// Loads the scenario, opens the ports, and takes up the goal an executive is
     /// already working on (this planner was restarted).
     fn open(options: PlannerOptions, transport: &Transport) -> Result<PlannerRole, PlannerError> {
+        crate::clock::check_group_clock(transport, "planner", options.clock)?;
         let (scenario, actions) = fetch_scenario(transport, &options.scenario, options.ltm_timeout)?;
         let mut core = PlannerCore::new(scenario, actions, options.policy, options.search.clone())?;
+        // On the clock before any port: nobody sees this planner outside the barrier.
+        let clock = match options.clock {
+            ClockKind::Virtual => Some(ClockFollower::open(transport, ClockPhase::Think)?),
+            ClockKind::Wall => None,
+        };
         let ports = Ports::open(transport)?;
         // The executive kept the goal of the planner before this one.
         match ask_executive(transport) {
@@ -206,14 +222,19 @@ impl Role for PlannerRole {
             ltm_timeout: options.ltm_timeout,
             summary: PlannerSummary::default(),
             events: Vec::new(),
+            clock,
         })
     }
 
     fn ready_detail(&self) -> String {
-        format!("group {}, scenario {}, policy {}", self.group, self.scenario, self.core.policy())
+        let clock = if self.clock.is_some() { ", virtual time" } else { "" };
+        format!("group {}, scenario {}, policy {}{clock}", self.group, self.scenario, self.core.policy())
     }
 
     fn serve(mut self, stop: &AtomicBool) -> Result<PlannerSummary, PlannerError> {
+        if let Some(clock) = self.clock.take() {
+            return Ok(self.serve_virtual(&clock, stop));
+        }
         while !stop.load(Ordering::SeqCst) {
             // The stop signal also interrupts the wait: that is the way out, not a problem.
             if let Err(e) = self.ports.snapshots.wait(WAKE_TIMEOUT)
@@ -239,6 +260,53 @@ impl Role for PlannerRole {
 }
 
 impl PlannerRole {
+    /// Virtual time: everything the executive published in a tick is read in
+    /// the tick's think phase, and the phase is acked once the commands it
+    /// causes are sent. Before the first tick (the clock is held while a
+    /// harness sets the goal) commands are taken at once.
+    fn serve_virtual(mut self, clock: &ClockFollower, stop: &AtomicBool) -> PlannerSummary {
+        self.core.stamp_events_with_snapshot_time();
+        let wall_base = self.core.instance_id();
+        let mut ticking = false;
+        while !stop.load(Ordering::SeqCst) {
+            let tick = match clock.next(WAKE_TIMEOUT) {
+                Ok(tick) => tick,
+                Err(e) => {
+                    report("waiting for the clock", &e);
+                    None
+                }
+            };
+            if let Some(tick) = tick
+                && !ticking
+                && self.core.instance_id() == wall_base
+            {
+                // Number OACs from the virtual time this planner joined at, not
+                // from the wall clock: two runs number alike.
+                self.core.set_instance_base(super::instance_base_at(tick.now_ns));
+            }
+            if tick.is_some() || !ticking {
+                ticking |= tick.is_some();
+                self.take_plan_commands();
+                self.follow_executive();
+                self.send_outputs();
+            }
+            if let Some(tick) = tick
+                && let Err(e) = clock.ack(&tick)
+            {
+                report("acknowledging a clock tick", &e);
+            }
+            self.answer_info();
+            self.answer_definitions();
+            let _ = self.ports.snapshots.clear_wakeups();
+            let _ = self.ports.cea_events.clear_wakeups();
+            let _ = self.ports.plan_commands.clear_wakeups();
+            let _ = self.ports.info.clear_wakeups();
+            let _ = self.ports.definitions.clear_wakeups();
+        }
+        self.summary.replans = self.core.replans();
+        self.summary
+    }
+
     fn take_plan_commands(&mut self) {
         while let Ok(Some(command)) = self.ports.plan_commands.receive() {
             match self.core.plan_command(&command) {

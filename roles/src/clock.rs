@@ -1,0 +1,246 @@
+//! Virtual time between processes ([`spoac_ipc_schema::clock`]): the sim's side
+//! ([`Conductor`]: publishes each phase of a tick and waits for the participants
+//! in it) and a participant's side ([`ClockFollower`]: the executive's I/O
+//! thread, the planner).
+//!
+//! Waiting here is waiting for another process to finish its part of a tick,
+//! never sleeping for time: the wake-up events of the clock services end each
+//! wait, and the bounded waits only let a waiter look at its stop flag, deliver
+//! the clock's history to a participant that joined late and notice one that
+//! died.
+
+use core::sync::atomic::{AtomicBool, Ordering};
+use core::time::Duration;
+use std::time::Instant;
+
+use spoac_ipc_schema::services::{CEA_SNAPSHOT, CLOCK_EXECUTIVE, CLOCK_PLANNER, CLOCK_TICK, ROBOT_SENSORS};
+use spoac_ipc_schema::{
+    ClockAck, ClockKind, ClockMismatch, ClockPhase, ClockTick, PortError, TopicPublisher, TopicSubscriber, Transport,
+    TransportError, cleanup_dead_nodes,
+};
+
+/// How long one wait for an ack lasts before the conductor looks again at the
+/// stop flag and at who is still there.
+pub const ACK_WAIT: Duration = Duration::from_millis(20);
+/// A participant that has not answered a phase for this long is checked for
+/// being alive (its node dead → it leaves the barrier).
+pub const LIVENESS_AFTER: Duration = Duration::from_millis(200);
+
+/// Who answers a phase.
+const fn participant(phase: ClockPhase) -> &'static str {
+    match phase {
+        ClockPhase::Act => "executive",
+        ClockPhase::Think => "planner",
+    }
+}
+
+/// What the conductor saw of its participants.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ConductorStats {
+    /// Phases a participant answered.
+    pub acks: u64,
+    /// Phases run with nobody to wait for.
+    pub absent: u64,
+    /// Times a participant left the barrier because its process died.
+    pub left: u64,
+}
+
+/// The sim's end of virtual time.
+pub struct Conductor {
+    ticks: TopicPublisher<ClockTick>,
+    executive: TopicSubscriber<ClockAck>,
+    planner: TopicSubscriber<ClockAck>,
+    /// Whether each participant was in the barrier at its last phase (to log joins and leaves once).
+    present: [bool; 2],
+    stats: ConductorStats,
+}
+
+impl core::fmt::Debug for Conductor {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Conductor").field("present", &self.present).field("stats", &self.stats).finish()
+    }
+}
+
+impl Conductor {
+    /// Opens the clock's ports. Call before `robot/sensors` is opened, so that a
+    /// participant that sees the sim's frames also sees its clock.
+    pub fn open(transport: &Transport) -> Result<Conductor, TransportError> {
+        Ok(Conductor {
+            ticks: transport.publisher(&CLOCK_TICK)?,
+            executive: transport.subscriber(&CLOCK_EXECUTIVE)?,
+            planner: transport.subscriber(&CLOCK_PLANNER)?,
+            present: [false; 2],
+            stats: ConductorStats::default(),
+        })
+    }
+
+    /// What it saw so far.
+    pub fn stats(&self) -> ConductorStats {
+        self.stats
+    }
+
+    /// Runs both phases of tick `tick` (virtual time `now_ns`): returns once the
+    /// executive and then the planner are done with it, each that is in the
+    /// barrier, or when `stop` is set (`false`).
+    pub fn run_tick(&mut self, tick: u64, now_ns: u64, stop: &AtomicBool) -> Result<bool, PortError> {
+        for phase in [ClockPhase::Act, ClockPhase::Think] {
+            if !self.phase(ClockTick { tick, now_ns, phase }, stop)? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    fn phase(&mut self, sample: ClockTick, stop: &AtomicBool) -> Result<bool, PortError> {
+        let index = sample.phase as usize;
+        let acks = match sample.phase {
+            ClockPhase::Act => &self.executive,
+            ClockPhase::Think => &self.planner,
+        };
+        // Answers to earlier phases (a participant that rejoined) mean nothing now.
+        while acks.receive()?.is_some() {}
+        self.ticks.publish(sample)?;
+        let mut since = Instant::now();
+        loop {
+            if acks.publishers() == 0 {
+                if self.present[index] {
+                    tracing::info!(
+                        tick = sample.tick,
+                        "clock: the {} left; time goes on without it",
+                        participant(sample.phase)
+                    );
+                }
+                self.present[index] = false;
+                self.stats.absent += 1;
+                return Ok(true);
+            }
+            if !self.present[index] {
+                tracing::info!(tick = sample.tick, "clock: the {} joined", participant(sample.phase));
+                self.present[index] = true;
+            }
+            while let Some(ack) = acks.receive()? {
+                if ack.tick == sample.tick && ack.phase == sample.phase {
+                    self.stats.acks += 1;
+                    return Ok(true);
+                }
+            }
+            if stop.load(Ordering::SeqCst) {
+                return Ok(false);
+            }
+            match acks.wait(ACK_WAIT) {
+                Ok(true) => continue,
+                // A signal: look at the stop flag again.
+                Ok(false) | Err(PortError::Wait(_)) => {}
+                Err(e) => return Err(e),
+            }
+            // A participant that subscribed after the publish gets the sample
+            // (its history) only when the publisher connects it.
+            self.ticks.update_connections()?;
+            if since.elapsed() >= LIVENESS_AFTER {
+                let cleaned = cleanup_dead_nodes();
+                if cleaned.cleaned > 0 && acks.publishers() == 0 {
+                    self.stats.left += 1;
+                }
+                since = Instant::now();
+            }
+        }
+    }
+}
+
+/// A participant's end of virtual time: the clock's ticks of its phase, and its acks.
+pub struct ClockFollower {
+    acks: TopicPublisher<ClockAck>,
+    ticks: TopicSubscriber<ClockTick>,
+    phase: ClockPhase,
+}
+
+impl core::fmt::Debug for ClockFollower {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("ClockFollower").field("phase", &self.phase).finish_non_exhaustive()
+    }
+}
+
+impl ClockFollower {
+    /// Joins the barrier for `phase` (the executive acts, the planner thinks).
+    pub fn open(transport: &Transport, phase: ClockPhase) -> Result<ClockFollower, TransportError> {
+        let acks = match phase {
+            ClockPhase::Act => transport.publisher(&CLOCK_EXECUTIVE)?,
+            ClockPhase::Think => transport.publisher(&CLOCK_PLANNER)?,
+        };
+        Ok(ClockFollower { acks, ticks: transport.subscriber(&CLOCK_TICK)?, phase })
+    }
+
+    /// The next tick of this participant's phase, if one comes within `timeout`.
+    pub fn next(&self, timeout: Duration) -> Result<Option<ClockTick>, PortError> {
+        for attempt in 0..2 {
+            while let Some(sample) = self.ticks.receive()? {
+                if sample.phase == self.phase {
+                    return Ok(Some(*sample));
+                }
+            }
+            if attempt == 0 {
+                match self.ticks.wait(timeout) {
+                    Ok(_) | Err(PortError::Wait(_)) => {}
+                    Err(e) => return Err(e),
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// Done with `tick`.
+    pub fn ack(&self, tick: &ClockTick) -> Result<(), PortError> {
+        self.acks.publish(ClockAck { tick: tick.tick, phase: tick.phase })?;
+        Ok(())
+    }
+}
+
+/// Checks that a role started with `clock` is in a group on the same clock, as
+/// far as the group shows it now: a sim on virtual time publishes `clock/tick`;
+/// one on the wall clock publishes frames without it. Nothing running yet says
+/// nothing (the role's own clock decides).
+pub fn check_group_clock(transport: &Transport, role: &'static str, clock: ClockKind) -> Result<(), ClockMismatch> {
+    let count = |publishers: Result<usize, TransportError>| publishers.unwrap_or(0);
+    let clock_publishers = count(transport.subscriber(&CLOCK_TICK).map(|s| s.publishers()));
+    let frames = count(transport.subscriber(&ROBOT_SENSORS).map(|s| s.publishers()));
+    let mismatch = |group_clock, evidence| ClockMismatch {
+        role,
+        group: transport.group().to_owned(),
+        started: clock,
+        group_clock,
+        evidence,
+    };
+    match clock {
+        ClockKind::Wall if clock_publishers > 0 => Err(mismatch(ClockKind::Virtual, "its sim publishes clock/tick")),
+        ClockKind::Virtual if clock_publishers == 0 && frames > 0 => {
+            Err(mismatch(ClockKind::Wall, "its sim publishes robot/sensors without clock/tick"))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The sim's check: a wall-clock sim refuses a group whose executive or planner
+/// waits for virtual time, a virtual one refuses an executive that publishes
+/// without being in the barrier.
+pub fn check_sim_clock(transport: &Transport, clock: ClockKind) -> Result<(), ClockMismatch> {
+    let count = |publishers: Result<usize, TransportError>| publishers.unwrap_or(0);
+    let waiting = count(transport.subscriber(&CLOCK_EXECUTIVE).map(|s| s.publishers()))
+        + count(transport.subscriber(&CLOCK_PLANNER).map(|s| s.publishers()));
+    let executive = count(transport.subscriber(&CEA_SNAPSHOT).map(|s| s.publishers()));
+    let mismatch = |group_clock, evidence| ClockMismatch {
+        role: "sim",
+        group: transport.group().to_owned(),
+        started: clock,
+        group_clock,
+        evidence,
+    };
+    match clock {
+        ClockKind::Wall if waiting > 0 => {
+            Err(mismatch(ClockKind::Virtual, "its executive or planner waits on clock/tick"))
+        }
+        ClockKind::Virtual if executive > 0 && waiting == 0 => {
+            Err(mismatch(ClockKind::Wall, "its executive publishes cea/snapshot without joining the clock"))
+        }
+        _ => Ok(()),
+    }
+}

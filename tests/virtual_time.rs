@@ -1,0 +1,189 @@
+//! Virtual time across the group's processes (`--clock virtual`): the sim owns
+//! time and steps only when the executive and the planner are done with a
+//! tick, so a run takes as long as its computation and repeats exactly.
+//!
+//! Each thesis task and each fault runs twice with the same seed: the two
+//! decision digests (every CEA event and command and every planner event, no
+//! wall-clock stamps) must be equal, and the goal must hold in the sim's world.
+
+use std::process::{Command, Output};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+/// One process group at a time (a 2-core machine).
+static ONE_GROUP: Mutex<()> = Mutex::new(());
+
+fn spoac(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_spoac")).args(args).output().expect("run spoac")
+}
+
+/// `spoac run --clock virtual --format json` with `args`: its summary and exit code.
+fn virtual_run(args: &[&str]) -> (Value, i32) {
+    let _one = ONE_GROUP.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let output = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(["run", "--clock", "virtual", "--format", "json", "--timeout-s", "420"])
+        .args(args)
+        .output()
+        .expect("run spoac");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let line = stdout.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| {
+        panic!("no JSON summary; stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&output.stderr))
+    });
+    (serde_json::from_str(line).expect("summary is JSON"), output.status.code().unwrap_or(-1))
+}
+
+fn assert_achieved(summary: &Value, code: i32) {
+    assert_eq!(summary["goal_achieved"], true, "failure: {}\n{summary:#}", summary["failure"]);
+    assert_eq!(code, 0);
+    assert_eq!(summary["clock"], "virtual");
+    assert_eq!(summary["loop"]["loop_allocations"], 0, "the executive's loop allocated: {:#}", summary["loop"]);
+    assert!(summary["loop"]["ticks"].as_u64().unwrap() > 0, "{:#}", summary["loop"]);
+    assert_eq!(summary["digest"]["complete"], true, "the run's reader missed events: {:#}", summary["digest"]);
+}
+
+/// Runs `args` twice: both reach the goal, with the same decisions.
+fn repeats_exactly(args: &[&str]) -> Value {
+    let (first, code) = virtual_run(args);
+    assert_achieved(&first, code);
+    let (second, code) = virtual_run(args);
+    assert_achieved(&second, code);
+    assert_eq!(
+        first["digest"], second["digest"],
+        "two runs of {args:?} decided differently:\nfirst: {:#}\nsecond: {:#}",
+        first["actions_executed"], second["actions_executed"]
+    );
+    assert_eq!(first["actions_executed"], second["actions_executed"]);
+    assert_eq!(first["virtual_s"], second["virtual_s"]);
+    first
+}
+
+fn object_surface<'a>(summary: &'a Value, object: &str) -> &'a str {
+    summary["world"]["objects"]
+        .as_array()
+        .and_then(|objects| objects.iter().find(|o| o["id"] == object))
+        .and_then(|o| o["surface"].as_str())
+        .unwrap_or("none")
+}
+
+fn executed(summary: &Value) -> Vec<String> {
+    summary["actions_executed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["action"].as_str().unwrap().split('#').next().unwrap().to_owned())
+        .collect()
+}
+
+#[test]
+fn make_drink_repeats_exactly_and_another_seed_decides_otherwise() {
+    let summary = repeats_exactly(&["--seed", "1"]);
+    assert_eq!(object_surface(&summary, "cup1"), "Sideboard");
+    assert_eq!(object_surface(&summary, "applejuice"), "Sideboard");
+    assert_eq!(summary["plan"].as_str().unwrap().split("; ").count(), 11, "{}", summary["plan"]);
+    // Robot time passes as in wall time: the task takes its minute or two of it.
+    let virtual_s = summary["virtual_s"].as_f64().unwrap();
+    assert!(virtual_s > 30.0, "virtual time ran: {virtual_s} s");
+
+    let (other, code) = virtual_run(&["--seed", "2"]);
+    assert_achieved(&other, code);
+    assert_ne!(summary["digest"]["decisions"], other["digest"]["decisions"], "the seed's noise changes the run");
+}
+
+#[test]
+fn stacked_cups_repeat_exactly() {
+    let summary =
+        repeats_exactly(&["--layout", "stacked", "--goal", "bring-two-cups", "--bind", "CUP2=cup2", "--seed", "3"]);
+    assert_eq!(object_surface(&summary, "cup1"), "Sideboard");
+    assert_eq!(object_surface(&summary, "cup2"), "Sideboard");
+    assert!(executed(&summary).iter().any(|a| a.starts_with("grasp-from(cup2, Stove")));
+}
+
+#[test]
+fn holding_a_cup_repeats_exactly() {
+    let summary = repeats_exactly(&["--layout", "holding-cup"]);
+    assert_eq!(object_surface(&summary, "applejuice"), "Sideboard");
+    let plan = summary["plans"][0].as_str().unwrap();
+    assert!(plan.starts_with("put-down(cup1, Sideboard, rightHand)"), "{plan}");
+    assert_eq!(plan.split("; ").count(), 9, "{plan}");
+}
+
+#[test]
+fn the_combined_task_repeats_exactly() {
+    let summary = repeats_exactly(&[
+        "--layout",
+        "combined",
+        "--goal",
+        "make-drink-two-cups",
+        "--bind",
+        "CUP2=cup2",
+        "--seed",
+        "5",
+    ]);
+    for object in ["cup1", "cup2", "applejuice"] {
+        assert_eq!(object_surface(&summary, object), "Sideboard", "{object}");
+    }
+}
+
+#[test]
+fn a_slipping_grasp_repeats_exactly() {
+    let summary = repeats_exactly(&["--faults", "slip:after=10@0s", "--seed", "7"]);
+    let cause = summary["replans"][0]["cause"].as_str().unwrap();
+    assert!(cause.contains("failed: object-slipped"), "{cause}");
+}
+
+#[test]
+fn a_cup_moved_by_a_person_repeats_exactly() {
+    let summary = repeats_exactly(&["--faults", "move:cup1:Sideboard@15s", "--seed", "11"]);
+    assert!(summary["plans"].as_array().unwrap().len() >= 2, "replanned: {summary:#}");
+    assert!(!executed(&summary).iter().any(|a| a.starts_with("put-down(cup1")));
+}
+
+#[test]
+fn an_unknown_clock_is_refused_before_anything_runs() {
+    let started = Instant::now();
+    let output = spoac(&["run", "--clock", "simulated"]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("unknown clock \"simulated\"") && stderr.contains("\"virtual\""), "{stderr}");
+    assert!(started.elapsed() < Duration::from_secs(30), "refused at once, nothing started");
+    for role in ["sim", "executive", "planner"] {
+        let output = spoac(&[role, "--clock", "Virtual"]);
+        assert_eq!(output.status.code(), Some(2), "{role}");
+        assert!(String::from_utf8_lossy(&output.stderr).contains("unknown clock \"Virtual\""), "{role}");
+    }
+}
+
+#[test]
+fn a_role_on_another_clock_than_its_group_is_refused_naming_both() {
+    let _one = ONE_GROUP.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let group = format!("t-clock-mix-{}", std::process::id());
+    // A virtual sim, held at tick 0.
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(["sim", "--group", &group, "--clock", "virtual", "--hold"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut ready = String::new();
+    std::io::BufRead::read_line(&mut std::io::BufReader::new(sim.stdout.as_mut().unwrap()), &mut ready).unwrap();
+    assert!(ready.starts_with("sim ready"), "{ready}");
+    for role in ["executive", "planner"] {
+        let output = spoac(&[role, "--group", &group, "--clock", "wall", "--ltm-timeout-s", "1"]);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "{role} started on the wall clock in a virtual group");
+        assert!(
+            stderr.contains(&format!("{role} was started with --clock wall"))
+                && stderr.contains("runs on the virtual clock"),
+            "{role}: {stderr}"
+        );
+    }
+    let _ = sim.kill();
+    let _ = sim.wait();
+    // A wall sim refuses nothing of a group that has nobody on the clock, and
+    // `--hold` without virtual time is a mistake.
+    let output = spoac(&["sim", "--group", &group, "--hold", "--max-ticks", "1"]);
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("--hold holds a virtual clock"));
+}

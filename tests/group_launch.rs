@@ -85,6 +85,10 @@ fn validate_checks_the_shipped_and_a_broken_launch_file() {
     let out = run(&["validate", shipped], Duration::from_secs(30));
     assert!(out.status.success(), "{}\n{}", out.stdout, out.stderr);
     assert!(out.stdout.contains("launch file OK: group default, scenario make-drink, 4 processes"), "{}", out.stdout);
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/launch/virtual.toml");
+    let out = run(&["validate", shipped], Duration::from_secs(30));
+    assert!(out.status.success(), "{}\n{}", out.stdout, out.stderr);
+    assert!(out.stdout.contains("launch file OK: group virtual, scenario make-drink, 4 processes"), "{}", out.stdout);
 
     let file = write("syntax.toml", "[group]\nname = \"g\nscenario = \"make-drink\"\n");
     let f = file.display().to_string();

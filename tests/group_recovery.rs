@@ -10,6 +10,10 @@
 //!   its missed deadlines (`cea/stats`) are printed, not asserted — timing on a
 //!   non-real-time kernel is for `spoac bench loop` and `spoac soak` to report.
 //!
+//! * on virtual time (`launch/virtual.toml`) the planner is killed mid-task: the
+//!   sim's clock goes on without it, the restarted planner rejoins the clock's
+//!   barrier and the task completes.
+//!
 //! The test watches the group through its own iceoryx2 node (events, statistics,
 //! motor commands) and kills by pid, so the supervisor learns of each death the
 //! way it would of a crash.
@@ -25,8 +29,8 @@ static ONE_GROUP: Mutex<()> = Mutex::new(());
 
 use group_support::{GroupGuard, ipc_files_of_group, process, run, run_base, status_json, unique_group, wait_status};
 use spoac_ipc_schema::{
-    ActionOutcome, CeaEvent, CeaEventKind, FailureReason, LoopStats, MotorCommand, PlannerEvent, PlannerEventKind,
-    Role, StmSnapshot, TopicSubscriber, Transport, services,
+    ActionOutcome, CeaEvent, CeaEventKind, ClockTick, FailureReason, LoopStats, MotorCommand, PlannerEvent,
+    PlannerEventKind, Role, StmSnapshot, TopicSubscriber, Transport, services,
 };
 
 /// Watches a group: everything it publishes, kept in arrival order.
@@ -348,5 +352,60 @@ fn the_sim_and_the_executive_die_and_the_group_recovers_safely() {
     }
     drop(watch);
     down_clean(&group);
+    let _ = std::fs::remove_dir_all(run_base().join(&group));
+}
+
+#[test]
+fn on_virtual_time_the_planner_dies_mid_task_the_clock_goes_on_and_the_drink_is_made() {
+    let _one = ONE_GROUP.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let group = unique_group("rec-virtual");
+    let _guard = GroupGuard(group.clone());
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/launch/virtual.toml");
+    let started = run(&["up", shipped, "--group", &group, "--detach"], Duration::from_secs(120));
+    assert!(started.status.success(), "spoac up --detach failed:\n{}\n{}", started.stdout, started.stderr);
+    let mut watch = Observer::open(&group);
+    let clock = watch._transport.subscriber(&services::CLOCK_TICK).unwrap();
+    let latest_tick = |clock: &TopicSubscriber<ClockTick>, last: &mut u64| {
+        while let Ok(Some(tick)) = clock.receive() {
+            *last = (*last).max(tick.tick);
+        }
+        *last
+    };
+    let mut last_tick = 0;
+    give_goal(&group);
+    watch.wait(Duration::from_secs(120), "two actions started", |o| o.started() >= 2);
+
+    let plans_before = watch.plan.len();
+    kill9(pid_of(&group, "planner"));
+    let tick_at_kill = latest_tick(&clock, &mut last_tick);
+    wait_restarted(&group, "planner", 1);
+    // While the planner was gone (its restart waits out a back-off) the clock went on.
+    let tick_at_restart = latest_tick(&clock, &mut last_tick);
+    assert!(
+        tick_at_restart > tick_at_kill,
+        "virtual time stopped with the planner: tick {tick_at_kill} → {tick_at_restart}"
+    );
+    watch.wait(Duration::from_secs(300), "the goal reached after the planner restart", |o| {
+        o.plan[plans_before..].iter().any(|e| e.kind == PlannerEventKind::GoalReached)
+    });
+    let stats = watch.fresh_stats();
+    assert_eq!(stats.loop_allocations, 0, "the loop allocated: {stats:?}");
+    assert_eq!(stats.missed_deadlines, 0, "virtual time has no deadlines to miss: {stats:?}");
+    let status = status_json(&group);
+    for name in ["executive", "sim", "ltm"] {
+        assert_eq!(process(&status, name)["restarts"], 0, "{name}: {status:#}");
+    }
+
+    drop(clock);
+    drop(watch);
+    down_clean(&group);
+    let sim_log = std::fs::read_to_string(run_base().join(&group).join("logs/sim.log")).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(sim_log.lines().rev().find(|l| l.starts_with('{')).expect("ground truth line")).unwrap();
+    for object in ["cup1", "applejuice"] {
+        let surface =
+            truth["objects"].as_array().unwrap().iter().find(|o| o["id"] == object).unwrap()["surface"].clone();
+        assert_eq!(surface, "Sideboard", "{object} in the world: {truth:#}");
+    }
     let _ = std::fs::remove_dir_all(run_base().join(&group));
 }

@@ -8,7 +8,6 @@
 
 use std::process::{Command, Output};
 use std::sync::Mutex;
-use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
@@ -81,7 +80,12 @@ fn make_drink_repeats_exactly_and_another_seed_decides_otherwise() {
     let summary = repeats_exactly(&["--seed", "1"]);
     assert_eq!(object_surface(&summary, "cup1"), "Sideboard");
     assert_eq!(object_surface(&summary, "applejuice"), "Sideboard");
+    assert!(summary["world"]["fridge_door_angle"].as_f64().unwrap().abs() < 0.1);
     assert_eq!(summary["plan"].as_str().unwrap().split("; ").count(), 11, "{}", summary["plan"]);
+    let actions = executed(&summary);
+    for oac in ["open-partial(Fridge, rightHand)", "open-complete(Fridge, leftHand)", "close(Fridge, rightHand)"] {
+        assert!(actions.iter().any(|a| a == oac), "{oac} not executed: {actions:?}");
+    }
     // Robot time passes as in wall time: the task takes its minute or two of it.
     let virtual_s = summary["virtual_s"].as_f64().unwrap();
     assert!(virtual_s > 30.0, "virtual time ran: {virtual_s} s");
@@ -97,16 +101,21 @@ fn stacked_cups_repeat_exactly() {
         repeats_exactly(&["--layout", "stacked", "--goal", "bring-two-cups", "--bind", "CUP2=cup2", "--seed", "3"]);
     assert_eq!(object_surface(&summary, "cup1"), "Sideboard");
     assert_eq!(object_surface(&summary, "cup2"), "Sideboard");
-    assert!(executed(&summary).iter().any(|a| a.starts_with("grasp-from(cup2, Stove")));
+    let actions = executed(&summary);
+    assert!(actions.iter().any(|a| a.starts_with("grasp-from(cup2, Stove")), "cup2 is taken off cup1: {actions:?}");
 }
 
 #[test]
 fn holding_a_cup_repeats_exactly() {
     let summary = repeats_exactly(&["--layout", "holding-cup"]);
     assert_eq!(object_surface(&summary, "applejuice"), "Sideboard");
+    assert_eq!(object_surface(&summary, "cup1"), "Sideboard");
+    // Thesis 5.4: the shorter plan starts with putting the held cup down (9 steps),
+    // and that is the first thing the robot does.
     let plan = summary["plans"][0].as_str().unwrap();
     assert!(plan.starts_with("put-down(cup1, Sideboard, rightHand)"), "{plan}");
     assert_eq!(plan.split("; ").count(), 9, "{plan}");
+    assert_eq!(executed(&summary).first().map(String::as_str), Some("put-down(cup1, Sideboard, rightHand)"));
 }
 
 #[test]
@@ -124,30 +133,38 @@ fn the_combined_task_repeats_exactly() {
     for object in ["cup1", "cup2", "applejuice"] {
         assert_eq!(object_surface(&summary, object), "Sideboard", "{object}");
     }
+    assert!(summary["world"]["fridge_door_angle"].as_f64().unwrap().abs() < 0.1);
 }
 
 #[test]
 fn a_slipping_grasp_repeats_exactly() {
     let summary = repeats_exactly(&["--faults", "slip:after=10@0s", "--seed", "7"]);
+    // The first grasp of the plan slips: grasp, grasp-from or remove-from, by plan order.
     let cause = summary["replans"][0]["cause"].as_str().unwrap();
-    assert!(cause.contains("failed: object-slipped"), "{cause}");
+    assert!(cause.contains("failed: object-slipped"), "cause names the failed step and why: {cause}");
+    let failed = summary["actions_executed"].as_array().unwrap().iter().filter(|a| a["outcome"] != "done").count();
+    assert!(failed > 0, "the slipped grasp is reported as failed");
 }
 
 #[test]
 fn a_cup_moved_by_a_person_repeats_exactly() {
+    // While the robot is at the fridge, a person carries cup1 from the Stove to the Sideboard.
     let summary = repeats_exactly(&["--faults", "move:cup1:Sideboard@15s", "--seed", "11"]);
+    assert_eq!(object_surface(&summary, "cup1"), "Sideboard");
+    assert_eq!(object_surface(&summary, "applejuice"), "Sideboard");
+    // The plan made before the cup moved fetched it from the Stove; it had to change.
     assert!(summary["plans"].as_array().unwrap().len() >= 2, "replanned: {summary:#}");
-    assert!(!executed(&summary).iter().any(|a| a.starts_with("put-down(cup1")));
+    let actions = executed(&summary);
+    assert!(!actions.iter().any(|a| a.starts_with("put-down(cup1")), "the cup is where it belongs: {actions:?}");
 }
 
 #[test]
 fn an_unknown_clock_is_refused_before_anything_runs() {
-    let started = Instant::now();
     let output = spoac(&["run", "--clock", "simulated"]);
     assert_eq!(output.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("unknown clock \"simulated\"") && stderr.contains("\"virtual\""), "{stderr}");
-    assert!(started.elapsed() < Duration::from_secs(30), "refused at once, nothing started");
+    assert!(!String::from_utf8_lossy(&output.stdout).contains("spoac run: group"), "nothing started");
     for role in ["sim", "executive", "planner"] {
         let output = spoac(&[role, "--clock", "Virtual"]);
         assert_eq!(output.status.code(), Some(2), "{role}");

@@ -10,6 +10,7 @@
 //! | [`rpc`] | getActionConfig (`spoac ltm`) and PlannerInfo (`spoac planner`) round trips | Unix-socket request/response, same payloads |
 //! | [`executive_loop`] | the executive's tick time and wake-up lateness with the make-drink group running | a bare thread sleeping to the same deadlines |
 //! | [`planner`] | the make-drink tasks and IPC instances, repeated | satisficing search; Fast Downward (opt-in) |
+//! | [`clock`] | `spoac run --clock virtual`, whole runs repeated: wall time, faster than real time, one digest | the same run on the wall clock |
 //! | [`recording`] | the loop with a `spoac record` child; the recorder under full traffic | the same without a recorder, alternating / a first phase |
 //!
 //! [`report`] turns results into text, JSON and a Markdown report with SVG plots
@@ -34,6 +35,7 @@
 
 #![warn(missing_docs)]
 
+pub mod clock;
 pub mod executive_loop;
 pub mod machine;
 pub mod payload;

@@ -25,6 +25,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
+use spoac_bench::clock::{self, ClockBenchConfig};
 use spoac_bench::executive_loop::{self, LoopConfig};
 use spoac_bench::machine::Machine;
 use spoac_bench::planner::{self, FdConfig, PlannerConfig};
@@ -56,7 +57,9 @@ pub enum BenchWhat {
     Planner(WithOutput<PlannerArgs>),
     /// A recorder (`spoac record`) under every topic's real traffic, a full snapshot at 30 Hz.
     Record(WithOutput<RecordArgs>),
-    /// Everything above; one report.
+    /// `spoac run` on virtual time, repeated, beside the same run on the wall clock.
+    Clock(WithOutput<ClockArgs>),
+    /// Everything above but `clock`; one report.
     All(AllArgs),
     /// A sender peer of `spoac bench transport` (internal).
     #[command(hide = true)]
@@ -165,6 +168,20 @@ pub struct RecordArgs {
     /// Keep the recording here (default: a temporary file, removed).
     #[arg(long)]
     pub keep: Option<PathBuf>,
+}
+
+/// Arguments of `spoac bench clock`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ClockArgs {
+    /// Runs on virtual time.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Runs on the wall clock, the baseline (each takes the task's robot time).
+    #[arg(long, default_value_t = 1)]
+    pub wall_runs: usize,
+    /// Arguments of `spoac run` for every run, after `--` (default: make-drink, seed 1).
+    #[arg(last = true)]
+    pub run_args: Vec<String>,
 }
 
 /// Arguments of `spoac bench planner`.
@@ -317,6 +334,26 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 let _ = std::fs::remove_file(&output);
             }
             emit(machine, vec![load::section(&results?)], &command.output)
+        }
+        BenchWhat::Clock(command) => {
+            let machine = Machine::describe();
+            let args = &command.args;
+            anyhow::ensure!(args.runs > 0 && args.wall_runs > 0, "--runs and --wall-runs must be at least 1");
+            let run_args =
+                if args.run_args.is_empty() { vec!["--seed".into(), "1".into()] } else { args.run_args.clone() };
+            let config = ClockBenchConfig {
+                exe: std::env::current_exe()?,
+                runs: args.runs,
+                wall_runs: args.wall_runs,
+                run_args,
+            };
+            let quiet = command.output.format == super::Format::Json;
+            let results = clock::run(&config, |clock, index| {
+                if !quiet {
+                    eprintln!("spoac bench clock: run {} on the {clock} clock", index + 1);
+                }
+            })?;
+            emit(machine, vec![clock::section(&results)], &command.output)
         }
         BenchWhat::All(args) => {
             let machine = Machine::describe();

@@ -32,7 +32,9 @@ fn a_launch_file_with_errors_starts_nothing_and_names_every_problem() {
     assert_eq!(out.status.code(), Some(2), "stdout:\n{}\nstderr:\n{}", out.stdout, out.stderr);
     for expected in [
         format!("{f}:4:1: group.colour: unknown key `colour`"),
-        format!("{f}:13:8: process[2].role: unknown role \"robot-arm\"; expected one of ltm, sim, executive, planner"),
+        format!(
+            "{f}:13:8: process[2].role: unknown role \"robot-arm\"; expected one of record, ltm, sim, executive, planner"
+        ),
         format!("{f}:16:8: process[3].name: duplicate process name \"ltm\" (first used at line 7)"),
         format!(
             "{f}:18:11: process[3].restart: unknown restart policy \"sometimes\"; expected never, on-failure or always"

@@ -360,8 +360,14 @@ fn on_virtual_time_the_planner_dies_mid_task_the_clock_goes_on_and_the_drink_is_
     let _one = ONE_GROUP.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let group = unique_group("rec-virtual");
     let _guard = GroupGuard(group.clone());
-    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/launch/virtual.toml");
-    let started = run(&["up", shipped, "--group", &group, "--detach"], Duration::from_secs(120));
+    // The shipped virtual group, but the planner comes back only after 2 s, so
+    // that its absence is long enough to watch.
+    let shipped = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch/virtual.toml")).unwrap();
+    let slow_planner = shipped.replacen("ready = \"planner ready\"", "ready = \"planner ready\"\nbackoff_s = 2.0", 1);
+    assert_ne!(slow_planner, shipped, "the shipped launch file names the planner's ready line");
+    let launch = std::env::temp_dir().join(format!("{group}.toml"));
+    std::fs::write(&launch, slow_planner).unwrap();
+    let started = run(&["up", launch.to_str().unwrap(), "--group", &group, "--detach"], Duration::from_secs(120));
     assert!(started.status.success(), "spoac up --detach failed:\n{}\n{}", started.stdout, started.stderr);
     let mut watch = Observer::open(&group);
     let clock = watch._transport.subscriber(&services::CLOCK_TICK).unwrap();
@@ -378,12 +384,23 @@ fn on_virtual_time_the_planner_dies_mid_task_the_clock_goes_on_and_the_drink_is_
     let plans_before = watch.plan.len();
     kill9(pid_of(&group, "planner"));
     let tick_at_kill = latest_tick(&clock, &mut last_tick);
-    wait_restarted(&group, "planner", 1);
-    // While the planner was gone (its restart waits out a back-off) the clock went on.
-    let tick_at_restart = latest_tick(&clock, &mut last_tick);
+    // While the planner is gone the clock goes on without it: a virtual second
+    // passes before it is back.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut tick_while_gone = tick_at_kill;
+    loop {
+        let tick = latest_tick(&clock, &mut last_tick);
+        let planner = process(&status_json(&group), "planner").clone();
+        if planner["restarts"] == 1 && planner["state"] == "running" {
+            break;
+        }
+        tick_while_gone = tick;
+        assert!(Instant::now() < deadline, "the planner was not restarted: {planner:#}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     assert!(
-        tick_at_restart > tick_at_kill,
-        "virtual time stopped with the planner: tick {tick_at_kill} → {tick_at_restart}"
+        tick_while_gone >= tick_at_kill + 30,
+        "virtual time stopped with the planner: tick {tick_at_kill} at the kill, {tick_while_gone} before its restart"
     );
     watch.wait(Duration::from_secs(300), "the goal reached after the planner restart", |o| {
         o.plan[plans_before..].iter().any(|e| e.kind == PlannerEventKind::GoalReached)
@@ -407,5 +424,6 @@ fn on_virtual_time_the_planner_dies_mid_task_the_clock_goes_on_and_the_drink_is_
             truth["objects"].as_array().unwrap().iter().find(|o| o["id"] == object).unwrap()["surface"].clone();
         assert_eq!(surface, "Sideboard", "{object} in the world: {truth:#}");
     }
+    let _ = std::fs::remove_file(&launch);
     let _ = std::fs::remove_dir_all(run_base().join(&group));
 }

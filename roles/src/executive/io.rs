@@ -290,7 +290,10 @@ impl IoThread {
         }
         let started = Instant::now();
         while self.handoff.ticked.pop() != Some(tick.tick) {
-            if self.handoff.stopping() || started.elapsed() >= TICK_ANSWER_WAIT {
+            if self.handoff.stopping() {
+                return;
+            }
+            if started.elapsed() >= TICK_ANSWER_WAIT {
                 tracing::warn!(tick = tick.tick, "executive I/O: the loop did not run the virtual tick");
                 return;
             }

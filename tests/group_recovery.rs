@@ -10,6 +10,10 @@
 //!   its missed deadlines (`cea/stats`) are printed, not asserted — timing on a
 //!   non-real-time kernel is for `spoac bench loop` and `spoac soak` to report.
 //!
+//! * on virtual time (`launch/virtual.toml`) the planner is killed mid-task: the
+//!   sim's clock goes on without it, the restarted planner rejoins the clock's
+//!   barrier and the task completes.
+//!
 //! The test watches the group through its own iceoryx2 node (events, statistics,
 //! motor commands) and kills by pid, so the supervisor learns of each death the
 //! way it would of a crash.
@@ -25,8 +29,8 @@ static ONE_GROUP: Mutex<()> = Mutex::new(());
 
 use group_support::{GroupGuard, ipc_files_of_group, process, run, run_base, status_json, unique_group, wait_status};
 use spoac_ipc_schema::{
-    ActionOutcome, CeaEvent, CeaEventKind, FailureReason, LoopStats, MotorCommand, PlannerEvent, PlannerEventKind,
-    Role, StmSnapshot, TopicSubscriber, Transport, services,
+    ActionOutcome, CeaEvent, CeaEventKind, ClockTick, FailureReason, LoopStats, MotorCommand, PlannerEvent,
+    PlannerEventKind, Role, StmSnapshot, TopicSubscriber, Transport, services,
 };
 
 /// Watches a group: everything it publishes, kept in arrival order.
@@ -348,5 +352,78 @@ fn the_sim_and_the_executive_die_and_the_group_recovers_safely() {
     }
     drop(watch);
     down_clean(&group);
+    let _ = std::fs::remove_dir_all(run_base().join(&group));
+}
+
+#[test]
+fn on_virtual_time_the_planner_dies_mid_task_the_clock_goes_on_and_the_drink_is_made() {
+    let _one = ONE_GROUP.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let group = unique_group("rec-virtual");
+    let _guard = GroupGuard(group.clone());
+    // The shipped virtual group, but the planner comes back only after 2 s, so
+    // that its absence is long enough to watch.
+    let shipped = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch/virtual.toml")).unwrap();
+    let slow_planner = shipped.replacen("ready = \"planner ready\"", "ready = \"planner ready\"\nbackoff_s = 2.0", 1);
+    assert_ne!(slow_planner, shipped, "the shipped launch file names the planner's ready line");
+    let launch = std::env::temp_dir().join(format!("{group}.toml"));
+    std::fs::write(&launch, slow_planner).unwrap();
+    let started = run(&["up", launch.to_str().unwrap(), "--group", &group, "--detach"], Duration::from_secs(120));
+    assert!(started.status.success(), "spoac up --detach failed:\n{}\n{}", started.stdout, started.stderr);
+    let mut watch = Observer::open(&group);
+    let clock = watch._transport.subscriber(&services::CLOCK_TICK).unwrap();
+    let latest_tick = |clock: &TopicSubscriber<ClockTick>, last: &mut u64| {
+        while let Ok(Some(tick)) = clock.receive() {
+            *last = (*last).max(tick.tick);
+        }
+        *last
+    };
+    let mut last_tick = 0;
+    give_goal(&group);
+    watch.wait(Duration::from_secs(120), "two actions started", |o| o.started() >= 2);
+
+    let plans_before = watch.plan.len();
+    kill9(pid_of(&group, "planner"));
+    let tick_at_kill = latest_tick(&clock, &mut last_tick);
+    // While the planner is gone the clock goes on without it: a virtual second
+    // passes before it is back.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut tick_while_gone = tick_at_kill;
+    loop {
+        let tick = latest_tick(&clock, &mut last_tick);
+        let planner = process(&status_json(&group), "planner").clone();
+        if planner["restarts"] == 1 && planner["state"] == "running" {
+            break;
+        }
+        tick_while_gone = tick;
+        assert!(Instant::now() < deadline, "the planner was not restarted: {planner:#}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        tick_while_gone >= tick_at_kill + 30,
+        "virtual time stopped with the planner: tick {tick_at_kill} at the kill, {tick_while_gone} before its restart"
+    );
+    watch.wait(Duration::from_secs(300), "the goal reached after the planner restart", |o| {
+        o.plan[plans_before..].iter().any(|e| e.kind == PlannerEventKind::GoalReached)
+    });
+    let stats = watch.fresh_stats();
+    assert_eq!(stats.loop_allocations, 0, "the loop allocated: {stats:?}");
+    assert_eq!(stats.missed_deadlines, 0, "virtual time has no deadlines to miss: {stats:?}");
+    let status = status_json(&group);
+    for name in ["executive", "sim", "ltm"] {
+        assert_eq!(process(&status, name)["restarts"], 0, "{name}: {status:#}");
+    }
+
+    drop(clock);
+    drop(watch);
+    down_clean(&group);
+    let sim_log = std::fs::read_to_string(run_base().join(&group).join("logs/sim.log")).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(sim_log.lines().rev().find(|l| l.starts_with('{')).expect("ground truth line")).unwrap();
+    for object in ["cup1", "applejuice"] {
+        let surface =
+            truth["objects"].as_array().unwrap().iter().find(|o| o["id"] == object).unwrap()["surface"].clone();
+        assert_eq!(surface, "Sideboard", "{object} in the world: {truth:#}");
+    }
+    let _ = std::fs::remove_file(&launch);
     let _ = std::fs::remove_dir_all(run_base().join(&group));
 }

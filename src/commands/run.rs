@@ -136,8 +136,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let mut watch = Watch::open(&transport, started, say, clock)?;
     let formula = task_goal(&transport, &args, &group)?;
     say.line(format!(
-        "spoac run: group {group}, layout {}, seed {}, faults {:?}, {} clock",
-        args.layout, args.seed, args.faults, clock
+        "spoac run: group {group}, layout {}, seed {}, faults {:?}{}",
+        args.layout,
+        args.seed,
+        args.faults,
+        // The wall clock is the default and the line stays what it was.
+        if clock == ClockKind::Virtual { ", virtual clock" } else { "" }
     ));
     say.line(format!("goal: {}", one_line(&formula)));
     watch.handoff.goal_sent(monotonic_ns());

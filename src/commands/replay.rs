@@ -1,6 +1,6 @@
 //! `spoac replay`: a recording published into a group with its recorded spacing
-//! ([`spoac_record::replay::publish`]), or re-decided by today's planner
-//! (`--decide planner`, [`spoac_record::replay::decide`]).
+//! ([`spoac_record::replay::publish()`]), or re-decided by today's planner
+//! (`--decide planner`, [`spoac_record::replay::decide()`]).
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -1,5 +1,5 @@
-//! Feeding a recording back: into a live group ([`publish`]), or into today's
-//! planner to compare its decisions with the recorded ones ([`decide`]).
+//! Feeding a recording back: into a live group ([`publish()`]), or into today's
+//! planner to compare its decisions with the recorded ones ([`decide()`]).
 
 pub mod decide;
 pub mod publish;

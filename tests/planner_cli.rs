@@ -3,19 +3,13 @@
 
 use std::process::Command;
 
-/// The shared IPC benchmark set: `$SPOAC_BENCHMARKS`, else `shared/` beside the
-/// repository (where CI puts it), else the workplace copy; missing fails the test.
+/// The IPC instances these tests need: `$SPOAC_BENCHMARKS` when set, else the
+/// copies in `planner/fixtures/ipc`; missing fails the test.
 fn bench() -> String {
-    let candidates = [
-        std::env::var("SPOAC_BENCHMARKS").ok(),
-        Some(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/benchmarks/pddl").to_owned()),
-        Some("/work/shared/benchmarks/pddl".to_owned()),
-    ];
-    candidates
-        .into_iter()
-        .flatten()
-        .find(|p| std::path::Path::new(p).is_dir())
-        .expect("IPC benchmarks not found: set SPOAC_BENCHMARKS or put shared/ beside the repository")
+    let dir = std::env::var("SPOAC_BENCHMARKS")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/planner/fixtures/ipc").to_owned());
+    assert!(std::path::Path::new(&dir).is_dir(), "IPC instances not found in {dir}");
+    dir
 }
 
 fn spoac(args: &[&str]) -> (i32, String, String) {

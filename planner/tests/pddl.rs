@@ -10,19 +10,15 @@ use spoac_planner::{PlanOutcome, PlanStep, SearchConfig, SearchMode, ValidationE
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// The shared IPC benchmark set: `$SPOAC_BENCHMARKS`, else `shared/` beside the
-/// repository (where CI puts it). Missing is a failure: these tests must not
-/// pass without their fixtures.
+/// The IPC instances these tests need: `$SPOAC_BENCHMARKS` when set (the
+/// whole set, for a wider run), else the copies in `fixtures/ipc`. Missing is a
+/// failure: these tests must not pass without their fixtures.
 fn bench_dir() -> PathBuf {
-    let candidates = [
-        std::env::var("SPOAC_BENCHMARKS").ok().map(PathBuf::from),
-        Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/pddl")),
-    ];
-    candidates
-        .into_iter()
-        .flatten()
-        .find(|p| p.is_dir())
-        .expect("IPC benchmarks not found: set SPOAC_BENCHMARKS or put shared/ beside the repository")
+    let dir = std::env::var("SPOAC_BENCHMARKS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/ipc"));
+    assert!(dir.is_dir(), "IPC instances not found in {}", dir.display());
+    dir
 }
 
 fn config(mode: SearchMode) -> SearchConfig {
@@ -94,9 +90,7 @@ fn optimal_mode_finds_known_optimal_lengths() {
         [("blocks", "probBLOCKS-4-0.pddl", 6), ("gripper", "prob01.pddl", 11), ("miconic", "s1-0.pddl", 4)]
     {
         let d = root.join(dom);
-        if !d.join(prob).exists() {
-            continue;
-        }
+        assert!(d.join(prob).is_file(), "{dom}/{prob} is missing from {}", root.display());
         let (steps, _) = solve_and_validate(&d.join("domain.pddl"), &d.join(prob), SearchMode::Optimal);
         assert_eq!(steps, len, "{dom}/{prob}");
     }

@@ -8,46 +8,9 @@
 //! other tasks and the faults run on virtual time, twice each
 //! (tests/virtual_time.rs). The hang guard is `spoac run`'s own `--timeout-s`.
 
-use std::process::Command;
+mod run_support;
 
-use serde_json::Value;
-
-/// Runs `spoac run --format json` with `args`; returns its summary and exit code.
-fn spoac_run(args: &[&str]) -> (Value, i32) {
-    let output = Command::new(env!("CARGO_BIN_EXE_spoac"))
-        .args(["run", "--format", "json", "--timeout-s", "420"])
-        .args(args)
-        .output()
-        .expect("run spoac");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    let line = stdout.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| {
-        panic!("no JSON summary; stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&output.stderr))
-    });
-    (serde_json::from_str(line).expect("summary is JSON"), output.status.code().unwrap_or(-1))
-}
-
-fn object_surface<'a>(summary: &'a Value, object: &str) -> &'a str {
-    summary["world"]["objects"]
-        .as_array()
-        .and_then(|objects| objects.iter().find(|o| o["id"] == object))
-        .and_then(|o| o["surface"].as_str())
-        .unwrap_or("none")
-}
-
-fn executed(summary: &Value) -> Vec<String> {
-    summary["actions_executed"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|a| a["action"].as_str().unwrap().split('#').next().unwrap().to_owned())
-        .collect()
-}
-
-fn assert_achieved(summary: &Value, code: i32) {
-    assert_eq!(summary["goal_achieved"], true, "failure: {}\n{summary:#}", summary["failure"]);
-    assert_eq!(code, 0);
-    assert_eq!(summary["loop"]["loop_allocations"], 0, "the executive's loop allocated: {:#}", summary["loop"]);
-}
+use run_support::{assert_achieved, executed, object_surface, spoac_run};
 
 #[test]
 fn make_drink_brings_cup1_and_applejuice_to_the_sideboard_and_closes_the_fridge() {

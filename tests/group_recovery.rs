@@ -185,6 +185,34 @@ fn give_goal(group: &str) {
     assert!(goal.status.success(), "{}\n{}", goal.stdout, goal.stderr);
 }
 
+/// `spoac up --detach` of the shipped `launch/<file>`, but with `process`
+/// restarted only after 2 s; returns the launch file written for it.
+fn up_with_slow_restart(group: &str, file: &str, process: &str) -> std::path::PathBuf {
+    let shipped = std::fs::read_to_string(format!("{}/launch/{file}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let ready = format!("ready = \"{process} ready\"");
+    let slow = shipped.replacen(&ready, &format!("{ready}\nbackoff_s = 2.0"), 1);
+    assert_ne!(slow, shipped, "the shipped launch file names the {process}'s ready line");
+    let launch = std::env::temp_dir().join(format!("{group}.toml"));
+    std::fs::write(&launch, slow).unwrap();
+    let started = run(&["up", launch.to_str().unwrap(), "--group", group, "--detach"], Duration::from_secs(120));
+    assert!(started.status.success(), "spoac up --detach failed:\n{}\n{}", started.stdout, started.stderr);
+    launch
+}
+
+/// The sim's ground truth (printed into its log when it stops), checked to have
+/// cup1 and the apple juice on the Sideboard.
+fn world_truth(group: &str) -> serde_json::Value {
+    let sim_log = std::fs::read_to_string(run_base().join(group).join("logs/sim.log")).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(sim_log.lines().rev().find(|l| l.starts_with('{')).expect("ground truth line")).unwrap();
+    for object in ["cup1", "applejuice"] {
+        let surface =
+            truth["objects"].as_array().unwrap().iter().find(|o| o["id"] == object).unwrap()["surface"].clone();
+        assert_eq!(surface, "Sideboard", "{object} in the world: {truth:#}");
+    }
+    truth
+}
+
 fn down_clean(group: &str) {
     let down = run(&["down", "--group", group], Duration::from_secs(90));
     assert!(down.status.success(), "spoac down:\n{}\n{}", down.stdout, down.stderr);
@@ -254,14 +282,7 @@ fn the_planner_and_the_ltm_die_mid_task_and_the_drink_is_still_made() {
     std::thread::sleep(Duration::from_millis(300));
     drop(watch);
     down_clean(&group);
-    let sim_log = std::fs::read_to_string(run_base().join(&group).join("logs/sim.log")).unwrap();
-    let truth: serde_json::Value =
-        serde_json::from_str(sim_log.lines().rev().find(|l| l.starts_with('{')).expect("ground truth line")).unwrap();
-    for object in ["cup1", "applejuice"] {
-        let surface =
-            truth["objects"].as_array().unwrap().iter().find(|o| o["id"] == object).unwrap()["surface"].clone();
-        assert_eq!(surface, "Sideboard", "{object} in the world: {truth:#}");
-    }
+    let truth = world_truth(&group);
     assert!(truth["fridge_door_angle"].as_f64().unwrap().abs() < 0.1, "fridge open in the world: {truth:#}");
     let _ = std::fs::remove_dir_all(run_base().join(&group));
 }
@@ -273,13 +294,7 @@ fn the_sim_and_the_executive_die_and_the_group_recovers_safely() {
     let _guard = GroupGuard(group.clone());
     // The shipped group, but the sim comes back only after 2 s: a restart within
     // the executive's 0.5 s sensor timeout would hide the loss this test is about.
-    let shipped = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch/default.toml")).unwrap();
-    let slow_sim = shipped.replacen("ready = \"sim ready\"", "ready = \"sim ready\"\nbackoff_s = 2.0", 1);
-    assert_ne!(slow_sim, shipped, "the shipped launch file names the sim's ready line");
-    let launch = std::env::temp_dir().join(format!("{group}.toml"));
-    std::fs::write(&launch, slow_sim).unwrap();
-    let started = run(&["up", launch.to_str().unwrap(), "--group", &group, "--detach"], Duration::from_secs(120));
-    assert!(started.status.success(), "spoac up --detach failed:\n{}\n{}", started.stdout, started.stderr);
+    let launch = up_with_slow_restart(&group, "default.toml", "sim");
     let mut watch = Observer::open(&group);
     give_goal(&group);
     watch.wait(Duration::from_secs(120), "an action started", |o| o.started() >= 1);
@@ -352,6 +367,7 @@ fn the_sim_and_the_executive_die_and_the_group_recovers_safely() {
     }
     drop(watch);
     down_clean(&group);
+    let _ = std::fs::remove_file(&launch);
     let _ = std::fs::remove_dir_all(run_base().join(&group));
 }
 
@@ -362,13 +378,7 @@ fn on_virtual_time_the_planner_dies_mid_task_the_clock_goes_on_and_the_drink_is_
     let _guard = GroupGuard(group.clone());
     // The shipped virtual group, but the planner comes back only after 2 s, so
     // that its absence is long enough to watch.
-    let shipped = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch/virtual.toml")).unwrap();
-    let slow_planner = shipped.replacen("ready = \"planner ready\"", "ready = \"planner ready\"\nbackoff_s = 2.0", 1);
-    assert_ne!(slow_planner, shipped, "the shipped launch file names the planner's ready line");
-    let launch = std::env::temp_dir().join(format!("{group}.toml"));
-    std::fs::write(&launch, slow_planner).unwrap();
-    let started = run(&["up", launch.to_str().unwrap(), "--group", &group, "--detach"], Duration::from_secs(120));
-    assert!(started.status.success(), "spoac up --detach failed:\n{}\n{}", started.stdout, started.stderr);
+    let launch = up_with_slow_restart(&group, "virtual.toml", "planner");
     let mut watch = Observer::open(&group);
     let clock = watch._transport.subscriber(&services::CLOCK_TICK).unwrap();
     let latest_tick = |clock: &TopicSubscriber<ClockTick>, last: &mut u64| {
@@ -416,14 +426,7 @@ fn on_virtual_time_the_planner_dies_mid_task_the_clock_goes_on_and_the_drink_is_
     drop(clock);
     drop(watch);
     down_clean(&group);
-    let sim_log = std::fs::read_to_string(run_base().join(&group).join("logs/sim.log")).unwrap();
-    let truth: serde_json::Value =
-        serde_json::from_str(sim_log.lines().rev().find(|l| l.starts_with('{')).expect("ground truth line")).unwrap();
-    for object in ["cup1", "applejuice"] {
-        let surface =
-            truth["objects"].as_array().unwrap().iter().find(|o| o["id"] == object).unwrap()["surface"].clone();
-        assert_eq!(surface, "Sideboard", "{object} in the world: {truth:#}");
-    }
+    world_truth(&group);
     let _ = std::fs::remove_file(&launch);
     let _ = std::fs::remove_dir_all(run_base().join(&group));
 }

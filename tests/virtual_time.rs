@@ -6,9 +6,12 @@
 //! decision digests (every CEA event and command and every planner event, no
 //! wall-clock stamps) must be equal, and the goal must hold in the sim's world.
 
+mod run_support;
+
 use std::process::{Command, Output};
 use std::sync::Mutex;
 
+use run_support::{executed, object_surface, spoac_run};
 use serde_json::Value;
 
 /// One process group at a time (a 2-core machine).
@@ -21,23 +24,13 @@ fn spoac(args: &[&str]) -> Output {
 /// `spoac run --clock virtual --format json` with `args`: its summary and exit code.
 fn virtual_run(args: &[&str]) -> (Value, i32) {
     let _one = ONE_GROUP.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    let output = Command::new(env!("CARGO_BIN_EXE_spoac"))
-        .args(["run", "--clock", "virtual", "--format", "json", "--timeout-s", "420"])
-        .args(args)
-        .output()
-        .expect("run spoac");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    let line = stdout.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| {
-        panic!("no JSON summary; stdout:\n{stdout}\nstderr:\n{}", String::from_utf8_lossy(&output.stderr))
-    });
-    (serde_json::from_str(line).expect("summary is JSON"), output.status.code().unwrap_or(-1))
+    let args: Vec<&str> = ["--clock", "virtual"].into_iter().chain(args.iter().copied()).collect();
+    spoac_run(&args)
 }
 
 fn assert_achieved(summary: &Value, code: i32) {
-    assert_eq!(summary["goal_achieved"], true, "failure: {}\n{summary:#}", summary["failure"]);
-    assert_eq!(code, 0);
+    run_support::assert_achieved(summary, code);
     assert_eq!(summary["clock"], "virtual");
-    assert_eq!(summary["loop"]["loop_allocations"], 0, "the executive's loop allocated: {:#}", summary["loop"]);
     assert!(summary["loop"]["ticks"].as_u64().unwrap() > 0, "{:#}", summary["loop"]);
     assert_eq!(summary["digest"]["complete"], true, "the run's reader missed events: {:#}", summary["digest"]);
 }
@@ -56,23 +49,6 @@ fn repeats_exactly(args: &[&str]) -> Value {
     assert_eq!(first["actions_executed"], second["actions_executed"]);
     assert_eq!(first["virtual_s"], second["virtual_s"]);
     first
-}
-
-fn object_surface<'a>(summary: &'a Value, object: &str) -> &'a str {
-    summary["world"]["objects"]
-        .as_array()
-        .and_then(|objects| objects.iter().find(|o| o["id"] == object))
-        .and_then(|o| o["surface"].as_str())
-        .unwrap_or("none")
-}
-
-fn executed(summary: &Value) -> Vec<String> {
-    summary["actions_executed"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|a| a["action"].as_str().unwrap().split('#').next().unwrap().to_owned())
-        .collect()
 }
 
 #[test]

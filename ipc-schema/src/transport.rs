@@ -435,6 +435,13 @@ impl Transport {
         Ok(TopicSubscriber { subscriber, listener, factory, service: full })
     }
 
+    /// Publishers on `topic` now, without opening a port (0 when the service
+    /// cannot be opened). Cold path: for checks of who is in the group.
+    pub fn publishers<T: Debug + ZeroCopySend + 'static>(&self, topic: &Topic<T>) -> usize {
+        use iceoryx2::service::port_factory::PortFactory as _;
+        self.pubsub(topic).map_or(0, |(_, _, factory)| factory.dynamic_config().number_of_publishers())
+    }
+
     /// The server of `rpc`, with the listener that clients wake.
     pub fn server<Req: Debug + ZeroCopySend + 'static, Resp: Debug + ZeroCopySend + 'static>(
         &self,

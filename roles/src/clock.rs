@@ -200,9 +200,8 @@ impl ClockFollower {
 /// one on the wall clock publishes frames without it. Nothing running yet says
 /// nothing (the role's own clock decides).
 pub fn check_group_clock(transport: &Transport, role: &'static str, clock: ClockKind) -> Result<(), ClockMismatch> {
-    let count = |publishers: Result<usize, TransportError>| publishers.unwrap_or(0);
-    let clock_publishers = count(transport.subscriber(&CLOCK_TICK).map(|s| s.publishers()));
-    let frames = count(transport.subscriber(&ROBOT_SENSORS).map(|s| s.publishers()));
+    let clock_publishers = transport.publishers(&CLOCK_TICK);
+    let frames = transport.publishers(&ROBOT_SENSORS);
     let mismatch = |group_clock, evidence| ClockMismatch {
         role,
         group: transport.group().to_owned(),
@@ -223,10 +222,8 @@ pub fn check_group_clock(transport: &Transport, role: &'static str, clock: Clock
 /// waits for virtual time, a virtual one refuses an executive that publishes
 /// without being in the barrier.
 pub fn check_sim_clock(transport: &Transport, clock: ClockKind) -> Result<(), ClockMismatch> {
-    let count = |publishers: Result<usize, TransportError>| publishers.unwrap_or(0);
-    let waiting = count(transport.subscriber(&CLOCK_EXECUTIVE).map(|s| s.publishers()))
-        + count(transport.subscriber(&CLOCK_PLANNER).map(|s| s.publishers()));
-    let executive = count(transport.subscriber(&CEA_SNAPSHOT).map(|s| s.publishers()));
+    let waiting = transport.publishers(&CLOCK_EXECUTIVE) + transport.publishers(&CLOCK_PLANNER);
+    let executive = transport.publishers(&CEA_SNAPSHOT);
     let mismatch = |group_clock, evidence| ClockMismatch {
         role: "sim",
         group: transport.group().to_owned(),

@@ -249,10 +249,7 @@ impl Role for PlannerRole {
             self.send_outputs();
             self.answer_info();
             self.answer_definitions();
-            let _ = self.ports.cea_events.clear_wakeups();
-            let _ = self.ports.plan_commands.clear_wakeups();
-            let _ = self.ports.info.clear_wakeups();
-            let _ = self.ports.definitions.clear_wakeups();
+            self.clear_wakeups();
         }
         self.summary.replans = self.core.replans();
         Ok(self.summary)
@@ -298,13 +295,18 @@ impl PlannerRole {
             self.answer_info();
             self.answer_definitions();
             let _ = self.ports.snapshots.clear_wakeups();
-            let _ = self.ports.cea_events.clear_wakeups();
-            let _ = self.ports.plan_commands.clear_wakeups();
-            let _ = self.ports.info.clear_wakeups();
-            let _ = self.ports.definitions.clear_wakeups();
+            self.clear_wakeups();
         }
         self.summary.replans = self.core.replans();
         self.summary
+    }
+
+    /// Forgets the wake-ups of the ports other than snapshots (their messages were just read).
+    fn clear_wakeups(&self) {
+        let _ = self.ports.cea_events.clear_wakeups();
+        let _ = self.ports.plan_commands.clear_wakeups();
+        let _ = self.ports.info.clear_wakeups();
+        let _ = self.ports.definitions.clear_wakeups();
     }
 
     fn take_plan_commands(&mut self) {

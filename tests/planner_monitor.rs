@@ -287,3 +287,50 @@ fn a_transient_failure_is_retried_after_a_delay_and_only_a_bounded_number_of_tim
         }
     }
 }
+
+/// The first OAC a core sends, on the first snapshot at `tick`.
+fn first_sent(mut core: PlannerCore, tick: u64) -> u64 {
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&kitchen("Stove", tick));
+    core.commands.iter().find(|c| c.kind == CeaCommandKind::StartAction).expect("an OAC is sent").action.instance_id
+}
+
+#[test]
+fn on_virtual_time_oacs_are_numbered_from_the_snapshot_time_not_the_process_start() {
+    use spoac_roles::planner::instance_base_at;
+    // Two planners made at different wall-clock times number alike on virtual time...
+    let mut a = core();
+    a.follow_virtual_time();
+    std::thread::sleep(std::time::Duration::from_millis(3));
+    let mut b = core();
+    b.follow_virtual_time();
+    let (first_a, first_b) = (first_sent(a, 0), first_sent(b, 0));
+    assert_eq!(first_a, first_b);
+    assert_eq!(first_a, instance_base_at(0) + 1);
+    // ...one that starts later in the run numbers above them...
+    let mut later = core();
+    later.follow_virtual_time();
+    assert_eq!(first_sent(later, 600), instance_base_at(600 * 33_333_333) + 1);
+    assert!(instance_base_at(600 * 33_333_333) > first_a + 1000);
+    // ...and on the wall clock, from the process's start (the positive control:
+    // two wall-clock planners made milliseconds apart differ).
+    let wall_a = core();
+    std::thread::sleep(std::time::Duration::from_millis(3));
+    let wall_b = core();
+    assert_ne!(first_sent(wall_a, 0), first_sent(wall_b, 0));
+}
+
+#[test]
+fn a_core_that_replaces_another_keeps_its_clock_and_never_reuses_an_id() {
+    let mut old = core();
+    old.follow_virtual_time();
+    old.set_goal(GOAL).unwrap();
+    old.start_plan();
+    old.snapshot(&kitchen("Stove", 300));
+    let used = old.instance_id();
+    let mut new = core();
+    new.take_over_from(&old);
+    // The replacement numbers on from the old one, even at an earlier snapshot time.
+    assert_eq!(first_sent(new, 0), used + 1);
+}

@@ -33,6 +33,23 @@ fn assert_achieved(summary: &Value, code: i32) {
     assert_eq!(summary["clock"], "virtual");
     assert!(summary["loop"]["ticks"].as_u64().unwrap() > 0, "{:#}", summary["loop"]);
     assert_eq!(summary["digest"]["complete"], true, "the run's reader missed events: {:#}", summary["digest"]);
+    assert_numbered_from_virtual_time(summary);
+}
+
+/// The planner's OACs are numbered from the virtual time it first sent one at,
+/// never from its process's start on the wall clock (which differs between two
+/// runs, and is hours of machine uptime where virtual time is seconds).
+fn assert_numbered_from_virtual_time(summary: &Value) {
+    use spoac_roles::planner::{PLANNER_INSTANCE_BASE, PLANNER_INSTANCE_LIMIT, PLANNER_INSTANCE_SPAN_BITS};
+    let virtual_end_ns = (summary["virtual_s"].as_f64().unwrap() * 1e9) as u64 + 1_000_000_000;
+    let highest = spoac_roles::planner::instance_base_at(virtual_end_ns) + (1 << PLANNER_INSTANCE_SPAN_BITS);
+    for action in summary["actions_executed"].as_array().unwrap() {
+        let text = action["action"].as_str().unwrap();
+        let id: u64 = text.rsplit_once('#').expect("name#id").1.parse().unwrap();
+        if (PLANNER_INSTANCE_BASE..PLANNER_INSTANCE_LIMIT).contains(&id) {
+            assert!(id < highest, "{text} is numbered from the wall clock, not from virtual time");
+        }
+    }
 }
 
 /// Runs `args` twice: both reach the goal, with the same decisions.

@@ -21,7 +21,7 @@ use spoac_planner::{PlanOutcome, PlanStep, SearchConfig};
 use super::observe::{Symbols, observe_with_defaults};
 use super::{
     PLANNER_INSTANCE_BASE, PLANNER_INSTANCE_LIMIT, TRANSIENT_FAILURES, TRANSIENT_RETRIES, TRANSIENT_RETRY_DELAY_NS,
-    instance_base,
+    instance_base, instance_base_at,
 };
 
 /// An OAC definition does not make a planning action.
@@ -135,6 +135,10 @@ pub struct PlannerCore {
     last_search_ns: u64,
     /// Stamp events with the time of the newest snapshot (virtual time) instead of the wall clock.
     snapshot_time_stamps: bool,
+    /// Virtual time: the first OAC sent sets the numbering from its snapshot's time.
+    numbered_by_snapshot_time: bool,
+    /// Whether an OAC has been numbered yet.
+    numbered: bool,
 }
 
 impl PlannerCore {
@@ -181,6 +185,8 @@ impl PlannerCore {
             event_sequence: 0,
             last_search_ns: 0,
             snapshot_time_stamps: false,
+            numbered_by_snapshot_time: false,
+            numbered: false,
         })
     }
 
@@ -216,6 +222,7 @@ impl PlannerCore {
     /// like the run did, so that the recorded executive events name its OACs.
     pub fn set_instance_base(&mut self, base: u64) {
         self.next_instance = base;
+        self.numbered_by_snapshot_time = false;
     }
 
     /// Whether the core has numbered an OAC yet (past `base`, or taken over a running one).
@@ -224,9 +231,29 @@ impl PlannerCore {
     }
 
     /// On virtual time, events carry the time of the snapshot they were decided
-    /// on (the group's clock), not the wall clock: a run repeats them exactly.
-    pub fn stamp_events_with_snapshot_time(&mut self) {
+    /// on (the group's clock), not the wall clock, and OACs are numbered from
+    /// the virtual time of the snapshot the first one was sent on
+    /// ([`instance_base_at`]), not from the process's start on the wall clock: a
+    /// run repeats both exactly, and a planner restarted later in the run
+    /// numbers above its predecessor (it also never goes below an id it took
+    /// over, [`PlannerCore::resume`]).
+    pub fn follow_virtual_time(&mut self) {
         self.snapshot_time_stamps = true;
+        if !self.numbered_by_snapshot_time && !self.numbered {
+            self.numbered_by_snapshot_time = true;
+            self.next_instance = PLANNER_INSTANCE_BASE;
+        }
+    }
+
+    /// Takes over from `other`, the core this one replaces in the same process
+    /// (for another scenario): its clock (virtual time or not) and its
+    /// numbering, so that no OAC id is used twice.
+    pub fn take_over_from(&mut self, other: &PlannerCore) {
+        if other.snapshot_time_stamps {
+            self.follow_virtual_time();
+        }
+        self.next_instance = self.next_instance.max(other.next_instance);
+        self.numbered |= other.numbered;
     }
 
     /// Carries out a `plan/commands` message, the one mapping from a received
@@ -647,6 +674,10 @@ impl PlannerCore {
     fn send_next(&mut self) {
         let index = self.next_step;
         let mut oac = self.oac_of(index);
+        if self.numbered_by_snapshot_time && !self.numbered {
+            self.next_instance = self.next_instance.max(instance_base_at(self.observed_ns));
+        }
+        self.numbered = true;
         self.next_instance += 1;
         oac.instance_id = self.next_instance;
         self.in_flight = Some((oac.instance_id, index));

@@ -262,8 +262,7 @@ impl PlannerRole {
     /// causes are sent. Before the first tick (the clock is held while a
     /// harness sets the goal) commands are taken at once.
     fn serve_virtual(mut self, clock: &ClockFollower, stop: &AtomicBool) -> PlannerSummary {
-        self.core.stamp_events_with_snapshot_time();
-        let wall_base = self.core.instance_id();
+        self.core.follow_virtual_time();
         let mut ticking = false;
         while !stop.load(Ordering::SeqCst) {
             let tick = match clock.next(WAKE_TIMEOUT) {
@@ -273,14 +272,6 @@ impl PlannerRole {
                     None
                 }
             };
-            if let Some(tick) = tick
-                && !ticking
-                && self.core.instance_id() == wall_base
-            {
-                // Number OACs from the virtual time this planner joined at, not
-                // from the wall clock: two runs number alike.
-                self.core.set_instance_base(super::instance_base_at(tick.now_ns));
-            }
             if tick.is_some() || !ticking {
                 ticking |= tick.is_some();
                 self.take_plan_commands();
@@ -314,7 +305,10 @@ impl PlannerRole {
             match self.core.plan_command(&command) {
                 Ok(PlanCommandFollowUp::Done) => {}
                 Ok(PlanCommandFollowUp::LoadScenario(scenario)) => match self.load_scenario(&scenario) {
-                    Ok(core) => self.core = core,
+                    Ok(mut core) => {
+                        core.take_over_from(&self.core);
+                        self.core = core;
+                    }
                     Err(e) => report("loadScenario", &e),
                 },
                 Err(e) => report("a plan command", &e),

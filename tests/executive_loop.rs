@@ -45,14 +45,14 @@ fn the_loop_allocates_nothing_while_peers_join_leave_and_commands_flow() {
     let group = format!("t-loop-{}", std::process::id());
     let _ltm = spawn(&["ltm", "--group", &group], "ltm ready");
     let _sim = spawn(&["sim", "--group", &group], "sim ready");
-    let ticks = 600;
+    let ticks: u64 = 600;
     let executive = Command::new(env!("CARGO_BIN_EXE_spoac"))
         .args(["executive", "--group", &group, "--ticks", &ticks.to_string(), "--json"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .expect("spawn the executive");
-    let mut executive = Killed(executive);
+    let executive = Killed(executive);
 
     // Peers come and go while the loop runs: each opens its own node, follows the
     // snapshots and events, sends commands, asks cea/info, and leaves.
@@ -85,6 +85,32 @@ fn the_loop_allocates_nothing_while_peers_join_leave_and_commands_flow() {
     }
     assert!(infos > 0, "cea/info never answered");
 
+    let stats = finished(executive, ticks);
+    assert_eq!(stats["loop_allocations"], 0, "the loop thread allocated: {stats:#}");
+    assert_eq!(stats["loop_frees"], 0, "the loop thread freed: {stats:#}");
+}
+
+/// The positive control of the audit: the loop, told to allocate and free one
+/// box at tick 100 (a hidden, test-only flag), reports exactly one of each.
+#[test]
+fn the_audit_counts_a_single_allocation_and_free_in_the_loop() {
+    let group = format!("t-loop-alloc-{}", std::process::id());
+    let _ltm = spawn(&["ltm", "--group", &group], "ltm ready");
+    let _sim = spawn(&["sim", "--group", &group], "sim ready");
+    let ticks = 150;
+    let executive = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(["executive", "--group", &group, "--ticks", &ticks.to_string(), "--json", "--test-allocate-at-tick", "100"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn the executive");
+    let stats = finished(Killed(executive), ticks);
+    assert_eq!(stats["loop_allocations"], 1, "{stats:#}");
+    assert_eq!(stats["loop_frees"], 1, "{stats:#}");
+}
+
+/// Waits for an executive started with `--ticks ticks --json` to finish; its statistics.
+fn finished(mut executive: Killed, ticks: u64) -> serde_json::Value {
     let deadline = Instant::now() + Duration::from_secs(60);
     let status = loop {
         if let Some(status) = executive.0.try_wait().unwrap() {
@@ -103,5 +129,5 @@ fn the_loop_allocates_nothing_while_peers_join_leave_and_commands_flow() {
         stats["allocation_audit"], true,
         "the counting allocator must be installed for the count to mean anything"
     );
-    assert_eq!(stats["loop_allocations"], 0, "the loop thread allocated: {stats:#}");
+    stats
 }

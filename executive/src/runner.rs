@@ -106,11 +106,20 @@ pub struct LoopOptions {
     /// [`ClockTick`](spoac_ipc_schema::ClockTick) the I/O thread hands over
     /// (`handoff.clock`), at its virtual time; the tick itself is the same code.
     pub clock: ClockKind,
+    /// Test only (the allocation audit's positive control): allocate and free
+    /// one small box in the loop at this tick. `None` in every real run.
+    pub allocate_at_tick: Option<u64>,
 }
 
 impl Default for LoopOptions {
     fn default() -> Self {
-        LoopOptions { period_ns: DEFAULT_PERIOD_NS, realtime: true, max_ticks: None, clock: ClockKind::Wall }
+        LoopOptions {
+            period_ns: DEFAULT_PERIOD_NS,
+            realtime: true,
+            max_ticks: None,
+            clock: ClockKind::Wall,
+            allocate_at_tick: None,
+        }
     }
 }
 
@@ -188,6 +197,10 @@ pub fn run_loop(
         let _ = handoff.loop_thread.set(std::thread::current());
     }
     let mut deadline = monotonic_ns() + period;
+    // The heap audit's window is the whole loop body, from one tick's end
+    // (after its statistics are recorded) to the next one's.
+    let mut allocations_mark = alloc_audit::thread_allocations();
+    let mut frees_mark = alloc_audit::thread_frees();
     loop {
         // Wall: sleep until the deadline, `now` is the wall clock. Virtual: wait
         // for the I/O thread's tick (the frame and commands of that tick are in
@@ -207,7 +220,6 @@ pub fn run_loop(
         if stop.load(Ordering::SeqCst) || handoff.stopping() {
             break;
         }
-        let allocations_before = alloc_audit::thread_allocations();
         let (now_ns, lateness) = match virtual_tick {
             Some(tick) => (tick.now_ns, 0),
             None => (woke, woke.saturating_sub(deadline)),
@@ -229,6 +241,9 @@ pub fn run_loop(
             cea.set_wanted(wanted);
         }
         cea.tick(TickInput { commands: &commands[..count], sensors: fresh.then_some(&frame), now_ns });
+        if options.allocate_at_tick == Some(cea.ticks()) {
+            drop(std::hint::black_box(Box::new(cea.ticks())));
+        }
 
         // Outputs.
         hand_outputs(cea, handoff, &mut snapshot_sequence, now_ns);
@@ -250,7 +265,6 @@ pub fn run_loop(
         io.unpark();
 
         let done = monotonic_ns();
-        let allocations = alloc_audit::thread_allocations() - allocations_before;
         // Next deadline: the next multiple of the period after now; skipped ones
         // are missed. Virtual time has no deadline to miss.
         deadline += period;
@@ -259,7 +273,10 @@ pub fn run_loop(
             deadline += period;
             missed += 1;
         }
-        recorder.record(done - woke, lateness, missed, allocations);
+        recorder.record(done - woke, lateness, missed);
+        let (allocations, frees) = (alloc_audit::thread_allocations(), alloc_audit::thread_frees());
+        recorder.count_heap(allocations - allocations_mark, frees - frees_mark);
+        (allocations_mark, frees_mark) = (allocations, frees);
         if options.max_ticks.is_some_and(|max| cea.ticks() >= max) {
             break;
         }
@@ -296,6 +313,8 @@ pub struct RunSummary {
     /// Whether the counting allocator is installed (otherwise the allocation
     /// count proves nothing).
     pub allocation_audit: bool,
+    /// Heap frees of the loop thread inside ticks.
+    pub loop_frees: u64,
     /// What the loop and I/O thread refused, dropped or fetched ahead.
     pub counters: serde_json::Value,
 }
@@ -324,6 +343,7 @@ impl RunSummary {
             stats: report.recorder.snapshot(),
             realtime: report.realtime.clone(),
             allocation_audit: alloc_audit::is_installed(),
+            loop_frees: report.recorder.loop_frees(),
             counters,
         }
     }
@@ -333,6 +353,7 @@ impl RunSummary {
         let mut value: serde_json::Value =
             serde_json::from_str(&crate::stats::to_json(&self.stats, &self.realtime, self.allocation_audit))
                 .unwrap_or_default();
+        value["loop_frees"] = self.loop_frees.into();
         value["counters"] = self.counters.clone();
         value.to_string()
     }

@@ -21,6 +21,7 @@ pub struct LoopStatsRecorder {
     overruns: u64,
     missed_deadlines: u64,
     loop_allocations: u64,
+    loop_frees: u64,
     lateness_buckets: [u64; LATENESS_BUCKETS],
     /// Filled in by the process: queue overflows and real-time flags.
     pub extra: LoopStats,
@@ -38,14 +39,15 @@ impl LoopStatsRecorder {
             overruns: 0,
             missed_deadlines: 0,
             loop_allocations: 0,
+            loop_frees: 0,
             lateness_buckets: [0; LATENESS_BUCKETS],
             extra: LoopStats::default(),
         }
     }
 
-    /// Records one tick: its compute time, how late it woke, how many periods it
-    /// skipped, and the heap allocations it made.
-    pub fn record(&mut self, tick_ns: u64, lateness_ns: u64, missed_periods: u64, allocations: u64) {
+    /// Records one tick: its compute time, how late it woke and how many
+    /// periods it skipped ([`LoopStatsRecorder::count_heap`] adds its heap use).
+    pub fn record(&mut self, tick_ns: u64, lateness_ns: u64, missed_periods: u64) {
         self.ticks += 1;
         self.tick_ns.saturating_record(tick_ns.max(1));
         self.lateness_ns.saturating_record(lateness_ns.max(1));
@@ -54,7 +56,19 @@ impl LoopStatsRecorder {
             self.overruns += 1;
         }
         self.missed_deadlines += missed_periods;
+    }
+
+    /// Adds the heap allocations and frees of one tick (read after
+    /// [`LoopStatsRecorder::record`], so that recording is inside the window).
+    pub fn count_heap(&mut self, allocations: u64, frees: u64) {
         self.loop_allocations += allocations;
+        self.loop_frees += frees;
+    }
+
+    /// Heap frees of the loop so far (not part of [`LoopStats`], whose layout
+    /// is shared: reported in the final summary).
+    pub fn loop_frees(&self) -> u64 {
+        self.loop_frees
     }
 
     /// Heap allocations of the loop so far.
@@ -141,14 +155,16 @@ mod tests {
     fn percentiles_overruns_and_missed_deadlines() {
         let mut recorder = LoopStatsRecorder::new(33_333_333);
         for i in 1..=1000u64 {
-            recorder.record(i * 1000, 50_000, 0, 0);
+            recorder.record(i * 1000, 50_000, 0);
         }
-        recorder.record(40_000_000, 70_000_000, 2, 3);
+        recorder.record(40_000_000, 70_000_000, 2);
+        recorder.count_heap(3, 2);
         let stats = recorder.snapshot();
         assert_eq!(stats.ticks, 1001);
         assert_eq!(stats.overruns, 1);
         assert_eq!(stats.missed_deadlines, 2);
         assert_eq!(stats.loop_allocations, 3);
+        assert_eq!(recorder.loop_frees(), 2);
         assert!((498_000..=502_000).contains(&stats.tick_ns_p50), "{}", stats.tick_ns_p50); // 3 significant figures
         assert!(stats.tick_ns_max >= 39_990_000);
         assert!(describe(&stats).contains("1001 ticks"));

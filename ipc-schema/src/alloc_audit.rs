@@ -4,8 +4,9 @@
 //! `#[global_allocator] static ALLOC: CountingAllocator = CountingAllocator;`, then
 //! compare [`thread_allocations`] before and after the code under audit. Counts are
 //! per thread, so parallel tests and non-real-time threads do not disturb the
-//! audit of the loop thread. When the allocator is not installed the counters
-//! stay at zero — [`is_installed`] tells.
+//! audit of the loop thread. Frees are counted too ([`thread_frees`]): a tick
+//! that allocates and frees again shows in both. When the allocator is not
+//! installed the counters stay at zero — [`is_installed`] tells.
 
 use core::alloc::{GlobalAlloc, Layout};
 use core::cell::Cell;
@@ -18,10 +19,11 @@ thread_local! {
     // const-initialised and without Drop: accessing it never allocates or
     // registers a destructor, so the allocator may use it.
     static THREAD_ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    static THREAD_FREES: Cell<u64> = const { Cell::new(0) };
 }
 
 /// The system allocator with allocation counters (allocations and reallocations
-/// count; frees do not).
+/// count as allocations; frees on their own counter).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CountingAllocator;
 
@@ -53,6 +55,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
     }
 
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        let _ = THREAD_FREES.try_with(|c| c.set(c.get() + 1));
         // SAFETY: forwarded with the caller's guarantees.
         unsafe { System.dealloc(ptr, layout) }
     }
@@ -61,6 +64,11 @@ unsafe impl GlobalAlloc for CountingAllocator {
 /// Allocations made by the calling thread since it started.
 pub fn thread_allocations() -> u64 {
     THREAD_ALLOCATIONS.try_with(Cell::get).unwrap_or(0)
+}
+
+/// Frees made by the calling thread since it started.
+pub fn thread_frees() -> u64 {
+    THREAD_FREES.try_with(Cell::get).unwrap_or(0)
 }
 
 /// Allocations made by all threads since the process started.

@@ -43,6 +43,10 @@ pub struct ExecutiveArgs {
     /// A fact told at start-up, e.g. `inHand(cup1, rightHand)` or `!handEmpty(rightHand)` (repeatable).
     #[arg(long = "assume", value_name = "FACT")]
     assume: Vec<String>,
+    /// Test only, the allocation audit's positive control: the loop allocates
+    /// and frees one box at this tick.
+    #[arg(long, hide = true, value_name = "TICK")]
+    test_allocate_at_tick: Option<u64>,
 }
 
 /// Runs `spoac executive`.
@@ -71,6 +75,7 @@ pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
         prefetch_config: !args.no_prefetch,
         assumptions,
         clock: args.clock.clock,
+        allocate_at_tick: args.test_allocate_at_tick,
     };
     let summary = spoac_roles::run::<ExecutiveRole>(&args.group.group, options)?;
     if args.json {

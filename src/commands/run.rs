@@ -606,9 +606,10 @@ impl Summary<'_> {
         );
         let us = |v: &Json| v.as_f64().unwrap_or(0.0) / 1e3;
         println!(
-            "executive loop: {} ticks, {} loop allocations, {} missed deadlines, tick p99 {:.0} us, wake-up lateness p50 {:.0} us / p99 {:.0} us / p99.9 {:.0} us",
+            "executive loop: {} ticks, {} loop allocations and {} frees, {} missed deadlines, tick p99 {:.0} us, wake-up lateness p50 {:.0} us / p99 {:.0} us / p99.9 {:.0} us",
             stats["ticks"],
             stats["loop_allocations"],
+            stats["loop_frees"],
             stats["missed_deadlines"],
             us(&stats["tick_ns"]["p99"]),
             us(&stats["lateness_ns"]["p50"]),

@@ -45,4 +45,5 @@ pub fn assert_achieved(summary: &Value, code: i32) {
     assert_eq!(summary["goal_achieved"], true, "failure: {}\n{summary:#}", summary["failure"]);
     assert_eq!(code, 0);
     assert_eq!(summary["loop"]["loop_allocations"], 0, "the executive's loop allocated: {:#}", summary["loop"]);
+    assert_eq!(summary["loop"]["loop_frees"], 0, "the executive's loop freed: {:#}", summary["loop"]);
 }

@@ -59,6 +59,9 @@ pub struct ExecutiveOptions {
     /// Wall clock (absolute deadlines) or the group's virtual time (a tick per
     /// clock sample, in lockstep with the sim and the planner).
     pub clock: ClockKind,
+    /// Test only: the loop allocates once at this tick (see
+    /// [`LoopOptions::allocate_at_tick`]).
+    pub allocate_at_tick: Option<u64>,
 }
 
 impl Default for ExecutiveOptions {
@@ -73,6 +76,7 @@ impl Default for ExecutiveOptions {
             prefetch_config: true,
             assumptions: Vec::new(),
             clock: ClockKind::Wall,
+            allocate_at_tick: None,
         }
     }
 }
@@ -221,6 +225,7 @@ impl Role for ExecutiveRole {
                 realtime: options.realtime,
                 max_ticks: options.max_ticks,
                 clock: options.clock,
+                allocate_at_tick: options.allocate_at_tick,
             },
             group: transport.group().to_owned(),
             scenario: scenario.name,

@@ -3,9 +3,10 @@
 //!
 //! * planner and LTM killed during the make-drink task → both restarted, running
 //!   actions keep going, the task completes in the simulated world;
-//! * sim killed → the running action fails with SensorsLost (that the motors then
-//!   hold is pinned in-process by the executive's queue tests); executive killed →
-//!   restarted, and no stale resource blocks its ports;
+//! * sim killed → the running action fails with SensorsLost (or had just
+//!   finished) and every motor command while the sim is down holds the robot;
+//!   executive killed → restarted, allocation-free, and no stale resource blocks
+//!   its ports;
 //! * through all of it the executive's loop keeps running and allocates nothing;
 //!   its missed deadlines (`cea/stats`) are printed, not asserted — timing on a
 //!   non-real-time kernel is for `spoac bench loop` and `spoac soak` to report.
@@ -46,6 +47,8 @@ struct Observer {
     latest_stats: Option<LoopStats>,
     latest_motor: Option<MotorCommand>,
     motor_samples: u64,
+    /// Every motor command with the time it was read (the observer pumps every 20 ms or sooner).
+    motors: Vec<(Instant, MotorCommand)>,
     latest_snapshot_sequence: Option<u64>,
 }
 
@@ -64,6 +67,7 @@ impl Observer {
             latest_stats: None,
             latest_motor: None,
             motor_samples: 0,
+            motors: Vec::new(),
             latest_snapshot_sequence: None,
         }
     }
@@ -81,6 +85,7 @@ impl Observer {
         while let Ok(Some(motor)) = self.motor.receive() {
             self.latest_motor = Some(*motor);
             self.motor_samples += 1;
+            self.motors.push((Instant::now(), *motor));
         }
         if let Ok(Some(snapshot)) = self.snapshots.latest() {
             self.latest_snapshot_sequence = Some(snapshot.sequence);
@@ -132,6 +137,28 @@ impl Observer {
                     && e.action.instance_id == instance_id
             })
             .copied()
+    }
+
+    /// Pumps until `to`, then asserts that every motor command read from `from`
+    /// to `to` holds the base and both arms, and that there were some.
+    fn assert_motors_held(&mut self, from: Instant, to: Instant, what: &str) {
+        while Instant::now() < to {
+            self.pump();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let window: Vec<&MotorCommand> =
+            self.motors.iter().filter(|(at, _)| (from..=to).contains(at)).map(|(_, m)| m).collect();
+        assert!(window.len() >= 5, "{what}: only {} motor commands in {:?}", window.len(), to - from);
+        let hold = MotorCommand::HOLD;
+        for motor in window {
+            assert!(
+                motor.base.mode == hold.base.mode
+                    && motor.hands.iter().zip(&hold.hands).all(|(h, held)| (h.mode, h.grip) == (held.mode, held.grip)),
+                "{what}: the executive moved the robot (tick {}: {motor:?})\n{}",
+                motor.tick,
+                self.recent()
+            );
+        }
     }
 
     /// Waits for the next `cea/stats` sample and returns it.
@@ -304,6 +331,7 @@ fn the_sim_and_the_executive_die_and_the_group_recovers_safely() {
     // holds the motors; the sim comes back.
     let running = watch.last_started();
     kill9(pid_of(&group, "sim"));
+    let killed_at = Instant::now();
     watch.wait(Duration::from_secs(30), "the running action ended after the sim died", |o| {
         o.ended(running.action.instance_id).is_some()
     });
@@ -335,10 +363,15 @@ fn the_sim_and_the_executive_die_and_the_group_recovers_safely() {
             "{}",
             watch.recent()
         );
-        // That the motors are then held is pinned in-process (executive/tests/
-        // queue_semantics.rs, lost_sensors_fail_the_running_action_and_hold_the_robot):
-        // across processes the restarted sim's frames race the check.
     }
+    // Either way, while the sim is down (it comes back 2 s after its death at the
+    // earliest) the robot is held: from when the 0.5 s sensor timeout has
+    // surely passed until just before the sim could be back.
+    watch.assert_motors_held(
+        killed_at + Duration::from_millis(900),
+        killed_at + Duration::from_millis(1800),
+        "the sim is down",
+    );
     wait_restarted(&group, "sim", 1);
     let after_sim = watch.fresh_stats();
     report_deadlines("sim killed", &before, &after_sim);
@@ -358,6 +391,7 @@ fn the_sim_and_the_executive_die_and_the_group_recovers_safely() {
     });
     let new_stats = watch.fresh_stats();
     assert!(new_stats.ticks > 0, "the restarted executive's loop runs: {new_stats:?}");
+    assert_eq!(new_stats.loop_allocations, 0, "the restarted executive's loop allocated: {new_stats:?}");
     eprintln!("restarted executive: {} missed deadlines in {} ticks", new_stats.missed_deadlines, new_stats.ticks);
     let log = std::fs::read_to_string(run_base().join(&group).join("logs/executive.log")).unwrap();
     let second_run = log.split("==> spoac supervisor: start #2 of executive").nth(1).unwrap_or_else(|| panic!("{log}"));

@@ -197,3 +197,24 @@ fn a_role_on_another_clock_than_its_group_is_refused_naming_both() {
     assert!(!output.status.success());
     assert!(String::from_utf8_lossy(&output.stderr).contains("--hold holds a virtual clock"));
 }
+
+#[test]
+fn the_world_check_judges_each_goal_conjunct_and_names_those_it_cannot() {
+    let (summary, code) = virtual_run(&[
+        "--seed",
+        "1",
+        "--also",
+        "K(handEmpty(leftHand))",
+        "--also",
+        "(K(isHand(leftHand)) | K(isHand(rightHand)))",
+    ]);
+    assert_eq!(summary["goal_achieved"], true, "{summary:#}");
+    assert_eq!(code, 0);
+    let world = &summary["world_check"];
+    let held: Vec<&str> = world["held"].as_array().unwrap().iter().map(|c| c.as_str().unwrap()).collect();
+    assert_eq!(held.len(), 5, "the four make-drink conjuncts and the empty left hand: {world:#}");
+    assert!(held.contains(&"K(handEmpty(leftHand))"), "{world:#}");
+    let unchecked = world["unchecked"].as_array().unwrap();
+    assert_eq!(unchecked.len(), 1, "{world:#}");
+    assert!(unchecked[0].as_str().unwrap().contains("isHand(leftHand)"), "{world:#}");
+}

@@ -99,10 +99,107 @@ impl GroundTruth {
         }
         problems
     }
+
+    /// Whether the kitchen-domain fact `pred(args)` holds in the world:
+    /// `objLocation(x, l)` (x stands at workspace l, not in a hand),
+    /// `inHand(x, h)`, `handEmpty(h)`, `handedOver(x)`, `onTopOf(x, y)`,
+    /// `onSurface(x)`, `objOpen(Fridge)`, `objPartialOpen(Fridge)`, the function
+    /// `robotLocation = l` (as `robotLocation(l)`), and the static `isObject`,
+    /// `isHand`, `isLocation`. Anything else is [`WorldFact::Unknown`].
+    pub fn fact(&self, pred: &str, args: &[&str]) -> WorldFact {
+        let verdict = |holds: bool, why: String| if holds { WorldFact::Holds } else { WorldFact::Fails(why) };
+        let unknown_object = |x: &str| WorldFact::Unknown(format!("the world has no object {x}"));
+        let hand = |h: &str| self.hands.iter().find(|hand| hand.id == h);
+        match (pred, args) {
+            ("objLocation", [x, l]) => match self.object(x) {
+                None => unknown_object(x),
+                Some(o) => {
+                    let at = match (&o.held_by, o.handed_over, &o.workspace) {
+                        (Some(h), _, _) => format!("in {h}"),
+                        (None, true, _) => "handed over".to_owned(),
+                        (None, false, Some(w)) => format!("at {w}"),
+                        (None, false, None) => "nowhere (not on any surface)".to_owned(),
+                    };
+                    verdict(at == format!("at {l}"), format!("{x} is {at} in the world, not at {l}"))
+                }
+            },
+            ("inHand", [x, h]) => match self.object(x) {
+                None => unknown_object(x),
+                Some(o) => verdict(
+                    o.held_by.as_deref() == Some(*h),
+                    format!("{x} is not in {h} in the world (held by {})", o.held_by.as_deref().unwrap_or("no hand")),
+                ),
+            },
+            ("handEmpty", [h]) => match hand(h) {
+                None => WorldFact::Unknown(format!("the world has no hand {h}")),
+                Some(hand) => verdict(
+                    hand.holding.is_none(),
+                    format!("{h} holds {} in the world", hand.holding.as_deref().unwrap_or("")),
+                ),
+            },
+            ("handedOver", [x]) => match self.object(x) {
+                None => unknown_object(x),
+                Some(o) => verdict(o.handed_over, format!("{x} was not handed over in the world")),
+            },
+            ("onTopOf", [x, y]) => match self.object(x) {
+                None => unknown_object(x),
+                Some(o) => verdict(
+                    o.on_top_of.as_deref() == Some(*y),
+                    format!("{x} is not on top of {y} in the world (on {})", o.on_top_of.as_deref().unwrap_or("nothing")),
+                ),
+            },
+            ("onSurface", [x]) => match self.object(x) {
+                None => unknown_object(x),
+                Some(o) => verdict(
+                    o.held_by.is_none() && o.on_top_of.is_none() && o.surface.is_some(),
+                    format!("{x} does not stand on a surface in the world"),
+                ),
+            },
+            ("objOpen" | "objPartialOpen", [door]) if *door == ids::FRIDGE => {
+                let angle = self.fridge_door_angle.abs();
+                if angle.is_nan() {
+                    return WorldFact::Unknown("the fridge door's angle is not known".to_owned());
+                }
+                let (holds, state) = if pred == "objOpen" {
+                    (angle >= DOOR_OPEN_RAD, "fully open")
+                } else {
+                    ((DOOR_CLOSED_RAD..DOOR_OPEN_RAD).contains(&angle), "partly open")
+                };
+                verdict(holds, format!("the fridge door is not {state} at {:.2} rad in the world", self.fridge_door_angle))
+            }
+            ("robotLocation", [l]) => verdict(
+                self.robot_location.as_deref() == Some(*l),
+                format!("the robot is at {} in the world, not at {l}", self.robot_location.as_deref().unwrap_or("no workspace")),
+            ),
+            ("isObject", [x]) => verdict(self.object(x).is_some(), format!("the world has no object {x}")),
+            ("isHand", [h]) => verdict(hand(h).is_some(), format!("the world has no hand {h}")),
+            ("isLocation", [l]) => verdict(WORKSPACES.contains(l), format!("the world has no workspace {l}")),
+            _ => WorldFact::Unknown(format!("the world does not model {pred}/{}", args.len())),
+        }
+    }
 }
 
 /// A door angle below which the fridge counts as closed in a goal check (rad).
 pub const DOOR_CLOSED_RAD: f32 = 0.1;
+/// A door angle from which the fridge counts as fully open (`objOpen`) in a
+/// goal check, halfway between the door skill's partial (0.5 rad) and complete
+/// (1.4 rad) openings; from [`DOOR_CLOSED_RAD`] up to it, partly open.
+pub const DOOR_OPEN_RAD: f32 = 0.95;
+
+/// The workspaces a location fact can name.
+const WORKSPACES: [&str; 4] = [ids::SIDEBOARD, ids::STOVE, ids::FRIDGE, ids::DELIVER_NODE];
+
+/// What a fact is in the world, for [`GroundTruth::fact`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum WorldFact {
+    /// It holds.
+    Holds,
+    /// It does not, and why (in words).
+    Fails(String),
+    /// The world has no way to tell (a predicate it does not model, an
+    /// unknown object, a door angle that is not a number).
+    Unknown(String),
+}
 
 /// What [`HandTruth::holding`] says for a hand on the fridge door's handle: the
 /// fridge's id with a `.handle` suffix, which no object id has.
@@ -156,6 +253,49 @@ mod tests {
         assert_eq!(edge.delivery_problems(&[], true).len(), 1, "the closed range excludes its bound");
         let minus = truth(&[], -0.05);
         assert!(minus.delivery_problems(&[], true).is_empty(), "a door a little past closed is closed");
+    }
+
+    #[test]
+    fn every_fact_of_the_kitchen_domain_is_read_from_the_world() {
+        let mut world = truth(&[("cup1", "Sideboard"), ("cup2", "Sideboard"), ("applejuice", "Stove")], 0.0);
+        world.robot_location = Some("Stove".into());
+        world.hands = ["rightHand", "leftHand"]
+            .map(|id| HandTruth { id: id.into(), position: [0.0; 3], grip: "open".into(), holding: None })
+            .to_vec();
+        // cup2 stands on cup1; the juice is in the left hand.
+        world.objects[1].on_top_of = Some("cup1".into());
+        world.objects[2].held_by = Some("leftHand".into());
+        world.hands[1].holding = Some("applejuice".into());
+        let holds = |pred: &str, args: &[&str]| world.fact(pred, args) == WorldFact::Holds;
+        let fails = |pred: &str, args: &[&str]| matches!(world.fact(pred, args), WorldFact::Fails(_));
+        assert!(holds("objLocation", &["cup1", "Sideboard"]) && fails("objLocation", &["cup1", "Stove"]));
+        assert!(fails("objLocation", &["applejuice", "Stove"]), "a held object is in its hand, not at a workspace");
+        assert!(holds("inHand", &["applejuice", "leftHand"]) && fails("inHand", &["applejuice", "rightHand"]));
+        assert!(holds("handEmpty", &["rightHand"]) && fails("handEmpty", &["leftHand"]));
+        assert!(holds("onTopOf", &["cup2", "cup1"]) && fails("onTopOf", &["cup1", "cup2"]));
+        assert!(holds("onSurface", &["cup1"]) && fails("onSurface", &["cup2"]) && fails("onSurface", &["applejuice"]));
+        assert!(fails("handedOver", &["cup1"]));
+        let mut handed = world.clone();
+        handed.objects[0].handed_over = true;
+        assert!(handed.fact("handedOver", &["cup1"]) == WorldFact::Holds);
+        assert!(holds("robotLocation", &["Stove"]) && fails("robotLocation", &["Fridge"]));
+        assert!(holds("isObject", &["cup1"]) && holds("isHand", &["leftHand"]) && holds("isLocation", &["Fridge"]));
+        assert!(fails("isObject", &["cup9"]) && fails("isLocation", &["Garden"]));
+        // The door: closed, partly open, fully open, unknown.
+        assert!(fails("objOpen", &["Fridge"]) && fails("objPartialOpen", &["Fridge"]));
+        for (angle, open, partial) in [(0.5, false, true), (-1.4, true, false), (DOOR_OPEN_RAD, true, false)] {
+            let mut door = world.clone();
+            door.fridge_door_angle = angle;
+            assert_eq!(door.fact("objOpen", &["Fridge"]) == WorldFact::Holds, open, "{angle}");
+            assert_eq!(door.fact("objPartialOpen", &["Fridge"]) == WorldFact::Holds, partial, "{angle}");
+        }
+        let mut unknown = world.clone();
+        unknown.fridge_door_angle = f32::NAN;
+        assert!(matches!(unknown.fact("objOpen", &["Fridge"]), WorldFact::Unknown(_)));
+        // What the world does not model is said, not guessed.
+        assert!(matches!(world.fact("objColour", &["cup1", "red"]), WorldFact::Unknown(_)));
+        assert!(matches!(world.fact("inHand", &["cup9", "leftHand"]), WorldFact::Unknown(_)));
+        assert!(matches!(world.fact("objOpen", &["Stove"]), WorldFact::Unknown(_)));
     }
 
     #[test]

@@ -23,6 +23,7 @@ pub mod trim;
 pub mod up;
 pub mod validate;
 pub mod view;
+pub mod world_check;
 
 use std::process::ExitCode;
 

@@ -19,15 +19,16 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use serde_json::{Value as Json, json};
 use spoac_group::{ChildProcess, Launch, ReadyWhen};
-use spoac_ipc_schema::call::find_calls;
 use spoac_ipc_schema::docs::{SimRequest, SimResponse};
-use spoac_ipc_schema::keys::{self, ids};
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{
     ActionOutcome, CeaCommand, CeaEvent, CeaEventKind, ClockKind, ClockTick, LoopStats, PlannerEvent, PlannerEventKind,
     Role, TopicSubscriber, Transport, services,
 };
 use spoac_roles::sim::SimControl;
 use spoac_sim::GroundTruth;
+
+use super::world_check::WorldCheck;
 
 use spoac_executive::rt::monotonic_ns;
 
@@ -159,15 +160,22 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     // Let the last motor commands settle, then read the world's ground truth.
     std::thread::sleep(Duration::from_millis(300));
     let ended = group_processes.stop();
-    let world_problems = match &ended.truth {
-        Some(truth) => truth.delivery_problems(&sideboard_objects(&formula), true),
-        None => vec!["the simulator's ground truth was not available".to_owned()],
+    let world = match &ended.truth {
+        Some(truth) => super::world_check::check_goal(truth, &formula).unwrap_or_else(|e| WorldCheck {
+            unchecked: vec![format!("the goal ({e})")],
+            ..WorldCheck::default()
+        }),
+        None => WorldCheck {
+            problems: vec!["the simulator's ground truth was not available".to_owned()],
+            ..WorldCheck::default()
+        },
     };
     let failure = fail_reason.or_else(|| {
-        (!world_problems.is_empty())
-            .then(|| format!("the planner believes the goal holds, but {}", world_problems.join("; ")))
+        (!world.problems.is_empty())
+            .then(|| format!("the planner believes the goal holds, but {}", world.problems.join("; ")))
     });
-    let summary = Summary { args: &args, group: &group, formula: &formula, watch: &watch, ended: &ended, failure };
+    let summary =
+        Summary { args: &args, group: &group, formula: &formula, watch: &watch, ended: &ended, world: &world, failure };
     if say.text {
         summary.print(started.elapsed().as_secs_f64());
     } else {
@@ -317,19 +325,6 @@ fn task_goal(transport: &Transport, args: &RunArgs, group: &str) -> anyhow::Resu
 }
 
 /// Every object the goal wants on the sideboard (`objLocation(x, Sideboard)`).
-fn sideboard_objects(formula: &str) -> Vec<&str> {
-    let mut objects: Vec<&str> = Vec::new();
-    for atom in find_calls(formula) {
-        if let [object, location] = atom.args.as_slice()
-            && atom.name == keys::OBJ_LOCATION
-            && location.text == ids::SIDEBOARD
-            && !objects.contains(&object.text)
-        {
-            objects.push(object.text);
-        }
-    }
-    objects
-}
 
 /// What the run saw on the group's event streams.
 struct Watch {
@@ -537,6 +532,8 @@ struct Summary<'a> {
     formula: &'a str,
     watch: &'a Watch,
     ended: &'a Ended,
+    /// Each goal conjunct against the sim's ground truth.
+    world: &'a WorldCheck,
     failure: Option<String>,
 }
 
@@ -563,6 +560,7 @@ impl Summary<'_> {
             "handoff": (watch.clock_ticks.is_none()).then(|| watch.handoff.to_json()),
             "loop": self.ended.loop_stats.clone().or_else(|| watch.latest_stats.as_ref().map(stats_json)),
             "world": self.ended.truth,
+            "world_check": self.world.to_json(),
             "recording": self.args.record,
         })
     }
@@ -581,8 +579,21 @@ impl Summary<'_> {
             Some(v) => format!("{v:.1} s of virtual time ({elapsed_s:.1} s wall, {:.1}x real time)", v / elapsed_s),
             None => format!("{elapsed_s:.1} s"),
         };
+        let world = self.world;
+        let conjuncts = world.held.len() + world.problems.len() + world.unchecked.len();
         match &self.failure {
-            None => println!("goal achieved in the simulated world in {took}"),
+            None if world.unchecked.is_empty() => {
+                println!("goal achieved in the simulated world in {took} (each of its {conjuncts} conjuncts checked)")
+            }
+            None => {
+                println!(
+                    "goal achieved in {took}: {} of its {conjuncts} conjuncts checked in the simulated world",
+                    world.held.len()
+                );
+                for unchecked in &world.unchecked {
+                    println!("  not checked, on the planner's word: {unchecked}");
+                }
+            }
             Some(reason) => println!("goal NOT achieved: {reason}"),
         }
         println!("actions executed: {}, replans: {}", watch.actions.len(), watch.replans.len());

@@ -46,4 +46,8 @@ pub fn assert_achieved(summary: &Value, code: i32) {
     assert_eq!(code, 0);
     assert_eq!(summary["loop"]["loop_allocations"], 0, "the executive's loop allocated: {:#}", summary["loop"]);
     assert_eq!(summary["loop"]["loop_frees"], 0, "the executive's loop freed: {:#}", summary["loop"]);
+    let world = &summary["world_check"];
+    assert_eq!(world["problems"], serde_json::json!([]), "{world:#}");
+    assert_eq!(world["unchecked"], serde_json::json!([]), "every goal conjunct is judged in the world: {world:#}");
+    assert!(!world["held"].as_array().unwrap().is_empty(), "{world:#}");
 }

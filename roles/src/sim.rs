@@ -83,6 +83,8 @@ pub struct SimOptions {
     pub noise: f32,
     /// Detection dropout probability.
     pub dropout: f32,
+    /// Identity-confusion probability (a detection names another object of its class).
+    pub confusion: f32,
     /// Pacing.
     pub pacing: Pacing,
     /// Stop after this many ticks.
@@ -98,6 +100,7 @@ impl Default for SimOptions {
             faults: String::new(),
             noise: 0.005,
             dropout: 0.0,
+            confusion: 0.0,
             pacing: Pacing::Realtime,
             max_ticks: None,
         }
@@ -170,6 +173,7 @@ pub fn world_config(options: &SimOptions) -> Result<WorldConfig, SimError> {
         seed: options.seed,
         noise: options.noise,
         dropout: options.dropout,
+        confusion: options.confusion,
         layout,
         faults: FaultSchedule::parse(&options.faults)?,
     })

@@ -15,11 +15,12 @@
 //!         | 'block-door' (':' angle_rad)?       the fridge door cannot open past the angle
 //!         | 'noise:' sigma_m                    detection noise σ (m) from now on
 //!         | 'dropout:' probability              each visible object is missed with this probability
+//!         | 'confuse:' probability              a detection names another object of its class
 //! hand   := 'right' | 'left'
 //! ```
 //!
-//! A range `@a-b` ends the fault at `b` (hide, block-door, slip after N; noise and
-//! dropout return to the world's configured values); instant faults (slip, move)
+//! A range `@a-b` ends the fault at `b` (hide, block-door, slip after N; noise,
+//! dropout and confusion return to the world's configured values); instant faults (slip, move)
 //! take a single time. Example:
 //! `slip@20s,move:cup1:Sideboard@40s,hide:applejuice@10s-15s,block-door@0s`.
 //! Errors name the column (1-based, in characters) of the offending token.
@@ -95,6 +96,14 @@ pub enum Fault {
     },
     /// Ends a [`Fault::Dropout`]: back to the configured dropout.
     EndDropout,
+    /// Each detection names another object of its class (cup2 for cup1) with
+    /// `probability` per frame: identity confusion.
+    Confuse {
+        /// 0 to 1.
+        probability: f32,
+    },
+    /// Ends a [`Fault::Confuse`]: back to the configured confusion.
+    EndConfuse,
 }
 
 impl fmt::Display for Fault {
@@ -117,6 +126,8 @@ impl fmt::Display for Fault {
             Fault::EndNoise => f.write_str("end-noise"),
             Fault::Dropout { probability } => write!(f, "dropout:{probability}"),
             Fault::EndDropout => f.write_str("end-dropout"),
+            Fault::Confuse { probability } => write!(f, "confuse:{probability}"),
+            Fault::EndConfuse => f.write_str("end-confuse"),
         }
     }
 }
@@ -240,7 +251,7 @@ pub enum FaultSpecErrorKind {
     },
     /// A range on a fault that happens at an instant.
     #[error(
-        "`{fault}` happens at an instant and takes no range; ranges are for hide, block-door, noise, dropout \
+        "`{fault}` happens at an instant and takes no range; ranges are for hide, block-door, noise, dropout, confuse \
          and slip:after=N"
     )]
     RangeNotAllowed {
@@ -248,7 +259,7 @@ pub enum FaultSpecErrorKind {
         fault: &'static str,
     },
     /// The fault name is unknown.
-    #[error("unknown fault `{name}`: expected slip, move, hide, block-door, noise or dropout")]
+    #[error("unknown fault `{name}`: expected slip, move, hide, block-door, noise, dropout or confuse")]
     UnknownFault {
         /// The name.
         name: String,
@@ -348,8 +359,7 @@ impl Entry<'_> {
                 Ok(())
             }
             "block-door" => self.block_door(&mut args, when, schedule),
-            "noise" => self.noise_or_dropout(&mut args, true, when, schedule),
-            "dropout" => self.noise_or_dropout(&mut args, false, when, schedule),
+            "noise" | "dropout" | "confuse" => self.sensor_level(&mut args, name, when, schedule),
             other => Err(self.error(name_at, FaultSpecErrorKind::UnknownFault { name: other.to_owned() })),
         }
     }
@@ -469,15 +479,20 @@ impl Entry<'_> {
         Ok(())
     }
 
-    /// `noise:sigma_m` (`noise` true) or `dropout:probability`.
-    fn noise_or_dropout(
+    /// `noise:sigma_m`, `dropout:probability` or `confuse:probability`.
+    fn sensor_level(
         &self,
         args: &mut Args<'_, '_>,
-        noise: bool,
+        name: &str,
         when: When,
         schedule: &mut FaultSchedule,
     ) -> Result<(), FaultSpecError> {
-        let fault_name = if noise { "noise" } else { "dropout" };
+        let noise = name == "noise";
+        let fault_name = match name {
+            "noise" => "noise",
+            "dropout" => "dropout",
+            _ => "confuse",
+        };
         let Some((text, text_at)) = args.next() else {
             let what = if noise { "a standard deviation in m" } else { "a probability" };
             return Err(self.error(args.end(), FaultSpecErrorKind::MissingArgument { fault: fault_name, what }));
@@ -488,10 +503,10 @@ impl Entry<'_> {
             return Err(self.error(text_at, FaultSpecErrorKind::BadNumber { text: text.to_owned(), expected }));
         };
         args.finish(fault_name)?;
-        let (set, end_fault) = if noise {
-            (Fault::Noise { sigma_m: value }, Fault::EndNoise)
-        } else {
-            (Fault::Dropout { probability: value }, Fault::EndDropout)
+        let (set, end_fault) = match fault_name {
+            "noise" => (Fault::Noise { sigma_m: value }, Fault::EndNoise),
+            "dropout" => (Fault::Dropout { probability: value }, Fault::EndDropout),
+            _ => (Fault::Confuse { probability: value }, Fault::EndConfuse),
         };
         schedule.push(when.start, set);
         if let Some(end) = when.end {
@@ -653,6 +668,9 @@ mod tests {
             ("dropout:1.5@1s", 9, "bad number `1.5`: expected a probability"),
             ("dropout:@1s", 9, "bad number ``"),
             ("dropout@1s", 8, "`dropout` needs a probability"),
+            ("confuse:1.5@1s", 9, "bad number `1.5`: expected a probability"),
+            ("confuse@1s", 8, "`confuse` needs a probability"),
+            ("confuse:0.2:x@1s", 13, "unexpected argument `x`"),
         ];
         for (spec, column, message) in cases {
             let err = error(spec);
@@ -706,6 +724,10 @@ mod tests {
             ]
         );
         assert_eq!(Fault::Noise { sigma_m: 0.02 }.to_string(), "noise:0.02");
+        let confusion = FaultSchedule::parse("confuse:0.25@1s-2s").unwrap();
+        let entries: Vec<(u64, Fault)> = confusion.entries().iter().map(|e| (e.tick, e.fault)).collect();
+        assert_eq!(entries, vec![(30, Fault::Confuse { probability: 0.25 }), (60, Fault::EndConfuse)]);
+        assert_eq!(Fault::Confuse { probability: 0.25 }.to_string(), "confuse:0.25");
     }
 
     #[test]

@@ -151,6 +151,56 @@ fn a_dropout_burst_hides_everything_and_the_configured_dropout_returns() {
 }
 
 #[test]
+fn identity_confusion_names_the_other_cup_at_the_true_position_and_ends_with_its_range() {
+    let mut w = world_with("stacked", "confuse:1@0s-20s");
+    let (cup1, cup2) = (w.object_position("cup1").unwrap(), w.object_position("cup2").unwrap());
+    go_to(&mut w, Workspace::Stove);
+    look(&mut w, cup1);
+    assert!(w.tick() < 20 * 30, "still inside the range");
+    assert_eq!(w.confusion(), 1.0);
+    let near = |p: [f32; 3], q: [f32; 3]| (0..3).all(|i| (p[i] - q[i]).abs() < 0.05);
+    let frame = sense(&w);
+    let seen: Vec<_> = frame.detections().iter().filter(|d| d.class == "cup").collect();
+    assert_eq!(seen.len(), 2, "{seen:?}");
+    for d in seen {
+        // Each cup is reported where it is, under the other cup's name.
+        let truth = if near(d.world_point, cup1) { "cup1" } else { "cup2" };
+        assert!(near(d.world_point, cup1) || near(d.world_point, cup2), "{d:?}");
+        assert_ne!(d.id.as_str(), truth, "{d:?}");
+    }
+    idle(&mut w, 20 * 30);
+    assert_eq!(w.confusion(), 0.0, "back to the configured confusion");
+    look(&mut w, cup1);
+    let frame = sense(&w);
+    for d in frame.detections().iter().filter(|d| d.class == "cup") {
+        let truth = if near(d.world_point, w.object_position("cup1").unwrap()) { "cup1" } else { "cup2" };
+        assert_eq!(d.id.as_str(), truth, "exact again: {d:?}");
+    }
+
+    // An object with no look-alike keeps its name, whatever the confusion.
+    let mut w = world_with("make-drink", "confuse:1@0s");
+    let cup = w.object_position("cup1").unwrap();
+    go_to(&mut w, Workspace::Stove);
+    look(&mut w, cup);
+    assert!(sense(&w).detections().iter().any(|d| d.id == "cup1"));
+}
+
+#[test]
+fn identity_confusion_off_leaves_every_draw_of_a_seed_as_it_was() {
+    // The same world with confusion configured but never drawn true (p = 0)
+    // senses exactly what one without it does: confusion has a stream of its own.
+    let run = |faults: &str| {
+        let mut w = world_with("stacked", faults);
+        go_to(&mut w, Workspace::Stove);
+        let cup = w.object_position("cup1").unwrap();
+        look(&mut w, cup);
+        sense(&w).detections().iter().map(|d| (d.id, d.world_point.map(f32::to_bits))).collect::<Vec<_>>()
+    };
+    assert_eq!(run(""), run("confuse:0@0s"));
+    assert_ne!(run(""), run("confuse:1@0s"), "the positive control: confusion on changes the names");
+}
+
+#[test]
 fn faults_scheduled_later_count_from_the_current_tick() {
     let mut w = world_with("make-drink", "");
     idle(&mut w, 100);

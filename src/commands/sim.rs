@@ -39,6 +39,9 @@ pub struct SimArgs {
     /// Probability that a visible object is not detected in a frame.
     #[arg(long, default_value_t = 0.0)]
     dropout: f32,
+    /// Probability that a detection names another object of its class (cup2 for cup1).
+    #[arg(long, default_value_t = 0.0)]
+    confusion: f32,
     /// Step at 30 Hz of wall-clock time (the default).
     #[arg(long, overrides_with = "no_realtime")]
     realtime: bool,
@@ -63,6 +66,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         faults: args.faults,
         noise: args.noise,
         dropout: args.dropout,
+        confusion: args.confusion,
         pacing: match args.clock.clock {
             ClockKind::Virtual => Pacing::Virtual { hold: args.hold },
             ClockKind::Wall if args.no_realtime && !args.realtime => Pacing::Lockstep,

@@ -24,12 +24,15 @@ use spoac_perception::kitchen::{
 impl World {
     /// Builds the kitchen, places the layout's objects and lets them settle.
     pub fn new(config: WorldConfig) -> Result<World, WorldError> {
-        let WorldConfig { seed, noise, dropout, layout, faults } = config;
+        let WorldConfig { seed, noise, dropout, confusion, layout, faults } = config;
         if !(noise.is_finite() && noise >= 0.0) {
             return Err(WorldError::BadSensorConfig { what: "noise", value: noise, expected: "at least 0 m" });
         }
         if !(0.0..=1.0).contains(&dropout) {
             return Err(WorldError::BadSensorConfig { what: "dropout", value: dropout, expected: "0 to 1" });
+        }
+        if !(0.0..=1.0).contains(&confusion) {
+            return Err(WorldError::BadSensorConfig { what: "confusion", value: confusion, expected: "0 to 1" });
         }
         validate_layout(&layout)?;
         check_fault_objects(&faults, layout.name, |id| layout.objects.iter().any(|o| o.id == *id))?;
@@ -74,8 +77,10 @@ impl World {
             seed,
             noise,
             dropout,
+            confusion,
             configured_noise: noise,
             configured_dropout: dropout,
+            configured_confusion: confusion,
             layout_name: layout.name,
             tick: 0,
             base_pose,

@@ -96,6 +96,10 @@ impl World {
                 self.dropout = if probability.is_finite() { probability.clamp(0.0, 1.0) } else { 0.0 };
             }
             Fault::EndDropout => self.dropout = self.configured_dropout,
+            Fault::Confuse { probability } => {
+                self.confusion = if probability.is_finite() { probability.clamp(0.0, 1.0) } else { 0.0 };
+            }
+            Fault::EndConfuse => self.confusion = self.configured_confusion,
         }
         Ok(())
     }
@@ -119,6 +123,11 @@ impl World {
     /// Detection noise σ (m) and dropout probability in force now.
     pub fn sensor_noise(&self) -> (f32, f32) {
         (self.noise, self.dropout)
+    }
+
+    /// Identity-confusion probability in force now.
+    pub fn confusion(&self) -> f32 {
+        self.confusion
     }
 
     /// A spot on `surface` for object `i`, away from the other objects.

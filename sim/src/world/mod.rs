@@ -120,6 +120,9 @@ pub struct WorldConfig {
     pub noise: f32,
     /// Probability that a visible object is not detected in a frame.
     pub dropout: f32,
+    /// Probability that a detection names another object of its class (identity
+    /// confusion; 0 by default: identity, class, colour and size are exact).
+    pub confusion: f32,
     /// Initial layout ([`Layout::preset`]).
     pub layout: Layout,
     /// Faults applied while stepping.
@@ -127,9 +130,16 @@ pub struct WorldConfig {
 }
 
 impl Default for WorldConfig {
-    /// `make-drink`, seed 0, 5 mm noise, no dropout, no faults.
+    /// `make-drink`, seed 0, 5 mm noise, no dropout, no confusion, no faults.
     fn default() -> Self {
-        WorldConfig { seed: 0, noise: 0.005, dropout: 0.0, layout: Layout::make_drink(), faults: FaultSchedule::new() }
+        WorldConfig {
+            seed: 0,
+            noise: 0.005,
+            dropout: 0.0,
+            confusion: 0.0,
+            layout: Layout::make_drink(),
+            faults: FaultSchedule::new(),
+        }
     }
 }
 
@@ -283,11 +293,13 @@ struct Operator {
 pub struct World {
     physics: PhysicsWorld,
     seed: u64,
-    /// Detection noise and dropout in force (a fault may change them) and as configured.
+    /// Detection noise, dropout and confusion in force (a fault may change them) and as configured.
     noise: f32,
     dropout: f32,
+    confusion: f32,
     configured_noise: f32,
     configured_dropout: f32,
+    configured_confusion: f32,
     layout_name: &'static str,
     tick: u64,
     base_pose: [f32; 3],

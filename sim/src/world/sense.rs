@@ -1,6 +1,13 @@
 //! Sensing: the tick's [`SensorFrame`] — proprioception exactly, the door, and
 //! camera detections with seeded noise and dropout. A pure function of the
 //! world state, the seed and the tick: it never changes the world.
+//!
+//! The noise perturbs only each detection's position. Identity, class, colour
+//! and size are exact unless identity confusion is on (`confusion`, the
+//! `confuse:p` fault): then a detection names, with that probability, another
+//! object of the same class (its class, colour and size with it) at the true
+//! object's position. Confusion draws from a stream of its own, so turning it on
+//! leaves every other draw of a seed as it was.
 
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::Ray;
@@ -11,7 +18,11 @@ use spoac_ipc_schema::{BaseState, Detection, DoorState, HAND_COUNT, HandState, N
 
 use super::geometry::{arr, base_to_world, v, wrap_angle};
 use super::{CAMERA_HALF_ANGLE, CAMERA_OFFSET, CAMERA_RANGE, HEAD_PAN_LIMITS, HEAD_TILT_LIMITS, Holding, World};
+use crate::layout::ObjectSpec;
 use crate::rng::SplitMix64;
+
+/// Mixed into the seed for the identity-confusion draws (a stream apart from the noise's).
+const CONFUSION_STREAM: u64 = 0x6964_656e_7469_7479;
 use spoac_perception::kitchen;
 
 impl World {
@@ -40,6 +51,7 @@ impl World {
             handle: kitchen::handle_position(angle),
         });
         let mut rng = SplitMix64::stream(self.seed, self.tick);
+        let mut confusion_rng = SplitMix64::stream(self.seed ^ CONFUSION_STREAM, self.tick);
         let camera = self.camera_position();
         let view = self.camera_direction();
         for object in &self.objects {
@@ -48,6 +60,8 @@ impl World {
             let noise = [rng.gaussian(self.noise), rng.gaussian(self.noise), rng.gaussian(self.noise)];
             let dropped = rng.chance(self.dropout);
             let confidence_noise = rng.symmetric(0.03);
+            let confused = confusion_rng.chance(self.confusion);
+            let pick = (confusion_rng.next_u64() % self.objects.len() as u64) as usize;
             if object.hidden || object.handed_over || object.primary.is_some() || dropped {
                 continue;
             }
@@ -55,18 +69,27 @@ impl World {
             let Some(off_axis) = self.visible_from(camera, view, centre, object.body) else { continue };
             let ratio = off_axis / CAMERA_HALF_ANGLE;
             let confidence = (0.95 - 0.25 * ratio * ratio + confidence_noise).clamp(0.0, 1.0);
+            let seen_as = if confused { self.look_alike(object.spec.id, object.spec.class, pick) } else { None };
+            let spec = seen_as.unwrap_or(&object.spec);
             let detection = Detection {
-                id: object.spec.id,
-                class: object.spec.class,
-                colour: object.spec.colour,
+                id: spec.id,
+                class: spec.class,
+                colour: spec.colour,
                 world_point: [centre.x + noise[0], centre.y + noise[1], centre.z + noise[2]],
-                size: object.spec.size,
+                size: spec.size,
                 confidence,
             };
             if frame.push_detection(detection).is_err() {
                 break;
             }
         }
+    }
+
+    /// Another object of `class` than `id`, the `pick`-th one cyclically from
+    /// the start of the object list (`None` when it is the only one of its class).
+    fn look_alike(&self, id: Name, class: Name, pick: usize) -> Option<&ObjectSpec> {
+        let n = self.objects.len();
+        (0..n).map(|k| &self.objects[(pick + k) % n].spec).find(|s| s.class == class && s.id != id)
     }
 
     /// The off-axis angle at which `point` is seen, if it is in the cone and range

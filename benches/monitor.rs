@@ -154,12 +154,12 @@ fn table() {
     let cases = [("replan-after-failed-grasp", &failed), ("replan-after-moved-cup", &moved)];
     println!();
     println!(
-        "replanning ({RUNS} runs each; µs)      p50      p90      p99    p99.9      max  p50 / baseline  target < 1 ms"
+        "replanning ({RUNS} runs each; µs)      p50      p90      p99    p99.9      max  replan ÷ plan from start (p50)  target < 1 ms"
     );
     let row = |name: &str, h: &Histogram<u64>, ratio: Option<f64>, verdict: &str| {
         let us = |q: f64| h.value_at_quantile(q) as f64 / 1e3;
         println!(
-            "{name:<36} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1}  {:>14}  {verdict}",
+            "{name:<36} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1}  {:>30}  {verdict}",
             us(0.5),
             us(0.9),
             us(0.99),

@@ -94,7 +94,12 @@ fn introduction(results: &TransportResults, clock: &Summary) -> (String, String)
         micros(clock.p50),
         micros(clock.p999)
     ));
-    markdown.push_str(&table_header(&["size", "path", "mode"], &["wire bytes", "÷ uds p50", "÷ crossbeam p50"]));
+    // ÷ uds: handing over a sample through shared memory vs encoding + sending +
+    // decoding it over a Unix socket; ÷ crossbeam: vs an in-process channel.
+    markdown.push_str(&table_header(
+        &["size", "path", "mode"],
+        &["wire bytes", "÷ uds p50 (hand over vs encode+send+decode)", "÷ crossbeam p50"],
+    ));
     (text, markdown)
 }
 

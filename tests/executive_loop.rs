@@ -99,7 +99,16 @@ fn the_audit_counts_a_single_allocation_and_free_in_the_loop() {
     let _sim = spawn(&["sim", "--group", &group], "sim ready");
     let ticks = 150;
     let executive = Command::new(env!("CARGO_BIN_EXE_spoac"))
-        .args(["executive", "--group", &group, "--ticks", &ticks.to_string(), "--json", "--test-allocate-at-tick", "100"])
+        .args([
+            "executive",
+            "--group",
+            &group,
+            "--ticks",
+            &ticks.to_string(),
+            "--json",
+            "--test-allocate-at-tick",
+            "100",
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()

@@ -128,6 +128,26 @@ fn start_action_runs_through_starting_started_finished() {
 }
 
 #[test]
+fn queue_empty_is_published_when_the_queue_becomes_empty_not_on_every_idle_tick() {
+    let mut rig = Rig::new("make-drink", &[]);
+    let empties = |rig: &Rig| rig.events.iter().filter(|e| e.kind == CeaEventKind::QueueEmpty).count();
+    for _ in 0..30 {
+        rig.step(&[]);
+    }
+    assert_eq!(empties(&rig), 1, "a second of idle ticks announces the empty queue once");
+    let look = rig.oac("look-around", &[]);
+    rig.command(CeaCommandKind::StartAction, look);
+    rig.finished(&look, 600);
+    for _ in 0..30 {
+        rig.step(&[]);
+    }
+    assert_eq!(empties(&rig), 2, "once more when the OAC has ended and the queue is empty again");
+    let last_work = rig.events.iter().rposition(|e| e.action.instance_id == look.instance_id).unwrap();
+    let after: Vec<CeaEventKind> = rig.events[last_work + 1..].iter().map(|e| e.kind).collect();
+    assert_eq!(after.first(), Some(&CeaEventKind::QueueEmpty), "{after:?}");
+}
+
+#[test]
 fn inject_runs_before_what_was_queued() {
     let mut rig = Rig::new("make-drink", &[]);
     let go = rig.oac("move", &["Sideboard", "Stove"]);

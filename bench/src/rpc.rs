@@ -204,11 +204,9 @@ pub fn run(config: &RpcConfig) -> Result<Vec<RpcService>, BenchError> {
                 latency: uds,
             },
         ],
-        note: "`spoac planner` sleeps on its snapshot subscriber's wake-up listener with a 5 ms timeout \
-               (planner::service::WAKE_TIMEOUT), not on plan/info's: a PlannerInfo request waits until the \
-               next snapshot or that timeout, and iceoryx2's Listener::timed_wait sleeps longer than asked \
-               (see the timed waits below), so this round trip measures the planner's wake-up policy, not \
-               the transport."
+        note: "`spoac planner` sleeps on a waitset over all its listeners (snapshots, events, plan \
+               commands, plan/info, definitions): a PlannerInfo request wakes it at once (target: p50 \
+               at most 100 µs; it was 12 ms while the planner slept on the snapshot listener's timed wait)."
             .into(),
     };
     Ok(vec![ltm, planner])

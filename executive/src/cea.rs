@@ -119,6 +119,9 @@ pub struct Cea<P: Perception, C: ConfigSource> {
     stack: [Option<Frame>; MAX_YIELD_DEPTH],
     depth: usize,
     paused: bool,
+    /// `QueueEmpty` was published since the executive last had work: it goes
+    /// out when the queue becomes empty, not on every idle tick.
+    idle_announced: bool,
     tick: u64,
     now_ns: u64,
     event_sequence: u64,
@@ -168,6 +171,7 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
             stack: [const { None }; MAX_YIELD_DEPTH],
             depth: 0,
             paused: false,
+            idle_announced: false,
             tick: 0,
             now_ns,
             event_sequence: 0,
@@ -254,6 +258,9 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
             self.poll_config();
             self.dispatch_and_apply();
         }
+        if self.depth != 0 || !self.queue.is_empty() {
+            self.idle_announced = false;
+        }
         if self.depth == 0 && self.queue.is_empty() && !self.paused {
             self.ask_for_instructions();
             // An answer (an exploration move) starts now, too.
@@ -297,6 +304,7 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
         };
         match result {
             Ok(()) => {
+                self.idle_announced = false;
                 self.emit(CeaEventKind::ActionQueued, oac, ActionOutcome::None, FailureReason::None);
                 true
             }
@@ -686,9 +694,13 @@ impl<P: Perception, C: ConfigSource> Cea<P, C> {
     }
 
     fn ask_for_instructions(&mut self) {
-        self.emit(CeaEventKind::QueueEmpty, OacInstance::NONE, ActionOutcome::None, FailureReason::None);
+        if !self.idle_announced {
+            self.emit(CeaEventKind::QueueEmpty, OacInstance::NONE, ActionOutcome::None, FailureReason::None);
+            self.idle_announced = true;
+        }
         // Not dispatched as an event to avoid a chatty loop: QueueEmpty goes out
-        // once per idle tick to listeners, and controllers get the direct call.
+        // to listeners once each time the queue becomes empty, and controllers get
+        // the direct call on every idle tick.
         self.dispatched = self.events.len();
         {
             let view = View {

@@ -145,7 +145,10 @@ impl GroundTruth {
                 None => unknown_object(x),
                 Some(o) => verdict(
                     o.on_top_of.as_deref() == Some(*y),
-                    format!("{x} is not on top of {y} in the world (on {})", o.on_top_of.as_deref().unwrap_or("nothing")),
+                    format!(
+                        "{x} is not on top of {y} in the world (on {})",
+                        o.on_top_of.as_deref().unwrap_or("nothing")
+                    ),
                 ),
             },
             ("onSurface", [x]) => match self.object(x) {
@@ -165,11 +168,17 @@ impl GroundTruth {
                 } else {
                     ((DOOR_CLOSED_RAD..DOOR_OPEN_RAD).contains(&angle), "partly open")
                 };
-                verdict(holds, format!("the fridge door is not {state} at {:.2} rad in the world", self.fridge_door_angle))
+                verdict(
+                    holds,
+                    format!("the fridge door is not {state} at {:.2} rad in the world", self.fridge_door_angle),
+                )
             }
             ("robotLocation", [l]) => verdict(
                 self.robot_location.as_deref() == Some(*l),
-                format!("the robot is at {} in the world, not at {l}", self.robot_location.as_deref().unwrap_or("no workspace")),
+                format!(
+                    "the robot is at {} in the world, not at {l}",
+                    self.robot_location.as_deref().unwrap_or("no workspace")
+                ),
             ),
             ("isObject", [x]) => verdict(self.object(x).is_some(), format!("the world has no object {x}")),
             ("isHand", [h]) => verdict(hand(h).is_some(), format!("the world has no hand {h}")),

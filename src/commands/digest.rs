@@ -64,8 +64,8 @@ impl Default for Digest {
 }
 
 impl Digest {
-    /// An executive event. `QueueEmpty` (every idle tick) is counted as a gap
-    /// check only: it says nothing was decided.
+    /// An executive event. `QueueEmpty` (published when the queue becomes
+    /// empty) is counted as a gap check only: it says nothing was decided.
     pub fn cea_event(&mut self, event: &CeaEvent) {
         if let Some(last) = self.last_event_sequence
             && event.sequence > last + 1

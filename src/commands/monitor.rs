@@ -157,7 +157,7 @@ impl MonitorModel {
             CeaEventKind::ActionQueued => format!("queued {action} (queue {})", event.queue_len),
             CeaEventKind::QueueFull => format!("queue full, refused {action}"),
             CeaEventKind::CommandRejected => format!("rejected {action}: {}", event.reason),
-            CeaEventKind::QueueEmpty => return, // every idle tick would flood the list
+            CeaEventKind::QueueEmpty => return, // the queue line already shows it empty
             other => format!("{other:?}").to_lowercase(),
         };
         if let Some(cea) = &mut self.cea {

@@ -161,10 +161,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     std::thread::sleep(Duration::from_millis(300));
     let ended = group_processes.stop();
     let world = match &ended.truth {
-        Some(truth) => super::world_check::check_goal(truth, &formula).unwrap_or_else(|e| WorldCheck {
-            unchecked: vec![format!("the goal ({e})")],
-            ..WorldCheck::default()
-        }),
+        Some(truth) => super::world_check::check_goal(truth, &formula)
+            .unwrap_or_else(|e| WorldCheck { unchecked: vec![format!("the goal ({e})")], ..WorldCheck::default() }),
         None => WorldCheck {
             problems: vec!["the simulator's ground truth was not available".to_owned()],
             ..WorldCheck::default()

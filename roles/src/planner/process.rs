@@ -1,6 +1,7 @@
 //! The planner's process: its iceoryx2 ports around a [`PlannerCore`].
 
 use core::sync::atomic::{AtomicBool, Ordering};
+use std::rc::Rc;
 use std::time::Duration;
 
 use spoac_ipc_schema::docs::{
@@ -16,6 +17,10 @@ use spoac_ipc_schema::{
 };
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
+
+use spoac_ipc_schema::Ipc;
+use spoac_ipc_schema::iceoryx2::prelude::{CallbackProgression, SignalHandlingMode, WaitSetBuilder};
+use spoac_ipc_schema::iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 
 use super::WAKE_TIMEOUT;
 use super::core::{DomainError, PlanCommandFollowUp, PlannerCore};
@@ -64,6 +69,21 @@ pub enum PlannerError {
     /// The group runs on another clock.
     #[error(transparent)]
     Clock(#[from] ClockMismatch),
+    /// The waitset over the planner's listeners could not be created.
+    #[error("cannot create the planner's waitset")]
+    WaitSetCreate(#[source] WaitSetCreateError),
+    /// A port's wake-up listener could not be attached to the waitset.
+    #[error("cannot attach {service} to the planner's waitset")]
+    WaitSetAttach {
+        /// The service.
+        service: String,
+        /// What iceoryx2 said.
+        #[source]
+        source: WaitSetAttachmentError,
+    },
+    /// Waiting on the waitset failed.
+    #[error("waiting on the planner's waitset failed")]
+    WaitSetRun(#[source] WaitSetRunError),
 }
 
 /// Asking the executive for its state failed.
@@ -161,7 +181,8 @@ impl Ports {
 /// The `spoac planner` process: the state machine and its ports.
 pub struct PlannerRole {
     core: PlannerCore,
-    ports: Ports,
+    /// Shared with the serve loop's waitset, which borrows their listeners.
+    ports: Rc<Ports>,
     group: String,
     scenario: String,
     search: SearchConfig,
@@ -201,7 +222,7 @@ impl Role for PlannerRole {
             ClockKind::Virtual => Some(ClockFollower::open(transport, ClockPhase::Think)?),
             ClockKind::Wall => None,
         };
-        let ports = Ports::open(transport)?;
+        let ports = Rc::new(Ports::open(transport)?);
         // The executive kept the goal of the planner before this one.
         match ask_executive(transport) {
             Ok(Some(info)) if info.goal_active => {
@@ -235,13 +256,31 @@ impl Role for PlannerRole {
         if let Some(clock) = self.clock.take() {
             return Ok(self.serve_virtual(&clock, stop));
         }
+        // One waitset over every listener the planner has: a snapshot, an event,
+        // a plan command, a plan/info or definitions request each wakes it at
+        // once (epoll), instead of the next snapshot or a timed wait's jiffies.
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>()
+            .map_err(PlannerError::WaitSetCreate)?;
+        let attach = |listener, service: &str| {
+            waitset
+                .attach_notification(listener)
+                .map_err(|source| PlannerError::WaitSetAttach { service: service.to_owned(), source })
+        };
+        let ports = Rc::clone(&self.ports);
+        let _guards = [
+            attach(ports.snapshots.listener(), ports.snapshots.service())?,
+            attach(ports.cea_events.listener(), ports.cea_events.service())?,
+            attach(ports.plan_commands.listener(), ports.plan_commands.service())?,
+            attach(ports.info.listener(), ports.info.service())?,
+            attach(ports.definitions.listener(), ports.definitions.service())?,
+        ];
         while !stop.load(Ordering::SeqCst) {
-            // The stop signal also interrupts the wait: that is the way out, not a problem.
-            if let Err(e) = self.ports.snapshots.wait(WAKE_TIMEOUT)
-                && !stop.load(Ordering::SeqCst)
-            {
-                report("waiting", &e);
-            }
+            // Wake-ups are dropped before the work, so one that arrives during it
+            // ends the next wait at once.
+            let _ = self.ports.snapshots.clear_wakeups();
+            self.clear_wakeups();
             // Commands first, then the executive's events and snapshots in tick
             // order: a boundary is judged on a snapshot taken after the event.
             self.take_plan_commands();
@@ -249,7 +288,10 @@ impl Role for PlannerRole {
             self.send_outputs();
             self.answer_info();
             self.answer_definitions();
-            self.clear_wakeups();
+            // Returns on a wake-up, after WAKE_TIMEOUT, or when a signal interrupts it.
+            waitset
+                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, WAKE_TIMEOUT)
+                .map_err(PlannerError::WaitSetRun)?;
         }
         self.summary.replans = self.core.replans();
         Ok(self.summary)

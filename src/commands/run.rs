@@ -322,8 +322,6 @@ fn task_goal(transport: &Transport, args: &RunArgs, group: &str) -> anyhow::Resu
     Ok(formula)
 }
 
-/// Every object the goal wants on the sideboard (`objLocation(x, Sideboard)`).
-
 /// What the run saw on the group's event streams.
 struct Watch {
     plan_events: TopicSubscriber<PlannerEvent>,

@@ -124,8 +124,11 @@ impl<'a> Reach<'a> {
                 }
             }
         }
-        // Exclusive sets: initial members imply their twins.
-        for a in self.reached.clone() {
+        // Exclusive sets: initial members imply their twins, queued in atom
+        // order (not the hash set's, which differs from one set to the next).
+        let mut initial: Vec<GAtom> = self.reached.iter().cloned().collect();
+        initial.sort();
+        for a in initial {
             self.push_implied(&a);
         }
         let mut found = Vec::new();

@@ -94,3 +94,60 @@ fn blind_uniform_cost_search_confirms_the_thesis_optima() {
         }
     }
 }
+
+/// Two exclusive sets, each with one member known: the others' negations are
+/// implied, and each schema is triggered by one set's negations.
+const KX_DOMAIN: &str = "domain kx-order
+action mark-place(?x)
+pre:
+    K(isPlace(?x)) & K(!at(?x))
+eff:
+    add(Kf, markedPlace(?x))
+action mark-colour(?y)
+pre:
+    K(isColour(?y)) & K(!col(?y))
+eff:
+    add(Kf, markedColour(?y))
+action stay(?x)
+pre:
+    K(at(?x))
+eff:
+    add(Kf, at(?x))
+action keep(?y)
+pre:
+    K(col(?y))
+eff:
+    add(Kf, col(?y))
+";
+
+const KX_TASK: &str = "task kx-order
+init:
+    K(isPlace(p1)) & K(isPlace(p2)) & K(isPlace(p3)) & K(isPlace(p4)) &
+    K(isColour(red)) & K(isColour(green)) & K(isColour(blue)) & K(isColour(grey)) &
+    K(at(p1)) & K(col(red))
+kx:
+    K(at(p1)) | K(at(p2)) | K(at(p3)) | K(at(p4))
+kx:
+    K(col(red)) | K(col(green)) | K(col(blue)) | K(col(grey))
+goal:
+    K(markedPlace(p2)) & K(markedColour(green))
+";
+
+#[test]
+fn grounding_orders_operators_alike_every_time() {
+    // Each grounding's hash sets get other random keys: an order taken from
+    // one would show as a different operator order here (checked: queueing the
+    // initial atoms through a hash set makes this fail).
+    let domain = parse_domain(KX_DOMAIN).unwrap();
+    let task = parse_task(KX_TASK).unwrap();
+    let order = || {
+        let ir = crate::pks::compile_for_tests(&domain, &task.state, &task.goal);
+        let gt = crate::ground::ground(&ir).unwrap();
+        gt.ops.iter().map(|op| (op.schema, op.args.clone())).collect::<Vec<_>>()
+    };
+    let first = order();
+    assert!(first.len() >= 8, "{first:?}");
+    for _ in 0..16 {
+        assert_eq!(order(), first);
+    }
+}

@@ -1,4 +1,5 @@
-//! A real `spoac run --record` (four role processes and the recorder), its file
+//! A real `spoac run --clock virtual --record` (four role processes and the
+//! recorder, all in the clock's barrier), its file
 //! read back with the `mcap` crate's own reader — not SPOAC's — and checked as a
 //! person opening it would need it: every CEA event there, OAC starts and ends in
 //! pairs, Foxglove's channels decodable against their schemas, both objects in the
@@ -109,7 +110,18 @@ fn a_recorded_make_drink_reads_back_inspects_and_replays_its_decisions() {
     let dir = std::env::temp_dir().join(format!("spoac-record-run-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("make-drink.mcap");
-    let run = spoac(&["run", "--format", "json", "--timeout-s", "420", "--record", file.to_str().unwrap()]);
+    // On virtual time: the recorder is in the clock's barrier, so it must miss nothing.
+    let run = spoac(&[
+        "run",
+        "--clock",
+        "virtual",
+        "--format",
+        "json",
+        "--timeout-s",
+        "420",
+        "--record",
+        file.to_str().unwrap(),
+    ]);
     assert!(run.status.success(), "spoac run failed\n{}", text(&run));
 
     let channels = read_independently(&file);

@@ -189,6 +189,13 @@ fn a_role_on_another_clock_than_its_group_is_refused_naming_both() {
             "{role}: {stderr}"
         );
     }
+    // A recorder on the wall clock would not be in the barrier and miss most of a tick's samples.
+    let file = std::env::temp_dir().join(format!("{group}.mcap"));
+    let output = spoac(&["record", "--group", &group, "--clock", "wall", "--output", file.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "a wall-clock recorder started in a virtual group");
+    assert!(stderr.contains("record was started with --clock wall"), "{stderr}");
+    let _ = std::fs::remove_file(&file);
     let _ = sim.kill();
     let _ = sim.wait();
     // A wall sim refuses nothing of a group that has nobody on the clock, and

@@ -104,7 +104,7 @@ impl GroupRole {
 
     /// Whether `spoac <role>` keeps time and takes `--clock` (the launch file's clock goes there).
     pub const fn takes_clock(self) -> bool {
-        matches!(self, GroupRole::Sim | GroupRole::Executive | GroupRole::Planner)
+        matches!(self, GroupRole::Sim | GroupRole::Executive | GroupRole::Planner | GroupRole::Record)
     }
 }
 

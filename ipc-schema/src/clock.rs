@@ -12,7 +12,11 @@
 //! 2. [`ClockPhase::Think`] (tick N): the planner reads everything the executive
 //!    published, plans (which takes no virtual time), publishes its commands and
 //!    acks on [`CLOCK_PLANNER`](crate::services::CLOCK_PLANNER);
-//! 3. the sim steps 1/30 s and publishes frame N+1.
+//! 3. [`ClockPhase::Record`] (tick N): a recorder, if the group has one, takes
+//!    everything of the tick (frame N, the executive's and the planner's
+//!    outputs) and acks on [`CLOCK_RECORDER`](crate::services::CLOCK_RECORDER),
+//!    so that a recording on virtual time misses nothing;
+//! 4. the sim steps 1/30 s and publishes frame N+1.
 //!
 //! A participant is in the barrier while its ack publisher exists: one that dies
 //! leaves it (once its node is found dead) and rejoins by opening the publisher
@@ -96,6 +100,8 @@ pub enum ClockPhase {
     Act,
     /// The planner reads what the tick produced.
     Think,
+    /// A recorder takes what the tick produced.
+    Record,
 }
 
 /// One phase of one virtual tick, published by the sim on `clock/tick`.

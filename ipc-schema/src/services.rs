@@ -23,6 +23,7 @@
 //! | [`CLOCK_TICK`] | `clock/tick` | pub/sub, history 1 (virtual time only) |
 //! | [`CLOCK_EXECUTIVE`] | `clock/executive` | pub/sub (virtual time only) |
 //! | [`CLOCK_PLANNER`] | `clock/planner` | pub/sub (virtual time only) |
+//! | [`CLOCK_RECORDER`] | `clock/recorder` | pub/sub (virtual time, with a recorder) |
 //!
 //! Each service has a wake-up event service of the same name: publishers and
 //! clients notify it after sending, so readers that are not the 30 Hz loop can
@@ -165,16 +166,18 @@ pub const SIM_CONTROL: Rpc<[u8], [u8]> = Rpc::new("sim/control", 4, 2);
 /// Virtual time ([`crate::clock`]): sim → executive, planner and observers, one
 /// sample per phase of a tick. History 1: a participant that joins late starts
 /// from the newest.
-pub const CLOCK_TICK: Topic<ClockTick> = Topic::new("clock/tick", 1, 4, 1, 16);
+pub const CLOCK_TICK: Topic<ClockTick> = Topic::new("clock/tick", 1, 8, 1, 16);
 /// Virtual time: the executive is done with a tick's [`crate::ClockPhase::Act`].
 /// Two publishers: a restarted executive while its dead predecessor is not yet
 /// cleaned up.
 pub const CLOCK_EXECUTIVE: Topic<ClockAck> = Topic::new("clock/executive", 0, 4, 2, 2);
 /// Virtual time: the planner is done with a tick's [`crate::ClockPhase::Think`].
 pub const CLOCK_PLANNER: Topic<ClockAck> = Topic::new("clock/planner", 0, 4, 2, 2);
+/// Virtual time: a recorder is done with a tick's [`crate::ClockPhase::Record`].
+pub const CLOCK_RECORDER: Topic<ClockAck> = Topic::new("clock/recorder", 0, 4, 2, 2);
 
 /// Every service path, for tools that list or clean a group.
-pub const ALL_PATHS: [&str; 17] = [
+pub const ALL_PATHS: [&str; 18] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
@@ -192,6 +195,7 @@ pub const ALL_PATHS: [&str; 17] = [
     CLOCK_TICK.path,
     CLOCK_EXECUTIVE.path,
     CLOCK_PLANNER.path,
+    CLOCK_RECORDER.path,
 ];
 
 /// The full iceoryx2 service name of `path` in `group`: `spoac/<group>/<path>`.

@@ -33,9 +33,10 @@ use spoac_ipc_schema::exact::ExactBytes;
 use spoac_ipc_schema::iceoryx2::prelude::ZeroCopySend;
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
-    CeaCommand, CeaEvent, LoopStats, MotorCommand, PlanCommand, PlannerEvent, SensorFrame, StmSnapshot,
-    TopicSubscriber, Transport, TransportError,
+    CeaCommand, CeaEvent, ClockKind, ClockMismatch, ClockPhase, LoopStats, MotorCommand, PlanCommand, PlannerEvent,
+    SensorFrame, StmSnapshot, TopicSubscriber, Transport, TransportError,
 };
+use spoac_roles::clock::ClockFollower;
 
 use crate::ask::{AskOptions, ask_loop};
 use crate::channels::{RECORDED_TOPICS, RecorderStats, TopicId, single_publisher, topic_id};
@@ -79,12 +80,22 @@ pub struct RecorderOptions {
     pub truth: bool,
     /// Write Foxglove's well-known channels (scene, frames, logs, plan) beside the raw ones.
     pub foxglove: bool,
+    /// The group's clock. On virtual time a file recorder joins the barrier
+    /// ([`ClockPhase::Record`]): each tick waits until it has taken everything of
+    /// the tick, and it waits for its writer instead of dropping, so nothing is
+    /// missed. The live view stays an observer.
+    pub clock: ClockKind,
 }
 
 impl RecorderOptions {
     /// Everything on, to `output`.
     pub fn new(output: impl Into<PathBuf>) -> RecorderOptions {
-        RecorderOptions { output: Destination::File(output.into()), truth: true, foxglove: true }
+        RecorderOptions {
+            output: Destination::File(output.into()),
+            truth: true,
+            foxglove: true,
+            clock: ClockKind::Wall,
+        }
     }
 }
 
@@ -95,6 +106,9 @@ pub enum RecorderError {
     /// A port could not be opened.
     #[error(transparent)]
     Transport(#[from] TransportError),
+    /// The group runs on another clock.
+    #[error(transparent)]
+    Clock(#[from] ClockMismatch),
     /// The file could not be created or written.
     #[error(transparent)]
     Write(#[from] WriteError),
@@ -229,6 +243,8 @@ struct Tally {
     last: [Option<u64>; RECORDED_TOPICS.len()],
     offset: i128,
     queue: Sender<Item>,
+    /// Virtual time: block on a full writer queue (the group waits) instead of dropping.
+    wait_for_writer: bool,
 }
 
 impl Tally {
@@ -244,9 +260,13 @@ impl Tally {
             let publish_ns = value.sent_ns().map_or(log_ns, |ns| to_unix(ns, self.offset));
             drop(sample);
             self.stats.received[id] += 1;
-            if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) =
-                self.queue.try_send(Item::Message { topic: id, publish_ns, log_ns, bytes })
-            {
+            let item = Item::Message { topic: id, publish_ns, log_ns, bytes };
+            let sent = if self.wait_for_writer {
+                self.queue.send(item).is_ok()
+            } else {
+                !matches!(self.queue.try_send(item), Err(TrySendError::Full(_) | TrySendError::Disconnected(_)))
+            };
+            if !sent {
                 self.stats.received[id] -= 1;
                 self.stats.dropped[id] += 1;
             }
@@ -278,6 +298,8 @@ pub struct Recorder {
     asker: Option<JoinHandle<()>>,
     ask_stop: Arc<AtomicBool>,
     truths: Receiver<AskReport>,
+    /// Virtual time: the recorder's place in the barrier.
+    clock: Option<ClockFollower>,
     group: String,
 }
 
@@ -331,6 +353,17 @@ impl spoac_roles::Role for Recorder {
 
     fn open(options: RecorderOptions, transport: &Transport) -> Result<Recorder, RecorderError> {
         let offset = monotonic_to_unix_ns();
+        let clock = match (&options.output, options.clock) {
+            (Destination::File(_), clock) => {
+                spoac_roles::clock::check_group_clock(transport, "record", clock)?;
+                match clock {
+                    // On the clock before any port: nothing of a tick is published unseen.
+                    ClockKind::Virtual => Some(ClockFollower::open(transport, ClockPhase::Record)?),
+                    ClockKind::Wall => None,
+                }
+            }
+            (Destination::Live(_), _) => None,
+        };
         let (file, output) = match &options.output {
             Destination::File(path) => {
                 let info = RecordingInfo { group: transport.group().to_owned(), monotonic_to_unix_ns: offset };
@@ -367,8 +400,20 @@ impl spoac_roles::Role for Recorder {
         } else {
             None
         };
-        let tally = Tally { stats: RecorderStats::new(), last: [None; RECORDED_TOPICS.len()], offset, queue };
-        Ok(Recorder { ports, tally, output, writer, asker, ask_stop, truths, group: transport.group().to_owned() })
+        let wait_for_writer = clock.is_some();
+        let tally =
+            Tally { stats: RecorderStats::new(), last: [None; RECORDED_TOPICS.len()], offset, queue, wait_for_writer };
+        Ok(Recorder {
+            ports,
+            tally,
+            output,
+            writer,
+            asker,
+            ask_stop,
+            truths,
+            clock,
+            group: transport.group().to_owned(),
+        })
     }
 
     fn ready_detail(&self) -> String {
@@ -377,9 +422,25 @@ impl spoac_roles::Role for Recorder {
 
     fn serve(mut self, stop: &AtomicBool) -> Result<RecorderSummary, RecorderError> {
         let mut next_stats = Instant::now() + STATS_PERIOD;
+        let clock = self.clock.take();
         while !stop.load(Ordering::SeqCst) {
-            let _ = self.ports.snapshots.wait(POLL_PERIOD);
+            let tick = match &clock {
+                // Virtual time: everything of a tick is published by its Record phase.
+                Some(clock) => clock.next(POLL_PERIOD).unwrap_or_else(|e| {
+                    tracing::warn!(error = %e, "waiting for the clock");
+                    None
+                }),
+                None => {
+                    let _ = self.ports.snapshots.wait(POLL_PERIOD);
+                    None
+                }
+            };
             self.receive_all();
+            if let (Some(clock), Some(tick)) = (&clock, tick)
+                && let Err(e) = clock.ack(&tick)
+            {
+                tracing::warn!(error = %e, "acknowledging a clock tick");
+            }
             if Instant::now() >= next_stats {
                 next_stats += STATS_PERIOD;
                 self.send_stats();
@@ -458,8 +519,12 @@ impl spoac_roles::Role for Viewer {
     type Error = RecorderError;
 
     fn open(options: ViewOptions, transport: &Transport) -> Result<Viewer, RecorderError> {
-        let recorder_options =
-            RecorderOptions { output: Destination::Live(options.addr), truth: options.truth, foxglove: true };
+        let recorder_options = RecorderOptions {
+            output: Destination::Live(options.addr),
+            truth: options.truth,
+            foxglove: true,
+            clock: ClockKind::Wall,
+        };
         Ok(Viewer(Recorder::open(recorder_options, transport)?))
     }
 

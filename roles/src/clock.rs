@@ -13,7 +13,9 @@ use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
 use std::time::Instant;
 
-use spoac_ipc_schema::services::{CEA_SNAPSHOT, CLOCK_EXECUTIVE, CLOCK_PLANNER, CLOCK_TICK, ROBOT_SENSORS};
+use spoac_ipc_schema::services::{
+    CEA_SNAPSHOT, CLOCK_EXECUTIVE, CLOCK_PLANNER, CLOCK_RECORDER, CLOCK_TICK, ROBOT_SENSORS,
+};
 use spoac_ipc_schema::{
     ClockAck, ClockKind, ClockMismatch, ClockPhase, ClockTick, PortError, TopicPublisher, TopicSubscriber, Transport,
     TransportError, cleanup_dead_nodes,
@@ -31,6 +33,7 @@ const fn participant(phase: ClockPhase) -> &'static str {
     match phase {
         ClockPhase::Act => "executive",
         ClockPhase::Think => "planner",
+        ClockPhase::Record => "recorder",
     }
 }
 
@@ -50,8 +53,9 @@ pub struct Conductor {
     ticks: TopicPublisher<ClockTick>,
     executive: TopicSubscriber<ClockAck>,
     planner: TopicSubscriber<ClockAck>,
+    recorder: TopicSubscriber<ClockAck>,
     /// Whether each participant was in the barrier at its last phase (to log joins and leaves once).
-    present: [bool; 2],
+    present: [bool; 3],
     stats: ConductorStats,
 }
 
@@ -69,7 +73,8 @@ impl Conductor {
             ticks: transport.publisher(&CLOCK_TICK)?,
             executive: transport.subscriber(&CLOCK_EXECUTIVE)?,
             planner: transport.subscriber(&CLOCK_PLANNER)?,
-            present: [false; 2],
+            recorder: transport.subscriber(&CLOCK_RECORDER)?,
+            present: [false; 3],
             stats: ConductorStats::default(),
         })
     }
@@ -79,11 +84,11 @@ impl Conductor {
         self.stats
     }
 
-    /// Runs both phases of tick `tick` (virtual time `now_ns`): returns once the
-    /// executive and then the planner are done with it, each that is in the
-    /// barrier, or when `stop` is set (`false`).
+    /// Runs the phases of tick `tick` (virtual time `now_ns`): returns once the
+    /// executive, then the planner, then a recorder are done with it, each that
+    /// is in the barrier, or when `stop` is set (`false`).
     pub fn run_tick(&mut self, tick: u64, now_ns: u64, stop: &AtomicBool) -> Result<bool, PortError> {
-        for phase in [ClockPhase::Act, ClockPhase::Think] {
+        for phase in [ClockPhase::Act, ClockPhase::Think, ClockPhase::Record] {
             if !self.phase(ClockTick { tick, now_ns, phase }, stop)? {
                 return Ok(false);
             }
@@ -96,6 +101,7 @@ impl Conductor {
         let acks = match sample.phase {
             ClockPhase::Act => &self.executive,
             ClockPhase::Think => &self.planner,
+            ClockPhase::Record => &self.recorder,
         };
         // Answers to earlier phases (a participant that rejoined) mean nothing now.
         while acks.receive()?.is_some() {}
@@ -161,11 +167,13 @@ impl core::fmt::Debug for ClockFollower {
 }
 
 impl ClockFollower {
-    /// Joins the barrier for `phase` (the executive acts, the planner thinks).
+    /// Joins the barrier for `phase` (the executive acts, the planner thinks, a
+    /// recorder records).
     pub fn open(transport: &Transport, phase: ClockPhase) -> Result<ClockFollower, TransportError> {
         let acks = match phase {
             ClockPhase::Act => transport.publisher(&CLOCK_EXECUTIVE)?,
             ClockPhase::Think => transport.publisher(&CLOCK_PLANNER)?,
+            ClockPhase::Record => transport.publisher(&CLOCK_RECORDER)?,
         };
         Ok(ClockFollower { acks, ticks: transport.subscriber(&CLOCK_TICK)?, phase })
     }
@@ -222,7 +230,9 @@ pub fn check_group_clock(transport: &Transport, role: &'static str, clock: Clock
 /// waits for virtual time, a virtual one refuses an executive that publishes
 /// without being in the barrier.
 pub fn check_sim_clock(transport: &Transport, clock: ClockKind) -> Result<(), ClockMismatch> {
-    let waiting = transport.publishers(&CLOCK_EXECUTIVE) + transport.publishers(&CLOCK_PLANNER);
+    let waiting = transport.publishers(&CLOCK_EXECUTIVE)
+        + transport.publishers(&CLOCK_PLANNER)
+        + transport.publishers(&CLOCK_RECORDER);
     let executive = transport.publishers(&CEA_SNAPSHOT);
     let mismatch = |group_clock, evidence| ClockMismatch {
         role: "sim",
@@ -233,7 +243,7 @@ pub fn check_sim_clock(transport: &Transport, clock: ClockKind) -> Result<(), Cl
     };
     match clock {
         ClockKind::Wall if waiting > 0 => {
-            Err(mismatch(ClockKind::Virtual, "its executive or planner waits on clock/tick"))
+            Err(mismatch(ClockKind::Virtual, "its executive, planner or recorder waits on clock/tick"))
         }
         ClockKind::Virtual if executive > 0 && waiting == 0 => {
             Err(mismatch(ClockKind::Wall, "its executive publishes cea/snapshot without joining the clock"))

@@ -11,6 +11,8 @@ use spoac_record::{Destination, Recorder, RecorderOptions};
 pub struct RecordArgs {
     #[command(flatten)]
     group: super::GroupArg,
+    #[command(flatten)]
+    clock: super::ClockArg,
     /// The MCAP file to write (replaced if it exists).
     #[arg(short, long, default_value = "spoac.mcap")]
     output: PathBuf,
@@ -42,8 +44,12 @@ fn next_free(path: &std::path::Path) -> PathBuf {
 /// Runs `spoac record`.
 pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
     let output = if args.no_clobber { next_free(&args.output) } else { args.output };
-    let options =
-        RecorderOptions { output: Destination::File(output), truth: !args.no_truth, foxglove: !args.no_foxglove };
+    let options = RecorderOptions {
+        output: Destination::File(output),
+        truth: !args.no_truth,
+        foxglove: !args.no_foxglove,
+        clock: args.clock.clock,
+    };
     let summary = spoac_roles::run::<Recorder>(&args.group.group, options)?;
     eprintln!("recorded {summary}");
     Ok(ExitCode::SUCCESS)

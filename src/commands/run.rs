@@ -224,6 +224,7 @@ impl GroupProcesses {
             Some(path) => {
                 let mut recorder_args = g.clone();
                 recorder_args.extend(["--output".into(), path.display().to_string()]);
+                recorder_args.extend(["--clock".into(), args.clock.clock.to_string()]);
                 Some(start_role("record", &recorder_args)?)
             }
             None => None,

@@ -174,6 +174,16 @@ impl fmt::Display for Surface {
 
 /// Height of the sideboard and stove tops (m).
 pub const COUNTER_HEIGHT: f32 = 0.90;
+/// An object whose bottom is below this height (m) rests on no workspace's
+/// surface: it lies on the floor, or is falling. Halfway between the floor and
+/// the lowest counter, far beyond detection noise.
+pub const OFF_SURFACE_BELOW_M: f32 = COUNTER_HEIGHT / 2.0;
+
+/// Whether an object seen at `point` (its centre) with extent `size` rests
+/// below every workspace surface (on the floor, or falling).
+pub fn below_every_surface(point: [f32; 3], size: [f32; 3]) -> bool {
+    point[2] - size[2] / 2.0 < OFF_SURFACE_BELOW_M
+}
 /// Height of the fridge shelf's top (m).
 pub const FRIDGE_SHELF_HEIGHT: f32 = 1.00;
 /// Fridge cabinet: left outer side (m).

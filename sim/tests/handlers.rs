@@ -153,6 +153,34 @@ fn an_object_believed_in_hand_is_not_relocated() {
 }
 
 #[test]
+fn an_object_seen_on_the_floor_loses_its_location_and_its_surface_at_once() {
+    let mut stm = Stm::new(DecayTable::default());
+    let mut frame = SensorFrame::EMPTY;
+    frame.base.pose = Workspace::Sideboard.standing_pose();
+    let juice = |z: f32| Detection {
+        id: Name::new("applejuice").unwrap(),
+        class: Name::new("applejuice").unwrap(),
+        colour: Name::new("green").unwrap(),
+        world_point: [0.1, 1.6, z],
+        size: [0.07, 0.07, 0.2],
+        confidence: 0.9,
+    };
+    let mut chain = PerceptionChain::from_names(&["IVTPerceptor", "RelativePositionPerceptor"]).unwrap();
+    // On the sideboard: located there, on a surface.
+    frame.push_detection(juice(0.90 + 0.1)).unwrap();
+    chain.perceive(&frame, &mut stm, 10).unwrap();
+    assert_eq!(stm.reference("applejuice", "objLocation").unwrap().as_str(), "Sideboard");
+    assert_eq!(stm.value("applejuice", "onSurface"), Some(Value::Bool(true)));
+    // It fell: seen on the floor in front of the sideboard, from the same spot.
+    frame.clear_lists();
+    frame.push_detection(juice(0.1)).unwrap();
+    chain.perceive(&frame, &mut stm, 20).unwrap();
+    assert_eq!(stm.value("applejuice", "objLocation"), None, "a fallen object is at no workspace");
+    assert_eq!(stm.value("applejuice", "onSurface"), None);
+    assert_eq!(stm.value("applejuice", "isObject"), Some(Value::Bool(true)), "still known as an object");
+}
+
+#[test]
 fn a_held_cup_is_not_detected_and_keeps_its_last_facts() {
     let mut r = Robot::new("holding-cup");
     r.stm.set("cup1", "inHand", Value::Ref(Name::new("rightHand").unwrap()), 0).unwrap();

@@ -16,7 +16,9 @@ pub const MIN_CONFIDENCE: f32 = 0.5;
 /// when it sees the object (thesis 5.1: not where the object is, but where it can
 /// be manipulated from). An object STM believes to be in a hand (`inHand`) is not
 /// re-located: IVT cannot recognise held objects, and a stray sighting must not
-/// undo the grasp's assumption.
+/// undo the grasp's assumption. An object seen below every surface (on the
+/// floor: it fell) is at no workspace and loses its `objLocation` at once, so no
+/// goal is believed of it (`kitchen::below_every_surface`).
 #[derive(Debug, Clone, Default)]
 pub struct IVTPerceptor;
 
@@ -55,7 +57,9 @@ impl PerceptionHandler for IVTPerceptor {
             stm.set(id, keys::IVT_WORLD_POINT, Value::Vec3(detection.world_point), now_ns)?;
             stm.set(id, keys::IVT_SIZE, Value::Vec3(detection.size), now_ns)?;
             stm.set(id, keys::IVT_SEEN, Value::Bool(true), now_ns)?;
-            if let Some(workspace) = location {
+            if kitchen::below_every_surface(detection.world_point, detection.size) {
+                stm.unset(id, keys::OBJ_LOCATION);
+            } else if let Some(workspace) = location {
                 stm.set(id, keys::OBJ_LOCATION, Value::Ref(Name::from_static(workspace.id())), now_ns)?;
             }
         }

@@ -6,6 +6,7 @@ use spoac_ipc_schema::{Name, STM_MAX_OBJECTS, SensorFrame, Value};
 use spoac_memory::{Stm, StmError};
 
 use super::PerceptionHandler;
+use crate::kitchen;
 
 /// Largest gap (m) between one object's bottom and another's top for "on top of";
 /// covers detection noise.
@@ -25,7 +26,8 @@ const NO_CANDIDATE: Candidate = Candidate { id: Name::EMPTY, point: [0.0; 3], si
 /// From the IVT points and sizes of graspable objects (`isObject`, not `inHand`):
 /// an object whose bottom rests on another's top, centred over it, is `onTopOf`
 /// it; every other one is `onSurface` (sideboard, stove or fridge shelf: the thesis
-/// does not tell surfaces apart). Non-graspable objects never take part. Only
+/// does not tell surfaces apart) unless it lies below every surface (the floor),
+/// where it is neither. Non-graspable objects never take part. Only
 /// objects seen this tick are re-classified, so the relations decay with the
 /// sightings they come from.
 #[derive(Debug, Clone, Default)]
@@ -85,6 +87,11 @@ impl PerceptionHandler for RelativePositionPerceptor {
                 (dx * dx + dy * dy).sqrt() <= reach && (bottom_z - b_top).abs() <= STACK_TOLERANCE_M
             });
             let id = top.id.as_str();
+            if kitchen::below_every_surface(top.point, top.size) {
+                stm.unset(id, keys::ON_SURFACE);
+                stm.unset(id, keys::ON_TOP_OF);
+                continue;
+            }
             match below {
                 Some(b) => {
                     stm.set(id, keys::ON_TOP_OF, Value::Ref(b.id), now_ns)?;

@@ -14,14 +14,17 @@ fn armar(task: &str) -> GroundTask {
     crate::ground::ground(&ir).unwrap()
 }
 
+/// The thesis tasks (section 5.4) and the cost of their optimal plans.
+const THESIS_OPTIMA: [(&str, i64); 4] = [
+    ("task-cup1-applejuice.pks", 11),
+    ("task-holding-cup1.pks", 9),
+    ("task-stacked-cups.pks", 6),
+    ("task-combined.pks", 14),
+];
+
 #[test]
 fn lmcut_is_between_hmax_and_the_optimal_cost() {
-    for (task, optimum) in [
-        ("task-cup1-applejuice.pks", 11),
-        ("task-holding-cup1.pks", 9),
-        ("task-stacked-cups.pks", 6),
-        ("task-combined.pks", 14),
-    ] {
+    for (task, optimum) in THESIS_OPTIMA {
         let gt = armar(task);
         let hmax = Relaxed::new(&gt, true).eval(&gt.init, HKind::Max, None).unwrap();
         let lmcut = LmCut::new(&gt).eval(&gt.init).unwrap();
@@ -76,12 +79,7 @@ fn blind_optimum(gt: &GroundTask) -> Option<(i64, usize)> {
 fn blind_uniform_cost_search_confirms_the_thesis_optima() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/armar3/");
     let domain = parse_domain(&std::fs::read_to_string(format!("{dir}domain.pks")).unwrap()).unwrap();
-    for (task, optimum) in [
-        ("task-cup1-applejuice.pks", 11),
-        ("task-holding-cup1.pks", 9),
-        ("task-stacked-cups.pks", 6),
-        ("task-combined.pks", 14),
-    ] {
+    for (task, optimum) in THESIS_OPTIMA {
         let gt = armar(task);
         assert!(!gt.has_sensing, "{task}: a blind search over one state needs a task without sensing");
         let (blind, expanded) = blind_optimum(&gt).unwrap_or_else(|| panic!("{task}: no plan at all"));

@@ -471,7 +471,7 @@ impl Transport {
             .notifier_builder()
             .create()
             .map_err(|e| port_error("notifier", format!("{e:?}")))?;
-        Ok(RpcClient { client, notifier, service: full })
+        Ok(RpcClient { client, notifier, factory, service: full })
     }
 
     /// The server of a byte-slice `rpc` (postcard documents), with the listener that clients wake.
@@ -507,7 +507,7 @@ impl Transport {
             .notifier_builder()
             .create()
             .map_err(|e| port_error("notifier", format!("{e:?}")))?;
-        Ok(RpcClient { client, notifier, service: full })
+        Ok(RpcClient { client, notifier, factory, service: full })
     }
 }
 
@@ -735,6 +735,7 @@ pub struct RpcClient<
 > {
     client: Client<Ipc, Req, (), Resp, ()>,
     notifier: Notifier<Ipc>,
+    factory: RpcFactory<Req, Resp>,
     service: String,
 }
 
@@ -743,6 +744,13 @@ impl<
     Resp: Debug + ZeroCopySend + IceoryxSend + ?Sized + 'static,
 > RpcClient<Req, Resp>
 {
+    /// Servers on the service now (a dead process's server counts until its
+    /// node is cleaned up). Cold path.
+    pub fn servers(&self) -> usize {
+        use iceoryx2::service::port_factory::PortFactory as _;
+        self.factory.dynamic_config().number_of_servers()
+    }
+
     /// The full service name.
     pub fn service(&self) -> &str {
         &self.service

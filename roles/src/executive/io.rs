@@ -60,11 +60,13 @@ const WARM_UP_RESEND: Duration = Duration::from_secs(1);
 /// Virtual time: the longest wait for a clock tick before the thread answers
 /// `cea/info` and looks at its stop flag again.
 const CLOCK_WAIT: Duration = Duration::from_millis(10);
-/// Virtual time: how long a tick's configuration answers (and the loop's tick)
-/// are waited for at most. Long-term memory answers in microseconds; a
-/// process that does not answer in this long is not there, and the tick goes
-/// on without the answer (as it would on the wall clock).
+/// Virtual time: how long the loop's run of a tick is waited for at most.
 const TICK_ANSWER_WAIT: Duration = Duration::from_secs(2);
+/// Virtual time: how long the answer to a configuration request of the tick is
+/// waited for at most while its long-term memory is alive (connected). A
+/// request whose memory died stops being connected and is given up at once, so
+/// this bound only ends the wait for a memory that is alive and stuck.
+const TICK_LTM_WAIT: Duration = Duration::from_secs(30);
 /// Virtual time: the sleep between looks at answers that owe no wake-up event.
 const ANSWER_POLL: Duration = Duration::from_micros(20);
 
@@ -307,7 +309,10 @@ impl IoThread {
             self.receive_configs();
             let owed = !self.pending.is_empty()
                 || (!self.unsent.is_empty() && !self.handoff.ltm_absent.load(Ordering::Relaxed));
-            if !owed || started.elapsed() >= TICK_ANSWER_WAIT || self.handoff.stopping() {
+            if !owed || started.elapsed() >= TICK_LTM_WAIT || self.handoff.stopping() {
+                if owed {
+                    tracing::warn!(tick = tick.tick, "executive I/O: long-term memory did not answer within the tick");
+                }
                 break;
             }
             std::thread::sleep(ANSWER_POLL);
@@ -423,6 +428,14 @@ impl IoThread {
                     if let Some((buffer, _)) = self.unsent.remove(index) {
                         let _ = handoff.config_free.push(buffer);
                     }
+                }
+                // Virtual time: a request that reached no server while the
+                // service has one was refused for now (its buffer full), not
+                // sent to an absent memory: the tick waits and sends it again,
+                // so its answer comes in the same tick, as it does on every run.
+                Ok(_) if self.virtual_time && self.ports.config.servers() > 0 => {
+                    self.unsent[index].1 = Instant::now();
+                    index += 1;
                 }
                 Ok(_) => {
                     handoff.ltm_absent.store(true, Ordering::Relaxed);

@@ -403,3 +403,51 @@ fn receiving_allocates_nothing_and_sending_costs_one_dependency_allocation_indep
         "iceoryx2 0.10 allocates exactly once per loan; payload writes and send add nothing"
     );
 }
+
+/// Why the executive reads `is_connected` before it receives: a server sends its
+/// answer and then lets the request go, and from then on the pending request
+/// reads *not connected* while the answer still waits in its buffer. Reading
+/// `is_connected` after an empty receive, with the answer arriving in between,
+/// would throw the answer away (a configuration lost, an ltm-timeout 30 ticks later).
+#[test]
+fn an_answered_request_reads_not_connected_while_its_answer_waits() {
+    let group = unique_group("rpc-answered");
+    let transport = Transport::open(&group, Role::Executive).unwrap();
+    let server = transport.server(&services::LTM_ACTION_CONFIG).unwrap();
+    let client = transport.client(&services::LTM_ACTION_CONFIG).unwrap();
+    assert_eq!(client.servers(), 1);
+    let oac = OacInstance::new(7, "grasp", &["cup1", "Stove", "rightHand"]).unwrap();
+    let pending = client
+        .request_in_place(|slot| {
+            ActionConfigRequest::init(slot, 7, oac);
+            // SAFETY: `ActionConfigRequest::init` initialised every non-MaybeUninit field.
+            unsafe { InPlace::written() }
+        })
+        .unwrap();
+    assert!(pending.is_connected(), "the server holds the request");
+    assert!(matches!(pending.receive(), Ok(None)), "nothing answered yet");
+    let request = receive_request_within(&server);
+    respond_in_place(&request, |slot| {
+        slot.write(ActionConfigResponse::empty(7, ConfigStatus::Matched));
+        // SAFETY: the whole value was written.
+        unsafe { InPlace::written() }
+    })
+    .unwrap();
+    drop(request);
+    assert!(!pending.is_connected(), "the server let the answered request go");
+    let answer = pending.receive().unwrap().expect("the answer is still there to take");
+    assert_eq!(answer.request_id, 7);
+}
+
+fn receive_request_within(
+    server: &spoac_ipc_schema::RpcServer<ActionConfigRequest, ActionConfigResponse>,
+) -> spoac_ipc_schema::Request<ActionConfigRequest, ActionConfigResponse> {
+    let deadline = std::time::Instant::now() + HANG_GUARD;
+    loop {
+        if let Some(request) = server.receive().unwrap() {
+            return request;
+        }
+        assert!(std::time::Instant::now() < deadline, "the request did not arrive");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}

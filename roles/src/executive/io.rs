@@ -454,15 +454,22 @@ impl IoThread {
     /// Answers to the loop's configuration requests, handed to the loop.
     fn receive_configs(&mut self) {
         let handoff = &*self.handoff;
-        self.pending.retain(|request| match request.receive() {
-            Ok(Some(response)) => {
-                let _ = handoff.config_responses.push(*response);
-                false
-            }
-            Ok(None) => request.is_connected(),
-            Err(e) => {
-                error(handoff, "receiving a configuration", &e);
-                false
+        self.pending.retain(|request| {
+            // Connected is read before receiving: the server sends its answer and
+            // then lets the request go, so one it let go has its answer in the
+            // buffer already. Read after an empty receive, an answer sent in
+            // between would be thrown away with the request.
+            let connected = request.is_connected();
+            match request.receive() {
+                Ok(Some(response)) => {
+                    let _ = handoff.config_responses.push(*response);
+                    false
+                }
+                Ok(None) => connected,
+                Err(e) => {
+                    error(handoff, "receiving a configuration", &e);
+                    false
+                }
             }
         });
     }
@@ -532,6 +539,8 @@ impl IoThread {
         let now_ns = if self.virtual_time { self.virtual_now_ns } else { monotonic_ns() };
         while let Some(front) = self.held.front_mut() {
             if let Some((request, sent)) = &front.prefetch {
+                // Before receiving, as in `receive_configs`.
+                let connected = request.is_connected();
                 match request.receive() {
                     Ok(Some(response)) => {
                         let prefetched = Prefetched {
@@ -542,11 +551,11 @@ impl IoThread {
                         let _ = self.handoff.prefetched.push(prefetched);
                         tracing::debug!(oac = %front.command.action, after = ?sent.elapsed(), "configuration fetched ahead");
                     }
-                    Ok(None) if wait(sent) && request.is_connected() => break,
+                    Ok(None) if wait(sent) && connected => break,
                     Ok(None) => tracing::debug!(
                         oac = %front.command.action,
                         after = ?sent.elapsed(),
-                        connected = request.is_connected(),
+                        connected,
                         servers = request.number_of_server_connections(),
                         "no configuration ahead"
                     ),

@@ -21,6 +21,23 @@ fn spoac(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_spoac")).args(args).output().expect("run spoac")
 }
 
+/// `spoac args…`, killed if it has not exited within `limit` (a role that is
+/// not refused would serve until stopped): its output, a kill counting as a failure.
+fn spoac_within(args: &[&str], limit: std::time::Duration) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run spoac");
+    let deadline = std::time::Instant::now() + limit;
+    while child.try_wait().unwrap().is_none() && std::time::Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    child.wait_with_output().unwrap()
+}
+
 /// `spoac run --clock virtual --format json` with `args`: its summary and exit code.
 fn virtual_run(args: &[&str]) -> (Value, i32) {
     let _one = ONE_GROUP.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
@@ -191,7 +208,10 @@ fn a_role_on_another_clock_than_its_group_is_refused_naming_both() {
     }
     // A recorder on the wall clock would not be in the barrier and miss most of a tick's samples.
     let file = std::env::temp_dir().join(format!("{group}.mcap"));
-    let output = spoac(&["record", "--group", &group, "--clock", "wall", "--output", file.to_str().unwrap()]);
+    let output = spoac_within(
+        &["record", "--group", &group, "--clock", "wall", "--output", file.to_str().unwrap()],
+        std::time::Duration::from_secs(30),
+    );
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success(), "a wall-clock recorder started in a virtual group");
     assert!(stderr.contains("record was started with --clock wall"), "{stderr}");

@@ -240,6 +240,23 @@ fn world_truth(group: &str) -> serde_json::Value {
     truth
 }
 
+/// The running sim's ground truth (over `sim/control`), checked like [`world_truth`].
+fn world_truth_now(group: &str) -> serde_json::Value {
+    let transport = Transport::open(group, Role::Cli).unwrap();
+    let sim = spoac_roles::sim::SimControl::open(&transport).unwrap();
+    let json = match sim.ask(&spoac_ipc_schema::docs::SimRequest::Truth, Duration::from_secs(10)).unwrap() {
+        spoac_ipc_schema::docs::SimResponse::Truth { json, .. } => json,
+        other => panic!("the sim answered a truth request with {other:?}"),
+    };
+    let truth: serde_json::Value = serde_json::from_str(&json).unwrap();
+    for object in ["cup1", "applejuice"] {
+        let surface =
+            truth["objects"].as_array().unwrap().iter().find(|o| o["id"] == object).unwrap()["surface"].clone();
+        assert_eq!(surface, "Sideboard", "{object} in the world: {truth:#}");
+    }
+    truth
+}
+
 fn down_clean(group: &str) {
     let down = run(&["down", "--group", group], Duration::from_secs(90));
     assert!(down.status.success(), "spoac down:\n{}\n{}", down.stdout, down.stderr);
@@ -456,11 +473,35 @@ fn on_virtual_time_the_planner_dies_mid_task_the_clock_goes_on_and_the_drink_is_
     for name in ["executive", "sim", "ltm"] {
         assert_eq!(process(&status, name)["restarts"], 0, "{name}: {status:#}");
     }
+    let world = world_truth_now(&group);
+
+    // The sim dies too. Its restart takes the group's time up where the executive
+    // left it: virtual time never goes back for the processes that outlived it.
+    kill9(pid_of(&group, "sim"));
+    std::thread::sleep(Duration::from_millis(100));
+    let tick_at_kill = latest_tick(&clock, &mut last_tick);
+    wait_restarted(&group, "sim", 1);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let first_new = loop {
+        if let Ok(Some(tick)) = clock.receive() {
+            break tick.tick;
+        }
+        assert!(Instant::now() < deadline, "no tick from the restarted sim");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert!(
+        first_new > tick_at_kill,
+        "the restarted sim started time over: tick {first_new} after tick {tick_at_kill} before the kill"
+    );
+    let after = watch.fresh_stats();
+    assert!(after.ticks > stats.ticks, "the executive's loop stopped with the sim: {stats:?} → {after:?}");
+    assert_eq!(after.loop_allocations, 0, "the loop allocated: {after:?}");
+    assert_eq!(process(&status_json(&group), "executive")["restarts"], 0, "the executive survived the sim");
+    assert!(world.is_object(), "{world}");
 
     drop(clock);
     drop(watch);
     down_clean(&group);
-    world_truth(&group);
     let _ = std::fs::remove_file(&launch);
     let _ = std::fs::remove_dir_all(run_base().join(&group));
 }

@@ -153,6 +153,37 @@ impl Conductor {
     }
 }
 
+/// How long a sim that starts in a group with an executive waits for the
+/// executive's newest snapshot (its time) before it starts time at 0.
+pub const TAKE_UP_WAIT: Duration = Duration::from_millis(500);
+
+/// The virtual time (ns) of the newest tick the group's executive ran, if the
+/// group has an executive that shows it within [`TAKE_UP_WAIT`]: a sim restarted
+/// in a running virtual-time group continues from there, so that time never goes
+/// back for the processes that outlived the old sim. `None` in a group without
+/// an executive (a first start).
+pub fn group_time_ns(transport: &Transport) -> Result<Option<u64>, TransportError> {
+    if transport.publishers(&CEA_SNAPSHOT) == 0 {
+        return Ok(None);
+    }
+    let snapshots = transport.subscriber(&CEA_SNAPSHOT)?;
+    let since = Instant::now();
+    // The executive's I/O thread connects a new subscriber (and hands it the
+    // newest snapshot) each time it waits for a tick that does not come.
+    while since.elapsed() < TAKE_UP_WAIT {
+        match snapshots.receive() {
+            Ok(Some(snapshot)) => return Ok(Some(snapshot.timestamp_ns)),
+            Ok(None) => {}
+            Err(e) => {
+                tracing::warn!("sim: reading the executive's time failed ({e}); time starts at 0");
+                return Ok(None);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(None)
+}
+
 /// A participant's end of virtual time: the clock's ticks of its phase, and its acks.
 pub struct ClockFollower {
     acks: TopicPublisher<ClockAck>,

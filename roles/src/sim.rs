@@ -41,7 +41,7 @@ use spoac_sim::{FaultSchedule, FaultSpecError};
 use spoac_sim::{Layout, LayoutError};
 use spoac_sim::{TICK_HZ, World, WorldConfig, WorldError};
 
-use crate::clock::{Conductor, ConductorStats, check_sim_clock};
+use crate::clock::{Conductor, ConductorStats, check_sim_clock, group_time_ns};
 use crate::role::Role;
 
 /// How the simulator paces its ticks.
@@ -367,14 +367,23 @@ impl Role for SimRole {
     /// Builds the world (bad options are refused here), opens the ports and
     /// publishes the first frame.
     fn open(options: SimOptions, transport: &Transport) -> Result<SimRole, SimError> {
-        let world = build_world(&options)?;
+        let mut world = build_world(&options)?;
         check_sim_clock(transport, options.pacing.clock())?;
         // The clock before the frames: whoever sees frames sees the clock too.
         let conductor = match options.pacing {
             Pacing::Virtual { .. } => Some(Conductor::open(transport)?),
             _ => None,
         };
-        let held = matches!(options.pacing, Pacing::Virtual { hold: true });
+        let mut held = matches!(options.pacing, Pacing::Virtual { hold: true });
+        if conductor.is_some()
+            && let Some(time_ns) = group_time_ns(transport)?
+        {
+            // A restart in a running group: its time goes on from the executive's
+            // newest tick, and nobody is there to start a held clock again.
+            world.continue_from(World::tick_at(time_ns) + 1);
+            held = false;
+            tracing::info!(tick = world.tick(), "sim: taking up the group's virtual time");
+        }
         let sensors = transport.publisher(&ROBOT_SENSORS)?;
         let commands = transport.subscriber(&ROBOT_COMMANDS)?;
         let control = transport.byte_server(&SIM_CONTROL)?;

@@ -239,3 +239,20 @@ fn a_reset_rebuilds_the_kitchen_while_the_clock_runs_on() {
     assert!(w.reset(bad).is_err());
     assert_eq!(w.object_ids().count(), 2);
 }
+
+#[test]
+fn a_world_continued_from_a_tick_takes_the_time_up_there_and_counts_its_faults_from_it() {
+    for tick in [0, 1, 2, 29, 30, 31, 899, 1_000_003] {
+        let mut w = world_with("make-drink", "");
+        w.continue_from(tick);
+        assert_eq!(World::tick_at(w.time_ns()), tick, "tick_at inverts time_ns at tick {tick}");
+    }
+    let mut w = world_with("make-drink", "move:cup1:Sideboard@1s");
+    w.continue_from(9_000);
+    assert_eq!(w.tick(), 9_000);
+    assert_eq!(sense(&w).sequence, 9_000, "the frames take the sequence up too");
+    idle(&mut w, 29);
+    assert_eq!(w.object_workspace("cup1"), Some(Workspace::Stove), "not yet: 1 s after tick 9000");
+    idle(&mut w, 2);
+    assert_eq!(w.object_workspace("cup1"), Some(Workspace::Sideboard));
+}

@@ -258,6 +258,11 @@ impl IoThread {
                 if let Err(e) = clock.ack(&tick) {
                     error(&self.handoff, "acknowledging a clock tick", &e);
                 }
+            } else {
+                // No tick: the sim may be gone. A restarted one reads the newest
+                // snapshot to take the group's time up where it was; the
+                // publisher hands its history to a new subscriber only here.
+                let _ = self.ports.snapshot.update_connections();
             }
             self.answer_info();
             self.clean_up_dead_peers();

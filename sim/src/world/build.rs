@@ -120,6 +120,19 @@ impl World {
         Ok(())
     }
 
+    /// Moves a world that has not run yet to `tick`: a sim restarted in a
+    /// virtual-time group takes the group's time up where it was instead of
+    /// starting it over, so that virtual time never goes back. The fault
+    /// schedule counts from `tick`, as after [`World::reset`].
+    ///
+    /// # Panics
+    /// If the world has already stepped (its clock is its own by then).
+    pub fn continue_from(&mut self, tick: u64) {
+        assert!(self.tick == 0 && self.next_fault == 0, "continue_from on a world that has already run");
+        self.faults = self.faults.shifted(tick);
+        self.tick = tick;
+    }
+
     fn place_object(&mut self, spec: ObjectSpec) {
         let [sx, sy, sz] = spec.size;
         let (centre, held_by) = match spec.placement {

@@ -25,6 +25,13 @@ impl World {
         self.tick * 1_000_000_000 / u64::from(TICK_HZ)
     }
 
+    /// The first tick whose [`World::time_ns`] is at least `time_ns` (the
+    /// inverse of `time_ns` on the times it gives).
+    pub const fn tick_at(time_ns: u64) -> u64 {
+        let hz = TICK_HZ as u64;
+        (time_ns * hz).div_ceil(1_000_000_000)
+    }
+
     /// The seed.
     pub fn seed(&self) -> u64 {
         self.seed

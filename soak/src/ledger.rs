@@ -27,7 +27,7 @@
 //! controllers start after the last reset runs on while the group is stopped).
 
 use std::collections::HashMap;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use spoac_executive::EXECUTIVE_INSTANCE_BASE;
 use spoac_ipc_schema::{CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, OacInstance};
@@ -98,7 +98,7 @@ impl LedgerCounts {
 #[derive(Debug, Default)]
 pub struct Ledger {
     lives: HashMap<u64, Life>,
-    pending_commands: HashMap<u64, (Instant, String)>,
+    pending_commands: HashMap<u64, (Duration, String)>,
     last_sequence: Option<u64>,
     planner_epoch: u32,
     counter: u64,
@@ -142,8 +142,8 @@ impl Ledger {
         self.planner_epoch += 1;
     }
 
-    /// A command seen on `cea/commands` at `now`.
-    pub fn command(&mut self, command: &CeaCommand, now: Instant) {
+    /// A command seen on `cea/commands` at `now` (the soak's time since its start).
+    pub fn command(&mut self, command: &CeaCommand, now: Duration) {
         if self.open
             && !self.closed
             && matches!(command.kind, CeaCommandKind::StartAction | CeaCommandKind::InjectAction)
@@ -156,11 +156,11 @@ impl Ledger {
 
     /// Commands still unanswered after [`COMMAND_ACK_TIMEOUT`] at `now` are lost,
     /// unless `excused(sent_at)` says their sender was killed right after.
-    pub fn expire_commands(&mut self, now: Instant, excused: impl Fn(Instant) -> bool) {
+    pub fn expire_commands(&mut self, now: Duration, excused: impl Fn(Duration) -> bool) {
         let expired: Vec<u64> = self
             .pending_commands
             .iter()
-            .filter(|(_, (at, _))| now.duration_since(*at) > COMMAND_ACK_TIMEOUT)
+            .filter(|(_, (at, _))| now.saturating_sub(*at) > COMMAND_ACK_TIMEOUT)
             .map(|(id, _)| *id)
             .collect();
         for id in expired {
@@ -510,7 +510,7 @@ mod tests {
     #[test]
     fn commands_the_executive_never_answers_are_lost_unless_excused() {
         let mut ledger = Ledger::new();
-        let t0 = Instant::now();
+        let t0 = Duration::from_secs(7);
         let start = |id| {
             CeaCommand::with_action(id, CeaCommandKind::StartAction, OacInstance::new(id, "move", &["A", "B"]).unwrap())
         };

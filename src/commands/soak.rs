@@ -1,7 +1,8 @@
 //! `spoac soak`: leave the whole process group running through randomised
 //! make-drink tasks while faults strike, and prove that nothing degrades.
 //!
-//! Starts the group under the supervisor (`spoac_group`), runs task after task
+//! Starts the group under the supervisor (`spoac_group`) on the wall clock or on
+//! virtual time (`--clock virtual`), runs task after task
 //! (each a seeded [`Variant`](spoac_sim::Variant) of the kitchen) for
 //! `--duration`, injects the `--faults` plan, and writes a Markdown report with SVG
 //! plots and a JSON summary to `--out`. Exit 0 when every invariant holds (or
@@ -63,6 +64,11 @@ pub struct SoakArgs {
     /// tasks' files, or all of them.
     #[arg(long, value_enum)]
     pub record: Option<KeepArg>,
+    /// The group's clock: `wall` (real time) or `virtual` (the sim's time, as fast as
+    /// the CPUs allow; every time of the run and its report is virtual). Default:
+    /// the launch file's (`wall` for the shipped one).
+    #[arg(long, value_name = "wall|virtual")]
+    pub clock: Option<spoac_ipc_schema::ClockKind>,
 }
 
 /// `--record failed|all`.
@@ -117,6 +123,7 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
             }
             None => None,
         },
+        clock: args.clock,
     };
     let outcome = driver::run(options)?;
 
@@ -147,6 +154,8 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
         host: host_description(),
         realtime: outcome.last_stats.map(|s| s.realtime_scheduling),
         started_unix_ms,
+        clock: outcome.clock.to_string(),
+        wall_s: outcome.wall_s,
     };
     let windows = records.windows(args.window.as_secs_f64(), outcome.elapsed_s);
     let plots =
@@ -162,7 +171,18 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
 
     let ok = invariants.iter().all(|i| i.verdict != Verdict::Fail);
     if text {
-        println!("--- soak summary ({:.0} s, report in {}) ---", outcome.elapsed_s, out.display());
+        match outcome.clock {
+            spoac_ipc_schema::ClockKind::Wall => {
+                println!("--- soak summary ({:.0} s, report in {}) ---", outcome.elapsed_s, out.display());
+            }
+            spoac_ipc_schema::ClockKind::Virtual => println!(
+                "--- soak summary ({:.0} s of virtual time in {:.0} s of wall time, {:.1}× real time; report in {}) ---",
+                outcome.elapsed_s,
+                outcome.wall_s,
+                outcome.elapsed_s / outcome.wall_s.max(1e-9),
+                out.display()
+            ),
+        }
         println!(
             "tasks {} ({} achieved, {} failed), replans {}, faults {} injected, OACs {} started",
             totals.tasks, totals.achieved, totals.failed, totals.replans, totals.faults_injected, totals.oacs.started

@@ -36,6 +36,20 @@ pub enum SoakError {
         /// The process.
         name: &'static str,
     },
+    /// `--clock` asks for another clock than the `--launch` file's group runs on.
+    #[error(
+        "soak --clock {asked}, but the launch file {} runs its group on the {group_clock} clock \
+         (its [group] table's `clock`): give one or the other",
+        file.display()
+    )]
+    ClockMismatch {
+        /// The clock asked for.
+        asked: spoac_ipc_schema::ClockKind,
+        /// The launch file.
+        file: PathBuf,
+        /// Its group's clock.
+        group_clock: spoac_ipc_schema::ClockKind,
+    },
     /// The group did not start, or a fault could not be injected.
     #[error(transparent)]
     Supervisor(#[from] SupervisorError),

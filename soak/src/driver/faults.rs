@@ -18,10 +18,12 @@ impl Driver {
         self.supervisor.process(name).map(|p| p.state)
     }
 
-    pub(super) fn advance_active(&mut self, now: Instant) {
+    /// Moves the fault in progress along: `wall` is the wall time of this look,
+    /// `now` the soak's time.
+    pub(super) fn advance_active(&mut self, wall: Instant, now: Duration) {
         let Some(active) = self.active.take() else { return };
         self.active = match active {
-            Active::Stopped { record, target, resume_at } if now >= resume_at => {
+            Active::Stopped { record, target, resume_at } if wall >= resume_at => {
                 match self.supervisor.inject(target.name(), Signal::Resume) {
                     Ok(_) => self.say(format!("SIGCONT {}", target.name())),
                     Err(e) => self.say(format!("SIGCONT {} failed: {e}", target.name())),
@@ -33,7 +35,7 @@ impl Driver {
                 }
                 None
             }
-            Active::Killed { record, target, old_pid, at } => {
+            Active::Killed { record, target, old_pid, at, at_soak } => {
                 let back = self
                     .supervisor
                     .process(target.name())
@@ -44,27 +46,32 @@ impl Driver {
                         r.recovered_s = Some(t);
                     }
                     self.expecting_restart = None;
-                    self.say(format!("{} is back after {:.1} s", target.name(), now.duration_since(at).as_secs_f64()));
+                    self.say(format!(
+                        "{} is back after {:.1} s{}",
+                        target.name(),
+                        wall.duration_since(at).as_secs_f64(),
+                        if self.clock.kind() == spoac_ipc_schema::ClockKind::Virtual { " (wall)" } else { "" }
+                    ));
                     if target == Target::Planner {
                         self.ledger.planner_restarted();
                         // The restarted planner may have taken the goal up before the
                         // supervisor saw its ready line.
                         if let Some(task) = &mut self.task
-                            && task.goal_set_at.is_none_or(|t| t < at)
+                            && task.goal_set_at.is_none_or(|t| t < at_soak)
                         {
                             task.resume_check = Some(now + PLANNER_RESUME_GRACE);
                         }
                     }
                     None
-                } else if now.duration_since(at) > RECOVERY_TIMEOUT {
+                } else if wall.duration_since(at) > RECOVERY_TIMEOUT {
                     self.say(format!("{} did not come back within {RECOVERY_TIMEOUT:?}", target.name()));
                     self.expecting_restart = None;
                     None
                 } else {
-                    Some(Active::Killed { record, target, old_pid, at })
+                    Some(Active::Killed { record, target, old_pid, at, at_soak })
                 }
             }
-            Active::Stall { record, until, threads } if now >= until => {
+            Active::Stall { record, until, threads } if wall >= until => {
                 for thread in threads {
                     let _ = thread.join();
                 }
@@ -78,9 +85,11 @@ impl Driver {
         };
     }
 
-    pub(super) fn maybe_inject(&mut self, now: Instant) {
+    /// Injects the next planned fault if it is due (on the soak's time `now`) and
+    /// allowed; `wall` is the wall time of this look.
+    pub(super) fn maybe_inject(&mut self, wall: Instant, now: Duration) {
         let Some(planned) = self.options.faults.get(self.next_fault).copied() else { return };
-        if self.started.elapsed() < planned.at || self.active.is_some() {
+        if now < planned.at || self.active.is_some() {
             return;
         }
         let Some(task) = &self.task else { return };
@@ -99,7 +108,7 @@ impl Driver {
         self.next_fault += 1;
         let planned_s = secs(planned.at);
         let mut params = FaultParams::new(self.options.seed, planned.index);
-        let t = self.now_s();
+        let t = secs(now);
         let mut record = FaultRecord {
             index: planned.index,
             kind: planned.kind.to_string(),
@@ -128,7 +137,8 @@ impl Driver {
                     record.injected_s = Some(t);
                     record.detail = format!("SIGKILL pid {pid}");
                     self.expecting_restart = Some(target.name());
-                    self.active = Some(Active::Killed { record: record_index, target, old_pid: pid, at: now });
+                    self.active =
+                        Some(Active::Killed { record: record_index, target, old_pid: pid, at: wall, at_soak: now });
                     if target == Target::Planner {
                         self.planner_killed_at.push(now);
                     }
@@ -147,14 +157,15 @@ impl Driver {
                         record.injected_s = Some(t);
                         record.detail = format!("SIGSTOP pid {pid} for {:.1} s", hold.as_secs_f64());
                         record.window_s = Some((t, t + secs(hold) + secs(STALL_GRACE)));
-                        self.active = Some(Active::Stopped { record: record_index, target, resume_at: now + hold });
+                        // Wall time: on virtual time the stopped process holds the clock.
+                        self.active = Some(Active::Stopped { record: record_index, target, resume_at: wall + hold });
                     }
                     Err(e) => record.detail = format!("not applied: {e}"),
                 }
             }
             FaultKind::Stall => {
                 let hold = params.seconds(2.0, 4.0);
-                let until = now + hold;
+                let until = wall + hold;
                 let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
                 let threads = (0..cores)
                     .map(|_| {

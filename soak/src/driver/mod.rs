@@ -18,12 +18,17 @@
 //! the next task starts in the restarted one). A killed planner takes its task up
 //! again by itself (it asks the executive for the goal); the driver only re-sends
 //! the goal when it has not within [`PLANNER_RESUME_GRACE`].
+//!
+//! On virtual time (`--clock virtual`, or a launch file on it) the soak keeps its
+//! time from the sim's clock ([`clock`]): timeouts, the fault plan and the report
+//! are in virtual time, and a day of tasks runs in a fraction of a day.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use spoac_group::{GroupRole, LaunchSpec, ProcessState, Supervisor, SupervisorOptions};
+use spoac_ipc_schema::ClockKind;
 use spoac_ipc_schema::docs::ScenarioDefinition;
 use spoac_ipc_schema::{
     CeaCommand, CeaEvent, LoopStats, PlanCommand, PlanCommandKind, PlannerEvent, Role, TopicPublisher, TopicSubscriber,
@@ -37,11 +42,14 @@ use crate::plan::{PlannedFault, Target};
 use crate::probe::HostProbe;
 use crate::record::{FaultRecord, Records};
 
+mod clock;
 mod error;
 mod faults;
 mod pump;
 mod tasks;
 
+pub use clock::CLOCK_STILL_TIMEOUT;
+use clock::SoakClock;
 pub use error::{SoakError, WorldFaultError};
 
 /// The scenario every soak task comes from.
@@ -49,21 +57,24 @@ pub const SCENARIO: &str = "make-drink";
 /// The processes the soak drives, by their launch-file names (their roles).
 pub const PROCESSES: [GroupRole; 4] = GroupRole::ROBOT;
 
-/// The loop's sleep between looks at its inputs.
+/// The loop's sleep between looks at its inputs (wall time).
 pub const PUMP_INTERVAL: Duration = Duration::from_millis(20);
-/// How often processes and shared memory are sampled.
+/// How often processes and shared memory are sampled (wall time: they are the host's).
 pub const SAMPLE_INTERVAL: Duration = Duration::from_secs(1);
+/// The longest wall time a pause in the soak's time ([`Driver::pump_for`]) may
+/// take on virtual time, where a stopped participant holds the clock.
+pub const PAUSE_WALL_BOUND: Duration = Duration::from_secs(60);
 /// A goal unreachable for this long (no plan found since) fails the task.
 pub const UNREACHABLE_GRACE: Duration = Duration::from_secs(120);
 /// A restarted planner that has not taken up the goal by itself after this long gets it again.
 pub const PLANNER_RESUME_GRACE: Duration = Duration::from_secs(30);
-/// How long a killed process may take to be running again before the kill counts as not recovered.
+/// How long (wall) a killed process may take to be running again before the kill counts as not recovered.
 pub const RECOVERY_TIMEOUT: Duration = Duration::from_secs(90);
 /// Margin after a stop or stall in which missed deadlines are still excused.
 pub const STALL_GRACE: Duration = Duration::from_secs(2);
-/// How long one reset step may take (resent every [`RESEND_INTERVAL`]).
+/// How long (wall) one reset step may take (resent every [`RESEND_INTERVAL`]).
 pub const RESET_TIMEOUT: Duration = Duration::from_secs(60);
-/// Resend interval of unacknowledged commands.
+/// Resend interval (wall) of unacknowledged commands.
 pub const RESEND_INTERVAL: Duration = Duration::from_secs(3);
 /// After the planner reports the goal, the world settles this long before the truth is read.
 pub const SETTLE: Duration = Duration::from_millis(600);
@@ -96,6 +107,8 @@ pub struct SoakOptions {
     pub hold_variants: bool,
     /// Record each task into its own MCAP file (`None`: no recording).
     pub record: Option<RecordTasks>,
+    /// The clock (`None`: the launch file's).
+    pub clock: Option<ClockKind>,
 }
 
 /// Which tasks' recordings to keep (`spoac soak --record failed|all`).
@@ -116,27 +129,28 @@ pub struct RecordTasks {
     pub dir: PathBuf,
 }
 
-/// A process fault in progress.
+/// A process fault in progress. `Instant`s are wall time (a hold, a restart, a
+/// stall last that long whatever the clock); `Duration`s the soak's time.
 #[derive(Debug)]
 enum Active {
     /// SIGSTOPped; resume at.
     Stopped { record: usize, target: Target, resume_at: Instant },
-    /// Killed; waiting for the supervisor to have it running with a new pid.
-    Killed { record: usize, target: Target, old_pid: u32, at: Instant },
+    /// Killed at (wall, soak time); waiting for the supervisor to have it running with a new pid.
+    Killed { record: usize, target: Target, old_pid: u32, at: Instant, at_soak: Duration },
     /// Busy threads until `until`.
     Stall { record: usize, until: Instant, threads: Vec<std::thread::JoinHandle<()>> },
 }
 
-/// The task in progress.
+/// The task in progress (its times are the soak's).
 #[derive(Debug)]
 struct Task {
     index: usize,
     variant: Variant,
     formula: String,
-    started: Instant,
+    started: Duration,
     timeout: Duration,
     reached: bool,
-    unreachable_since: Option<Instant>,
+    unreachable_since: Option<Duration>,
     unreachable_text: String,
     replans: u32,
     oac_failures: Vec<String>,
@@ -144,9 +158,9 @@ struct Task {
     reported: bool,
     sim_killed: bool,
     /// Set when the planner restarted: resend the goal if it has not resumed by then.
-    resume_check: Option<Instant>,
+    resume_check: Option<Duration>,
     /// When the planner last announced this task's goal (`GoalSet`).
-    goal_set_at: Option<Instant>,
+    goal_set_at: Option<Duration>,
 }
 
 /// What a soak run leaves for the report.
@@ -157,8 +171,12 @@ pub struct Outcome {
     pub ledger: Ledger,
     /// The executive's last statistics.
     pub last_stats: Option<LoopStats>,
-    /// Run length (s).
+    /// Run length (s, the soak's clock).
     pub elapsed_s: f64,
+    /// Run length (s, wall), the same as `elapsed_s` on the wall clock.
+    pub wall_s: f64,
+    /// The clock the group ran on.
+    pub clock: ClockKind,
     /// Resources of the group left after the stop.
     pub stale: Vec<String>,
 }
@@ -180,7 +198,7 @@ struct Io {
 struct Driver {
     options: SoakOptions,
     probe: Option<HostProbe>,
-    started: Instant,
+    clock: SoakClock,
     supervisor: Supervisor,
     io: Io,
     scenario: ScenarioDefinition,
@@ -197,7 +215,7 @@ struct Driver {
     goal_acked: Option<String>,
     sequence: u64,
     next_window: Duration,
-    planner_killed_at: Vec<Instant>,
+    planner_killed_at: Vec<Duration>,
     /// The task's recorder and its file, while a task is recorded.
     recording: Option<(spoac_record::Background, PathBuf)>,
 }
@@ -257,8 +275,12 @@ pub fn run(options: SoakOptions) -> Result<Outcome, SoakError> {
     let closing = driver.close_books();
     driver.ledger.close_all("the end of the run");
     let elapsed_s = driver.now_s();
+    let wall_s = secs(driver.clock.wall_elapsed());
+    let clock = driver.clock.kind();
     let last_stats = driver.last_stats.map(|(_, s)| s);
-    let Driver { supervisor, records, ledger, io, active, probe, .. } = driver;
+    let Driver { supervisor, records, ledger, io, active, probe, clock: mut soak_clock, .. } = driver;
+    soak_clock.close();
+    drop(soak_clock);
     drop(io);
     if let Some(probe) = probe {
         probe.stop();
@@ -272,7 +294,7 @@ pub fn run(options: SoakOptions) -> Result<Outcome, SoakError> {
     let stale = report.stale.iter().map(|r| format!("{} {}", r.kind, r.path.display())).collect();
     result?;
     closing.map_err(|e| SoakError::Closing(Box::new(e)))?;
-    Ok(Outcome { records, ledger, last_stats, elapsed_s, stale })
+    Ok(Outcome { records, ledger, last_stats, elapsed_s, wall_s, clock, stale })
 }
 
 /// The launch spec of the run, checked for the processes the soak drives.
@@ -280,11 +302,18 @@ fn launch_spec(options: &SoakOptions) -> Result<LaunchSpec, SoakError> {
     if options.duration > MAX_DURATION {
         return Err(SoakError::TooLong { asked: options.duration, max: MAX_DURATION });
     }
-    let spec = match &options.launch {
+    let mut spec = match &options.launch {
         Some(path) => LaunchSpec::load(path)?,
         None => LaunchSpec::shipped_default(),
     }
     .with_group(&options.group)?;
+    match (options.clock, &options.launch) {
+        (Some(asked), Some(_)) if asked != spec.clock => {
+            return Err(SoakError::ClockMismatch { asked, file: spec.origin.clone(), group_clock: spec.clock });
+        }
+        (Some(asked), _) => spec.clock = asked,
+        (None, _) => {}
+    }
     for role in PROCESSES {
         if spec.process(role.as_str()).is_none() {
             return Err(SoakError::MissingProcess { file: spec.origin.clone(), name: role.as_str() });
@@ -312,18 +341,29 @@ impl Driver {
     /// Starts the group under the supervisor and opens the soak's ports.
     fn start(options: SoakOptions) -> Result<Driver, SoakError> {
         let spec = launch_spec(&options)?;
+        let spec_clock = spec.clock;
         let mut supervisor_options = SupervisorOptions::for_group(&options.group)?;
         supervisor_options.launch_file = options.launch.clone();
         let supervisor = Supervisor::start(spec, supervisor_options)?;
         let transport = Transport::open(&options.group, Role::Cli)?;
         let scenario = spoac_ipc_schema::ltm_client::get_scenario(&transport, SCENARIO, Duration::from_secs(30))?;
+        let clock = match spec_clock {
+            ClockKind::Wall => SoakClock::wall(),
+            ClockKind::Virtual => SoakClock::virtual_time(transport.subscriber(&services::CLOCK_TICK)?),
+        };
         let io = Io::open(transport)?;
-        let probe = match HostProbe::start() {
-            Ok(probe) => Some(probe),
-            Err(e) => {
-                tracing::warn!("the host probe did not start: {e}");
-                None
-            }
+        // The host probe finds the machine's stalls behind missed deadlines: on
+        // virtual time there are no deadlines to miss, and its real-time threads
+        // would only slow the group down.
+        let probe = match spec_clock {
+            ClockKind::Virtual => None,
+            ClockKind::Wall => match HostProbe::start() {
+                Ok(probe) => Some(probe),
+                Err(e) => {
+                    tracing::warn!("the host probe did not start: {e}");
+                    None
+                }
+            },
         };
         let records = Records {
             probe_threads: probe.as_ref().map_or((0, 0), |p| (p.threads(), p.realtime_threads)),
@@ -331,7 +371,7 @@ impl Driver {
         };
         Ok(Driver {
             probe,
-            started: Instant::now(),
+            clock,
             io,
             scenario,
             ledger: Ledger::new(),
@@ -357,7 +397,7 @@ impl Driver {
     /// Task after task until the duration is over or a stop is asked for.
     fn run_tasks(&mut self) -> Result<(), SoakError> {
         let mut index = 0;
-        while self.started.elapsed() < self.options.duration && !spoac_ipc_schema::shutdown::requested() {
+        while self.now() < self.options.duration && !spoac_ipc_schema::shutdown::requested() {
             let variant = task_variant(self.options.seed, index, self.options.hold_variants);
             self.begin_task(index, variant)?;
             self.finish_task();

@@ -6,21 +6,34 @@
 use std::time::{Duration, Instant};
 
 use spoac_group::{GroupRole, ProcessState, group_resources};
-use spoac_ipc_schema::{ActionOutcome, CeaEvent, CeaEventKind, LoopStats, PlannerEvent, PlannerEventKind};
+use spoac_ipc_schema::{ActionOutcome, CeaEvent, CeaEventKind, ClockKind, LoopStats, PlannerEvent, PlannerEventKind};
 
-use super::{Driver, PUMP_INTERVAL, SAMPLE_INTERVAL, secs};
+use super::{Driver, PAUSE_WALL_BOUND, PUMP_INTERVAL, SAMPLE_INTERVAL, secs};
 use crate::metrics;
 use crate::plan::Target;
 use crate::record::{HostStall, ProcPoint, ReplanRecord, ShmPoint, StatsPoint};
 
 impl Driver {
+    /// The soak's time since it started (virtual time on a virtual clock).
+    pub(super) fn now(&self) -> Duration {
+        self.clock.now()
+    }
+
     pub(super) fn now_s(&self) -> f64 {
-        secs(self.started.elapsed())
+        secs(self.now())
     }
 
     pub(super) fn say(&self, line: impl AsRef<str>) {
         if self.options.verbose {
-            println!("[{:7.1} s] {}", self.now_s(), line.as_ref());
+            match self.clock.kind() {
+                ClockKind::Wall => println!("[{:7.1} s] {}", self.now_s(), line.as_ref()),
+                ClockKind::Virtual => println!(
+                    "[{:7.1} s, wall {:6.1} s] {}",
+                    self.now_s(),
+                    secs(self.clock.wall_elapsed()),
+                    line.as_ref()
+                ),
+            }
         }
     }
 
@@ -32,8 +45,9 @@ impl Driver {
     /// One look at everything; `faults`: whether a due fault may be injected now.
     pub(super) fn pump(&mut self, faults: bool) {
         let _ = self.io.plan_events.wait(PUMP_INTERVAL);
-        let now = Instant::now();
-        let now_s = self.now_s();
+        let wall = Instant::now();
+        let now = self.now();
+        let now_s = secs(now);
         while let Ok(Some(command)) = self.io.cea_commands_seen.receive() {
             self.ledger.command(&command, now);
         }
@@ -61,27 +75,29 @@ impl Driver {
             self.on_stats(&stats, now_s);
         }
         let kills = self.planner_killed_at.clone();
-        self.ledger.expire_commands(now, |sent| {
-            kills.iter().any(|k| *k >= sent && k.duration_since(sent) < Duration::from_secs(2))
-        });
+        self.ledger.expire_commands(now, |sent| kills.iter().any(|k| *k >= sent && *k - sent < Duration::from_secs(2)));
         self.follow_supervisor(now_s);
-        if self.last_sample.is_none_or(|t| now.duration_since(t) >= SAMPLE_INTERVAL) {
-            self.last_sample = Some(now);
+        if self.last_sample.is_none_or(|t| wall.duration_since(t) >= SAMPLE_INTERVAL) {
+            self.last_sample = Some(wall);
             self.sample(now_s);
         }
-        self.advance_active(now);
+        self.advance_active(wall, now);
         if faults {
-            self.maybe_inject(now);
+            self.maybe_inject(wall, now);
         }
-        if self.started.elapsed() >= self.next_window {
+        if self.now() >= self.next_window {
             self.print_window();
             self.next_window += self.options.window;
         }
     }
 
+    /// Pumps while `duration` of the soak's time passes. On virtual time a
+    /// stopped participant holds the clock: the pause ends after
+    /// [`PAUSE_WALL_BOUND`] of wall time whatever the clock says.
     pub(super) fn pump_for(&mut self, duration: Duration, faults: bool) {
-        let end = Instant::now() + duration;
-        while Instant::now() < end {
+        let end = self.now() + duration;
+        let bound = Instant::now() + duration.max(PAUSE_WALL_BOUND);
+        while self.now() < end && Instant::now() < bound {
             self.pump(faults);
         }
     }
@@ -109,7 +125,7 @@ impl Driver {
         }
     }
 
-    fn on_plan_event(&mut self, event: &PlannerEvent, now: Instant, now_s: f64) {
+    fn on_plan_event(&mut self, event: &PlannerEvent, now: Duration, now_s: f64) {
         let text = event.text.as_str().to_owned();
         match event.kind {
             PlannerEventKind::GoalSet => {
@@ -253,7 +269,7 @@ impl Driver {
     }
 
     fn print_window(&self) {
-        if !self.options.verbose || self.started.elapsed() < self.options.window {
+        if !self.options.verbose || self.now() < self.options.window {
             return;
         }
         let end = self.now_s();

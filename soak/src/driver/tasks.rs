@@ -10,8 +10,8 @@ use spoac_ipc_schema::{CeaCommand, CeaCommandKind, PlanCommand, PlanCommandKind}
 use spoac_sim::Variant;
 
 use super::{
-    Driver, PROCESSES, RECOVERY_TIMEOUT, RESEND_INTERVAL, RESET_TIMEOUT, SETTLE, SoakError, Task, UNREACHABLE_GRACE,
-    goal_of, secs, world_problems,
+    CLOCK_STILL_TIMEOUT, Driver, PROCESSES, RECOVERY_TIMEOUT, RESEND_INTERVAL, RESET_TIMEOUT, SETTLE, SoakError, Task,
+    UNREACHABLE_GRACE, goal_of, secs, world_problems,
 };
 use crate::record::{TaskOutcome, TaskRecord};
 
@@ -70,7 +70,7 @@ impl Driver {
             index,
             variant,
             formula,
-            started: Instant::now(),
+            started: self.now(),
             timeout,
             reached: false,
             unreachable_since: None,
@@ -81,7 +81,7 @@ impl Driver {
             reported: false,
             sim_killed: false,
             resume_check: None,
-            goal_set_at: Some(Instant::now()),
+            goal_set_at: Some(self.now()),
         });
         Ok(())
     }
@@ -173,7 +173,9 @@ impl Driver {
     pub(super) fn finish_task(&mut self) {
         let (outcome, reason) = loop {
             self.pump(true);
-            let now = Instant::now();
+            let now = self.now();
+            let clock_still = self.clock.still_for();
+            let holding = matches!(self.active, Some(super::Active::Stopped { .. } | super::Active::Killed { .. }));
             let Some(task) = &mut self.task else { return };
             if spoac_ipc_schema::shutdown::requested() {
                 task.reported = true;
@@ -181,6 +183,18 @@ impl Driver {
             }
             if task.sim_killed {
                 break (TaskOutcome::Failed, Some("the simulator was killed: the kitchen is gone with it".to_owned()));
+            }
+            // Virtual time that stands still with no fault holding it: whoever
+            // holds the barrier hangs, and the task could never time out.
+            if !holding && clock_still >= CLOCK_STILL_TIMEOUT {
+                task.reported = true;
+                break (
+                    TaskOutcome::Failed,
+                    Some(format!(
+                        "virtual time stood still for {} s (wall) with no fault holding it",
+                        CLOCK_STILL_TIMEOUT.as_secs()
+                    )),
+                );
             }
             if let Some(check) = task.resume_check
                 && now >= check
@@ -198,14 +212,14 @@ impl Driver {
                 break self.verify();
             }
             if let Some(since) = task.unreachable_since
-                && now.duration_since(since) >= UNREACHABLE_GRACE
+                && now.saturating_sub(since) >= UNREACHABLE_GRACE
             {
                 break (
                     TaskOutcome::Failed,
                     Some(format!("goal unreachable for {} s: {}", UNREACHABLE_GRACE.as_secs(), task.unreachable_text)),
                 );
             }
-            if now.duration_since(task.started) >= task.timeout {
+            if now.saturating_sub(task.started) >= task.timeout {
                 let mut reason = format!("timed out after {:.0} s", task.timeout.as_secs_f64());
                 if let Some(last) = task.oac_failures.last() {
                     reason.push_str(&format!("; last OAC failure: {last}"));
@@ -219,7 +233,7 @@ impl Driver {
         let recording = self.stop_recording(outcome);
         let Some(task) = self.task.take() else { return };
         let ended_s = self.now_s();
-        let started_s = secs(task.started.duration_since(self.started));
+        let started_s = secs(task.started);
         self.say(format!(
             "task {} {} in {:.0} s{}",
             task.index,
@@ -251,7 +265,10 @@ impl Driver {
     fn start_recording(&mut self, index: usize) {
         let Some(record) = &self.options.record else { return };
         let path = record.dir.join(format!("task-{index:04}.mcap"));
-        match spoac_record::Background::start(&self.options.group, spoac_record::RecorderOptions::new(&path)) {
+        let mut options = spoac_record::RecorderOptions::new(&path);
+        // On virtual time the recorder joins the clock's barrier and misses nothing.
+        options.clock = self.clock.kind();
+        match spoac_record::Background::start(&self.options.group, options) {
             Ok(recorder) => self.recording = Some((recorder, path)),
             Err(e) => self.say(format!("task {index} is not recorded: {e}")),
         }

@@ -57,6 +57,15 @@ fn header(md: &mut String, info: &RunInfo, totals: &Totals) {
         "* seed {}, asked duration {:.0} s, ran {:.0} s, windows of {:.0} s, growth warm-up {:.0} s",
         info.seed, info.duration_s, totals.elapsed_s, info.window_s, info.warmup_s
     );
+    if info.clock == "virtual" {
+        let _ = writeln!(
+            md,
+            "* clock: virtual — every time in this report is the group's virtual time; the run took {:.0} s of wall \
+             time ({:.1}× faster than real time)",
+            info.wall_s,
+            if info.wall_s > 0.0 { totals.elapsed_s / info.wall_s } else { 0.0 }
+        );
+    }
     let _ = writeln!(md, "* fault plan: `{}`", if info.faults.is_empty() { "none" } else { &info.faults });
     let _ = writeln!(
         md,

@@ -44,6 +44,10 @@ pub struct RunInfo {
     pub realtime: Option<bool>,
     /// Start (Unix ms).
     pub started_unix_ms: u64,
+    /// The group's clock (`wall` or `virtual`): the report's times are on it.
+    pub clock: String,
+    /// The run's wall time (s): on virtual time, how long a day of robot time took.
+    pub wall_s: f64,
 }
 
 /// The JSON summary: totals and verdicts (`--format json`, `summary.json`).

@@ -170,6 +170,8 @@ fn the_report_and_plots_render() {
         host: "2 cores".into(),
         realtime: Some(false),
         started_unix_ms: 0,
+        clock: "wall".into(),
+        wall_s: 0.0,
     };
     let md = markdown(&info, &r, &t, &inv, &growth, &windows, &[("rss.svg", "RSS")]);
     assert!(md.contains("| rss-flat | **FAIL** |"), "{md}");

@@ -1,19 +1,21 @@
 //! Recovery with real processes under `spoac up`: a peer is killed with SIGKILL
 //! mid-task, the supervisor restarts it, and the group carries on.
 //!
-//! * planner and LTM killed during the make-drink task → both restarted, running
-//!   actions keep going, the task completes in the simulated world;
-//! * sim killed → the running action fails with SensorsLost (or had just
-//!   finished) and every motor command while the sim is down holds the robot;
-//!   executive killed → restarted, allocation-free, and no stale resource blocks
-//!   its ports;
+//! * planner and LTM killed during the make-drink task (on virtual time: they
+//!   are the loop's peers, and die the same on either clock) → both restarted,
+//!   running actions keep going, the task completes in the simulated world;
+//! * on the wall clock, because these are the real loop's crashes: sim killed →
+//!   the running action fails with SensorsLost (or had just finished) and every
+//!   motor command while the sim is down holds the robot; executive killed →
+//!   restarted, allocation-free, and no stale resource blocks its ports;
 //! * through all of it the executive's loop keeps running and allocates nothing;
 //!   its missed deadlines (`cea/stats`) are printed, not asserted — timing on a
 //!   non-real-time kernel is for `spoac bench loop` and `spoac soak` to report.
 //!
 //! * on virtual time (`launch/virtual.toml`) the planner is killed mid-task: the
 //!   sim's clock goes on without it, the restarted planner rejoins the clock's
-//!   barrier and the task completes.
+//!   barrier and the task completes; then the sim is killed, and its restart
+//!   takes virtual time up where it was.
 //!
 //! The test watches the group through its own iceoryx2 node (events, statistics,
 //! motor commands) and kills by pid, so the supervisor learns of each death the
@@ -202,9 +204,11 @@ fn wait_restarted(group: &str, name: &str, restarts: u64) -> serde_json::Value {
     })
 }
 
-fn up(group: &str) {
-    let up = run(&["up", "--group", group, "--detach"], Duration::from_secs(120));
-    assert!(up.status.success(), "spoac up --detach failed:\n{}\n{}", up.stdout, up.stderr);
+/// `spoac up --detach` of the shipped `launch/<file>`.
+fn up_file(group: &str, file: &str) {
+    let launch = format!("{}/launch/{file}", env!("CARGO_MANIFEST_DIR"));
+    let up = run(&["up", &launch, "--group", group, "--detach"], Duration::from_secs(120));
+    assert!(up.status.success(), "spoac up --detach {file} failed:\n{}\n{}", up.stdout, up.stderr);
 }
 
 fn give_goal(group: &str) {
@@ -268,7 +272,10 @@ fn the_planner_and_the_ltm_die_mid_task_and_the_drink_is_still_made() {
     let _one = ONE_GROUP.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let group = unique_group("rec-plan");
     let _guard = GroupGuard(group.clone());
-    up(&group);
+    // On virtual time: the planner and the LTM are peers of the loop, not the
+    // loop; their deaths are the same on either clock, and virtual time runs
+    // the task in seconds. The sim and the executive die on the wall clock below.
+    up_file(&group, "virtual.toml");
     let mut watch = Observer::open(&group);
     give_goal(&group);
 

@@ -1,12 +1,16 @@
-//! A short soak with real processes: `spoac soak` runs the supervised group through
-//! make-drink tasks while every fault kind strikes once — noise and dropout bursts,
-//! a hidden object, a slipped grasp, an object moved by a person, SIGSTOP and
-//! kill -9 of the planner, the LTM and the sim — and the invariants must hold.
+//! A short soak with real processes on virtual time: `spoac soak --clock virtual`
+//! runs the supervised group through make-drink tasks while every fault kind
+//! strikes once — noise and dropout bursts, a hidden object, a slipped grasp, an
+//! object moved by a person, SIGSTOP and kill -9 of the planner, the LTM and the
+//! sim — and the invariants must hold.
 //!
 //! Fixed seed 28: its first tasks are one-cup make-drink variants (about two
-//! minutes each). The faults fall in the first 130 s; the kill of the sim at 130 s
-//! ends whatever task runs then (the kitchen goes with the process), so the task
-//! after it runs without faults and must be achieved. About four to five minutes.
+//! minutes of robot time each). The faults fall in the first 130 s of virtual
+//! time; the kill of the sim at 130 s ends whatever task runs then (the kitchen
+//! goes with the process), so the task after it runs without faults and must be
+//! achieved. The restarted sim takes virtual time up where it was. About four
+//! minutes of robot time; the three SIGSTOPs hold the clock for 2–8 s of wall
+//! time each, so it takes about half a minute.
 //!
 //! Asserted: every task achieved or failed with a reason, every OAC once, no event
 //! lost, no loop allocation, every kill recovered, nothing left in shared memory,
@@ -30,7 +34,19 @@ fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
     let group = format!("t-soak-{}", std::process::id());
     let out = std::env::temp_dir().join(&group);
     let output = Command::new(env!("CARGO_BIN_EXE_spoac"))
-        .args(["soak", "--duration", "140s", "--seed", "28", "--window", "30s", "--format", "json"])
+        .args([
+            "soak",
+            "--clock",
+            "virtual",
+            "--duration",
+            "140s",
+            "--seed",
+            "28",
+            "--window",
+            "30s",
+            "--format",
+            "json",
+        ])
         .args(["--faults", PLAN, "--group", &group, "--record", "all"])
         .arg("--out")
         .arg(&out)
@@ -62,6 +78,8 @@ fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
         assert!(["pass", "fail", "inconclusive"].contains(&verdict(name).as_str()), "{name}: {}", context());
     }
     assert_eq!(verdict("rss-flat"), "inconclusive", "a 4-minute run cannot judge growth: {}", context());
+    assert_eq!(summary["run"]["clock"], "virtual", "{}", context());
+    assert!(summary["totals"]["elapsed_s"].as_f64().unwrap() >= 140.0, "{}", context());
 
     let totals = &summary["totals"];
     assert!(totals["achieved"].as_u64().unwrap() >= 1, "no task achieved: {}", context());
@@ -89,4 +107,29 @@ fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
         assert!(goals.count() >= 1, "{path} holds no goal of its task");
     }
     let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_clock_that_contradicts_the_launch_file_is_refused_before_anything_runs() {
+    let launch = concat!(env!("CARGO_MANIFEST_DIR"), "/launch/virtual.toml");
+    let group = format!("t-soakclock-{}", std::process::id());
+    let out = std::env::temp_dir().join(&group);
+    let output = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(["soak", "--clock", "wall", "--launch", launch, "--duration", "10s", "--group", &group])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run spoac soak");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("soak --clock wall") && stderr.contains("virtual.toml"), "{stderr}");
+    assert!(stderr.contains("on the virtual clock"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&out);
+    let unknown = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(["soak", "--clock", "simulated", "--duration", "10s"])
+        .output()
+        .expect("run spoac soak");
+    let stderr = String::from_utf8_lossy(&unknown.stderr);
+    assert_eq!(unknown.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("unknown clock \"simulated\""), "{stderr}");
 }

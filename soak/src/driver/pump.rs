@@ -279,6 +279,7 @@ impl Driver {
             .iter()
             .map(|(n, (_, rss, fds, _))| format!("{n} {:.1} MiB/{fds} fd", *rss as f64 / 1024.0))
             .collect();
+        let rss = if rss.is_empty() { vec!["no process sample in the window".to_owned()] } else { rss };
         println!(
             "[{end:7.1} s] window: tasks {}/{}/{} (started/achieved/failed), replans {}, OACs {}, faults {}, missed {} ({} outside), \
              allocs {}, lateness p99 {:.1} ms; {}; shm {} files {:.1} MiB",

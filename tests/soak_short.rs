@@ -133,3 +133,43 @@ fn a_clock_that_contradicts_the_launch_file_is_refused_before_anything_runs() {
     assert_eq!(unknown.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("unknown clock \"simulated\""), "{stderr}");
 }
+
+#[test]
+fn a_group_that_stops_working_ends_the_run_early_with_its_report_kept() {
+    // The shipped virtual group, but the supervisor gives the LTM one restart only:
+    // the second kill leaves the group without long-term memory for good.
+    let shipped = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch/virtual.toml")).unwrap();
+    let one_restart = shipped.replacen("max_restarts = 5", "max_restarts = 1", 1);
+    assert_ne!(one_restart, shipped, "the shipped launch file sets max_restarts = 5");
+    let group = format!("t-soakgaveup-{}", std::process::id());
+    let launch = std::env::temp_dir().join(format!("{group}.toml"));
+    std::fs::write(&launch, one_restart).unwrap();
+    let out = std::env::temp_dir().join(&group);
+    let output = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(["soak", "--duration", "1h", "--seed", "28", "--task-timeout", "60s", "--format", "json"])
+        .args(["--faults", "kill:ltm@5s,kill:ltm@10s", "--group", &group])
+        .arg("--launch")
+        .arg(&launch)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run spoac soak");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let line = stdout.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| {
+        panic!("no JSON summary (exit {:?}); stdout:\n{stdout}\nstderr:\n{stderr}", output.status.code())
+    });
+    let summary: Value = serde_json::from_str(line).expect("summary is JSON");
+    let run_complete = summary["invariants"].as_array().unwrap().iter().find(|i| i["name"] == "run-complete").cloned();
+    let run_complete = run_complete.unwrap_or_else(|| panic!("no run-complete verdict: {summary:#}"));
+    assert_eq!(run_complete["verdict"], "fail", "{summary:#}");
+    let detail = run_complete["detail"].as_str().unwrap();
+    assert!(detail.contains("gave up on ltm"), "{detail}");
+    assert_eq!(output.status.code(), Some(1), "an invariant broke: {stderr}");
+    assert!(summary["totals"]["tasks"].as_u64().unwrap() >= 1, "{summary:#}");
+    for file in ["report.md", "summary.json", "records.json"] {
+        assert!(out.join(file).is_file(), "{file} missing in {}", out.display());
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_file(&launch);
+}

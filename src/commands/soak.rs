@@ -143,6 +143,15 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
             format!("{} resources left, e.g. {}", outcome.stale.len(), shown.join(", "))
         },
     });
+    invariants.push(report::Invariant {
+        name: "run-complete",
+        rule: "the soak ran its whole duration: the group kept working to the end",
+        verdict: if outcome.ended_early.is_none() { Verdict::Pass } else { Verdict::Fail },
+        detail: match &outcome.ended_early {
+            None => format!("ran {:.0} s of {:.0} s asked", outcome.elapsed_s, args.duration.as_secs_f64()),
+            Some(why) => format!("ended after {:.0} s: {why}", outcome.elapsed_s),
+        },
+    });
     let info = RunInfo {
         command: std::env::args().collect::<Vec<_>>().join(" "),
         group: group.clone(),

@@ -114,6 +114,21 @@ pub enum SoakError {
         /// The processes as the supervisor sees them.
         processes: String,
     },
+    /// The supervisor gave up restarting a process the soak needs.
+    #[error(
+        "the supervisor gave up on {name} before task {task} ({restarts} restarts; last exit: {last_exit}): \
+         the group cannot go on"
+    )]
+    GaveUp {
+        /// The task that was due.
+        task: usize,
+        /// The process.
+        name: String,
+        /// Its restarts.
+        restarts: u32,
+        /// How it last ended.
+        last_exit: String,
+    },
     /// A role did not acknowledge a command in time.
     #[error("{what} within {timeout:?}")]
     NoAnswer {

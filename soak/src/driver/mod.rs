@@ -20,7 +20,7 @@
 //! the goal when it has not within [`PLANNER_RESUME_GRACE`].
 //!
 //! On virtual time (`--clock virtual`, or a launch file on it) the soak keeps its
-//! time from the sim's clock ([`clock`]): timeouts, the fault plan and the report
+//! time from the sim's clock (`driver/clock.rs`): timeouts, the fault plan and the report
 //! are in virtual time, and a day of tasks runs in a fraction of a day.
 
 use std::collections::BTreeMap;
@@ -61,7 +61,7 @@ pub const PROCESSES: [GroupRole; 4] = GroupRole::ROBOT;
 pub const PUMP_INTERVAL: Duration = Duration::from_millis(20);
 /// How often processes and shared memory are sampled (wall time: they are the host's).
 pub const SAMPLE_INTERVAL: Duration = Duration::from_secs(1);
-/// The longest wall time a pause in the soak's time ([`Driver::pump_for`]) may
+/// The longest wall time a pause in the soak's time (`Driver::pump_for`) may
 /// take on virtual time, where a stopped participant holds the clock.
 pub const PAUSE_WALL_BOUND: Duration = Duration::from_secs(60);
 /// A goal unreachable for this long (no plan found since) fails the task.
@@ -177,6 +177,9 @@ pub struct Outcome {
     pub wall_s: f64,
     /// The clock the group ran on.
     pub clock: ClockKind,
+    /// Why the run ended before its duration, if it did (the group stopped
+    /// running, a reset went unanswered): what was recorded up to then is kept.
+    pub ended_early: Option<String>,
     /// Resources of the group left after the stop.
     pub stale: Vec<String>,
 }
@@ -256,7 +259,9 @@ pub fn world_problems(truth: &GroundTruth, variant: &Variant) -> Vec<String> {
     let task = variant.task();
     truth.delivery_problems(&task.on_sideboard, task.fridge_closed)
 }
-/// Starts the group, runs the soak, stops the group.
+/// Starts the group, runs the soak, stops the group. A group that does not
+/// start is an error; one that stops working later ends the run early, and the
+/// outcome keeps everything recorded until then ([`Outcome::ended_early`]).
 pub fn run(options: SoakOptions) -> Result<Outcome, SoakError> {
     let mut driver = Driver::start(options)?;
     driver.say(format!(
@@ -292,9 +297,12 @@ pub fn run(options: SoakOptions) -> Result<Outcome, SoakError> {
     }
     let report = supervisor.stop();
     let stale = report.stale.iter().map(|r| format!("{} {}", r.kind, r.path.display())).collect();
-    result?;
-    closing.map_err(|e| SoakError::Closing(Box::new(e)))?;
-    Ok(Outcome { records, ledger, last_stats, elapsed_s, wall_s, clock, stale })
+    let ended_early = match (result, closing) {
+        (Err(e), _) => Some(e.to_string()),
+        (Ok(()), Err(e)) => Some(SoakError::Closing(Box::new(e)).to_string()),
+        (Ok(()), Ok(())) => None,
+    };
+    Ok(Outcome { records, ledger, last_stats, elapsed_s, wall_s, clock, stale, ended_early })
 }
 
 /// The launch spec of the run, checked for the processes the soak drives.

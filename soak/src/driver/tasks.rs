@@ -92,6 +92,19 @@ impl Driver {
         while self.active.is_some()
             || PROCESSES.iter().any(|role| self.process_state(role.as_str()) != Some(ProcessState::Running))
         {
+            // A process the supervisor gave up on does not come back: say so now.
+            if let Some(process) = PROCESSES
+                .iter()
+                .filter_map(|role| self.supervisor.process(role.as_str()))
+                .find(|p| p.state == ProcessState::GaveUp)
+            {
+                return Err(SoakError::GaveUp {
+                    task: index,
+                    name: process.name.clone(),
+                    restarts: process.restarts,
+                    last_exit: process.last_exit.map_or("unknown".into(), |e| e.to_string()),
+                });
+            }
             if Instant::now() >= deadline {
                 return Err(SoakError::NotRunning {
                     task: index,

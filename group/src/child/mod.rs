@@ -52,6 +52,9 @@ pub use error::ChildError;
 pub use exit::{ExitInfo, StopMethod, StopStep, signal_name, stop_escalating, wait_child};
 pub use ready::ReadyWhen;
 
+/// The signals a child gets to stop ([`StopMethod::Request`], [`StopMethod::Terminate`]):
+/// reset to their default action in every child before it runs.
+pub const STOP_SIGNALS: [libc::c_int; 2] = [libc::SIGINT, libc::SIGTERM];
 /// Stdout lines kept that nobody has read yet; older ones are dropped first.
 pub const LINE_CAPACITY: usize = 4096;
 /// Longest stdout line kept (the rest of a longer line is dropped).
@@ -212,6 +215,21 @@ impl Launch {
         command.args(&self.args).envs(self.env.iter().map(|(k, v)| (k, v)));
         if self.own_process_group {
             command.process_group(0);
+        }
+        // The stop request (SIGINT) and SIGTERM must reach the child whatever the
+        // supervisor inherited: a shell that starts a job in the background
+        // without job control (`nohup spoac up &` in a script) ignores SIGINT
+        // for it, and an ignored signal stays ignored across fork and exec.
+        // SAFETY: signal(2) is async-signal-safe; nothing else runs between fork and exec.
+        unsafe {
+            command.pre_exec(|| {
+                for signal in STOP_SIGNALS {
+                    if libc::signal(signal, libc::SIG_DFL) == libc::SIG_ERR {
+                        return Err(io::Error::last_os_error());
+                    }
+                }
+                Ok(())
+            });
         }
         if self.die_with_parent {
             // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.

@@ -22,12 +22,22 @@
 //! Every task is recorded (`--record all`): each task's file must be there, read
 //! back, and hold the task's goal.
 
-use std::process::Command;
+use std::process::{Command, Output};
 
 use serde_json::Value;
 
 const PLAN: &str = "noise@5s,dropout@15s,hide@25s,slip@35s,move@45s,stop:planner@55s,kill:planner@70s,\
                     stop:ltm@85s,kill:ltm@100s,stop:sim@110s,kill:sim@130s";
+
+/// The JSON summary `spoac soak --format json` ends its output with.
+fn json_summary(output: &Output) -> Value {
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let line = stdout.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| {
+        panic!("no JSON summary (exit {:?}); stdout:\n{stdout}\nstderr:\n{stderr}", output.status.code())
+    });
+    serde_json::from_str(line).expect("summary is JSON")
+}
 
 #[test]
 fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
@@ -52,12 +62,7 @@ fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
         .arg(&out)
         .output()
         .expect("run spoac soak");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    let line = stdout.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| {
-        panic!("no JSON summary (exit {:?}); stdout:\n{stdout}\nstderr:\n{stderr}", output.status.code())
-    });
-    let summary: Value = serde_json::from_str(line).expect("summary is JSON");
+    let summary = json_summary(&output);
     let context = || format!("{summary:#}\n--- report in {} ---", out.display());
 
     let verdict = |name: &str| -> String {
@@ -154,18 +159,13 @@ fn a_group_that_stops_working_ends_the_run_early_with_its_report_kept() {
         .arg(&out)
         .output()
         .expect("run spoac soak");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    let line = stdout.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| {
-        panic!("no JSON summary (exit {:?}); stdout:\n{stdout}\nstderr:\n{stderr}", output.status.code())
-    });
-    let summary: Value = serde_json::from_str(line).expect("summary is JSON");
+    let summary = json_summary(&output);
     let run_complete = summary["invariants"].as_array().unwrap().iter().find(|i| i["name"] == "run-complete").cloned();
     let run_complete = run_complete.unwrap_or_else(|| panic!("no run-complete verdict: {summary:#}"));
     assert_eq!(run_complete["verdict"], "fail", "{summary:#}");
     let detail = run_complete["detail"].as_str().unwrap();
     assert!(detail.contains("gave up on ltm"), "{detail}");
-    assert_eq!(output.status.code(), Some(1), "an invariant broke: {stderr}");
+    assert_eq!(output.status.code(), Some(1), "an invariant broke: {}", String::from_utf8_lossy(&output.stderr));
     assert!(summary["totals"]["tasks"].as_u64().unwrap() >= 1, "{summary:#}");
     for file in ["report.md", "summary.json", "records.json"] {
         assert!(out.join(file).is_file(), "{file} missing in {}", out.display());

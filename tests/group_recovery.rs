@@ -204,11 +204,15 @@ fn wait_restarted(group: &str, name: &str, restarts: u64) -> serde_json::Value {
     })
 }
 
+/// `spoac up --detach` of the launch file `launch`.
+fn up_launch(group: &str, launch: &str) {
+    let up = run(&["up", launch, "--group", group, "--detach"], Duration::from_secs(120));
+    assert!(up.status.success(), "spoac up --detach {launch} failed:\n{}\n{}", up.stdout, up.stderr);
+}
+
 /// `spoac up --detach` of the shipped `launch/<file>`.
 fn up_file(group: &str, file: &str) {
-    let launch = format!("{}/launch/{file}", env!("CARGO_MANIFEST_DIR"));
-    let up = run(&["up", &launch, "--group", group, "--detach"], Duration::from_secs(120));
-    assert!(up.status.success(), "spoac up --detach {file} failed:\n{}\n{}", up.stdout, up.stderr);
+    up_launch(group, &format!("{}/launch/{file}", env!("CARGO_MANIFEST_DIR")));
 }
 
 fn give_goal(group: &str) {
@@ -225,8 +229,7 @@ fn up_with_slow_restart(group: &str, file: &str, process: &str) -> std::path::Pa
     assert_ne!(slow, shipped, "the shipped launch file names the {process}'s ready line");
     let launch = std::env::temp_dir().join(format!("{group}.toml"));
     std::fs::write(&launch, slow).unwrap();
-    let started = run(&["up", launch.to_str().unwrap(), "--group", group, "--detach"], Duration::from_secs(120));
-    assert!(started.status.success(), "spoac up --detach failed:\n{}\n{}", started.stdout, started.stderr);
+    up_launch(group, launch.to_str().unwrap());
     launch
 }
 
@@ -236,12 +239,17 @@ fn world_truth(group: &str) -> serde_json::Value {
     let sim_log = std::fs::read_to_string(run_base().join(group).join("logs/sim.log")).unwrap();
     let truth: serde_json::Value =
         serde_json::from_str(sim_log.lines().rev().find(|l| l.starts_with('{')).expect("ground truth line")).unwrap();
+    assert_delivered(&truth);
+    truth
+}
+
+/// cup1 and the apple juice are on the Sideboard in the ground truth `truth`.
+fn assert_delivered(truth: &serde_json::Value) {
     for object in ["cup1", "applejuice"] {
         let surface =
             truth["objects"].as_array().unwrap().iter().find(|o| o["id"] == object).unwrap()["surface"].clone();
         assert_eq!(surface, "Sideboard", "{object} in the world: {truth:#}");
     }
-    truth
 }
 
 /// The running sim's ground truth (over `sim/control`), checked like [`world_truth`].
@@ -253,11 +261,7 @@ fn world_truth_now(group: &str) -> serde_json::Value {
         other => panic!("the sim answered a truth request with {other:?}"),
     };
     let truth: serde_json::Value = serde_json::from_str(&json).unwrap();
-    for object in ["cup1", "applejuice"] {
-        let surface =
-            truth["objects"].as_array().unwrap().iter().find(|o| o["id"] == object).unwrap()["surface"].clone();
-        assert_eq!(surface, "Sideboard", "{object} in the world: {truth:#}");
-    }
+    assert_delivered(&truth);
     truth
 }
 

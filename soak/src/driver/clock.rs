@@ -21,7 +21,7 @@ pub const CLOCK_STILL_TIMEOUT: Duration = Duration::from_secs(60);
 pub(super) struct SoakClock {
     started: Instant,
     kind: ClockKind,
-    /// Virtual time: the sim's ticks (`None` once closed).
+    /// Virtual time: the sim's ticks.
     ticks: Option<TopicSubscriber<ClockTick>>,
     /// Virtual time (ns) of the newest tick seen.
     last_ns: Cell<Option<u64>>,
@@ -86,16 +86,9 @@ impl SoakClock {
 
     /// On virtual time: how long (wall) the clock has not moved. Always zero on the wall clock.
     pub(super) fn still_for(&self) -> Duration {
-        if self.ticks.is_some() { self.moved.get().elapsed() } else { Duration::ZERO }
-    }
-
-    /// Lets the subscriber go (before the group is stopped: nothing of the soak's
-    /// node may be left for the clean-stop check). Virtual time stands still from here.
-    pub(super) fn close(&mut self) {
-        if let Some(ticks) = self.ticks.take() {
-            while let Ok(Some(tick)) = ticks.receive() {
-                self.observe(tick.now_ns);
-            }
+        match self.kind {
+            ClockKind::Virtual => self.moved.get().elapsed(),
+            ClockKind::Wall => Duration::ZERO,
         }
     }
 }
@@ -116,6 +109,6 @@ mod tests {
         }
         // 5 000 → 9 000, then the sim restarts at 1 000 → 2 000.
         assert_eq!(clock.elapsed_ns.get(), 4_000 + 1_000);
-        assert_eq!(clock.now(), Duration::from_nanos(5_000), "a closed virtual clock stands still");
+        assert_eq!(clock.now(), Duration::from_nanos(5_000), "a virtual clock without ticks stands still");
     }
 }

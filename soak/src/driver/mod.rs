@@ -283,8 +283,8 @@ pub fn run(options: SoakOptions) -> Result<Outcome, SoakError> {
     let wall_s = secs(driver.clock.wall_elapsed());
     let clock = driver.clock.kind();
     let last_stats = driver.last_stats.map(|(_, s)| s);
-    let Driver { supervisor, records, ledger, io, active, probe, clock: mut soak_clock, .. } = driver;
-    soak_clock.close();
+    let Driver { supervisor, records, ledger, io, active, probe, clock: soak_clock, .. } = driver;
+    // The soak's ports before the stop: nothing of its node may be left for the clean-stop check.
     drop(soak_clock);
     drop(io);
     if let Some(probe) = probe {

@@ -256,25 +256,22 @@ fn deadlines(records: &Records, totals: &Totals) -> Invariant {
         name: "deadlines",
         rule: "zero missed deadlines outside injected SIGSTOP and CPU-stall windows",
         verdict: pass_if(totals.unexcused_missed_deadlines == 0 && !records.stats.is_empty()),
-        detail: if records.probe_threads.0 == 0 {
-            // No probe: a virtual-time run (no deadlines to miss) or a host that refused it.
-            format!(
-                "{} missed deadlines, {} outside injected windows, over {} ticks; the host probe did not run",
-                totals.missed_deadlines, totals.unexcused_missed_deadlines, totals.executive_ticks,
-            )
-        } else {
-            format!(
-                "{} missed deadlines, {} outside injected windows, over {} ticks; of those outside, {} fell in a \
-                 second in which the host probe saw the machine stall ({} host stalls ≥ 10 ms in the run, longest \
-                 {:.1} ms)",
-                totals.missed_deadlines,
-                totals.unexcused_missed_deadlines,
-                totals.executive_ticks,
-                totals.unexcused_misses_in_host_stalls,
-                totals.host_stalls,
-                totals.host_stall_max_ms
-            )
-        },
+        detail: format!(
+            "{} missed deadlines, {} outside injected windows, over {} ticks; {}",
+            totals.missed_deadlines,
+            totals.unexcused_missed_deadlines,
+            totals.executive_ticks,
+            if records.probe_threads.0 == 0 {
+                // No probe: a virtual-time run (no deadlines to miss) or a host that refused it.
+                "the host probe did not run".to_owned()
+            } else {
+                format!(
+                    "of those outside, {} fell in a second in which the host probe saw the machine stall ({} host \
+                     stalls ≥ 10 ms in the run, longest {:.1} ms)",
+                    totals.unexcused_misses_in_host_stalls, totals.host_stalls, totals.host_stall_max_ms
+                )
+            }
+        ),
     }
 }
 

@@ -328,6 +328,12 @@ fn the_planner_and_the_ltm_die_mid_task_and_the_drink_is_still_made() {
         .iter()
         .filter(|e| e.kind == CeaEventKind::ActionFinished && e.outcome == ActionOutcome::Failed)
         .filter(|e| e.reason != FailureReason::SensorsLost)
+        // On virtual time the LTM's restart (wall time) lasts about 50 s of robot
+        // time, and a configuration request in flight when it dies fails with
+        // ltm-timeout; the planner retries it (a transient failure) and the goal
+        // check below still has to pass. Resending such a request instead is not
+        // built yet (docs/virtual-time.md, Limits).
+        .filter(|e| e.reason != FailureReason::LtmTimeout)
         .map(|e| format!("{} {}", e.action, e.reason))
         .collect();
     assert!(failed.is_empty(), "actions failed: {failed:?}\n{}", watch.recent());

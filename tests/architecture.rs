@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 
 use serde_json::Value as Json;
 
-const LIBRARIES: [&str; 9] = [
+const LIBRARIES: [&str; 10] = [
     "spoac-ipc-schema",
     "spoac-planner",
     "spoac-memory",
@@ -19,6 +19,7 @@ const LIBRARIES: [&str; 9] = [
     "spoac-executive",
     "spoac-plot",
     "spoac-view",
+    "spoac-episodes",
 ];
 const TOOLS: [&str; 6] = ["spoac-roles", "spoac-group", "spoac-bench", "spoac-soak", "spoac-record", "spoac"];
 
@@ -166,6 +167,22 @@ fn libraries_never_depend_on_roles_or_tools() {
     // contracts links iceoryx2 directly.
     for library in LIBRARIES.iter().filter(|l| **l != "spoac-ipc-schema") {
         assert!(!graph.direct(library).contains("iceoryx2"), "{library} depends on iceoryx2 directly");
+    }
+}
+
+#[test]
+fn the_episodic_memory_opens_no_port() {
+    for needle in ["Transport", "TopicSubscriber", "TopicPublisher", "RpcServer"] {
+        let hits = code_mentions(&root().join("episodes/src"), needle);
+        assert!(hits.is_empty(), "the episodes library names {needle}:\n{}", hits.join("\n"));
+    }
+    let graph = Graph::get();
+    let spoac: Vec<_> = graph.direct("spoac-episodes").iter().filter(|d| d.starts_with("spoac")).cloned().collect();
+    assert_eq!(spoac, ["spoac-ipc-schema"], "the episodes library knows only the contracts");
+    // The 30 Hz loop never writes a database, not even through a dependency.
+    let loop_links = graph.closure("spoac-executive");
+    for forbidden in ["spoac-episodes", "rusqlite"] {
+        assert!(!loop_links.contains(forbidden), "spoac-executive links {forbidden}");
     }
 }
 

@@ -16,14 +16,25 @@
 //!         | 'noise:' sigma_m                    detection noise σ (m) from now on
 //!         | 'dropout:' probability              each visible object is missed with this probability
 //!         | 'confuse:' probability              a detection names another object of its class
+//!         | 'weak-grip' (':' hand)? ':' class ':' probability
+//!                                               each grasp of that class by that hand slips
+//!                                               with this probability
 //! hand   := 'right' | 'left'
 //! ```
 //!
-//! A range `@a-b` ends the fault at `b` (hide, block-door, slip after N; noise,
-//! dropout and confusion return to the world's configured values); instant faults (slip, move)
-//! take a single time. Example:
+//! A range `@a-b` ends the fault at `b` (hide, block-door, slip after N, weak-grip;
+//! noise, dropout and confusion return to the world's configured values); instant
+//! faults (slip, move) take a single time. Example:
 //! `slip@20s,move:cup1:Sideboard@40s,hide:applejuice@10s-15s,block-door@0s`.
 //! Errors name the column (1-based, in characters) of the offending token.
+//!
+//! `weak-grip:left:cup:0.8@0s` makes four in five of the left hand's grasps of a
+//! cup slip from 0 s on (`@0s-600s`: until 600 s); without a hand
+//! (`weak-grip:cup:0.8`) it applies to both hands. The word after `weak-grip` is
+//! a hand when it is `left` or `right`, so a class cannot be named either. At most
+//! [`MAX_WEAK_GRIPS`] weak grips (distinct hand and class) are in force at once;
+//! the world refuses a schedule that would need more
+//! ([`WorldError::TooManyWeakGrips`](crate::WorldError::TooManyWeakGrips)).
 
 use core::fmt;
 use core::str::FromStr;
@@ -35,6 +46,9 @@ use spoac_perception::kitchen::Workspace;
 
 /// Angle (rad) a blocked door stops at unless the spec says otherwise.
 pub const DEFAULT_BLOCKED_DOOR_ANGLE: f32 = 0.1;
+
+/// Most [`Fault::WeakGrip`]s (distinct hand and class) in force at once.
+pub const MAX_WEAK_GRIPS: usize = 8;
 
 /// One thing that goes wrong.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -104,6 +118,26 @@ pub enum Fault {
     },
     /// Ends a [`Fault::Confuse`]: back to the configured confusion.
     EndConfuse,
+    /// From now on, each time the fingers of `hand` (`None`: of either hand)
+    /// close on an object of class `class`, the object slips out of the hand with
+    /// `probability` (a seeded draw), a few ticks after closing
+    /// ([`WEAK_GRIP_SLIP_TICKS`](crate::WEAK_GRIP_SLIP_TICKS)): the grasp fails as
+    /// it lifts. A weak grip for the same hand and class replaces this one.
+    WeakGrip {
+        /// [`RIGHT_HAND`], [`LEFT_HAND`] or either hand.
+        hand: Option<usize>,
+        /// Object class (`cup`, `applejuice`).
+        class: Name,
+        /// 0 to 1.
+        probability: f32,
+    },
+    /// Ends the [`Fault::WeakGrip`] of exactly this hand (or either hand) and class.
+    EndWeakGrip {
+        /// Which hand, as the weak grip named it.
+        hand: Option<usize>,
+        /// Object class.
+        class: Name,
+    },
 }
 
 impl fmt::Display for Fault {
@@ -128,6 +162,8 @@ impl fmt::Display for Fault {
             Fault::EndDropout => f.write_str("end-dropout"),
             Fault::Confuse { probability } => write!(f, "confuse:{probability}"),
             Fault::EndConfuse => f.write_str("end-confuse"),
+            Fault::WeakGrip { hand: h, class, probability } => write!(f, "weak-grip{}:{class}:{probability}", hand(h)),
+            Fault::EndWeakGrip { hand: h, class } => write!(f, "end-weak-grip{}:{class}", hand(h)),
         }
     }
 }
@@ -251,15 +287,15 @@ pub enum FaultSpecErrorKind {
     },
     /// A range on a fault that happens at an instant.
     #[error(
-        "`{fault}` happens at an instant and takes no range; ranges are for hide, block-door, noise, dropout, confuse \
-         and slip:after=N"
+        "`{fault}` happens at an instant and takes no range; ranges are for hide, block-door, noise, dropout, confuse, \
+         weak-grip and slip:after=N"
     )]
     RangeNotAllowed {
         /// The fault name.
         fault: &'static str,
     },
     /// The fault name is unknown.
-    #[error("unknown fault `{name}`: expected slip, move, hide, block-door, noise, dropout or confuse")]
+    #[error("unknown fault `{name}`: expected slip, move, hide, block-door, noise, dropout, confuse or weak-grip")]
     UnknownFault {
         /// The name.
         name: String,
@@ -300,11 +336,17 @@ pub enum FaultSpecErrorKind {
         /// What was expected.
         expected: &'static str,
     },
-    /// An object id longer than the name capacity.
-    #[error("object id `{text}` is longer than {NAME_CAPACITY} bytes")]
+    /// An object id or class longer than the name capacity.
+    #[error("name `{text}` is longer than {NAME_CAPACITY} bytes")]
     NameTooLong {
-        /// The id.
+        /// The id or class.
         text: String,
+    },
+    /// A word where a hand belongs that is not one.
+    #[error("unknown hand `{name}`: expected left or right")]
+    UnknownHand {
+        /// The word.
+        name: String,
     },
 }
 
@@ -360,6 +402,7 @@ impl Entry<'_> {
             }
             "block-door" => self.block_door(&mut args, when, schedule),
             "noise" | "dropout" | "confuse" => self.sensor_level(&mut args, name, when, schedule),
+            "weak-grip" => self.weak_grip(&mut args, when, schedule),
             other => Err(self.error(name_at, FaultSpecErrorKind::UnknownFault { name: other.to_owned() })),
         }
     }
@@ -511,6 +554,69 @@ impl Entry<'_> {
         schedule.push(when.start, set);
         if let Some(end) = when.end {
             schedule.push(end, end_fault);
+        }
+        Ok(())
+    }
+
+    /// `weak-grip:hand:class:probability` or `weak-grip:class:probability`.
+    fn weak_grip(
+        &self,
+        args: &mut Args<'_, '_>,
+        when: When,
+        schedule: &mut FaultSchedule,
+    ) -> Result<(), FaultSpecError> {
+        const FAULT: &str = "weak-grip";
+        let hand_of = |word: &str| match word {
+            "right" => Some(RIGHT_HAND),
+            "left" => Some(LEFT_HAND),
+            _ => None,
+        };
+        let is_number = |word: &str| word.parse::<f32>().is_ok();
+        let missing =
+            |at: usize, what: &'static str| self.error(at, FaultSpecErrorKind::MissingArgument { fault: FAULT, what });
+        let mut words = [("", 0); 3];
+        let mut count = 0;
+        while count < words.len() {
+            let Some(word) = args.next() else { break };
+            words[count] = word;
+            count += 1;
+        }
+        let end = args.end();
+        // Which words are the hand, the class and the probability.
+        let (hand, (class, class_at), (text, text_at)) = match (count, hand_of(words[0].0)) {
+            (0, _) | (1, Some(_)) => return Err(missing(end, "an object class")),
+            (1, None) if is_number(words[0].0) => return Err(missing(words[0].1, "an object class")),
+            (1, None) => return Err(missing(end, "a probability")),
+            (2, Some(_)) if is_number(words[1].0) => return Err(missing(words[1].1, "an object class")),
+            (2, Some(_)) => return Err(missing(end, "a probability")),
+            (2, None) => (None, words[0], words[1]),
+            (_, Some(hand)) => (Some(hand), words[1], words[2]),
+            // `class:probability:extra` rather than a misspelt hand.
+            (_, None) if is_number(words[1].0) && !is_number(words[0].0) => {
+                let (extra, extra_at) = words[2];
+                return Err(self
+                    .error(extra_at, FaultSpecErrorKind::UnexpectedArgument { fault: FAULT, text: extra.to_owned() }));
+            }
+            (_, None) => {
+                let (word, at) = words[0];
+                return Err(self.error(at, FaultSpecErrorKind::UnknownHand { name: word.to_owned() }));
+            }
+        };
+        if class.is_empty() || is_number(class) {
+            return Err(missing(class_at, "an object class"));
+        }
+        let class = Name::new(class)
+            .map_err(|_| self.error(class_at, FaultSpecErrorKind::NameTooLong { text: class.to_owned() }))?;
+        let Some(probability) = text.parse::<f32>().ok().filter(|p| (0.0..=1.0).contains(p)) else {
+            return Err(self.error(
+                text_at,
+                FaultSpecErrorKind::BadNumber { text: text.to_owned(), expected: "a probability, 0 to 1" },
+            ));
+        };
+        args.finish(FAULT)?;
+        schedule.push(when.start, Fault::WeakGrip { hand, class, probability });
+        if let Some(end) = when.end {
+            schedule.push(end, Fault::EndWeakGrip { hand, class });
         }
         Ok(())
     }

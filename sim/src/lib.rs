@@ -17,7 +17,8 @@
 //!   stacked or not, a cup in hand or not, where things stand), drawn from a seed
 //!   and written as a spec (`cups=2,stacked,seed=7`) that [`Layout::from_spec`] reads.
 //! * [`Fault`] / [`FaultSchedule`] — slips, objects moved by a person, hidden
-//!   detections, a blocked door, bursts of detection noise and dropout; parsed from
+//!   detections, a blocked door, bursts of detection noise and dropout, identity
+//!   confusion, weak grips (one hand's grasps of one class slip); parsed from
 //!   `spoac sim --faults` specs. [`World::reset`] rebuilds the kitchen in place
 //!   and [`World::schedule`] adds faults relative to now (the sim's control service).
 //! * [`GroundTruth`] — where everything really is, as the sim reports it.
@@ -67,7 +68,10 @@ mod truth;
 mod variant;
 mod world;
 
-pub use fault::{DEFAULT_BLOCKED_DOOR_ANGLE, Fault, FaultSchedule, FaultSpecError, FaultSpecErrorKind, ScheduledFault};
+pub use fault::{
+    DEFAULT_BLOCKED_DOOR_ANGLE, Fault, FaultSchedule, FaultSpecError, FaultSpecErrorKind, MAX_WEAK_GRIPS,
+    ScheduledFault,
+};
 pub use layout::{
     Layout, LayoutError, MAX_OBJECTS, ObjectSpec, PRESET_NAMES, Placement, Shape, applejuice, cup1, cup2,
 };

@@ -30,7 +30,8 @@ pub struct SimArgs {
     /// Move the layout's objects by up to this many metres on their surfaces (seeded).
     #[arg(long, default_value_t = 0.0)]
     jitter: f32,
-    /// Faults, e.g. `slip@20s,move:cup1:Sideboard@40s,hide:applejuice@10s-15s,block-door@0s`.
+    /// Faults, e.g. `slip@20s,move:cup1:Sideboard@40s,hide:applejuice@10s-15s,block-door@0s`, or
+    /// `weak-grip:left:cup:0.8@0s` (left-hand grasps of cups slip 8 times in 10).
     #[arg(long, default_value = "")]
     faults: String,
     /// Standard deviation of the detection noise (m).

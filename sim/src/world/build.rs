@@ -9,6 +9,7 @@ use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::pipeline::PhysicsWorld;
 use spoac_ipc_schema::{GripState, HAND_COUNT, Name};
 
+use super::faults::WeakGrips;
 use super::geometry::v;
 use super::{
     BASE_RADIUS, DOOR_MOTOR_DAMPING, DOOR_MOTOR_STIFFNESS, Door, Hand, Holding, Operator, PHYSICS_SUBSTEPS, REST_POSES,
@@ -35,7 +36,13 @@ impl World {
             return Err(WorldError::BadSensorConfig { what: "confusion", value: confusion, expected: "0 to 1" });
         }
         validate_layout(&layout)?;
-        check_fault_objects(&faults, layout.name, |id| layout.objects.iter().any(|o| o.id == *id))?;
+        check_fault_objects(
+            &faults,
+            layout.name,
+            |id| layout.objects.iter().any(|o| o.id == *id),
+            |class| layout.objects.iter().any(|o| o.class == *class),
+        )?;
+        WeakGrips::default().check_schedule(faults.entries())?;
 
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
@@ -96,6 +103,7 @@ impl World {
             next_fault: 0,
             faults_applied: 0,
             fault_errors: 0,
+            weak_grips: WeakGrips::default(),
         };
         for spec in &layout.objects {
             world.place_object(*spec);
@@ -178,13 +186,24 @@ impl World {
     }
 }
 
-/// Every object a schedule names must exist.
+/// Every object a schedule names must exist, and an object of every class it names.
 pub(super) fn check_fault_objects(
     faults: &FaultSchedule,
     layout: &'static str,
     exists: impl Fn(&Name) -> bool,
+    class_exists: impl Fn(&Name) -> bool,
 ) -> Result<(), WorldError> {
     for entry in faults.entries() {
+        if let Fault::WeakGrip { class, .. } = entry.fault
+            && !class_exists(&class)
+        {
+            return Err(WorldError::UnknownFaultClass {
+                tick: entry.tick,
+                fault: entry.fault.to_string(),
+                class,
+                layout,
+            });
+        }
         let id = match entry.fault {
             Fault::MoveObject { object, .. } | Fault::Hide { object } | Fault::Show { object } => object,
             _ => continue,

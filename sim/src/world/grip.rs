@@ -1,13 +1,15 @@
 //! The hands' fingers: closing on an object or the door handle, holding (the
 //! object follows the hand), letting go (to the other hand, the operator or the
-//! floor), and slipping.
+//! floor), and slipping (now, armed for the next grasp, or drawn by a weak grip).
 
 use rapier3d::dynamics::RigidBodyType;
 use rapier3d::math::{Rotation, Vector};
 use spoac_ipc_schema::{GripCommand, GripState, HAND_COUNT};
 
 use super::geometry::{v, world_to_base};
-use super::{GRASP_TOLERANCE, GRIP_CLOSE_TICKS, GRIP_OPEN_TICKS, Holding, OPERATOR_REACH_TICKS, World};
+use super::{
+    GRASP_TOLERANCE, GRIP_CLOSE_TICKS, GRIP_OPEN_TICKS, Holding, OPERATOR_REACH_TICKS, WEAK_GRIP_SLIP_TICKS, World,
+};
 use spoac_perception::kitchen;
 
 impl World {
@@ -61,12 +63,22 @@ impl World {
         if d <= GRASP_TOLERANCE && self.door.held_by.is_none() && best.is_none_or(|(_, bd)| d < bd) {
             best = Some((Holding::Handle, d));
         }
+        // A weak grip decides now, as the fingers close, whether this grasp slips.
+        let weak = match best {
+            Some((Holding::Object(i), _)) => self.weak_grip_slips(h, self.objects[i].spec.class.as_str()),
+            _ => false,
+        };
         let hand = &mut self.hands[h];
         match best {
             Some((Holding::Object(i), _)) => {
                 hand.grip = GripState::ClosedOnObject;
                 hand.holding = Holding::Object(i);
                 hand.slip_countdown = hand.slip_armed.take();
+                if weak {
+                    // Whichever slip comes first.
+                    let ticks = hand.slip_countdown.map_or(WEAK_GRIP_SLIP_TICKS, |n| n.min(WEAK_GRIP_SLIP_TICKS));
+                    hand.slip_countdown = Some(ticks);
+                }
                 self.attach(i, h);
             }
             Some((Holding::Handle, _)) => {

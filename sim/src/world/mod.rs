@@ -22,7 +22,10 @@
 //!   it to the hinge limit;
 //! * the operator at `DeliverNode` takes hold of an object held out to them and
 //!   pulls (wrist force); opening the hand then hands the object over;
-//! * faults ([`Fault`](crate::Fault)) from the schedule or [`World::inject`].
+//! * faults ([`Fault`](crate::Fault)) from the schedule or [`World::inject`]; a
+//!   weak grip ([`Fault::WeakGrip`](crate::Fault::WeakGrip)) draws, each time the
+//!   fingers close on an object of its class, whether the object slips
+//!   [`WEAK_GRIP_SLIP_TICKS`] later.
 //!
 //! [`World::sense`] writes the [`SensorFrame`](spoac_ipc_schema::SensorFrame) of
 //! the current tick: proprioception exactly, the door, and camera detections of
@@ -42,7 +45,7 @@ use rapier3d::math::{Rotation, Vector};
 use rapier3d::pipeline::PhysicsWorld;
 use spoac_ipc_schema::{GripState, HAND_COUNT, Name};
 
-use crate::fault::FaultSchedule;
+use crate::fault::{FaultSchedule, MAX_WEAK_GRIPS};
 use crate::layout::{Layout, MAX_OBJECTS, ObjectSpec};
 use spoac_perception::kitchen::{Surface, Workspace};
 
@@ -106,6 +109,13 @@ pub const OPERATOR_REACH_TICKS: u32 = 20;
 pub const OPERATOR_PULL_N: f32 = 15.0;
 /// Base collision radius (m).
 pub const BASE_RADIUS: f32 = 0.3;
+/// Ticks between the fingers closing on an object and a weak grip
+/// ([`Fault::WeakGrip`](crate::Fault::WeakGrip)) letting it slip (0.1 s). The
+/// frames of these ticks report `closed-on-object`, so a grasp sees its fingers
+/// close on the object and starts to lift; the slip comes while it lifts, long
+/// before it has lifted and retracted (about 20 ticks at least), so the grasp
+/// fails with `ObjectSlipped` and the object falls back onto the surface it stood on.
+pub const WEAK_GRIP_SLIP_TICKS: u32 = 3;
 
 // Acceleration-based motor: natural frequency 14 rad/s, damping ratio 1.
 const DOOR_MOTOR_STIFFNESS: f32 = 200.0;
@@ -200,6 +210,32 @@ pub enum WorldError {
         /// The valid range.
         expected: &'static str,
     },
+    /// A scheduled weak grip names a class no object of the layout has.
+    #[error(
+        "fault schedule entry at tick {tick} ({fault}) names class {class}, which no object of layout {layout} has"
+    )]
+    UnknownFaultClass {
+        /// Tick of the entry.
+        tick: u64,
+        /// The fault, as text.
+        fault: String,
+        /// The class.
+        class: Name,
+        /// Layout name.
+        layout: &'static str,
+    },
+    /// A schedule would have more weak grips in force at once than [`MAX_WEAK_GRIPS`].
+    #[error(
+        "fault schedule entry at tick {tick} ({fault}) would be weak grip number {}; at most {MAX_WEAK_GRIPS} can be \
+         in force at once",
+        MAX_WEAK_GRIPS + 1
+    )]
+    TooManyWeakGrips {
+        /// World tick at which the entry applies.
+        tick: u64,
+        /// The fault, as text.
+        fault: String,
+    },
     /// A scheduled fault names an object the layout does not have.
     #[error("fault schedule entry at tick {tick} ({fault}) names object {id}, which layout {layout} does not have")]
     UnknownFaultObject {
@@ -232,6 +268,12 @@ pub enum FaultError {
         /// The surface.
         surface: Surface,
     },
+    /// No object of that class in the world (a weak grip would never apply).
+    #[error("no object of class {0} in the world")]
+    UnknownClass(Name),
+    /// [`MAX_WEAK_GRIPS`] weak grips are in force already; the new one is refused.
+    #[error("{MAX_WEAK_GRIPS} weak grips are in force already; end one first")]
+    TooManyWeakGrips,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -315,6 +357,7 @@ pub struct World {
     next_fault: usize,
     faults_applied: u64,
     fault_errors: u64,
+    weak_grips: faults::WeakGrips,
 }
 
 impl core::fmt::Debug for World {

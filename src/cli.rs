@@ -63,4 +63,6 @@ pub enum Command {
     View(commands::view::ViewArgs),
     /// Cut a recording down to what `replay --decide planner` reads, packed small (a test fixture).
     Trim(commands::trim::TrimArgs),
+    /// The episodic memory: every OAC that ended, its success rates and problematic transitions.
+    Episodes(commands::episodes::EpisodesArgs),
 }

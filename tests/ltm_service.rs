@@ -13,11 +13,12 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
-use spoac_ipc_schema::docs::{LtmRequest, LtmResponse, decode, encode};
-use spoac_ipc_schema::services::{LTM_ACTION_CONFIG, LTM_QUERY};
+use spoac_episodes::{EpisodeStore, Filter};
+use spoac_ipc_schema::docs::{LtmRequest, LtmResponse, ReliabilityRow, decode, encode};
+use spoac_ipc_schema::services::{CEA_EVENTS, LTM_ACTION_CONFIG, LTM_QUERY};
 use spoac_ipc_schema::{
-    ActionConfigRequest, ActionConfigResponse, ConfigStatus, InPlace, Name, OacInstance, Role, RpcClient, Transport,
-    Value, wait_response, wait_response_bytes,
+    ActionConfigRequest, ActionConfigResponse, ActionOutcome, CeaEvent, CeaEventKind, ConfigStatus, FailureReason,
+    InPlace, Name, OacInstance, Role, RpcClient, TopicPublisher, Transport, Value, wait_response, wait_response_bytes,
 };
 
 /// Every wait gives up (and fails the test) after this long.
@@ -58,7 +59,14 @@ impl LtmProcess {
 
     /// Starts `spoac ltm --group GROUP` and waits for its readiness line.
     fn serving(group: &str) -> LtmProcess {
-        let mut process = LtmProcess::spawn(&["--group", group]);
+        LtmProcess::serving_with(group, &[]).0
+    }
+
+    /// [`LtmProcess::serving`] with more arguments; also returns the readiness line.
+    fn serving_with(group: &str, args: &[&str]) -> (LtmProcess, String) {
+        let mut all = vec!["--group", group];
+        all.extend_from_slice(args);
+        let mut process = LtmProcess::spawn(&all);
         let line = match process.stdout.recv_timeout(HANG_GUARD) {
             Ok(line) => line,
             Err(e) => {
@@ -67,7 +75,7 @@ impl LtmProcess {
             }
         };
         assert!(line.starts_with("ltm ready: group "), "unexpected first line {line:?}");
-        process
+        (process, line)
     }
 
     /// Waits for the process to exit, failing the test after [`HANG_GUARD`].
@@ -118,7 +126,11 @@ impl Client {
 
     /// getActionConfig for `oac(params)` with the given objects' properties.
     fn configure(&self, oac: &str, params: &[&str], objects: &[(&str, &[(&str, Value)])]) -> ActionConfigResponse {
-        let instance = OacInstance::new(77, oac, params).unwrap();
+        self.configure_instance(OacInstance::new(77, oac, params).unwrap(), objects)
+    }
+
+    /// getActionConfig for one instance.
+    fn configure_instance(&self, instance: OacInstance, objects: &[(&str, &[(&str, Value)])]) -> ActionConfigResponse {
         let pending = self
             .config
             .request_in_place(|slot| {
@@ -246,4 +258,181 @@ fn a_library_with_problems_is_refused_with_the_report() {
     assert_eq!(status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("oacs/fly.json:1:41: unknown action \"Fly\""), "{stderr}");
     assert!(stderr.contains("not starting"), "{stderr}");
+}
+
+/// The executive's side of the episodic memory: configuration requests and
+/// `cea/events` as the executive sends them.
+struct FakeExecutive {
+    client: Client,
+    events: TopicPublisher<CeaEvent>,
+    sequence: u64,
+}
+
+impl FakeExecutive {
+    fn open(group: &str) -> FakeExecutive {
+        let client = Client::open(group);
+        let events = client._transport.publisher(&CEA_EVENTS).unwrap();
+        FakeExecutive { client, events, sequence: 0 }
+    }
+
+    fn emit(&mut self, tick: u64, kind: CeaEventKind, oac: OacInstance, outcome: ActionOutcome, reason: FailureReason) {
+        self.sequence += 1;
+        let event = CeaEvent {
+            sequence: self.sequence,
+            tick,
+            timestamp_ns: tick * 33_333_333,
+            kind,
+            outcome,
+            reason,
+            queue_len: 0,
+            action: oac,
+            detail: Name::EMPTY,
+        };
+        self.events.publish(event).unwrap();
+    }
+
+    /// One grasp of `cup1` with `hand`: configured, started, ended.
+    fn grasp(&mut self, id: u64, hand: &str, slipped: bool) {
+        let oac = OacInstance::new(id, "grasp", &["cup1", "Stove", hand]).unwrap();
+        self.client.configure_instance(oac, &[("cup1", &[("ivt.name", sym("cup"))])]);
+        let tick = id * 100;
+        self.emit(tick, CeaEventKind::ActionStarted, oac, ActionOutcome::None, FailureReason::None);
+        let (outcome, reason) = if slipped {
+            (ActionOutcome::Failed, FailureReason::ObjectSlipped)
+        } else {
+            (ActionOutcome::Succeeded, FailureReason::None)
+        };
+        self.emit(tick + 60, CeaEventKind::ActionFinished, oac, outcome, reason);
+    }
+
+    fn reliability(&self) -> (bool, Vec<ReliabilityRow>) {
+        match self.client.ask(&LtmRequest::GetReliability) {
+            LtmResponse::Reliability { recording, rows } => (recording, rows),
+            other => panic!("getReliability answered {other:?}"),
+        }
+    }
+}
+
+fn episode_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("spoac-ltm-episodes-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Rows in the episode file, read as any SQLite client would (0 while it has no table).
+fn stored_episodes(path: &std::path::Path) -> u64 {
+    let Ok(store) = EpisodeStore::open_read_only(path) else { return 0 };
+    store.count(&Filter::default()).unwrap_or(0)
+}
+
+fn wait_until(what: &str, mut done: impl FnMut() -> bool) {
+    let deadline = Instant::now() + HANG_GUARD;
+    while !done() {
+        assert!(Instant::now() < deadline, "{what} within {HANG_GUARD:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn grasp_row<'a>(rows: &'a [ReliabilityRow], hand: &str) -> &'a ReliabilityRow {
+    rows.iter()
+        .find(|r| r.oac == "grasp" && r.hand.as_deref() == Some(hand) && r.object_class.as_deref() == Some("cup"))
+        .unwrap_or_else(|| panic!("no grasp/cup/{hand} row in {rows:?}"))
+}
+
+#[test]
+fn an_ltm_with_episodes_records_what_ends_and_serves_the_counts() {
+    let dir = episode_dir("record");
+    let path = dir.join("episodes.sqlite");
+    let group = unique_group("episodes");
+    let (_ltm, ready) = LtmProcess::serving_with(&group, &["--episodes", path.to_str().unwrap(), "--run", "test-run"]);
+    assert!(ready.contains("0 stored, schema v1, run test-run"), "{ready}");
+    let mut executive = FakeExecutive::open(&group);
+    for id in 1..=6 {
+        executive.grasp(id, "leftHand", id % 3 != 0);
+        executive.grasp(100 + id, "rightHand", false);
+    }
+    wait_until("12 episodes in the file", || stored_episodes(&path) == 12);
+    let (recording, rows) = executive.reliability();
+    assert!(recording);
+    let left = grasp_row(&rows, "leftHand");
+    assert_eq!((left.attempts, left.successes, left.ticks, left.timed), (6, 2, 360, 6));
+    assert_eq!(grasp_row(&rows, "rightHand").successes, 6);
+    // What a person sees: the stats command over the same file.
+    let stats = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(["episodes", "--db", path.to_str().unwrap(), "stats"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&stats.stdout);
+    assert!(stats.status.success(), "{text}{}", String::from_utf8_lossy(&stats.stderr));
+    assert!(text.contains("grasp [default, cup, leftHand]"), "{text}");
+    assert!(text.contains("object-slipped ×4"), "{text}");
+}
+
+#[test]
+fn an_ltm_without_episodes_says_it_records_nothing() {
+    let group = unique_group("no-episodes");
+    let _ltm = LtmProcess::serving(&group);
+    let executive = FakeExecutive::open(&group);
+    assert_eq!(executive.reliability(), (false, Vec::new()));
+}
+
+#[test]
+fn killing_the_ltm_mid_write_loses_no_committed_episode_and_the_next_starts_from_them() {
+    let dir = episode_dir("kill");
+    let path = dir.join("episodes.sqlite");
+    let group = unique_group("episodes-kill");
+    let (mut ltm, _) = LtmProcess::serving_with(&group, &["--episodes", path.to_str().unwrap()]);
+    let mut executive = FakeExecutive::open(&group);
+    let mut id = 0;
+    // Keep the writer busy, and kill it while episodes are still coming.
+    while stored_episodes(&path) < 40 {
+        id += 1;
+        executive.grasp(id, if id % 2 == 0 { "leftHand" } else { "rightHand" }, id % 4 == 0);
+        assert!(id < 10_000, "the LTM never committed 40 episodes");
+    }
+    let committed = stored_episodes(&path);
+    for _ in 0..20 {
+        id += 1;
+        executive.grasp(id, "rightHand", false);
+    }
+    ltm.child.kill().unwrap(); // SIGKILL
+    ltm.child.wait().unwrap();
+    let plain = rusqlite::Connection::open(&path).unwrap();
+    let check: String = plain.query_row("PRAGMA integrity_check", [], |r| r.get(0)).unwrap();
+    assert_eq!(check, "ok");
+    let after_kill = stored_episodes(&path);
+    assert!(after_kill >= committed, "{after_kill} episodes after the kill, {committed} committed before");
+    drop(executive);
+
+    // The next LTM starts from everything the file holds.
+    let (_ltm, ready) = LtmProcess::serving_with(&group, &["--episodes", path.to_str().unwrap()]);
+    assert!(ready.contains(&format!("({after_kill} stored")), "{ready}");
+    let executive = FakeExecutive::open(&group);
+    let (_, rows) = executive.reliability();
+    let attempts: u64 = rows.iter().map(|r| r.attempts).sum();
+    assert_eq!(attempts, after_kill);
+}
+
+#[test]
+fn an_episode_file_the_ltm_cannot_use_never_stops_it() {
+    let dir = episode_dir("foreign");
+    let path = dir.join("notes.sqlite");
+    rusqlite::Connection::open(&path).unwrap().execute_batch("CREATE TABLE notes (text TEXT)").unwrap();
+    let group = unique_group("episodes-foreign");
+    let (_ltm, ready) = LtmProcess::serving_with(&group, &["--episodes", path.to_str().unwrap()]);
+    assert!(ready.contains("episodes NOT WRITTEN YET") && ready.contains("not a SPOAC episode file"), "{ready}");
+    // The library is served as always, and episodes are still counted.
+    let mut executive = FakeExecutive::open(&group);
+    assert!(matches!(executive.client.ask(&LtmRequest::ListLibrary), LtmResponse::Library { .. }));
+    executive.grasp(1, "leftHand", true);
+    wait_until("the episode counted", || {
+        let (_, rows) = executive.reliability();
+        rows.iter().any(|r| r.attempts == 1)
+    });
+    let notes: i64 = rusqlite::Connection::open(&path)
+        .unwrap()
+        .query_row("SELECT count(*) FROM sqlite_schema WHERE name = 'episodes'", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(notes, 0, "the other application's database was left alone");
 }

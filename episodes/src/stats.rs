@@ -272,25 +272,7 @@ fn percentile(sorted: &[u64], q: f64) -> u64 {
 /// `(successes + PRIOR_WEIGHT · p_oac) / (n + PRIOR_WEIGHT)`.
 pub const PRIOR_WEIGHT: f64 = 2.0;
 
-/// Success counts and durations of one OAC × object class × hand, as the LTM
-/// serves them to the planner.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ReliabilityRow {
-    /// OAC name.
-    pub oac: String,
-    /// Object class, if any.
-    pub object_class: Option<String>,
-    /// Hand, if any.
-    pub hand: Option<String>,
-    /// Finished plus failed.
-    pub attempts: u64,
-    /// Finished.
-    pub successes: u64,
-    /// Sum of the ticks of the attempts that started.
-    pub ticks: u64,
-    /// How many attempts started (the divisor of `ticks`).
-    pub timed: u64,
-}
+pub use spoac_ipc_schema::docs::ReliabilityRow;
 
 /// What the planner's step costs come from: counts per OAC × class × hand,
 /// kept up to date as episodes end.

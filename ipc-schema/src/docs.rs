@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Version of the byte-encoded documents; bump on any change of the types below.
-pub const DOCS_VERSION: u32 = 2;
+pub const DOCS_VERSION: u32 = 3;
 
 /// The planner's view of an OAC (thesis 4.6.6 getAction): name, parameters and
 /// the PKS precondition and effect text. OACs without a planning definition
@@ -81,6 +81,26 @@ pub struct SymbolArity {
     pub arity: u8,
 }
 
+/// Success counts and durations of one OAC × object class × hand, from the
+/// episodic memory (a stopped episode is no attempt).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ReliabilityRow {
+    /// OAC name.
+    pub oac: String,
+    /// Object class (`ivt.name`), if the OAC had an object.
+    pub object_class: Option<String>,
+    /// Hand id, if any.
+    pub hand: Option<String>,
+    /// Finished plus failed.
+    pub attempts: u64,
+    /// Finished.
+    pub successes: u64,
+    /// Sum of the ticks of the attempts that started.
+    pub ticks: u64,
+    /// How many attempts started (the divisor of `ticks`).
+    pub timed: u64,
+}
+
 /// A request on `ltm/query`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LtmRequest {
@@ -92,6 +112,9 @@ pub enum LtmRequest {
     GetScenarioActions(String),
     /// Names of every scenario and OAC in the library.
     ListLibrary,
+    /// The episodic memory's success counts per OAC × object class × hand
+    /// (v3; an LTM without an episode file answers with nothing recorded).
+    GetReliability,
 }
 
 /// The answer on `ltm/query`.
@@ -109,6 +132,13 @@ pub enum LtmResponse {
         scenarios: Vec<String>,
         /// OAC names.
         oacs: Vec<String>,
+    },
+    /// Success counts of the episodic memory.
+    Reliability {
+        /// Whether this LTM records episodes (`spoac ltm --episodes FILE`).
+        recording: bool,
+        /// One row per OAC × object class × hand with attempts.
+        rows: Vec<ReliabilityRow>,
     },
     /// Nothing of that name: says what was looked for.
     NotFound(String),

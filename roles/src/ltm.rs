@@ -6,17 +6,26 @@
 //! ([`LtmError::Problems`] carries the report). Serving sleeps on an iceoryx2
 //! waitset over both servers' wake-up listeners and wakes when a client notifies
 //! (or every [`IDLE_WAKE`] to look at the stop flag); it never spins.
+//!
+//! With an episode file (`--episodes FILE`) the LTM is also the robot's
+//! episodic memory ([`spoac_episodes`]): it pairs the configuration requests it
+//! answers with the executive's `cea/events` (and the planner's `plan/events`
+//! for the task) into episodes, hands them to a writer thread, and answers
+//! `getReliability` from the counts of every episode in the file. A file that
+//! cannot be written never stops the LTM: the loss is counted and reported.
 
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
 use std::path::PathBuf;
 
+use spoac_episodes::{EpisodeBuilder, EpisodeStore, EpisodeWriter, Reliability, WriterStats};
+use spoac_ipc_schema::docs::{self, LtmRequest, LtmResponse};
 use spoac_ipc_schema::iceoryx2::prelude::{CallbackProgression, SignalHandlingMode, WaitSetBuilder};
 use spoac_ipc_schema::iceoryx2::waitset::{WaitSet, WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
-use spoac_ipc_schema::services::{LTM_ACTION_CONFIG, LTM_QUERY};
+use spoac_ipc_schema::services::{CEA_EVENTS, LTM_ACTION_CONFIG, LTM_QUERY, PLAN_EVENTS};
 use spoac_ipc_schema::{
-    ActionConfigRequest, ActionConfigResponse, InPlace, Ipc, PortError, RpcServer, Transport, TransportError,
-    respond_bytes, respond_in_place,
+    ActionConfigRequest, ActionConfigResponse, CeaEvent, InPlace, Ipc, PlannerEvent, PortError, RpcServer,
+    TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place,
 };
 use spoac_memory::{Library, LibraryError, Report};
 
@@ -30,6 +39,10 @@ pub const IDLE_WAKE: Duration = Duration::from_millis(100);
 pub struct LtmOptions {
     /// Library directory; `None` = [`spoac_memory::default_library_dir`].
     pub library: Option<PathBuf>,
+    /// Episode file to record into and serve statistics from; `None` = no episodic memory.
+    pub episodes: Option<PathBuf>,
+    /// The run's name in the episode file; `None` = `<group>@<unix seconds>`.
+    pub run: Option<String>,
 }
 
 /// Counters of a service run.
@@ -43,6 +56,14 @@ pub struct ServiceStats {
     pub failed_responses: u64,
     /// Times the loop woke up.
     pub wakeups: u64,
+    /// Episodes that ended (recorded or lost).
+    pub episodes: u64,
+    /// Episodes committed to the episode file.
+    pub episodes_committed: u64,
+    /// Episodes lost (the writer's buffer was full, or the file failed to the end).
+    pub episodes_lost: u64,
+    /// `cea/events` the LTM missed (gaps in their sequence numbers).
+    pub events_missed: u64,
 }
 
 impl core::fmt::Display for ServiceStats {
@@ -51,7 +72,15 @@ impl core::fmt::Display for ServiceStats {
             f,
             "{} queries, {} action configurations, {} failed responses, {} wake-ups",
             self.queries, self.action_configs, self.failed_responses, self.wakeups
-        )
+        )?;
+        if self.episodes > 0 || self.episodes_lost > 0 {
+            write!(
+                f,
+                "; {} episodes, {} committed, {} lost, {} executive events missed",
+                self.episodes, self.episodes_committed, self.episodes_lost, self.events_missed
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -101,6 +130,15 @@ pub enum LtmError {
     /// Waiting on the waitset failed.
     #[error("waiting on the waitset failed")]
     WaitSetRun(#[source] WaitSetRunError),
+    /// The episode writer's thread could not be started.
+    #[error("cannot start the episode writer for {}", path.display())]
+    EpisodeWriter {
+        /// The episode file.
+        path: PathBuf,
+        /// The thread spawn error.
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// The two servers of the LTM role.
@@ -125,7 +163,12 @@ impl LtmServers {
     }
 
     /// Answers every request waiting on both servers; returns how many.
-    pub fn serve_pending(&self, library: &Library, stats: &mut ServiceStats) -> Result<usize, LtmError> {
+    pub fn serve_pending(
+        &self,
+        library: &Library,
+        mut memory: Option<&mut EpisodeMemory>,
+        stats: &mut ServiceStats,
+    ) -> Result<usize, LtmError> {
         let mut served = 0;
         loop {
             let mut progress = false;
@@ -134,7 +177,12 @@ impl LtmServers {
                 .receive_bytes()
                 .map_err(|source| LtmError::Receive { service: self.query.service().to_owned(), source })?;
             if let Some(request) = received {
-                let answer = library.answer_bytes(request.payload());
+                let answer = match (&memory, docs::decode::<LtmRequest>(request.payload())) {
+                    (Some(memory), Ok(LtmRequest::GetReliability)) => {
+                        docs::encode(&memory.answer_reliability()).unwrap_or_default()
+                    }
+                    _ => library.answer_bytes(request.payload()),
+                };
                 match respond_bytes(&request, &answer) {
                     Ok(()) => stats.queries += 1,
                     Err(_) => stats.failed_responses += 1,
@@ -149,6 +197,10 @@ impl LtmServers {
             if let Some(request) = received {
                 let sent = respond_in_place(&request, |slot| {
                     library.action_config(request.payload(), slot);
+                    if let Some(memory) = memory.as_deref_mut() {
+                        // SAFETY: `action_config` wrote the whole response.
+                        memory.builder.on_config(request.payload(), unsafe { slot.assume_init_ref() });
+                    }
                     // SAFETY: `action_config` writes the whole response into `slot`.
                     unsafe { InPlace::written() }
                 });
@@ -173,6 +225,113 @@ impl LtmServers {
     }
 }
 
+/// The LTM's episodic memory: the builder, the writer and the counts it serves.
+pub struct EpisodeMemory {
+    path: PathBuf,
+    builder: EpisodeBuilder,
+    writer: EpisodeWriter,
+    reliability: Reliability,
+    cea_events: TopicSubscriber<CeaEvent>,
+    plan_events: TopicSubscriber<PlannerEvent>,
+    /// Episodes in the file when it was opened, or why it could not be.
+    opened: Result<u64, String>,
+    next_sequence: Option<u64>,
+    ended: u64,
+    events_missed: u64,
+}
+
+impl core::fmt::Debug for EpisodeMemory {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("EpisodeMemory")
+            .field("path", &self.path)
+            .field("run", &self.builder.run())
+            .finish_non_exhaustive()
+    }
+}
+
+impl EpisodeMemory {
+    /// Opens the episode file (or keeps trying, if it cannot) and subscribes to
+    /// the executive's and the planner's events.
+    pub fn open(path: &std::path::Path, run: &str, transport: &Transport) -> Result<EpisodeMemory, LtmError> {
+        let cea_events = transport.subscriber(&CEA_EVENTS)?;
+        let plan_events = transport.subscriber(&PLAN_EVENTS)?;
+        let (store, reliability, opened) = match EpisodeStore::open(path)
+            .and_then(|store| spoac_episodes::reliability(&store).map(|table| (store, table)))
+        {
+            Ok((store, table)) => {
+                let count = store.count(&spoac_episodes::Filter::default()).unwrap_or(0);
+                (Some(store), table, Ok(count))
+            }
+            Err(e) => {
+                tracing::warn!("ltm: {e}; episodes are kept in memory and counted as lost when the buffer fills");
+                (None, Reliability::default(), Err(e.to_string()))
+            }
+        };
+        let writer = EpisodeWriter::start(path, store)
+            .map_err(|source| LtmError::EpisodeWriter { path: path.to_path_buf(), source })?;
+        Ok(EpisodeMemory {
+            path: path.to_path_buf(),
+            builder: EpisodeBuilder::new(run),
+            writer,
+            reliability,
+            cea_events,
+            plan_events,
+            opened,
+            next_sequence: None,
+            ended: 0,
+            events_missed: 0,
+        })
+    }
+
+    /// Reads every event waiting; records the episodes they end.
+    pub fn take_events(&mut self) {
+        while let Ok(Some(event)) = self.plan_events.receive() {
+            self.builder.on_planner_event(&event);
+        }
+        while let Ok(Some(event)) = self.cea_events.receive() {
+            if let Some(expected) = self.next_sequence
+                && event.sequence > expected
+            {
+                self.events_missed += event.sequence - expected;
+            }
+            // A restarted executive counts from 1 again.
+            self.next_sequence = Some(event.sequence + 1);
+            if let Some(episode) = self.builder.on_event(&event) {
+                self.ended += 1;
+                self.reliability.add(&episode);
+                self.writer.record(episode);
+            }
+        }
+    }
+
+    fn answer_reliability(&self) -> LtmResponse {
+        LtmResponse::Reliability { recording: true, rows: self.reliability.rows() }
+    }
+
+    /// What the ready line says about the file.
+    pub fn describe(&self) -> String {
+        match &self.opened {
+            Ok(count) => format!(
+                "episodes {} ({count} stored, schema v{}, run {})",
+                self.path.display(),
+                spoac_episodes::SCHEMA_VERSION,
+                self.builder.run()
+            ),
+            Err(e) => format!("episodes NOT WRITTEN YET ({e})"),
+        }
+    }
+
+    /// Stops the writer after it committed what it could.
+    pub fn finish(self, stats: &mut ServiceStats) -> WriterStats {
+        let written = self.writer.finish();
+        stats.episodes = self.ended;
+        stats.episodes_committed = written.committed;
+        stats.episodes_lost = written.lost;
+        stats.events_missed = self.events_missed;
+        written
+    }
+}
+
 /// The `spoac ltm` process: a clean library on its two servers.
 pub struct LtmRole {
     library: Library,
@@ -180,6 +339,7 @@ pub struct LtmRole {
     group: String,
     servers: LtmServers,
     waitset: WaitSet<Ipc>,
+    memory: Option<EpisodeMemory>,
 }
 
 impl core::fmt::Debug for LtmRole {
@@ -217,17 +377,25 @@ impl Role for LtmRole {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()
             .map_err(LtmError::WaitSetCreate)?;
-        Ok(LtmRole { library, dir, group: transport.group().to_owned(), servers, waitset })
+        let memory = match &options.episodes {
+            Some(path) => {
+                let run = options.run.clone().unwrap_or_else(|| default_run(transport.group()));
+                Some(EpisodeMemory::open(path, &run, transport)?)
+            }
+            None => None,
+        };
+        Ok(LtmRole { library, dir, group: transport.group().to_owned(), servers, waitset, memory })
     }
 
     fn ready_detail(&self) -> String {
         let oacs = self.library.oac_names().count();
         let scenarios = self.library.scenario_names().count();
-        format!("group {}, library {} ({oacs} OACs, {scenarios} scenario(s))", self.group, self.dir.display())
+        let episodes = self.memory.as_ref().map(|m| format!(", {}", m.describe())).unwrap_or_default();
+        format!("group {}, library {} ({oacs} OACs, {scenarios} scenario(s)){episodes}", self.group, self.dir.display())
     }
 
-    fn serve(self, stop: &AtomicBool) -> Result<ServiceStats, LtmError> {
-        let LtmRole { library, servers, waitset, .. } = &self;
+    fn serve(mut self, stop: &AtomicBool) -> Result<ServiceStats, LtmError> {
+        let LtmRole { library, servers, waitset, memory, .. } = &mut self;
         let _query_guard = waitset
             .attach_notification(servers.query.listener())
             .map_err(|source| LtmError::WaitSetAttach { service: servers.query.service().to_owned(), source })?;
@@ -237,13 +405,29 @@ impl Role for LtmRole {
         let mut stats = ServiceStats::default();
         while !stop.load(Ordering::SeqCst) {
             servers.clear_wakeups();
-            servers.serve_pending(library, &mut stats)?;
+            // Events first: a configuration answered now belongs to an OAC that
+            // has not ended yet.
+            if let Some(memory) = memory.as_mut() {
+                memory.take_events();
+            }
+            servers.serve_pending(library, memory.as_mut(), &mut stats)?;
             // Returns on a wake-up, after IDLE_WAKE, or when a signal interrupts it.
             waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, IDLE_WAKE)
                 .map_err(LtmError::WaitSetRun)?;
             stats.wakeups += 1;
         }
+        if let Some(mut memory) = memory.take() {
+            memory.take_events();
+            let written = memory.finish(&mut stats);
+            tracing::info!("ltm: {written}");
+        }
         Ok(stats)
     }
+}
+
+/// `<group>@<unix seconds>`: one LTM life.
+fn default_run(group: &str) -> String {
+    let since_epoch = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    format!("{group}@{}", since_epoch.as_secs())
 }

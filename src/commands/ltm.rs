@@ -14,11 +14,22 @@ pub struct LtmArgs {
     /// Library directory (default: the shipped library, or `$SPOAC_LIBRARY`).
     #[arg(long)]
     library: Option<PathBuf>,
+    /// Episode file (SQLite): record every OAC that ends and serve its
+    /// statistics to the planner. Created if missing; a file that cannot be
+    /// written is reported and never stops the LTM.
+    #[arg(long, value_name = "FILE")]
+    episodes: Option<PathBuf>,
+    /// The run's name in the episode file (default: `<group>@<unix seconds>`).
+    #[arg(long, requires = "episodes")]
+    run: Option<String>,
 }
 
 /// Runs `spoac ltm`. Prints one `ltm ready: …` line on stdout once it serves.
 pub fn run(args: LtmArgs) -> anyhow::Result<ExitCode> {
-    match spoac_roles::run::<LtmRole>(&args.group.group, LtmOptions { library: args.library }) {
+    match spoac_roles::run::<LtmRole>(
+        &args.group.group,
+        LtmOptions { library: args.library, episodes: args.episodes, run: args.run },
+    ) {
         Ok(_) => Ok(ExitCode::SUCCESS),
         Err(error) => match error.role_error() {
             Some(LtmError::Problems { report }) => {

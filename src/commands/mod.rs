@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod digest;
 pub mod down;
+pub mod episodes;
 pub mod executive;
 pub mod goal;
 pub mod handoff_latency;
@@ -55,6 +56,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Replay(args) => replay::run(args),
         Command::View(args) => view::run(args),
         Command::Trim(args) => trim::run(args),
+        Command::Episodes(args) => episodes::run(args),
     }
 }
 

@@ -90,6 +90,10 @@ pub struct RunArgs {
     /// Record every service of the group into this MCAP file (`spoac inspect`, Foxglove).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<std::path::PathBuf>,
+    /// Keep every OAC that ends in this episode file (SQLite; `spoac episodes stats`),
+    /// and let the planner prefer what has worked in the episodes it holds.
+    #[arg(long, value_name = "FILE")]
+    pub episodes: Option<std::path::PathBuf>,
     #[command(flatten)]
     pub clock: super::ClockArg,
 }
@@ -229,7 +233,11 @@ impl GroupProcesses {
             }
             None => None,
         };
-        let ltm = start_role("ltm", &g)?;
+        let mut ltm_args = g.clone();
+        if let Some(path) = &args.episodes {
+            ltm_args.extend(["--episodes".into(), path.display().to_string()]);
+        }
+        let ltm = start_role("ltm", &ltm_args)?;
         let mut sim_args = g.clone();
         sim_args.extend(["--seed".into(), args.seed.to_string(), "--layout".into(), args.layout.clone()]);
         if !args.faults.is_empty() {

@@ -281,6 +281,8 @@ impl Library {
                 scenarios: self.scenario_names().map(str::to_owned).collect(),
                 oacs: self.oac_names().map(str::to_owned).collect(),
             },
+            // The library keeps no episodes; `spoac ltm --episodes` answers this itself.
+            LtmRequest::GetReliability => LtmResponse::Reliability { recording: false, rows: Vec::new() },
         }
     }
 

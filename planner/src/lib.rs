@@ -8,7 +8,9 @@
 //!   parses back, the [`pks::KnowledgeState`] (Kf, Kw, Kv, Kx, LCW) with
 //!   open-world query evaluation, [`pks::Domain`] built from action text or a
 //!   domain file, and [`pks::plan`], [`pks::replay`],
-//!   [`pks::check_preconditions`], [`pks::apply_step_to`].
+//!   [`pks::check_preconditions`], [`pks::apply_step_to`];
+//!   [`pks::plan_with_penalties`] prefers, among the shortest plans, those
+//!   whose steps have the least penalty (e.g. from an episodic memory).
 //! * [`pddl`]: STRIPS, typing with hierarchies, negative preconditions,
 //!   equality, `forall`/`exists`, `when`, action costs; [`pddl::plan`] and
 //!   [`pddl::validate`] (names the first failing precondition or unmet goal).
@@ -31,7 +33,9 @@
 //!    `set_fact(pred, args, true/false)`, `set_function(name, args, value)`,
 //!    `add_kw`, `add_kv`, `add_exclusive`, `set_closed_world`, `add_constant`.
 //! 3. Parse the goal ([`pks::substitute_placeholders`] for `$CUP`, then
-//!    [`pks::parse_formula`]) and call [`pks::plan`] with a [`SearchConfig`].
+//!    [`pks::parse_formula`]) and call [`pks::plan`] with a [`SearchConfig`]
+//!    (or [`pks::plan_with_penalties`] with a [`pks::StepPenalty`] per ground
+//!    step, e.g. a closure `|action, args| …`).
 //! 4. Monitor: [`pks::replay`] returns the predicted state after every step;
 //!    [`pks::check_preconditions`] tells whether a step's preconditions hold in
 //!    an observed state (naming the first failing literal);

@@ -3,7 +3,7 @@
 
 use crate::ground::{GroundError, GroundTask, ground};
 use crate::ir::{Dialect, Task};
-use crate::pks::{ParseError, parse_ground_call};
+use crate::pks::{ParseError, StepPenalty, apply_penalties, parse_ground_call};
 use crate::search::{Limit, RawOutcome, RawPlan, SearchConfig, SearchStats, search};
 use std::fmt;
 use std::time::Instant;
@@ -126,7 +126,11 @@ pub enum PlanOutcome {
     Solved {
         /// The plan.
         plan: Plan,
-        /// Its cost (steps for unit-cost tasks; worst branch for contingent plans).
+        /// Its cost: steps for unit-cost tasks (every PKS plan, penalised
+        /// ones from [`crate::pks::plan_with_penalties`] included; their
+        /// penalty sum is [`crate::pks::plan_penalty`]), the sum of action
+        /// costs for PDDL tasks with a metric; the worst branch for
+        /// contingent plans.
         cost: i64,
         /// Statistics.
         stats: SearchStats,
@@ -202,11 +206,24 @@ const H2_MAX_WORK: u64 = 400_000_000;
 
 /// Grounds and searches a compiled task.
 pub(crate) fn plan_task(task: &Task, config: &SearchConfig) -> Result<PlanOutcome, GroundError> {
+    plan_task_with(task, config, None)
+}
+
+/// Grounds and searches a compiled task, with step penalties if given (see
+/// [`crate::pks::plan_with_penalties`]). A penalised plan's `cost` counts its
+/// steps (longest branch), as a unit-cost plan's does.
+pub(crate) fn plan_task_with(
+    task: &Task,
+    config: &SearchConfig,
+    penalties: Option<&dyn StepPenalty>,
+) -> Result<PlanOutcome, GroundError> {
     let started = Instant::now();
     let mut gt = ground(task)?;
     // Pair reachability: cheap next to search, and proves many dead tasks
     // (e.g. IPC mystery) unsolvable without search.
     crate::ground::h2_prune(&mut gt, H2_MAX_WORK);
+    // All-zero penalties leave the task (and so the search) as it is.
+    let penalised = penalties.is_some_and(|p| apply_penalties(task, &mut gt, p));
     let mut stats = SearchStats {
         atoms: gt.atoms.len(),
         operators: gt.ops.len(),
@@ -217,6 +234,7 @@ pub(crate) fn plan_task(task: &Task, config: &SearchConfig) -> Result<PlanOutcom
     Ok(match search(&gt, config, started, &mut stats) {
         RawOutcome::Plan(raw) => {
             let (plan, cost) = to_plan(task, &gt, &raw);
+            let cost = if penalised { plan.depth() as i64 } else { cost };
             PlanOutcome::Solved { plan, cost, stats }
         }
         RawOutcome::Unsolvable => PlanOutcome::Unsolvable { stats },

@@ -68,6 +68,10 @@ pub(crate) struct GroundTask {
     pub goal_unreachable: bool,
     pub has_sensing: bool,
     pub unit_cost: bool,
+    /// Step costs are `STEP_COST + penalty` ([`crate::pks::plan_with_penalties`]
+    /// with some penalty non-zero): satisficing search then uses the costs in
+    /// its heuristic and AND-OR search tries cheaper steps first.
+    pub penalised: bool,
 }
 
 /// Grounding failed.
@@ -118,6 +122,7 @@ pub(crate) fn ground(task: &Task) -> Result<GroundTask, GroundError> {
         atom_index,
         has_sensing: ops.iter().any(|o| !o.sense.is_empty()),
         unit_cost: ops.iter().all(|o| o.cost == 1),
+        penalised: false,
         ops,
         rules,
         init,

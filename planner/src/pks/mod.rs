@@ -5,6 +5,7 @@ mod ast;
 mod compile;
 mod domain;
 mod parser;
+mod penalty;
 mod state;
 
 pub use ast::{Atom, Db, Effect, EffectLit, Formula, Lit, Term, effects_to_string};
@@ -15,6 +16,8 @@ pub use domain::{
 };
 pub(crate) use parser::parse_ground_call;
 pub use parser::{ParseError, parse_effects, parse_formula, substitute_placeholders};
+pub(crate) use penalty::apply_penalties;
+pub use penalty::{LEXICOGRAPHIC_STEPS, MAX_STEP_PENALTY, STEP_COST, StepPenalty, plan_penalty, plan_with_penalties};
 pub use state::{EvalError, Ground, KnowledgeState};
 
 use crate::ground::GroundError;
@@ -47,6 +50,10 @@ pub enum ReplayError {
 }
 
 /// Plans from `state` to `goal` with the actions of `domain`.
+///
+/// Every step costs 1 ([`PlanOutcome::Solved`]'s `cost` counts steps; the
+/// longest branch for a contingent plan). To prefer some steps over others
+/// among plans of equal length, see [`plan_with_penalties`].
 ///
 /// ```
 /// use spoac_planner::pks::{parse_domain, parse_task, plan};

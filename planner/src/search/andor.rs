@@ -8,7 +8,8 @@ use std::collections::HashMap;
 
 /// AND-OR search for tasks with sensing: iterative deepening on the plan depth
 /// (longest branch, in steps), pruned by h^max, with a table of states proved
-/// unsolvable within a depth.
+/// unsolvable within a depth. Action costs do not count; with step penalties
+/// the cheaper steps are tried first at every choice.
 pub(super) fn and_or(
     gt: &GroundTask,
     config: &SearchConfig,
@@ -75,6 +76,10 @@ impl AoCtx<'_> {
         self.stats.expanded += 1;
         let mut app = Vec::new();
         self.succ.applicable(self.gt, s, &mut app);
+        if self.gt.penalised {
+            // Cheaper steps first (stable: ties keep the operator order).
+            app.sort_by_key(|&o| self.gt.ops[o as usize].cost);
+        }
         let mut next = Vec::new();
         for o in app {
             let op = &self.gt.ops[o as usize];

@@ -13,7 +13,7 @@ use std::collections::BinaryHeap;
 /// (the make-drink domain has ~50 ground operators) a cheap evaluation beats
 /// fewer expansions (benchmarked: combined make-drink 2.1 ms with h^max,
 /// 6.6 ms with LM-cut).
-const SMALL_TASK_OPS: usize = 128;
+pub(super) const SMALL_TASK_OPS: usize = 128;
 
 /// The admissible heuristic of optimal search.
 enum OptimalH {

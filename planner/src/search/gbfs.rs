@@ -14,7 +14,9 @@ type LazyEntry = (i64, u64, u32, u32);
 
 pub(super) fn lazy_gbfs(gt: &GroundTask, budget: &mut Budget, stats: &mut SearchStats) -> RawOutcome {
     let succ = SuccessorGen::new(gt);
-    let mut h = Relaxed::new(gt, true);
+    // Unit-cost FF (action costs are ignored), but with step penalties the
+    // costs steer the relaxed plans and so the preferred operators.
+    let mut h = Relaxed::new(gt, !gt.penalised);
     let mut reg = StateRegistry::new(gt.words);
     let mut nodes: Vec<Node> = Vec::new();
     // Entries: (h of parent, insertion counter, parent id, operator).

@@ -6,6 +6,16 @@
 //! * Tasks with sensing (`Kw` effects): AND-OR iterative-deepening search over
 //!   both outcomes, giving a branching plan; depth-optimal in optimal mode.
 //!
+//! Step penalties ([`crate::pks::plan_with_penalties`]) only change operator
+//! costs (`STEP_COST + penalty`, flagged by `GroundTask::penalised`): A* then
+//! minimises (length, penalty sum); satisficing search computes FF with the
+//! costs; AND-OR search tries cheaper operators first.
+//!
+//! Overflow: costs are `i64`, `INF = i64::MAX / 4`. With penalised costs
+//! (at most 2^20 + 1000 a step) g, h^max, LM-cut and g + h stay below about
+//! 2^21 times the number of operators or plan steps, far below `INF`; h^add
+//! (FF) sums, which can grow exponentially, are capped at `INF / 2`.
+//!
 //! Every search is bounded by time, node and memory limits and never loops.
 //!
 //! Layout: `successor` (bitset states, operator application, successor

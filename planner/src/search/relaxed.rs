@@ -5,6 +5,9 @@ use crate::ground::{GOp, GroundTask};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
+/// Cap of h^add sums: far above any real value, `ADD_CAP + cost < INF`.
+const ADD_CAP: i64 = INF / 2;
+
 /// Which relaxed heuristic to compute.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum HKind {
@@ -183,7 +186,9 @@ impl Relaxed {
             for k in 0..self.pre_of[atom as usize].len() {
                 let ai = self.pre_of[atom as usize][k] as usize;
                 self.unsat[ai] -= 1;
-                self.acc[ai] = if combine_max { self.acc[ai].max(c) } else { self.acc[ai] + c };
+                // h^add can grow exponentially with the depth: capped so that
+                // sums of many large costs never overflow (nor reach INF).
+                self.acc[ai] = if combine_max { self.acc[ai].max(c) } else { (self.acc[ai] + c).min(ADD_CAP) };
                 if self.unsat[ai] == 0 {
                     let base = self.acc[ai];
                     self.fire(ai as u32, base);

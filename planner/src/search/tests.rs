@@ -7,11 +7,16 @@ use crate::ground::GroundTask;
 use crate::pks::{parse_domain, parse_task};
 
 fn armar(task: &str) -> GroundTask {
+    armar_with_ir(task).1
+}
+
+fn armar_with_ir(task: &str) -> (crate::ir::Task, GroundTask) {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/armar3/");
     let d = parse_domain(&std::fs::read_to_string(format!("{dir}domain.pks")).unwrap()).unwrap();
     let t = parse_task(&std::fs::read_to_string(format!("{dir}{task}")).unwrap()).unwrap();
     let ir = crate::pks::compile_for_tests(&d, &t.state, &t.goal);
-    crate::ground::ground(&ir).unwrap()
+    let gt = crate::ground::ground(&ir).unwrap();
+    (ir, gt)
 }
 
 /// The thesis tasks (section 5.4) and the cost of their optimal plans.
@@ -147,5 +152,71 @@ fn grounding_orders_operators_alike_every_time() {
     assert!(first.len() >= 8, "{first:?}");
     for _ in 0..16 {
         assert_eq!(order(), first);
+    }
+}
+
+/// Deterministic pseudo-random step penalties in 0..1200 (some clamped).
+fn random_penalty(seed: u64) -> impl Fn(&str, &[&str]) -> u32 {
+    move |action: &str, args: &[&str]| {
+        let mut h = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xcbf2_9ce4_8422_2325;
+        for b in action.bytes().chain(args.iter().flat_map(|a| a.bytes().chain([b',']))) {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+        ((h >> 17) % 1200) as u32
+    }
+}
+
+/// Runs A* on `gt` and returns the cost of its plan (artificial goal operators
+/// cost nothing).
+fn astar_cost(gt: &GroundTask) -> i64 {
+    let mut budget =
+        super::Budget { start: std::time::Instant::now(), time: None, nodes: None, memory: None, ticks: 0 };
+    let mut stats = super::SearchStats::default();
+    match super::astar::astar(gt, &mut budget, &mut stats) {
+        super::RawOutcome::Plan(p) => {
+            p.steps.iter().map(|&o| &gt.ops[o as usize]).filter(|op| op.schema != u32::MAX).map(|op| op.cost).sum()
+        }
+        _ => panic!("no plan"),
+    }
+}
+
+#[test]
+fn penalised_costs_keep_the_heuristics_admissible_and_astar_optimal() {
+    use crate::pks::{MAX_STEP_PENALTY, STEP_COST};
+    let step = i64::from(STEP_COST);
+    for (task, optimum) in THESIS_OPTIMA {
+        for seed in 0..3 {
+            let (ir, mut gt) = armar_with_ir(task);
+            assert!(crate::pks::apply_penalties(&ir, &mut gt, &random_penalty(seed)));
+            assert!(
+                gt.ops
+                    .iter()
+                    .all(|o| o.schema == u32::MAX || (step..=step + i64::from(MAX_STEP_PENALTY)).contains(&o.cost))
+            );
+            let (blind, _) = blind_optimum(&gt).unwrap();
+            // Length first: the cheapest penalised plan is a shortest plan.
+            assert_eq!(blind / step, optimum, "{task}, seed {seed}: {blind}");
+            let hmax = Relaxed::new(&gt, false).eval(&gt.init, HKind::Max, None).unwrap();
+            let lmcut = LmCut::new(&gt).eval(&gt.init).unwrap();
+            assert!(hmax <= lmcut && lmcut <= blind, "{task}: h^max {hmax}, LM-cut {lmcut}, optimum {blind}");
+            // A* with h^max (these tasks are small) ...
+            assert!(gt.ops.len() <= super::astar::SMALL_TASK_OPS, "{task}: {} operators", gt.ops.len());
+            assert_eq!(astar_cost(&gt), blind, "{task}, seed {seed}: A* with h^max");
+            // ... and with LM-cut, forced by operators without effects (never
+            // useful, ignored by the heuristics).
+            let filler = crate::ground::GOp {
+                schema: 0,
+                args: vec![],
+                pre_pos: vec![],
+                pre_neg: vec![],
+                add: vec![],
+                del: vec![],
+                cond: vec![],
+                sense: vec![],
+                cost: step,
+            };
+            gt.ops.extend(std::iter::repeat_n(filler, super::astar::SMALL_TASK_OPS));
+            assert_eq!(astar_cost(&gt), blind, "{task}, seed {seed}: A* with LM-cut");
+        }
     }
 }

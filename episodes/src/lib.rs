@@ -43,8 +43,8 @@ mod writer;
 pub use builder::{EpisodeBuilder, MAX_OPEN};
 pub use episode::{Episode, Outcome};
 pub use stats::{
-    Estimate, GroupKey, GroupStats, MIN_TRANSITION_ATTEMPTS, PRIOR_WEIGHT, Reliability, ReliabilityRow, Stats,
-    StatsBuilder, TOP_REASONS, Transition, Z_95, wilson_interval,
+    Estimate, GroupKey, GroupStats, MIN_TRANSITION_ATTEMPTS, NOT_THE_OACS_FAULT, PRIOR_WEIGHT, Reliability,
+    ReliabilityRow, Stats, StatsBuilder, TOP_REASONS, Transition, Z_95, wilson_interval,
 };
 pub use store::{APPLICATION_ID, DEFAULT_BUSY_TIMEOUT, EpisodeError, EpisodeStore, Filter, MIGRATIONS, SCHEMA_VERSION};
 pub use writer::{BATCH_MAX, COMMIT_INTERVAL, EPISODE_BUFFER, EpisodeWriter, RETRY_INTERVAL, WriterStats};
@@ -56,9 +56,22 @@ pub fn stats(store: &EpisodeStore, filter: &Filter) -> Result<Stats, EpisodeErro
     Ok(builder.finish())
 }
 
+/// Ticks of expected time to success per unit of step penalty (1/3 s at 30 Hz).
+pub const PENALTY_TICKS: f64 = 10.0;
+
+/// The planner's penalty of a step with `estimate`: its expected ticks until it
+/// has succeeded ([`Estimate::expected_ticks_to_success`]) in units of
+/// [`PENALTY_TICKS`]. A slow step and an unreliable one both cost more.
+pub fn step_penalty(estimate: &Estimate) -> u32 {
+    let units = estimate.expected_ticks_to_success() / PENALTY_TICKS;
+    if units.is_finite() { units.round().clamp(0.0, u32::MAX as f64) as u32 } else { u32::MAX }
+}
+
 /// Reads every episode into a [`Reliability`] table (what the LTM serves).
 pub fn reliability(store: &EpisodeStore) -> Result<Reliability, EpisodeError> {
     let mut table = Reliability::default();
-    store.for_each(&Filter::default(), None, |e| table.add(&e))?;
+    store.for_each(&Filter::default(), None, |e| {
+        table.add(&e);
+    })?;
     Ok(table)
 }

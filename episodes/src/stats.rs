@@ -299,11 +299,20 @@ impl Estimate {
     }
 }
 
+/// Failure reasons that say nothing about the OAC itself (a process was
+/// starved or gone, the queue was full): [`Reliability`] leaves these out.
+pub const NOT_THE_OACS_FAULT: [&str; 3] = ["ltm-timeout", "sensors-lost", "queue-full"];
+
 impl Reliability {
-    /// Counts the episode (stopped ones are not attempts and are left out).
-    pub fn add(&mut self, episode: &Episode) {
-        if episode.outcome == Outcome::Stopped {
-            return;
+    /// Counts the episode. Stopped ones are no attempts, and failures for
+    /// [`NOT_THE_OACS_FAULT`] reasons say nothing about the OAC: both are left
+    /// out. Returns whether it counted.
+    pub fn add(&mut self, episode: &Episode) -> bool {
+        if episode.outcome == Outcome::Stopped
+            || (episode.outcome == Outcome::Failed
+                && episode.reason.as_deref().is_some_and(|r| NOT_THE_OACS_FAULT.contains(&r)))
+        {
+            return false;
         }
         let key = (episode.oac.clone(), episode.object_class.clone(), episode.hand.clone());
         let row = self.rows.entry(key).or_insert_with(|| ReliabilityRow {
@@ -321,6 +330,7 @@ impl Reliability {
             row.ticks += episode.duration_ticks();
             row.timed += 1;
         }
+        true
     }
 
     /// Adds counted rows (what the LTM sent).

@@ -31,6 +31,20 @@ pub struct PlannerArgs {
     /// Seconds to wait for `spoac ltm` at start.
     #[arg(long, default_value_t = 10.0)]
     ltm_timeout_s: f64,
+    /// Step costs: `episodes` (the default) prefers, among the shortest plans, the
+    /// steps that have worked best in the LTM's episodic memory (when it keeps
+    /// one: `spoac ltm --episodes`); `off` costs every step the same.
+    #[arg(long, value_enum, default_value_t = StepCostsArg::Episodes)]
+    step_costs: StepCostsArg,
+}
+
+/// `--step-costs`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StepCostsArg {
+    /// From the episodic memory.
+    Episodes,
+    /// Every step costs the same.
+    Off,
 }
 
 /// Runs `spoac planner`.
@@ -44,6 +58,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<ExitCode> {
         search,
         ltm_timeout: Duration::from_secs_f64(args.ltm_timeout_s),
         clock: args.clock.clock,
+        step_costs: args.step_costs == StepCostsArg::Episodes,
     };
     spoac_roles::run::<PlannerRole>(&args.group.group, options)?;
     Ok(ExitCode::SUCCESS)

@@ -94,6 +94,9 @@ pub struct RunArgs {
     /// and let the planner prefer what has worked in the episodes it holds.
     #[arg(long, value_name = "FILE")]
     pub episodes: Option<std::path::PathBuf>,
+    /// The planner's step costs with `--episodes`: `episodes` (learn from them) or `off`.
+    #[arg(long, value_enum, default_value_t = super::planner::StepCostsArg::Episodes)]
+    pub step_costs: super::planner::StepCostsArg,
     #[command(flatten)]
     pub clock: super::ClockArg,
 }
@@ -265,6 +268,9 @@ impl GroupProcesses {
         let mut planner_args = g;
         planner_args.extend(clock);
         planner_args.extend(["--policy".into(), args.policy.0.name().into()]);
+        if args.step_costs == super::planner::StepCostsArg::Off {
+            planner_args.extend(["--step-costs".into(), "off".into()]);
+        }
         let planner = start_role("planner", &planner_args)?;
         Ok(GroupProcesses { recorder, ltm, sim, executive, planner })
     }

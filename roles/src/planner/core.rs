@@ -18,6 +18,7 @@ use spoac_planner::monitor::{Comparison, Policy, UnknownPolicy, judge};
 use spoac_planner::pks::{self, ActionDef, ActionError, Domain, Formula, KnowledgeState, ParseError, parse_formula};
 use spoac_planner::{PlanOutcome, PlanStep, SearchConfig};
 
+use super::costs::StepCosts;
 use super::observe::{Symbols, observe_with_defaults};
 use super::{
     PLANNER_INSTANCE_BASE, PLANNER_INSTANCE_LIMIT, TRANSIENT_FAILURES, TRANSIENT_RETRIES, TRANSIENT_RETRY_DELAY_NS,
@@ -139,6 +140,8 @@ pub struct PlannerCore {
     numbered_by_snapshot_time: bool,
     /// Whether an OAC has been numbered yet.
     numbered: bool,
+    /// Step costs from the episodic memory (`None`: every step costs the same).
+    costs: Option<StepCosts>,
 }
 
 impl PlannerCore {
@@ -187,7 +190,19 @@ impl PlannerCore {
             snapshot_time_stamps: false,
             numbered_by_snapshot_time: false,
             numbered: false,
+            costs: None,
         })
+    }
+
+    /// Costs steps by the episodic memory from now on: among the shortest plans,
+    /// the one whose steps have worked best (see [`StepCosts`]).
+    pub fn use_step_costs(&mut self, costs: StepCosts) {
+        self.costs = Some(costs);
+    }
+
+    /// The step costs in use, if any.
+    pub fn step_costs(&self) -> Option<&StepCosts> {
+        self.costs.as_ref()
     }
 
     /// The state.
@@ -256,6 +271,13 @@ impl PlannerCore {
         self.numbered |= other.numbered;
     }
 
+    /// Takes `other`'s step costs (the core this one replaces).
+    pub fn take_step_costs_from(&mut self, other: &mut PlannerCore) {
+        if let Some(costs) = other.costs.take() {
+            self.costs = Some(costs);
+        }
+    }
+
     /// Carries out a `plan/commands` message, the one mapping from a received
     /// command to the core (the process and the decision replay both use it, so
     /// that a replay decides as the live planner did).
@@ -278,6 +300,10 @@ impl PlannerCore {
 
     /// Takes a `cea/events` message: the ends of OACs matter, the rest does not.
     pub fn cea_event(&mut self, event: &CeaEvent) {
+        // Counted first, so that a replan this failure causes already knows it.
+        if let Some(costs) = self.costs.as_mut() {
+            costs.cea_event(event);
+        }
         if matches!(event.kind, CeaEventKind::ActionFinished | CeaEventKind::ActionStopped) {
             self.action_ended(event.action.instance_id, event.tick, event.outcome, event.reason);
         }
@@ -431,6 +457,9 @@ impl PlannerCore {
 
     /// A new snapshot arrived.
     pub fn snapshot(&mut self, snapshot: &StmSnapshot) {
+        if let Some(costs) = self.costs.as_mut() {
+            costs.snapshot(snapshot);
+        }
         let (observed, defaults) = observe_with_defaults(snapshot, &self.symbols);
         self.observed = Some(observed);
         self.defaults_applied = defaults;
@@ -628,7 +657,13 @@ impl PlannerCore {
             return;
         }
         let started = Instant::now();
-        let outcome = pks::plan(&self.domain, &observed, &goal, &self.search);
+        let outcome = match self.costs.as_ref().filter(|c| !c.is_empty()) {
+            Some(costs) => {
+                let penalty = |action: &str, args: &[&str]| costs.penalty(action, args);
+                pks::plan_with_penalties(&self.domain, &observed, &goal, &self.search, &penalty)
+            }
+            None => pks::plan(&self.domain, &observed, &goal, &self.search),
+        };
         self.last_search_ns = started.elapsed().as_nanos() as u64;
         let unreachable = |core: &mut PlannerCore, why: String| {
             core.plan.clear();

@@ -21,6 +21,7 @@
 //! The process ([`PlannerRole`]) sleeps on the snapshot topic's wake-ups; it never spins.
 
 mod core;
+mod costs;
 mod observe;
 mod process;
 pub mod replay;
@@ -30,6 +31,7 @@ use std::time::Duration;
 use spoac_ipc_schema::FailureReason;
 
 pub use self::core::{DomainError, GoalError, PlanCommandError, PlanCommandFollowUp, PlannerCore, build_domain};
+pub use costs::StepCosts;
 pub use observe::{Symbols, observe, observe_with_defaults, parse_fact};
 pub use process::{
     AskExecutiveError, EXECUTIVE_INFO_TIMEOUT, PlannerError, PlannerOptions, PlannerRole, PlannerSummary,

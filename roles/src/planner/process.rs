@@ -24,6 +24,7 @@ use spoac_ipc_schema::iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateE
 
 use super::WAKE_TIMEOUT;
 use super::core::{DomainError, PlanCommandFollowUp, PlannerCore};
+use super::costs::StepCosts;
 use crate::clock::ClockFollower;
 use crate::role::Role;
 
@@ -45,6 +46,24 @@ pub struct PlannerOptions {
     /// executive's output of a tick in the tick's think phase and acks it, so a
     /// plan never takes virtual time.
     pub clock: ClockKind,
+    /// Cost steps by the episodic memory, if the LTM keeps one.
+    pub step_costs: bool,
+}
+
+/// Asks the LTM for its episode counts: `Some` when it records episodes.
+pub fn fetch_step_costs(transport: &Transport, timeout: Duration) -> Option<StepCosts> {
+    match ask_ltm(transport, &LtmRequest::GetReliability, timeout) {
+        Ok(LtmResponse::Reliability { recording: true, rows }) => Some(StepCosts::from_rows(rows)),
+        Ok(LtmResponse::Reliability { recording: false, .. }) => None,
+        Ok(other) => {
+            tracing::warn!("planner: getReliability answered {other:?}; every step costs the same");
+            None
+        }
+        Err(e) => {
+            report("asking long-term memory for its episode counts (every step costs the same)", &e);
+            None
+        }
+    }
 }
 
 /// The planner could not start, or could not load a scenario.
@@ -217,6 +236,12 @@ impl Role for PlannerRole {
         crate::clock::check_group_clock(transport, "planner", options.clock)?;
         let (scenario, actions) = fetch_scenario(transport, &options.scenario, options.ltm_timeout)?;
         let mut core = PlannerCore::new(scenario, actions, options.policy, options.search.clone())?;
+        if options.step_costs
+            && let Some(costs) = fetch_step_costs(transport, options.ltm_timeout)
+        {
+            tracing::info!("planner: step costs from {} attempts of the episodic memory", costs.served());
+            core.use_step_costs(costs);
+        }
         // On the clock before any port: nobody sees this planner outside the barrier.
         let clock = match options.clock {
             ClockKind::Virtual => Some(ClockFollower::open(transport, ClockPhase::Think)?),
@@ -249,7 +274,11 @@ impl Role for PlannerRole {
 
     fn ready_detail(&self) -> String {
         let clock = if self.clock.is_some() { ", virtual time" } else { "" };
-        format!("group {}, scenario {}, policy {}{clock}", self.group, self.scenario, self.core.policy())
+        let costs = match self.core.step_costs() {
+            Some(costs) => format!(", step costs from {} episodes", costs.served()),
+            None => String::new(),
+        };
+        format!("group {}, scenario {}, policy {}{clock}{costs}", self.group, self.scenario, self.core.policy())
     }
 
     fn serve(mut self, stop: &AtomicBool) -> Result<PlannerSummary, PlannerError> {
@@ -349,6 +378,7 @@ impl PlannerRole {
                 Ok(PlanCommandFollowUp::LoadScenario(scenario)) => match self.load_scenario(&scenario) {
                     Ok(mut core) => {
                         core.take_over_from(&self.core);
+                        core.take_step_costs_from(&mut self.core);
                         self.core = core;
                     }
                     Err(e) => report("loadScenario", &e),

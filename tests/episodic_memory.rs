@@ -87,3 +87,106 @@ fn the_robot_learns_to_grasp_cups_with_the_right_hand_and_only_because_of_the_st
         .unwrap();
     assert!(left.1 > 0, "no left-hand slip was recorded: {left:?}");
 }
+
+/// The `sqlite3 episodes.sqlite '…'` lines of the README and docs/episodes.md.
+fn documented_queries() -> Vec<(String, String)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut queries = Vec::new();
+    for doc in ["README.md", "docs/episodes.md"] {
+        let text = std::fs::read_to_string(root.join(doc)).unwrap();
+        for line in text.lines() {
+            if let Some(rest) = line.strip_prefix("sqlite3 episodes.sqlite '") {
+                let query = rest.strip_suffix('\'').unwrap_or_else(|| panic!("{doc}: a query ends with ': {line}"));
+                queries.push((doc.to_owned(), query.to_owned()));
+            }
+        }
+    }
+    queries
+}
+
+#[test]
+fn the_documented_sqlite3_queries_work_on_an_episode_file() {
+    let queries = documented_queries();
+    assert!(queries.len() >= 2, "the README and docs/episodes.md each show a query: {queries:?}");
+    let sqlite3 = std::process::Command::new("sqlite3").arg("--version").output();
+    if sqlite3.is_err() {
+        eprintln!("skipped: no sqlite3 on this machine (.ci/run installs Debian's package sqlite3)");
+        return;
+    }
+    let path = temp_file("sqlite3");
+    let mut store = EpisodeStore::open(&path).unwrap();
+    let mut episodes = Vec::new();
+    for (id, (hand, outcome)) in
+        [("leftHand", Outcome::Failed), ("leftHand", Outcome::Failed), ("rightHand", Outcome::Finished)]
+            .into_iter()
+            .enumerate()
+    {
+        let mut e = spoac_episodes::Episode::new("doc", id as u64, "grasp", &["cup1", "Stove", hand], 10, outcome);
+        e.hand = Some(hand.into());
+        episodes.push(e);
+    }
+    store.insert(&episodes).unwrap();
+    drop(store);
+    for (doc, query) in queries {
+        let output = std::process::Command::new("sqlite3")
+            .arg("episodes.sqlite")
+            .arg(&query)
+            .current_dir(path.parent().unwrap())
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(output.status.success(), "{doc}: {query}: {}", String::from_utf8_lossy(&output.stderr));
+        assert!(stdout.contains("grasp|leftHand|failed|2"), "{doc}: {query} printed:\n{stdout}");
+        assert!(stdout.contains("grasp|rightHand|finished|1"), "{doc}: {query} printed:\n{stdout}");
+    }
+}
+
+fn spoac_episodes(args: &[&str]) -> (i32, String, String) {
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_spoac")).arg("episodes").args(args).output().unwrap();
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    (output.status.code().unwrap_or(-1), text(&output.stdout), text(&output.stderr))
+}
+
+#[test]
+fn spoac_episodes_lists_exports_and_refuses_what_it_cannot_read() {
+    let path = temp_file("cli");
+    let db = path.to_str().unwrap();
+    let (code, _, stderr) = spoac_episodes(&["--db", db, "stats"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("no episode file at") && stderr.contains("--episodes"), "{stderr}");
+
+    let mut store = EpisodeStore::open(&path).unwrap();
+    let mut slipped =
+        spoac_episodes::Episode::new("cli", 7, "grasp", &["cup1", "Stove", "leftHand"], 90, Outcome::Failed);
+    slipped.start_tick = Some(40);
+    slipped.reason = Some("object-slipped".into());
+    slipped.task = Some(2);
+    store
+        .insert(&[slipped, spoac_episodes::Episode::new("cli", 8, "move", &["Stove", "Fridge"], 99, Outcome::Finished)])
+        .unwrap();
+    drop(store);
+    let (code, stdout, _) = spoac_episodes(&["--db", db, "list", "--limit", "1"]);
+    assert_eq!(code, 0);
+    assert_eq!(stdout.trim(), "cli #8 ticks –99: move(Stove, Fridge) finished");
+    let (_, stdout, _) = spoac_episodes(&["--db", db, "list", "--oac", "grasp"]);
+    assert_eq!(stdout.trim(), "cli #7 task 2 ticks 40–90: grasp(cup1, Stove, leftHand) failed (object-slipped)");
+    let (code, stdout, _) = spoac_episodes(&["--db", db, "export"]);
+    assert_eq!(code, 0);
+    let rows: Vec<serde_json::Value> = stdout.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!((rows.len(), rows[0]["reason"].as_str()), (2, Some("object-slipped")));
+    let (code, stdout, _) = spoac_episodes(&["--db", db, "stats", "--format", "json"]);
+    assert_eq!(code, 0);
+    let stats: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(stats["episodes"], 2);
+
+    // A file of a newer schema, and one that is no database, are refused by name.
+    rusqlite::Connection::open(&path).unwrap().execute_batch("PRAGMA user_version = 99").unwrap();
+    let (code, _, stderr) = spoac_episodes(&["--db", db, "stats"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("schema version 99") && stderr.contains(db), "{stderr}");
+    let junk = path.with_file_name("junk.sqlite");
+    std::fs::write(&junk, "not a database, but long enough to look like a header to SQLite, really").unwrap();
+    let (code, _, stderr) = spoac_episodes(&["--db", junk.to_str().unwrap(), "list"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("is not a database or is damaged"), "{stderr}");
+}

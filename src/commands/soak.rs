@@ -69,6 +69,17 @@ pub struct SoakArgs {
     /// the launch file's (`wall` for the shipped one).
     #[arg(long, value_name = "wall|virtual")]
     pub clock: Option<spoac_ipc_schema::ClockKind>,
+    /// Episode file the LTM records every OAC into (SQLite; `spoac episodes stats`).
+    /// A file from an earlier soak is where this one's planner starts from.
+    #[arg(long, value_name = "FILE")]
+    pub episodes: Option<PathBuf>,
+    /// The planner's step costs with `--episodes`: `episodes` (learn) or `off` (record only).
+    #[arg(long, value_enum, default_value_t = super::planner::StepCostsArg::Episodes, requires = "episodes")]
+    pub step_costs: super::planner::StepCostsArg,
+    /// Sim faults in force in every task from its reset on, besides the fault plan's,
+    /// e.g. `weak-grip:left:cup:0.8@0s` (the grammar of `spoac sim --faults`).
+    #[arg(long, default_value = "")]
+    pub world_faults: String,
 }
 
 /// `--record failed|all`.
@@ -94,6 +105,8 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
     let group = args.group.clone().unwrap_or_else(|| format!("soak-{}", std::process::id()));
     spoac_ipc_schema::validate_group(&group)?;
     let plan = FaultPlanSpec::parse(&args.faults)?;
+    spoac_sim::FaultSchedule::parse(&args.world_faults)
+        .with_context(|| format!("--world-faults {:?}", args.world_faults))?;
     let faults = plan.schedule(args.seed, args.duration);
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("soak-{group}")));
     std::fs::create_dir_all(&out).with_context(|| format!("create the report directory {}", out.display()))?;
@@ -124,6 +137,9 @@ pub fn run(args: SoakArgs) -> anyhow::Result<ExitCode> {
             None => None,
         },
         clock: args.clock,
+        episodes: args.episodes.clone(),
+        step_costs: args.step_costs == super::planner::StepCostsArg::Episodes,
+        world_faults: args.world_faults.clone(),
     };
     let outcome = driver::run(options)?;
 

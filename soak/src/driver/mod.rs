@@ -109,6 +109,13 @@ pub struct SoakOptions {
     pub record: Option<RecordTasks>,
     /// The clock (`None`: the launch file's).
     pub clock: Option<ClockKind>,
+    /// Episode file the LTM records into (`None`: no episodic memory).
+    pub episodes: Option<PathBuf>,
+    /// Whether the planner costs steps by the episodes (only with `episodes`).
+    pub step_costs: bool,
+    /// Sim faults in force in every task's kitchen from its reset on (the sim's
+    /// `--faults` grammar, e.g. `weak-grip:left:cup:0.8@0s`), besides the plan's.
+    pub world_faults: String,
 }
 
 /// Which tasks' recordings to keep (`spoac soak --record failed|all`).
@@ -325,6 +332,17 @@ fn launch_spec(options: &SoakOptions) -> Result<LaunchSpec, SoakError> {
     for role in PROCESSES {
         if spec.process(role.as_str()).is_none() {
             return Err(SoakError::MissingProcess { file: spec.origin.clone(), name: role.as_str() });
+        }
+    }
+    if let Some(path) = &options.episodes {
+        for process in spec.processes.iter_mut() {
+            match process.role {
+                GroupRole::Ltm => process.args.extend(["--episodes".to_owned(), path.display().to_string()]),
+                GroupRole::Planner if !options.step_costs => {
+                    process.args.extend(["--step-costs".to_owned(), "off".to_owned()]);
+                }
+                _ => {}
+            }
         }
     }
     Ok(spec)

@@ -123,7 +123,7 @@ impl Driver {
             seed: self.options.seed.wrapping_add(index as u64),
             noise_m: self.options.noise_m,
             dropout: 0.0,
-            faults: String::new(),
+            faults: self.options.world_faults.clone(),
         };
         let deadline = Instant::now() + RESET_TIMEOUT;
         loop {

@@ -2,8 +2,9 @@
 //!
 //! Each measurement has its floor beside it, measured in the same run:
 //! * `write/episodes` commits 256 full episodes in one transaction;
-//!   `write/bare-rows` commits 256 one-integer rows to a table of its own (what
-//!   SQLite itself costs per transaction and row on this disk).
+//!   `write/json-blobs` commits the same episodes as one JSON text each into a
+//!   table with no columns to bind, no constraints and no index (what SQLite
+//!   itself costs for those bytes on this disk).
 //! * `read/stats` computes every statistic over 10⁵ episodes; `read/scan`
 //!   only reads them back ([`EpisodeStore::for_each`]).
 #![allow(missing_docs)]
@@ -49,15 +50,18 @@ fn bench(c: &mut Criterion) {
     let mut store = EpisodeStore::open(&dir.join("write.sqlite")).unwrap();
     let batch: Vec<Episode> = (0..BATCH).map(episode).collect();
     write.bench_function("episodes", |b| b.iter(|| store.insert(&batch).unwrap()));
+    // The floor: the same episodes as one JSON text each, in a table with no
+    // columns to bind, no constraints and no index.
     let mut bare = Connection::open(dir.join("bare.sqlite")).unwrap();
-    bare.execute_batch("PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; CREATE TABLE t (x INTEGER)").unwrap();
-    write.bench_function("bare-rows", |b| {
+    bare.execute_batch("PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; CREATE TABLE t (json TEXT)").unwrap();
+    let blobs: Vec<String> = batch.iter().map(|e| serde_json::to_string(e).unwrap()).collect();
+    write.bench_function("json-blobs", |b| {
         b.iter(|| {
             let tx = bare.transaction().unwrap();
             {
-                let mut s = tx.prepare_cached("INSERT INTO t (x) VALUES (?1)").unwrap();
-                for i in 0..BATCH as i64 {
-                    s.execute([i]).unwrap();
+                let mut s = tx.prepare_cached("INSERT INTO t (json) VALUES (?1)").unwrap();
+                for blob in &blobs {
+                    s.execute([blob]).unwrap();
                 }
             }
             tx.commit().unwrap();

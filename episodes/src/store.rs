@@ -317,20 +317,23 @@ impl EpisodeStore {
         limit: Option<u64>,
         mut each: impl FnMut(Episode),
     ) -> Result<(), EpisodeError> {
-        let limit = limit.map_or(-1, |l| l.min(i64::MAX as u64) as i64);
-        let mut statement = self
-            .connection
-            .prepare(
-                "SELECT * FROM (
-                    SELECT id, run, task, goal, instance_id, oac, params, action, rule, hand, object, object_class,
-                           object_size, object_location, start_tick, end_tick, outcome, reason, previous_oac,
-                           previous_outcome
-                    FROM episodes WHERE (?1 IS NULL OR run = ?1) AND (?2 IS NULL OR oac = ?2)
-                    ORDER BY id DESC LIMIT ?3)
-                 ORDER BY id",
-            )
-            .map_err(|e| self.err(e))?;
-        let mut rows = statement.query(params![filter.run, filter.oac, limit]).map_err(|e| self.err(e))?;
+        const COLUMNS: &str = "id, run, task, goal, instance_id, oac, params, action, rule, hand, object, \
+             object_class, object_size, object_location, start_tick, end_tick, outcome, reason, previous_oac, \
+             previous_outcome";
+        const WHERE: &str = "(?1 IS NULL OR run = ?1) AND (?2 IS NULL OR oac = ?2)";
+        // Everything: one pass in id order. The newest N: those, then in id order.
+        let sql = match limit {
+            None => format!("SELECT {COLUMNS} FROM episodes WHERE {WHERE} ORDER BY id"),
+            Some(_) => format!(
+                "SELECT * FROM (SELECT {COLUMNS} FROM episodes WHERE {WHERE} ORDER BY id DESC LIMIT ?3) ORDER BY id"
+            ),
+        };
+        let mut statement = self.connection.prepare(&sql).map_err(|e| self.err(e))?;
+        let mut rows = match limit {
+            None => statement.query(params![filter.run, filter.oac]),
+            Some(l) => statement.query(params![filter.run, filter.oac, l.min(i64::MAX as u64) as i64]),
+        }
+        .map_err(|e| self.err(e))?;
         while let Some(row) = rows.next().map_err(|e| self.err(e))? {
             each(self.read_row(row)?);
         }

@@ -67,3 +67,21 @@ fn exit_codes_distinguish_unsolvable_limit_and_bad_input() {
     assert_eq!(code, 2);
     assert!(err.contains("cannot read"), "{err}");
 }
+
+#[test]
+fn a_reader_that_has_gone_ends_spoac_plan_quietly_with_its_usual_code() {
+    // `spoac plan … | head -1` where head is gone before the plan is printed:
+    // the read end of stdout is closed before the planner writes.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .arg("plan")
+        .args(["--pks", &fixture("domain.pks"), &fixture("task-cup1-applejuice.pks"), "--optimal"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spoac runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+}

@@ -125,22 +125,27 @@ fn report(
     started: Instant,
     print_plan: impl Fn(&Plan) -> String,
 ) -> ExitCode {
-    match outcome {
+    let mut out = String::new();
+    let mut line = |text: &str| {
+        out.push_str(text);
+        out.push('\n');
+    };
+    let code = match outcome {
         PlanOutcome::Solved { plan, cost, stats } => {
             let text = print_plan(plan);
             if !text.is_empty() {
-                println!("{text}");
+                line(&text);
             }
-            println!("; length = {} (longest branch), steps = {}", plan.depth(), plan.steps.len());
-            println!("; cost = {cost}");
-            println!("{}", stats_lines(stats, started));
+            line(&format!("; length = {} (longest branch), steps = {}", plan.depth(), plan.steps.len()));
+            line(&format!("; cost = {cost}"));
+            line(&stats_lines(stats, started));
             match validation {
                 Some(Ok(msg)) => {
-                    println!("; validation: {msg}");
+                    line(&format!("; validation: {msg}"));
                     ExitCode::from(EXIT_SOLVED)
                 }
                 Some(Err(msg)) => {
-                    println!("; validation: INVALID: {msg}");
+                    line(&format!("; validation: INVALID: {msg}"));
                     eprintln!("spoac: the plan is invalid: {msg}");
                     ExitCode::from(EXIT_INVALID_PLAN)
                 }
@@ -148,18 +153,32 @@ fn report(
             }
         }
         PlanOutcome::Unsolvable { stats } => {
-            println!("; unsolvable");
-            println!("{}", stats_lines(stats, started));
+            line("; unsolvable");
+            line(&stats_lines(stats, started));
             ExitCode::from(EXIT_UNSOLVABLE)
         }
         PlanOutcome::LimitReached { limit, stats } => {
-            println!("; {limit} reached");
-            println!("{}", stats_lines(stats, started));
+            line(&format!("; {limit} reached"));
+            line(&stats_lines(stats, started));
             ExitCode::from(EXIT_LIMIT)
         }
         other => {
-            println!("; {other:?}");
+            line(&format!("; {other:?}"));
             ExitCode::from(EXIT_BAD_INPUT)
         }
+    };
+    write_stdout(&out);
+    code
+}
+
+/// Writes the report; a reader that has gone (`spoac plan … | head -1`) is not
+/// an error: the exit code still says what the planner found.
+fn write_stdout(text: &str) {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    match stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+        Err(e) => eprintln!("spoac: cannot write the plan to stdout: {e}"),
     }
 }

@@ -190,3 +190,56 @@ fn spoac_episodes_lists_exports_and_refuses_what_it_cannot_read() {
     assert_eq!(code, 2);
     assert!(stderr.contains("is not a database or is damaged"), "{stderr}");
 }
+
+/// Twenty left-hand cup grasps that slipped and twenty right-hand ones that held.
+fn learned_file(name: &str) -> PathBuf {
+    let path = temp_file(name);
+    let mut store = EpisodeStore::open(&path).unwrap();
+    let episodes: Vec<spoac_episodes::Episode> = (0..40u64)
+        .map(|id| {
+            let (hand, outcome) =
+                if id % 2 == 0 { ("leftHand", Outcome::Failed) } else { ("rightHand", Outcome::Finished) };
+            let mut e = spoac_episodes::Episode::new("earlier", id, "grasp", &["cup1", "Stove", hand], 100, outcome);
+            e.start_tick = Some(40);
+            e.hand = Some(hand.into());
+            e.object_class = Some("cup".into());
+            e
+        })
+        .collect();
+    store.insert(&episodes).unwrap();
+    path
+}
+
+#[test]
+fn a_recording_of_a_run_with_step_costs_replays_its_decisions() {
+    let episodes = learned_file("replay");
+    let recording = episodes.with_file_name("run.mcap");
+    let (summary, code) = spoac_run(&[
+        "--clock",
+        "virtual",
+        "--episodes",
+        episodes.to_str().unwrap(),
+        "--record",
+        recording.to_str().unwrap(),
+    ]);
+    run_support::assert_achieved(&summary, code);
+    let grasp = executed(&summary).into_iter().find(|a| a.starts_with("grasp(cup1")).unwrap();
+    assert!(grasp.ends_with("rightHand)"), "the learned file did not steer the grasp: {grasp}");
+
+    let file = spoac_record::Recording::open(&recording).unwrap();
+    let report = spoac_record::replay::decide::decide(&file, None, spoac_planner::SearchConfig::default()).unwrap();
+    assert_eq!(report.step_costs, Some(40), "{report}");
+    assert!(report.comparison.agrees(), "{report}");
+
+    // Positive control: the same recording without the step costs' channel
+    // replays a planner that grasps with the left hand.
+    let without = episodes.with_file_name("without.mcap");
+    spoac_record::writer::rewrite_packed(&file, &without, spoac_record::writer::Packing::Live, |m| {
+        m.topic != spoac_record::channels::STEP_COSTS_TOPIC
+    })
+    .unwrap();
+    let file = spoac_record::Recording::open(&without).unwrap();
+    let report = spoac_record::replay::decide::decide(&file, None, spoac_planner::SearchConfig::default()).unwrap();
+    assert_eq!(report.step_costs, None);
+    assert!(!report.comparison.agrees(), "the step costs changed no decision: {report}");
+}

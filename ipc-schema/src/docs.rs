@@ -164,6 +164,9 @@ pub enum PlannerDefinitionsRequest {
     ActionDefinitions,
     /// getSymbols.
     Symbols,
+    /// The episodic memory's counts the planner started from (v3): what a
+    /// recording needs to replay decisions made with step costs.
+    StepCosts,
 }
 
 /// The answer on `plan/definitions`.
@@ -175,6 +178,14 @@ pub enum PlannerDefinitionsResponse {
     Symbols(SymbolDefinitions),
     /// Not configured yet, or undecodable request.
     Error(String),
+    /// The counts the planner's step costs started from; `enabled: false` when
+    /// every step costs the same (no episodic memory, or `--step-costs off`).
+    StepCosts {
+        /// Whether the planner costs steps by the episodic memory.
+        enabled: bool,
+        /// The rows the LTM served when the planner started.
+        rows: Vec<ReliabilityRow>,
+    },
 }
 
 /// A request on `sim/control`: how a test harness (the soak driver) resets and

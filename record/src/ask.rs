@@ -8,11 +8,11 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crossbeam::channel::Sender;
-use spoac_ipc_schema::docs::{self, SimRequest};
+use spoac_ipc_schema::docs::{self, PlannerDefinitionsRequest, PlannerDefinitionsResponse, SimRequest};
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{PlannerInfoQuery, PlannerInfoRequest, Transport};
 
-use crate::channels::RecordedScenario;
+use crate::channels::{RecordedScenario, RecordedStepCosts};
 use crate::recorder::{AskReport, Item, TRUTH_PERIOD};
 use crate::writer::unix_ns;
 
@@ -59,6 +59,10 @@ pub fn ask_loop(options: AskOptions) {
             && options.queue.try_send(Item::Scenario { log_ns: unix_ns(), bytes }).is_ok()
         {
             scenario = Some((name, policy));
+            // With the scenario, what the planner's step costs started from (if it has any).
+            if let Some(bytes) = ask_step_costs(&transport) {
+                let _ = options.queue.try_send(Item::StepCosts { log_ns: unix_ns(), bytes });
+            }
         }
     }
 }
@@ -85,6 +89,23 @@ fn planner_scenario(transport: &Transport) -> Option<(String, String)> {
     let answer = spoac_ipc_schema::wait_response(&pending, ANSWER_TIMEOUT).ok()??;
     let name = answer.scenario.as_str();
     (!name.is_empty()).then(|| (name.to_owned(), answer.policy.as_str().to_owned()))
+}
+
+/// The counts the planner's step costs started from, as a postcard
+/// [`RecordedStepCosts`]; `None` when it costs every step the same (or does not say).
+fn ask_step_costs(transport: &Transport) -> Option<Vec<u8>> {
+    let client = transport.byte_client(&services::PLAN_DEFINITIONS).ok()?;
+    let pending = client.request_bytes(&docs::encode(&PlannerDefinitionsRequest::StepCosts).ok()?).ok()?;
+    if pending.number_of_server_connections() == 0 {
+        return None;
+    }
+    let answer = spoac_ipc_schema::wait_response_bytes(&pending, ANSWER_TIMEOUT).ok()??;
+    match docs::decode::<PlannerDefinitionsResponse>(answer.payload()) {
+        Ok(PlannerDefinitionsResponse::StepCosts { enabled: true, rows }) => {
+            docs::encode(&RecordedStepCosts { rows }).ok()
+        }
+        _ => None,
+    }
 }
 
 /// The scenario's definitions from long-term memory, as a postcard [`RecordedScenario`].

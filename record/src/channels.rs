@@ -8,10 +8,11 @@
 //! | a service path (`cea/events`) | the payload's type name (`spoac.v1.CeaEvent`) | [`LAYOUT_ENCODING`]: a text description of the layout | [`EXACT_ENCODING`]: the payload's exact `repr(C)` bytes |
 //! | [`TRUTH_TOPIC`] | [`TRUTH_SCHEMA`] | none | [`POSTCARD_ENCODING`]: the sim's `SimResponse::Truth` as received |
 //! | [`SCENARIO_TOPIC`] | [`SCENARIO_SCHEMA`] | none | postcard [`RecordedScenario`] |
+//! | [`STEP_COSTS_TOPIC`] | [`STEP_COSTS_SCHEMA`] | none | postcard [`RecordedStepCosts`] (only when the planner costs steps by episodes) |
 //! | [`STATS_TOPIC`] | [`STATS_SCHEMA`] | `jsonschema` | `json` [`RecorderStats`] |
 
 use serde::{Deserialize, Serialize};
-use spoac_ipc_schema::docs::{ActionDefinition, ScenarioDefinition};
+use spoac_ipc_schema::docs::{ActionDefinition, ReliabilityRow, ScenarioDefinition};
 use spoac_ipc_schema::exact::ExactBytes;
 use spoac_ipc_schema::services::{self, Topic};
 
@@ -30,6 +31,10 @@ pub const TRUTH_SCHEMA: &str = "spoac.docs.SimResponse";
 pub const SCENARIO_TOPIC: &str = "ltm/scenario";
 /// Schema name of [`SCENARIO_TOPIC`].
 pub const SCENARIO_SCHEMA: &str = "spoac.record.v1.Scenario";
+/// The episodic memory's counts the planner's step costs started from, asked of the planner.
+pub const STEP_COSTS_TOPIC: &str = "plan/step-costs";
+/// Schema name of [`STEP_COSTS_TOPIC`].
+pub const STEP_COSTS_SCHEMA: &str = "spoac.record.v1.StepCosts";
 /// The recorder's own counts, once a second and at the end.
 pub const STATS_TOPIC: &str = "record/stats";
 /// Schema name of [`STATS_TOPIC`].
@@ -86,6 +91,14 @@ pub struct RecordedScenario {
     pub actions: Vec<ActionDefinition>,
     /// The monitor policy the planner ran with (its name, `preconds-true`).
     pub policy: String,
+}
+
+/// What the planner's step costs started from: recorded so that a decision
+/// replay costs steps as the live planner did.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RecordedStepCosts {
+    /// The rows the LTM served the planner at its start.
+    pub rows: Vec<ReliabilityRow>,
 }
 
 /// What the recorder saw and missed, per recorded service.

@@ -160,6 +160,13 @@ pub enum Item {
         /// The document's bytes.
         bytes: Vec<u8>,
     },
+    /// What the planner's step costs started from (postcard [`crate::channels::RecordedStepCosts`]).
+    StepCosts {
+        /// Received (Unix ns).
+        log_ns: u64,
+        /// The document's bytes.
+        bytes: Vec<u8>,
+    },
     /// The recorder's counts so far.
     Stats {
         /// When (Unix ns).

@@ -5,7 +5,9 @@ use std::time::Instant;
 
 use crossbeam::channel::{Receiver, RecvTimeoutError};
 
-use crate::channels::{POSTCARD_ENCODING, SCENARIO_SCHEMA, SCENARIO_TOPIC, TRUTH_SCHEMA, TRUTH_TOPIC};
+use crate::channels::{
+    POSTCARD_ENCODING, SCENARIO_SCHEMA, SCENARIO_TOPIC, STEP_COSTS_SCHEMA, STEP_COSTS_TOPIC, TRUTH_SCHEMA, TRUTH_TOPIC,
+};
 use crate::foxglove::{Derive, Derived, Out};
 use crate::recorder::Item;
 use crate::writer::{FLUSH_PERIOD, RecordingWriter, WriteError};
@@ -39,7 +41,7 @@ fn publish_live(live: &spoac_view::LiveView, items: &Receiver<Item>) {
         let derived = match &item {
             Item::Message { topic, log_ns, bytes, .. } => derive.message(*topic, bytes, *log_ns),
             Item::Truth { log_ns, bytes } => derive.truth(bytes, *log_ns),
-            Item::Scenario { .. } | Item::Stats { .. } => Vec::new(),
+            Item::Scenario { .. } | Item::StepCosts { .. } | Item::Stats { .. } => Vec::new(),
         };
         for out in derived {
             match &out.message {
@@ -89,6 +91,11 @@ fn write_item(file: &mut RecordingWriter, item: &Item, derive: Option<&mut Deriv
         }
         Item::Scenario { log_ns, bytes } => {
             let channel = file.channel(SCENARIO_TOPIC, Some((SCENARIO_SCHEMA, "", &[])), POSTCARD_ENCODING)?;
+            file.write(channel, *log_ns, *log_ns, bytes)?;
+            Ok(Vec::new())
+        }
+        Item::StepCosts { log_ns, bytes } => {
+            let channel = file.channel(STEP_COSTS_TOPIC, Some((STEP_COSTS_SCHEMA, "", &[])), POSTCARD_ENCODING)?;
             file.write(channel, *log_ns, *log_ns, bytes)?;
             Ok(Vec::new())
         }

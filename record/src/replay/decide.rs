@@ -7,12 +7,12 @@ use spoac_ipc_schema::services;
 use spoac_ipc_schema::{CeaCommand, CeaEvent, PlanCommand, PlannerEvent, StmSnapshot};
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::{Policy, UnknownPolicy};
-use spoac_roles::planner::DomainError;
 use spoac_roles::planner::replay::{
     Comparison, Decision, Input, Replay, Timed, executive_order, instance_base_of, is_planner_decision,
 };
+use spoac_roles::planner::{DomainError, StepCosts};
 
-use crate::channels::{RecordedScenario, SCENARIO_TOPIC};
+use crate::channels::{RecordedScenario, RecordedStepCosts, SCENARIO_TOPIC, STEP_COSTS_TOPIC};
 use crate::reader::{ReadError, Recording};
 
 /// The decision replay could not run.
@@ -54,6 +54,9 @@ pub struct DecideReport {
     pub policy: Policy,
     /// Plan commands the planner refused, with why.
     pub refused: Vec<String>,
+    /// Attempts of the episodic memory the recorded planner's step costs started from
+    /// (`None`: it costed every step the same).
+    pub step_costs: Option<u64>,
 }
 
 impl core::fmt::Display for DecideReport {
@@ -66,6 +69,12 @@ impl core::fmt::Display for DecideReport {
             self.recorded,
             self.replayed
         )?;
+        if let Some(attempts) = self.step_costs {
+            writeln!(
+                f,
+                "  step costs from {attempts} recorded attempts of the episodic memory, counted on from the events"
+            )?;
+        }
         for refusal in &self.refused {
             writeln!(f, "  refused: {refusal}")?;
         }
@@ -127,6 +136,20 @@ pub fn recorded_scenario(recording: &Recording) -> Result<RecordedScenario, Deci
     })
 }
 
+/// What the recorded planner's step costs started from, if it costed steps.
+pub fn recorded_step_costs(recording: &Recording) -> Result<Option<RecordedStepCosts>, DecideError> {
+    let Some((index, message)) = recording.topic(STEP_COSTS_TOPIC).next() else { return Ok(None) };
+    message.document::<RecordedStepCosts>().map(Some).map_err(|source| {
+        DecideError::Read(ReadError::Decode {
+            path: recording.path.clone(),
+            topic: STEP_COSTS_TOPIC.to_owned(),
+            index,
+            log_ns: message.log_ns,
+            source: Box::new(source),
+        })
+    })
+}
+
 /// Re-runs today's planner on `recording` (with the recorded policy unless
 /// `policy` says otherwise) and compares its decisions with the recorded ones.
 pub fn decide(
@@ -145,6 +168,11 @@ pub fn decide(
     if let Some(base) = instance_base_of(&recorded) {
         replay = replay.with_instance_base(base);
     }
+    let step_costs = recorded_step_costs(recording)?.map(|recorded| StepCosts::from_rows(recorded.rows));
+    let served = step_costs.as_ref().map(StepCosts::served);
+    if let Some(costs) = step_costs {
+        replay = replay.with_step_costs(costs);
+    }
     let fed = inputs.len();
     for input in inputs {
         replay.feed(input);
@@ -156,17 +184,19 @@ pub fn decide(
         inputs: fed,
         policy,
         refused: replay.refused().iter().map(|r| r.value.clone()).collect(),
+        step_costs: served,
     })
 }
 
 /// The channels a decision replay of the planner reads: its inputs, its
-/// decisions and the scenario. A recording trimmed to them
+/// decisions, the scenario and the step costs' counts. A recording trimmed to them
 /// ([`crate::writer::rewrite_packed`]) is small enough to keep as a test fixture.
-pub const PLANNER_TOPICS: [&str; 6] = [
+pub const PLANNER_TOPICS: [&str; 7] = [
     services::PLAN_COMMANDS.path,
     services::CEA_EVENTS.path,
     services::CEA_SNAPSHOT.path,
     services::CEA_COMMANDS.path,
     services::PLAN_EVENTS.path,
     SCENARIO_TOPIC,
+    STEP_COSTS_TOPIC,
 ];

@@ -753,6 +753,10 @@ impl PlannerCore {
                 functions: self.scenario.functions.clone(),
                 constants: self.observed.as_ref().map(|o| o.constants().into_iter().collect()).unwrap_or_default(),
             }),
+            PlannerDefinitionsRequest::StepCosts => PlannerDefinitionsResponse::StepCosts {
+                enabled: self.costs.is_some(),
+                rows: self.costs.as_ref().map(|c| c.served_rows().to_vec()).unwrap_or_default(),
+            },
         }
     }
 }

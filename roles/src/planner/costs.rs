@@ -17,6 +17,7 @@ use spoac_ipc_schema::{CeaEvent, StmSnapshot, Value};
 /// What the planner knows of past episodes, and the classes of the objects it sees.
 #[derive(Debug)]
 pub struct StepCosts {
+    served_rows: Vec<ReliabilityRow>,
     reliability: Reliability,
     builder: EpisodeBuilder,
     classes: HashMap<String, String>,
@@ -29,12 +30,18 @@ impl StepCosts {
     pub fn from_rows(rows: Vec<ReliabilityRow>) -> StepCosts {
         let served = rows.iter().map(|r| r.attempts).sum();
         StepCosts {
-            reliability: Reliability::from_rows(rows),
+            reliability: Reliability::from_rows(rows.clone()),
+            served_rows: rows,
             builder: EpisodeBuilder::new("planner"),
             classes: HashMap::new(),
             served,
             counted: 0,
         }
+    }
+
+    /// The rows the LTM served at start (what a recording keeps to replay with).
+    pub fn served_rows(&self) -> &[ReliabilityRow] {
+        &self.served_rows
     }
 
     /// Attempts the LTM served at start.

@@ -100,6 +100,7 @@ use spoac_planner::monitor::Policy;
 
 pub use self::compare::{Comparison, Difference, DifferenceKind, FieldDifference, compare};
 use super::core::{DomainError, PlanCommandFollowUp, PlannerCore};
+use super::costs::StepCosts;
 use super::{PLANNER_INSTANCE_BASE, PLANNER_INSTANCE_LIMIT};
 
 /// A message the planner received.
@@ -303,6 +304,13 @@ impl Replay {
     /// Numbers the replayed OACs from `base + 1` (see [`instance_base_of`]).
     pub fn with_instance_base(mut self, base: u64) -> Replay {
         self.core.set_instance_base(base);
+        self
+    }
+
+    /// Costs steps as the recorded planner did: from the counts it started from
+    /// (and on from the recorded events, as it did).
+    pub fn with_step_costs(mut self, costs: StepCosts) -> Replay {
+        self.core.use_step_costs(costs);
         self
     }
 

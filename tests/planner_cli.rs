@@ -85,3 +85,25 @@ fn a_reader_that_has_gone_ends_spoac_plan_quietly_with_its_usual_code() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert_eq!(out.status.code(), Some(0), "{stderr}");
 }
+
+#[test]
+fn a_contingent_plan_is_counted_per_branch() {
+    let dir = std::env::temp_dir().join(format!("spoac-plan-branches-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let domain = dir.join("cups.pks");
+    let task = dir.join("thirsty.pks");
+    std::fs::write(
+        &domain,
+        "action look(?c)\npre: K(isCup(?c)) & !Kw(full(?c))\neff: add(Kw, full(?c))\n\
+         action drink(?c)\npre: K(full(?c))\neff: add(Kf, satisfied)\n\
+         action fill(?c)\npre: K(isCup(?c)) & K(!full(?c))\neff: add(Kf, full(?c))\n",
+    )
+    .unwrap();
+    std::fs::write(&task, "init: K(isCup(c1))\ngoal: K(satisfied)\n").unwrap();
+    let (code, out, err) = spoac(&["--pks", domain.to_str().unwrap(), task.to_str().unwrap(), "--optimal"]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("; branches = 1, leaves = 2, longest = 3, shortest = 2, steps = 4"), "{out}");
+    let (_, linear, _) = spoac(&["--pks", &fixture("domain.pks"), &fixture("task-cup1-applejuice.pks"), "--optimal"]);
+    assert!(linear.contains("; branches = 0, leaves = 1, longest = 11, shortest = 11, steps = 11"), "{linear}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

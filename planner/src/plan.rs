@@ -91,6 +91,26 @@ impl Plan {
         self.branch.is_none()
     }
 
+    /// Branch points: sensing steps whose outcome the plan branches on.
+    pub fn branches(&self) -> usize {
+        self.branch.as_ref().map_or(0, |b| 1 + b.if_true.branches() + b.if_false.branches())
+    }
+
+    /// Leaves: the ways the plan can end, one per combination of sensed outcomes.
+    pub fn leaves(&self) -> usize {
+        self.branch.as_ref().map_or(1, |b| b.if_true.leaves() + b.if_false.leaves())
+    }
+
+    /// Number of steps on the shortest branch.
+    pub fn shortest(&self) -> usize {
+        self.steps.len() + self.branch.as_ref().map_or(0, |b| b.if_true.shortest().min(b.if_false.shortest()))
+    }
+
+    /// Every step of the plan tree, each branch's own counted once.
+    pub fn total_steps(&self) -> usize {
+        self.steps.len() + self.branch.as_ref().map_or(0, |b| b.if_true.total_steps() + b.if_false.total_steps())
+    }
+
     /// Number of steps on the longest branch.
     pub fn depth(&self) -> usize {
         self.steps.len() + self.branch.as_ref().map_or(0, |b| b.if_true.depth().max(b.if_false.depth()))

@@ -75,6 +75,7 @@ fn sensing_gives_a_branching_plan_that_validates_on_both_branches() {
         assert_eq!(b.if_false.steps, vec![PlanStep::new("fill", &["c1"]), PlanStep::new("drink", &["c1"])]);
         assert_eq!(cost, 3);
         assert_eq!(plan.depth(), 3);
+        assert_eq!((plan.branches(), plan.leaves(), plan.shortest(), plan.total_steps()), (1, 2, 2, 4));
         pks::replay(&d, &t.state, &t.goal, &plan).expect("both branches reach the goal");
     }
 }

@@ -136,7 +136,14 @@ fn report(
             if !text.is_empty() {
                 line(&text);
             }
-            line(&format!("; length = {} (longest branch), steps = {}", plan.depth(), plan.steps.len()));
+            line(&format!(
+                "; branches = {}, leaves = {}, longest = {}, shortest = {}, steps = {}",
+                plan.branches(),
+                plan.leaves(),
+                plan.depth(),
+                plan.shortest(),
+                plan.total_steps()
+            ));
             line(&format!("; cost = {cost}"));
             line(&stats_lines(stats, started));
             match validation {

@@ -1,7 +1,7 @@
 //! Plans, planning outcomes and the planning entry points shared by the PKS and
 //! PDDL front ends.
 
-use crate::ground::{GroundError, GroundTask, ground};
+use crate::ground::{GroundError, GroundTask};
 use crate::ir::{Dialect, Task};
 use crate::pks::{ParseError, StepPenalty, apply_penalties, parse_ground_call};
 use crate::search::{Limit, RawOutcome, RawPlan, SearchConfig, SearchStats, search};
@@ -238,7 +238,15 @@ pub(crate) fn plan_task_with(
     penalties: Option<&dyn StepPenalty>,
 ) -> Result<PlanOutcome, GroundError> {
     let started = Instant::now();
-    let mut gt = ground(task)?;
+    let deadline = config.time_limit.map(|limit| started + limit);
+    let mut gt = match crate::ground::ground_until(task, deadline) {
+        Ok(gt) => gt,
+        Err(GroundError::TimeLimit) => {
+            let stats = SearchStats { grounding_time: started.elapsed(), ..Default::default() };
+            return Ok(PlanOutcome::LimitReached { limit: Limit::Time, stats });
+        }
+        Err(e) => return Err(e),
+    };
     // Pair reachability: cheap next to search, and proves many dead tasks
     // (e.g. IPC mystery) unsolvable without search.
     crate::ground::h2_prune(&mut gt, H2_MAX_WORK);

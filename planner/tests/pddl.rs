@@ -214,3 +214,23 @@ fn malformed_pddl_reports_file_line_and_column() {
     let err = PddlTask::parse("(define (domain d)\n  (:predicates (p))\n", "d.pddl", PROBLEM, "p.pddl").unwrap_err();
     assert_eq!(err.to_string(), "d.pddl:1:1: expected ')' to close this '(' before end of file");
 }
+
+#[test]
+fn the_time_limit_also_stops_grounding() {
+    // Barman's larger instance grounds thousands of operators; with no time at
+    // all the planner gives up inside grounding, before any operator exists.
+    let dir = bench_dir().join("barman-sat11-strips");
+    let task = PddlTask::from_files(&dir.join("domain.pddl"), &dir.join("pfile10-040.pddl")).unwrap();
+    let config = SearchConfig { time_limit: Some(Duration::ZERO), ..config(SearchMode::Satisficing) };
+    match plan(&task, &config).unwrap() {
+        PlanOutcome::LimitReached { limit, stats } => {
+            assert_eq!(limit, spoac_planner::Limit::Time);
+            assert_eq!((stats.atoms, stats.operators), (0, 0), "grounding ran to the end: {stats:?}");
+        }
+        other => panic!("expected the time limit, got {other:?}"),
+    }
+    // With time, the same task grounds (positive control).
+    let roomy = SearchConfig { time_limit: Some(Duration::from_secs(60)), node_limit: Some(1), ..config };
+    let outcome = plan(&task, &roomy).unwrap();
+    assert!(outcome.stats().operators > 1000, "{outcome:?}");
+}

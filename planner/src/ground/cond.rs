@@ -58,6 +58,18 @@ pub(super) struct Ctx<'a> {
     pub(super) init_static: HashSet<GAtom>,
     /// `None` while reaching (fluent atoms unknown), `Some` in the final pass.
     pub(super) reached: Option<&'a HashSet<GAtom>>,
+    /// When grounding gives up ([`super::GroundError::TimeLimit`]).
+    pub(super) deadline: Option<std::time::Instant>,
+}
+
+impl Ctx<'_> {
+    /// Fails once the deadline has passed.
+    pub(super) fn check_deadline(&self) -> Result<(), super::GroundError> {
+        match self.deadline {
+            Some(deadline) if std::time::Instant::now() >= deadline => Err(super::GroundError::TimeLimit),
+            _ => Ok(()),
+        }
+    }
 }
 
 impl Ctx<'_> {

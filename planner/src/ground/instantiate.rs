@@ -18,7 +18,10 @@ impl Ctx<'_> {
         let task = self.task;
         let mut ops = Vec::new();
         let mut rules = Vec::new();
-        for (si, b) in inst_order {
+        for (n, (si, b)) in inst_order.into_iter().enumerate() {
+            if n.is_multiple_of(super::DEADLINE_EVERY) {
+                self.check_deadline()?;
+            }
             let (schema, is_rule) = if si < task.schemas.len() {
                 (&task.schemas[si], false)
             } else {

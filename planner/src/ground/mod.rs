@@ -94,17 +94,30 @@ pub enum GroundError {
         /// The cap.
         limit: usize,
     },
+    /// The time limit ran out while grounding (the planner reports it as
+    /// [`crate::Limit::Time`]).
+    #[error("the time limit ran out while grounding")]
+    TimeLimit,
 }
+
+/// Instantiations (or reached atoms) between two looks at the clock.
+pub(super) const DEADLINE_EVERY: usize = 256;
 
 const DNF_LIMIT: usize = 256;
 const OP_LIMIT: usize = 5_000_000;
 
 /// Grounds a lifted task.
+#[cfg(test)]
 pub(crate) fn ground(task: &Task) -> Result<GroundTask, GroundError> {
+    ground_until(task, None)
+}
+
+/// Grounds a lifted task; gives up with [`GroundError::TimeLimit`] at `deadline`.
+pub(crate) fn ground_until(task: &Task, deadline: Option<std::time::Instant>) -> Result<GroundTask, GroundError> {
     let fluent = fluent_predicates(task);
     let init_atoms = initial_atoms(task);
     let init_static: HashSet<GAtom> = init_atoms.iter().filter(|a| !fluent[a.pred as usize]).cloned().collect();
-    let ctx = Ctx { task, fluent, init_static, reached: None };
+    let ctx = Ctx { task, fluent, init_static, reached: None, deadline };
     let infos = schema_infos(task);
     let (reached, inst_order) = Reach::new(&ctx, &infos).run(init_atoms)?;
 

@@ -132,7 +132,12 @@ impl<'a> Reach<'a> {
             self.push_implied(&a);
         }
         let mut found = Vec::new();
+        let mut popped = 0usize;
         while let Some(a) = self.queue.pop_front() {
+            popped += 1;
+            if popped.is_multiple_of(super::DEADLINE_EVERY) {
+                self.ctx.check_deadline()?;
+            }
             for &(si, ai) in &triggers[a.pred as usize] {
                 let info = &infos[si];
                 let lit = &info.reach[ai];

@@ -243,3 +243,45 @@ fn a_recording_of_a_run_with_step_costs_replays_its_decisions() {
     assert_eq!(report.step_costs, None);
     assert!(!report.comparison.agrees(), "the step costs changed no decision: {report}");
 }
+
+fn spoac_any(args: &[&str]) -> (i32, String) {
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_spoac")).args(args).output().unwrap();
+    (output.status.code().unwrap_or(-1), String::from_utf8_lossy(&output.stderr).into_owned())
+}
+
+#[test]
+fn the_episode_options_refuse_what_makes_no_sense_and_say_why() {
+    let (code, stderr) = spoac_any(&["ltm", "--group", "t-episodes-bad", "--run", "monday"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--episodes"), "{stderr}");
+    let (code, stderr) = spoac_any(&["run", "--step-costs", "off"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--episodes"), "{stderr}");
+    let (code, stderr) = spoac_any(&["run", "--episodes", "e.sqlite", "--step-costs", "sometimes"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("episodes") && stderr.contains("off"), "the possible values are named: {stderr}");
+    let (code, stderr) = spoac_any(&["soak", "--duration", "1s", "--world-faults", "weak-grip:left:cup@0s"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("--world-faults") && stderr.contains("column"), "{stderr}");
+
+    let path = temp_file("bad-files");
+    let dir = path.parent().unwrap();
+    let (code, stderr) = spoac_any(&["episodes", "--db", dir.to_str().unwrap(), "stats"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains(dir.to_str().unwrap()), "{stderr}");
+    let notes = dir.join("notes.sqlite");
+    rusqlite::Connection::open(&notes).unwrap().execute_batch("CREATE TABLE notes (text TEXT)").unwrap();
+    let (code, stderr) = spoac_any(&["episodes", "--db", notes.to_str().unwrap(), "list"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("not a SPOAC episode file"), "{stderr}");
+    EpisodeStore::open(&path).unwrap();
+    let (code, stdout) = {
+        let output = std::process::Command::new(env!("CARGO_BIN_EXE_spoac"))
+            .args(["episodes", "--db", path.to_str().unwrap(), "list", "--limit", "0"])
+            .output()
+            .unwrap();
+        (output.status.code(), String::from_utf8_lossy(&output.stdout).into_owned())
+    };
+    assert_eq!((code, stdout.as_str()), (Some(0), ""));
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -103,19 +103,20 @@ fn a_short_soak_with_every_fault_kind_keeps_every_invariant() {
     for file in ["report.md", "summary.json", "records.json", "rss.svg", "lateness.svg"] {
         assert!(out.join(file).is_file(), "{file} missing in {}", out.display());
     }
-    // The LTM kept the episodes through its own kill: two lives, and no more
-    // episodes than OACs the executive ended.
+    // The LTM kept the episodes through its own kill: two lives, and each OAC
+    // instance ended once (the executive is not killed, so its ids are unique).
     let store = spoac_episodes::EpisodeStore::open_read_only(&out.join("episodes.sqlite")).unwrap();
     let mut runs = std::collections::BTreeSet::new();
+    let mut instances = std::collections::BTreeSet::new();
     let mut episodes = 0;
     store
         .for_each(&spoac_episodes::Filter::default(), None, |e| {
+            assert!(instances.insert(e.instance_id), "instance {} ended twice: {}", e.instance_id, e.call());
             runs.insert(e.run);
             episodes += 1;
         })
         .unwrap();
-    let ended = totals["oacs"]["finished"].as_u64().unwrap() + totals["oacs"]["stopped"].as_u64().unwrap();
-    assert!(episodes > 10 && episodes <= ended, "{episodes} episodes, {ended} OACs ended: {}", context());
+    assert!(episodes > 10, "{episodes} episodes: {}", context());
     assert_eq!(runs.len(), 2, "the LTM was killed once: {runs:?}");
 
     let records: Value = serde_json::from_str(&std::fs::read_to_string(out.join("records.json")).unwrap()).unwrap();

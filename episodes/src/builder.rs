@@ -109,6 +109,16 @@ impl EpisodeBuilder {
         self.open.get_mut(&id).expect("inserted above")
     }
 
+    /// Forgets every open instance and the chain (a reset, or an executive
+    /// that restarted: its instance ids start over). Returns how many were open.
+    pub fn forget_open(&mut self) -> usize {
+        let open = self.open.len();
+        self.open.clear();
+        self.order.clear();
+        self.previous = None;
+        open
+    }
+
     /// The executive asked for `request.oac`'s configuration and got `response`.
     pub fn on_config(&mut self, request: &ActionConfigRequest, response: &ActionConfigResponse) {
         let oac = request.oac;
@@ -180,7 +190,13 @@ impl EpisodeBuilder {
                     Some((oac, outcome)) => (Some(oac), Some(outcome)),
                     None => (None, None),
                 };
-                self.previous = Some((open.oac.clone(), outcome));
+                // Only what ran is a predecessor: an OAC taken off the queue
+                // before it started makes no transition.
+                if open.start_tick.is_some() {
+                    self.previous = Some((open.oac.clone(), outcome));
+                } else {
+                    self.previous = previous_oac.clone().zip(previous_outcome);
+                }
                 Some(Episode {
                     run: self.run.clone(),
                     task: self.task,
@@ -206,9 +222,7 @@ impl EpisodeBuilder {
             CeaEventKind::Resetted => {
                 // A reset stops what ran (with events, first) and clears the
                 // queue without any; nothing open can end any more.
-                self.open.clear();
-                self.order.clear();
-                self.previous = None;
+                self.forget_open();
                 None
             }
             _ => None,

@@ -63,7 +63,10 @@ pub const PENALTY_TICKS: f64 = 10.0;
 /// has succeeded ([`Estimate::expected_ticks_to_success`]) in units of
 /// [`PENALTY_TICKS`]. A slow step and an unreliable one both cost more.
 pub fn step_penalty(estimate: &Estimate) -> u32 {
-    let units = estimate.expected_ticks_to_success() / PENALTY_TICKS;
+    // An OAC that never got to start has no duration: count one unit a try, so
+    // that its failures still cost.
+    let floored = Estimate { ticks: estimate.ticks.max(PENALTY_TICKS), ..*estimate };
+    let units = floored.expected_ticks_to_success() / PENALTY_TICKS;
     if units.is_finite() { units.round().clamp(0.0, u32::MAX as f64) as u32 } else { u32::MAX }
 }
 

@@ -14,7 +14,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use rusqlite::{Connection, ErrorCode, OpenFlags, OptionalExtension, params};
+use rusqlite::{Connection, ErrorCode, OpenFlags, OptionalExtension, TransactionBehavior, params};
 
 use crate::episode::{Episode, Outcome};
 
@@ -226,7 +226,18 @@ impl EpisodeStore {
             .map_err(|e| self.err(e))?;
         self.connection.pragma_update(None, "synchronous", "NORMAL").map_err(|e| self.err(e))?;
         if version < SCHEMA_VERSION {
-            let tx = self.connection.transaction().map_err(|e| EpisodeError::from_sqlite(&self.path, e))?;
+            // IMMEDIATE: two processes opening a new file migrate one after the
+            // other, and the second reads the version the first left.
+            let tx = self
+                .connection
+                .transaction_with_behavior(TransactionBehavior::Immediate)
+                .map_err(|e| EpisodeError::from_sqlite(&self.path, e))?;
+            let version: u32 = tx
+                .pragma_query_value(None, "user_version", |r| r.get(0))
+                .map_err(|e| EpisodeError::from_sqlite(&self.path, e))?;
+            if version >= SCHEMA_VERSION {
+                return tx.commit().map_err(|e| EpisodeError::from_sqlite(&self.path, e));
+            }
             for step in &MIGRATIONS[version as usize..] {
                 tx.execute_batch(step).map_err(|e| EpisodeError::from_sqlite(&self.path, e))?;
             }

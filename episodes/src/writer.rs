@@ -13,7 +13,7 @@
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -29,7 +29,8 @@ pub const EPISODE_BUFFER: usize = 1024;
 pub const BATCH_MAX: usize = 256;
 /// Time between two attempts to open the file or to commit after a failure.
 pub const RETRY_INTERVAL: Duration = Duration::from_secs(1);
-/// How long the writer collects episodes before it commits them.
+/// Longest wait for an episode when none is buffered (an episode that arrives
+/// is committed at once, with whatever else has arrived by then).
 pub const COMMIT_INTERVAL: Duration = Duration::from_millis(100);
 
 /// What the writer did.
@@ -59,6 +60,8 @@ impl core::fmt::Display for WriterStats {
 
 #[derive(Default)]
 struct Shared {
+    /// Set by [`EpisodeWriter::finish`]: one last attempt, then stop.
+    stopping: AtomicBool,
     recorded: AtomicU64,
     committed: AtomicU64,
     lost: AtomicU64,
@@ -142,6 +145,7 @@ impl EpisodeWriter {
     }
 
     fn stop(&mut self) {
+        self.shared.stopping.store(true, Ordering::SeqCst);
         self.sender = None;
         if let Some(thread) = self.thread.take() {
             let _ = thread.join();
@@ -160,6 +164,8 @@ fn write_loop(path: &Path, mut store: Option<EpisodeStore>, receiver: &Receiver<
     let mut next_try = Instant::now();
     let mut connected = true;
     while connected || !pending.is_empty() {
+        // Once asked to stop, a failing file gets one more attempt, not more.
+        let stopping = shared.stopping.load(Ordering::SeqCst);
         // Collect while there is room; with a failing file, `pending` stays full
         // and the bounded channel in front of it takes the overflow.
         if connected && pending.len() < BATCH_MAX {
@@ -176,11 +182,11 @@ fn write_loop(path: &Path, mut store: Option<EpisodeStore>, receiver: &Receiver<
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => connected = false,
             }
-        } else if connected {
+        } else if connected && !stopping {
             std::thread::sleep(COMMIT_INTERVAL.min(next_try.saturating_duration_since(Instant::now())));
         }
         if pending.is_empty() || Instant::now() < next_try {
-            if !connected && !pending.is_empty() {
+            if (!connected || stopping) && !pending.is_empty() {
                 // Stopping: one last attempt below, after the retry wait.
                 std::thread::sleep(next_try.saturating_duration_since(Instant::now()));
             } else {
@@ -193,7 +199,7 @@ fn write_loop(path: &Path, mut store: Option<EpisodeStore>, receiver: &Receiver<
                 Err(e) => {
                     shared.fail(e.to_string());
                     next_try = Instant::now() + RETRY_INTERVAL;
-                    if !connected {
+                    if !connected || stopping {
                         break;
                     }
                     continue;
@@ -211,7 +217,7 @@ fn write_loop(path: &Path, mut store: Option<EpisodeStore>, receiver: &Receiver<
                 // Reopen next time: the file may have been replaced or repaired.
                 store = None;
                 next_try = Instant::now() + RETRY_INTERVAL;
-                if !connected {
+                if !connected || stopping {
                     break;
                 }
             }

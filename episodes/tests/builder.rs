@@ -109,9 +109,16 @@ fn episodes_chain_to_their_predecessor_and_tasks_count_up() {
     builder.on_planner_event(&goal("first"));
     let a = OacInstance::new(1, "move", &["Stove", "Sideboard"]).unwrap();
     let b = OacInstance::new(2, "grasp", &["cup", "Sideboard", "rightHand"]).unwrap();
+    builder.on_event(&event(1, CeaEventKind::ActionStarted, a, ActionOutcome::None, FailureReason::None));
     let first = builder
         .on_event(&event(5, CeaEventKind::ActionFinished, a, ActionOutcome::Succeeded, FailureReason::None))
         .unwrap();
+    // Taken off the queue before it started: no predecessor of what follows.
+    let unstarted = OacInstance::new(3, "put-down", &["cup", "Sideboard", "rightHand"]).unwrap();
+    let skipped = builder
+        .on_event(&event(6, CeaEventKind::ActionStopped, unstarted, ActionOutcome::Stopped, FailureReason::Aborted))
+        .unwrap();
+    assert_eq!(skipped.previous_oac.as_deref(), Some("move"));
     builder.on_planner_event(&goal("second"));
     let second = builder
         .on_event(&event(9, CeaEventKind::ActionStopped, b, ActionOutcome::Stopped, FailureReason::Aborted))
@@ -140,6 +147,19 @@ fn a_reset_forgets_what_was_open_and_the_chain() {
         .on_event(&event(3, CeaEventKind::ActionFinished, b, ActionOutcome::Succeeded, FailureReason::None))
         .unwrap();
     assert_eq!((after.previous_oac, after.object_class), (None, None));
+}
+
+#[test]
+fn a_restarted_executive_reusing_ids_gets_fresh_episodes() {
+    let mut builder = EpisodeBuilder::new("r");
+    let old = OacInstance::new(1 << 62, "look-around", &[]).unwrap();
+    builder.on_event(&event(5, CeaEventKind::ActionStarted, old, ActionOutcome::None, FailureReason::None));
+    assert_eq!(builder.forget_open(), 1);
+    let reused = OacInstance::new(1 << 62, "move", &["Stove", "Fridge"]).unwrap();
+    let episode = builder
+        .on_event(&event(9, CeaEventKind::ActionFinished, reused, ActionOutcome::Succeeded, FailureReason::None))
+        .unwrap();
+    assert_eq!((episode.oac.as_str(), episode.start_tick), ("move", None));
 }
 
 #[test]

@@ -108,3 +108,21 @@ fn a_killed_writer_loses_no_committed_episode() {
     assert!(stored >= confirmed, "{stored} stored, {confirmed} confirmed committed");
     assert_eq!(stored % BATCH, 0, "a transaction is all or nothing");
 }
+
+#[test]
+fn finishing_with_a_full_buffer_and_a_failing_file_ends_and_counts_the_loss() {
+    let dir = temp_dir("finish-failing");
+    let path = dir.join("e.sqlite");
+    Connection::open(&path).unwrap().execute_batch("CREATE TABLE notes (text TEXT)").unwrap();
+    let writer = EpisodeWriter::start(&path, None).unwrap();
+    let total = EPISODE_BUFFER as u64 + 300;
+    for id in 1..=total {
+        writer.record(episode(id));
+    }
+    // More than a batch waits in the writer; it must still stop (after one more try).
+    let (done, finished) = std::sync::mpsc::channel();
+    std::thread::spawn(move || done.send(writer.finish()).unwrap());
+    let stats = finished.recv_timeout(Duration::from_secs(30)).expect("finish() returned");
+    assert_eq!(stats.committed, 0, "{stats}");
+    assert_eq!(stats.lost, total, "{stats}");
+}

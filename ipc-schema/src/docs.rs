@@ -133,17 +133,18 @@ pub enum LtmResponse {
         /// OAC names.
         oacs: Vec<String>,
     },
-    /// Success counts of the episodic memory.
+    /// Nothing of that name: says what was looked for.
+    NotFound(String),
+    /// The request could not be decoded or served.
+    Error(String),
+    /// Success counts of the episodic memory (v3; appended, so that the
+    /// variants before it keep their postcard indices).
     Reliability {
         /// Whether this LTM records episodes (`spoac ltm --episodes FILE`).
         recording: bool,
         /// One row per OAC × object class × hand with attempts.
         rows: Vec<ReliabilityRow>,
     },
-    /// Nothing of that name: says what was looked for.
-    NotFound(String),
-    /// The request could not be decoded or served.
-    Error(String),
 }
 
 /// Symbols the planner currently uses (thesis 4.6.5 getSymbols).

@@ -42,6 +42,9 @@ pub fn ask_loop(options: AskOptions) {
         }
     };
     let mut scenario: Option<(String, String)> = None;
+    // Whether the planner has said what its step costs started from (asked
+    // again each period until it answers).
+    let mut step_costs_known = false;
     let mut next = Instant::now();
     while !options.stop.load(Ordering::SeqCst) {
         if Instant::now() < next {
@@ -59,12 +62,29 @@ pub fn ask_loop(options: AskOptions) {
             && options.queue.try_send(Item::Scenario { log_ns: unix_ns(), bytes }).is_ok()
         {
             scenario = Some((name, policy));
-            // With the scenario, what the planner's step costs started from (if it has any).
-            if let Some(bytes) = ask_step_costs(&transport) {
-                let _ = options.queue.try_send(Item::StepCosts { log_ns: unix_ns(), bytes });
+            step_costs_known = false;
+        }
+        // With the scenario, what the planner's step costs started from (if it has any).
+        if scenario.is_some() && !step_costs_known {
+            match ask_step_costs(&transport) {
+                StepCostsAnswer::Costs(bytes) => {
+                    step_costs_known = options.queue.try_send(Item::StepCosts { log_ns: unix_ns(), bytes }).is_ok();
+                }
+                StepCostsAnswer::EveryStepAlike => step_costs_known = true,
+                StepCostsAnswer::NoAnswer => {}
             }
         }
     }
+}
+
+/// What the planner said about its step costs.
+enum StepCostsAnswer {
+    /// The counts they started from, as a postcard [`RecordedStepCosts`].
+    Costs(Vec<u8>),
+    /// It costs every step the same (or is too old to say): nothing to record.
+    EveryStepAlike,
+    /// No planner, or no answer in time: ask again.
+    NoAnswer,
 }
 
 /// The simulator's answer to [`SimRequest::Truth`], as its bytes.
@@ -91,20 +111,23 @@ fn planner_scenario(transport: &Transport) -> Option<(String, String)> {
     (!name.is_empty()).then(|| (name.to_owned(), answer.policy.as_str().to_owned()))
 }
 
-/// The counts the planner's step costs started from, as a postcard
-/// [`RecordedStepCosts`]; `None` when it costs every step the same (or does not say).
-fn ask_step_costs(transport: &Transport) -> Option<Vec<u8>> {
-    let client = transport.byte_client(&services::PLAN_DEFINITIONS).ok()?;
-    let pending = client.request_bytes(&docs::encode(&PlannerDefinitionsRequest::StepCosts).ok()?).ok()?;
-    if pending.number_of_server_connections() == 0 {
-        return None;
-    }
-    let answer = spoac_ipc_schema::wait_response_bytes(&pending, ANSWER_TIMEOUT).ok()??;
-    match docs::decode::<PlannerDefinitionsResponse>(answer.payload()) {
-        Ok(PlannerDefinitionsResponse::StepCosts { enabled: true, rows }) => {
-            docs::encode(&RecordedStepCosts { rows }).ok()
+/// Asks the planner what its step costs started from.
+fn ask_step_costs(transport: &Transport) -> StepCostsAnswer {
+    let asked = (|| {
+        let client = transport.byte_client(&services::PLAN_DEFINITIONS).ok()?;
+        let pending = client.request_bytes(&docs::encode(&PlannerDefinitionsRequest::StepCosts).ok()?).ok()?;
+        if pending.number_of_server_connections() == 0 {
+            return None;
         }
-        _ => None,
+        let answer = spoac_ipc_schema::wait_response_bytes(&pending, ANSWER_TIMEOUT).ok()??;
+        Some(docs::decode::<PlannerDefinitionsResponse>(answer.payload()))
+    })();
+    match asked {
+        None => StepCostsAnswer::NoAnswer,
+        Some(Ok(PlannerDefinitionsResponse::StepCosts { enabled: true, rows })) => {
+            docs::encode(&RecordedStepCosts { rows }).map_or(StepCostsAnswer::EveryStepAlike, StepCostsAnswer::Costs)
+        }
+        Some(_) => StepCostsAnswer::EveryStepAlike,
     }
 }
 

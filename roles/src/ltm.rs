@@ -41,7 +41,7 @@ pub struct LtmOptions {
     pub library: Option<PathBuf>,
     /// Episode file to record into and serve statistics from; `None` = no episodic memory.
     pub episodes: Option<PathBuf>,
-    /// The run's name in the episode file; `None` = `<group>@<unix seconds>`.
+    /// The run's name in the episode file; `None` = `<group>@<unix ms>.<pid>`.
     pub run: Option<String>,
 }
 
@@ -195,15 +195,21 @@ impl LtmServers {
                 .receive()
                 .map_err(|source| LtmError::Receive { service: self.config.service().to_owned(), source })?;
             if let Some(request) = received {
+                // The answer the executive waits for goes first; the episodic
+                // memory takes a copy of it afterwards.
+                let mut answered: Option<ActionConfigResponse> = None;
                 let sent = respond_in_place(&request, |slot| {
                     library.action_config(request.payload(), slot);
-                    if let Some(memory) = memory.as_deref_mut() {
+                    if memory.is_some() {
                         // SAFETY: `action_config` wrote the whole response.
-                        memory.builder.on_config(request.payload(), unsafe { slot.assume_init_ref() });
+                        answered = Some(unsafe { *slot.assume_init_ref() });
                     }
                     // SAFETY: `action_config` writes the whole response into `slot`.
                     unsafe { InPlace::written() }
                 });
+                if let (Some(memory), Some(response)) = (memory.as_deref_mut(), answered.as_ref()) {
+                    memory.builder.on_config(request.payload(), response);
+                }
                 match sent {
                     Ok(()) => stats.action_configs += 1,
                     Err(_) => stats.failed_responses += 1,
@@ -255,11 +261,15 @@ impl EpisodeMemory {
     pub fn open(path: &std::path::Path, run: &str, transport: &Transport) -> Result<EpisodeMemory, LtmError> {
         let cea_events = transport.subscriber(&CEA_EVENTS)?;
         let plan_events = transport.subscriber(&PLAN_EVENTS)?;
-        let (store, reliability, opened) = match EpisodeStore::open(path)
-            .and_then(|store| spoac_episodes::reliability(&store).map(|table| (store, table)))
-        {
-            Ok((store, table)) => {
+        let (store, reliability, opened) = match EpisodeStore::open(path) {
+            Ok(store) => {
                 let count = store.count(&spoac_episodes::Filter::default()).unwrap_or(0);
+                // A row that does not read back (a hand-edited file) costs the
+                // planner its history, not the file its new episodes.
+                let table = spoac_episodes::reliability(&store).unwrap_or_else(|e| {
+                    tracing::warn!("ltm: {e}; the planner starts without the file's counts");
+                    Reliability::default()
+                });
                 (Some(store), table, Ok(count))
             }
             Err(e) => {
@@ -289,12 +299,15 @@ impl EpisodeMemory {
             self.builder.on_planner_event(&event);
         }
         while let Ok(Some(event)) = self.cea_events.receive() {
-            if let Some(expected) = self.next_sequence
-                && event.sequence > expected
-            {
-                self.events_missed += event.sequence - expected;
+            match self.next_sequence {
+                Some(expected) if event.sequence > expected => self.events_missed += event.sequence - expected,
+                // A restarted executive counts from 1 again, and numbers its
+                // own instances anew: what the old one had open never ends.
+                Some(expected) if event.sequence < expected => {
+                    self.builder.forget_open();
+                }
+                _ => {}
             }
-            // A restarted executive counts from 1 again.
             self.next_sequence = Some(event.sequence + 1);
             if let Some(episode) = self.builder.on_event(&event) {
                 self.ended += 1;
@@ -426,8 +439,8 @@ impl Role for LtmRole {
     }
 }
 
-/// `<group>@<unix seconds>`: one LTM life.
+/// `<group>@<unix ms>.<pid>`: one LTM life.
 fn default_run(group: &str) -> String {
     let since_epoch = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
-    format!("{group}@{}", since_epoch.as_secs())
+    format!("{group}@{}.{}", since_epoch.as_millis(), std::process::id())
 }

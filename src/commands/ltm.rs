@@ -19,7 +19,7 @@ pub struct LtmArgs {
     /// written is reported and never stops the LTM.
     #[arg(long, value_name = "FILE")]
     episodes: Option<PathBuf>,
-    /// The run's name in the episode file (default: `<group>@<unix seconds>`).
+    /// The run's name in the episode file (default: `<group>@<unix ms>.<pid>`).
     #[arg(long, requires = "episodes")]
     run: Option<String>,
 }

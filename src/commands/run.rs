@@ -95,7 +95,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE")]
     pub episodes: Option<std::path::PathBuf>,
     /// The planner's step costs with `--episodes`: `episodes` (learn from them) or `off`.
-    #[arg(long, value_enum, default_value_t = super::planner::StepCostsArg::Episodes)]
+    #[arg(long, value_enum, default_value_t = super::planner::StepCostsArg::Episodes, requires = "episodes")]
     pub step_costs: super::planner::StepCostsArg,
     #[command(flatten)]
     pub clock: super::ClockArg,

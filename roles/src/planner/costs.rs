@@ -23,6 +23,7 @@ pub struct StepCosts {
     classes: HashMap<String, String>,
     served: u64,
     counted: u64,
+    next_sequence: Option<u64>,
 }
 
 impl StepCosts {
@@ -36,6 +37,7 @@ impl StepCosts {
             classes: HashMap::new(),
             served,
             counted: 0,
+            next_sequence: None,
         }
     }
 
@@ -67,6 +69,11 @@ impl StepCosts {
 
     /// Counts an OAC that ended, as the LTM counts it.
     pub fn cea_event(&mut self, event: &CeaEvent) {
+        // A restarted executive numbers its instances anew.
+        if self.next_sequence.is_some_and(|expected| event.sequence < expected) {
+            self.builder.forget_open();
+        }
+        self.next_sequence = Some(event.sequence + 1);
         if let Some(mut episode) = self.builder.on_event(event) {
             episode.object_class = episode.params.iter().find_map(|p| self.classes.get(p)).cloned();
             episode.object = episode
@@ -136,7 +143,7 @@ mod tests {
             (160, CeaEventKind::ActionFinished, ActionOutcome::Failed, FailureReason::ObjectSlipped),
         ] {
             costs.cea_event(&CeaEvent {
-                sequence: 1,
+                sequence: tick,
                 tick,
                 timestamp_ns: 0,
                 kind,
@@ -152,8 +159,8 @@ mod tests {
         // A starved LTM says nothing about the grasp.
         let other = OacInstance::new(10, "grasp", &["cup1", "Stove", "rightHand"]).unwrap();
         costs.cea_event(&CeaEvent {
-            sequence: 2,
-            tick: 200,
+            sequence: 300,
+            tick: 300,
             timestamp_ns: 0,
             kind: CeaEventKind::ActionFinished,
             outcome: ActionOutcome::Failed,

@@ -337,7 +337,11 @@ fn launch_spec(options: &SoakOptions) -> Result<LaunchSpec, SoakError> {
     if let Some(path) = &options.episodes {
         for process in spec.processes.iter_mut() {
             match process.role {
-                GroupRole::Ltm => process.args.extend(["--episodes".to_owned(), path.display().to_string()]),
+                // The soak's file wins over one the launch file names.
+                GroupRole::Ltm => match process.args.iter().position(|a| a == "--episodes") {
+                    Some(at) if at + 1 < process.args.len() => process.args[at + 1] = path.display().to_string(),
+                    _ => process.args.extend(["--episodes".to_owned(), path.display().to_string()]),
+                },
                 GroupRole::Planner if !options.step_costs => {
                     process.args.extend(["--step-costs".to_owned(), "off".to_owned()]);
                 }

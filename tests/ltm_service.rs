@@ -436,3 +436,59 @@ fn an_episode_file_the_ltm_cannot_use_never_stops_it() {
         .unwrap();
     assert_eq!(notes, 0, "the other application's database was left alone");
 }
+
+/// The shipped library plus an OAC with two rules that both hold for cups.
+fn library_with_two_cup_rules(tag: &str) -> PathBuf {
+    let dir = episode_dir(tag).join("library");
+    let shipped = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("memory/library");
+    for sub in ["oacs", "scenarios"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+        for entry in std::fs::read_dir(shipped.join(sub)).unwrap().map(Result::unwrap) {
+            std::fs::copy(entry.path(), dir.join(sub).join(entry.file_name())).unwrap();
+        }
+    }
+    std::fs::write(
+        dir.join("oacs/pick.json"),
+        r#"{"name": "pick", "params": ["x", "l", "h"], "action": "Grasp",
+            "match": [{"x": {"ivt.name": "cup"}, "action": "BoxGrasp"}, {"x": {"ivt.name": "cup"}, "action": "Grasp"}]}"#,
+    )
+    .unwrap();
+    dir
+}
+
+#[test]
+fn where_two_rules_hold_the_ltm_configures_with_the_one_that_has_worked() {
+    let library = library_with_two_cup_rules("rules");
+    let path = library.parent().unwrap().join("episodes.sqlite");
+    let group = unique_group("episodes-rules");
+    let (_ltm, _) = LtmProcess::serving_with(
+        &group,
+        &["--library", library.to_str().unwrap(), "--episodes", path.to_str().unwrap()],
+    );
+    let mut executive = FakeExecutive::open(&group);
+    let cup: &[(&str, &[(&str, Value)])] = &[("cup1", &[("ivt.name", sym("cup"))])];
+    // (the rule the LTM should choose, whether that pick then works)
+    let steps = [(0, false), (1, true), (1, true)];
+    for (id, (rule, works)) in (1..).zip(steps) {
+        let oac = OacInstance::new(id, "pick", &["cup1", "Stove", "rightHand"]).unwrap();
+        let answer = executive.client.configure_instance(oac, cup);
+        assert_eq!(answer.matched_rule, rule, "pick #{id}: untried rules keep their order; one that failed yields");
+        let (outcome, reason) = if works {
+            (ActionOutcome::Succeeded, FailureReason::None)
+        } else {
+            (ActionOutcome::Failed, FailureReason::GraspMissed)
+        };
+        executive.emit(id * 100, CeaEventKind::ActionStarted, oac, ActionOutcome::None, FailureReason::None);
+        executive.emit(id * 100 + 50, CeaEventKind::ActionFinished, oac, outcome, reason);
+        // The LTM reads the events before it serves the next configuration.
+        wait_until("the pick counted", || {
+            let (_, rows) = executive.reliability();
+            rows.iter().any(|r| r.oac == "pick" && r.attempts == id)
+        });
+    }
+    let store = EpisodeStore::open_read_only(&path);
+    let mut rules = Vec::new();
+    wait_until("three picks in the file", || stored_episodes(&path) == 3);
+    store.unwrap().for_each(&Filter::default(), None, |e| rules.push(e.rule)).unwrap();
+    assert_eq!(rules, [Some(0), Some(1), Some(1)]);
+}

@@ -43,8 +43,9 @@ mod writer;
 pub use builder::{EpisodeBuilder, MAX_OPEN};
 pub use episode::{Episode, Outcome};
 pub use stats::{
-    Estimate, GroupKey, GroupStats, MIN_TRANSITION_ATTEMPTS, NOT_THE_OACS_FAULT, PRIOR_WEIGHT, Reliability,
-    ReliabilityRow, Stats, StatsBuilder, TOP_REASONS, Transition, Z_95, wilson_interval,
+    Estimate, GroupKey, GroupStats, MAX_RULE_INDEX, MIN_TRANSITION_ATTEMPTS, NOT_THE_OACS_FAULT, PRIOR_WEIGHT,
+    Reliability, ReliabilityRow, RuleRecord, Stats, StatsBuilder, TOP_REASONS, Transition, Z_95, is_attempt,
+    wilson_interval,
 };
 pub use store::{APPLICATION_ID, DEFAULT_BUSY_TIMEOUT, EpisodeError, EpisodeStore, Filter, MIGRATIONS, SCHEMA_VERSION};
 pub use writer::{BATCH_MAX, COMMIT_INTERVAL, EPISODE_BUFFER, EpisodeWriter, RETRY_INTERVAL, WriterStats};
@@ -72,9 +73,17 @@ pub fn step_penalty(estimate: &Estimate) -> u32 {
 
 /// Reads every episode into a [`Reliability`] table (what the LTM serves).
 pub fn reliability(store: &EpisodeStore) -> Result<Reliability, EpisodeError> {
+    Ok(counts(store)?.0)
+}
+
+/// Reads every episode once into both tables the LTM keeps: the planner's
+/// [`Reliability`] and the rules' [`RuleRecord`].
+pub fn counts(store: &EpisodeStore) -> Result<(Reliability, RuleRecord), EpisodeError> {
     let mut table = Reliability::default();
+    let mut rules = RuleRecord::default();
     store.for_each(&Filter::default(), None, |e| {
         table.add(&e);
+        rules.add(&e);
     })?;
-    Ok(table)
+    Ok((table, rules))
 }

@@ -303,15 +303,57 @@ impl Estimate {
 /// starved or gone, the queue was full): [`Reliability`] leaves these out.
 pub const NOT_THE_OACS_FAULT: [&str; 3] = ["ltm-timeout", "sensors-lost", "queue-full"];
 
-impl Reliability {
-    /// Counts the episode. Stopped ones are no attempts, and failures for
-    /// [`NOT_THE_OACS_FAULT`] reasons say nothing about the OAC: both are left
-    /// out. Returns whether it counted.
+/// Whether `episode` says something about its OAC: stopped episodes are no
+/// attempts, and failures for [`NOT_THE_OACS_FAULT`] reasons are not the OAC's.
+pub fn is_attempt(episode: &Episode) -> bool {
+    match episode.outcome {
+        Outcome::Stopped => false,
+        Outcome::Failed => !episode.reason.as_deref().is_some_and(|r| NOT_THE_OACS_FAULT.contains(&r)),
+        Outcome::Finished => true,
+    }
+}
+
+/// Highest `match` rule index [`RuleRecord`] counts (a library's OACs have a
+/// handful; a hand-edited file cannot make it grow without bound).
+pub const MAX_RULE_INDEX: u16 = 255;
+
+/// How often each LTM `match` rule of each OAC has worked: what the LTM ranks
+/// rules by where several hold ([`RuleRecord::score`]).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RuleRecord {
+    /// Per OAC, per rule index: (attempts, successes).
+    rows: HashMap<String, Vec<(u64, u64)>>,
+}
+
+impl RuleRecord {
+    /// Counts an episode configured by a rule ([`is_attempt`]s only); returns whether it counted.
     pub fn add(&mut self, episode: &Episode) -> bool {
-        if episode.outcome == Outcome::Stopped
-            || (episode.outcome == Outcome::Failed
-                && episode.reason.as_deref().is_some_and(|r| NOT_THE_OACS_FAULT.contains(&r)))
-        {
+        let Some(rule) = episode.rule.filter(|r| *r <= MAX_RULE_INDEX) else { return false };
+        if !is_attempt(episode) {
+            return false;
+        }
+        let rules = self.rows.entry(episode.oac.clone()).or_default();
+        if rules.len() <= rule as usize {
+            rules.resize(rule as usize + 1, (0, 0));
+        }
+        let (attempts, successes) = &mut rules[rule as usize];
+        *attempts += 1;
+        *successes += u64::from(episode.outcome == Outcome::Finished);
+        true
+    }
+
+    /// The rule's success probability, from one success and one failure on:
+    /// `(successes + 1) / (attempts + 2)`, so a rule never tried scores 0.5.
+    pub fn score(&self, oac: &str, rule: usize) -> f64 {
+        let (attempts, successes) = self.rows.get(oac).and_then(|rules| rules.get(rule)).copied().unwrap_or((0, 0));
+        (successes as f64 + 1.0) / (attempts as f64 + 2.0)
+    }
+}
+
+impl Reliability {
+    /// Counts the episode if it [`is_attempt`]; returns whether it counted.
+    pub fn add(&mut self, episode: &Episode) -> bool {
+        if !is_attempt(episode) {
             return false;
         }
         let key = (episode.oac.clone(), episode.object_class.clone(), episode.hand.clone());

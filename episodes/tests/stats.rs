@@ -127,3 +127,23 @@ fn reliability_shrinks_towards_the_oacs_average_and_tells_hands_apart() {
     let again = Reliability::from_rows(table.rows());
     assert_eq!(again, table);
 }
+
+#[test]
+fn rules_score_by_their_successes_from_an_even_start() {
+    let mut rules = spoac_episodes::RuleRecord::default();
+    assert_eq!(rules.score("grasp", 0), 0.5, "a rule never tried");
+    let mut by_rule = |rule: Option<u16>, outcome: Outcome, reason: Option<&str>| {
+        let mut e = grasp("rightHand", outcome, 30, reason, None);
+        e.rule = rule;
+        rules.add(&e)
+    };
+    assert!(by_rule(Some(1), Outcome::Finished, None));
+    assert!(by_rule(Some(1), Outcome::Failed, Some("grasp-missed")));
+    assert!(!by_rule(Some(1), Outcome::Failed, Some("ltm-timeout")), "not the rule's fault");
+    assert!(!by_rule(Some(1), Outcome::Stopped, Some("aborted")));
+    assert!(!by_rule(None, Outcome::Failed, Some("grasp-missed")), "the default is no rule");
+    assert!(!by_rule(Some(spoac_episodes::MAX_RULE_INDEX + 1), Outcome::Finished, None));
+    assert!((rules.score("grasp", 1) - 0.5).abs() < 1e-12, "one of two: (1 + 1) / (2 + 2)");
+    assert_eq!(rules.score("grasp", 0), 0.5);
+    assert_eq!(rules.score("put-down", 1), 0.5);
+}

@@ -18,7 +18,7 @@ use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
 use std::path::PathBuf;
 
-use spoac_episodes::{EpisodeBuilder, EpisodeStore, EpisodeWriter, Reliability, WriterStats};
+use spoac_episodes::{EpisodeBuilder, EpisodeStore, EpisodeWriter, Reliability, RuleRecord, WriterStats};
 use spoac_ipc_schema::docs::{self, LtmRequest, LtmResponse};
 use spoac_ipc_schema::iceoryx2::prelude::{CallbackProgression, SignalHandlingMode, WaitSetBuilder};
 use spoac_ipc_schema::iceoryx2::waitset::{WaitSet, WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
@@ -199,7 +199,17 @@ impl LtmServers {
                 // memory takes a copy of it afterwards.
                 let mut answered: Option<ActionConfigResponse> = None;
                 let sent = respond_in_place(&request, |slot| {
-                    library.action_config(request.payload(), slot);
+                    match memory.as_deref() {
+                        // Where several rules hold, the one that has worked best.
+                        Some(memory) => {
+                            library.action_config_ranked(request.payload(), slot, &|oac, rule| {
+                                memory.rules.score(oac, rule)
+                            });
+                        }
+                        None => {
+                            library.action_config(request.payload(), slot);
+                        }
+                    }
                     if memory.is_some() {
                         // SAFETY: `action_config` wrote the whole response.
                         answered = Some(unsafe { *slot.assume_init_ref() });
@@ -237,6 +247,7 @@ pub struct EpisodeMemory {
     builder: EpisodeBuilder,
     writer: EpisodeWriter,
     reliability: Reliability,
+    rules: RuleRecord,
     cea_events: TopicSubscriber<CeaEvent>,
     plan_events: TopicSubscriber<PlannerEvent>,
     /// Episodes in the file when it was opened, or why it could not be.
@@ -261,20 +272,20 @@ impl EpisodeMemory {
     pub fn open(path: &std::path::Path, run: &str, transport: &Transport) -> Result<EpisodeMemory, LtmError> {
         let cea_events = transport.subscriber(&CEA_EVENTS)?;
         let plan_events = transport.subscriber(&PLAN_EVENTS)?;
-        let (store, reliability, opened) = match EpisodeStore::open(path) {
+        let (store, (reliability, rules), opened) = match EpisodeStore::open(path) {
             Ok(store) => {
                 let count = store.count(&spoac_episodes::Filter::default()).unwrap_or(0);
                 // A row that does not read back (a hand-edited file) costs the
                 // planner its history, not the file its new episodes.
-                let table = spoac_episodes::reliability(&store).unwrap_or_else(|e| {
-                    tracing::warn!("ltm: {e}; the planner starts without the file's counts");
-                    Reliability::default()
+                let tables = spoac_episodes::counts(&store).unwrap_or_else(|e| {
+                    tracing::warn!("ltm: {e}; the planner and the rules start without the file's counts");
+                    Default::default()
                 });
-                (Some(store), table, Ok(count))
+                (Some(store), tables, Ok(count))
             }
             Err(e) => {
                 tracing::warn!("ltm: {e}; episodes are kept in memory and counted as lost when the buffer fills");
-                (None, Reliability::default(), Err(e.to_string()))
+                (None, Default::default(), Err(e.to_string()))
             }
         };
         let writer = EpisodeWriter::start(path, store)
@@ -284,6 +295,7 @@ impl EpisodeMemory {
             builder: EpisodeBuilder::new(run),
             writer,
             reliability,
+            rules,
             cea_events,
             plan_events,
             opened,
@@ -312,6 +324,7 @@ impl EpisodeMemory {
             if let Some(episode) = self.builder.on_event(&event) {
                 self.ended += 1;
                 self.reliability.add(&episode);
+                self.rules.add(&episode);
                 self.writer.record(episode);
             }
         }

@@ -182,3 +182,37 @@ fn the_loader_checks_names_against_the_shared_registry() {
     let response = configure(&library, &request("open-partial", &["Fridge", "rightHand"], &[]));
     assert_eq!(response.config_value(keys::config::MODE), Some(Value::Symbol(name("partial"))));
 }
+
+const TWO_CUP_RULES: &str = r#"{
+  "name": "pick",
+  "params": ["x", "l", "h"],
+  "action": "Grasp",
+  "match": [
+    {"x": {"ivt.name": "cup"}, "action": "BoxGrasp"},
+    {"x": {"ivt.name": "cup"}, "action": "Grasp"}
+  ]
+}"#;
+
+#[test]
+fn where_several_rules_hold_the_best_scored_one_configures_and_equal_scores_keep_the_first() {
+    let library = Library::from_texts("lib", &[("lib/oacs/pick.json", TWO_CUP_RULES)]).into_clean().unwrap();
+    let cup = request("pick", &["cup1", "Stove", "rightHand"], &[("cup1", &[("ivt.name", sym("cup"))])]);
+    let ranked = |score: &dyn Fn(&str, usize) -> f64| {
+        let mut slot = core::mem::MaybeUninit::uninit();
+        *library.action_config_ranked(&cup, &mut slot, score)
+    };
+    let first = configure(&library, &cup);
+    assert_eq!((first.matched_rule, first.action.as_str()), (0, "BoxGrasp"));
+    let equal = ranked(&|_, _| 0.5);
+    assert_eq!((equal.matched_rule, equal.action.as_str()), (0, "BoxGrasp"));
+    let second_works = ranked(&|oac, rule| if oac == "pick" && rule == 1 { 0.9 } else { 0.2 });
+    assert_eq!(
+        (second_works.status, second_works.matched_rule, second_works.action.as_str()),
+        (ConfigStatus::Matched, 1, "Grasp")
+    );
+    // No rule holds for a bowl: the default, whatever the scores.
+    let bowl = request("pick", &["bowl1", "Stove", "rightHand"], &[("bowl1", &[("ivt.name", sym("bowl"))])]);
+    let mut slot = core::mem::MaybeUninit::uninit();
+    let default = *library.action_config_ranked(&bowl, &mut slot, &|_, rule| rule as f64);
+    assert_eq!((default.status, default.matched_rule), (ConfigStatus::Default, -1));
+}

@@ -264,6 +264,24 @@ impl Library {
         }
     }
 
+    /// [`Library::action_config`], but where several `match` rules hold, the one
+    /// with the highest `score(oac, rule index)` is chosen (equal scores: the
+    /// earlier rule, so a constant score is the first rule that holds). The
+    /// episodic memory ranks rules by how often they have worked.
+    /// Allocation-free if `score` is.
+    pub fn action_config_ranked<'a>(
+        &self,
+        request: &ActionConfigRequest,
+        slot: &'a mut MaybeUninit<ActionConfigResponse>,
+        score: &dyn Fn(&str, usize) -> f64,
+    ) -> &'a mut ActionConfigResponse {
+        let oac = request.oac.name.as_str();
+        match self.oac_index.get(oac) {
+            Some(&i) => self.oacs[i].compiled.configure_ranked(request, slot, &|rule| score(oac, rule)),
+            None => slot.write(ActionConfigResponse::empty(request.request_id, ConfigStatus::UnknownOac)),
+        }
+    }
+
     /// Answers an `ltm/query` request.
     pub fn answer(&self, request: &LtmRequest) -> LtmResponse {
         match request {

@@ -145,19 +145,33 @@ pub(crate) struct CompiledOac {
 }
 
 impl CompiledOac {
-    /// The first rule whose conditions all hold, with its index.
-    fn select(&self, request: &ActionConfigRequest) -> Option<(usize, &Outcome)> {
+    /// Whether every condition of `rule` holds for `request`'s objects.
+    fn holds(rule: &Rule, request: &ActionConfigRequest) -> bool {
         let params = request.oac.params();
-        self.rules.iter().enumerate().find_map(|(index, rule)| {
-            let all = rule.conditions.iter().all(|condition| {
-                let id = match condition.subject {
-                    Subject::Param(i) => params.get(i).map_or("", |n| n.as_str()),
-                    Subject::Robot => ids::SELF,
-                };
-                condition.holds(request.object(id))
-            });
-            all.then_some((index, &rule.outcome))
+        rule.conditions.iter().all(|condition| {
+            let id = match condition.subject {
+                Subject::Param(i) => params.get(i).map_or("", |n| n.as_str()),
+                Subject::Robot => ids::SELF,
+            };
+            condition.holds(request.object(id))
         })
+    }
+
+    /// The rule that holds with the highest score (`score(index)`; ties, and
+    /// rules of equal score, go to the earlier one), with its index. With every
+    /// score equal this is the first rule that holds.
+    fn select(&self, request: &ActionConfigRequest, score: &dyn Fn(usize) -> f64) -> Option<(usize, &Outcome)> {
+        let mut best: Option<(usize, &Outcome, f64)> = None;
+        for (index, rule) in self.rules.iter().enumerate() {
+            if !Self::holds(rule, request) {
+                continue;
+            }
+            let this = score(index);
+            if best.is_none_or(|(_, _, b)| this > b) {
+                best = Some((index, &rule.outcome, this));
+            }
+        }
+        best.map(|(index, outcome, _)| (index, outcome))
     }
 
     /// Answers getActionConfig for `request` (whose name is this OAC's) in `slot`.
@@ -166,10 +180,20 @@ impl CompiledOac {
         request: &ActionConfigRequest,
         slot: &'a mut MaybeUninit<ActionConfigResponse>,
     ) -> &'a mut ActionConfigResponse {
+        self.configure_ranked(request, slot, &|_| 0.0)
+    }
+
+    /// [`CompiledOac::configure`], choosing among the rules that hold by `score`.
+    pub(crate) fn configure_ranked<'a>(
+        &self,
+        request: &ActionConfigRequest,
+        slot: &'a mut MaybeUninit<ActionConfigResponse>,
+        score: &dyn Fn(usize) -> f64,
+    ) -> &'a mut ActionConfigResponse {
         if request.oac.params().len() != self.param_count {
             return slot.write(ActionConfigResponse::empty(request.request_id, ConfigStatus::WrongArity));
         }
-        let (status, matched_rule, outcome) = match self.select(request) {
+        let (status, matched_rule, outcome) = match self.select(request, score) {
             Some((index, outcome)) => (ConfigStatus::Matched, index as i16, outcome),
             None => (ConfigStatus::Default, -1, &self.default),
         };

@@ -9,7 +9,9 @@
 //! event's instance alone.
 //!
 //! Bounded: at most [`MAX_OPEN`] instances are open at once; beyond that the
-//! oldest is forgotten and counted in [`EpisodeBuilder::forgotten`].
+//! oldest is forgotten and counted in [`EpisodeBuilder::forgotten`]. The
+//! events' sequence numbers tell a gap ([`EpisodeBuilder::events_missed`]) from
+//! a restarted executive, whose open instances are forgotten.
 
 use std::collections::{HashMap, VecDeque};
 
@@ -56,6 +58,9 @@ pub struct EpisodeBuilder {
     goal: Option<String>,
     previous: Option<(String, Outcome)>,
     forgotten: u64,
+    /// The sequence number the executive's next event should carry.
+    next_sequence: Option<u64>,
+    events_missed: u64,
 }
 
 impl EpisodeBuilder {
@@ -69,6 +74,8 @@ impl EpisodeBuilder {
             goal: None,
             previous: None,
             forgotten: 0,
+            next_sequence: None,
+            events_missed: 0,
         }
     }
 
@@ -80,6 +87,11 @@ impl EpisodeBuilder {
     /// Instances forgotten because more than [`MAX_OPEN`] were open.
     pub fn forgotten(&self) -> u64 {
         self.forgotten
+    }
+
+    /// Executive events never seen (gaps in their sequence numbers).
+    pub fn events_missed(&self) -> u64 {
+        self.events_missed
     }
 
     /// Instances open now.
@@ -160,6 +172,16 @@ impl EpisodeBuilder {
 
     /// An executive event; returns the episode it ends, if it ends one.
     pub fn on_event(&mut self, event: &CeaEvent) -> Option<Episode> {
+        match self.next_sequence {
+            Some(expected) if event.sequence > expected => self.events_missed += event.sequence - expected,
+            // A restarted executive counts from 1 again, and numbers its own
+            // instances anew: what the old one had open never ends.
+            Some(expected) if event.sequence < expected => {
+                self.forget_open();
+            }
+            _ => {}
+        }
+        self.next_sequence = Some(event.sequence + 1);
         match event.kind {
             CeaEventKind::ActionQueued | CeaEventKind::ActionStarting => {
                 if event.action.instance_id != 0 {

@@ -13,8 +13,11 @@ fn event(
     outcome: ActionOutcome,
     reason: FailureReason,
 ) -> CeaEvent {
+    // As the executive numbers them: one after the other (a drop would be a
+    // restarted executive).
+    static SEQUENCE: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
     CeaEvent {
-        sequence: tick,
+        sequence: SEQUENCE.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         tick,
         timestamp_ns: tick * 33_333_333,
         kind,

@@ -252,9 +252,7 @@ pub struct EpisodeMemory {
     plan_events: TopicSubscriber<PlannerEvent>,
     /// Episodes in the file when it was opened, or why it could not be.
     opened: Result<u64, String>,
-    next_sequence: Option<u64>,
     ended: u64,
-    events_missed: u64,
 }
 
 impl core::fmt::Debug for EpisodeMemory {
@@ -299,9 +297,7 @@ impl EpisodeMemory {
             cea_events,
             plan_events,
             opened,
-            next_sequence: None,
             ended: 0,
-            events_missed: 0,
         })
     }
 
@@ -311,16 +307,6 @@ impl EpisodeMemory {
             self.builder.on_planner_event(&event);
         }
         while let Ok(Some(event)) = self.cea_events.receive() {
-            match self.next_sequence {
-                Some(expected) if event.sequence > expected => self.events_missed += event.sequence - expected,
-                // A restarted executive counts from 1 again, and numbers its
-                // own instances anew: what the old one had open never ends.
-                Some(expected) if event.sequence < expected => {
-                    self.builder.forget_open();
-                }
-                _ => {}
-            }
-            self.next_sequence = Some(event.sequence + 1);
             if let Some(episode) = self.builder.on_event(&event) {
                 self.ended += 1;
                 self.reliability.add(&episode);
@@ -353,7 +339,7 @@ impl EpisodeMemory {
         stats.episodes = self.ended;
         stats.episodes_committed = written.committed;
         stats.episodes_lost = written.lost;
-        stats.events_missed = self.events_missed;
+        stats.events_missed = self.builder.events_missed();
         written
     }
 }

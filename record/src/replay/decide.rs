@@ -121,14 +121,16 @@ pub fn recorded_decisions(recording: &Recording) -> Result<Vec<Timed<Decision>>,
     Ok(decisions)
 }
 
-/// The scenario document the recorder wrote (the first one).
-pub fn recorded_scenario(recording: &Recording) -> Result<RecordedScenario, DecideError> {
-    let no_scenario = || DecideError::NoScenario { path: recording.path.display().to_string() };
-    let (index, message) = recording.topic(SCENARIO_TOPIC).next().ok_or_else(no_scenario)?;
-    message.document::<RecordedScenario>().map_err(|source| {
+/// The first document on `topic`, decoded (`None`: the recording has none).
+fn first_document<T: serde::de::DeserializeOwned>(
+    recording: &Recording,
+    topic: &str,
+) -> Result<Option<T>, DecideError> {
+    let Some((index, message)) = recording.topic(topic).next() else { return Ok(None) };
+    message.document::<T>().map(Some).map_err(|source| {
         DecideError::Read(ReadError::Decode {
             path: recording.path.clone(),
-            topic: SCENARIO_TOPIC.to_owned(),
+            topic: topic.to_owned(),
             index,
             log_ns: message.log_ns,
             source: Box::new(source),
@@ -136,18 +138,15 @@ pub fn recorded_scenario(recording: &Recording) -> Result<RecordedScenario, Deci
     })
 }
 
+/// The scenario document the recorder wrote (the first one).
+pub fn recorded_scenario(recording: &Recording) -> Result<RecordedScenario, DecideError> {
+    first_document(recording, SCENARIO_TOPIC)?
+        .ok_or_else(|| DecideError::NoScenario { path: recording.path.display().to_string() })
+}
+
 /// What the recorded planner's step costs started from, if it costed steps.
 pub fn recorded_step_costs(recording: &Recording) -> Result<Option<RecordedStepCosts>, DecideError> {
-    let Some((index, message)) = recording.topic(STEP_COSTS_TOPIC).next() else { return Ok(None) };
-    message.document::<RecordedStepCosts>().map(Some).map_err(|source| {
-        DecideError::Read(ReadError::Decode {
-            path: recording.path.clone(),
-            topic: STEP_COSTS_TOPIC.to_owned(),
-            index,
-            log_ns: message.log_ns,
-            source: Box::new(source),
-        })
-    })
+    first_document(recording, STEP_COSTS_TOPIC)
 }
 
 /// Re-runs today's planner on `recording` (with the recorded policy unless

@@ -23,7 +23,6 @@ pub struct StepCosts {
     classes: HashMap<String, String>,
     served: u64,
     counted: u64,
-    next_sequence: Option<u64>,
 }
 
 impl StepCosts {
@@ -37,7 +36,6 @@ impl StepCosts {
             classes: HashMap::new(),
             served,
             counted: 0,
-            next_sequence: None,
         }
     }
 
@@ -69,11 +67,6 @@ impl StepCosts {
 
     /// Counts an OAC that ended, as the LTM counts it.
     pub fn cea_event(&mut self, event: &CeaEvent) {
-        // A restarted executive numbers its instances anew.
-        if self.next_sequence.is_some_and(|expected| event.sequence < expected) {
-            self.builder.forget_open();
-        }
-        self.next_sequence = Some(event.sequence + 1);
         if let Some(mut episode) = self.builder.on_event(event) {
             episode.object_class = episode.params.iter().find_map(|p| self.classes.get(p)).cloned();
             episode.object = episode

@@ -233,6 +233,23 @@ fn loop_bench_reports_the_executive_beside_the_baseline_and_plots_lateness() {
 }
 
 #[test]
+fn snapshot_paths_bench_compares_the_copy_with_the_snapshot_written_in_place() {
+    let args = ["bench", "loop", "--snapshot-paths", "--rounds", "1", "--ticks", "45", "--no-plan", "--format", "json"];
+    let report = json_of(&spoac(&args), &args.join(" "));
+    let section = &report["loop-snapshot-paths"];
+    let phases = section["phases"].as_array().unwrap_or_else(|| panic!("no phases: {report}"));
+    assert_eq!(phases.iter().map(|p| p["path"].as_str().unwrap()).collect::<Vec<_>>(), ["copy", "in-place"]);
+    assert_eq!(section["copy"]["snapshots"]["copied"], 45, "{section}");
+    assert_eq!(section["copy"]["snapshots"]["in_place"], 0, "{section}");
+    assert_eq!(section["in_place"]["snapshots"]["in_place"], 45, "{section}");
+    assert_eq!(section["in_place"]["snapshots"]["copied"], 0, "{section}");
+    assert_eq!(section["in_place"]["loop_allocations"], 0, "{section}");
+    for key in ["tick_p50", "tick_p99", "delivery_p50", "io_cpu_per_tick"] {
+        assert!(section["ratio_in_place_to_copy"][key].as_f64().is_some_and(|r| r > 0.0), "{key}: {section}");
+    }
+}
+
+#[test]
 fn planner_bench_times_every_make_drink_task_in_both_modes() {
     let args = ["bench", "planner", "--runs", "3", "--ipc-runs", "1", "--format", "json"];
     let report = json_of(&spoac(&args), &args.join(" "));
@@ -256,6 +273,8 @@ fn malformed_arguments_name_the_option_and_the_value() {
         (vec!["bench", "transport", "--samples", "0"], ["--samples", "at least 1"]),
         (vec!["bench", "transport", "--format", "xml"], ["--format", "xml"]),
         (vec!["bench", "loop", "--ticks", "0"], ["--ticks", "at least 1"]),
+        (vec!["bench", "loop", "--snapshot-paths", "--rounds", "0"], ["--rounds", "at least 1"]),
+        (vec!["bench", "loop", "--snapshot-paths", "--record"], ["--snapshot-paths", "--record"]),
     ] {
         let run = spoac(&args);
         assert_ne!(run.code, 0, "{args:?} was accepted");

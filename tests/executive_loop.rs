@@ -118,6 +118,59 @@ fn the_audit_counts_a_single_allocation_and_free_in_the_loop() {
     assert_eq!(stats["loop_frees"], 1, "{stats:#}");
 }
 
+/// The snapshot goes to shared memory with one copy: the loop writes each one
+/// straight into a sample the I/O thread loaned (`snapshots_in_place`), none
+/// into a buffer for the I/O thread to copy, and a reader gets every one
+/// whole. The copying baseline (`--snapshot-copy`, for the benchmark) is the
+/// control: the same run counts every snapshot as copied.
+#[test]
+fn the_loop_writes_each_snapshot_once_into_shared_memory() {
+    for (copy, label) in [(false, "in-place"), (true, "copy")] {
+        let group = format!("t-loop-snap-{label}-{}", std::process::id());
+        let _ltm = spawn(&["ltm", "--group", &group], "ltm ready");
+        let _sim = spawn(&["sim", "--group", &group], "sim ready");
+        let reader = Transport::open(&group, Role::Monitor).unwrap();
+        let snapshots = reader.subscriber(&services::CEA_SNAPSHOT).unwrap();
+        let ticks: u64 = 200;
+        let mut args = vec!["executive", "--group", &group, "--ticks", "200", "--json"];
+        if copy {
+            args.push("--snapshot-copy");
+        }
+        let executive = Killed(
+            Command::new(env!("CARGO_BIN_EXE_spoac"))
+                .args(&args)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("spawn the executive"),
+        );
+        let mut sequences = Vec::new();
+        let started = Instant::now();
+        while started.elapsed() < Duration::from_secs(60) && sequences.last().is_none_or(|&s| s < ticks) {
+            let _ = snapshots.wait(Duration::from_millis(100));
+            while let Ok(Some(sample)) = snapshots.receive() {
+                let snapshot = sample.payload();
+                assert!(
+                    snapshot.object(spoac_ipc_schema::keys::ids::SELF).is_some(),
+                    "{label}: snapshot {} has no robot in it",
+                    snapshot.sequence
+                );
+                sequences.push(snapshot.sequence);
+            }
+        }
+        let stats = finished(executive, ticks);
+        let counters = &stats["counters"];
+        let (in_place, copied) = if copy { (0, ticks) } else { (ticks, 0) };
+        assert_eq!(counters["snapshots_in_place"], in_place, "{label}: {stats:#}");
+        assert_eq!(counters["snapshots_copied"], copied, "{label}: {stats:#}");
+        assert_eq!(counters["snapshots_skipped"], 0, "{label}: {stats:#}");
+        assert_eq!(stats["loop_allocations"], 0, "{label}: {stats:#}");
+        assert!(sequences.windows(2).all(|w| w[0] < w[1]), "{label}: out of order: {sequences:?}");
+        assert_eq!(sequences.last(), Some(&ticks), "{label}: the reader missed the last snapshots");
+        assert!(sequences.len() as u64 > ticks * 9 / 10, "{label}: the reader got only {} snapshots", sequences.len());
+    }
+}
+
 /// Waits for an executive started with `--ticks ticks --json` to finish; its statistics.
 fn finished(mut executive: Killed, ticks: u64) -> serde_json::Value {
     let deadline = Instant::now() + Duration::from_secs(60);

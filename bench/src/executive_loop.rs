@@ -55,6 +55,9 @@ pub struct LoopConfig {
     pub plan: bool,
     /// Record the group into this MCAP file with a `spoac record` child.
     pub record: Option<PathBuf>,
+    /// Run the executive's copying snapshot path (`--snapshot-copy`): the
+    /// baseline of [`crate::snapshot_paths`].
+    pub snapshot_copy: bool,
 }
 
 impl LoopConfig {
@@ -257,8 +260,13 @@ pub fn run(config: &LoopConfig) -> Result<LoopResults, BenchError> {
     }
     let ticks = config.ticks;
     let baseline = std::thread::spawn(move || baseline(ticks));
+    let mut executive_args = vec![Role::Executive.as_str().to_owned(), "--group".into(), group.clone()];
+    executive_args.extend(["--ticks".into(), ticks.to_string(), "--json".into()]);
+    if config.snapshot_copy {
+        executive_args.push("--snapshot-copy".into());
+    }
     let output = Command::new(exe)
-        .args([Role::Executive.as_str(), "--group", &group, "--ticks", &ticks.to_string(), "--json"])
+        .args(&executive_args)
         .stderr(Stdio::piped())
         .output()
         .map_err(|source| BenchError::Io { what: "running spoac executive".into(), source })?;
@@ -305,7 +313,14 @@ mod tests {
 
     fn results(observed: Vec<ObservedTick>) -> LoopResults {
         LoopResults {
-            config: LoopConfig { exe: PathBuf::new(), ticks: 0, load: 0, plan: false, record: None },
+            config: LoopConfig {
+                exe: PathBuf::new(),
+                ticks: 0,
+                load: 0,
+                plan: false,
+                record: None,
+                snapshot_copy: false,
+            },
             executive: serde_json::json!({ "lateness_ns": { "p50": 50_000 } }),
             baseline: Latency::new(),
             baseline_series: Vec::new(),

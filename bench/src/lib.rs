@@ -11,6 +11,7 @@
 //! | [`executive_loop`] | the executive's tick time and wake-up lateness with the make-drink group running | a bare thread sleeping to the same deadlines |
 //! | [`planner`] | the make-drink tasks and IPC instances, repeated | satisficing search; Fast Downward (opt-in) |
 //! | [`clock`] | `spoac run --clock virtual`, whole runs repeated: wall time, faster than real time, one digest | the same run on the wall clock |
+//! | [`snapshot_paths`] | the loop writing its snapshot straight into shared memory: tick time, delivery, CPU | the loop writing a buffer the I/O thread copies, alternating |
 //! | [`recording`] | the loop with a `spoac record` child; the recorder under full traffic | the same without a recorder, alternating / a first phase |
 //!
 //! [`report`] turns results into text, JSON and a Markdown report with SVG plots
@@ -44,6 +45,7 @@ pub mod process;
 pub mod recording;
 pub mod report;
 pub mod rpc;
+pub mod snapshot_paths;
 pub mod stats;
 
 pub mod transport;

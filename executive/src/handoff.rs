@@ -2,10 +2,21 @@
 //!
 //! iceoryx2 0.10 allocates on every loan (see the README's finding), and opening
 //! connections to new peers allocates too; so the loop thread never calls
-//! iceoryx2. It exchanges fixed-size values with the I/O thread through bounded,
-//! lock-free queues ([`ArrayQueue`]) and pools of preallocated boxes for the large
-//! payloads (snapshot, info, configuration requests). Every capacity is a named
-//! constant; a full queue is counted, never waited on.
+//! iceoryx2's ports. It exchanges fixed-size values with the I/O thread through
+//! bounded, lock-free queues ([`ArrayQueue`]).
+//!
+//! The snapshot, the one large output of every tick, is written once, straight
+//! into shared memory: the I/O thread loans samples ahead ([`Loan`], of
+//! iceoryx2's thread-safe variant, so they may change threads) and hands them
+//! to the loop in [`Handoff::snapshot_loans`]; the loop writes the STM into one
+//! and hands it back written ([`Handoff::snapshots_written`]); the I/O thread
+//! sends it. Writing a loan computes the payload's address and nothing else.
+//! Without loans (in-process tests, and the copying baseline of
+//! `spoac bench loop --snapshot-paths`) the loop writes into a pool of
+//! preallocated boxes instead, which the I/O thread copies into a sample.
+//! The other payloads (info, configuration requests) use such pools: they are
+//! small or rare. Every capacity is a named constant; a full queue is counted,
+//! never waited on.
 
 use core::mem::MaybeUninit;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -14,8 +25,8 @@ use std::thread::Thread;
 
 use crossbeam::queue::ArrayQueue;
 use spoac_ipc_schema::{
-    ActionConfigRequest, ActionConfigResponse, CeaCommand, CeaEvent, CeaInfoResponse, ClockTick, LoopStats,
-    MotorCommand, OacInstance, PlanCommand, SensorFrame, StmSnapshot,
+    ActionConfigRequest, ActionConfigResponse, CeaCommand, CeaEvent, CeaInfoResponse, ClockTick, InPlace, Loan,
+    LoopStats, MotorCommand, OacInstance, PlanCommand, SensorFrame, StmSnapshot, Written,
 };
 use spoac_memory::Stm;
 
@@ -33,8 +44,13 @@ pub const EVENT_QUEUE: usize = 512;
 pub const PLAN_COMMAND_QUEUE: usize = 64;
 /// Motor commands buffered (the I/O thread sends the newest).
 pub const MOTOR_QUEUE: usize = 2;
-/// Snapshot buffers in the pool (one being written, one in flight, one spare).
+/// Snapshot buffers in the pool (one being written, one in flight, one spare),
+/// when the snapshot is copied (no loans).
 pub const SNAPSHOT_POOL: usize = 3;
+/// Snapshot samples the I/O thread keeps loaned ahead for the loop.
+pub const SNAPSHOT_LOANS_AHEAD: usize = 2;
+/// Snapshot samples loaned at most at a time: those ahead and the one the loop writes.
+pub const SNAPSHOT_MAX_LOANS: usize = SNAPSHOT_LOANS_AHEAD + 1;
 /// Info buffers in the pool.
 pub const INFO_POOL: usize = 3;
 /// Configuration requests in flight.
@@ -59,6 +75,12 @@ pub struct HandoffCounters {
     pub events_dropped: AtomicU64,
     /// Snapshots skipped because no buffer was free.
     pub snapshots_skipped: AtomicU64,
+    /// Snapshots the loop wrote straight into a loaned shared-memory sample.
+    pub snapshots_in_place: AtomicU64,
+    /// Snapshots the loop wrote into a pool box (the I/O thread copies them).
+    pub snapshots_copied: AtomicU64,
+    /// CPU time the I/O thread used (ns), stored when it ends.
+    pub io_cpu_ns: AtomicU64,
     /// Plan commands that did not fit.
     pub plan_commands_dropped: AtomicU64,
     /// Publishing or answering failed in the I/O thread.
@@ -101,6 +123,10 @@ pub struct Handoff {
     pub stats: ArrayQueue<LoopStats>,
     /// I/O → loop (newest wins): what the planner's unreachable goal names.
     pub wanted: ArrayQueue<WantedObjects>,
+    /// Shared-memory samples loaned ahead for the snapshot, I/O → loop.
+    pub snapshot_loans: ArrayQueue<Loan<StmSnapshot>>,
+    /// Snapshots written into their samples, loop → I/O.
+    pub snapshots_written: ArrayQueue<Written<StmSnapshot>>,
     /// Filled snapshots, loop → I/O.
     pub snapshots_full: ArrayQueue<Box<StmSnapshot>>,
     /// Free snapshot buffers, I/O → loop.
@@ -136,8 +162,23 @@ impl Default for Handoff {
 }
 
 impl Handoff {
-    /// Allocates every queue and buffer.
+    /// Allocates every queue and buffer; the snapshot goes through the box
+    /// pool until the I/O thread loans samples.
     pub fn new() -> Handoff {
+        let handoff = Handoff::without_snapshot_pool();
+        for _ in 0..SNAPSHOT_POOL {
+            let _ = handoff.snapshots_free.push(StmSnapshot::new_boxed());
+        }
+        handoff
+    }
+
+    /// Every queue and buffer but the snapshot boxes: the snapshot is written
+    /// only into samples the I/O thread loans (none free: skipped, counted).
+    pub fn in_place() -> Handoff {
+        Handoff::without_snapshot_pool()
+    }
+
+    fn without_snapshot_pool() -> Handoff {
         let handoff = Handoff {
             commands: ArrayQueue::new(COMMAND_QUEUE),
             sensors: ArrayQueue::new(SENSOR_QUEUE),
@@ -148,6 +189,8 @@ impl Handoff {
             motor: ArrayQueue::new(MOTOR_QUEUE),
             stats: ArrayQueue::new(2),
             wanted: ArrayQueue::new(2),
+            snapshot_loans: ArrayQueue::new(SNAPSHOT_MAX_LOANS),
+            snapshots_written: ArrayQueue::new(SNAPSHOT_MAX_LOANS),
             snapshots_full: ArrayQueue::new(SNAPSHOT_POOL),
             snapshots_free: ArrayQueue::new(SNAPSHOT_POOL),
             info_full: ArrayQueue::new(INFO_POOL),
@@ -161,9 +204,6 @@ impl Handoff {
             stop: AtomicBool::new(false),
             counters: HandoffCounters::default(),
         };
-        for _ in 0..SNAPSHOT_POOL {
-            let _ = handoff.snapshots_free.push(StmSnapshot::new_boxed());
-        }
         for _ in 0..INFO_POOL {
             let _ = handoff.info_free.push(Box::new(CeaInfoResponse::EMPTY));
         }
@@ -178,13 +218,26 @@ impl Handoff {
         self.stop.load(Ordering::Relaxed)
     }
 
-    /// Loop side: writes the STM into a free snapshot buffer and hands it over.
+    /// Loop side: writes the STM into a loaned sample (or, without loans, a
+    /// free snapshot buffer) and hands it over.
     pub fn publish_snapshot(&self, stm: &Stm, sequence: u64, tick: u64, now_ns: u64) {
+        if let Some(loan) = self.snapshot_loans.pop() {
+            let written = loan.write(|slot| {
+                stm.write_snapshot(slot, sequence, tick, now_ns);
+                // SAFETY: `write_snapshot` starts with `StmSnapshot::init`.
+                unsafe { InPlace::written() }
+            });
+            // Cannot fail: at most SNAPSHOT_MAX_LOANS samples are loaned.
+            let _ = self.snapshots_written.push(written);
+            self.counters.snapshots_in_place.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
         let Some(mut buffer) = self.snapshots_free.pop() else {
             self.counters.snapshots_skipped.fetch_add(1, Ordering::Relaxed);
             return;
         };
         stm.write_snapshot(as_uninit(&mut buffer), sequence, tick, now_ns);
+        self.counters.snapshots_copied.fetch_add(1, Ordering::Relaxed);
         if let Err(buffer) = self.snapshots_full.push(buffer) {
             let _ = self.snapshots_free.push(buffer); // cannot happen: pools are equal-sized
         }

@@ -53,6 +53,15 @@ fn errno_name(errno: i32) -> String {
     }
 }
 
+/// CPU time the calling thread has used (ns). Cold path: read once at the end
+/// of a run.
+pub fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid out-pointer; CLOCK_THREAD_CPUTIME_ID exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
 /// Asks for SCHED_FIFO at `priority` for the calling thread and locks all memory.
 pub fn try_realtime(priority: i32) -> RealtimeSetup {
     let param = libc::sched_param { sched_priority: priority };

@@ -322,7 +322,7 @@ pub struct RunSummary {
 impl RunSummary {
     /// The summary of a run whose loop reported `report`, with the I/O side's
     /// counters from `handoff`.
-    pub fn collect(report: &LoopReport, handoff: &Handoff) -> RunSummary {
+    pub fn collect(report: &LoopReport, handoff: &Handoff, loop_cpu_ns: u64) -> RunSummary {
         let io = &handoff.counters;
         let counts = &report.counters;
         let counters = serde_json::json!({
@@ -331,6 +331,10 @@ impl RunSummary {
             "commands_dropped": io.commands_dropped.load(Ordering::Relaxed),
             "events_dropped": io.events_dropped.load(Ordering::Relaxed) + counts.events_dropped,
             "snapshots_skipped": io.snapshots_skipped.load(Ordering::Relaxed),
+            "snapshots_in_place": io.snapshots_in_place.load(Ordering::Relaxed),
+            "snapshots_copied": io.snapshots_copied.load(Ordering::Relaxed),
+            "loop_cpu_ns": loop_cpu_ns,
+            "io_cpu_ns": io.io_cpu_ns.load(Ordering::Relaxed),
             "plan_commands_dropped": io.plan_commands_dropped.load(Ordering::Relaxed),
             "io_errors": io.io_errors.load(Ordering::Relaxed),
             "queue_overflows": counts.queue_overflows,

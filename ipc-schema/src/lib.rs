@@ -65,9 +65,9 @@ pub use robot::{
 };
 pub use stm::{Property, StmObject, StmSnapshot, Value};
 pub use transport::{
-    ByteRequest, CleanupReport, GROUP_NAME_CAPACITY, InPlace, Ipc, Pending, PortError, Request, Role, RpcClient,
-    RpcServer, TopicPublisher, TopicSubscriber, Transport, TransportError, cleanup_dead_nodes, respond_bytes,
-    respond_in_place, validate_group, wait_response, wait_response_bytes,
+    ByteRequest, CleanupReport, GROUP_NAME_CAPACITY, InPlace, Ipc, IpcThreadsafe, Loan, LoaningPublisher, Pending,
+    PortError, Request, Role, RpcClient, RpcServer, TopicPublisher, TopicSubscriber, Transport, TransportError,
+    Written, cleanup_dead_nodes, respond_bytes, respond_in_place, validate_group, wait_response, wait_response_bytes,
 };
 
 /// The schema version every payload type name carries (`spoac.v1.*`).

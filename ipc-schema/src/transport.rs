@@ -33,6 +33,10 @@ use crate::services::{MAX_NODES_PER_SERVICE, Rpc, Topic, service_name};
 
 /// The iceoryx2 service variant SPOAC uses between processes.
 pub type Ipc = ipc::Service;
+/// The thread-safe variant of [`Ipc`] (the same services; its ports lock, and
+/// its loaned samples may move between threads): only for
+/// [`Transport::loaning_publisher`].
+pub type IpcThreadsafe = ipc_threadsafe::Service;
 
 /// A request a server received and has not answered yet (no user header).
 pub type Request<Req, Resp> = ActiveRequest<Ipc, Req, (), Resp, ()>;
@@ -206,6 +210,18 @@ pub fn cleanup_dead_nodes() -> CleanupReport {
     report
 }
 
+/// The node `spoac/<group>/<role>` of service variant `S`.
+fn node_of<S: iceoryx2::service::Service>(group: &str, role: Role) -> Result<Node<S>, TransportError> {
+    let node_error = |message: String| TransportError::Node { role, group: group.to_owned(), message };
+    let node_name = NodeName::new(&format!("spoac/{group}/{role}")).map_err(|e| node_error(format!("{e:?}")))?;
+    NodeBuilder::new()
+        // The launcher and the processes handle SIGINT/SIGTERM themselves.
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .name(&node_name)
+        .create::<S>()
+        .map_err(|e| node_error(format!("{e:?}")))
+}
+
 /// Checks a process-group name.
 pub fn validate_group(group: &str) -> Result<(), TransportError> {
     let reason = if group.is_empty() {
@@ -226,6 +242,8 @@ pub fn validate_group(group: &str) -> Result<(), TransportError> {
 /// One process's connection to its group: an iceoryx2 node and typed port factories.
 pub struct Transport {
     node: Node<Ipc>,
+    /// A node of the thread-safe variant, made on the first [`Transport::loaning_publisher`].
+    threadsafe_node: std::cell::OnceCell<Node<IpcThreadsafe>>,
     group: String,
     role: Role,
     cleanup: CleanupReport,
@@ -241,17 +259,10 @@ impl Transport {
     /// Creates the node `spoac/<group>/<role>` and removes the resources of dead nodes.
     pub fn open(group: &str, role: Role) -> Result<Transport, TransportError> {
         validate_group(group)?;
-        let node_error = |message: String| TransportError::Node { role, group: group.to_owned(), message };
-        let node_name = NodeName::new(&format!("spoac/{group}/{role}")).map_err(|e| node_error(format!("{e:?}")))?;
-        let node = NodeBuilder::new()
-            // The launcher and the processes handle SIGINT/SIGTERM themselves.
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .name(&node_name)
-            .create::<Ipc>()
-            .map_err(|e| node_error(format!("{e:?}")))?;
+        let node = node_of::<Ipc>(group, role)?;
         let state = node.try_cleanup_dead_nodes();
         let cleanup = CleanupReport { cleaned: state.cleanups, failed: state.failed_cleanups };
-        Ok(Transport { node, group: group.to_owned(), role, cleanup })
+        Ok(Transport { node, threadsafe_node: std::cell::OnceCell::new(), group: group.to_owned(), role, cleanup })
     }
 
     /// The group.
@@ -306,9 +317,18 @@ impl Transport {
         &self,
         topic: &Topic<T>,
     ) -> Result<Opened<PubSubFactory<T>>, TransportError> {
+        self.pubsub_on(&self.node, topic)
+    }
+
+    /// Opens `topic` through `node`, a node of either service variant (the
+    /// variants share their shared-memory layout: it is the same service).
+    fn pubsub_on<S: iceoryx2::service::Service, T: Debug + ZeroCopySend + 'static>(
+        &self,
+        node: &Node<S>,
+        topic: &Topic<T>,
+    ) -> Result<Opened<iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>>, TransportError> {
         let (full, name) = self.name(topic.path)?;
-        let result = self
-            .node
+        let result = node
             .service_builder(&name)
             .publish_subscribe::<T>()
             .history_size(topic.history)
@@ -416,6 +436,41 @@ impl Transport {
             .create()
             .map_err(|e| port_error("notifier", format!("{e:?}")))?;
         Ok(TopicPublisher { publisher, notifier, service: full })
+    }
+
+    /// A publisher on `topic` whose samples are loaned ahead on one thread
+    /// (the I/O thread) and written on another (the executive's loop), so a
+    /// payload is written once, straight into shared memory.
+    ///
+    /// The publisher lives on a second node of this process, of iceoryx2's
+    /// thread-safe service variant ([`IpcThreadsafe`]), named like the first:
+    /// only that variant's samples may move between threads. At most
+    /// `max_loans` samples are loaned at a time.
+    pub fn loaning_publisher<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic<T>,
+        max_loans: usize,
+    ) -> Result<LoaningPublisher<T>, TransportError> {
+        let node = match self.threadsafe_node.get() {
+            Some(node) => node,
+            None => {
+                let node = node_of::<IpcThreadsafe>(&self.group, self.role)?;
+                self.threadsafe_node.get_or_init(|| node)
+            }
+        };
+        let (full, name, factory) = self.pubsub_on(node, topic)?;
+        let port_error = |port, e: String| TransportError::Port { service: full.clone(), port, message: e };
+        let publisher = factory
+            .publisher_builder()
+            .max_loaned_samples(max_loans)
+            .create()
+            .map_err(|e| port_error("publisher", format!("{e:?}")))?;
+        let notifier = self
+            .wake_service(&full, &name)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_error("notifier", format!("{e:?}")))?;
+        Ok(LoaningPublisher { publisher, notifier, service: full })
     }
 
     /// A subscriber on `topic`, with its wake-up listener.
@@ -603,6 +658,81 @@ impl InPlace {
     /// Every field of the payload that is not `MaybeUninit` must have been written.
     pub unsafe fn written() -> InPlace {
         InPlace(())
+    }
+}
+
+/// A publisher of the thread-safe variant whose samples are loaned ahead and
+/// written elsewhere; see [`Transport::loaning_publisher`].
+pub struct LoaningPublisher<T: Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<IpcThreadsafe, T, ()>,
+    notifier: Notifier<Ipc>,
+    service: String,
+}
+
+impl<T: Debug + ZeroCopySend + 'static> LoaningPublisher<T> {
+    /// Loans a sample to be written later, on any thread. May allocate
+    /// (iceoryx2 0.10 does on every loan): not for the loop thread.
+    pub fn loan(&self) -> Result<Loan<T>, PortError> {
+        self.publisher.loan_uninit().map(Loan).map_err(PortError::Loan)
+    }
+
+    /// Sends a written sample and wakes the subscribers; returns the number of receivers.
+    pub fn send(&self, written: Written<T>) -> Result<usize, PortError> {
+        let receivers = written.0.send().map_err(PortError::Send)?;
+        self.notifier.notify().map_err(PortError::Notify)?;
+        Ok(receivers)
+    }
+
+    /// Connects subscribers that joined since the last send.
+    pub fn update_connections(&self) -> Result<(), PortError> {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        self.publisher.update_connections().map_err(PortError::Connection)
+    }
+
+    /// The full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+/// A loaned, not yet written shared-memory sample. `Send`: it may be handed to
+/// another thread (through a queue) to be written there. Writing it calls
+/// nothing of iceoryx2 but the payload's address: no allocation, no system
+/// call. Dropped unwritten, the sample goes back to the publisher.
+pub struct Loan<T: Debug + ZeroCopySend + 'static>(
+    iceoryx2::sample_mut_uninit::SampleMutUninit<IpcThreadsafe, MaybeUninit<T>, ()>,
+);
+
+impl<T: Debug + ZeroCopySend + 'static> Loan<T> {
+    /// Lets `write` initialise the payload in place (see
+    /// [`TopicPublisher::publish_in_place`] for the contract of `write`).
+    pub fn write(mut self, write: impl FnOnce(&mut MaybeUninit<T>) -> InPlace) -> Written<T> {
+        let InPlace(()) = write(self.0.payload_mut());
+        // SAFETY: `write` returned an `InPlace` token, which only the payload
+        // types' in-place constructors and `InPlace::written` hand out.
+        Written(unsafe { self.0.assume_init() })
+    }
+}
+
+impl<T: Debug + ZeroCopySend + 'static> Debug for Loan<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("Loan")
+    }
+}
+
+/// A written sample, ready for [`LoaningPublisher::send`]. `Send`.
+pub struct Written<T: Debug + ZeroCopySend + 'static>(iceoryx2::sample_mut::SampleMut<IpcThreadsafe, T, ()>);
+
+impl<T: Debug + ZeroCopySend + 'static> Written<T> {
+    /// The written payload (read by the sender before it sends, for example).
+    pub fn payload(&self) -> &T {
+        self.0.payload()
+    }
+}
+
+impl<T: Debug + ZeroCopySend + 'static> Debug for Written<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("Written")
     }
 }
 

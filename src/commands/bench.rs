@@ -33,6 +33,7 @@ use spoac_bench::recording::load::{self, RecordLoadConfig};
 use spoac_bench::recording::loop_phases::{self, RecordedLoopConfig};
 use spoac_bench::report::{self, Report, Section};
 use spoac_bench::rpc;
+use spoac_bench::snapshot_paths;
 use spoac_bench::stats::micros;
 use spoac_bench::transport::{self, Mode, PathKind, PeerSpec, Size, TransportConfig, parse_list, run_peer};
 
@@ -151,7 +152,12 @@ pub struct LoopArgs {
     /// (each phase --ticks ticks) and report the p99 ratio recorded ÷ unrecorded.
     #[arg(long)]
     pub record: bool,
-    /// Pairs of phases (unrecorded, recorded) for --record.
+    /// Alternate phases in which the snapshot is copied by the I/O thread (the
+    /// baseline) and written in place by the loop (each phase --ticks ticks),
+    /// and report the ratios in place ÷ copy.
+    #[arg(long, conflicts_with = "record")]
+    pub snapshot_paths: bool,
+    /// Pairs of phases (unrecorded, recorded) for --record, (copy, in place) for --snapshot-paths.
     #[arg(long, default_value_t = 2)]
     pub rounds: usize,
 }
@@ -294,6 +300,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                     load: args.load,
                     plan: !args.no_plan,
                     record: None,
+                    snapshot_copy: false,
                 },
                 rounds: args.rounds,
                 dir: std::env::temp_dir(),
@@ -305,6 +312,30 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 }
             })?;
             emit(machine, vec![loop_phases::section(&run)], &command.output)
+        }
+        BenchWhat::Loop(command) if command.args.snapshot_paths => {
+            let machine = Machine::describe();
+            let args = &command.args;
+            anyhow::ensure!(args.ticks > 0 && args.rounds > 0, "--ticks and --rounds must be at least 1");
+            let base = LoopConfig {
+                exe: std::env::current_exe()?,
+                ticks: args.ticks,
+                load: args.load,
+                plan: !args.no_plan,
+                record: None,
+                snapshot_copy: false,
+            };
+            let quiet = command.output.format == super::Format::Json;
+            let run = snapshot_paths::run(&base, args.rounds, |index, path| {
+                if !quiet {
+                    eprintln!(
+                        "spoac bench loop --snapshot-paths: phase {index}, {}, {} ticks",
+                        path.as_str(),
+                        args.ticks
+                    );
+                }
+            })?;
+            emit(machine, vec![snapshot_paths::section(&run)], &command.output)
         }
         BenchWhat::Loop(command) => {
             let machine = Machine::describe();
@@ -443,7 +474,7 @@ fn rpc_section(args: &RpcArgs) -> anyhow::Result<Section> {
 
 fn loop_phase(ticks: u64, load: u32, plan: bool) -> anyhow::Result<executive_loop::LoopResults> {
     anyhow::ensure!(ticks > 0, "--ticks must be at least 1");
-    let config = LoopConfig { exe: std::env::current_exe()?, ticks, load, plan, record: None };
+    let config = LoopConfig { exe: std::env::current_exe()?, ticks, load, plan, record: None, snapshot_copy: false };
     Ok(executive_loop::run(&config)?)
 }
 

@@ -47,6 +47,11 @@ pub struct ExecutiveArgs {
     /// and frees one box at this tick.
     #[arg(long, hide = true, value_name = "TICK")]
     test_allocate_at_tick: Option<u64>,
+    /// Benchmark baseline: the loop writes the snapshot into a buffer that the
+    /// I/O thread copies into shared memory (by default it writes into a
+    /// loaned shared-memory sample directly).
+    #[arg(long, hide = true)]
+    snapshot_copy: bool,
 }
 
 /// Runs `spoac executive`.
@@ -76,6 +81,7 @@ pub fn run(args: ExecutiveArgs) -> anyhow::Result<ExitCode> {
         assumptions,
         clock: args.clock.clock,
         allocate_at_tick: args.test_allocate_at_tick,
+        snapshot_copy: args.snapshot_copy,
     };
     let summary = spoac_roles::run::<ExecutiveRole>(&args.group.group, options)?;
     if args.json {

@@ -208,7 +208,14 @@ mod tests {
             topics: Vec::new(),
         });
         let results = LoopResults {
-            config: LoopConfig { exe: PathBuf::new(), ticks: 1, load: 0, plan: false, record: None },
+            config: LoopConfig {
+                exe: PathBuf::new(),
+                ticks: 1,
+                load: 0,
+                plan: false,
+                record: None,
+                snapshot_copy: false,
+            },
             executive: json!({ "ticks": 1, "tick_ns": figures(tick_p99), "lateness_ns": figures(late_p99) }),
             baseline: Latency::new(),
             baseline_series: Vec::new(),

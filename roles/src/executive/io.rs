@@ -24,13 +24,17 @@ use std::time::{Duration, Instant};
 use spoac_executive::controllers::LOOK_AROUND;
 use spoac_executive::fill_request_from_snapshot;
 use spoac_executive::goal::GoalRecord;
-use spoac_executive::handoff::{CONFIG_POOL, Handoff, Prefetched, as_uninit, copy_config_request, copy_snapshot};
+use spoac_executive::handoff::{
+    CONFIG_POOL, Handoff, Prefetched, SNAPSHOT_LOANS_AHEAD, SNAPSHOT_MAX_LOANS, as_uninit, copy_config_request,
+    copy_snapshot,
+};
 use spoac_executive::rt::monotonic_ns;
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
     ActionConfigRequest, ActionConfigResponse, CeaCommand, CeaCommandKind, CeaEvent, CeaInfoRequest, CeaInfoResponse,
-    InPlace, LoopStats, MotorCommand, OacInstance, Pending, PlanCommand, PlannerEvent, RpcClient, RpcServer,
-    SensorFrame, StmSnapshot, TopicPublisher, TopicSubscriber, Transport, TransportError, respond_in_place,
+    InPlace, Ipc, LoaningPublisher, LoopStats, MotorCommand, OacInstance, Pending, PlanCommand, PlannerEvent,
+    RpcClient, RpcServer, SensorFrame, StmSnapshot, TopicPublisher, TopicSubscriber, Transport, TransportError,
+    respond_in_place,
 };
 
 use spoac_ipc_schema::{ClockKind, ClockPhase, ClockTick};
@@ -82,10 +86,34 @@ struct HeldCommand {
     prefetch: Option<SentConfig>,
 }
 
+/// A snapshot the executive published, read back from shared memory.
+type SnapshotSample = spoac_ipc_schema::iceoryx2::sample::Sample<Ipc, StmSnapshot, ()>;
+
+/// How the loop's snapshot reaches `cea/snapshot`.
+enum SnapshotOut {
+    /// Written by the loop into samples this thread loaned ahead: one copy.
+    /// With fetching ahead on, the newest published snapshot is read back
+    /// through `own`, a subscriber of this process, instead of copied.
+    InPlace { publisher: LoaningPublisher<StmSnapshot>, own: Option<Box<TopicSubscriber<StmSnapshot>>> },
+    /// Written by the loop into a pool box, copied here into a sample (and
+    /// into `latest_snapshot` for fetching ahead): the baseline of
+    /// `spoac bench loop --snapshot-paths`.
+    Copied(TopicPublisher<StmSnapshot>),
+}
+
+impl SnapshotOut {
+    fn update_connections(&self) {
+        let _ = match self {
+            SnapshotOut::InPlace { publisher, .. } => publisher.update_connections(),
+            SnapshotOut::Copied(publisher) => publisher.update_connections(),
+        };
+    }
+}
+
 /// Every port of the executive.
 struct Ports {
     transport: Transport,
-    snapshot: TopicPublisher<StmSnapshot>,
+    snapshot: SnapshotOut,
     events: TopicPublisher<CeaEvent>,
     stats: TopicPublisher<LoopStats>,
     motor: TopicPublisher<MotorCommand>,
@@ -100,14 +128,27 @@ struct Ports {
 impl Ports {
     /// The ports, and on virtual time the clock's act phase — joined first, so
     /// that nobody sees this executive publish without being on the clock.
-    fn open(group: &str, clock: ClockKind) -> Result<(Ports, Option<ClockFollower>), TransportError> {
+    fn open(
+        group: &str,
+        clock: ClockKind,
+        snapshot_in_place: bool,
+        prefetch: bool,
+    ) -> Result<(Ports, Option<ClockFollower>), TransportError> {
         let transport = Transport::open(group, spoac_ipc_schema::Role::Executive)?;
         let follower = match clock {
             ClockKind::Virtual => Some(ClockFollower::open(&transport, ClockPhase::Act)?),
             ClockKind::Wall => None,
         };
+        let snapshot = if snapshot_in_place {
+            SnapshotOut::InPlace {
+                publisher: transport.loaning_publisher(&services::CEA_SNAPSHOT, SNAPSHOT_MAX_LOANS)?,
+                own: if prefetch { Some(Box::new(transport.subscriber(&services::CEA_SNAPSHOT)?)) } else { None },
+            }
+        } else {
+            SnapshotOut::Copied(transport.publisher(&services::CEA_SNAPSHOT)?)
+        };
         let ports = Ports {
-            snapshot: transport.publisher(&services::CEA_SNAPSHOT)?,
+            snapshot,
             events: transport.publisher(&services::CEA_EVENTS)?,
             stats: transport.publisher(&services::CEA_STATS)?,
             motor: transport.publisher(&services::ROBOT_COMMANDS)?,
@@ -145,7 +186,10 @@ pub(super) struct IoThread {
     pending: Vec<PendingConfig>,
     held: VecDeque<HeldCommand>,
     unsent: VecDeque<(Box<ActionConfigRequest>, Instant)>,
+    /// The newest snapshot, for fetching ahead, when it is copied.
     latest_snapshot: Box<StmSnapshot>,
+    /// The newest snapshot, for fetching ahead, read back from shared memory.
+    latest_sample: Option<SnapshotSample>,
     prefetch_request: Box<ActionConfigRequest>,
     last_cleanup: Instant,
     warm_up: WarmUp,
@@ -164,19 +208,22 @@ impl IoThread {
         handoff: Arc<Handoff>,
         prefetch: bool,
         clock: ClockKind,
+        snapshot_in_place: bool,
     ) -> Result<JoinHandle<()>, ExecutiveError> {
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let group = group.to_owned();
         let thread = std::thread::Builder::new()
             .name("executive-io".into())
-            .spawn(move || match IoThread::open(&group, handoff, prefetch, clock) {
-                Ok(io) if clock == ClockKind::Virtual => {
-                    let _ = ready_tx.send(Ok(()));
-                    io.run_virtual();
-                }
+            .spawn(move || match IoThread::open(&group, handoff, prefetch, clock, snapshot_in_place) {
                 Ok(io) => {
                     let _ = ready_tx.send(Ok(()));
-                    io.run();
+                    let handoff = Arc::clone(&io.handoff);
+                    if clock == ClockKind::Virtual {
+                        io.run_virtual()
+                    } else {
+                        io.run()
+                    }
+                    handoff.counters.io_cpu_ns.store(spoac_executive::rt::thread_cpu_ns(), Ordering::Relaxed);
                 }
                 Err(e) => {
                     let _ = ready_tx.send(Err(e));
@@ -190,9 +237,15 @@ impl IoThread {
         }
     }
 
-    fn open(group: &str, handoff: Arc<Handoff>, prefetch: bool, clock: ClockKind) -> Result<IoThread, TransportError> {
+    fn open(
+        group: &str,
+        handoff: Arc<Handoff>,
+        prefetch: bool,
+        clock: ClockKind,
+        snapshot_in_place: bool,
+    ) -> Result<IoThread, TransportError> {
         let clock_is_virtual = clock == ClockKind::Virtual;
-        let (ports, clock) = Ports::open(group, clock)?;
+        let (ports, clock) = Ports::open(group, clock, snapshot_in_place, prefetch)?;
         Ok(IoThread {
             clock,
             virtual_time: clock_is_virtual,
@@ -206,6 +259,7 @@ impl IoThread {
             held: VecDeque::with_capacity(HELD_COMMANDS),
             unsent: VecDeque::with_capacity(CONFIG_POOL),
             latest_snapshot: StmSnapshot::new_boxed(),
+            latest_sample: None,
             prefetch_request: ActionConfigRequest::new_boxed(0, OacInstance::NONE),
             last_cleanup: Instant::now(),
             warm_up: WarmUp {
@@ -220,6 +274,7 @@ impl IoThread {
 
     /// Passes until the loop asks the I/O thread to stop (after one last pass).
     fn run(mut self) {
+        self.loan_snapshots();
         loop {
             self.warm_up();
             // While configurations are being fetched ahead, look again soon.
@@ -244,6 +299,7 @@ impl IoThread {
     /// loop asks the thread to stop.
     fn run_virtual(mut self) {
         let Some(clock) = self.clock.take() else { return self.run() };
+        self.loan_snapshots();
         while !self.handoff.stopping() {
             let tick = match clock.next(CLOCK_WAIT) {
                 Ok(tick) => tick,
@@ -262,7 +318,7 @@ impl IoThread {
                 // No tick: the sim may be gone. A restarted one reads the newest
                 // snapshot to take the group's time up where it was; the
                 // publisher hands its history to a new subscriber only here.
-                let _ = self.ports.snapshot.update_connections();
+                self.ports.snapshot.update_connections();
             }
             self.answer_info();
             self.clean_up_dead_peers();
@@ -377,20 +433,32 @@ impl IoThread {
         {
             error(handoff, "publishing a motor command", &e);
         }
-        while let Some(buffer) = handoff.snapshots_full.pop() {
-            let result = self.ports.snapshot.publish_in_place(|slot| {
-                copy_snapshot(&buffer, slot);
-                // SAFETY: `copy_snapshot` starts with `StmSnapshot::init`.
-                unsafe { InPlace::written() }
-            });
-            if let Err(e) = result {
-                error(handoff, "publishing a snapshot", &e);
+        match &self.ports.snapshot {
+            SnapshotOut::InPlace { publisher, .. } => {
+                while let Some(written) = handoff.snapshots_written.pop() {
+                    if let Err(e) = publisher.send(written) {
+                        error(handoff, "publishing a snapshot", &e);
+                    }
+                }
             }
-            if self.prefetch {
-                copy_snapshot(&buffer, as_uninit(&mut self.latest_snapshot));
+            SnapshotOut::Copied(publisher) => {
+                while let Some(buffer) = handoff.snapshots_full.pop() {
+                    let result = publisher.publish_in_place(|slot| {
+                        copy_snapshot(&buffer, slot);
+                        // SAFETY: `copy_snapshot` starts with `StmSnapshot::init`.
+                        unsafe { InPlace::written() }
+                    });
+                    if let Err(e) = result {
+                        error(handoff, "publishing a snapshot", &e);
+                    }
+                    if self.prefetch {
+                        copy_snapshot(&buffer, as_uninit(&mut self.latest_snapshot));
+                    }
+                    let _ = handoff.snapshots_free.push(buffer);
+                }
             }
-            let _ = handoff.snapshots_free.push(buffer);
         }
+        self.loan_snapshots();
         while let Some(latest) = handoff.stats.pop() {
             if let Err(e) = self.ports.stats.publish(latest) {
                 error(handoff, "publishing statistics", &e);
@@ -400,6 +468,46 @@ impl IoThread {
             let older = std::mem::replace(&mut self.current_info, newer);
             let _ = handoff.info_free.push(older);
         }
+    }
+
+    /// Tops the loop's loaned snapshot samples up to [`SNAPSHOT_LOANS_AHEAD`]
+    /// (a loan that fails is retried on the next pass; the loop counts the
+    /// snapshots it had no sample for).
+    fn loan_snapshots(&self) {
+        let SnapshotOut::InPlace { publisher, .. } = &self.ports.snapshot else { return };
+        let handoff = &*self.handoff;
+        while handoff.snapshot_loans.len() < SNAPSHOT_LOANS_AHEAD {
+            match publisher.loan() {
+                Ok(loan) => {
+                    if handoff.snapshot_loans.push(loan).is_err() {
+                        break;
+                    }
+                }
+                Err(e) => {
+                    error(handoff, "loaning a snapshot sample", &e);
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Holds the newest snapshot published in place, read back from shared
+    /// memory, for a configuration fetched ahead (the one held before is let go).
+    fn read_newest_snapshot(&mut self) {
+        let SnapshotOut::InPlace { own: Some(own), .. } = &self.ports.snapshot else { return };
+        // One at a time: the held sample and a new one are the two a
+        // subscriber may borrow (`latest` would hold a third).
+        loop {
+            match own.receive() {
+                Ok(Some(sample)) => self.latest_sample = Some(sample),
+                Ok(None) => break,
+                Err(e) => {
+                    error(&self.handoff, "reading the newest snapshot back", &e);
+                    break;
+                }
+            }
+        }
+        let _ = own.clear_wakeups();
     }
 
     /// Configuration requests of the loop to long-term memory. A request that
@@ -512,12 +620,17 @@ impl IoThread {
         if !(self.prefetch && starts && self.held.len() < HELD_COMMANDS && command.action.instance_id != 0) {
             return None;
         }
+        self.read_newest_snapshot();
+        let snapshot: &StmSnapshot = match &self.latest_sample {
+            Some(sample) => sample.payload(),
+            None => &self.latest_snapshot,
+        };
         let request = ActionConfigRequest::init(
             as_uninit(&mut self.prefetch_request),
             command.action.instance_id,
             command.action,
         );
-        fill_request_from_snapshot(request, &command.action, &self.latest_snapshot);
+        fill_request_from_snapshot(request, &command.action, snapshot);
         let prefetch_request = &self.prefetch_request;
         match self.ports.config.request_in_place(|slot| {
             copy_config_request(prefetch_request, slot);

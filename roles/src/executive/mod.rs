@@ -62,6 +62,10 @@ pub struct ExecutiveOptions {
     /// Test only: the loop allocates once at this tick (see
     /// [`LoopOptions::allocate_at_tick`]).
     pub allocate_at_tick: Option<u64>,
+    /// Write the snapshot into a pool box that the I/O thread copies into
+    /// shared memory, instead of straight into a loaned sample: the copying
+    /// baseline of `spoac bench loop --snapshot-paths`.
+    pub snapshot_copy: bool,
 }
 
 impl Default for ExecutiveOptions {
@@ -77,6 +81,7 @@ impl Default for ExecutiveOptions {
             assumptions: Vec::new(),
             clock: ClockKind::Wall,
             allocate_at_tick: None,
+            snapshot_copy: false,
         }
     }
 }
@@ -200,7 +205,7 @@ impl Role for ExecutiveRole {
     fn open(options: ExecutiveOptions, transport: &Transport) -> Result<ExecutiveRole, ExecutiveError> {
         crate::clock::check_group_clock(transport, "executive", options.clock)?;
         let scenario = load_scenario(&options, transport)?;
-        let handoff = Arc::new(Handoff::new());
+        let handoff = Arc::new(if options.snapshot_copy { Handoff::new() } else { Handoff::in_place() });
         // Virtual time counts from the sim's start; the first tick brings it.
         let now = match options.clock {
             ClockKind::Wall => monotonic_ns(),
@@ -215,7 +220,13 @@ impl Role for ExecutiveRole {
             })?;
             tracing::info!(object = %told.object, key = %told.key, value = ?told.value, "told at start-up");
         }
-        let io = io::IoThread::spawn(transport.group(), Arc::clone(&handoff), options.prefetch_config, options.clock)?;
+        let io = io::IoThread::spawn(
+            transport.group(),
+            Arc::clone(&handoff),
+            options.prefetch_config,
+            options.clock,
+            !options.snapshot_copy,
+        )?;
         Ok(ExecutiveRole {
             cea,
             handoff,
@@ -242,9 +253,10 @@ impl Role for ExecutiveRole {
         let thread = LoopThread::prepare(&self.loop_options);
         tracing::info!("{}", thread.realtime());
         let report = thread.run(&mut self.cea, &self.handoff, self.io.thread(), &self.loop_options, stop);
+        let loop_cpu_ns = spoac_executive::rt::thread_cpu_ns();
         self.handoff.stop.store(true, Ordering::Relaxed);
         self.io.thread().unpark();
         self.io.join().map_err(|_| ExecutiveError::IoPanicked)?;
-        Ok(RunSummary::collect(&report, &self.handoff))
+        Ok(RunSummary::collect(&report, &self.handoff, loop_cpu_ns))
     }
 }

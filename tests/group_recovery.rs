@@ -13,9 +13,11 @@
 //!   non-real-time kernel is for `spoac bench loop` and `spoac soak` to report.
 //!
 //! * on virtual time (`launch/virtual.toml`) the planner is killed mid-task: the
-//!   sim's clock goes on without it, the restarted planner rejoins the clock's
-//!   barrier and the task completes; then the sim is killed, and its restart
-//!   takes virtual time up where it was.
+//!   sim's clock goes on without it for its backoff of robot time, then the
+//!   supervisor holds the clock until the restarted planner is ready (so it is
+//!   away for its backoff of robot time, however long its start takes on this
+//!   machine), it rejoins the clock's barrier and the task completes; then the
+//!   sim is killed, and its restart takes virtual time up where it was.
 //!
 //! The test watches the group through its own iceoryx2 node (events, statistics,
 //! motor commands) and kills by pid, so the supervisor learns of each death the
@@ -32,7 +34,7 @@ static ONE_GROUP: Mutex<()> = Mutex::new(());
 
 use group_support::{GroupGuard, ipc_files_of_group, process, run, run_base, status_json, unique_group, wait_status};
 use spoac_ipc_schema::{
-    ActionOutcome, CeaEvent, CeaEventKind, ClockTick, FailureReason, LoopStats, MotorCommand, PlannerEvent,
+    ActionOutcome, CeaEvent, CeaEventKind, ClockHold, ClockTick, FailureReason, LoopStats, MotorCommand, PlannerEvent,
     PlannerEventKind, Role, StmSnapshot, TopicSubscriber, Transport, services,
 };
 
@@ -328,8 +330,7 @@ fn the_planner_and_the_ltm_die_mid_task_and_the_drink_is_still_made() {
         .iter()
         .filter(|e| e.kind == CeaEventKind::ActionFinished && e.outcome == ActionOutcome::Failed)
         .filter(|e| e.reason != FailureReason::SensorsLost)
-        // On virtual time the LTM's restart (wall time) lasts about 50 s of robot
-        // time, and a configuration request in flight when it dies fails with
+        // A configuration request in flight when the LTM dies fails with
         // ltm-timeout; the planner retries it (a transient failure) and the goal
         // check below still has to pass. Resending such a request instead is not
         // built yet (docs/virtual-time.md, Limits).
@@ -460,25 +461,70 @@ fn on_virtual_time_the_planner_dies_mid_task_the_clock_goes_on_and_the_drink_is_
     watch.wait(Duration::from_secs(120), "two actions started", |o| o.started() >= 2);
 
     let plans_before = watch.plan.len();
-    kill9(pid_of(&group, "planner"));
-    let tick_at_kill = latest_tick(&clock, &mut last_tick);
-    // While the planner is gone the clock goes on without it: a virtual second
-    // passes before it is back.
+    let holds = watch._transport.subscriber(&services::CLOCK_HOLD).unwrap();
+    while let Ok(Some(_)) = holds.receive() {}
+    let planner_pid = pid_of(&group, "planner");
+    let mut now_at_kill = 0;
+    while let Ok(Some(tick)) = clock.receive() {
+        last_tick = last_tick.max(tick.tick);
+        now_at_kill = now_at_kill.max(tick.now_ns);
+    }
+    kill9(planner_pid);
+    // While the planner is gone the clock goes on without it for its backoff
+    // (2 s of robot time), then holds until it is ready again.
     let deadline = Instant::now() + Duration::from_secs(60);
-    let mut tick_while_gone = tick_at_kill;
+    let mut newest_ns = now_at_kill;
+    let mut hold: Option<ClockHold> = None;
+    let mut lifted = false;
+    // Ticks at or after the hold's time, seen before its lift was seen.
+    let mut ticks_past_the_hold = Vec::new();
     loop {
-        let tick = latest_tick(&clock, &mut last_tick);
+        while let Ok(Some(tick)) = clock.receive() {
+            last_tick = last_tick.max(tick.tick);
+            newest_ns = newest_ns.max(tick.now_ns);
+        }
+        // Read after the ticks: a tick past the hold is published only after
+        // the lift, so its lift is seen in this same round at the latest.
+        while let Ok(Some(sample)) = holds.receive() {
+            if sample.from_ns == ClockHold::NONE {
+                lifted = hold.is_some();
+            } else if hold.is_none() {
+                hold = Some(*sample);
+            }
+        }
+        if let Some(h) = hold
+            && !lifted
+            && newest_ns >= h.from_ns
+        {
+            ticks_past_the_hold.push(newest_ns);
+        }
         let planner = process(&status_json(&group), "planner").clone();
-        if planner["restarts"] == 1 && planner["state"] == "running" {
+        if planner["restarts"] == 1 && planner["state"] == "running" && lifted {
             break;
         }
-        tick_while_gone = tick;
-        assert!(Instant::now() < deadline, "the planner was not restarted: {planner:#}");
+        assert!(Instant::now() < deadline, "the planner was not restarted, or the hold not lifted: {planner:#}");
         std::thread::sleep(Duration::from_millis(20));
     }
+    let hold = hold.expect("the supervisor held the clock for the restart");
+    assert_eq!(hold.process.as_str(), "planner", "{hold:?}");
+    let away_s = (hold.from_ns - now_at_kill) as f64 / 1e9;
+    // Its backoff (2 s) of robot time, plus the ticks the supervisor takes to
+    // see the death (a 20 ms poll of wall time), not the restart's wall time.
     assert!(
-        tick_while_gone >= tick_at_kill + 30,
-        "virtual time stopped with the planner: tick {tick_at_kill} at the kill, {tick_while_gone} before its restart"
+        (2.0..3.5).contains(&away_s),
+        "the clock held {away_s:.3} s of robot time after the kill (at {now_at_kill} ns): {hold:?}"
+    );
+    assert!(ticks_past_the_hold.is_empty(), "ticks ran past the hold before it was lifted: {ticks_past_the_hold:?}");
+    println!(
+        "planner killed at {now_at_kill} ns of robot time; the clock held from {} ns ({away_s:.3} s later)",
+        hold.from_ns
+    );
+    // The clock went on without the planner up to its hold (the newest ticks
+    // stay in the subscriber's buffer while the clock holds).
+    assert!(
+        newest_ns + 100_000_000 >= hold.from_ns,
+        "virtual time stopped with the planner: {now_at_kill} ns at the kill, {newest_ns} ns at most before the hold at {}",
+        hold.from_ns
     );
     watch.wait(Duration::from_secs(300), "the goal reached after the planner restart", |o| {
         o.plan[plans_before..].iter().any(|e| e.kind == PlannerEventKind::GoalReached)
@@ -516,7 +562,7 @@ fn on_virtual_time_the_planner_dies_mid_task_the_clock_goes_on_and_the_drink_is_
     assert_eq!(process(&status_json(&group), "executive")["restarts"], 0, "the executive survived the sim");
     assert!(world.is_object(), "{world}");
 
-    drop(clock);
+    drop((clock, holds));
     drop(watch);
     down_clean(&group);
     let _ = std::fs::remove_file(&launch);

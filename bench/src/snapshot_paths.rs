@@ -135,13 +135,18 @@ pub fn section(run: &SnapshotPathRun) -> Section {
     );
     for (index, (path, results)) in run.phases.iter().enumerate() {
         let tick = Figures::of(results, "tick_ns");
+        let delivery = results.delivery().summary();
+        let ticks = results.executive["ticks"].as_u64().unwrap_or(0).max(1) as f64;
         text.push_str(&format!(
-            "{:<30} {:>10} {:>10} {:>10} {:>10}\n",
+            "{:<30} {:>10} {:>10} {:>10} {:>10}   delivery p50 {} p99 {} µs, I/O {} µs per tick\n",
             format!("{index} {} tick", path.as_str()),
             us(tick.p50),
             us(tick.p99),
             us(tick.p999),
-            us(tick.max)
+            us(tick.max),
+            micros(delivery.p50),
+            micros(delivery.p99),
+            us(counter(results, "io_cpu_ns") as f64 / ticks)
         ));
     }
     let mut json_kinds = serde_json::Map::new();

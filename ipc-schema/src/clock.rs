@@ -21,6 +21,15 @@
 //! A participant is in the barrier while its ack publisher exists: one that dies
 //! leaves it (once its node is found dead) and rejoins by opening the publisher
 //! again. Nobody sleeps for time: the group runs as fast as the CPUs allow.
+//!
+//! The supervisor of a virtual-time group (`spoac up`, `spoac soak`) keeps a
+//! restart's backoff on this clock and holds the clock while the restarted
+//! process starts: it publishes a [`ClockHold`] on
+//! [`CLOCK_HOLD`](crate::services::CLOCK_HOLD), and the sim runs no tick at or
+//! after the hold's time until a newer sample lifts it (or the supervisor is
+//! gone). A process killed at robot time T is so away for its backoff of robot
+//! time, as on a robot, and not for however many ticks a fast machine runs
+//! while it restarts.
 
 use core::fmt;
 use core::str::FromStr;
@@ -115,6 +124,31 @@ pub struct ClockTick {
     pub now_ns: u64,
     /// Which participant this phase is for.
     pub phase: ClockPhase,
+}
+
+/// The supervisor's hold on virtual time, published on `clock/hold` (history 1:
+/// a restarted sim sees the newest).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("spoac.v1.ClockHold")]
+pub struct ClockHold {
+    /// Increments with every sample.
+    pub sequence: u64,
+    /// The sim runs no tick whose time is at or after this (ns of virtual
+    /// time); [`ClockHold::NONE`] lifts the hold.
+    pub from_ns: u64,
+    /// The process the hold is for (the first, if several).
+    pub process: crate::Name,
+}
+
+impl ClockHold {
+    /// `from_ns` of a sample that holds nothing.
+    pub const NONE: u64 = u64::MAX;
+
+    /// Whether a tick at `now_ns` must wait.
+    pub const fn holds(&self, now_ns: u64) -> bool {
+        now_ns >= self.from_ns
+    }
 }
 
 /// A participant is done with one phase of one tick.

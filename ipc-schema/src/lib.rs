@@ -50,7 +50,7 @@ pub use cea::{
     CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse,
     LATENESS_BUCKETS, LoopStats, bucket_quantile_ns,
 };
-pub use clock::{ClockAck, ClockKind, ClockMismatch, ClockPhase, ClockTick, UnknownClock};
+pub use clock::{ClockAck, ClockHold, ClockKind, ClockMismatch, ClockPhase, ClockTick, UnknownClock};
 pub use config::{ActionConfigRequest, ActionConfigResponse, ConfigEntry, ConfigStatus};
 pub use exact::{ExactBytes, ExactError, check_schema, schema_of};
 pub use name::{Name, Text};

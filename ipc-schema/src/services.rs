@@ -24,6 +24,7 @@
 //! | [`CLOCK_EXECUTIVE`] | `clock/executive` | pub/sub (virtual time only) |
 //! | [`CLOCK_PLANNER`] | `clock/planner` | pub/sub (virtual time only) |
 //! | [`CLOCK_RECORDER`] | `clock/recorder` | pub/sub (virtual time, with a recorder) |
+//! | [`CLOCK_HOLD`] | `clock/hold` | pub/sub, history 1 (virtual time, under a supervisor) |
 //!
 //! Each service has a wake-up event service of the same name: publishers and
 //! clients notify it after sending, so readers that are not the 30 Hz loop can
@@ -32,7 +33,7 @@
 use core::marker::PhantomData;
 
 use crate::cea::{CeaCommand, CeaEvent, CeaInfoRequest, CeaInfoResponse, LoopStats};
-use crate::clock::{ClockAck, ClockTick};
+use crate::clock::{ClockAck, ClockHold, ClockTick};
 use crate::config::{ActionConfigRequest, ActionConfigResponse};
 use crate::plan::{PlanCommand, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse};
 use crate::robot::{MotorCommand, SensorFrame};
@@ -176,8 +177,13 @@ pub const CLOCK_PLANNER: Topic<ClockAck> = Topic::new("clock/planner", 0, 4, 2, 
 /// Virtual time: a recorder is done with a tick's [`crate::ClockPhase::Record`].
 pub const CLOCK_RECORDER: Topic<ClockAck> = Topic::new("clock/recorder", 0, 4, 2, 2);
 
+/// Virtual time: the supervisor holds the clock while a process it restarts is
+/// away ([`crate::ClockHold`]): supervisor → sim. History 1: a restarted sim
+/// sees the newest hold.
+pub const CLOCK_HOLD: Topic<ClockHold> = Topic::new("clock/hold", 1, 4, 1, 4);
+
 /// Every service path, for tools that list or clean a group.
-pub const ALL_PATHS: [&str; 18] = [
+pub const ALL_PATHS: [&str; 19] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
@@ -196,6 +202,7 @@ pub const ALL_PATHS: [&str; 18] = [
     CLOCK_EXECUTIVE.path,
     CLOCK_PLANNER.path,
     CLOCK_RECORDER.path,
+    CLOCK_HOLD.path,
 ];
 
 /// The full iceoryx2 service name of `path` in `group`: `spoac/<group>/<path>`.

@@ -76,6 +76,8 @@ pub enum Role {
     Viewer,
     /// `spoac replay`: publishes a recording into a group.
     Replay,
+    /// The supervisor of a group (`spoac up`, `spoac soak`), on virtual time.
+    Supervisor,
 }
 
 impl Role {
@@ -92,6 +94,7 @@ impl Role {
             Role::Recorder => "record",
             Role::Viewer => "view",
             Role::Replay => "replay",
+            Role::Supervisor => "supervisor",
         }
     }
 }

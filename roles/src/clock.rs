@@ -14,11 +14,11 @@ use core::time::Duration;
 use std::time::Instant;
 
 use spoac_ipc_schema::services::{
-    CEA_SNAPSHOT, CLOCK_EXECUTIVE, CLOCK_PLANNER, CLOCK_RECORDER, CLOCK_TICK, ROBOT_SENSORS,
+    CEA_SNAPSHOT, CLOCK_EXECUTIVE, CLOCK_HOLD, CLOCK_PLANNER, CLOCK_RECORDER, CLOCK_TICK, ROBOT_SENSORS,
 };
 use spoac_ipc_schema::{
-    ClockAck, ClockKind, ClockMismatch, ClockPhase, ClockTick, PortError, TopicPublisher, TopicSubscriber, Transport,
-    TransportError, cleanup_dead_nodes,
+    ClockAck, ClockHold, ClockKind, ClockMismatch, ClockPhase, ClockTick, Name, PortError, TopicPublisher,
+    TopicSubscriber, Transport, TransportError, cleanup_dead_nodes,
 };
 
 /// How long one wait for an ack lasts before the conductor looks again at the
@@ -46,7 +46,14 @@ pub struct ConductorStats {
     pub absent: u64,
     /// Times a participant left the barrier because its process died.
     pub left: u64,
+    /// Times the supervisor held the clock (while a process it restarted was away).
+    pub holds: u64,
+    /// Wall time the clock stood held, in all (ms).
+    pub held_ms: u64,
 }
+
+/// No hold: what the conductor starts from.
+const NO_HOLD: ClockHold = ClockHold { sequence: 0, from_ns: ClockHold::NONE, process: Name::EMPTY };
 
 /// The sim's end of virtual time.
 pub struct Conductor {
@@ -54,6 +61,10 @@ pub struct Conductor {
     executive: TopicSubscriber<ClockAck>,
     planner: TopicSubscriber<ClockAck>,
     recorder: TopicSubscriber<ClockAck>,
+    /// The supervisor's holds.
+    holds: TopicSubscriber<ClockHold>,
+    /// The newest hold.
+    hold: ClockHold,
     /// Whether each participant was in the barrier at its last phase (to log joins and leaves once).
     present: [bool; 3],
     stats: ConductorStats,
@@ -74,6 +85,8 @@ impl Conductor {
             executive: transport.subscriber(&CLOCK_EXECUTIVE)?,
             planner: transport.subscriber(&CLOCK_PLANNER)?,
             recorder: transport.subscriber(&CLOCK_RECORDER)?,
+            holds: transport.subscriber(&CLOCK_HOLD)?,
+            hold: NO_HOLD,
             present: [false; 3],
             stats: ConductorStats::default(),
         })
@@ -86,14 +99,69 @@ impl Conductor {
 
     /// Runs the phases of tick `tick` (virtual time `now_ns`): returns once the
     /// executive, then the planner, then a recorder are done with it, each that
-    /// is in the barrier, or when `stop` is set (`false`).
+    /// is in the barrier, or when `stop` is set (`false`). A supervisor's hold
+    /// on `now_ns` is waited out first.
     pub fn run_tick(&mut self, tick: u64, now_ns: u64, stop: &AtomicBool) -> Result<bool, PortError> {
+        if !self.wait_out_hold(tick, now_ns, stop)? {
+            return Ok(false);
+        }
         for phase in [ClockPhase::Act, ClockPhase::Think, ClockPhase::Record] {
             if !self.phase(ClockTick { tick, now_ns, phase }, stop)? {
                 return Ok(false);
             }
         }
         Ok(true)
+    }
+
+    /// Takes the newest hold the supervisor published.
+    fn read_hold(&mut self) -> Result<(), PortError> {
+        while let Some(hold) = self.holds.receive()? {
+            self.hold = *hold;
+        }
+        Ok(())
+    }
+
+    /// Returns once no hold covers `now_ns` (a newer sample lifted it, or the
+    /// supervisor is gone), or `false` when `stop` is set.
+    fn wait_out_hold(&mut self, tick: u64, now_ns: u64, stop: &AtomicBool) -> Result<bool, PortError> {
+        self.read_hold()?;
+        if !self.hold.holds(now_ns) {
+            return Ok(true);
+        }
+        let held = Instant::now();
+        self.stats.holds += 1;
+        tracing::info!(
+            tick,
+            process = self.hold.process.as_str(),
+            "clock: held while the supervisor restarts a process"
+        );
+        let mut since = Instant::now();
+        let lifted = loop {
+            if self.holds.publishers() == 0 {
+                tracing::info!(tick, "clock: the supervisor is gone; its hold is lifted");
+                self.hold = NO_HOLD;
+                break true;
+            }
+            self.read_hold()?;
+            if !self.hold.holds(now_ns) {
+                break true;
+            }
+            if stop.load(Ordering::SeqCst) {
+                break false;
+            }
+            match self.holds.wait(ACK_WAIT) {
+                Ok(_) | Err(PortError::Wait(_)) => {}
+                Err(e) => return Err(e),
+            }
+            if since.elapsed() >= LIVENESS_AFTER {
+                cleanup_dead_nodes();
+                since = Instant::now();
+            }
+        };
+        let took = held.elapsed();
+        self.stats.held_ms += took.as_millis() as u64;
+        tracing::info!(tick, wall_ms = took.as_millis() as u64, "clock: the hold is lifted");
+        Ok(lifted)
     }
 
     fn phase(&mut self, sample: ClockTick, stop: &AtomicBool) -> Result<bool, PortError> {

@@ -155,8 +155,8 @@ impl core::fmt::Display for SimReport {
         if let Some(clock) = self.clock {
             write!(
                 f,
-                ", virtual time: {} acks, {} phases without a participant, {} left",
-                clock.acks, clock.absent, clock.left
+                ", virtual time: {} acks, {} phases without a participant, {} left, held {} times ({} ms)",
+                clock.acks, clock.absent, clock.left, clock.holds, clock.held_ms
             )?;
         }
         Ok(())

@@ -15,11 +15,13 @@ use crate::child::ChildError;
 use crate::launch::{GroupRole, LaunchSpec};
 use crate::rundir::{RunDir, RunLock};
 
+mod clock_hold;
 mod log;
 pub mod status;
 mod worker;
 
 pub use crate::child::{ExitInfo, StopMethod};
+pub use clock_hold::{CLOCK_STALL, DUE_SLACK_NS};
 pub use log::{LOG_MAX_BYTES, LOG_TAIL_LINES, log_tail};
 pub use status::{
     EventKind, Fault, GroupPhase, GroupStatus, ProcessState, ProcessStatus, StopReport, StoppedProcess,
@@ -120,6 +122,8 @@ pub enum SupervisorError {
 pub(crate) enum Request {
     Inject(String, Fault, mpsc::Sender<Result<u32, SupervisorError>>),
     Stop,
+    /// A child exited (from its exit watcher): look now, not at the next poll.
+    Exited,
 }
 
 pub(crate) struct Shared {
@@ -189,7 +193,7 @@ impl Supervisor {
         let shared =
             Arc::new(Shared { status: Mutex::new(status), changed: Condvar::new(), launch_error: Mutex::new(None) });
         let (requests, inbox) = mpsc::channel();
-        let worker = Worker::new(spec.clone(), options, Arc::clone(&shared), lock);
+        let worker = Worker::new(spec.clone(), options, Arc::clone(&shared), lock, requests.clone());
         // Children are spawned from this thread only: PR_SET_PDEATHSIG fires when the
         // thread that forked them ends, which is when supervision ends.
         let thread = std::thread::Builder::new()

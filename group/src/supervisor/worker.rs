@@ -10,6 +10,7 @@ use std::process::{Child, Stdio};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
+use super::clock_hold::ClockHolder;
 use super::log::{LOG_TAIL_LINES, LogScan, log_tail, open_log, rotate_if_big};
 use super::status::{
     EventKind, Fault, GroupPhase, GroupStatus, ProcessState, ProcessStatus, StopReport, StoppedProcess,
@@ -17,7 +18,7 @@ use super::status::{
 };
 use super::{EVENT_LOG_CAPACITY, POLL_INTERVAL, Request, Shared, SupervisorError, SupervisorOptions};
 use crate::child::{ChildError, ExitInfo, Launch, ReadyWhen, StopMethod, StopStep, signal_name, stop_escalating};
-use crate::launch::{LaunchSpec, ProcessSpec};
+use crate::launch::{GroupRole, LaunchSpec, ProcessSpec};
 use crate::rundir::RunLock;
 use crate::shm::group_resources;
 
@@ -38,6 +39,9 @@ struct Proc {
     /// Restarts within the window (for the limit and the backoff).
     recent_restarts: VecDeque<Instant>,
     restart_at: Option<Instant>,
+    /// Virtual time: the robot time its backoff ends at, from which the clock
+    /// holds until it is ready again (see [`ClockHolder`]).
+    hold_at_ns: Option<u64>,
     ready_deadline: Option<Instant>,
     /// Where the ready scan continues in the log.
     scan: LogScan,
@@ -54,11 +58,19 @@ pub(super) struct Worker {
     launch_cursor: usize,
     dirty: bool,
     last_log_check: Instant,
+    /// Given to each child's exit watcher: a death wakes the worker at once.
+    wake: mpsc::Sender<Request>,
     _lock: RunLock,
 }
 
 impl Worker {
-    pub(super) fn new(spec: LaunchSpec, options: SupervisorOptions, shared: Arc<Shared>, lock: RunLock) -> Worker {
+    pub(super) fn new(
+        spec: LaunchSpec,
+        options: SupervisorOptions,
+        shared: Arc<Shared>,
+        lock: RunLock,
+        wake: mpsc::Sender<Request>,
+    ) -> Worker {
         let procs = spec
             .processes
             .iter()
@@ -70,6 +82,7 @@ impl Worker {
                 log: options.run_dir.log_path(&p.name),
                 recent_restarts: VecDeque::new(),
                 restart_at: None,
+                hold_at_ns: None,
                 ready_deadline: None,
                 scan: LogScan::default(),
                 starts: 0,
@@ -83,23 +96,38 @@ impl Worker {
             launch_cursor: 0,
             dirty: true,
             last_log_check: Instant::now(),
+            wake,
             _lock: lock,
         }
     }
 
     pub(super) fn run(mut self, inbox: mpsc::Receiver<Request>) -> StopReport {
+        // Opened on this thread: iceoryx2's ports stay on the thread that opened them.
+        let mut clock = match self.spec.clock {
+            spoac_ipc_schema::ClockKind::Virtual => match ClockHolder::open(&self.spec.group) {
+                Ok(holder) => Some(holder),
+                Err(e) => {
+                    tracing::warn!(
+                        "supervisor: cannot follow the group's clock ({e}); restarts stay on the wall clock"
+                    );
+                    None
+                }
+            },
+            spoac_ipc_schema::ClockKind::Wall => None,
+        };
         loop {
             match inbox.recv_timeout(POLL_INTERVAL) {
                 Ok(Request::Inject(name, fault, reply)) => {
                     let _ = reply.send(self.inject(&name, fault));
                 }
                 Ok(Request::Stop) | Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                Ok(Request::Exited) => {}
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
             }
             let now = Instant::now();
-            self.reap(now);
+            self.reap(now, &mut clock);
             self.check_ready(now);
-            self.restart_due(now);
+            self.restart_due(now, &mut clock);
             if let Err(error) = self.advance_launch(now) {
                 *self.shared.launch_error.lock().unwrap() = Some(error);
                 break;
@@ -108,9 +136,21 @@ impl Worker {
                 self.last_log_check = now;
                 self.rotate_logs();
             }
+            self.publish_hold(&mut clock);
             self.publish();
         }
-        self.stop_all()
+        self.stop_all(clock)
+    }
+
+    /// Holds the clock from the earliest backoff end of a process that is away.
+    fn publish_hold(&mut self, clock: &mut Option<ClockHolder>) {
+        let Some(clock) = clock.as_mut() else { return };
+        let hold = self
+            .procs
+            .iter()
+            .filter_map(|p| p.hold_at_ns.map(|at| (at, p.spec.name.as_str())))
+            .min_by_key(|(at, _)| *at);
+        clock.set(hold);
     }
 
     fn update(&mut self, change: impl FnOnce(&mut GroupStatus)) {
@@ -181,10 +221,15 @@ impl Worker {
         command.stdin(Stdio::null()).stdout(Stdio::from(log.try_clone().map_err(spawn_error)?)).stderr(log);
         let child = command.spawn().map_err(spawn_error)?;
         let pid = child.id();
+        watch_exit(pid, self.wake.clone());
         proc.child = Some(child);
         proc.pid = pid;
         let ready = proc.ready.is_some();
         proc.ready_deadline = ready.then(|| now + proc.spec.ready_timeout);
+        if !ready {
+            // Running once spawned: nothing to hold the clock for.
+            proc.hold_at_ns = None;
+        }
         let started = unix_ms();
         self.set(index, |p| {
             p.pid = Some(pid);
@@ -249,7 +294,7 @@ impl Worker {
         Ok(())
     }
 
-    fn reap(&mut self, now: Instant) {
+    fn reap(&mut self, now: Instant, clock: &mut Option<ClockHolder>) {
         for index in 0..self.procs.len() {
             let Some(child) = self.procs[index].child.as_mut() else { continue };
             let status = match child.try_wait() {
@@ -262,6 +307,7 @@ impl Worker {
             };
             self.procs[index].child = None;
             self.procs[index].ready_deadline = None;
+            self.procs[index].hold_at_ns = None;
             let exit = ExitInfo::from_status(status);
             let launching = index >= self.launch_cursor;
             self.set(index, |p| {
@@ -300,18 +346,44 @@ impl Worker {
             }
             let delay = restart.delay(in_window);
             proc.restart_at = Some(now + delay);
+            // The sim owns the clock: its own restart stays on the wall clock.
+            let on_clock = proc.spec.role != GroupRole::Sim;
+            let group_now = if on_clock { clock.as_mut().and_then(|c| c.group_time(now)) } else { None };
+            let held = match group_now {
+                Some(now_ns) => {
+                    let at = now_ns.saturating_add(delay.as_nanos() as u64);
+                    self.procs[index].hold_at_ns = Some(at);
+                    format!(" of robot time; the clock holds at {:.3} s until it is ready", at as f64 / 1e9)
+                }
+                None => String::new(),
+            };
             self.event(
                 index,
                 EventKind::Restarting,
-                format!("restarting in {:.2} s ({} policy)", delay.as_secs_f64(), restart.policy.as_str()),
+                format!(
+                    "restarting in {:.2} s{held} ({} policy)",
+                    delay.as_secs_f64(),
+                    self.procs[index].spec.restart.policy.as_str()
+                ),
             );
             self.set(index, |p| p.state = ProcessState::Backoff);
         }
     }
 
-    fn restart_due(&mut self, now: Instant) {
+    fn restart_due(&mut self, now: Instant, clock: &mut Option<ClockHolder>) {
+        let group_now = match self.procs.iter().any(|p| p.restart_at.is_some() && p.hold_at_ns.is_some()) {
+            true => clock.as_mut().and_then(|c| c.group_time(now)),
+            false => None,
+        };
         for index in 0..self.procs.len() {
-            if self.procs[index].restart_at.is_none_or(|t| now < t) {
+            let Some(at) = self.procs[index].restart_at else { continue };
+            // A backoff in robot time ends on the group's clock; without a
+            // ticking clock, on the wall clock.
+            let due = match (self.procs[index].hold_at_ns, group_now) {
+                (Some(at_ns), Some(now_ns)) => ClockHolder::due(at_ns, now_ns),
+                _ => now >= at,
+            };
+            if !due {
                 continue;
             }
             self.procs[index].restart_at = None;
@@ -323,10 +395,12 @@ impl Worker {
                 let restart = self.procs[index].spec.restart;
                 let in_window = self.procs[index].recent_restarts.len() as u32;
                 if in_window >= restart.max_restarts {
+                    self.procs[index].hold_at_ns = None;
                     self.event(index, EventKind::GaveUp, format!("not restarted: spawning failed {in_window} times"));
                     self.set(index, |p| p.state = ProcessState::GaveUp);
                 } else {
                     self.procs[index].restart_at = Some(now + restart.delay(in_window));
+                    self.procs[index].hold_at_ns = None;
                 }
             }
         }
@@ -342,6 +416,7 @@ impl Worker {
             let marker = ready.text();
             if proc.scan.found(&proc.log, ready) {
                 self.procs[index].ready_deadline = None;
+                self.procs[index].hold_at_ns = None;
                 self.set(index, |p| p.state = ProcessState::Running);
                 self.event(index, EventKind::Ready, format!("ready ({marker:?})"));
                 continue;
@@ -398,7 +473,11 @@ impl Worker {
         Ok(pid)
     }
 
-    fn stop_all(mut self) -> StopReport {
+    fn stop_all(mut self, mut clock: Option<ClockHolder>) -> StopReport {
+        for proc in &mut self.procs {
+            proc.hold_at_ns = None;
+        }
+        self.publish_hold(&mut clock);
         self.update(|s| s.phase = GroupPhase::Stopping);
         self.publish();
         let mut processes = Vec::new();
@@ -445,6 +524,8 @@ impl Worker {
             self.event(index, EventKind::Stopped, format!("stopped {how} ({exit_text})"));
             processes.push(StoppedProcess { name, method, exit, took: started.elapsed() });
         }
+        // The supervisor's own node goes before the group is looked at.
+        drop(clock);
         // What SIGKILLed (or crashed) children left behind is removed by the
         // dead-node cleanup that every node creation runs.
         let cleaned_nodes = match spoac_ipc_schema::Transport::open(&self.spec.group, spoac_ipc_schema::Role::Cli) {
@@ -467,5 +548,27 @@ impl Worker {
                 proc.scan.start_at(0);
             }
         }
+    }
+}
+
+/// Wakes the worker when child `pid` exits, without reaping it (the worker
+/// reaps): on virtual time a death seen a poll later is seconds of robot time
+/// later. A watcher that outlives its child (reaped by the worker first) wakes
+/// the worker once for nothing.
+fn watch_exit(pid: u32, wake: mpsc::Sender<Request>) {
+    let watcher = move || {
+        // SAFETY: a zeroed siginfo_t is a valid out-parameter.
+        let mut info: libc::siginfo_t = unsafe { std::mem::zeroed() };
+        loop {
+            // SAFETY: waitid(2) with a valid out-pointer; WNOWAIT leaves the child waitable.
+            let result = unsafe { libc::waitid(libc::P_PID, pid, &mut info, libc::WEXITED | libc::WNOWAIT) };
+            if result == 0 || io::Error::last_os_error().raw_os_error() != Some(libc::EINTR) {
+                break;
+            }
+        }
+        let _ = wake.send(Request::Exited);
+    };
+    if let Err(e) = std::thread::Builder::new().name(format!("exit-{pid}")).spawn(watcher) {
+        tracing::warn!("no exit watcher for pid {pid} ({e}): its death is seen at the next poll");
     }
 }

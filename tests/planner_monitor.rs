@@ -77,7 +77,7 @@ fn plans_from_observed_knowledge_and_sends_one_oac_at_a_time() {
 }
 
 #[test]
-fn a_failed_step_is_replanned_with_its_cause_and_a_repeated_failure_waits_for_new_knowledge() {
+fn a_failed_step_is_replanned_a_repeated_failure_is_planned_around_and_then_waits_for_new_knowledge() {
     let mut core = core();
     core.set_goal(GOAL).unwrap();
     core.start_plan();
@@ -100,17 +100,47 @@ fn a_failed_step_is_replanned_with_its_cause_and_a_repeated_failure_waits_for_ne
     assert_ne!(second.instance_id, first.instance_id);
     core.events.clear();
 
-    // The same failure from the same knowledge: no third attempt; the robot waits.
+    // The same failure from the same knowledge: not a third time; the planner
+    // plans without that step (another way, another hand).
+    let step_of = |oac: &spoac_ipc_schema::OacInstance| oac.to_string().split('#').next().unwrap().to_owned();
     core.action_ended(second.instance_id, 20, ActionOutcome::Failed, FailureReason::TargetNotSeen);
     core.snapshot(&kitchen("Stove", 21));
-    assert_eq!(core.state(), PlannerState::GoalUnreachable);
+    let replan = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::Replanned).expect("replanned");
+    assert!(replan.text.as_str().contains(&format!("planning without {first_step}")), "{}", replan.text);
+    let mut running = core.commands.drain(..).next().expect("a plan without the failing step is sent").action;
+    let mut left_out = vec![first_step.to_owned()];
+
+    // Each way that keeps failing is left out in turn, until no plan is left
+    // without them: then the robot waits.
+    let mut tick = 30;
+    while core.state() == PlannerState::Executing {
+        let step = step_of(&running);
+        assert!(!left_out.contains(&step), "{step} was left out, and sent again");
+        assert!(core.plan().iter().all(|s| !left_out.contains(&s.to_string())), "{:?}", core.plan());
+        core.action_ended(running.instance_id, tick, ActionOutcome::Failed, FailureReason::Timeout);
+        core.snapshot(&kitchen("Stove", tick + 1));
+        let again = core.commands.drain(..).next().expect("replanned once").action;
+        assert_eq!(step_of(&again), step, "the same knowledge, the same step once more");
+        core.action_ended(again.instance_id, tick + 10, ActionOutcome::Failed, FailureReason::Timeout);
+        core.snapshot(&kitchen("Stove", tick + 11));
+        left_out.push(step);
+        assert!(left_out.len() <= 8, "left out {left_out:?} and still planning");
+        if core.state() == PlannerState::Executing {
+            running = core.commands.drain(..).next().expect("the next way is sent").action;
+        }
+        tick += 20;
+    }
+    assert!(left_out.len() >= 3, "a move and both hands' grasps: {left_out:?}");
+    assert_eq!(core.state(), PlannerState::GoalUnreachable, "{left_out:?}");
     assert!(core.commands.is_empty(), "nothing is sent while waiting");
-    assert!(core.events.iter().any(|e| e.kind == PlannerEventKind::GoalUnreachable));
-    core.snapshot(&kitchen("Stove", 22));
+    let waiting = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::GoalUnreachable).expect("unreachable");
+    assert!(waiting.text.as_str().contains("waiting for new observations"), "{}", waiting.text);
+    core.snapshot(&kitchen("Stove", tick + 1));
     assert!(core.commands.is_empty(), "unchanged knowledge does not restart planning");
 
-    // New observations (the cup is seen on the sideboard): planning resumes.
-    core.snapshot(&kitchen("Sideboard", 30));
+    // New observations (the cup is seen on the sideboard): planning resumes,
+    // with every step again.
+    core.snapshot(&kitchen("Sideboard", tick + 10));
     assert_eq!(core.state(), PlannerState::Executing);
     assert!(core.commands.drain(..).next().is_some(), "a plan from the new knowledge is sent");
     assert!(
@@ -273,17 +303,19 @@ fn a_transient_failure_is_retried_after_a_delay_and_only_a_bounded_number_of_tim
         assert_eq!(running.to_string().split('#').next().unwrap(), step);
     }
     // Past the bound a transient failure counts like any other: replanned once,
-    // then the same failure from the same knowledge waits for new observations.
-    for (n, expect_unreachable) in [(1, false), (2, true)] {
+    // then the same failure from the same knowledge is planned around.
+    for n in [1, 2] {
         tick += 10;
         core.action_ended(running.instance_id, tick, ActionOutcome::Failed, FailureReason::LtmTimeout);
         tick += 1;
         core.snapshot(&kitchen("Stove", tick));
-        if expect_unreachable {
-            assert_eq!(core.state(), PlannerState::GoalUnreachable, "failure {n} past the bound");
-            assert!(started(&mut core).is_empty());
+        assert_eq!(core.state(), PlannerState::Executing, "failure {n} past the bound");
+        running = started(&mut core).pop().expect("replanned at once");
+        let sent = running.to_string().split('#').next().unwrap().to_owned();
+        if n == 1 {
+            assert_eq!(sent, step, "the same knowledge, the same step once more");
         } else {
-            running = started(&mut core).pop().expect("replanned at once");
+            assert_ne!(sent, step, "failed twice past the bound: planned without it");
         }
     }
 }

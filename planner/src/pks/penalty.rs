@@ -25,9 +25,14 @@ pub const LEXICOGRAPHIC_STEPS: u32 = (STEP_COST - 1) / MAX_STEP_PENALTY;
 const _: () = assert!((LEXICOGRAPHIC_STEPS as u64) * (MAX_STEP_PENALTY as u64) < STEP_COST as u64);
 const _: () = assert!((LEXICOGRAPHIC_STEPS as u64 + 1) * (MAX_STEP_PENALTY as u64) >= STEP_COST as u64);
 
+/// A penalty that removes the step from the task: the planner plans without
+/// it (a step that failed twice from the same knowledge, say).
+pub const EXCLUDED_STEP: u32 = u32::MAX;
+
 /// Extra costs of ground steps: how much the planner should avoid a step
 /// (0: not at all). Values above [`MAX_STEP_PENALTY`] count as
-/// [`MAX_STEP_PENALTY`].
+/// [`MAX_STEP_PENALTY`], but for [`EXCLUDED_STEP`], which the planner does not
+/// plan at all.
 ///
 /// Implemented for closures `Fn(&str, &[&str]) -> u32` and for maps from
 /// [`PlanStep`] to penalty (steps not in the map have penalty 0).
@@ -145,9 +150,11 @@ fn worst_branch(plan: &Plan, penalties: &dyn StepPenalty) -> (usize, u64) {
     (steps, sum)
 }
 
-/// Sets every ground step's cost to `STEP_COST * cost + penalty` (PKS tasks
-/// have unit costs: `STEP_COST + penalty`); the artificial goal operators keep
-/// cost 0. Returns `false`, and leaves `gt` as it is, when every penalty is 0.
+/// Removes the ground steps whose penalty is [`EXCLUDED_STEP`], and sets every
+/// other one's cost to `STEP_COST * cost + penalty` (PKS tasks have unit
+/// costs: `STEP_COST + penalty`); the artificial goal operators keep cost 0.
+/// Returns `false`, and leaves the costs as they are, when every penalty of
+/// the steps left is 0.
 pub(crate) fn apply_penalties(task: &Task, gt: &mut GroundTask, penalties: &dyn StepPenalty) -> bool {
     let mut per_op: Vec<u32> = Vec::with_capacity(gt.ops.len());
     let mut names: Vec<&str> = Vec::new();
@@ -167,9 +174,15 @@ pub(crate) fn apply_penalties(task: &Task, gt: &mut GroundTask, penalties: &dyn 
         }
         names.clear();
         names.extend(op.args.iter().map(|&o| task.objects[o as usize].as_str()));
-        let p = penalties.penalty(&task.schemas[op.schema as usize].name, &names).min(MAX_STEP_PENALTY);
+        let p = penalties.penalty(&task.schemas[op.schema as usize].name, &names);
+        let p = if p == EXCLUDED_STEP { p } else { p.min(MAX_STEP_PENALTY) };
         last = Some((op.schema, op.args.as_slice(), p));
         per_op.push(p);
+    }
+    if per_op.contains(&EXCLUDED_STEP) {
+        let mut kept = per_op.iter().map(|&p| p != EXCLUDED_STEP);
+        gt.ops.retain(|_| kept.next().unwrap_or(true));
+        per_op.retain(|&p| p != EXCLUDED_STEP);
     }
     if per_op.iter().all(|&p| p == 0) {
         return false;
@@ -182,4 +195,39 @@ pub(crate) fn apply_penalties(task: &Task, gt: &mut GroundTask, penalties: &dyn 
     gt.unit_cost = false;
     gt.penalised = true;
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pks::{parse_domain, parse_task};
+
+    const DOMAIN: &str =
+        "action grasp(?o, ?h)\npre: K(isHand(?h)) & K(free(?h))\neff: add(Kf, holding(?o)), del(Kf, free(?h))";
+    const TASK: &str =
+        "init: K(isHand(left)) & K(isHand(right)) & K(free(left)) & K(free(right))\ngoal: K(holding(cup))";
+
+    fn plan_excluding(excluded: &[&str]) -> PlanOutcome {
+        let d = parse_domain(DOMAIN).unwrap();
+        let t = parse_task(TASK).unwrap();
+        let penalty = |action: &str, args: &[&str]| {
+            if excluded.contains(&args[1]) && action == "grasp" { EXCLUDED_STEP } else { 0 }
+        };
+        plan_with_penalties(&d, &t.state, &t.goal, &SearchConfig::default(), &penalty).unwrap()
+    }
+
+    #[test]
+    fn an_excluded_step_is_not_planned_and_excluding_every_way_leaves_no_plan() {
+        for (excluded, hand) in [(&[][..], None), (&["right"][..], Some("left")), (&["left"][..], Some("right"))] {
+            match (plan_excluding(excluded), hand) {
+                (PlanOutcome::Solved { plan, cost, .. }, Some(hand)) => {
+                    assert_eq!(plan.steps[0].to_string(), format!("grasp(cup, {hand})"));
+                    assert_eq!(cost, 1, "an exclusion is no cost: the plan still counts steps");
+                }
+                (PlanOutcome::Solved { plan, .. }, None) => assert_eq!(plan.steps.len(), 1),
+                (other, _) => panic!("excluding {excluded:?}: {other:?}"),
+            }
+        }
+        assert!(matches!(plan_excluding(&["left", "right"]), PlanOutcome::Unsolvable { .. }));
+    }
 }

@@ -122,6 +122,10 @@ pub struct PlannerCore {
     last_cause: String,
     /// The last failed step, its reason and the knowledge it failed in.
     last_failure: Option<(PlanStep, FailureReason, BTreeSet<String>)>,
+    /// Steps that failed twice the same way from the same knowledge in this
+    /// task: the planner plans without them (another hand, another way) until
+    /// no plan is left without them.
+    avoided: Vec<PlanStep>,
     next_instance: u64,
     /// An OAC that was already running when this planner took the task up (after a
     /// restart); planning waits until it has ended and its effects are observed.
@@ -179,6 +183,7 @@ impl PlannerCore {
             replans: 0,
             last_cause: String::new(),
             last_failure: None,
+            avoided: Vec::new(),
             next_instance: instance_base(),
             awaiting: None,
             resume_after_tick: None,
@@ -342,6 +347,7 @@ impl PlannerCore {
         self.transient_retries = 0;
         self.retry_at_ns = None;
         self.last_failure = None;
+        self.avoided.clear();
         if self.symbols.defeated.iter().any(|d| *d) {
             // What was observed was derived without the retracted defaults: plan
             // from the next snapshot instead.
@@ -417,6 +423,7 @@ impl PlannerCore {
         self.resume_after_tick = None;
         self.retry_at_ns = None;
         self.symbols.restore_background();
+        self.avoided.clear();
         self.observed = None;
         self.goal = None;
         self.goal_text.clear();
@@ -576,8 +583,9 @@ impl PlannerCore {
     }
 
     /// Step `index` failed or was stopped: try it again later when the failure
-    /// says nothing about the world, wait for new observations when it failed the
-    /// same way from the same knowledge before, replan otherwise.
+    /// says nothing about the world, plan without it when it failed the same way
+    /// from the same knowledge before (and wait for new observations once no
+    /// plan is left), replan otherwise.
     fn step_failed(&mut self, index: usize, boundary: Boundary) {
         let step = self.plan[index].clone();
         let cause = format!("{step} {}: {}", outcome_word(boundary.outcome), boundary.reason);
@@ -607,16 +615,13 @@ impl PlannerCore {
             self.last_failure.as_ref().is_some_and(|(s, r, k)| *s == step && *r == boundary.reason && *k == known);
         if again {
             // The same step failed the same way from the same knowledge: a new
-            // plan would repeat it. Wait for the knowledge to change instead.
-            self.replans += 1;
-            self.plan.clear();
-            self.predicted.clear();
-            self.state = PlannerState::GoalUnreachable;
-            self.unreachable_at = Some(known);
-            self.last_cause = format!("{cause} twice from the same knowledge; waiting for new observations");
-            tracing::warn!("{}", self.last_cause);
-            let text = self.last_cause.clone();
-            self.event(PlannerEventKind::GoalUnreachable, OacInstance::NONE, &text);
+            // plan would repeat it. Plan without it (another hand, another
+            // way); when no plan is left without it, the planner waits for new
+            // knowledge (`plan_now`).
+            tracing::warn!("{cause} twice from the same knowledge; planning without {step}");
+            self.avoided.push(step.clone());
+            self.last_failure = None;
+            self.replan(&format!("{cause} twice from the same knowledge; planning without {step}"));
             return;
         }
         self.last_failure = Some((step, boundary.reason, known));
@@ -657,12 +662,22 @@ impl PlannerCore {
             return;
         }
         let started = Instant::now();
-        let outcome = match self.costs.as_ref().filter(|c| !c.is_empty()) {
-            Some(costs) => {
-                let penalty = |action: &str, args: &[&str]| costs.penalty(action, args);
-                pks::plan_with_penalties(&self.domain, &observed, &goal, &self.search, &penalty)
-            }
-            None => pks::plan(&self.domain, &observed, &goal, &self.search),
+        let costs = self.costs.as_ref().filter(|c| !c.is_empty());
+        let outcome = if costs.is_some() || !self.avoided.is_empty() {
+            let avoided = &self.avoided;
+            let penalty = |action: &str, args: &[&str]| {
+                if avoided
+                    .iter()
+                    .any(|s| s.action == action && s.args.iter().map(String::as_str).eq(args.iter().copied()))
+                {
+                    pks::EXCLUDED_STEP
+                } else {
+                    costs.map_or(0, |c| c.penalty(action, args))
+                }
+            };
+            pks::plan_with_penalties(&self.domain, &observed, &goal, &self.search, &penalty)
+        } else {
+            pks::plan(&self.domain, &observed, &goal, &self.search)
         };
         self.last_search_ns = started.elapsed().as_nanos() as u64;
         let unreachable = |core: &mut PlannerCore, why: String| {
@@ -695,6 +710,15 @@ impl PlannerCore {
                     }
                     Err(e) => unreachable(self, format!("the plan found does not replay: {e}")),
                 }
+            }
+            Ok(PlanOutcome::Unsolvable { .. }) if !self.avoided.is_empty() => {
+                // Nothing is left without the steps that kept failing: wait for
+                // new knowledge, then plan with every step again.
+                let avoided: Vec<String> = self.avoided.drain(..).map(|s| s.to_string()).collect();
+                unreachable(
+                    self,
+                    format!("no plan reaches the goal without {}; waiting for new observations", avoided.join(", ")),
+                )
             }
             Ok(PlanOutcome::Unsolvable { .. }) => {
                 let known: Vec<String> = self.observed_literals().into_iter().collect();

@@ -63,12 +63,15 @@ pub fn instance_base_at(now_ns: u64) -> u64 {
 }
 
 /// Failures that say nothing about the world: a process that was stopped or
-/// starved (the long-term memory did not answer, no sensor frames, a skill ran out
-/// of time), a full queue. The planner tries the step again after
-/// [`TRANSIENT_RETRY_DELAY_NS`] instead of counting a repeat as "the same failure
-/// from the same knowledge", at most [`TRANSIENT_RETRIES`] times in a row.
-pub const TRANSIENT_FAILURES: [FailureReason; 4] =
-    [FailureReason::LtmTimeout, FailureReason::SensorsLost, FailureReason::QueueFull, FailureReason::Timeout];
+/// starved (the long-term memory did not answer, no sensor frames), a full
+/// queue. The planner tries the step again after [`TRANSIENT_RETRY_DELAY_NS`]
+/// instead of counting a repeat as "the same failure from the same knowledge",
+/// at most [`TRANSIENT_RETRIES`] times in a row. A skill that ran out of time
+/// (`timeout`) is not among them: it says the approach did not work (a grasp
+/// of a moved carton timed out seven times in a row when it was), so a repeat
+/// is planned around like any other failure.
+pub const TRANSIENT_FAILURES: [FailureReason; 3] =
+    [FailureReason::LtmTimeout, FailureReason::SensorsLost, FailureReason::QueueFull];
 /// See [`TRANSIENT_FAILURES`].
 pub const TRANSIENT_RETRIES: u32 = 5;
 /// See [`TRANSIENT_FAILURES`] (snapshot time, ns).

@@ -412,6 +412,63 @@ fn search_controller_explores_when_nothing_is_known_and_looks_around_on_arrival(
     assert!(rig.cea.queue().is_empty() && rig.cea.running().is_none(), "{:?}", rig.cea.queue());
 }
 
+/// A move stopped half-way leaves the robot at no workspace, where no OAC's
+/// precondition holds: the search drives the idle robot to the nearest
+/// workspace after a moment, and not before. Without the controller (the
+/// control) the robot stays where it stopped.
+#[test]
+fn a_robot_left_between_workspaces_is_driven_to_the_nearest_one() {
+    for with_search in [true, false] {
+        let controllers: &[&str] = if with_search { &["SearchObjectsController"] } else { &[] };
+        let mut rig = Rig::new("make-drink", controllers);
+        // Something is known, so the search has nothing to explore.
+        rig.cea.stm_mut().set("cup1", "isObject", spoac_ipc_schema::Value::Bool(true), 0).unwrap();
+        let sideboard = spoac_ipc_schema::Name::new("Sideboard").unwrap();
+        rig.cea.stm_mut().set("cup1", "objLocation", spoac_ipc_schema::Value::Ref(sideboard), 0).unwrap();
+        for _ in 0..5 {
+            rig.step(&[]);
+        }
+        let go = rig.oac("move", &["Sideboard", "Fridge"]);
+        rig.command(CeaCommandKind::StartAction, go);
+        // Far enough to have left the sideboard, not to have reached the fridge.
+        for _ in 0..100 {
+            rig.step(&[]);
+        }
+        rig.command(CeaCommandKind::StopAction, go);
+        rig.finished(&go, 5);
+        let stopped_at = rig.events.len();
+        assert_eq!(
+            rig.cea.stm().reference("self", "robotLocation"),
+            None,
+            "the base stopped between workspaces: {:?} {:?}",
+            rig.cea.stm().vec3("self", "base.pose"),
+            rig.events.iter().map(|e| format!("{:?} {} {:?}", e.kind, e.action, e.reason)).collect::<Vec<_>>()
+        );
+        // Patience first: the planner may be sending its next step.
+        for _ in 0..spoac_executive::controllers::NOWHERE_PATIENCE_TICKS - 2 {
+            rig.step(&[]);
+        }
+        assert!(rig.events[stopped_at..].iter().all(|e| e.kind != CeaEventKind::ActionQueued), "not at once");
+        for _ in 0..600 {
+            rig.step(&[]);
+        }
+        let moves: Vec<String> = rig.events[stopped_at..]
+            .iter()
+            .filter(|e| e.kind == CeaEventKind::ActionFinished && e.action.name == "move")
+            .map(|e| format!("{} {:?}", e.action, e.outcome))
+            .collect();
+        let at = rig.cea.stm().reference("self", "robotLocation").map(|n| n.as_str().to_owned());
+        if with_search {
+            let at = at.expect("driven to a workspace");
+            assert_eq!(moves.len(), 1, "{moves:?}");
+            assert!(moves[0].starts_with(&format!("move({at}, {at})")), "the nearest, {at}: {moves:?}");
+            assert!(moves[0].ends_with("Succeeded"), "{moves:?}");
+        } else {
+            assert!(moves.is_empty() && at.is_none(), "without the search nothing moves: {moves:?} {at:?}");
+        }
+    }
+}
+
 #[test]
 fn drop_recovery_instinct_notices_a_dropped_object_and_injects_a_search() {
     let mut rig = Rig::new("holding-cup", &["DropRecoveryController"]);

@@ -6,7 +6,8 @@
 //!   state changes into `PlanCommand`s (`actionFinished`, `resetState`) for the
 //!   planner (the planner's OACs arrive as `CeaCommand`s).
 //! * [`SearchObjectsController`] — injects `look-around` after the robot reaches a
-//!   new workspace, and explores the workspaces when nothing graspable is known.
+//!   new workspace, explores the workspaces when nothing graspable is known, and
+//!   drives an idle robot that stands at no workspace to the nearest one.
 //! * [`DropRecoveryController`] — an instinct: a held object that the hand no
 //!   longer holds (the fingers opened or closed on nothing outside a manipulation)
 //!   is taken out of the hand in STM and a `look-around` is injected to find it.
@@ -219,7 +220,14 @@ pub struct SearchObjectsController {
     /// The last OAC that ended was a sweep (`look-around`) that finished: the
     /// robot's workspace has just been searched.
     just_swept: bool,
+    /// Idle ticks in a row with the robot at no workspace (see [`NOWHERE_PATIENCE_TICKS`]).
+    idle_nowhere: u32,
 }
+
+/// Idle ticks the robot may stand at no workspace (a move stopped or failed
+/// half-way) before the search drives it to the nearest one: without a
+/// `robotLocation` no OAC's precondition holds, so nobody else will (1 s at 30 Hz).
+pub const NOWHERE_PATIENCE_TICKS: u32 = 30;
 
 /// Rounds over the workspaces the search makes for one lost object before it
 /// gives up (the planner then reports the goal unreachable and the robot waits).
@@ -232,6 +240,20 @@ const MOVE: &str = "move";
 const NOT_EXPLORED: [&str; 1] = [ids::DELIVER_NODE];
 
 impl SearchObjectsController {
+    /// The workspace whose standing pose is nearest to the robot's base.
+    fn nearest_workspace(stm: &Stm) -> Option<Name> {
+        let [x, y, _] = stm.vec3(ids::SELF, keys::BASE_POSE)?;
+        stm.objects()
+            .iter()
+            .filter(|o| o.value(keys::IS_LOCATION) == Some(Value::Bool(true)))
+            .filter_map(|o| match o.value(keys::BASE_POSE) {
+                Some(Value::Vec3([lx, ly, _])) => Some((*o.id(), (lx - x).powi(2) + (ly - y).powi(2))),
+                _ => None,
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(id, _)| id)
+    }
+
     fn knows_any_object(stm: &Stm) -> bool {
         stm.objects().iter().any(|o| o.value(keys::IS_OBJECT) == Some(Value::Bool(true)))
     }
@@ -270,6 +292,9 @@ impl ActivityController for SearchObjectsController {
     }
 
     fn on_event(&mut self, event: &CeaEvent, view: &View<'_>, out: &mut Instructions) {
+        if event.kind == CeaEventKind::ActionStarted {
+            self.idle_nowhere = 0;
+        }
         if matches!(event.kind, CeaEventKind::ActionFinished | CeaEventKind::ActionStopped) {
             self.just_swept = event.action.name == LOOK_AROUND && event.outcome == ActionOutcome::Succeeded;
         }
@@ -289,6 +314,21 @@ impl ActivityController for SearchObjectsController {
     }
 
     fn need_instructions(&mut self, view: &View<'_>, out: &mut Instructions) {
+        if view.stm.reference(ids::SELF, keys::ROBOT_LOCATION).is_none() {
+            // Between workspaces nothing can be planned: after a moment of
+            // patience (the planner may be sending its next step), drive to the
+            // nearest one. GoTo drives from wherever the base is.
+            self.idle_nowhere += 1;
+            if self.idle_nowhere >= NOWHERE_PATIENCE_TICKS
+                && !view.has_pending(MOVE)
+                && let Some(nearest) = Self::nearest_workspace(view.stm)
+            {
+                self.idle_nowhere = 0;
+                out.push_oac(Placement::Enqueue, MOVE, &[nearest, nearest]);
+            }
+            return;
+        }
+        self.idle_nowhere = 0;
         let lost = Self::lost_object(view.stm).or_else(|| Self::unknown_wanted(view.stm, view.wanted));
         if Self::knows_any_object(view.stm) && lost.is_none() {
             self.searching_for = None;
@@ -336,6 +376,7 @@ impl ActivityController for SearchObjectsController {
         self.searching_for = None;
         self.rounds = 0;
         self.just_swept = false;
+        self.idle_nowhere = 0;
     }
 }
 

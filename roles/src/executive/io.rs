@@ -32,9 +32,8 @@ use spoac_executive::rt::monotonic_ns;
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
     ActionConfigRequest, ActionConfigResponse, CeaCommand, CeaCommandKind, CeaEvent, CeaInfoRequest, CeaInfoResponse,
-    InPlace, Ipc, LoaningPublisher, LoopStats, MotorCommand, OacInstance, Pending, PlanCommand, PlannerEvent,
-    RpcClient, RpcServer, SensorFrame, StmSnapshot, TopicPublisher, TopicSubscriber, Transport, TransportError,
-    respond_in_place,
+    InPlace, LoaningPublisher, LoopStats, MotorCommand, OacInstance, Pending, PlanCommand, PlannerEvent, RpcClient,
+    RpcServer, SensorFrame, StmSnapshot, TopicPublisher, TopicSubscriber, Transport, TransportError, respond_in_place,
 };
 
 use spoac_ipc_schema::{ClockKind, ClockPhase, ClockTick};
@@ -86,15 +85,12 @@ struct HeldCommand {
     prefetch: Option<SentConfig>,
 }
 
-/// A snapshot the executive published, read back from shared memory.
-type SnapshotSample = spoac_ipc_schema::iceoryx2::sample::Sample<Ipc, StmSnapshot, ()>;
-
 /// How the loop's snapshot reaches `cea/snapshot`.
 enum SnapshotOut {
     /// Written by the loop into samples this thread loaned ahead: one copy.
-    /// With fetching ahead on, the newest published snapshot is read back
-    /// through `own`, a subscriber of this process, instead of copied.
-    InPlace { publisher: LoaningPublisher<StmSnapshot>, own: Option<Box<TopicSubscriber<StmSnapshot>>> },
+    /// With fetching ahead on, this thread copies the used objects of each into
+    /// `latest_snapshot` before it sends it.
+    InPlace(LoaningPublisher<StmSnapshot>),
     /// Written by the loop into a pool box, copied here into a sample (and
     /// into `latest_snapshot` for fetching ahead): the baseline of
     /// `spoac bench loop --snapshot-paths`.
@@ -104,7 +100,7 @@ enum SnapshotOut {
 impl SnapshotOut {
     fn update_connections(&self) {
         let _ = match self {
-            SnapshotOut::InPlace { publisher, .. } => publisher.update_connections(),
+            SnapshotOut::InPlace(publisher) => publisher.update_connections(),
             SnapshotOut::Copied(publisher) => publisher.update_connections(),
         };
     }
@@ -132,7 +128,6 @@ impl Ports {
         group: &str,
         clock: ClockKind,
         snapshot_in_place: bool,
-        prefetch: bool,
     ) -> Result<(Ports, Option<ClockFollower>), TransportError> {
         let transport = Transport::open(group, spoac_ipc_schema::Role::Executive)?;
         let follower = match clock {
@@ -140,10 +135,7 @@ impl Ports {
             ClockKind::Wall => None,
         };
         let snapshot = if snapshot_in_place {
-            SnapshotOut::InPlace {
-                publisher: transport.loaning_publisher(&services::CEA_SNAPSHOT, SNAPSHOT_MAX_LOANS)?,
-                own: if prefetch { Some(Box::new(transport.subscriber(&services::CEA_SNAPSHOT)?)) } else { None },
-            }
+            SnapshotOut::InPlace(transport.loaning_publisher(&services::CEA_SNAPSHOT, SNAPSHOT_MAX_LOANS)?)
         } else {
             SnapshotOut::Copied(transport.publisher(&services::CEA_SNAPSHOT)?)
         };
@@ -186,10 +178,8 @@ pub(super) struct IoThread {
     pending: Vec<PendingConfig>,
     held: VecDeque<HeldCommand>,
     unsent: VecDeque<(Box<ActionConfigRequest>, Instant)>,
-    /// The newest snapshot, for fetching ahead, when it is copied.
+    /// The newest snapshot, for fetching ahead.
     latest_snapshot: Box<StmSnapshot>,
-    /// The newest snapshot, for fetching ahead, read back from shared memory.
-    latest_sample: Option<SnapshotSample>,
     prefetch_request: Box<ActionConfigRequest>,
     last_cleanup: Instant,
     warm_up: WarmUp,
@@ -245,7 +235,7 @@ impl IoThread {
         snapshot_in_place: bool,
     ) -> Result<IoThread, TransportError> {
         let clock_is_virtual = clock == ClockKind::Virtual;
-        let (ports, clock) = Ports::open(group, clock, snapshot_in_place, prefetch)?;
+        let (ports, clock) = Ports::open(group, clock, snapshot_in_place)?;
         Ok(IoThread {
             clock,
             virtual_time: clock_is_virtual,
@@ -259,7 +249,6 @@ impl IoThread {
             held: VecDeque::with_capacity(HELD_COMMANDS),
             unsent: VecDeque::with_capacity(CONFIG_POOL),
             latest_snapshot: StmSnapshot::new_boxed(),
-            latest_sample: None,
             prefetch_request: ActionConfigRequest::new_boxed(0, OacInstance::NONE),
             last_cleanup: Instant::now(),
             warm_up: WarmUp {
@@ -434,8 +423,11 @@ impl IoThread {
             error(handoff, "publishing a motor command", &e);
         }
         match &self.ports.snapshot {
-            SnapshotOut::InPlace { publisher, .. } => {
+            SnapshotOut::InPlace(publisher) => {
                 while let Some(written) = handoff.snapshots_written.pop() {
+                    if self.prefetch {
+                        copy_snapshot(written.payload(), as_uninit(&mut self.latest_snapshot));
+                    }
                     if let Err(e) = publisher.send(written) {
                         error(handoff, "publishing a snapshot", &e);
                     }
@@ -474,7 +466,7 @@ impl IoThread {
     /// (a loan that fails is retried on the next pass; the loop counts the
     /// snapshots it had no sample for).
     fn loan_snapshots(&self) {
-        let SnapshotOut::InPlace { publisher, .. } = &self.ports.snapshot else { return };
+        let SnapshotOut::InPlace(publisher) = &self.ports.snapshot else { return };
         let handoff = &*self.handoff;
         while handoff.snapshot_loans.len() < SNAPSHOT_LOANS_AHEAD {
             match publisher.loan() {
@@ -489,25 +481,6 @@ impl IoThread {
                 }
             }
         }
-    }
-
-    /// Holds the newest snapshot published in place, read back from shared
-    /// memory, for a configuration fetched ahead (the one held before is let go).
-    fn read_newest_snapshot(&mut self) {
-        let SnapshotOut::InPlace { own: Some(own), .. } = &self.ports.snapshot else { return };
-        // One at a time: the held sample and a new one are the two a
-        // subscriber may borrow (`latest` would hold a third).
-        loop {
-            match own.receive() {
-                Ok(Some(sample)) => self.latest_sample = Some(sample),
-                Ok(None) => break,
-                Err(e) => {
-                    error(&self.handoff, "reading the newest snapshot back", &e);
-                    break;
-                }
-            }
-        }
-        let _ = own.clear_wakeups();
     }
 
     /// Configuration requests of the loop to long-term memory. A request that
@@ -620,11 +593,7 @@ impl IoThread {
         if !(self.prefetch && starts && self.held.len() < HELD_COMMANDS && command.action.instance_id != 0) {
             return None;
         }
-        self.read_newest_snapshot();
-        let snapshot: &StmSnapshot = match &self.latest_sample {
-            Some(sample) => sample.payload(),
-            None => &self.latest_snapshot,
-        };
+        let snapshot: &StmSnapshot = &self.latest_snapshot;
         let request = ActionConfigRequest::init(
             as_uninit(&mut self.prefetch_request),
             command.action.instance_id,

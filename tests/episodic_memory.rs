@@ -1,8 +1,10 @@
 //! The episodic memory changes what the robot does: in a kitchen where the left
 //! hand loses cups most of the time (`weak-grip:left:cup:0.8`), a robot that
 //! keeps episodes (`spoac run --episodes FILE`, one file across tasks) soon
-//! grasps cups with the right hand and reaches its goals; the same tasks with
-//! the step costs switched off (`--step-costs off`) keep using the left hand.
+//! grasps cups with the right hand first and reaches its goals; the same tasks
+//! with the step costs switched off (`--step-costs off`) keep trying the left
+//! hand first, and get to the right hand only within each task, after the left
+//! one failed twice.
 //!
 //! Every task runs on virtual time, so both arms see the same slips at the same
 //! ticks until their choices differ.
@@ -19,6 +21,8 @@ const TASKS: usize = 4;
 
 struct Task {
     first_cup_grasp: String,
+    /// Left-hand grasps of the cup the task executed.
+    left_cup_grasps: usize,
     achieved: bool,
 }
 
@@ -47,8 +51,12 @@ fn run_tasks(episodes: &Path, step_costs: &str) -> Vec<Task> {
                 .find(|a| a.starts_with("grasp(cup1"))
                 .unwrap_or_else(|| panic!("task {task} grasped no cup: {summary:#}"));
             let achieved = summary["goal_achieved"] == true;
-            eprintln!("step costs {step_costs}, task {task}: first {first_cup_grasp}, achieved {achieved}");
-            Task { first_cup_grasp, achieved }
+            let left_cup_grasps =
+                executed(&summary).iter().filter(|a| a.starts_with("grasp(cup1") && a.ends_with("leftHand)")).count();
+            eprintln!(
+                "step costs {step_costs}, task {task}: first {first_cup_grasp}, {left_cup_grasps} left-hand cup grasps, achieved {achieved}"
+            );
+            Task { first_cup_grasp, left_cup_grasps, achieved }
         })
         .collect()
 }
@@ -68,8 +76,11 @@ fn the_robot_learns_to_grasp_cups_with_the_right_hand_and_only_because_of_the_st
         .position(|t| t.first_cup_grasp.ends_with("rightHand)"))
         .expect("the robot never planned a right-hand grasp of a cup");
     assert!(with[switched..].iter().all(|t| t.first_cup_grasp.ends_with("rightHand)") && t.achieved));
-    let achieved = |tasks: &[Task]| tasks.iter().filter(|t| t.achieved).count();
-    assert!(achieved(&with) > achieved(&without), "{} vs {} tasks achieved", achieved(&with), achieved(&without));
+    // Without them each task tries the weak hand first (the planner gets to
+    // the other hand within the task, once the left one failed twice).
+    let left = |tasks: &[Task]| tasks.iter().map(|t| t.left_cup_grasps).sum::<usize>();
+    assert!(left(&with) < left(&without), "{} vs {} left-hand cup grasps", left(&with), left(&without));
+    assert!(without.iter().all(|t| t.left_cup_grasps >= 1));
 
     // The file says why: left-hand cup grasps slipped.
     let store = EpisodeStore::open_read_only(&learning).unwrap();

@@ -17,9 +17,7 @@ pub use domain::{
 pub(crate) use parser::parse_ground_call;
 pub use parser::{ParseError, parse_effects, parse_formula, substitute_placeholders};
 pub(crate) use penalty::apply_penalties;
-pub use penalty::{
-    EXCLUDED_STEP, LEXICOGRAPHIC_STEPS, MAX_STEP_PENALTY, STEP_COST, StepPenalty, plan_penalty, plan_with_penalties,
-};
+pub use penalty::{LEXICOGRAPHIC_STEPS, MAX_STEP_PENALTY, STEP_COST, StepPenalty, plan_penalty, plan_with_penalties};
 pub use state::{EvalError, Ground, KnowledgeState};
 
 use crate::ground::GroundError;

@@ -25,14 +25,11 @@ pub const LEXICOGRAPHIC_STEPS: u32 = (STEP_COST - 1) / MAX_STEP_PENALTY;
 const _: () = assert!((LEXICOGRAPHIC_STEPS as u64) * (MAX_STEP_PENALTY as u64) < STEP_COST as u64);
 const _: () = assert!((LEXICOGRAPHIC_STEPS as u64 + 1) * (MAX_STEP_PENALTY as u64) >= STEP_COST as u64);
 
-/// A penalty that removes the step from the task: the planner plans without
-/// it (a step that failed twice from the same knowledge, say).
-pub const EXCLUDED_STEP: u32 = u32::MAX;
-
 /// Extra costs of ground steps: how much the planner should avoid a step
 /// (0: not at all). Values above [`MAX_STEP_PENALTY`] count as
-/// [`MAX_STEP_PENALTY`], but for [`EXCLUDED_STEP`], which the planner does not
-/// plan at all.
+/// [`MAX_STEP_PENALTY`]. A step can also be left out of the task altogether
+/// ([`StepPenalty::excluded`]: a step that failed twice from the same
+/// knowledge, say).
 ///
 /// Implemented for closures `Fn(&str, &[&str]) -> u32` and for maps from
 /// [`PlanStep`] to penalty (steps not in the map have penalty 0).
@@ -40,6 +37,12 @@ pub trait StepPenalty {
     /// The penalty of the step `action(args…)`, e.g. `("grasp", ["cup",
     /// "Sideboard", "leftHand"])`.
     fn penalty(&self, action: &str, args: &[&str]) -> u32;
+
+    /// Whether the step `action(args…)` must not be planned at all (by
+    /// default none is).
+    fn excluded(&self, _action: &str, _args: &[&str]) -> bool {
+        false
+    }
 }
 
 impl<F: Fn(&str, &[&str]) -> u32 + ?Sized> StepPenalty for F {
@@ -150,12 +153,14 @@ fn worst_branch(plan: &Plan, penalties: &dyn StepPenalty) -> (usize, u64) {
     (steps, sum)
 }
 
-/// Removes the ground steps whose penalty is [`EXCLUDED_STEP`], and sets every
+/// Removes the ground steps that are [`StepPenalty::excluded`], and sets every
 /// other one's cost to `STEP_COST * cost + penalty` (PKS tasks have unit
 /// costs: `STEP_COST + penalty`); the artificial goal operators keep cost 0.
 /// Returns `false`, and leaves the costs as they are, when every penalty of
 /// the steps left is 0.
 pub(crate) fn apply_penalties(task: &Task, gt: &mut GroundTask, penalties: &dyn StepPenalty) -> bool {
+    // Marks an excluded operator below (penalties are clamped far below it).
+    const EXCLUDED: u32 = u32::MAX;
     let mut per_op: Vec<u32> = Vec::with_capacity(gt.ops.len());
     let mut names: Vec<&str> = Vec::new();
     // Operators of one instantiation (one per precondition disjunct) are adjacent.
@@ -174,15 +179,19 @@ pub(crate) fn apply_penalties(task: &Task, gt: &mut GroundTask, penalties: &dyn 
         }
         names.clear();
         names.extend(op.args.iter().map(|&o| task.objects[o as usize].as_str()));
-        let p = penalties.penalty(&task.schemas[op.schema as usize].name, &names);
-        let p = if p == EXCLUDED_STEP { p } else { p.min(MAX_STEP_PENALTY) };
+        let name = &task.schemas[op.schema as usize].name;
+        let p = if penalties.excluded(name, &names) {
+            EXCLUDED
+        } else {
+            penalties.penalty(name, &names).min(MAX_STEP_PENALTY)
+        };
         last = Some((op.schema, op.args.as_slice(), p));
         per_op.push(p);
     }
-    if per_op.contains(&EXCLUDED_STEP) {
-        let mut kept = per_op.iter().map(|&p| p != EXCLUDED_STEP);
+    if per_op.contains(&EXCLUDED) {
+        let mut kept = per_op.iter().map(|&p| p != EXCLUDED);
         gt.ops.retain(|_| kept.next().unwrap_or(true));
-        per_op.retain(|&p| p != EXCLUDED_STEP);
+        per_op.retain(|&p| p != EXCLUDED);
     }
     if per_op.iter().all(|&p| p == 0) {
         return false;
@@ -207,13 +216,23 @@ mod tests {
     const TASK: &str =
         "init: K(isHand(left)) & K(isHand(right)) & K(free(left)) & K(free(right))\ngoal: K(holding(cup))";
 
+    /// No penalty; the grasps with the hands in `.0` left out.
+    struct Without<'a>(&'a [&'a str]);
+
+    impl StepPenalty for Without<'_> {
+        fn penalty(&self, _: &str, _: &[&str]) -> u32 {
+            0
+        }
+
+        fn excluded(&self, action: &str, args: &[&str]) -> bool {
+            action == "grasp" && self.0.contains(&args[1])
+        }
+    }
+
     fn plan_excluding(excluded: &[&str]) -> PlanOutcome {
         let d = parse_domain(DOMAIN).unwrap();
         let t = parse_task(TASK).unwrap();
-        let penalty = |action: &str, args: &[&str]| {
-            if excluded.contains(&args[1]) && action == "grasp" { EXCLUDED_STEP } else { 0 }
-        };
-        plan_with_penalties(&d, &t.state, &t.goal, &SearchConfig::default(), &penalty).unwrap()
+        plan_with_penalties(&d, &t.state, &t.goal, &SearchConfig::default(), &Without(excluded)).unwrap()
     }
 
     #[test]

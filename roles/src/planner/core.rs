@@ -664,17 +664,7 @@ impl PlannerCore {
         let started = Instant::now();
         let costs = self.costs.as_ref().filter(|c| !c.is_empty());
         let outcome = if costs.is_some() || !self.avoided.is_empty() {
-            let avoided = &self.avoided;
-            let penalty = |action: &str, args: &[&str]| {
-                if avoided
-                    .iter()
-                    .any(|s| s.action == action && s.args.iter().map(String::as_str).eq(args.iter().copied()))
-                {
-                    pks::EXCLUDED_STEP
-                } else {
-                    costs.map_or(0, |c| c.penalty(action, args))
-                }
-            };
+            let penalty = TaskPenalty { costs, avoided: &self.avoided };
             pks::plan_with_penalties(&self.domain, &observed, &goal, &self.search, &penalty)
         } else {
             pks::plan(&self.domain, &observed, &goal, &self.search)
@@ -790,5 +780,22 @@ fn outcome_word(outcome: ActionOutcome) -> &'static str {
         ActionOutcome::Failed => "failed",
         ActionOutcome::Stopped => "was stopped",
         _ => "ended",
+    }
+}
+
+/// What the planner's search pays for a step in this task: the episodic
+/// memory's step costs, and the steps that failed twice left out.
+struct TaskPenalty<'a> {
+    costs: Option<&'a StepCosts>,
+    avoided: &'a [PlanStep],
+}
+
+impl pks::StepPenalty for TaskPenalty<'_> {
+    fn penalty(&self, action: &str, args: &[&str]) -> u32 {
+        self.costs.map_or(0, |c| c.penalty(action, args))
+    }
+
+    fn excluded(&self, action: &str, args: &[&str]) -> bool {
+        self.avoided.iter().any(|s| s.action == action && s.args.iter().map(String::as_str).eq(args.iter().copied()))
     }
 }

@@ -104,11 +104,8 @@ impl SnapshotPathRun {
             }
         }
         let ticks: u64 = phases.iter().map(|r| r.executive["ticks"].as_u64().unwrap_or(0)).sum();
-        let per_tick = |key: &str| {
-            let total: u64 = phases.iter().map(|r| counter(r, key)).sum();
-            if ticks > 0 { total as f64 / ticks as f64 } else { f64::NAN }
-        };
         let sum = |key: &str| phases.iter().map(|r| counter(r, key)).sum::<u64>();
+        let per_tick = |key: &str| if ticks > 0 { sum(key) as f64 / ticks as f64 } else { f64::NAN };
         PathFigures {
             tick: Figures::aggregate(&phases.iter().map(|r| Figures::of(r, "tick_ns")).collect::<Vec<_>>()),
             lateness: Figures::aggregate(&phases.iter().map(|r| Figures::of(r, "lateness_ns")).collect::<Vec<_>>()),

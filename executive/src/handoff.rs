@@ -165,7 +165,7 @@ impl Handoff {
     /// Allocates every queue and buffer; the snapshot goes through the box
     /// pool until the I/O thread loans samples.
     pub fn new() -> Handoff {
-        let handoff = Handoff::without_snapshot_pool();
+        let handoff = Handoff::in_place();
         for _ in 0..SNAPSHOT_POOL {
             let _ = handoff.snapshots_free.push(StmSnapshot::new_boxed());
         }
@@ -175,10 +175,6 @@ impl Handoff {
     /// Every queue and buffer but the snapshot boxes: the snapshot is written
     /// only into samples the I/O thread loans (none free: skipped, counted).
     pub fn in_place() -> Handoff {
-        Handoff::without_snapshot_pool()
-    }
-
-    fn without_snapshot_pool() -> Handoff {
         let handoff = Handoff {
             commands: ArrayQueue::new(COMMAND_QUEUE),
             sensors: ArrayQueue::new(SENSOR_QUEUE),

@@ -292,19 +292,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         BenchWhat::Loop(command) if command.args.record => {
             let machine = Machine::describe();
             let args = &command.args;
-            anyhow::ensure!(args.ticks > 0 && args.rounds > 0, "--ticks and --rounds must be at least 1");
-            let config = RecordedLoopConfig {
-                base: LoopConfig {
-                    exe: std::env::current_exe()?,
-                    ticks: args.ticks,
-                    load: args.load,
-                    plan: !args.no_plan,
-                    record: None,
-                    snapshot_copy: false,
-                },
-                rounds: args.rounds,
-                dir: std::env::temp_dir(),
-            };
+            let config =
+                RecordedLoopConfig { base: alternating_base(args)?, rounds: args.rounds, dir: std::env::temp_dir() };
             let quiet = command.output.format == super::Format::Json;
             let run = loop_phases::run(&config, |index, phase| {
                 if !quiet {
@@ -316,15 +305,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         BenchWhat::Loop(command) if command.args.snapshot_paths => {
             let machine = Machine::describe();
             let args = &command.args;
-            anyhow::ensure!(args.ticks > 0 && args.rounds > 0, "--ticks and --rounds must be at least 1");
-            let base = LoopConfig {
-                exe: std::env::current_exe()?,
-                ticks: args.ticks,
-                load: args.load,
-                plan: !args.no_plan,
-                record: None,
-                snapshot_copy: false,
-            };
+            let base = alternating_base(args)?;
             let quiet = command.output.format == super::Format::Json;
             let run = snapshot_paths::run(&base, args.rounds, |index, path| {
                 if !quiet {
@@ -470,6 +451,20 @@ fn rpc_section(args: &RpcArgs) -> anyhow::Result<Section> {
     let services = rpc::run(&config)?;
     let waits = rpc::timed_waits()?;
     Ok(report::rpc_section(&services, &waits, config.requests, config.warmup))
+}
+
+/// The loop of every phase of an alternating `spoac bench loop` run (`--record`,
+/// `--snapshot-paths`), after checking `--ticks` and `--rounds`.
+fn alternating_base(args: &LoopArgs) -> anyhow::Result<LoopConfig> {
+    anyhow::ensure!(args.ticks > 0 && args.rounds > 0, "--ticks and --rounds must be at least 1");
+    Ok(LoopConfig {
+        exe: std::env::current_exe()?,
+        ticks: args.ticks,
+        load: args.load,
+        plan: !args.no_plan,
+        record: None,
+        snapshot_copy: false,
+    })
 }
 
 fn loop_phase(ticks: u64, load: u32, plan: bool) -> anyhow::Result<executive_loop::LoopResults> {

@@ -15,10 +15,11 @@ use std::time::{Duration, Instant};
 
 use spoac_episodes::{EpisodeStore, Filter};
 use spoac_ipc_schema::docs::{LtmRequest, LtmResponse, ReliabilityRow, decode, encode};
-use spoac_ipc_schema::services::{CEA_EVENTS, LTM_ACTION_CONFIG, LTM_QUERY};
+use spoac_ipc_schema::services::{CEA_EVENTS, LTM_ABOUT, LTM_ACTION_CONFIG, LTM_QUERY};
 use spoac_ipc_schema::{
     ActionConfigRequest, ActionConfigResponse, ActionOutcome, CeaEvent, CeaEventKind, ConfigStatus, FailureReason,
-    InPlace, Name, OacInstance, Role, RpcClient, TopicPublisher, Transport, Value, wait_response, wait_response_bytes,
+    InPlace, LtmAbout, Name, OacInstance, Role, RpcClient, TopicPublisher, Transport, Value, wait_response,
+    wait_response_bytes,
 };
 
 /// Every wait gives up (and fails the test) after this long.
@@ -491,4 +492,119 @@ fn where_two_rules_hold_the_ltm_configures_with_the_one_that_has_worked() {
     wait_until("three picks in the file", || stored_episodes(&path) == 3);
     store.unwrap().for_each(&Filter::default(), None, |e| rules.push(e.rule)).unwrap();
     assert_eq!(rules, [Some(0), Some(1), Some(1)]);
+}
+
+/// The newest `ltm/about` sample of `group`, waiting up to [`HANG_GUARD`] when `wait`.
+fn ltm_about(transport: &Transport, wait: bool) -> Option<LtmAbout> {
+    let about = transport.subscriber(&LTM_ABOUT).unwrap();
+    let deadline = Instant::now() + if wait { HANG_GUARD } else { Duration::from_millis(300) };
+    loop {
+        if let Some(sample) = about.latest().unwrap() {
+            return Some(*sample.payload());
+        }
+        if Instant::now() >= deadline {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn an_ltm_says_what_library_it_serves_and_a_replica_leaves_that_to_the_robots() {
+    let group = unique_group("about");
+    let (_ltm, ready) = LtmProcess::serving_with(&group, &[]);
+    let client = Client::open(&group);
+    let LtmResponse::Digest(served) = client.ask(&LtmRequest::GetDigest) else { panic!("GetDigest is answered") };
+    assert!(served.oacs > 0 && served.scenarios > 0, "{served:?}");
+    assert!(ready.contains(&format!("digest {:016x}", served.digest)), "{ready}");
+    let transport = Transport::open(&group, Role::Cli).unwrap();
+    assert_eq!(ltm_about(&transport, true), Some(served), "ltm/about carries what ltm/query says");
+
+    let replica_group = unique_group("about-replica");
+    let (_replica, ready) = LtmProcess::serving_with(&replica_group, &["--replica"]);
+    assert!(ready.contains(", a replica"), "{ready}");
+    let replica_client = Client::open(&replica_group);
+    let LtmResponse::Digest(replica) = replica_client.ask(&LtmRequest::GetDigest) else { panic!("GetDigest") };
+    assert_eq!(replica, served, "the same shipped library, the same digest");
+    let transport = Transport::open(&replica_group, Role::Cli).unwrap();
+    assert_eq!(ltm_about(&transport, false), None, "a replica publishes no ltm/about");
+
+    let other = library_with_two_cup_rules("about-other");
+    let other_group = unique_group("about-other");
+    let (_other, _) = LtmProcess::serving_with(&other_group, &["--library", other.to_str().unwrap()]);
+    let LtmResponse::Digest(changed) = Client::open(&other_group).ask(&LtmRequest::GetDigest) else { panic!() };
+    assert_ne!(changed.digest, served.digest, "one OAC's rules changed");
+}
+
+/// `spoac planner --ltm-replica` in `group` (whose LTM is a replica), its stdout
+/// and stderr lines as they come, and the child.
+fn replica_planner(group: &str) -> (Child, Receiver<String>) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_spoac"))
+        .args(["planner", "--group", group, "--ltm-replica", "--ltm-timeout-s", "3"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn `spoac planner`");
+    let (sender, lines) = channel();
+    for pipe in [
+        Box::new(child.stdout.take().unwrap()) as Box<dyn std::io::Read + Send>,
+        Box::new(child.stderr.take().unwrap()),
+    ] {
+        let sender = sender.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+                if sender.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+    }
+    (child, lines)
+}
+
+/// Lines until one contains `needle` (that one is returned), or panics with all;
+/// the robot's `ltm/about` publisher hands its history to new subscribers meanwhile.
+fn line_with(lines: &Receiver<String>, needle: &str, about: &TopicPublisher<LtmAbout>) -> String {
+    let deadline = Instant::now() + HANG_GUARD;
+    let mut seen = Vec::new();
+    while Instant::now() < deadline {
+        about.update_connections().unwrap();
+        match lines.recv_timeout(Duration::from_millis(20)) {
+            Ok(line) if line.contains(needle) => return line,
+            Ok(line) => seen.push(line),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+            Err(_) => break,
+        }
+    }
+    panic!("no line with {needle:?}; the planner said:\n{}", seen.join("\n"))
+}
+
+#[test]
+fn a_planner_on_a_replica_refuses_another_library_than_the_robots() {
+    let group = unique_group("replica-planner");
+    let (_replica, _) = LtmProcess::serving_with(&group, &["--replica"]);
+    let LtmResponse::Digest(served) = Client::open(&group).ask(&LtmRequest::GetDigest) else { panic!() };
+    // This test process stands in for the robot's LTM, whose ltm/about a link
+    // would mirror onto the planner's host.
+    let robot = Transport::open(&group, Role::Bench).unwrap();
+    let about: TopicPublisher<LtmAbout> = robot.publisher(&LTM_ABOUT).unwrap();
+
+    // No robot LTM at all: the replica's planner does not start on its own word.
+    let (mut child, lines) = replica_planner(&group);
+    line_with(&lines, "no robot LTM said what library it serves", &about);
+    assert!(!child.wait().unwrap().success());
+
+    // Another library on the robot.
+    about.publish(LtmAbout { digest: served.digest ^ 1, ..served }).unwrap();
+    let (mut child, lines) = replica_planner(&group);
+    let line = line_with(&lines, "the robot's LTM", &about);
+    assert!(line.contains(&format!("serves library {:016x}", served.digest)), "{line}");
+    assert!(!child.wait().unwrap().success());
+
+    // The same library: it starts.
+    about.publish(served).unwrap();
+    let (mut child, lines) = replica_planner(&group);
+    line_with(&lines, "planner ready: group", &about);
+    let _ = child.kill();
+    let _ = child.wait();
 }

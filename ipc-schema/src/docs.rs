@@ -115,6 +115,8 @@ pub enum LtmRequest {
     /// The episodic memory's success counts per OAC × object class × hand
     /// (v3; an LTM without an episode file answers with nothing recorded).
     GetReliability,
+    /// The library's digest ([`crate::library::library_digest`]; appended).
+    GetDigest,
 }
 
 /// The answer on `ltm/query`.
@@ -145,6 +147,8 @@ pub enum LtmResponse {
         /// One row per OAC × object class × hand with attempts.
         rows: Vec<ReliabilityRow>,
     },
+    /// What library this LTM serves (appended, as `Reliability`).
+    Digest(crate::library::LtmAbout),
 }
 
 /// Symbols the planner currently uses (thesis 4.6.5 getSymbols).

@@ -34,6 +34,7 @@ mod config;
 pub mod docs;
 pub mod exact;
 pub mod keys;
+pub mod library;
 pub mod ltm_client;
 mod name;
 mod oac;
@@ -53,6 +54,7 @@ pub use cea::{
 pub use clock::{ClockAck, ClockHold, ClockKind, ClockMismatch, ClockPhase, ClockTick, UnknownClock};
 pub use config::{ActionConfigRequest, ActionConfigResponse, ConfigEntry, ConfigStatus};
 pub use exact::{ExactBytes, ExactError, check_schema, schema_of};
+pub use library::LtmAbout;
 pub use name::{Name, Text};
 pub use oac::{ActionOutcome, FailureReason, OacInstance};
 pub use plan::{
@@ -65,9 +67,10 @@ pub use robot::{
 };
 pub use stm::{Property, StmObject, StmSnapshot, Value};
 pub use transport::{
-    ByteRequest, CleanupReport, GROUP_NAME_CAPACITY, InPlace, Ipc, IpcThreadsafe, Loan, LoaningPublisher, Pending,
-    PortError, Request, Role, RpcClient, RpcServer, TopicPublisher, TopicSubscriber, Transport, TransportError,
-    Written, cleanup_dead_nodes, respond_bytes, respond_in_place, validate_group, wait_response, wait_response_bytes,
+    ByteRequest, CleanupReport, GROUP_NAME_CAPACITY, Held, InPlace, Ipc, IpcThreadsafe, Loan, LoaningPublisher,
+    Pending, PortError, Request, Role, RpcClient, RpcServer, TopicPublisher, TopicSubscriber, Transport,
+    TransportError, Written, cleanup_dead_nodes, respond_bytes, respond_in_place, validate_group, wait_response,
+    wait_response_bytes,
 };
 
 /// The schema version every payload type name carries (`spoac.v1.*`).

@@ -25,6 +25,12 @@
 //! | [`CLOCK_PLANNER`] | `clock/planner` | pub/sub (virtual time only) |
 //! | [`CLOCK_RECORDER`] | `clock/recorder` | pub/sub (virtual time, with a recorder) |
 //! | [`CLOCK_HOLD`] | `clock/hold` | pub/sub, history 1 (virtual time, under a supervisor) |
+//! | [`LTM_ABOUT`] | `ltm/about` | pub/sub, history 1 |
+//!
+//! [`CROSS_HOST_PATHS`] are the services a link (`spoac link`) carries between
+//! a robot's host and an offboard planner's: all publish-subscribe. Each has two
+//! publishers on either host, its own one and the link's mirror of the other
+//! host's.
 //!
 //! Each service has a wake-up event service of the same name: publishers and
 //! clients notify it after sending, so readers that are not the 30 Hz loop can
@@ -35,6 +41,7 @@ use core::marker::PhantomData;
 use crate::cea::{CeaCommand, CeaEvent, CeaInfoRequest, CeaInfoResponse, LoopStats};
 use crate::clock::{ClockAck, ClockHold, ClockTick};
 use crate::config::{ActionConfigRequest, ActionConfigResponse};
+use crate::library::LtmAbout;
 use crate::plan::{PlanCommand, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse};
 use crate::robot::{MotorCommand, SensorFrame};
 use crate::stm::StmSnapshot;
@@ -131,21 +138,22 @@ impl<Req: ?Sized, Resp: ?Sized> Rpc<Req, Resp> {
     }
 }
 
-/// STM snapshot, every tick: executive → planner, monitor, LTM.
-pub const CEA_SNAPSHOT: Topic<StmSnapshot> = Topic::new("cea/snapshot", 1, 2, 1, 16);
+/// STM snapshot, every tick: executive → planner, monitor, LTM. Two publishers:
+/// the executive and a link's (every [`CROSS_HOST_PATHS`] service has one).
+pub const CEA_SNAPSHOT: Topic<StmSnapshot> = Topic::new("cea/snapshot", 1, 2, 2, 16);
 /// CEAInfoTopic: executive → planner, monitor, LTM. Deep buffer so that a
 /// reader that sleeps between snapshots loses nothing in a burst.
-pub const CEA_EVENTS: Topic<CeaEvent> = Topic::new("cea/events", 0, 256, 1, 16);
+pub const CEA_EVENTS: Topic<CeaEvent> = Topic::new("cea/events", 0, 256, 2, 16);
 /// CEAControllerTopic: planner, CLI, controllers → executive.
 pub const CEA_COMMANDS: Topic<CeaCommand> = Topic::new("cea/commands", 0, 64, 16, 8);
 /// Loop statistics, once a second.
-pub const CEA_STATS: Topic<LoopStats> = Topic::new("cea/stats", 1, 4, 1, 16);
+pub const CEA_STATS: Topic<LoopStats> = Topic::new("cea/stats", 1, 4, 2, 16);
 /// CEAInfo.
 pub const CEA_INFO: Rpc<CeaInfoRequest, CeaInfoResponse> = Rpc::new("cea/info", 16, 2);
 /// PlanControllerTopic: CLI, executive bridge → planner.
 pub const PLAN_COMMANDS: Topic<PlanCommand> = Topic::new("plan/commands", 0, 64, 16, 4);
 /// PlannerInfoTopic: planner → CLI, monitor (plans, steps, replans, goal reached).
-pub const PLAN_EVENTS: Topic<PlannerEvent> = Topic::new("plan/events", 0, 256, 1, 16);
+pub const PLAN_EVENTS: Topic<PlannerEvent> = Topic::new("plan/events", 0, 256, 2, 16);
 /// PlannerInfo (fixed-size part).
 pub const PLAN_INFO: Rpc<PlannerInfoRequest, PlannerInfoResponse> = Rpc::new("plan/info", 16, 2);
 /// PlannerInfo getActionDefinitions / getSymbols, postcard bytes.
@@ -154,6 +162,10 @@ pub const PLAN_DEFINITIONS: Rpc<[u8], [u8]> = Rpc::new("plan/definitions", 16, 2
 pub const LTM_QUERY: Rpc<[u8], [u8]> = Rpc::new("ltm/query", 16, 4);
 /// LTM getActionConfig, fixed size (asked from the executive's loop).
 pub const LTM_ACTION_CONFIG: Rpc<ActionConfigRequest, ActionConfigResponse> = Rpc::new("ltm/action-config", 8, 4);
+/// What library the group's LTM serves ([`LtmAbout`]): the LTM → the planner,
+/// which checks that an LTM replica on its own host serves the same. History 1:
+/// a planner that starts later reads the newest. A replica does not publish it.
+pub const LTM_ABOUT: Topic<LtmAbout> = Topic::new("ltm/about", 1, 2, 2, 16);
 /// Robot sensors: sim (or robot) → executive.
 pub const ROBOT_SENSORS: Topic<SensorFrame> = Topic::new("robot/sensors", 1, 2, 1, 8);
 /// Robot commands: executive → sim (or robot). History 1: a restarted simulator
@@ -183,7 +195,7 @@ pub const CLOCK_RECORDER: Topic<ClockAck> = Topic::new("clock/recorder", 0, 4, 2
 pub const CLOCK_HOLD: Topic<ClockHold> = Topic::new("clock/hold", 1, 4, 1, 4);
 
 /// Every service path, for tools that list or clean a group.
-pub const ALL_PATHS: [&str; 19] = [
+pub const ALL_PATHS: [&str; 20] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
@@ -203,6 +215,22 @@ pub const ALL_PATHS: [&str; 19] = [
     CLOCK_PLANNER.path,
     CLOCK_RECORDER.path,
     CLOCK_HOLD.path,
+    LTM_ABOUT.path,
+];
+
+/// The services a link carries between two hosts of one group (`spoac link`'s
+/// default allowlist): what the planner and the executive say to each other, the
+/// loop's statistics and what library the robot's LTM serves. All are
+/// publish-subscribe, the one pattern iceoryx2's tunnel carries; the planner's
+/// request-response services stay on its own host (an LTM replica answers there).
+pub const CROSS_HOST_PATHS: [&str; 7] = [
+    CEA_SNAPSHOT.path,
+    CEA_EVENTS.path,
+    CEA_COMMANDS.path,
+    CEA_STATS.path,
+    PLAN_COMMANDS.path,
+    PLAN_EVENTS.path,
+    LTM_ABOUT.path,
 ];
 
 /// The full iceoryx2 service name of `path` in `group`: `spoac/<group>/<path>`.
@@ -220,6 +248,13 @@ mod tests {
         paths.sort_unstable();
         paths.dedup();
         assert_eq!(paths.len(), ALL_PATHS.len());
+    }
+
+    #[test]
+    fn cross_host_services_are_services_of_the_group() {
+        for path in CROSS_HOST_PATHS {
+            assert!(ALL_PATHS.contains(&path), "{path}");
+        }
     }
 
     #[test]

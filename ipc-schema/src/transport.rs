@@ -78,6 +78,8 @@ pub enum Role {
     Replay,
     /// The supervisor of a group (`spoac up`, `spoac soak`), on virtual time.
     Supervisor,
+    /// The link to the group's other host (`spoac link`).
+    Link,
 }
 
 impl Role {
@@ -95,6 +97,7 @@ impl Role {
             Role::Viewer => "view",
             Role::Replay => "replay",
             Role::Supervisor => "supervisor",
+            Role::Link => "link",
         }
     }
 }
@@ -242,6 +245,26 @@ pub fn validate_group(group: &str) -> Result<(), TransportError> {
     }
 }
 
+/// A service kept open by [`Transport::hold`].
+pub struct Held {
+    service: String,
+    _pubsub: Box<dyn core::any::Any>,
+    _wake: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
+}
+
+impl Held {
+    /// The full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+impl Debug for Held {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Held").field("service", &self.service).finish_non_exhaustive()
+    }
+}
+
 /// One process's connection to its group: an iceoryx2 node and typed port factories.
 pub struct Transport {
     node: Node<Ipc>,
@@ -292,6 +315,17 @@ impl Transport {
     /// The underlying iceoryx2 node (for waitsets and tools).
     pub fn node(&self) -> &Node<Ipc> {
         &self.node
+    }
+
+    /// Opens `topic` and its wake event service with the group's QoS, without a
+    /// port, and keeps them open while the [`Held`] lives: how a link makes sure
+    /// that a service it mirrors from another host has SPOAC's settings (a
+    /// mirror it created itself would have iceoryx2's defaults, which the
+    /// group's processes could not open).
+    pub fn hold<T: Debug + ZeroCopySend + 'static>(&self, topic: &Topic<T>) -> Result<Held, TransportError> {
+        let (full, name, factory) = self.pubsub(topic)?;
+        let wake = self.wake_service(&full, &name)?;
+        Ok(Held { service: full, _pubsub: Box::new(factory), _wake: wake })
     }
 
     fn name(&self, path: &str) -> Result<(String, ServiceName), TransportError> {

@@ -22,10 +22,10 @@ use spoac_episodes::{EpisodeBuilder, EpisodeStore, EpisodeWriter, Reliability, R
 use spoac_ipc_schema::docs::{self, LtmRequest, LtmResponse};
 use spoac_ipc_schema::iceoryx2::prelude::{CallbackProgression, SignalHandlingMode, WaitSetBuilder};
 use spoac_ipc_schema::iceoryx2::waitset::{WaitSet, WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
-use spoac_ipc_schema::services::{CEA_EVENTS, LTM_ACTION_CONFIG, LTM_QUERY, PLAN_EVENTS};
+use spoac_ipc_schema::services::{self, CEA_EVENTS, LTM_ACTION_CONFIG, LTM_QUERY, PLAN_EVENTS};
 use spoac_ipc_schema::{
-    ActionConfigRequest, ActionConfigResponse, CeaEvent, InPlace, Ipc, PlannerEvent, PortError, RpcServer,
-    TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place,
+    ActionConfigRequest, ActionConfigResponse, CeaEvent, InPlace, Ipc, LtmAbout, PlannerEvent, PortError, RpcServer,
+    TopicPublisher, TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place,
 };
 use spoac_memory::{Library, LibraryError, Report};
 
@@ -43,6 +43,9 @@ pub struct LtmOptions {
     pub episodes: Option<PathBuf>,
     /// The run's name in the episode file; `None` = `<group>@<unix ms>.<pid>`.
     pub run: Option<String>,
+    /// A replica on a planner's host: serves the library but does not publish
+    /// `ltm/about`, which there carries the robot's LTM's digest (`spoac link`).
+    pub replica: bool,
 }
 
 /// Counters of a service run.
@@ -130,6 +133,13 @@ pub enum LtmError {
     /// Waiting on the waitset failed.
     #[error("waiting on the waitset failed")]
     WaitSetRun(#[source] WaitSetRunError),
+    /// The first `ltm/about` sample could not be published.
+    #[error("cannot publish what library this is on ltm/about")]
+    About {
+        /// The port error.
+        #[source]
+        source: PortError,
+    },
     /// The episode writer's thread could not be started.
     #[error("cannot start the episode writer for {}", path.display())]
     EpisodeWriter {
@@ -352,6 +362,11 @@ pub struct LtmRole {
     servers: LtmServers,
     waitset: WaitSet<Ipc>,
     memory: Option<EpisodeMemory>,
+    /// What library this is; published on `ltm/about` unless a replica.
+    about: LtmAbout,
+    /// `ltm/about` (history 1); `None` for a replica.
+    about_publisher: Option<TopicPublisher<LtmAbout>>,
+    replica: bool,
 }
 
 impl core::fmt::Debug for LtmRole {
@@ -396,18 +411,43 @@ impl Role for LtmRole {
             }
             None => None,
         };
-        Ok(LtmRole { library, dir, group: transport.group().to_owned(), servers, waitset, memory })
+        let about = library.about();
+        let about_publisher = if options.replica {
+            None
+        } else {
+            let publisher = transport.publisher(&services::LTM_ABOUT)?;
+            // History 1 keeps it for planners that start later: once is enough.
+            publisher.publish(about).map_err(|source| LtmError::About { source })?;
+            Some(publisher)
+        };
+        Ok(LtmRole {
+            library,
+            dir,
+            group: transport.group().to_owned(),
+            servers,
+            waitset,
+            memory,
+            about,
+            about_publisher,
+            replica: options.replica,
+        })
     }
 
     fn ready_detail(&self) -> String {
         let oacs = self.library.oac_names().count();
         let scenarios = self.library.scenario_names().count();
         let episodes = self.memory.as_ref().map(|m| format!(", {}", m.describe())).unwrap_or_default();
-        format!("group {}, library {} ({oacs} OACs, {scenarios} scenario(s)){episodes}", self.group, self.dir.display())
+        let replica = if self.replica { ", a replica" } else { "" };
+        format!(
+            "group {}, library {} ({oacs} OACs, {scenarios} scenario(s), digest {:016x}){replica}{episodes}",
+            self.group,
+            self.dir.display(),
+            self.about.digest
+        )
     }
 
     fn serve(mut self, stop: &AtomicBool) -> Result<ServiceStats, LtmError> {
-        let LtmRole { library, servers, waitset, memory, .. } = &mut self;
+        let LtmRole { library, servers, waitset, memory, about_publisher, .. } = &mut self;
         let _query_guard = waitset
             .attach_notification(servers.query.listener())
             .map_err(|source| LtmError::WaitSetAttach { service: servers.query.service().to_owned(), source })?;
@@ -423,6 +463,12 @@ impl Role for LtmRole {
                 memory.take_events();
             }
             servers.serve_pending(library, memory.as_mut(), &mut stats)?;
+            // A subscriber that came since gets the history sample now.
+            if let Some(about) = about_publisher
+                && let Err(e) = about.update_connections()
+            {
+                tracing::warn!("ltm: ltm/about: {e}");
+            }
             // Returns on a wake-up, after IDLE_WAKE, or when a signal interrupts it.
             waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, IDLE_WAKE)

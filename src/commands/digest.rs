@@ -6,22 +6,13 @@
 //! streams depends on when a reader looked, not on what was decided). The hash is
 //! 64-bit FNV-1a over one canonical line per message: ten lines of code, stable
 //! across Rust versions and platforms, and this is a fingerprint, not a
-//! security property, so no hashing crate is pulled in for it.
+//! security property, so no hashing crate is pulled in for it (the LTM's
+//! library digest uses the same function).
 
 use serde_json::{Value as Json, json};
 use spoac_ipc_schema::{CeaCommand, CeaEvent, CeaEventKind, PlannerEvent};
 
-const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-const FNV_PRIME: u64 = 0x0100_0000_01b3;
-
-/// 64-bit FNV-1a, continued from `hash`.
-fn fnv1a(mut hash: u64, bytes: &[u8]) -> u64 {
-    for byte in bytes {
-        hash ^= u64::from(*byte);
-        hash = hash.wrapping_mul(FNV_PRIME);
-    }
-    hash
-}
+use spoac_ipc_schema::library::{fnv1a, fnv1a_start};
 
 /// One stream's running hash and count.
 #[derive(Debug, Clone, Copy)]
@@ -31,7 +22,7 @@ struct Stream {
 }
 
 impl Stream {
-    const EMPTY: Stream = Stream { hash: FNV_OFFSET, count: 0 };
+    const EMPTY: Stream = Stream { hash: fnv1a_start(), count: 0 };
 
     fn add(&mut self, line: &str) {
         self.hash = fnv1a(self.hash, line.as_bytes());
@@ -97,7 +88,7 @@ impl Digest {
 
     /// The combined digest, hex.
     pub fn hex(&self) -> String {
-        let mut hash = FNV_OFFSET;
+        let mut hash = fnv1a_start();
         for stream in [self.cea_events, self.cea_commands, self.planner_events] {
             hash = fnv1a(hash, &stream.hash.to_le_bytes());
             hash = fnv1a(hash, &stream.count.to_le_bytes());
@@ -122,13 +113,6 @@ impl Digest {
 mod tests {
     use super::*;
     use spoac_ipc_schema::{CeaCommandKind, OacInstance};
-
-    #[test]
-    fn fnv1a_matches_the_published_test_vectors() {
-        assert_eq!(fnv1a(FNV_OFFSET, b""), 0xcbf2_9ce4_8422_2325);
-        assert_eq!(fnv1a(FNV_OFFSET, b"a"), 0xaf63_dc4c_8601_ec8c);
-        assert_eq!(fnv1a(FNV_OFFSET, b"foobar"), 0x8594_4171_f739_67e8);
-    }
 
     #[test]
     fn the_digest_follows_what_was_decided_not_when() {

@@ -22,13 +22,19 @@ pub struct LtmArgs {
     /// The run's name in the episode file (default: `<group>@<unix ms>.<pid>`).
     #[arg(long, requires = "episodes")]
     run: Option<String>,
+    /// An LTM replica on an offboard planner's host (launch/offboard.toml): it
+    /// serves the library there but does not publish `ltm/about`, which on that
+    /// host is the robot's LTM's, mirrored by `spoac link`; the planner checks
+    /// that the two digests agree.
+    #[arg(long)]
+    replica: bool,
 }
 
 /// Runs `spoac ltm`. Prints one `ltm ready: …` line on stdout once it serves.
 pub fn run(args: LtmArgs) -> anyhow::Result<ExitCode> {
     match spoac_roles::run::<LtmRole>(
         &args.group.group,
-        LtmOptions { library: args.library, episodes: args.episodes, run: args.run },
+        LtmOptions { library: args.library, episodes: args.episodes, run: args.run, replica: args.replica },
     ) {
         Ok(_) => Ok(ExitCode::SUCCESS),
         Err(error) => match error.role_error() {

@@ -36,6 +36,11 @@ pub struct PlannerArgs {
     /// one: `spoac ltm --episodes`); `off` costs every step the same.
     #[arg(long, value_enum, default_value_t = StepCostsArg::Episodes)]
     step_costs: StepCostsArg,
+    /// The LTM on this host is a replica (`spoac ltm --replica`, launch/offboard.toml):
+    /// wait up to --ltm-timeout-s for the robot's `ltm/about` (brought by `spoac
+    /// link`) and refuse to start unless both serve the same library.
+    #[arg(long)]
+    ltm_replica: bool,
 }
 
 /// `--step-costs`.
@@ -59,6 +64,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<ExitCode> {
         ltm_timeout: Duration::from_secs_f64(args.ltm_timeout_s),
         clock: args.clock.clock,
         step_costs: args.step_costs == StepCostsArg::Episodes,
+        ltm_replica: args.ltm_replica,
     };
     spoac_roles::run::<PlannerRole>(&args.group.group, options)?;
     Ok(ExitCode::SUCCESS)

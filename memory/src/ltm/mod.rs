@@ -301,6 +301,19 @@ impl Library {
             },
             // The library keeps no episodes; `spoac ltm --episodes` answers this itself.
             LtmRequest::GetReliability => LtmResponse::Reliability { recording: false, rows: Vec::new() },
+            LtmRequest::GetDigest => LtmResponse::Digest(self.about()),
+        }
+    }
+
+    /// What this library is: its digest ([`spoac_ipc_schema::library`]) and size.
+    pub fn about(&self) -> spoac_ipc_schema::LtmAbout {
+        spoac_ipc_schema::LtmAbout {
+            digest: spoac_ipc_schema::library::library_digest(
+                self.oacs.iter().map(|o| &o.definition),
+                self.scenarios.iter().map(|s| &s.1),
+            ),
+            oacs: u32::try_from(self.oacs.len()).unwrap_or(u32::MAX),
+            scenarios: u32::try_from(self.scenarios.len()).unwrap_or(u32::MAX),
         }
     }
 

@@ -770,3 +770,18 @@ fn a_malformed_sequence_entry_is_reported_at_its_column() {
         assert!(loaded.library.action("open-door").is_some(), "{entry:?}: the good document still loads");
     }
 }
+
+#[test]
+fn the_digest_covers_what_a_library_serves_and_not_how_its_files_are_laid_out() {
+    let digest = |text: &str| {
+        let library = Library::from_texts("lib", &[("lib/oacs/walk.json", text)]).into_clean().unwrap();
+        library.about()
+    };
+    let laid_out = digest(WALK_OAC);
+    let compact: String = WALK_OAC.lines().map(str::trim).collect();
+    assert_eq!(digest(&compact), laid_out, "one line instead of nine");
+    assert_eq!((laid_out.oacs, laid_out.scenarios), (1, 0));
+    let renamed =
+        WALK_OAC.replace(r#"["destination"]"#, r#"["target"]"#).replace("\"destination\": {", "\"target\": {");
+    assert_ne!(digest(&renamed).digest, laid_out.digest, "a parameter renamed");
+}

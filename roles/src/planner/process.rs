@@ -2,7 +2,7 @@
 
 use core::sync::atomic::{AtomicBool, Ordering};
 use std::rc::Rc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use spoac_ipc_schema::docs::{
     self, ActionDefinition, LtmRequest, LtmResponse, PlannerDefinitionsRequest, PlannerDefinitionsResponse,
@@ -12,7 +12,7 @@ use spoac_ipc_schema::ltm_client::{LtmQueryError, ask_ltm, get_scenario};
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
     CeaCommand, CeaEvent, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, ClockKind, ClockMismatch, ClockPhase, InPlace,
-    PlanCommand, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse, PortError, RpcServer, StmSnapshot,
+    LtmAbout, PlanCommand, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse, PortError, RpcServer, StmSnapshot,
     TopicPublisher, TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place,
 };
 use spoac_planner::SearchConfig;
@@ -48,6 +48,73 @@ pub struct PlannerOptions {
     pub clock: ClockKind,
     /// Cost steps by the episodic memory, if the LTM keeps one.
     pub step_costs: bool,
+    /// The LTM on this host is a replica (`spoac ltm --replica`, an offboard
+    /// planner): wait for the robot's `ltm/about` and refuse to start unless the
+    /// replica serves the same library. Without it the planner still compares
+    /// the two when an `ltm/about` is already there.
+    pub ltm_replica: bool,
+}
+
+/// The library the planner's LTM serves against the one `ltm/about` names.
+pub fn check_library(transport: &Transport, replica: bool, timeout: Duration) -> Result<(), PlannerError> {
+    let local = match ask_ltm(transport, &LtmRequest::GetDigest, timeout) {
+        Ok(LtmResponse::Digest(about)) => about,
+        Ok(other) => return Err(PlannerError::Library(LibraryMismatch::NoDigest(format!("{other:?}")))),
+        Err(e) => return Err(PlannerError::Library(LibraryMismatch::NoDigest(crate::error_chain(&e)))),
+    };
+    let about = transport.subscriber(&services::LTM_ABOUT)?;
+    let deadline = Instant::now() + if replica { timeout } else { Duration::ZERO };
+    let robot = loop {
+        match about.latest() {
+            Ok(Some(sample)) => break Some(*sample.payload()),
+            Ok(None) | Err(_) if Instant::now() < deadline => std::thread::sleep(LTM_ABOUT_POLL),
+            Ok(None) | Err(_) => break None,
+        }
+    };
+    match robot {
+        Some(robot) if robot.digest != local.digest => {
+            Err(PlannerError::Library(LibraryMismatch::Differs { local, robot, service: about.service().to_owned() }))
+        }
+        Some(_) => Ok(()),
+        None if replica => Err(PlannerError::Library(LibraryMismatch::NoRobot {
+            service: about.service().to_owned(),
+            waited: timeout,
+        })),
+        None => Ok(()),
+    }
+}
+
+/// How often a replica's planner looks for the robot's `ltm/about` at start.
+const LTM_ABOUT_POLL: Duration = Duration::from_millis(20);
+
+/// Why the planner refused its LTM's library.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LibraryMismatch {
+    /// The LTM did not say what library it serves.
+    #[error("the LTM on this host did not give its library digest: {0}")]
+    NoDigest(String),
+    /// The replica serves another library than the robot's LTM.
+    #[error(
+        "the LTM on this host serves library {:016x} ({} OACs, {} scenarios), the robot's LTM {:016x} ({} OACs, {} scenarios) ({service}): start the replica on the same library",
+        local.digest, local.oacs, local.scenarios, robot.digest, robot.oacs, robot.scenarios
+    )]
+    Differs {
+        /// What the LTM on this host serves.
+        local: LtmAbout,
+        /// What the robot's LTM serves.
+        robot: LtmAbout,
+        /// `ltm/about`.
+        service: String,
+    },
+    /// A replica's planner saw no robot LTM.
+    #[error("no robot LTM said what library it serves on {service} within {waited:?} (is the link up?)")]
+    NoRobot {
+        /// `ltm/about`.
+        service: String,
+        /// How long the planner waited.
+        waited: Duration,
+    },
 }
 
 /// Asks the LTM for its episode counts: `Some` when it records episodes.
@@ -88,6 +155,9 @@ pub enum PlannerError {
     /// The group runs on another clock.
     #[error(transparent)]
     Clock(#[from] ClockMismatch),
+    /// The LTM on the planner's host serves another library than the robot's.
+    #[error(transparent)]
+    Library(LibraryMismatch),
     /// The waitset over the planner's listeners could not be created.
     #[error("cannot create the planner's waitset")]
     WaitSetCreate(#[source] WaitSetCreateError),
@@ -235,6 +305,7 @@ impl Role for PlannerRole {
     fn open(options: PlannerOptions, transport: &Transport) -> Result<PlannerRole, PlannerError> {
         crate::clock::check_group_clock(transport, "planner", options.clock)?;
         let (scenario, actions) = fetch_scenario(transport, &options.scenario, options.ltm_timeout)?;
+        check_library(transport, options.ltm_replica, options.ltm_timeout)?;
         let mut core = PlannerCore::new(scenario, actions, options.policy, options.search.clone())?;
         if options.step_costs
             && let Some(costs) = fetch_step_costs(transport, options.ltm_timeout)

@@ -65,4 +65,6 @@ pub enum Command {
     Trim(commands::trim::TrimArgs),
     /// The episodic memory: every OAC that ended, its success rates and problematic transitions.
     Episodes(commands::episodes::EpisodesArgs),
+    /// Role: carry a group's services to its other host (the planner off the robot), over Zenoh.
+    Link(commands::link::LinkArgs),
 }

@@ -71,13 +71,15 @@ pub enum GroupRole {
     Planner,
     /// The recorder (`spoac record`): every service into an MCAP file.
     Record,
+    /// The link to the group's other host (`spoac link`).
+    Link,
 }
 
 impl GroupRole {
     /// Every role, in the order a group usually starts them (a recorder first, so
     /// that it sees the group from its first message).
-    pub const ALL: [GroupRole; 5] =
-        [GroupRole::Record, GroupRole::Ltm, GroupRole::Sim, GroupRole::Executive, GroupRole::Planner];
+    pub const ALL: [GroupRole; 6] =
+        [GroupRole::Record, GroupRole::Ltm, GroupRole::Sim, GroupRole::Executive, GroupRole::Planner, GroupRole::Link];
     /// The four roles of a robot's group, without which it does no task.
     pub const ROBOT: [GroupRole; 4] = [GroupRole::Ltm, GroupRole::Sim, GroupRole::Executive, GroupRole::Planner];
 
@@ -89,6 +91,7 @@ impl GroupRole {
             GroupRole::Executive => Role::Executive.as_str(),
             GroupRole::Planner => Role::Planner.as_str(),
             GroupRole::Record => Role::Recorder.as_str(),
+            GroupRole::Link => Role::Link.as_str(),
         }
     }
 

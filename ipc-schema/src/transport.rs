@@ -248,14 +248,30 @@ pub fn validate_group(group: &str) -> Result<(), TransportError> {
 /// A service kept open by [`Transport::hold`].
 pub struct Held {
     service: String,
+    pubsub_hash: iceoryx2::service::service_hash::ServiceHash,
     _pubsub: Box<dyn core::any::Any>,
-    _wake: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
+    wake: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
 }
 
 impl Held {
     /// The full service name.
     pub fn service(&self) -> &str {
         &self.service
+    }
+
+    /// The iceoryx2 hashes of the publish-subscribe service and of its wake event.
+    pub fn hashes(&self) -> [iceoryx2::service::service_hash::ServiceHash; 2] {
+        use iceoryx2::service::port_factory::PortFactory as _;
+        [self.pubsub_hash, *self.wake.service_hash()]
+    }
+
+    /// A listener on the service's wake event: notified whenever a publisher
+    /// of the group sends on it.
+    pub fn wake_listener(&self) -> Result<Listener<Ipc>, TransportError> {
+        self.wake.listener_builder().create().map_err(|e| TransportError::Open {
+            service: format!("{} (wake listener)", self.service),
+            message: format!("{e:?}"),
+        })
     }
 }
 
@@ -323,9 +339,10 @@ impl Transport {
     /// mirror it created itself would have iceoryx2's defaults, which the
     /// group's processes could not open).
     pub fn hold<T: Debug + ZeroCopySend + 'static>(&self, topic: &Topic<T>) -> Result<Held, TransportError> {
+        use iceoryx2::service::port_factory::PortFactory as _;
         let (full, name, factory) = self.pubsub(topic)?;
         let wake = self.wake_service(&full, &name)?;
-        Ok(Held { service: full, _pubsub: Box::new(factory), _wake: wake })
+        Ok(Held { service: full, pubsub_hash: *factory.service_hash(), _pubsub: Box::new(factory), wake })
     }
 
     fn name(&self, path: &str) -> Result<(String, ServiceName), TransportError> {

@@ -34,6 +34,11 @@ use crate::role::Role;
 /// Longest sleep between two looks at the stop flag when no request comes.
 pub const IDLE_WAKE: Duration = Duration::from_millis(100);
 
+/// How often the LTM says again on `ltm/about` what library it serves. History
+/// reaches a late subscriber on this host, but not across a link: a planner's
+/// host that connects later gets the next sample.
+pub const ABOUT_PERIOD: Duration = Duration::from_secs(1);
+
 /// What `spoac ltm` was asked to serve.
 #[derive(Debug, Clone, Default)]
 pub struct LtmOptions {
@@ -447,7 +452,8 @@ impl Role for LtmRole {
     }
 
     fn serve(mut self, stop: &AtomicBool) -> Result<ServiceStats, LtmError> {
-        let LtmRole { library, servers, waitset, memory, about_publisher, .. } = &mut self;
+        let LtmRole { library, servers, waitset, memory, about_publisher, about, .. } = &mut self;
+        let self_about = *about;
         let _query_guard = waitset
             .attach_notification(servers.query.listener())
             .map_err(|source| LtmError::WaitSetAttach { service: servers.query.service().to_owned(), source })?;
@@ -455,6 +461,7 @@ impl Role for LtmRole {
             .attach_notification(servers.config.listener())
             .map_err(|source| LtmError::WaitSetAttach { service: servers.config.service().to_owned(), source })?;
         let mut stats = ServiceStats::default();
+        let mut next_about = std::time::Instant::now() + ABOUT_PERIOD;
         while !stop.load(Ordering::SeqCst) {
             servers.clear_wakeups();
             // Events first: a configuration answered now belongs to an OAC that
@@ -463,11 +470,18 @@ impl Role for LtmRole {
                 memory.take_events();
             }
             servers.serve_pending(library, memory.as_mut(), &mut stats)?;
-            // A subscriber that came since gets the history sample now.
-            if let Some(about) = about_publisher
-                && let Err(e) = about.update_connections()
-            {
-                tracing::warn!("ltm: ltm/about: {e}");
+            // A subscriber that came since gets the history sample now, and
+            // every ABOUT_PERIOD the sample again (for the other host's).
+            if let Some(about) = about_publisher {
+                let sent = if std::time::Instant::now() >= next_about {
+                    next_about += ABOUT_PERIOD;
+                    about.publish(self_about).map(|_| ())
+                } else {
+                    about.update_connections()
+                };
+                if let Err(e) = sent {
+                    tracing::warn!("ltm: ltm/about: {e}");
+                }
             }
             // Returns on a wake-up, after IDLE_WAKE, or when a signal interrupts it.
             waitset

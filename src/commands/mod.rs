@@ -8,6 +8,7 @@ pub mod executive;
 pub mod goal;
 pub mod handoff_latency;
 pub mod inspect;
+pub mod link;
 pub mod logs;
 pub mod ltm;
 pub mod monitor;
@@ -57,6 +58,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::View(args) => view::run(args),
         Command::Trim(args) => trim::run(args),
         Command::Episodes(args) => episodes::run(args),
+        Command::Link(args) => link::run(args),
     }
 }
 

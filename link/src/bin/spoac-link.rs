@@ -1,0 +1,91 @@
+//! `spoac-link`: the link role's own binary, so that `spoac` itself does not
+//! link Zenoh. `spoac link …` runs it (it sits next to `spoac`), and so does a
+//! launch file's `role = "link"` process.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{ArgGroup, Parser};
+use spoac_link::{DEFAULT_POLL, Endpoint, LinkOptions, LinkRole, Locator, allowed_services};
+
+/// One group's services across two hosts, over iceoryx2's tunnel and its
+/// Zenoh carrier: run one on each host, one listening and one connecting.
+#[derive(Debug, Parser)]
+#[command(name = "spoac link", version)]
+#[command(group(ArgGroup::new("endpoint").required(true).args(["listen", "connect"])))]
+struct Args {
+    /// Process group whose services to carry (the same name on both hosts).
+    #[arg(long, default_value = "default", env = "SPOAC_GROUP")]
+    group: String,
+    /// Wait for the other host on this address (`tcp/0.0.0.0:7447`).
+    #[arg(long, value_name = "tcp/ADDR:PORT")]
+    listen: Option<Locator>,
+    /// Connect to the other host's link (`tcp/10.0.0.1:7447`); retried in the
+    /// background while it is not reachable, and the group does not wait for it.
+    #[arg(long, value_name = "tcp/HOST:PORT")]
+    connect: Option<Locator>,
+    /// The services to carry, comma-separated (default: every one that crosses
+    /// hosts: cea/snapshot, cea/events, cea/commands, cea/stats, plan/commands,
+    /// plan/events, ltm/about).
+    #[arg(long, value_delimiter = ',')]
+    services: Vec<String>,
+    /// How often to look for services that came or went, in milliseconds.
+    #[arg(long, default_value_t = DEFAULT_POLL.as_millis() as u64)]
+    poll_ms: u64,
+    /// A Zenoh configuration file to start from (the endpoint, the peer mode and
+    /// no multicast scouting are set over it).
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<PathBuf>,
+    /// More log output on stderr (-v info, -vv debug). `SPOAC_LOG` overrides.
+    #[arg(short, long, action = clap::ArgAction::Count)]
+    verbose: u8,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    init_tracing(args.verbose);
+    // iceoryx2's (and its link's) own log: warnings, or `IOX2_LOG_LEVEL`.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Warn);
+    let endpoint = match (args.listen, args.connect) {
+        (Some(locator), None) => Endpoint::Listen(locator),
+        (None, Some(locator)) => Endpoint::Connect(locator),
+        _ => unreachable!("clap requires exactly one of --listen and --connect"),
+    };
+    let options = match allowed_services(&args.services) {
+        Ok(services) => LinkOptions {
+            endpoint,
+            services,
+            poll: std::time::Duration::from_millis(args.poll_ms.max(1)),
+            zenoh_config: args.zenoh_config,
+        },
+        Err(e) => {
+            eprintln!("spoac link: error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match spoac_roles::run::<LinkRole>(&args.group, options) {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(error) => {
+            let mut message = error.to_string();
+            let mut source = std::error::Error::source(&error);
+            while let Some(cause) = source {
+                message.push_str(": ");
+                message.push_str(&cause.to_string());
+                source = cause.source();
+            }
+            eprintln!("spoac link: error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn init_tracing(verbose: u8) {
+    use tracing_subscriber::EnvFilter;
+    let default = match verbose {
+        0 => "warn,spoac_link=info",
+        1 => "info",
+        _ => "debug",
+    };
+    let filter = EnvFilter::try_from_env("SPOAC_LOG").unwrap_or_else(|_| EnvFilter::new(default));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
+}

@@ -1,0 +1,354 @@
+//! `spoac link`: one group's services across two hosts, over iceoryx2's own
+//! link — `iceoryx2-link` with the tunnel backend (`iceoryx2-link-tunnel`) and
+//! its Zenoh carrier (`iceoryx2-integrations-zenoh-link-carrier`). SPOAC writes
+//! no network transport of its own.
+//!
+//! A link runs on each host of the group (`launch/robot.toml`,
+//! `launch/offboard.toml`). Each exports its host's publishers of the services
+//! it is allowed to carry and mirrors the other host's, so that a planner on
+//! one host reads the snapshots of an executive on the other through its usual
+//! `cea/snapshot` subscriber:
+//!
+//! * **Only an allowlist crosses**: [`CROSS_HOST_PATHS`] by default, or the
+//!   subset `--services` names. Each is a publish-subscribe service and its wake
+//!   event of the same name; request-response is not carried by the tunnel, so
+//!   the planner's LTM queries go to a replica on its own host.
+//! * **SPOAC's settings, not the tunnel's**: a service the tunnel finds only on
+//!   the other host it would create here with iceoryx2's defaults, which the
+//!   group's processes (history, buffers, nodes) could not open. The link opens
+//!   every allowed service itself first with the group's settings
+//!   ([`Transport::hold`]), so on both hosts it is a local service the tunnel
+//!   exports, with the same types, and the samples meet.
+//! * **Woken, not polling**: the link waits on the wake events of its services
+//!   (a local publisher sent), on the tunnel's own listener (the peer sent), and
+//!   every `--poll` for discovery.
+//! * **Another schema version is refused**: payload type names carry the schema
+//!   version, the tunnel keys each service's channel by its types, so no sample
+//!   of a disputed service is exchanged; the link names the services whose types
+//!   differ on the other host ([`LinkRole`]'s log and its summary).
+
+mod endpoint;
+
+use core::sync::atomic::{AtomicBool, Ordering};
+use core::time::Duration;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use iceoryx2::node::NodeBuilder;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::{CallbackProgression, NodeName, SignalHandlingMode, WaitSetBuilder};
+use iceoryx2::service::ipc;
+use iceoryx2::service::service_hash::ServiceHash;
+use iceoryx2_integrations_zenoh_link_carrier::ZenohCarrier;
+use iceoryx2_link::Link;
+use iceoryx2_link_backend::WakeService;
+use iceoryx2_link_tunnel::Tunnel;
+use spoac_ipc_schema::services::{self, CROSS_HOST_PATHS};
+use spoac_ipc_schema::{Held, Transport, TransportError};
+use spoac_roles::Role;
+
+pub use endpoint::{Endpoint, EndpointError, Locator};
+
+/// How often the link looks for services that came or went, by default.
+pub const DEFAULT_POLL: Duration = Duration::from_millis(100);
+
+/// What `spoac link` was asked to do.
+#[derive(Debug, Clone)]
+pub struct LinkOptions {
+    /// Listen for, or connect to, the other host.
+    pub endpoint: Endpoint,
+    /// The service paths to carry (each in [`CROSS_HOST_PATHS`]).
+    pub services: Vec<&'static str>,
+    /// Discovery period (and the longest sleep).
+    pub poll: Duration,
+    /// A Zenoh configuration file to start from (the endpoint and the mode are
+    /// set over it); `None` = Zenoh's defaults.
+    pub zenoh_config: Option<PathBuf>,
+}
+
+/// The services `names` asks for: each a path of [`CROSS_HOST_PATHS`]; an
+/// empty list means all of them.
+pub fn allowed_services(names: &[String]) -> Result<Vec<&'static str>, LinkError> {
+    if names.is_empty() {
+        return Ok(CROSS_HOST_PATHS.to_vec());
+    }
+    let mut chosen = Vec::with_capacity(names.len());
+    for name in names {
+        let Some(path) = CROSS_HOST_PATHS.iter().find(|p| **p == name.as_str()) else {
+            let why = if services::ALL_PATHS.contains(&name.as_str()) {
+                "is not one a link carries (request-response, or it belongs to one host)"
+            } else {
+                "is not a service of a SPOAC group"
+            };
+            return Err(LinkError::Service { name: name.clone(), why, allowed: CROSS_HOST_PATHS.join(", ") });
+        };
+        if !chosen.contains(path) {
+            chosen.push(*path);
+        }
+    }
+    Ok(chosen)
+}
+
+/// The link could not start, or its waitset failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LinkError {
+    /// A `--services` entry the link cannot carry.
+    #[error("--services: {name:?} {why}; a link carries {allowed}")]
+    Service {
+        /// The name given.
+        name: String,
+        /// Why not.
+        why: &'static str,
+        /// What it can carry.
+        allowed: String,
+    },
+    /// Opening a service or the link's node failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// The Zenoh configuration could not be read or set.
+    #[error("the Zenoh configuration: {0}")]
+    ZenohConfig(String),
+    /// The Zenoh session could not be opened (a listen address in use or not
+    /// on this host).
+    #[error("cannot open the Zenoh session {endpoint}: {message}")]
+    Session {
+        /// Where.
+        endpoint: Endpoint,
+        /// What Zenoh said.
+        message: String,
+    },
+    /// The tunnel's carrier could not be created on the session.
+    #[error("cannot create the tunnel's Zenoh carrier: {0}")]
+    Carrier(String),
+    /// The link's own iceoryx2 node.
+    #[error("cannot create the link's node: {0}")]
+    Node(String),
+    /// Its waitset.
+    #[error("the link's waitset: {0}")]
+    WaitSet(String),
+}
+
+/// What a link did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct LinkSummary {
+    /// Wake-ups that moved what was pending.
+    pub propagations: u64,
+    /// Discovery rounds.
+    pub discoveries: u64,
+    /// Rounds in which discovery or propagation reported an error.
+    pub errors: u64,
+    /// Services (of the allowlist) bridged to the peer at the end.
+    pub bridged: usize,
+    /// Times the peer came (a Zenoh session to it opened).
+    pub peer_connections: u64,
+}
+
+impl core::fmt::Display for LinkSummary {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "{} propagations, {} discoveries, {} rounds with errors, {} services bridged, the peer came {} time(s)",
+            self.propagations, self.discoveries, self.errors, self.bridged, self.peer_connections
+        )
+    }
+}
+
+type ZenohLink = Link<ipc::Service, Tunnel<ZenohCarrier>>;
+
+/// The `spoac link` process.
+pub struct LinkRole {
+    link: ZenohLink,
+    session: zenoh::Session,
+    /// The allowed services, kept open with the group's settings.
+    held: Vec<Held>,
+    /// What wakes the link (taken by `serve`).
+    wakes: Option<Wakes>,
+    endpoint: Endpoint,
+    group: String,
+    poll: Duration,
+    summary: LinkSummary,
+    peers: usize,
+}
+
+impl core::fmt::Debug for LinkRole {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("LinkRole")
+            .field("group", &self.group)
+            .field("endpoint", &self.endpoint)
+            .field("held", &self.held)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The listeners the link waits on.
+struct Wakes {
+    /// The allowed services' wake events: a local publisher sent.
+    services: Vec<Listener<ipc::Service>>,
+    /// The tunnel's own wake: the peer sent.
+    tunnel: Listener<WakeService>,
+}
+
+impl Wakes {
+    /// Reads every pending notification, so that the next wait sleeps.
+    fn drain(&self) {
+        let _ = self.tunnel.try_wait(|_| {});
+        for wake in &self.services {
+            let _ = wake.try_wait(|_| {});
+        }
+    }
+}
+
+/// Opens `path` (one of [`CROSS_HOST_PATHS`]) with its type and the group's settings.
+fn hold(transport: &Transport, path: &str) -> Result<Held, TransportError> {
+    use services::*;
+    match path {
+        p if p == CEA_SNAPSHOT.path => transport.hold(&CEA_SNAPSHOT),
+        p if p == CEA_EVENTS.path => transport.hold(&CEA_EVENTS),
+        p if p == CEA_COMMANDS.path => transport.hold(&CEA_COMMANDS),
+        p if p == CEA_STATS.path => transport.hold(&CEA_STATS),
+        p if p == PLAN_COMMANDS.path => transport.hold(&PLAN_COMMANDS),
+        p if p == PLAN_EVENTS.path => transport.hold(&PLAN_EVENTS),
+        p if p == LTM_ABOUT.path => transport.hold(&LTM_ABOUT),
+        other => unreachable!("{other} is checked against CROSS_HOST_PATHS by allowed_services"),
+    }
+}
+
+/// Zenoh's configuration for `endpoint`: a peer that listens or connects
+/// there and nowhere else, without multicast scouting (the other host is
+/// named, not discovered).
+fn zenoh_config(options: &LinkOptions) -> Result<zenoh::Config, LinkError> {
+    let mut config = match &options.zenoh_config {
+        Some(path) => zenoh::Config::from_file(path)
+            .map_err(|e| LinkError::ZenohConfig(format!("cannot read {}: {e}", path.display())))?,
+        None => zenoh::Config::default(),
+    };
+    let json = |locator: &Locator| format!("[\"{locator}\"]");
+    let (listen, connect) = match &options.endpoint {
+        Endpoint::Listen(locator) => (json(locator), "[]".to_owned()),
+        Endpoint::Connect(locator) => ("[]".to_owned(), json(locator)),
+    };
+    for (key, value) in [
+        ("mode", "\"peer\"".to_owned()),
+        ("scouting/multicast/enabled", "false".to_owned()),
+        ("listen/endpoints", listen),
+        ("connect/endpoints", connect),
+    ] {
+        config.insert_json5(key, &value).map_err(|e| LinkError::ZenohConfig(format!("{key} = {value}: {e}")))?;
+    }
+    Ok(config)
+}
+
+impl Role for LinkRole {
+    const NAME: &'static str = "link";
+    const TRANSPORT: spoac_ipc_schema::Role = spoac_ipc_schema::Role::Link;
+    type Options = LinkOptions;
+    type Summary = LinkSummary;
+    type Error = LinkError;
+
+    fn open(options: LinkOptions, transport: &Transport) -> Result<LinkRole, LinkError> {
+        let group = transport.group().to_owned();
+        let held = options.services.iter().map(|path| hold(transport, path)).collect::<Result<Vec<_>, _>>()?;
+        let wakes = held.iter().map(Held::wake_listener).collect::<Result<Vec<_>, _>>()?;
+        let names: Vec<String> = held.iter().map(|h| h.service().to_owned()).collect();
+
+        let config = zenoh_config(&options)?;
+        let session = zenoh::Wait::wait(zenoh::open(config))
+            .map_err(|e| LinkError::Session { endpoint: options.endpoint.clone(), message: e.to_string() })?;
+        let carrier = ZenohCarrier::open(session.clone()).map_err(|e| LinkError::Carrier(format!("{e:?}")))?;
+        // The link's own node: the services are held by the transport's, so the
+        // tunnel sees them offered by another node and exports them.
+        let node_name = NodeName::new(&format!("spoac/{group}/link-tunnel")).map_err(|e| LinkError::Node(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .name(&node_name)
+            .create::<ipc::Service>()
+            .map_err(|e| LinkError::Node(format!("{e:?}")))?;
+        let mut link = Link::new(node, Tunnel::new(carrier, iceoryx2::config::Config::global_config()))
+            .with_filter(move |name| names.iter().any(|n| n == name.as_str()));
+        let tunnel_wake = link.listener().map_err(|e| LinkError::WaitSet(format!("the tunnel's listener: {e:?}")))?;
+        Ok(LinkRole {
+            link,
+            session,
+            held,
+            wakes: Some(Wakes { services: wakes, tunnel: tunnel_wake }),
+            endpoint: options.endpoint,
+            group,
+            poll: options.poll,
+            summary: LinkSummary::default(),
+            peers: 0,
+        })
+    }
+
+    fn ready_detail(&self) -> String {
+        let services: Vec<&str> =
+            self.held.iter().map(|h| h.service().rsplit_once(&format!("{}/", self.group)).map_or("?", |s| s.1)).collect();
+        format!(
+            "group {}, {} (Zenoh peer {}), {} services: {}",
+            self.group,
+            self.endpoint,
+            self.session.zid(),
+            services.len(),
+            services.join(", ")
+        )
+    }
+
+    fn serve(mut self, stop: &AtomicBool) -> Result<LinkSummary, LinkError> {
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| LinkError::WaitSet(format!("{e:?}")))?;
+        let attach_error = |e| LinkError::WaitSet(format!("attaching a listener: {e:?}"));
+        let wakes = self.wakes.take().ok_or_else(|| LinkError::WaitSet("served twice".to_owned()))?;
+        let mut guards = Vec::with_capacity(wakes.services.len() + 1);
+        guards.push(waitset.attach_notification(&wakes.tunnel).map_err(attach_error)?);
+        for wake in &wakes.services {
+            guards.push(waitset.attach_notification(wake).map_err(attach_error)?);
+        }
+        let mut next_discovery = Instant::now();
+        while !stop.load(Ordering::SeqCst) {
+            wakes.drain();
+            if Instant::now() >= next_discovery {
+                self.discover();
+                next_discovery = Instant::now() + self.poll;
+            }
+            if let Err(e) = self.link.propagate() {
+                self.summary.errors += 1;
+                tracing::debug!("link: propagation: {e}");
+            }
+            self.summary.propagations += 1;
+            let left = next_discovery.saturating_duration_since(Instant::now());
+            waitset
+                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, left)
+                .map_err(|e| LinkError::WaitSet(format!("{e:?}")))?;
+        }
+        drop(guards);
+        self.summary.bridged = self.bridged();
+        Ok(self.summary)
+    }
+}
+
+impl LinkRole {
+    /// One discovery round, and what changed about the peer.
+    fn discover(&mut self) {
+        self.summary.discoveries += 1;
+        if let Err(e) = self.link.discover() {
+            self.summary.errors += 1;
+            tracing::warn!("link: discovery: {e}");
+        }
+        let peers = zenoh::Wait::wait(self.session.info().peers_zid()).count();
+        if peers > self.peers {
+            self.summary.peer_connections += 1;
+            tracing::info!("link: the other host is connected ({})", self.endpoint);
+        } else if peers < self.peers {
+            tracing::warn!("link: the other host is gone ({}); retrying", self.endpoint);
+        }
+        self.peers = peers;
+    }
+
+    /// Allowed services bridged to the other host now.
+    fn bridged(&self) -> usize {
+        let bridged = |hash: &ServiceHash| self.link.bridges().contains(hash);
+        self.held.iter().filter(|h| h.hashes().iter().all(bridged)).count()
+    }
+}

@@ -21,7 +21,7 @@ const LIBRARIES: [&str; 10] = [
     "spoac-view",
     "spoac-episodes",
 ];
-const TOOLS: [&str; 6] = ["spoac-roles", "spoac-group", "spoac-bench", "spoac-soak", "spoac-record", "spoac"];
+const TOOLS: [&str; 7] = ["spoac-roles", "spoac-group", "spoac-bench", "spoac-soak", "spoac-record", "spoac-link", "spoac"];
 
 /// Package name → names of its normal (not dev, not build) dependencies, for
 /// every package Cargo resolved.
@@ -167,6 +167,18 @@ fn libraries_never_depend_on_roles_or_tools() {
     // contracts links iceoryx2 directly.
     for library in LIBRARIES.iter().filter(|l| **l != "spoac-ipc-schema") {
         assert!(!graph.direct(library).contains("iceoryx2"), "{library} depends on iceoryx2 directly");
+    }
+}
+
+#[test]
+fn only_the_link_links_zenoh() {
+    let graph = Graph::get();
+    assert!(graph.closure("spoac-link").contains("zenoh"), "the link runs over Zenoh");
+    for package in LIBRARIES.iter().chain(TOOLS.iter().filter(|t| **t != "spoac-link")) {
+        assert!(
+            !graph.closure(package).contains("zenoh"),
+            "{package} links Zenoh: it belongs to spoac-link alone (most of a clean build's time)"
+        );
     }
 }
 

@@ -258,7 +258,8 @@ impl Role for LinkRole {
         let carrier = ZenohCarrier::open(session.clone()).map_err(|e| LinkError::Carrier(format!("{e:?}")))?;
         // The link's own node: the services are held by the transport's, so the
         // tunnel sees them offered by another node and exports them.
-        let node_name = NodeName::new(&format!("spoac/{group}/link-tunnel")).map_err(|e| LinkError::Node(format!("{e:?}")))?;
+        let node_name =
+            NodeName::new(&format!("spoac/{group}/link-tunnel")).map_err(|e| LinkError::Node(format!("{e:?}")))?;
         let node = NodeBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .name(&node_name)
@@ -281,8 +282,11 @@ impl Role for LinkRole {
     }
 
     fn ready_detail(&self) -> String {
-        let services: Vec<&str> =
-            self.held.iter().map(|h| h.service().rsplit_once(&format!("{}/", self.group)).map_or("?", |s| s.1)).collect();
+        let services: Vec<&str> = self
+            .held
+            .iter()
+            .map(|h| h.service().rsplit_once(&format!("{}/", self.group)).map_or("?", |s| s.1))
+            .collect();
         format!(
             "group {}, {} (Zenoh peer {}), {} services: {}",
             self.group,

@@ -267,6 +267,11 @@ impl SimControl {
         Ok(SimControl { client: transport.byte_client(&SIM_CONTROL)?, group: transport.group().to_owned() })
     }
 
+    /// Sims that answer (0: no sim runs on this host).
+    pub fn servers(&self) -> usize {
+        self.client.servers()
+    }
+
     /// Sends `request` and waits for the answer at most `timeout`. Not resent: a
     /// reset must not happen twice because an answer was slow.
     pub fn ask(&self, request: &SimRequest, timeout: Duration) -> Result<SimResponse, SimControlError> {

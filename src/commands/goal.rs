@@ -6,9 +6,10 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use spoac_ipc_schema::docs::{GoalTemplate, ScenarioDefinition};
-use spoac_ipc_schema::{PlanCommand, PlanCommandKind, Role, Transport, services};
+use spoac_ipc_schema::docs::{GoalTemplate, ScenarioDefinition, SimRequest, SimResponse};
+use spoac_ipc_schema::{PlanCommand, PlanCommandKind, PlannerEventKind, Role, Transport, services};
 use spoac_planner::pks::substitute_placeholders;
+use spoac_roles::sim::SimControl;
 
 /// Arguments of `spoac goal`.
 #[derive(Debug, clap::Args)]
@@ -33,6 +34,14 @@ pub struct GoalArgs {
     /// A spoken-style command instead of flags, e.g. "bring cup1 and applejuice to the sideboard".
     #[arg(long)]
     pub text: Option<String>,
+    /// Wait until the planner says the goal is reached (or unreachable), then
+    /// check it in the simulated world when a sim runs on this host; exit 0 only
+    /// when it holds there (on two hosts: run it on the robot's).
+    #[arg(long)]
+    pub wait: bool,
+    /// How long `--wait` waits, in seconds.
+    #[arg(long, default_value_t = 300.0, requires = "wait")]
+    pub timeout_s: f64,
     /// Only set the goal; do not start planning.
     #[arg(long)]
     pub no_start: bool,
@@ -161,9 +170,64 @@ pub fn run(args: GoalArgs) -> anyhow::Result<ExitCode> {
     let transport = Transport::open(&args.group.group, Role::Cli)?;
     let scenario = fetch_scenario(&transport, &args.scenario, Duration::from_secs(5))?;
     let formula = goal_formula(&scenario, &args)?;
+    // Subscribed before the goal goes, so that no event of it is missed.
+    let events = transport.subscriber(&services::PLAN_EVENTS)?;
     send_goal(&transport, &formula, !args.no_start, Duration::from_secs(10))?;
     println!("goal sent to group {}: {formula}", args.group.group);
-    Ok(ExitCode::SUCCESS)
+    if !args.wait {
+        return Ok(ExitCode::SUCCESS);
+    }
+    let timeout = Duration::from_secs_f64(args.timeout_s);
+    let deadline = std::time::Instant::now() + timeout;
+    // Unreachable is not the end: the robot explores or waits for what it
+    // does not know yet (as under `spoac run`).
+    let mut unreachable = None;
+    loop {
+        match events.receive()? {
+            Some(event) if event.kind == PlannerEventKind::GoalReached => break,
+            Some(event) if event.kind == PlannerEventKind::GoalUnreachable => {
+                if unreachable.is_none() {
+                    println!("goal not reachable yet; the robot explores or waits: {}", event.text.as_str());
+                }
+                unreachable = Some(event.text.as_str().to_owned());
+            }
+            Some(_) => {}
+            None if std::time::Instant::now() >= deadline => {
+                println!("the planner did not reach the goal within {timeout:?}");
+                if let Some(why) = unreachable {
+                    println!("its last word: {why}");
+                }
+                return Ok(ExitCode::from(1));
+            }
+            None => {
+                events.wait(Duration::from_millis(100))?;
+            }
+        }
+    }
+    println!("the planner reached the goal");
+    // Let the last motor commands settle, as `spoac run` does.
+    std::thread::sleep(Duration::from_millis(300));
+    let sim = SimControl::open(&transport)?;
+    if sim.servers() == 0 {
+        println!("no sim answers sim/control on this host: the goal was not checked in the world");
+        return Ok(ExitCode::SUCCESS);
+    }
+    let truth = match sim.ask(&SimRequest::Truth, Duration::from_secs(10))? {
+        SimResponse::Truth { json, .. } => serde_json::from_str::<spoac_sim::GroundTruth>(&json)
+            .with_context(|| format!("the sim's ground truth {json:?}"))?,
+        other => bail!("the sim answered Truth with {other:?}"),
+    };
+    let world = super::world_check::check_goal(&truth, &formula)?;
+    for unchecked in &world.unchecked {
+        println!("not checked in the world: {unchecked}");
+    }
+    if world.problems.is_empty() {
+        println!("achieved in the simulated world: {} conjunct(s) hold", world.held.len());
+        Ok(ExitCode::SUCCESS)
+    } else {
+        println!("the planner believes the goal holds, but {}", world.problems.join("; "));
+        Ok(ExitCode::from(1))
+    }
 }
 
 #[cfg(test)]

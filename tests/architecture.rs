@@ -21,7 +21,8 @@ const LIBRARIES: [&str; 10] = [
     "spoac-view",
     "spoac-episodes",
 ];
-const TOOLS: [&str; 7] = ["spoac-roles", "spoac-group", "spoac-bench", "spoac-soak", "spoac-record", "spoac-link", "spoac"];
+const TOOLS: [&str; 7] =
+    ["spoac-roles", "spoac-group", "spoac-bench", "spoac-soak", "spoac-record", "spoac-link", "spoac"];
 
 /// Package name → names of its normal (not dev, not build) dependencies, for
 /// every package Cargo resolved.

@@ -27,7 +27,9 @@
 //!   of a disputed service is exchanged; the link names the services whose types
 //!   differ on the other host ([`LinkRole`]'s log and its summary).
 
+pub mod bench;
 mod endpoint;
+pub mod netns;
 
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;

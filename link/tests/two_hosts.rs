@@ -15,10 +15,8 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::{Duration, Instant};
 
-/// The robot's address inside the robot's namespace.
-const ROBOT_ADDRESS: &str = "10.77.0.1";
-/// The planner host's address inside its namespace.
-const OFFBOARD_ADDRESS: &str = "10.77.0.2";
+use spoac_link::netns::{self, Host, Hosts};
+
 /// The robot's address the shipped offboard launch file has, to be replaced.
 const SHIPPED_ROBOT_ADDRESS: &str = "192.168.1.20";
 /// How long a group may take to say it is up.
@@ -43,78 +41,20 @@ fn run(command: &mut Command) -> Output {
     command.output().unwrap_or_else(|e| panic!("{command:?}: {e}"))
 }
 
-fn ip(args: &[&str]) -> Result<(), String> {
-    let output = run(Command::new("ip").args(args));
-    if output.status.success() {
-        Ok(())
-    } else {
-        Err(format!("ip {}: {}", args.join(" "), String::from_utf8_lossy(&output.stderr).trim()))
-    }
-}
-
-/// Two network namespaces joined by a veth pair; removed, with every process
-/// in them, on drop.
-struct Hosts {
-    robot: String,
-    offboard: String,
-}
-
-impl Hosts {
-    /// Makes them, or says why it cannot.
-    fn make() -> Result<Hosts, String> {
-        let tag = std::process::id();
-        let hosts = Hosts { robot: format!("spoac-r{tag}"), offboard: format!("spoac-o{tag}") };
-        ip(&["netns", "add", &hosts.robot])?;
-        ip(&["netns", "add", &hosts.offboard])?;
-        let (robot_end, offboard_end) = (format!("spr{tag}"), format!("spo{tag}"));
-        ip(&["link", "add", &robot_end, "type", "veth", "peer", "name", &offboard_end])?;
-        ip(&["link", "set", &robot_end, "netns", &hosts.robot])?;
-        ip(&["link", "set", &offboard_end, "netns", &hosts.offboard])?;
-        for (ns, dev, address) in
-            [(&hosts.robot, &robot_end, ROBOT_ADDRESS), (&hosts.offboard, &offboard_end, OFFBOARD_ADDRESS)]
-        {
-            ip(&["-n", ns, "addr", "add", &format!("{address}/24"), "dev", dev])?;
-            ip(&["-n", ns, "link", "set", dev, "up"])?;
-            ip(&["-n", ns, "link", "set", "lo", "up"])?;
-        }
-        Ok(hosts)
-    }
-
-    /// Kills what still runs in `ns`.
-    fn kill_all(ns: &str) {
-        let pids = run(Command::new("ip").args(["netns", "pids", ns]));
-        for pid in String::from_utf8_lossy(&pids.stdout).split_whitespace() {
-            let _ = Command::new("kill").args(["-KILL", pid]).status();
-        }
-    }
-}
-
-impl Drop for Hosts {
-    fn drop(&mut self) {
-        for ns in [&self.robot, &self.offboard] {
-            Hosts::kill_all(ns);
-            let _ = ip(&["netns", "del", ns]);
-        }
-    }
-}
-
 /// One host's supervisor (`spoac up FILE`) with its own `/dev/shm` and
 /// `/tmp/iceoryx2`, and its output lines.
 struct Group {
-    child: Child,
+    /// `spoac up` in the foreground: the supervisor (reaped when the hosts go).
+    _supervisor: Child,
     lines: Receiver<String>,
     seen: Vec<String>,
+    host: Host,
 }
 
-/// Mounts the host's own shared memory and iceoryx2 directory, then runs the command.
-const OWN_SHARED_MEMORY: &str =
-    "mount -t tmpfs tmpfs /dev/shm && mkdir -p /tmp/iceoryx2 && mount -t tmpfs tmpfs /tmp/iceoryx2 && exec \"$@\"";
-
 impl Group {
-    fn up(ns: &str, spoac: &Path, launch: &Path, run_dir: &Path) -> Group {
-        let mut child = Command::new("ip")
-            .args(["netns", "exec", ns, "sh", "-c", OWN_SHARED_MEMORY, "sh"])
-            .arg(spoac)
+    fn up(hosts: &Hosts, host: Host, spoac: &Path, launch: &Path, run_dir: &Path) -> Group {
+        let mut child = hosts
+            .command(host, spoac)
             .arg("up")
             .arg(launch)
             .env("SPOAC_RUN_DIR", run_dir)
@@ -122,7 +62,7 @@ impl Group {
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
-            .expect("spawn `ip netns exec … spoac up`");
+            .expect("spawn `nsenter … spoac up`");
         let (sender, lines) = channel();
         for pipe in [
             Box::new(child.stdout.take().unwrap()) as Box<dyn std::io::Read + Send>,
@@ -137,8 +77,8 @@ impl Group {
                 }
             });
         }
-        let mut group = Group { child, lines, seen: Vec::new() };
-        group.wait_for("ready: `spoac goal", UP_GUARD, ns);
+        let mut group = Group { _supervisor: child, lines, seen: Vec::new(), host };
+        group.wait_for("ready: `spoac goal", UP_GUARD, &format!("{host:?}"));
         group
     }
 
@@ -160,18 +100,14 @@ impl Group {
         panic!("{what}: no line with {needle:?} within {guard:?}; it said:\n{}", self.seen.join("\n"))
     }
 
-    /// `spoac ARGS` on this group's host: in its network and mount namespaces.
-    fn spoac(&self, spoac: &Path, args: &[&str], run_dir: &Path) -> Output {
-        run(Command::new("nsenter")
-            .args(["-t", &self.child.id().to_string(), "-m", "-n"])
-            .arg(spoac)
-            .args(args)
-            .env("SPOAC_RUN_DIR", run_dir))
+    /// `spoac ARGS` on this group's host.
+    fn spoac(&self, hosts: &Hosts, spoac: &Path, args: &[&str], run_dir: &Path) -> Output {
+        run(hosts.command(self.host, spoac).args(args).env("SPOAC_RUN_DIR", run_dir))
     }
 }
 
 /// The shipped launch file `name` for group `group`, with the robot at
-/// [`ROBOT_ADDRESS`], written into `dir`.
+/// [`netns::ROBOT_ADDRESS`], written into `dir`.
 fn launch_file(dir: &Path, name: &str, group: &str) -> PathBuf {
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch").join(name);
     let text = std::fs::read_to_string(&shipped).unwrap_or_else(|e| panic!("{}: {e}", shipped.display()));
@@ -179,7 +115,7 @@ fn launch_file(dir: &Path, name: &str, group: &str) -> PathBuf {
     let mut text = text.replace("name = \"armar\"", &format!("name = \"{group}\""));
     if name == "offboard.toml" {
         assert!(text.contains(SHIPPED_ROBOT_ADDRESS), "offboard.toml connects to {SHIPPED_ROBOT_ADDRESS}");
-        text = text.replace(SHIPPED_ROBOT_ADDRESS, ROBOT_ADDRESS);
+        text = text.replace(SHIPPED_ROBOT_ADDRESS, netns::ROBOT_ADDRESS);
     }
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
@@ -193,7 +129,7 @@ fn text(output: &Output) -> String {
 #[test]
 fn make_drink_reaches_its_goal_with_the_planner_on_another_host() {
     let (spoac, _link) = binaries();
-    let hosts = match Hosts::make() {
+    let hosts = match Hosts::make(&format!("{}", std::process::id() % 100_000)) {
         Ok(hosts) => hosts,
         Err(why) => {
             eprintln!("SKIPPED: the two-host test needs network namespaces (run it as root): {why}");
@@ -206,14 +142,16 @@ fn make_drink_reaches_its_goal_with_the_planner_on_another_host() {
     let group = format!("th{}", std::process::id());
     let (robot_runs, offboard_runs) = (dir.join("robot"), dir.join("offboard"));
 
-    let robot = Group::up(&hosts.robot, &spoac, &launch_file(&dir, "robot.toml", &group), &robot_runs);
-    let offboard = Group::up(&hosts.offboard, &spoac, &launch_file(&dir, "offboard.toml", &group), &offboard_runs);
+    let robot = Group::up(&hosts, Host::Robot, &spoac, &launch_file(&dir, "robot.toml", &group), &robot_runs);
+    let offboard =
+        Group::up(&hosts, Host::Offboard, &spoac, &launch_file(&dir, "offboard.toml", &group), &offboard_runs);
 
     // The planner's host has no sim, no executive; the robot's no planner.
-    let status = text(&robot.spoac(&spoac, &["status", "--group", &group], &robot_runs));
+    let status = text(&robot.spoac(&hosts, &spoac, &["status", "--group", &group], &robot_runs));
     assert!(status.contains("planner: no answer on plan/info"), "request-response stays on its host:\n{status}");
 
     let goal = robot.spoac(
+        &hosts,
         &spoac,
         &[
             "goal",
@@ -230,7 +168,7 @@ fn make_drink_reaches_its_goal_with_the_planner_on_another_host() {
         &robot_runs,
     );
     let said = text(&goal);
-    let offboard_status = text(&offboard.spoac(&spoac, &["status", "--group", &group], &offboard_runs));
+    let offboard_status = text(&offboard.spoac(&hosts, &spoac, &["status", "--group", &group], &offboard_runs));
     assert!(
         goal.status.success() && said.contains("achieved in the simulated world"),
         "the goal, from the robot's host:\n{said}\nthe planner's host:\n{offboard_status}"
@@ -238,7 +176,7 @@ fn make_drink_reaches_its_goal_with_the_planner_on_another_host() {
     assert!(offboard_status.contains("planner: goal-reached"), "{offboard_status}");
 
     for (host, runs) in [(&offboard, &offboard_runs), (&robot, &robot_runs)] {
-        let down = host.spoac(&spoac, &["down", "--group", &group], runs);
+        let down = host.spoac(&hosts, &spoac, &["down", "--group", &group], runs);
         assert!(down.status.success(), "spoac down:\n{}", text(&down));
     }
     drop(hosts);

@@ -62,6 +62,9 @@ pub enum BenchWhat {
     Clock(WithOutput<ClockArgs>),
     /// Everything above but `clock`; one report.
     All(AllArgs),
+    /// The snapshot across `spoac link` between two network namespaces vs shared
+    /// memory and plain TCP (root; runs `spoac-link bench`, see `spoac bench link --help`).
+    Link(super::link::LinkArgs),
     /// A sender peer of `spoac bench transport` (internal).
     #[command(hide = true)]
     Peer(PeerArgs),
@@ -367,6 +370,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             })?;
             emit(machine, vec![clock::section(&results)], &command.output)
         }
+        BenchWhat::Link(args) => super::link::run_with(&["bench"], args),
         BenchWhat::All(args) => {
             let machine = Machine::describe();
             let progress = |what: &str| {

@@ -34,7 +34,12 @@ pub fn link_binary() -> anyhow::Result<PathBuf> {
 /// Replaces this process with `spoac-link ARGS`, so that the supervisor's
 /// signals and the ready line are the link's own.
 pub fn run(args: LinkArgs) -> anyhow::Result<ExitCode> {
+    run_with(&[], args)
+}
+
+/// [`run`] with `first` before the arguments (`spoac bench link` → `spoac-link bench …`).
+pub fn run_with(first: &[&str], args: LinkArgs) -> anyhow::Result<ExitCode> {
     let binary = link_binary()?;
-    let error = std::process::Command::new(&binary).args(&args.args).exec();
+    let error = std::process::Command::new(&binary).args(first).args(&args.args).exec();
     Err(anyhow::anyhow!("cannot run {}: {error}", binary.display()))
 }

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{ArgGroup, Parser};
+use clap::{ArgGroup, Parser, Subcommand};
 use spoac_link::{DEFAULT_POLL, Endpoint, LinkOptions, LinkRole, Locator, allowed_services};
 
 /// One group's services across two hosts, over iceoryx2's tunnel and its
@@ -13,7 +13,11 @@ use spoac_link::{DEFAULT_POLL, Endpoint, LinkOptions, LinkRole, Locator, allowed
 #[derive(Debug, Parser)]
 #[command(name = "spoac link", version)]
 #[command(group(ArgGroup::new("endpoint").required(true).args(["listen", "connect"])))]
+#[command(subcommand_negates_reqs = true, args_conflicts_with_subcommands = true)]
 struct Args {
+    /// A benchmark instead of a link.
+    #[command(subcommand)]
+    tool: Option<Tool>,
     /// Process group whose services to carry (the same name on both hosts).
     #[arg(long, default_value = "default", env = "SPOAC_GROUP")]
     group: String,
@@ -41,8 +45,77 @@ struct Args {
     verbose: u8,
 }
 
+#[derive(Debug, Subcommand)]
+enum Tool {
+    /// The snapshot's one-way latency across the link between two network
+    /// namespaces, against shared memory on one host and plain TCP (needs root).
+    Bench {
+        /// Snapshots measured on each path.
+        #[arg(long, default_value_t = 600)]
+        samples: u64,
+        /// Their rate, Hz (the executive's is 30).
+        #[arg(long, default_value_t = 30.0)]
+        rate: f64,
+    },
+    /// One end of `bench` (internal).
+    #[command(hide = true)]
+    BenchPeer {
+        /// publish, receive, tcp-send or tcp-receive.
+        mode: String,
+        #[arg(long, default_value = "bench")]
+        group: String,
+        /// tcp-send: where to.
+        #[arg(long)]
+        to: Option<String>,
+        /// tcp-receive: where to listen.
+        #[arg(long)]
+        at: Option<String>,
+        #[arg(long)]
+        warmup: u64,
+        #[arg(long)]
+        samples: u64,
+        #[arg(long)]
+        rate: f64,
+    },
+}
+
+fn bench(tool: Tool) -> Result<(), String> {
+    match tool {
+        Tool::Bench { samples, rate } => {
+            if samples == 0 || !(rate > 0.0 && rate <= 1000.0) {
+                return Err(format!("--samples {samples} --rate {rate}: need at least one sample at 0 to 1000 Hz"));
+            }
+            let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+            println!("{}", spoac_link::bench::run(&exe, samples, rate)?);
+            Ok(())
+        }
+        Tool::BenchPeer { mode, group, to, at, warmup, samples, rate } => {
+            use spoac_link::bench;
+            let missing = |flag: &str| format!("bench-peer {mode}: {flag} is required");
+            match mode.as_str() {
+                "publish" => bench::publish(&group, warmup, samples, rate),
+                "receive" => bench::receive(&group, warmup, samples, rate).map(|line| println!("{line}")),
+                "tcp-send" => bench::tcp_send(&to.ok_or_else(|| missing("--to"))?, warmup, samples, rate),
+                "tcp-receive" => bench::tcp_receive(&at.ok_or_else(|| missing("--at"))?, warmup, samples)
+                    .map(|line| println!("{line}")),
+                other => Err(format!("bench-peer: unknown mode {other:?}")),
+            }
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let args = Args::parse();
+    if let Some(tool) = args.tool {
+        iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+        return match bench(tool) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("spoac link bench: error: {e}");
+                ExitCode::from(2)
+            }
+        };
+    }
     init_tracing(args.verbose);
     // iceoryx2's (and its link's) own log: warnings, or `IOX2_LOG_LEVEL`.
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Warn);

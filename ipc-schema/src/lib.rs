@@ -35,6 +35,7 @@ pub mod docs;
 pub mod exact;
 pub mod keys;
 pub mod library;
+pub mod link;
 pub mod ltm_client;
 mod name;
 mod oac;
@@ -55,6 +56,7 @@ pub use clock::{ClockAck, ClockHold, ClockKind, ClockMismatch, ClockPhase, Clock
 pub use config::{ActionConfigRequest, ActionConfigResponse, ConfigEntry, ConfigStatus};
 pub use exact::{ExactBytes, ExactError, check_schema, schema_of};
 pub use library::LtmAbout;
+pub use link::{LINK_MAX_SERVICES, LinkService, LinkStatus};
 pub use name::{Name, Text};
 pub use oac::{ActionOutcome, FailureReason, OacInstance};
 pub use plan::{

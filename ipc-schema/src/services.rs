@@ -26,6 +26,7 @@
 //! | [`CLOCK_RECORDER`] | `clock/recorder` | pub/sub (virtual time, with a recorder) |
 //! | [`CLOCK_HOLD`] | `clock/hold` | pub/sub, history 1 (virtual time, under a supervisor) |
 //! | [`LTM_ABOUT`] | `ltm/about` | pub/sub, history 1 |
+//! | [`LINK_STATUS`] | `link/status` | pub/sub, history 1 (a host's link, about itself) |
 //!
 //! [`CROSS_HOST_PATHS`] are the services a link (`spoac link`) carries between
 //! a robot's host and an offboard planner's: all publish-subscribe. Each has two
@@ -42,6 +43,7 @@ use crate::cea::{CeaCommand, CeaEvent, CeaInfoRequest, CeaInfoResponse, LoopStat
 use crate::clock::{ClockAck, ClockHold, ClockTick};
 use crate::config::{ActionConfigRequest, ActionConfigResponse};
 use crate::library::LtmAbout;
+use crate::link::LinkStatus;
 use crate::plan::{PlanCommand, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse};
 use crate::robot::{MotorCommand, SensorFrame};
 use crate::stm::StmSnapshot;
@@ -166,6 +168,9 @@ pub const LTM_ACTION_CONFIG: Rpc<ActionConfigRequest, ActionConfigResponse> = Rp
 /// which checks that an LTM replica on its own host serves the same. History 1:
 /// a planner that starts later reads the newest. A replica does not publish it.
 pub const LTM_ABOUT: Topic<LtmAbout> = Topic::new("ltm/about", 1, 2, 2, 16);
+/// A host's link about itself ([`LinkStatus`]), once a second: → `spoac status`.
+/// Stays on its host.
+pub const LINK_STATUS: Topic<LinkStatus> = Topic::new("link/status", 1, 2, 1, 8);
 /// Robot sensors: sim (or robot) → executive.
 pub const ROBOT_SENSORS: Topic<SensorFrame> = Topic::new("robot/sensors", 1, 2, 1, 8);
 /// Robot commands: executive → sim (or robot). History 1: a restarted simulator
@@ -195,7 +200,7 @@ pub const CLOCK_RECORDER: Topic<ClockAck> = Topic::new("clock/recorder", 0, 4, 2
 pub const CLOCK_HOLD: Topic<ClockHold> = Topic::new("clock/hold", 1, 4, 1, 4);
 
 /// Every service path, for tools that list or clean a group.
-pub const ALL_PATHS: [&str; 20] = [
+pub const ALL_PATHS: [&str; 21] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
@@ -216,6 +221,7 @@ pub const ALL_PATHS: [&str; 20] = [
     CLOCK_RECORDER.path,
     CLOCK_HOLD.path,
     LTM_ABOUT.path,
+    LINK_STATUS.path,
 ];
 
 /// The services a link carries between two hosts of one group (`spoac link`'s

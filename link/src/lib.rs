@@ -36,9 +36,11 @@ use core::time::Duration;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use iceoryx2::identifiers::UniqueNodeId;
 use iceoryx2::node::NodeBuilder;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::{CallbackProgression, NodeName, SignalHandlingMode, WaitSetBuilder};
+use iceoryx2::prelude::{PayloadHeader as _, ZeroCopySend};
 use iceoryx2::service::ipc;
 use iceoryx2::service::service_hash::ServiceHash;
 use iceoryx2_integrations_zenoh_link_carrier::ZenohCarrier;
@@ -46,10 +48,16 @@ use iceoryx2_link::Link;
 use iceoryx2_link_backend::WakeService;
 use iceoryx2_link_tunnel::Tunnel;
 use spoac_ipc_schema::services::{self, CROSS_HOST_PATHS};
-use spoac_ipc_schema::{Held, Transport, TransportError};
+use spoac_ipc_schema::{
+    Held, LINK_MAX_SERVICES, LinkService, LinkStatus, Name, TopicPublisher, TopicSubscriber, Transport, TransportError,
+    monotonic_ns,
+};
 use spoac_roles::Role;
 
 pub use endpoint::{Endpoint, EndpointError, Locator};
+
+/// How often the link says on `link/status` how it is.
+pub const STATUS_PERIOD: Duration = Duration::from_secs(1);
 
 /// How often the link looks for services that came or went, by default.
 pub const DEFAULT_POLL: Duration = Duration::from_millis(100);
@@ -144,6 +152,8 @@ pub struct LinkSummary {
     pub bridged: usize,
     /// Times the peer came (a Zenoh session to it opened).
     pub peer_connections: u64,
+    /// `link/status` samples published.
+    pub status_sent: u64,
 }
 
 impl core::fmt::Display for LinkSummary {
@@ -162,8 +172,10 @@ type ZenohLink = Link<ipc::Service, Tunnel<ZenohCarrier>>;
 pub struct LinkRole {
     link: ZenohLink,
     session: zenoh::Session,
-    /// The allowed services, kept open with the group's settings.
-    held: Vec<Held>,
+    /// The allowed services, kept open with the group's settings, and watched.
+    carried: Vec<Carried>,
+    /// `link/status`, once a second.
+    status: TopicPublisher<LinkStatus>,
     /// What wakes the link (taken by `serve`).
     wakes: Option<Wakes>,
     endpoint: Endpoint,
@@ -178,7 +190,7 @@ impl core::fmt::Debug for LinkRole {
         f.debug_struct("LinkRole")
             .field("group", &self.group)
             .field("endpoint", &self.endpoint)
-            .field("held", &self.held)
+            .field("services", &self.carried.iter().map(|c| c.held.service()).collect::<Vec<_>>())
             .finish_non_exhaustive()
     }
 }
@@ -201,19 +213,55 @@ impl Wakes {
     }
 }
 
-/// Opens `path` (one of [`CROSS_HOST_PATHS`]) with its type and the group's settings.
-fn hold(transport: &Transport, path: &str) -> Result<Held, TransportError> {
-    use services::*;
-    match path {
-        p if p == CEA_SNAPSHOT.path => transport.hold(&CEA_SNAPSHOT),
-        p if p == CEA_EVENTS.path => transport.hold(&CEA_EVENTS),
-        p if p == CEA_COMMANDS.path => transport.hold(&CEA_COMMANDS),
-        p if p == CEA_STATS.path => transport.hold(&CEA_STATS),
-        p if p == PLAN_COMMANDS.path => transport.hold(&PLAN_COMMANDS),
-        p if p == PLAN_EVENTS.path => transport.hold(&PLAN_EVENTS),
-        p if p == LTM_ABOUT.path => transport.hold(&LTM_ABOUT),
-        other => unreachable!("{other} is checked against CROSS_HOST_PATHS by allowed_services"),
+/// Counts a carried service's samples by where they come from.
+trait Watch {
+    /// Takes every pending sample: (from this host's publishers, from the
+    /// tunnel's, i.e. the other host's).
+    fn take(&self, tunnel: &UniqueNodeId) -> (u64, u64);
+}
+
+impl<T: core::fmt::Debug + ZeroCopySend + 'static> Watch for TopicSubscriber<T> {
+    fn take(&self, tunnel: &UniqueNodeId) -> (u64, u64) {
+        let (mut local, mut remote) = (0, 0);
+        while let Ok(Some(sample)) = self.receive() {
+            if sample.header().node_id() == *tunnel {
+                remote += 1;
+            } else {
+                local += 1;
+            }
+        }
+        (local, remote)
     }
+}
+
+/// A carried service: held open with the group's settings, and watched.
+struct Carried {
+    held: Held,
+    watch: Box<dyn Watch>,
+    status: LinkService,
+}
+
+/// Opens `path` (one of [`CROSS_HOST_PATHS`]) with its type and the group's settings.
+fn hold(transport: &Transport, path: &'static str) -> Result<Carried, LinkError> {
+    use services::*;
+    fn both<T: core::fmt::Debug + ZeroCopySend + 'static>(
+        transport: &Transport,
+        topic: &services::Topic<T>,
+    ) -> Result<(Held, Box<dyn Watch>), TransportError> {
+        Ok((transport.hold(topic)?, Box::new(transport.subscriber(topic)?)))
+    }
+    let (held, watch) = match path {
+        p if p == CEA_SNAPSHOT.path => both(transport, &CEA_SNAPSHOT),
+        p if p == CEA_EVENTS.path => both(transport, &CEA_EVENTS),
+        p if p == CEA_COMMANDS.path => both(transport, &CEA_COMMANDS),
+        p if p == CEA_STATS.path => both(transport, &CEA_STATS),
+        p if p == PLAN_COMMANDS.path => both(transport, &PLAN_COMMANDS),
+        p if p == PLAN_EVENTS.path => both(transport, &PLAN_EVENTS),
+        p if p == LTM_ABOUT.path => both(transport, &LTM_ABOUT),
+        other => unreachable!("{other} is checked against CROSS_HOST_PATHS by allowed_services"),
+    }?;
+    let name = Name::new(path).map_err(|_| LinkError::Node(format!("service path {path:?} too long")))?;
+    Ok(Carried { held, watch, status: LinkService::new(name) })
 }
 
 /// Zenoh's configuration for `endpoint`: a peer that listens or connects
@@ -250,9 +298,10 @@ impl Role for LinkRole {
 
     fn open(options: LinkOptions, transport: &Transport) -> Result<LinkRole, LinkError> {
         let group = transport.group().to_owned();
-        let held = options.services.iter().map(|path| hold(transport, path)).collect::<Result<Vec<_>, _>>()?;
-        let wakes = held.iter().map(Held::wake_listener).collect::<Result<Vec<_>, _>>()?;
-        let names: Vec<String> = held.iter().map(|h| h.service().to_owned()).collect();
+        let carried = options.services.iter().map(|path| hold(transport, path)).collect::<Result<Vec<_>, _>>()?;
+        let wakes = carried.iter().map(|c| c.held.wake_listener()).collect::<Result<Vec<_>, _>>()?;
+        let names: Vec<String> = carried.iter().map(|c| c.held.service().to_owned()).collect();
+        let status = transport.publisher(&services::LINK_STATUS)?;
 
         let config = zenoh_config(&options)?;
         let session = zenoh::Wait::wait(zenoh::open(config))
@@ -273,7 +322,8 @@ impl Role for LinkRole {
         Ok(LinkRole {
             link,
             session,
-            held,
+            carried,
+            status,
             wakes: Some(Wakes { services: wakes, tunnel: tunnel_wake }),
             endpoint: options.endpoint,
             group,
@@ -284,11 +334,7 @@ impl Role for LinkRole {
     }
 
     fn ready_detail(&self) -> String {
-        let services: Vec<&str> = self
-            .held
-            .iter()
-            .map(|h| h.service().rsplit_once(&format!("{}/", self.group)).map_or("?", |s| s.1))
-            .collect();
+        let services: Vec<&str> = self.carried.iter().map(|c| c.status.path.as_str()).collect();
         format!(
             "group {}, {} (Zenoh peer {}), {} services: {}",
             self.group,
@@ -312,6 +358,7 @@ impl Role for LinkRole {
             guards.push(waitset.attach_notification(wake).map_err(attach_error)?);
         }
         let mut next_discovery = Instant::now();
+        let mut next_status = Instant::now();
         while !stop.load(Ordering::SeqCst) {
             wakes.drain();
             if Instant::now() >= next_discovery {
@@ -323,6 +370,11 @@ impl Role for LinkRole {
                 tracing::debug!("link: propagation: {e}");
             }
             self.summary.propagations += 1;
+            self.watch();
+            if Instant::now() >= next_status {
+                self.publish_status();
+                next_status = Instant::now() + STATUS_PERIOD;
+            }
             let left = next_discovery.saturating_duration_since(Instant::now());
             waitset
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, left)
@@ -354,7 +406,46 @@ impl LinkRole {
 
     /// Allowed services bridged to the other host now.
     fn bridged(&self) -> usize {
+        self.carried.iter().filter(|c| self.is_bridged(c)).count()
+    }
+
+    fn is_bridged(&self, carried: &Carried) -> bool {
         let bridged = |hash: &ServiceHash| self.link.bridges().contains(hash);
-        self.held.iter().filter(|h| h.hashes().iter().all(bridged)).count()
+        carried.held.hashes().iter().all(bridged)
+    }
+
+    /// Counts what came on each carried service since the last look.
+    fn watch(&mut self) {
+        let tunnel = *self.link.node().id();
+        let now = monotonic_ns();
+        for carried in &mut self.carried {
+            let (local, remote) = carried.watch.take(&tunnel);
+            carried.status.local_samples += local;
+            carried.status.remote_samples += remote;
+            if remote > 0 {
+                carried.status.newest_remote_ns = now;
+            }
+        }
+    }
+
+    /// Publishes `link/status`.
+    fn publish_status(&mut self) {
+        let mut services = [LinkService::new(Name::default()); LINK_MAX_SERVICES];
+        let bridged: Vec<bool> = self.carried.iter().map(|c| self.is_bridged(c)).collect();
+        for ((slot, carried), bridged) in services.iter_mut().zip(&self.carried).zip(bridged) {
+            *slot = carried.status;
+            slot.bridged = u32::from(bridged);
+        }
+        self.summary.status_sent += 1;
+        let status = LinkStatus {
+            sequence: self.summary.status_sent,
+            timestamp_ns: monotonic_ns(),
+            peers: u32::try_from(self.peers).unwrap_or(u32::MAX),
+            count: self.carried.len().min(LINK_MAX_SERVICES) as u32,
+            services,
+        };
+        if let Err(e) = self.status.publish(status) {
+            tracing::warn!("link: link/status: {e}");
+        }
     }
 }

@@ -175,6 +175,17 @@ fn make_drink_reaches_its_goal_with_the_planner_on_another_host() {
     );
     assert!(offboard_status.contains("planner: goal-reached"), "{offboard_status}");
 
+    // Each host's status says what its link carries, and what came from the other.
+    let robot_status = text(&robot.spoac(&hosts, &spoac, &["status", "--group", &group], &robot_runs));
+    for (status, remote) in [(&offboard_status, "cea/snapshot"), (&robot_status, "cea/commands")] {
+        assert!(status.contains("link: the other host is connected"), "{status}");
+        let line = status
+            .lines()
+            .find(|l| l.trim_start().starts_with(&format!("{remote} ")))
+            .unwrap_or_else(|| panic!("no {remote} line:\n{status}"));
+        assert!(line.contains(" bridged ") && line.contains("newest from the other host"), "{line}");
+    }
+
     for (host, runs) in [(&offboard, &offboard_runs), (&robot, &robot_runs)] {
         let down = host.spoac(&hosts, &spoac, &["down", "--group", &group], runs);
         assert!(down.status.success(), "spoac down:\n{}", text(&down));

@@ -11,8 +11,8 @@ use std::time::Duration;
 
 use serde_json::{Value as Json, json};
 use spoac_ipc_schema::{
-    CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, LoopStats, OacInstance, PlannerInfoQuery, PlannerInfoRequest,
-    PlannerInfoResponse, PlannerState, Role, Transport, TransportError, services, wait_response,
+    CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, LinkStatus, LoopStats, OacInstance, PlannerInfoQuery,
+    PlannerInfoRequest, PlannerInfoResponse, PlannerState, Role, Transport, TransportError, services, wait_response,
 };
 
 use spoac_group::{GroupStatus, RunDir, unix_ms};
@@ -37,6 +37,71 @@ pub struct InfoAnswers {
     pub cea: Option<CeaInfoResponse>,
     /// `plan/info`, if the planner answered.
     pub planner: Option<PlannerInfoResponse>,
+    /// `link/status`, if a link runs on this host (asked by `spoac status`, not
+    /// the monitor, which asks every frame).
+    pub link: Option<LinkStatus>,
+}
+
+/// How long `spoac status` waits for a running link's `link/status` (it says
+/// it once a second; a new subscriber gets it with the next).
+const LINK_STATUS_WAIT: Duration = Duration::from_millis(1500);
+
+/// The newest `link/status` of a link on this host, if one runs.
+fn ask_link(transport: &Transport) -> Result<Option<LinkStatus>, TransportError> {
+    let subscriber = transport.subscriber(&services::LINK_STATUS)?;
+    if subscriber.publishers() == 0 {
+        return Ok(None);
+    }
+    let deadline = std::time::Instant::now() + LINK_STATUS_WAIT;
+    loop {
+        if let Ok(Some(sample)) = subscriber.latest() {
+            return Ok(Some(*sample.payload()));
+        }
+        if std::time::Instant::now() >= deadline {
+            return Ok(None);
+        }
+        let _ = subscriber.wait(Duration::from_millis(50));
+    }
+}
+
+/// Seconds since `ns` (this host's monotonic clock).
+fn age_s(ns: u64) -> f64 {
+    spoac_ipc_schema::monotonic_ns().saturating_sub(ns) as f64 / 1e9
+}
+
+/// A link's state as JSON.
+fn link_json(status: &LinkStatus) -> Json {
+    json!({
+        "peers": status.peers,
+        "status_age_s": age_s(status.timestamp_ns),
+        "services": status.services().iter().map(|s| json!({
+            "service": s.path.as_str(),
+            "bridged": s.bridged != 0,
+            "local_samples": s.local_samples,
+            "remote_samples": s.remote_samples,
+            "newest_remote_age_s": (s.newest_remote_ns != 0).then(|| age_s(s.newest_remote_ns)),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn print_link(status: &LinkStatus) {
+    println!(
+        "link: {}; per service, samples from this host / from the other",
+        if status.peers > 0 { "the other host is connected" } else { "the other host is NOT connected" }
+    );
+    for s in status.services() {
+        let newest = match s.newest_remote_ns {
+            0 => String::new(),
+            ns => format!(", newest from the other host {:.1} s ago", age_s(ns)),
+        };
+        println!(
+            "  {:<14} {:<11} {} / {}{newest}",
+            s.path.as_str(),
+            if s.bridged != 0 { "bridged" } else { "not bridged" },
+            s.local_samples,
+            s.remote_samples
+        );
+    }
 }
 
 /// Asks `cea/info` and `plan/info` once each (both in flight together).
@@ -47,7 +112,7 @@ pub fn ask_infos(transport: &Transport, timeout: Duration) -> Result<InfoAnswers
     let plan_pending = plan_client.request(PlannerInfoRequest { query: PlannerInfoQuery::All, max: 32 }).ok();
     let cea = cea_pending.and_then(|p| wait_response(&p, timeout).ok().flatten().map(|r| *r));
     let planner = plan_pending.and_then(|p| wait_response(&p, timeout).ok().flatten().map(|r| *r));
-    Ok(InfoAnswers { cea, planner })
+    Ok(InfoAnswers { cea, planner, link: None })
 }
 
 /// Lower-case planner state.
@@ -122,6 +187,7 @@ pub fn status_json(group: &str, supervisor: Option<&GroupStatus>, infos: &InfoAn
         "processes": supervisor.map(|s| serde_json::to_value(&s.processes).unwrap_or(Json::Null)),
         "executive": executive,
         "planner": planner,
+        "link": infos.link.as_ref().map(link_json),
     })
 }
 
@@ -132,7 +198,8 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
     let run_dir = RunDir::for_group(&group);
     let supervisor = if run_dir.supervisor_alive() { run_dir.read_state()? } else { None };
     let transport = Transport::open(&group, Role::Cli)?;
-    let infos = ask_infos(&transport, Duration::from_secs_f64(args.timeout_s))?;
+    let mut infos = ask_infos(&transport, Duration::from_secs_f64(args.timeout_s))?;
+    infos.link = ask_link(&transport)?;
     drop(transport);
     let found = supervisor.is_some() || infos.cea.is_some() || infos.planner.is_some();
     if args.format == super::Format::Json {
@@ -211,5 +278,8 @@ fn print_text(group: &str, run_dir: &RunDir, supervisor: Option<&GroupStatus>, i
             }
         }
         None => println!("planner: no answer on plan/info"),
+    }
+    if let Some(link) = &infos.link {
+        print_link(link);
     }
 }

@@ -99,22 +99,30 @@ fn write_snapshot(slot: &mut core::mem::MaybeUninit<StmSnapshot>, sequence: u64)
     unsafe { InPlace::written() }
 }
 
+/// Calls `send` with sequence numbers `0..count`, each at its due time on a
+/// `rate_hz` grid from now (absolute: a late one does not delay the next), then
+/// lingers [`SENDER_LINGER`] so that the receiver takes the last ones.
+fn paced(count: u64, rate_hz: f64, mut send: impl FnMut(u64) -> Result<(), String>) -> Result<(), String> {
+    let period = Duration::from_secs_f64(1.0 / rate_hz);
+    let start = Instant::now();
+    for sequence in 0..count {
+        let due = start + period.mul_f64(sequence as f64);
+        if let Some(left) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(left);
+        }
+        send(sequence)?;
+    }
+    std::thread::sleep(SENDER_LINGER);
+    Ok(())
+}
+
 /// `bench-peer publish`: `warmup + samples` snapshots at `rate_hz` on `group`'s `cea/snapshot`.
 pub fn publish(group: &str, warmup: u64, samples: u64, rate_hz: f64) -> Result<(), String> {
     let transport = Transport::open(group, Role::Bench).map_err(|e| e.to_string())?;
     let publisher = transport.publisher(&CEA_SNAPSHOT).map_err(|e| e.to_string())?;
-    let period = Duration::from_secs_f64(1.0 / rate_hz);
-    let start = Instant::now();
-    for sequence in 0..warmup + samples {
-        let due = start + period * sequence as u32;
-        if let Some(left) = due.checked_duration_since(Instant::now()) {
-            std::thread::sleep(left);
-        }
-        publisher.publish_in_place(|slot| write_snapshot(slot, sequence)).map_err(|e| e.to_string())?;
-    }
-    // The receivers take the last ones before the publisher (and its samples) go.
-    std::thread::sleep(SENDER_LINGER);
-    Ok(())
+    paced(warmup + samples, rate_hz, |sequence| {
+        publisher.publish_in_place(|slot| write_snapshot(slot, sequence)).map(|_| ()).map_err(|e| e.to_string())
+    })
 }
 
 /// `bench-peer receive`: the one-way latency of the snapshots numbered from
@@ -165,13 +173,7 @@ pub fn tcp_send(to: &str, warmup: u64, samples: u64, rate_hz: f64) -> Result<(),
     let mut snapshot = Box::<StmSnapshot>::new_uninit();
     let size = core::mem::size_of::<StmSnapshot>();
     let mut frame = vec![0u8; TCP_HEADER + size];
-    let period = Duration::from_secs_f64(1.0 / rate_hz);
-    let start = Instant::now();
-    for sequence in 0..warmup + samples {
-        let due = start + period * sequence as u32;
-        if let Some(left) = due.checked_duration_since(Instant::now()) {
-            std::thread::sleep(left);
-        }
+    paced(warmup + samples, rate_hz, |sequence| {
         write_snapshot(&mut snapshot, sequence);
         // SAFETY: `write_snapshot` initialised the header; the object slots are
         // plain bytes sent as they are, as the link sends a sample's.
@@ -179,10 +181,8 @@ pub fn tcp_send(to: &str, warmup: u64, samples: u64, rate_hz: f64) -> Result<(),
         frame[TCP_HEADER..].copy_from_slice(bytes);
         frame[8..16].copy_from_slice(&sequence.to_le_bytes());
         frame[..8].copy_from_slice(&monotonic_ns().to_le_bytes());
-        stream.write_all(&frame).map_err(|e| e.to_string())?;
-    }
-    std::thread::sleep(SENDER_LINGER);
-    Ok(())
+        stream.write_all(&frame).map_err(|e| e.to_string())
+    })
 }
 
 /// `bench-peer tcp-receive`: listens on `at`, measures as [`receive`].

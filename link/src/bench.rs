@@ -284,26 +284,29 @@ fn measure(
 pub fn run(exe: &Path, samples: u64, rate_hz: f64) -> Result<LinkBench, String> {
     let hosts = Hosts::make(&format!("b{}", std::process::id() % 10_000))?;
     let warmup = (rate_hz * 3.0).ceil() as u64;
-    let counts = |group: &str| {
-        vec![
-            "--group".to_owned(),
-            group.to_owned(),
-            "--warmup".to_owned(),
-            warmup.to_string(),
-            "--samples".to_owned(),
-            samples.to_string(),
-            "--rate".to_owned(),
-            rate_hz.to_string(),
+    // `MODE FLAG VALUE` and the measuring window, for one bench peer.
+    let peer_args = |mode: &str, flag: &str, value: &str| {
+        [
+            mode,
+            flag,
+            value,
+            "--warmup",
+            &warmup.to_string(),
+            "--samples",
+            &samples.to_string(),
+            "--rate",
+            &rate_hz.to_string(),
         ]
+        .map(str::to_owned)
+        .to_vec()
     };
-    let with = |mode: &str, rest: Vec<String>| [vec![mode.to_owned()], rest].concat();
 
     let same = format!("bench-same-{}", std::process::id());
     let (same_host, _) = measure(
         &hosts,
         exe,
-        (Host::Robot, with("receive", counts(&same))),
-        (Host::Robot, with("publish", counts(&same))),
+        (Host::Robot, peer_args("receive", "--group", &same)),
+        (Host::Robot, peer_args("publish", "--group", &same)),
     )?;
 
     let linked = format!("bench-link-{}", std::process::id());
@@ -332,8 +335,8 @@ pub fn run(exe: &Path, samples: u64, rate_hz: f64) -> Result<LinkBench, String> 
     let linked_result = measure(
         &hosts,
         exe,
-        (Host::Offboard, with("receive", counts(&linked))),
-        (Host::Robot, with("publish", counts(&linked))),
+        (Host::Offboard, peer_args("receive", "--group", &linked)),
+        (Host::Robot, peer_args("publish", "--group", &linked)),
     );
     for mut link in [robot_link, offboard_link] {
         let _ = link.kill();
@@ -342,23 +345,11 @@ pub fn run(exe: &Path, samples: u64, rate_hz: f64) -> Result<LinkBench, String> 
     let (link, link_bytes_per_s) = linked_result?;
 
     let address = format!("{OFFBOARD_ADDRESS}:{TCP_PORT}");
-    let tcp_counts = |flag: &str| {
-        vec![
-            flag.to_owned(),
-            address.clone(),
-            "--warmup".to_owned(),
-            warmup.to_string(),
-            "--samples".to_owned(),
-            samples.to_string(),
-            "--rate".to_owned(),
-            rate_hz.to_string(),
-        ]
-    };
     let (tcp, tcp_bytes_per_s) = measure(
         &hosts,
         exe,
-        (Host::Offboard, with("tcp-receive", tcp_counts("--at"))),
-        (Host::Robot, with("tcp-send", tcp_counts("--to"))),
+        (Host::Offboard, peer_args("tcp-receive", "--at", &address)),
+        (Host::Robot, peer_args("tcp-send", "--to", &address)),
     )?;
     Ok(LinkBench { samples, rate_hz, same_host, link, tcp, link_bytes_per_s, tcp_bytes_per_s })
 }

@@ -40,7 +40,7 @@ pub mod sim;
 pub use role::{Role, RunError, run};
 
 /// An error and its causes on one line (`a: b: c`), for logs and answers.
-pub(crate) fn error_chain(error: &dyn std::error::Error) -> String {
+pub fn error_chain(error: &dyn std::error::Error) -> String {
     let mut text = error.to_string();
     let mut source = error.source();
     while let Some(cause) = source {

@@ -371,7 +371,6 @@ pub struct LtmRole {
     about: LtmAbout,
     /// `ltm/about` (history 1); `None` for a replica.
     about_publisher: Option<TopicPublisher<LtmAbout>>,
-    replica: bool,
 }
 
 impl core::fmt::Debug for LtmRole {
@@ -421,7 +420,8 @@ impl Role for LtmRole {
             None
         } else {
             let publisher = transport.publisher(&services::LTM_ABOUT)?;
-            // History 1 keeps it for planners that start later: once is enough.
+            // History 1 keeps it for planners that start later on this host;
+            // `serve` says it again every ABOUT_PERIOD for the other host's.
             publisher.publish(about).map_err(|source| LtmError::About { source })?;
             Some(publisher)
         };
@@ -434,7 +434,6 @@ impl Role for LtmRole {
             memory,
             about,
             about_publisher,
-            replica: options.replica,
         })
     }
 
@@ -442,7 +441,7 @@ impl Role for LtmRole {
         let oacs = self.library.oac_names().count();
         let scenarios = self.library.scenario_names().count();
         let episodes = self.memory.as_ref().map(|m| format!(", {}", m.describe())).unwrap_or_default();
-        let replica = if self.replica { ", a replica" } else { "" };
+        let replica = if self.about_publisher.is_none() { ", a replica" } else { "" };
         format!(
             "group {}, library {} ({oacs} OACs, {scenarios} scenario(s), digest {:016x}){replica}{episodes}",
             self.group,

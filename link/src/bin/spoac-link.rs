@@ -139,14 +139,7 @@ fn main() -> ExitCode {
     match spoac_roles::run::<LinkRole>(&args.group, options) {
         Ok(_) => ExitCode::SUCCESS,
         Err(error) => {
-            let mut message = error.to_string();
-            let mut source = std::error::Error::source(&error);
-            while let Some(cause) = source {
-                message.push_str(": ");
-                message.push_str(&cause.to_string());
-                source = cause.source();
-            }
-            eprintln!("spoac link: error: {message}");
+            eprintln!("spoac link: error: {}", spoac_roles::error_chain(&error));
             ExitCode::from(2)
         }
     }

@@ -12,6 +12,7 @@
 //!   [`runner::run_loop`] from absolute deadlines, [`runner::RunSummary`].
 //! * [`handoff`] — bounded queues and buffer pools between the loop and the I/O thread.
 //! * [`goal`] — the planner's goal as the I/O thread follows it on `plan/events`.
+//! * [`planner_watch`] — whether the planner is still there, from its heartbeat on `plan/alive`.
 //! * [`assume`] — facts the operator tells (`--assume inHand(cup1, rightHand)`).
 //!
 //! Nothing in a tick allocates, blocks or loops without a bound.
@@ -36,6 +37,7 @@ pub mod controllers;
 mod fixed;
 pub mod goal;
 pub mod handoff;
+pub mod planner_watch;
 mod queue;
 pub mod rt;
 pub mod runner;

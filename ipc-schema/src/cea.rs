@@ -255,7 +255,7 @@ pub struct CeaInfoRequest {
 /// The answer on `cea/info`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("spoac.v3.CeaInfoResponse")]
+#[type_name("spoac.v4.CeaInfoResponse")]
 pub struct CeaInfoResponse {
     /// The executive's tick when it answered.
     pub tick: u64,
@@ -274,6 +274,10 @@ pub struct CeaInfoResponse {
     pub goal: Text,
     /// Whether that goal is still being worked on (not reached, stopped or reset).
     pub goal_active: bool,
+    /// How long the planner has been silent (no heartbeat on `plan/alive`)
+    /// while that goal is worked on, ns; 0 while it is heard or no goal is.
+    /// v4.
+    pub planner_silent_ns: u64,
 }
 
 impl CeaInfoResponse {
@@ -306,6 +310,7 @@ impl CeaInfoResponse {
         },
         goal: Text::EMPTY,
         goal_active: false,
+        planner_silent_ns: 0,
     };
 
     /// The queued OACs, front first.

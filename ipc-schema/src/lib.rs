@@ -60,8 +60,8 @@ pub use link::{LINK_MAX_SERVICES, LinkService, LinkStatus};
 pub use name::{Name, Text};
 pub use oac::{ActionOutcome, FailureReason, OacInstance};
 pub use plan::{
-    PlanCommand, PlanCommandKind, PlannerEvent, PlannerEventKind, PlannerInfoQuery, PlannerInfoRequest,
-    PlannerInfoResponse, PlannerState,
+    PLANNER_ALIVE_PERIOD_NS, PlanCommand, PlanCommandKind, PlannerAlive, PlannerEvent, PlannerEventKind,
+    PlannerInfoQuery, PlannerInfoRequest, PlannerInfoResponse, PlannerState,
 };
 pub use robot::{
     ArmMode, BaseCommand, BaseMode, BaseState, Detection, DoorState, GripCommand, GripState, HandCommand, HandState,

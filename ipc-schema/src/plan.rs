@@ -215,3 +215,51 @@ pub struct PlannerEvent {
     /// Formula, plan text or cause.
     pub text: Text,
 }
+
+/// How often a planner says on [`PLAN_ALIVE`](crate::services::PLAN_ALIVE)
+/// that it is there (its clock: wall time, or virtual time on a virtual clock).
+pub const PLANNER_ALIVE_PERIOD_NS: u64 = 1_000_000_000;
+
+/// The planner's heartbeat on `plan/alive`, every [`PLANNER_ALIVE_PERIOD_NS`]:
+/// that it runs, whether it works on a goal, and how fresh the executive's
+/// snapshots are where it runs. It crosses a link, so the executive on the
+/// robot hears an offboard planner that has nothing else to say (a step can
+/// take many seconds), and misses it when the planner or its host is gone.
+///
+/// Not a decision: it is kept off `plan/events`, whose events a decision
+/// replay compares, because when it comes depends on the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("spoac.v1.PlannerAlive")]
+pub struct PlannerAlive {
+    /// Increments with every heartbeat of this planner process.
+    pub sequence: u64,
+    /// When it was sent (the planner's clock: `monotonic_ns` of its host).
+    pub timestamp_ns: u64,
+    /// The newest snapshot's executive tick the planner read; 0: none yet.
+    pub snapshot_tick: u64,
+    /// How long ago (the planner's clock) that snapshot arrived; 0: none yet.
+    pub snapshot_age_ns: u64,
+    /// Times the snapshots went stale since the planner started.
+    pub stale_spells: u32,
+    /// The planner works on a goal (set, not reached or stopped).
+    pub goal_active: bool,
+    /// The snapshots are stale: none for longer than the planner allows; it
+    /// judges nothing and sends no new step until they come again.
+    pub snapshots_stale: bool,
+}
+
+impl PlannerAlive {
+    /// A heartbeat before any snapshot.
+    pub const fn new(sequence: u64, timestamp_ns: u64) -> PlannerAlive {
+        PlannerAlive {
+            sequence,
+            timestamp_ns,
+            snapshot_tick: 0,
+            snapshot_age_ns: 0,
+            stale_spells: 0,
+            goal_active: false,
+            snapshots_stale: false,
+        }
+    }
+}

@@ -27,6 +27,7 @@
 //! | [`CLOCK_HOLD`] | `clock/hold` | pub/sub, history 1 (virtual time, under a supervisor) |
 //! | [`LTM_ABOUT`] | `ltm/about` | pub/sub, history 1 |
 //! | [`LINK_STATUS`] | `link/status` | pub/sub, history 1 (a host's link, about itself) |
+//! | [`PLAN_ALIVE`] | `plan/alive` | pub/sub, history 1 (the planner's heartbeat) |
 //!
 //! [`CROSS_HOST_PATHS`] are the services a link (`spoac link`) carries between
 //! a robot's host and an offboard planner's: all publish-subscribe. Each has two
@@ -44,7 +45,7 @@ use crate::clock::{ClockAck, ClockHold, ClockTick};
 use crate::config::{ActionConfigRequest, ActionConfigResponse};
 use crate::library::LtmAbout;
 use crate::link::LinkStatus;
-use crate::plan::{PlanCommand, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse};
+use crate::plan::{PlanCommand, PlannerAlive, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse};
 use crate::robot::{MotorCommand, SensorFrame};
 use crate::stm::StmSnapshot;
 
@@ -156,6 +157,10 @@ pub const CEA_INFO: Rpc<CeaInfoRequest, CeaInfoResponse> = Rpc::new("cea/info", 
 pub const PLAN_COMMANDS: Topic<PlanCommand> = Topic::new("plan/commands", 0, 64, 16, 4);
 /// PlannerInfoTopic: planner → CLI, monitor (plans, steps, replans, goal reached).
 pub const PLAN_EVENTS: Topic<PlannerEvent> = Topic::new("plan/events", 0, 256, 2, 16);
+/// The planner's heartbeat ([`PlannerAlive`]), once a second: planner → the
+/// executive (which reports a planner gone silent while its goal is active),
+/// `spoac status`. History 1: a reader that comes later sees the newest.
+pub const PLAN_ALIVE: Topic<PlannerAlive> = Topic::new("plan/alive", 1, 2, 2, 16);
 /// PlannerInfo (fixed-size part).
 pub const PLAN_INFO: Rpc<PlannerInfoRequest, PlannerInfoResponse> = Rpc::new("plan/info", 16, 2);
 /// PlannerInfo getActionDefinitions / getSymbols, postcard bytes.
@@ -200,7 +205,7 @@ pub const CLOCK_RECORDER: Topic<ClockAck> = Topic::new("clock/recorder", 0, 4, 2
 pub const CLOCK_HOLD: Topic<ClockHold> = Topic::new("clock/hold", 1, 4, 1, 4);
 
 /// Every service path, for tools that list or clean a group.
-pub const ALL_PATHS: [&str; 21] = [
+pub const ALL_PATHS: [&str; 22] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
@@ -222,20 +227,22 @@ pub const ALL_PATHS: [&str; 21] = [
     CLOCK_HOLD.path,
     LTM_ABOUT.path,
     LINK_STATUS.path,
+    PLAN_ALIVE.path,
 ];
 
 /// The services a link carries between two hosts of one group (`spoac link`'s
 /// default allowlist): what the planner and the executive say to each other, the
-/// loop's statistics and what library the robot's LTM serves. All are
+/// loop's statistics, the planner's heartbeat and what library the robot's LTM serves. All are
 /// publish-subscribe, the one pattern iceoryx2's tunnel carries; the planner's
 /// request-response services stay on its own host (an LTM replica answers there).
-pub const CROSS_HOST_PATHS: [&str; 7] = [
+pub const CROSS_HOST_PATHS: [&str; 8] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
     CEA_STATS.path,
     PLAN_COMMANDS.path,
     PLAN_EVENTS.path,
+    PLAN_ALIVE.path,
     LTM_ABOUT.path,
 ];
 

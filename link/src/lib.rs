@@ -257,6 +257,7 @@ fn hold(transport: &Transport, path: &'static str) -> Result<Carried, LinkError>
         p if p == CEA_STATS.path => both(transport, &CEA_STATS),
         p if p == PLAN_COMMANDS.path => both(transport, &PLAN_COMMANDS),
         p if p == PLAN_EVENTS.path => both(transport, &PLAN_EVENTS),
+        p if p == PLAN_ALIVE.path => both(transport, &PLAN_ALIVE),
         p if p == LTM_ABOUT.path => both(transport, &LTM_ABOUT),
         other => unreachable!("{other} is checked against CROSS_HOST_PATHS by allowed_services"),
     }?;

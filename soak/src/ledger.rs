@@ -23,7 +23,8 @@
 //!
 //! The books open at the first `resetted` the ledger sees (the soak resets the
 //! executive before its first task; what ran before the soak subscribed cannot be
-//! judged) and close at the reset after [`Ledger::close_at_next_reset`] (what the
+//! judged), or when [`Ledger::open_books`] says so, and close at the reset after
+//! [`Ledger::close_at_next_reset`] (what the
 //! controllers start after the last reset runs on while the group is stopped).
 
 use std::collections::HashMap;
@@ -85,6 +86,9 @@ pub struct LedgerCounts {
     pub reused_after_restart: u64,
     /// Queued or configuring OACs a reset cleared without an event (reported).
     pub cleared_by_reset: u64,
+    /// Ends of OACs that began before books opened by [`Ledger::open_books`]
+    /// (the stream began after event 0; reported, not a break).
+    pub began_before_books: u64,
 }
 
 impl LedgerCounts {
@@ -103,6 +107,10 @@ pub struct Ledger {
     planner_epoch: u32,
     counter: u64,
     open: bool,
+    /// Opened by [`Ledger::open_books`]: the first event's sequence tells
+    /// whether the stream missed the executive's first events.
+    opened_mid_stream: bool,
+    missed_the_beginning: bool,
     closing: bool,
     closed: bool,
     /// Counts so far.
@@ -125,6 +133,17 @@ impl Ledger {
         if self.details.len() < MAX_BREAK_DETAILS {
             self.details.push(text);
         }
+    }
+
+    /// Open the books now instead of at the first `resetted`: for a stream that
+    /// begins while the executive is idle (a recorder started before the
+    /// group's first task), so that every OAC the stream shows is judged.
+    /// An end of an OAC the ledger never saw is then excused only when the
+    /// stream began after the executive's first event, and counted in
+    /// [`LedgerCounts::began_before_books`].
+    pub fn open_books(&mut self) {
+        self.open = true;
+        self.opened_mid_stream = self.last_sequence.is_none();
     }
 
     /// Close the books at the next `resetted` event: nothing after it is judged.
@@ -182,6 +201,9 @@ impl Ledger {
             let skipped = event.sequence - last - 1;
             self.counts.event_gap += skipped;
             self.note(format!("{skipped} executive event(s) missing before sequence {}", event.sequence));
+        }
+        if self.opened_mid_stream && self.last_sequence.is_none() {
+            self.missed_the_beginning = event.sequence > 0;
         }
         if self.last_sequence.is_none_or(|last| event.sequence > last) {
             self.last_sequence = Some(event.sequence);
@@ -251,6 +273,7 @@ impl Ledger {
                         self.note(format!("{} ended twice (event {})", describe(&event.action), event.sequence));
                     }
                     None if self.counts.event_gap > 0 => {}
+                    None if self.missed_the_beginning => self.counts.began_before_books += 1,
                     None => {
                         self.counts.duplicate_ends += 1;
                         self.note(format!(
@@ -367,7 +390,7 @@ mod tests {
             stream
         }
         fn send(&mut self, kind: CeaEventKind, id: u64) {
-            self.sequence += 1;
+            self.sequence = self.sequence.wrapping_add(1);
             let mut action = OacInstance::new(id, "grasp", &["cup1", "Stove", "leftHand"]).unwrap();
             if id == 0 {
                 action = OacInstance::NONE;
@@ -495,6 +518,28 @@ mod tests {
         s.ledger.close_all("the end");
         assert_eq!(s.ledger.counts.breaks(), 0, "{:?}", s.ledger.details);
         assert_eq!(s.ledger.counts.started, 2);
+    }
+
+    #[test]
+    fn books_opened_on_a_stream_excuse_only_what_began_before_it() {
+        // The stream begins with the executive's first event: nothing is excused.
+        let mut whole = Stream { sequence: 0, ledger: Ledger::new() };
+        whole.ledger.open_books();
+        whole.sequence = u64::MAX; // the next event is number 0
+        whole.send(ActionFinished, EXECUTIVE_INSTANCE_BASE);
+        assert_eq!(whole.ledger.counts.duplicate_ends, 1, "an end never started, from event 0 on");
+        // The stream begins at event 7: the OAC that ends first began before it.
+        let mut late = Stream { sequence: 6, ledger: Ledger::new() };
+        late.ledger.open_books();
+        late.send(ActionFinished, EXECUTIVE_INSTANCE_BASE);
+        late.run(P + 1);
+        late.send(ActionStarted, P + 2);
+        late.send(ActionStarted, P + 2);
+        late.send(ActionFinished, P + 2);
+        late.ledger.close_all("the end");
+        assert_eq!(late.ledger.counts.began_before_books, 1);
+        assert_eq!(late.ledger.counts.duplicate_starts, 1, "what it saw is judged: {:?}", late.ledger.details);
+        assert_eq!((late.ledger.counts.started, late.ledger.counts.breaks()), (3, 1));
     }
 
     #[test]

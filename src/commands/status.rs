@@ -2,7 +2,9 @@
 //!
 //! Each process's pid, state and restarts come from the supervisor's state file;
 //! the executive's current action, queue and loop statistics from `cea/info`; the
-//! planner's state, goal, plan and replans from `plan/info`. A service that does
+//! planner's state, goal, plan and replans from `plan/info`; its heartbeat
+//! (`plan/alive`, which crosses a link) says whether the executive's snapshots
+//! reach it; a link's `link/status` what it carries. A service that does
 //! not answer within the timeout is reported as such (the rest is still shown).
 //! Exit 0 when a supervisor or a service answered, 1 when nothing of the group did.
 
@@ -11,7 +13,7 @@ use std::time::Duration;
 
 use serde_json::{Value as Json, json};
 use spoac_ipc_schema::{
-    CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, LinkStatus, LoopStats, OacInstance, PlannerInfoQuery,
+    CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, LinkStatus, LoopStats, OacInstance, PlannerAlive, PlannerInfoQuery,
     PlannerInfoRequest, PlannerInfoResponse, PlannerState, Role, Transport, TransportError, services, wait_response,
 };
 
@@ -40,19 +42,26 @@ pub struct InfoAnswers {
     /// `link/status`, if a link runs on this host (asked by `spoac status`, not
     /// the monitor, which asks every frame).
     pub link: Option<LinkStatus>,
+    /// The planner's newest heartbeat (`plan/alive`), from either host (asked
+    /// by `spoac status`).
+    pub heartbeat: Option<PlannerAlive>,
 }
 
-/// How long `spoac status` waits for a running link's `link/status` (it says
-/// it once a second; a new subscriber gets it with the next).
-const LINK_STATUS_WAIT: Duration = Duration::from_millis(1500);
+/// How long `spoac status` waits for a running link's `link/status` or a
+/// planner's `plan/alive` (each comes once a second; a new subscriber gets the
+/// newest at once on its own host, the next one from the other host).
+const ONCE_A_SECOND_WAIT: Duration = Duration::from_millis(1500);
 
-/// The newest `link/status` of a link on this host, if one runs.
-fn ask_link(transport: &Transport) -> Result<Option<LinkStatus>, TransportError> {
-    let subscriber = transport.subscriber(&services::LINK_STATUS)?;
+/// The newest sample of a once-a-second `topic`, if anything publishes it.
+fn newest<T: core::fmt::Debug + Copy + spoac_ipc_schema::iceoryx2::prelude::ZeroCopySend + 'static>(
+    transport: &Transport,
+    topic: &services::Topic<T>,
+) -> Result<Option<T>, TransportError> {
+    let subscriber = transport.subscriber(topic)?;
     if subscriber.publishers() == 0 {
         return Ok(None);
     }
-    let deadline = std::time::Instant::now() + LINK_STATUS_WAIT;
+    let deadline = std::time::Instant::now() + ONCE_A_SECOND_WAIT;
     loop {
         if let Ok(Some(sample)) = subscriber.latest() {
             return Ok(Some(*sample.payload()));
@@ -104,6 +113,22 @@ fn print_link(status: &LinkStatus) {
     }
 }
 
+fn print_heartbeat(h: &PlannerAlive) {
+    let snapshots = match (h.snapshot_tick, h.snapshots_stale) {
+        (0, _) => "no snapshot from the executive yet".to_owned(),
+        (tick, true) => format!(
+            "the executive's snapshots are STALE: the newest (tick {tick}) came {:.1} s ago",
+            h.snapshot_age_ns as f64 / 1e9
+        ),
+        (tick, false) => format!("snapshots fresh (tick {tick}, {:.2} s old)", h.snapshot_age_ns as f64 / 1e9),
+    };
+    println!(
+        "planner heartbeat (plan/alive): {}, {snapshots}; stale {} time(s) so far",
+        if h.goal_active { "working on a goal" } else { "no goal" },
+        h.stale_spells
+    );
+}
+
 /// Asks `cea/info` and `plan/info` once each (both in flight together).
 pub fn ask_infos(transport: &Transport, timeout: Duration) -> Result<InfoAnswers, TransportError> {
     let cea_client = transport.client(&services::CEA_INFO)?;
@@ -112,7 +137,7 @@ pub fn ask_infos(transport: &Transport, timeout: Duration) -> Result<InfoAnswers
     let plan_pending = plan_client.request(PlannerInfoRequest { query: PlannerInfoQuery::All, max: 32 }).ok();
     let cea = cea_pending.and_then(|p| wait_response(&p, timeout).ok().flatten().map(|r| *r));
     let planner = plan_pending.and_then(|p| wait_response(&p, timeout).ok().flatten().map(|r| *r));
-    Ok(InfoAnswers { cea, planner, link: None })
+    Ok(InfoAnswers { cea, planner, link: None, heartbeat: None })
 }
 
 /// Lower-case planner state.
@@ -160,6 +185,7 @@ pub fn status_json(group: &str, supervisor: Option<&GroupStatus>, infos: &InfoAn
             "paused": info.paused,
             "queue": info.queue().iter().map(|o| o.to_string()).collect::<Vec<_>>(),
             "last_event_sequence": info.last_event_sequence,
+            "planner_silent_s": (info.planner_silent_ns != 0).then(|| info.planner_silent_ns as f64 / 1e9),
             "loop": loop_stats_json(&info.stats),
         })
     });
@@ -188,6 +214,14 @@ pub fn status_json(group: &str, supervisor: Option<&GroupStatus>, infos: &InfoAn
         "executive": executive,
         "planner": planner,
         "link": infos.link.as_ref().map(link_json),
+        "planner_heartbeat": infos.heartbeat.as_ref().map(|h| json!({
+            "sequence": h.sequence,
+            "goal_active": h.goal_active,
+            "snapshots_stale": h.snapshots_stale,
+            "snapshot_tick": h.snapshot_tick,
+            "snapshot_age_s": (h.snapshot_age_ns != 0).then(|| h.snapshot_age_ns as f64 / 1e9),
+            "stale_spells": h.stale_spells,
+        })),
     })
 }
 
@@ -199,7 +233,8 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
     let supervisor = if run_dir.supervisor_alive() { run_dir.read_state()? } else { None };
     let transport = Transport::open(&group, Role::Cli)?;
     let mut infos = ask_infos(&transport, Duration::from_secs_f64(args.timeout_s))?;
-    infos.link = ask_link(&transport)?;
+    infos.link = newest(&transport, &services::LINK_STATUS)?;
+    infos.heartbeat = newest(&transport, &services::PLAN_ALIVE)?;
     drop(transport);
     let found = supervisor.is_some() || infos.cea.is_some() || infos.planner.is_some();
     if args.format == super::Format::Json {
@@ -254,6 +289,13 @@ fn print_text(group: &str, run_dir: &RunDir, supervisor: Option<&GroupStatus>, i
                 s.tick_ns_p99 as f64 / 1e3,
                 if s.realtime_scheduling { ", SCHED_FIFO" } else { "" }
             );
+            if info.planner_silent_ns != 0 {
+                println!(
+                    "  the planner is SILENT: no heartbeat for {:.1} s while its goal is worked on (its host or the \
+                     link may be gone); nothing new starts until it is heard",
+                    info.planner_silent_ns as f64 / 1e9
+                );
+            }
         }
         None => println!("executive: no answer on cea/info"),
     }
@@ -278,6 +320,9 @@ fn print_text(group: &str, run_dir: &RunDir, supervisor: Option<&GroupStatus>, i
             }
         }
         None => println!("planner: no answer on plan/info"),
+    }
+    if let Some(h) = &infos.heartbeat {
+        print_heartbeat(h);
     }
     if let Some(link) = &infos.link {
         print_link(link);

@@ -28,12 +28,14 @@ use spoac_executive::handoff::{
     CONFIG_POOL, Handoff, Prefetched, SNAPSHOT_LOANS_AHEAD, SNAPSHOT_MAX_LOANS, as_uninit, copy_config_request,
     copy_snapshot,
 };
+use spoac_executive::planner_watch::{PlannerChange, PlannerWatch};
 use spoac_executive::rt::monotonic_ns;
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
     ActionConfigRequest, ActionConfigResponse, CeaCommand, CeaCommandKind, CeaEvent, CeaInfoRequest, CeaInfoResponse,
-    InPlace, LoaningPublisher, LoopStats, MotorCommand, OacInstance, Pending, PlanCommand, PlannerEvent, RpcClient,
-    RpcServer, SensorFrame, StmSnapshot, TopicPublisher, TopicSubscriber, Transport, TransportError, respond_in_place,
+    InPlace, LoaningPublisher, LoopStats, MotorCommand, OacInstance, Pending, PlanCommand, PlannerAlive, PlannerEvent,
+    RpcClient, RpcServer, SensorFrame, StmSnapshot, TopicPublisher, TopicSubscriber, Transport, TransportError,
+    respond_in_place,
 };
 
 use spoac_ipc_schema::{ClockKind, ClockPhase, ClockTick};
@@ -119,6 +121,7 @@ struct Ports {
     info: RpcServer<CeaInfoRequest, CeaInfoResponse>,
     config: RpcClient<ActionConfigRequest, ActionConfigResponse>,
     planner_events: TopicSubscriber<PlannerEvent>,
+    planner_alive: TopicSubscriber<PlannerAlive>,
 }
 
 impl Ports {
@@ -150,6 +153,7 @@ impl Ports {
             info: transport.server(&services::CEA_INFO)?,
             config: transport.client(&services::LTM_ACTION_CONFIG)?,
             planner_events: transport.subscriber(&services::PLAN_EVENTS)?,
+            planner_alive: transport.subscriber(&services::PLAN_ALIVE)?,
             transport,
         };
         Ok((ports, follower))
@@ -175,6 +179,8 @@ pub(super) struct IoThread {
     current_info: Box<CeaInfoResponse>,
     /// The planner's goal as it announced it, for a planner that restarts.
     goal: GoalRecord,
+    /// The planner's heartbeat: whether it is still there.
+    planner: PlannerWatch,
     pending: Vec<PendingConfig>,
     held: VecDeque<HeldCommand>,
     unsent: VecDeque<(Box<ActionConfigRequest>, Instant)>,
@@ -245,6 +251,7 @@ impl IoThread {
             prefetch,
             current_info: Box::new(CeaInfoResponse::EMPTY),
             goal: GoalRecord::default(),
+            planner: PlannerWatch::default(),
             pending: Vec::with_capacity(CONFIG_POOL),
             held: VecDeque::with_capacity(HELD_COMMANDS),
             unsent: VecDeque::with_capacity(CONFIG_POOL),
@@ -685,6 +692,32 @@ impl IoThread {
             }
         }
         let _ = self.ports.planner_events.clear_wakeups();
+        self.watch_planner();
+    }
+
+    /// The planner's heartbeat: says when the planner goes silent while its
+    /// goal is worked on, and when it is heard again.
+    fn watch_planner(&mut self) {
+        let now = if self.virtual_time { self.virtual_now_ns } else { monotonic_ns() };
+        loop {
+            match self.ports.planner_alive.receive() {
+                Ok(Some(_)) => {
+                    if let Some(change) = self.planner.heard(now) {
+                        // A warning too: it ends the one that said the planner went silent.
+                        tracing::warn!("executive: {change}");
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    error(&self.handoff, "receiving the planner's heartbeat", &e);
+                    break;
+                }
+            }
+        }
+        let _ = self.ports.planner_alive.clear_wakeups();
+        if let Some(change @ PlannerChange::Silent { .. }) = self.planner.check(now, self.goal.is_active()) {
+            tracing::warn!("executive: {change}");
+        }
     }
 
     /// `cea/info`: the loop's newest answer with the goal the I/O thread follows.
@@ -695,6 +728,8 @@ impl IoThread {
                     let mut answer = *self.current_info;
                     answer.goal = self.goal.text();
                     answer.goal_active = self.goal.is_active();
+                    let now = if self.virtual_time { self.virtual_now_ns } else { monotonic_ns() };
+                    answer.planner_silent_ns = self.planner.silent_ns(now);
                     if let Err(e) = respond_in_place(&request, |slot| {
                         slot.write(answer);
                         // SAFETY: the whole value was written.

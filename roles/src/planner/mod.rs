@@ -15,11 +15,15 @@
 //!   observed state and says why on `plan/events`. An unreachable goal is
 //!   reported once and the planner sends nothing until the observed knowledge changes.
 //! * `plan/info` and `plan/definitions` answer late joiners.
+//! * [`Liveness`]: the planner says when the executive's snapshots go stale
+//!   (a robot or a link gone) and come again, and sends its heartbeat on
+//!   `plan/alive` once a second.
 //!
 //! * [`replay`] re-runs the core on a recording's inputs and compares its decisions.
 //!
 //! The process ([`PlannerRole`]) sleeps on the snapshot topic's wake-ups; it never spins.
 
+mod alive;
 mod core;
 mod costs;
 mod observe;
@@ -31,6 +35,7 @@ use std::time::Duration;
 use spoac_ipc_schema::FailureReason;
 
 pub use self::core::{DomainError, GoalError, PlanCommandError, PlanCommandFollowUp, PlannerCore, build_domain};
+pub use alive::{Liveness, SNAPSHOTS_STALE_AFTER_NS, SnapshotChange};
 pub use costs::StepCosts;
 pub use observe::{Symbols, observe, observe_with_defaults, parse_fact};
 pub use process::{

@@ -12,8 +12,9 @@ use spoac_ipc_schema::ltm_client::{LtmQueryError, ask_ltm, get_scenario};
 use spoac_ipc_schema::services;
 use spoac_ipc_schema::{
     CeaCommand, CeaEvent, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, ClockKind, ClockMismatch, ClockPhase, InPlace,
-    LtmAbout, PlanCommand, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse, PortError, RpcServer, StmSnapshot,
-    TopicPublisher, TopicSubscriber, Transport, TransportError, respond_bytes, respond_in_place,
+    LtmAbout, PlanCommand, PlannerAlive, PlannerEvent, PlannerInfoRequest, PlannerInfoResponse, PlannerState,
+    PortError, RpcServer, StmSnapshot, TopicPublisher, TopicSubscriber, Transport, TransportError, monotonic_ns,
+    respond_bytes, respond_in_place,
 };
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
@@ -23,6 +24,7 @@ use spoac_ipc_schema::iceoryx2::prelude::{CallbackProgression, SignalHandlingMod
 use spoac_ipc_schema::iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 
 use super::WAKE_TIMEOUT;
+use super::alive::Liveness;
 use super::core::{DomainError, PlanCommandFollowUp, PlannerCore};
 use super::costs::StepCosts;
 use crate::clock::ClockFollower;
@@ -198,14 +200,16 @@ pub struct PlannerSummary {
     pub snapshots: u64,
     /// Replans since the last goal was set.
     pub replans: u32,
+    /// Times the executive's snapshots went stale.
+    pub stale_spells: u32,
 }
 
 impl core::fmt::Display for PlannerSummary {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         write!(
             f,
-            "{} commands sent, {} events, {} snapshots, {} replans for the last goal",
-            self.commands_sent, self.events_published, self.snapshots, self.replans
+            "{} commands sent, {} events, {} snapshots, {} replans for the last goal, snapshots stale {} time(s)",
+            self.commands_sent, self.events_published, self.snapshots, self.replans, self.stale_spells
         )
     }
 }
@@ -249,6 +253,7 @@ struct Ports {
     plan_commands: TopicSubscriber<PlanCommand>,
     cea_commands: TopicPublisher<CeaCommand>,
     plan_events: TopicPublisher<PlannerEvent>,
+    alive: TopicPublisher<PlannerAlive>,
     info: RpcServer<PlannerInfoRequest, PlannerInfoResponse>,
     definitions: RpcServer<[u8], [u8]>,
 }
@@ -261,6 +266,7 @@ impl Ports {
             plan_commands: transport.subscriber(&services::PLAN_COMMANDS)?,
             cea_commands: transport.publisher(&services::CEA_COMMANDS)?,
             plan_events: transport.publisher(&services::PLAN_EVENTS)?,
+            alive: transport.publisher(&services::PLAN_ALIVE)?,
             info: transport.server(&services::PLAN_INFO)?,
             definitions: transport.byte_server(&services::PLAN_DEFINITIONS)?,
         })
@@ -281,6 +287,8 @@ pub struct PlannerRole {
     events: Vec<CeaEvent>,
     /// Virtual time: the clock's think phase.
     clock: Option<ClockFollower>,
+    /// Whether the snapshots still come; the heartbeat's schedule.
+    liveness: Liveness,
 }
 
 impl core::fmt::Debug for PlannerRole {
@@ -340,6 +348,7 @@ impl Role for PlannerRole {
             summary: PlannerSummary::default(),
             events: Vec::new(),
             clock,
+            liveness: Liveness::new(),
         })
     }
 
@@ -384,8 +393,10 @@ impl Role for PlannerRole {
             // Commands first, then the executive's events and snapshots in tick
             // order: a boundary is judged on a snapshot taken after the event.
             self.take_plan_commands();
-            self.follow_executive();
+            let now = monotonic_ns();
+            self.follow_executive(now);
             self.send_outputs();
+            self.keep_alive(now);
             self.answer_info();
             self.answer_definitions();
             // Returns on a wake-up, after WAKE_TIMEOUT, or when a signal interrupts it.
@@ -406,6 +417,7 @@ impl PlannerRole {
     fn serve_virtual(mut self, clock: &ClockFollower, stop: &AtomicBool) -> PlannerSummary {
         self.core.follow_virtual_time();
         let mut ticking = false;
+        let mut now = 0;
         while !stop.load(Ordering::SeqCst) {
             let tick = match clock.next(WAKE_TIMEOUT) {
                 Ok(tick) => tick,
@@ -414,11 +426,17 @@ impl PlannerRole {
                     None
                 }
             };
+            if let Some(tick) = &tick {
+                now = tick.now_ns;
+            }
             if tick.is_some() || !ticking {
                 ticking |= tick.is_some();
                 self.take_plan_commands();
-                self.follow_executive();
+                self.follow_executive(now);
                 self.send_outputs();
+            }
+            if tick.is_some() {
+                self.keep_alive(now);
             }
             if let Some(tick) = tick
                 && let Err(e) = clock.ack(&tick)
@@ -472,7 +490,7 @@ impl PlannerRole {
     /// published them in, which the decision replay repeats
     /// ([`executive_order`](super::replay::executive_order)), so that the two decide
     /// alike whichever of the two topics was read first.
-    fn follow_executive(&mut self) {
+    fn follow_executive(&mut self, now_ns: u64) {
         self.events.clear();
         while let Ok(Some(event)) = self.ports.cea_events.receive() {
             self.events.push(*event);
@@ -483,11 +501,32 @@ impl PlannerRole {
                 self.core.cea_event(event);
                 next += 1;
             }
+            if let Some(change) = self.liveness.snapshot(snapshot.tick, now_ns) {
+                // A warning too: it ends the one that said they went stale.
+                tracing::warn!("planner: {change}");
+            }
             self.core.snapshot(&snapshot);
             self.summary.snapshots += 1;
         }
         for event in &self.events[next..] {
             self.core.cea_event(event);
+        }
+    }
+
+    /// Says when the snapshots went stale, and sends the heartbeat when it is due.
+    fn keep_alive(&mut self, now_ns: u64) {
+        if let Some(change) = self.liveness.check(now_ns) {
+            self.summary.stale_spells += 1;
+            tracing::warn!("planner: {change}");
+        }
+        let goal_active = matches!(
+            self.core.state(),
+            PlannerState::Planning | PlannerState::Executing | PlannerState::GoalUnreachable
+        );
+        if let Some(alive) = self.liveness.heartbeat(now_ns, goal_active)
+            && let Err(e) = self.ports.alive.publish(alive)
+        {
+            report("sending the heartbeat", &e);
         }
     }
 

@@ -70,7 +70,7 @@ pub use robot::{
 pub use stm::{Property, StmObject, StmSnapshot, Value};
 pub use transport::{
     ByteRequest, CleanupReport, GROUP_NAME_CAPACITY, Held, InPlace, Ipc, IpcThreadsafe, Loan, LoaningPublisher,
-    Pending, PortError, Request, Role, RpcClient, RpcServer, TopicPublisher, TopicSubscriber, Transport,
+    PayloadType, Pending, PortError, Request, Role, RpcClient, RpcServer, TopicPublisher, TopicSubscriber, Transport,
     TransportError, Written, cleanup_dead_nodes, respond_bytes, respond_in_place, validate_group, wait_response,
     wait_response_bytes,
 };

@@ -2,7 +2,8 @@
 //! [`LINK_STATUS`](crate::services::LINK_STATUS), once a second: whether the
 //! other host is connected and, for each service it carries, how many samples
 //! it saw from this host's publishers and from the other host's, and when the
-//! newest from the other host arrived (this host's monotonic clock).
+//! newest from the other host arrived (this host's monotonic clock), and
+//! whether the other host offers it with another payload type.
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -26,13 +27,16 @@ pub struct LinkService {
     pub newest_remote_ns: u64,
     /// 1 when the tunnel has a bridge for the service and its wake event.
     pub bridged: u32,
-    _reserved: u32,
+    /// 1 when the other host offers the service with another payload type
+    /// (another schema version): no sample of it crosses. (0 and unnamed
+    /// before this field; the layout is the same.)
+    pub disputed: u32,
 }
 
 impl LinkService {
     /// A service with nothing seen yet.
     pub fn new(path: Name) -> LinkService {
-        LinkService { path, local_samples: 0, remote_samples: 0, newest_remote_ns: 0, bridged: 0, _reserved: 0 }
+        LinkService { path, local_samples: 0, remote_samples: 0, newest_remote_ns: 0, bridged: 0, disputed: 0 }
     }
 }
 

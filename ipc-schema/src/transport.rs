@@ -248,15 +248,40 @@ pub fn validate_group(group: &str) -> Result<(), TransportError> {
 /// A service kept open by [`Transport::hold`].
 pub struct Held {
     service: String,
+    payload: PayloadType,
     pubsub_hash: iceoryx2::service::service_hash::ServiceHash,
     _pubsub: Box<dyn core::any::Any>,
     wake: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
+}
+
+/// A payload type as iceoryx2 describes it in a service's static
+/// configuration: its name (which carries SPOAC's schema version), size and
+/// alignment. Two hosts exchange a service's samples only when these agree.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PayloadType {
+    /// `spoac.v1.CeaEvent`.
+    pub name: String,
+    /// Bytes.
+    pub size: usize,
+    /// Bytes.
+    pub alignment: usize,
+}
+
+impl core::fmt::Display for PayloadType {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{} ({} bytes, aligned to {})", self.name, self.size, self.alignment)
+    }
 }
 
 impl Held {
     /// The full service name.
     pub fn service(&self) -> &str {
         &self.service
+    }
+
+    /// The payload type the service carries on this host.
+    pub fn payload(&self) -> &PayloadType {
+        &self.payload
     }
 
     /// The iceoryx2 hashes of the publish-subscribe service and of its wake event.
@@ -342,7 +367,13 @@ impl Transport {
         use iceoryx2::service::port_factory::PortFactory as _;
         let (full, name, factory) = self.pubsub(topic)?;
         let wake = self.wake_service(&full, &name)?;
-        Ok(Held { service: full, pubsub_hash: *factory.service_hash(), _pubsub: Box::new(factory), wake })
+        let details = &factory.static_config().message_type_details().payload;
+        let payload = PayloadType {
+            name: details.type_name().as_str().to_owned(),
+            size: details.size(),
+            alignment: details.alignment(),
+        };
+        Ok(Held { service: full, payload, pubsub_hash: *factory.service_hash(), _pubsub: Box::new(factory), wake })
     }
 
     fn name(&self, path: &str) -> Result<(String, ServiceName), TransportError> {

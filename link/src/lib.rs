@@ -22,10 +22,13 @@
 //! * **Woken, not polling**: the link waits on the wake events of its services
 //!   (a local publisher sent), on the tunnel's own listener (the peer sent), and
 //!   every `--poll` for discovery.
-//! * **Another schema version is refused**: payload type names carry the schema
-//!   version, the tunnel keys each service's channel by its types, so no sample
-//!   of a disputed service is exchanged; the link names the services whose types
-//!   differ on the other host ([`LinkRole`]'s log and its summary).
+//! * **Another schema version is refused, and named**: payload type names carry
+//!   the schema version, and the tunnel keys each service's channel by its
+//!   types, so no sample of a service the other host offers with another
+//!   payload type is exchanged. The tunnel only says so in iceoryx2's own log;
+//!   the link reads the other host's offers itself (a second carrier on its
+//!   Zenoh session, which announces nothing) and names each disputed service
+//!   with both types: its log, `link/status` (`spoac status`) and its summary.
 
 pub mod bench;
 mod endpoint;
@@ -46,11 +49,13 @@ use iceoryx2::service::service_hash::ServiceHash;
 use iceoryx2_integrations_zenoh_link_carrier::ZenohCarrier;
 use iceoryx2_link::Link;
 use iceoryx2_link_backend::WakeService;
+use iceoryx2_link_backend::service_description::ServiceTypes;
+use iceoryx2_link_carrier::Carrier as _;
 use iceoryx2_link_tunnel::Tunnel;
 use spoac_ipc_schema::services::{self, CROSS_HOST_PATHS};
 use spoac_ipc_schema::{
-    Held, LINK_MAX_SERVICES, LinkService, LinkStatus, Name, TopicPublisher, TopicSubscriber, Transport, TransportError,
-    monotonic_ns,
+    Held, LINK_MAX_SERVICES, LinkService, LinkStatus, Name, PayloadType, TopicPublisher, TopicSubscriber, Transport,
+    TransportError, monotonic_ns,
 };
 use spoac_roles::Role;
 
@@ -154,6 +159,9 @@ pub struct LinkSummary {
     pub peer_connections: u64,
     /// `link/status` samples published.
     pub status_sent: u64,
+    /// Services the other host offered with another payload type (another
+    /// schema version), when last looked.
+    pub disputed: Vec<String>,
 }
 
 impl core::fmt::Display for LinkSummary {
@@ -162,7 +170,11 @@ impl core::fmt::Display for LinkSummary {
             f,
             "{} propagations, {} discoveries, {} rounds with errors, {} services bridged, the peer came {} time(s)",
             self.propagations, self.discoveries, self.errors, self.bridged, self.peer_connections
-        )
+        )?;
+        if !self.disputed.is_empty() {
+            write!(f, "; refused for another schema version: {}", self.disputed.join(", "))?;
+        }
+        Ok(())
     }
 }
 
@@ -172,6 +184,9 @@ type ZenohLink = Link<ipc::Service, Tunnel<ZenohCarrier>>;
 pub struct LinkRole {
     link: ZenohLink,
     session: zenoh::Session,
+    /// A carrier on the same session that only reads the other host's offers
+    /// (it announces nothing, and skips its own session's).
+    observer: ZenohCarrier,
     /// The allowed services, kept open with the group's settings, and watched.
     carried: Vec<Carried>,
     /// `link/status`, once a second.
@@ -308,6 +323,7 @@ impl Role for LinkRole {
         let session = zenoh::Wait::wait(zenoh::open(config))
             .map_err(|e| LinkError::Session { endpoint: options.endpoint.clone(), message: e.to_string() })?;
         let carrier = ZenohCarrier::open(session.clone()).map_err(|e| LinkError::Carrier(format!("{e:?}")))?;
+        let observer = ZenohCarrier::open(session.clone()).map_err(|e| LinkError::Carrier(format!("{e:?}")))?;
         // The link's own node: the services are held by the transport's, so the
         // tunnel sees them offered by another node and exports them.
         let node_name =
@@ -323,6 +339,7 @@ impl Role for LinkRole {
         Ok(LinkRole {
             link,
             session,
+            observer,
             carried,
             status,
             wakes: Some(Wakes { services: wakes, tunnel: tunnel_wake }),
@@ -403,6 +420,48 @@ impl LinkRole {
             tracing::warn!("link: the other host is gone ({}); retrying", self.endpoint);
         }
         self.peers = peers;
+        self.check_types();
+    }
+
+    /// Compares the payload type of each carried service with the one the
+    /// other host offers it with, and names the ones that differ.
+    fn check_types(&mut self) {
+        let mut offered: Vec<(String, PayloadType)> = Vec::new();
+        let listed = self.observer.offers(&mut |offer| {
+            if let ServiceTypes::PublishSubscribe(types) = &offer.descriptor.types {
+                let payload = &types.payload;
+                offered.push((
+                    offer.descriptor.name.as_str().to_owned(),
+                    PayloadType { name: payload.type_name.clone(), size: payload.size, alignment: payload.alignment },
+                ));
+            }
+        });
+        if let Err(e) = listed {
+            tracing::debug!("link: listing the other host's offers: {e:?}");
+            return;
+        }
+        let mut disputed = Vec::new();
+        for carried in &mut self.carried {
+            let ours = carried.held.payload();
+            let theirs = offered.iter().find(|(name, t)| name == carried.held.service() && t != ours);
+            let was = carried.status.disputed != 0;
+            match theirs {
+                Some((_, theirs)) => {
+                    if !was {
+                        tracing::warn!(
+                            "link: {} is refused: the other host offers it as {theirs}, this host as {ours} \
+                             (another schema version); no sample of it crosses",
+                            carried.status.path
+                        );
+                    }
+                    disputed.push(carried.status.path.as_str().to_owned());
+                }
+                None if was => tracing::warn!("link: {} is no longer disputed", carried.status.path),
+                None => {}
+            }
+            carried.status.disputed = u32::from(theirs.is_some());
+        }
+        self.summary.disputed = disputed;
     }
 
     /// Allowed services bridged to the other host now.

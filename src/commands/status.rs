@@ -86,6 +86,7 @@ fn link_json(status: &LinkStatus) -> Json {
         "services": status.services().iter().map(|s| json!({
             "service": s.path.as_str(),
             "bridged": s.bridged != 0,
+            "disputed": s.disputed != 0,
             "local_samples": s.local_samples,
             "remote_samples": s.remote_samples,
             "newest_remote_age_s": (s.newest_remote_ns != 0).then(|| age_s(s.newest_remote_ns)),
@@ -103,13 +104,17 @@ fn print_link(status: &LinkStatus) {
             0 => String::new(),
             ns => format!(", newest from the other host {:.1} s ago", age_s(ns)),
         };
-        println!(
-            "  {:<14} {:<11} {} / {}{newest}",
-            s.path.as_str(),
-            if s.bridged != 0 { "bridged" } else { "not bridged" },
-            s.local_samples,
-            s.remote_samples
-        );
+        let state = match (s.disputed != 0, s.bridged != 0) {
+            (true, _) => "DISPUTED",
+            (false, true) => "bridged",
+            (false, false) => "not bridged",
+        };
+        println!("  {:<14} {state:<11} {} / {}{newest}", s.path.as_str(), s.local_samples, s.remote_samples);
+        if s.disputed != 0 {
+            println!(
+                "    the other host offers it with another payload type (another schema version): nothing crosses"
+            );
+        }
     }
 }
 

@@ -162,11 +162,15 @@ impl Ledger {
     }
 
     /// A command seen on `cea/commands` at `now` (the soak's time since its start).
+    /// One whose OAC the executive's events already named was answered: a
+    /// reader of both topics (a recorder) can take the executive's answer
+    /// before the command it answers.
     pub fn command(&mut self, command: &CeaCommand, now: Duration) {
         if self.open
             && !self.closed
             && matches!(command.kind, CeaCommandKind::StartAction | CeaCommandKind::InjectAction)
             && !command.action.is_none()
+            && !self.lives.contains_key(&command.action.instance_id)
         {
             self.counts.commands_seen += 1;
             self.pending_commands.insert(command.action.instance_id, (now, describe(&command.action)));
@@ -578,5 +582,21 @@ mod tests {
         let counts = stream.ledger.counts;
         assert_eq!(counts.commands_seen, 3);
         assert_eq!((counts.lost_commands, counts.excused_lost_commands), (1, 1));
+    }
+
+    #[test]
+    fn a_command_read_after_the_executive_answered_it_is_not_lost() {
+        let start = |id| {
+            CeaCommand::with_action(id, CeaCommandKind::StartAction, OacInstance::new(id, "move", &["A", "B"]).unwrap())
+        };
+        let mut s = Stream::new();
+        s.send(ActionQueued, P + 1);
+        s.ledger.command(&start(P + 1), Duration::ZERO);
+        s.send(ActionStarted, P + 1);
+        s.send(ActionFinished, P + 1);
+        s.ledger.command(&start(P + 2), Duration::ZERO);
+        s.ledger.expire_commands(COMMAND_ACK_TIMEOUT * 2, |_| false);
+        assert_eq!(s.ledger.counts.lost_commands, 1, "only the one never answered: {:?}", s.ledger.details);
+        assert!(s.ledger.details[0].contains(&format!("#{}", P + 2)), "{:?}", s.ledger.details);
     }
 }

@@ -253,6 +253,9 @@ fn make_drink_reaches_its_goal_across_two_hosts_through_a_link_outage() {
         running.0
     );
     assert!(offboard_status.contains("planner: goal-reached"), "{offboard_status}");
+    if let Some(first) = said.lines().find(|l| l.starts_with("the first OAC of the plan started")) {
+        eprintln!("{first} (the planner on the other host)");
+    }
 
     // Both sides said what the outage was to them.
     let heartbeat = &offboard.status(&hosts, &spoac, &group, &offboard_runs)["planner_heartbeat"];

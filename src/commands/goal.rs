@@ -6,8 +6,11 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
+use spoac_executive::EXECUTIVE_INSTANCE_BASE;
 use spoac_ipc_schema::docs::{GoalTemplate, ScenarioDefinition, SimRequest, SimResponse};
-use spoac_ipc_schema::{PlanCommand, PlanCommandKind, PlannerEventKind, Role, Transport, services};
+use spoac_ipc_schema::{
+    CeaEventKind, PlanCommand, PlanCommandKind, PlannerEventKind, Role, Transport, monotonic_ns, services,
+};
 use spoac_planner::pks::substitute_placeholders;
 use spoac_roles::sim::SimControl;
 
@@ -170,8 +173,11 @@ pub fn run(args: GoalArgs) -> anyhow::Result<ExitCode> {
     let transport = Transport::open(&args.group.group, Role::Cli)?;
     let scenario = fetch_scenario(&transport, &args.scenario, Duration::from_secs(5))?;
     let formula = goal_formula(&scenario, &args)?;
-    // Subscribed before the goal goes, so that no event of it is missed.
+    // Subscribed before the goal goes, so that no event of it is missed; the
+    // executive's too, when it runs on this host, for the first OAC's start.
     let events = transport.subscriber(&services::PLAN_EVENTS)?;
+    let executive = transport.subscriber(&services::CEA_EVENTS)?;
+    let sent_ns = monotonic_ns();
     send_goal(&transport, &formula, !args.no_start, Duration::from_secs(10))?;
     println!("goal sent to group {}: {formula}", args.group.group);
     if !args.wait {
@@ -182,7 +188,18 @@ pub fn run(args: GoalArgs) -> anyhow::Result<ExitCode> {
     // Unreachable is not the end: the robot explores or waits for what it
     // does not know yet (as under `spoac run`).
     let mut unreachable = None;
+    let mut first_started = false;
     loop {
+        // The planner's first OAC (ids below the executive's own), timed on
+        // this host's clock from the goal's sending: with the planner on
+        // another host, the link's two crossings are in it.
+        while !first_started && let Some(event) = executive.receive()? {
+            if event.kind == CeaEventKind::ActionStarted && event.action.instance_id < EXECUTIVE_INSTANCE_BASE {
+                first_started = true;
+                let ms = event.timestamp_ns.saturating_sub(sent_ns) as f64 / 1e6;
+                println!("the first OAC of the plan started {ms:.1} ms after the goal was sent: {}", event.action);
+            }
+        }
         match events.receive()? {
             Some(event) if event.kind == PlannerEventKind::GoalReached => break,
             Some(event) if event.kind == PlannerEventKind::GoalUnreachable => {

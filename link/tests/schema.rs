@@ -8,10 +8,9 @@
 //! of "schema version 99" and `ltm/about` with today's. Needs root (network
 //! namespaces), like the two-host test; elsewhere it says it skipped.
 
-use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
+mod common;
+
 use std::process::Stdio;
-use std::sync::mpsc::channel;
 use std::time::{Duration, Instant};
 
 use iceoryx2::node::NodeBuilder;
@@ -83,13 +82,6 @@ fn foreign_peer() {
     }
 }
 
-fn binaries() -> (PathBuf, PathBuf) {
-    let link = PathBuf::from(env!("CARGO_BIN_EXE_spoac-link"));
-    let spoac = link.with_file_name("spoac");
-    assert!(spoac.is_file(), "{} is missing: build the workspace (`cargo build`)", spoac.display());
-    (spoac, link)
-}
-
 /// The robot's `spoac status` entry for `path` under `"link"`.
 fn service<'a>(status: &'a Json, path: &str) -> Option<&'a Json> {
     status["link"]["services"].as_array()?.iter().find(|s| s["service"] == path)
@@ -97,7 +89,7 @@ fn service<'a>(status: &'a Json, path: &str) -> Option<&'a Json> {
 
 #[test]
 fn another_schema_versions_services_are_refused_and_named() {
-    let (spoac, link) = binaries();
+    let (link, spoac) = common::binaries();
     let hosts = match Hosts::make(&format!("s{}", std::process::id() % 10_000)) {
         Ok(hosts) => hosts,
         Err(why) => {
@@ -112,15 +104,7 @@ fn another_schema_versions_services_are_refused_and_named() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn spoac-link");
-    let (sender, said) = channel();
-    let stderr = robot.stderr.take().unwrap();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if sender.send(line).is_err() {
-                break;
-            }
-        }
-    });
+    let said = common::lines(&mut robot);
     let mut peer = hosts
         .command(Host::Offboard, std::env::current_exe().unwrap())
         .args(["--ignored", "--exact", "foreign_peer", "--nocapture"])

@@ -15,10 +15,11 @@
 //! skipped and why. Every wait fails the test after a hang guard; nothing here
 //! asserts how fast anything is.
 
-use std::io::{BufRead, BufReader};
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
 use serde_json::Value as Json;
@@ -35,19 +36,6 @@ const UP_GUARD: Duration = Duration::from_secs(120);
 const TASK_GUARD_S: u64 = 400;
 /// How long the link is down mid-task.
 const OUTAGE: Duration = Duration::from_secs(5);
-
-/// `spoac` and `spoac-link`, built side by side in the target directory.
-fn binaries() -> (PathBuf, PathBuf) {
-    let link = PathBuf::from(env!("CARGO_BIN_EXE_spoac-link"));
-    let spoac = link.with_file_name("spoac");
-    assert!(
-        spoac.is_file(),
-        "{} is missing: the two-host test runs the whole group; build it with `cargo build` \
-         (or run `cargo test --workspace`, which builds both)",
-        spoac.display()
-    );
-    (spoac, link)
-}
 
 fn run(command: &mut Command) -> Output {
     command.output().unwrap_or_else(|e| panic!("{command:?}: {e}"))
@@ -75,20 +63,7 @@ impl Group {
             .stderr(Stdio::piped())
             .spawn()
             .expect("spawn `nsenter … spoac up`");
-        let (sender, lines) = channel();
-        for pipe in [
-            Box::new(child.stdout.take().unwrap()) as Box<dyn std::io::Read + Send>,
-            Box::new(child.stderr.take().unwrap()),
-        ] {
-            let sender = sender.clone();
-            std::thread::spawn(move || {
-                for line in BufReader::new(pipe).lines().map_while(Result::ok) {
-                    if sender.send(line).is_err() {
-                        break;
-                    }
-                }
-            });
-        }
+        let lines = common::lines(&mut child);
         let mut group = Group { _supervisor: child, lines, seen: Vec::new(), host };
         group.wait_for("ready: `spoac goal", UP_GUARD, &format!("{host:?}"));
         group
@@ -187,7 +162,7 @@ fn log_of(run_dir: &Path, group: &str, process: &str) -> String {
 
 #[test]
 fn make_drink_reaches_its_goal_across_two_hosts_through_a_link_outage() {
-    let (spoac, _link) = binaries();
+    let (_link, spoac) = common::binaries();
     let hosts = match Hosts::make(&format!("{}", std::process::id() % 100_000)) {
         Ok(hosts) => hosts,
         Err(why) => {
@@ -227,7 +202,11 @@ fn make_drink_reaches_its_goal_across_two_hosts_through_a_link_outage() {
     let deadline = Instant::now() + Duration::from_secs(TASK_GUARD_S);
     let running = loop {
         let status = robot.status(&hosts, &spoac, &group, &robot_runs);
-        if let Some(action) = status["executive"]["current_action"].as_str() {
+        let action = status["executive"]["current_action"].as_str().unwrap_or_default();
+        // The planner's OAC (an id below the executive's own), not the robot's exploring.
+        let planners =
+            action.rsplit_once('#').and_then(|(_, id)| id.parse::<u64>().ok()).is_some_and(|id| id < 1 << 62);
+        if planners {
             break (action.to_owned(), status["executive"]["tick"].as_u64().unwrap());
         }
         assert!(Instant::now() < deadline, "the robot never ran an OAC:\n{status:#}");

@@ -3,10 +3,10 @@
 //! `link/status` that the other host is not connected. No namespaces needed:
 //! nothing listens on the port it connects to.
 
-use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
+mod common;
+
 use std::process::{Command, Stdio};
-use std::sync::mpsc::{RecvTimeoutError, channel};
+use std::sync::mpsc::RecvTimeoutError;
 use std::time::{Duration, Instant};
 
 use serde_json::Value as Json;
@@ -16,9 +16,7 @@ const GUARD: Duration = Duration::from_secs(60);
 
 #[test]
 fn an_unreachable_peer_is_reported_without_blocking_the_group() {
-    let link = PathBuf::from(env!("CARGO_BIN_EXE_spoac-link"));
-    let spoac = link.with_file_name("spoac");
-    assert!(spoac.is_file(), "{} is missing: build the workspace (`cargo build`)", spoac.display());
+    let (link, spoac) = common::binaries();
     let group = format!("unreach{}", std::process::id());
     // Port 9 (discard) on this host's loopback: nothing listens there.
     let mut child = Command::new(&link)
@@ -27,20 +25,7 @@ fn an_unreachable_peer_is_reported_without_blocking_the_group() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn spoac-link");
-    let (sender, lines) = channel();
-    for pipe in [
-        Box::new(child.stdout.take().unwrap()) as Box<dyn std::io::Read + Send>,
-        Box::new(child.stderr.take().unwrap()),
-    ] {
-        let sender = sender.clone();
-        std::thread::spawn(move || {
-            for line in BufReader::new(pipe).lines().map_while(Result::ok) {
-                if sender.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-    }
+    let lines = common::lines(&mut child);
     let deadline = Instant::now() + GUARD;
     let mut said = Vec::new();
     loop {

@@ -1,0 +1,38 @@
+//! What the link's integration tests share: the two binaries, and a child's
+//! output as lines.
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::PathBuf;
+use std::process::Child;
+use std::sync::mpsc::{Receiver, channel};
+
+/// `spoac-link` and `spoac`, built side by side in the target directory.
+pub fn binaries() -> (PathBuf, PathBuf) {
+    let link = PathBuf::from(env!("CARGO_BIN_EXE_spoac-link"));
+    let spoac = link.with_file_name("spoac");
+    assert!(
+        spoac.is_file(),
+        "{} is missing: these tests run spoac too; build it with `cargo build` \
+         (or run `cargo test --workspace`, which builds both)",
+        spoac.display()
+    );
+    (link, spoac)
+}
+
+/// Every line `child` writes on the outputs it was given pipes for, as they come.
+pub fn lines(child: &mut Child) -> Receiver<String> {
+    let (sender, lines) = channel();
+    let stdout = child.stdout.take().map(|p| Box::new(p) as Box<dyn Read + Send>);
+    let stderr = child.stderr.take().map(|p| Box::new(p) as Box<dyn Read + Send>);
+    for pipe in [stdout, stderr].into_iter().flatten() {
+        let sender = sender.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+                if sender.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+    }
+    lines
+}

@@ -280,10 +280,46 @@ fn hold(transport: &Transport, path: &'static str) -> Result<Carried, LinkError>
     Ok(Carried { held, watch, status: LinkService::new(name) })
 }
 
+/// The prefix of the Zenoh key each carried service's frames cross on
+/// (`iox2/v1/channel/<service hash>/<types' fingerprint>`), as the Zenoh
+/// carrier 0.10 names them; [`zenoh_config`] sets their QoS by it.
+const CHANNEL_KEY_PREFIX: &str = "iox2/v1/channel";
+
+/// How each carried service's frames are sent: the snapshot at the lowest
+/// data priority and dropped when Zenoh's queue is full (the next one, 33 ms
+/// later, says everything it said); every other service (events, commands,
+/// the heartbeat) ahead of it and never dropped. Zenoh's default puts them
+/// all in one queue of two 64 KiB batches, which a 178 KiB snapshot fills,
+/// and drops what waits more than 1 ms: an `actionFinished` lost so left a
+/// remote planner waiting for it forever (the two-host test on a loaded
+/// machine).
+fn channel_qos(carried: &[Carried]) -> String {
+    let keys = |snapshot: bool| {
+        let keys: Vec<String> = carried
+            .iter()
+            .filter(|c| (c.status.path.as_str() == services::CEA_SNAPSHOT.path) == snapshot)
+            .flat_map(|c| c.held.hashes())
+            .map(|hash| format!("\"{CHANNEL_KEY_PREFIX}/{}/*\"", hash.as_str()))
+            .collect();
+        keys.join(", ")
+    };
+    let mut entries = Vec::new();
+    for (snapshot, qos) in [
+        (true, r#"{ congestion_control: "drop", priority: "data_low" }"#),
+        (false, r#"{ congestion_control: "block", priority: "data" }"#),
+    ] {
+        let keys = keys(snapshot);
+        if !keys.is_empty() {
+            entries.push(format!("{{ key_exprs: [{keys}], config: {qos} }}"));
+        }
+    }
+    format!("[{}]", entries.join(", "))
+}
+
 /// Zenoh's configuration for `endpoint`: a peer that listens or connects
 /// there and nowhere else, without multicast scouting (the other host is
-/// named, not discovered).
-fn zenoh_config(options: &LinkOptions) -> Result<zenoh::Config, LinkError> {
+/// named, not discovered), with [`channel_qos`] for the carried services.
+fn zenoh_config(options: &LinkOptions, carried: &[Carried]) -> Result<zenoh::Config, LinkError> {
     let mut config = match &options.zenoh_config {
         Some(path) => zenoh::Config::from_file(path)
             .map_err(|e| LinkError::ZenohConfig(format!("cannot read {}: {e}", path.display())))?,
@@ -299,6 +335,7 @@ fn zenoh_config(options: &LinkOptions) -> Result<zenoh::Config, LinkError> {
         ("scouting/multicast/enabled", "false".to_owned()),
         ("listen/endpoints", listen),
         ("connect/endpoints", connect),
+        ("qos/publication", channel_qos(carried)),
     ] {
         config.insert_json5(key, &value).map_err(|e| LinkError::ZenohConfig(format!("{key} = {value}: {e}")))?;
     }
@@ -319,7 +356,7 @@ impl Role for LinkRole {
         let names: Vec<String> = carried.iter().map(|c| c.held.service().to_owned()).collect();
         let status = transport.publisher(&services::LINK_STATUS)?;
 
-        let config = zenoh_config(&options)?;
+        let config = zenoh_config(&options, &carried)?;
         let session = zenoh::Wait::wait(zenoh::open(config))
             .map_err(|e| LinkError::Session { endpoint: options.endpoint.clone(), message: e.to_string() })?;
         let carrier = ZenohCarrier::open(session.clone()).map_err(|e| LinkError::Carrier(format!("{e:?}")))?;

@@ -294,12 +294,24 @@ const CHANNEL_KEY_PREFIX: &str = "iox2/v1/channel";
 /// remote planner waiting for it forever (the two-host test on a loaded
 /// machine).
 fn channel_qos(carried: &[Carried]) -> String {
+    let hashes: Vec<(bool, String)> = carried
+        .iter()
+        .flat_map(|c| {
+            let snapshot = c.status.path.as_str() == services::CEA_SNAPSHOT.path;
+            c.held.hashes().map(|hash| (snapshot, hash.as_str().to_owned()))
+        })
+        .collect();
+    qos_of_hashes(&hashes)
+}
+
+/// [`channel_qos`] of services named by their hashes, each marked whether it
+/// is the snapshot (or its wake event).
+fn qos_of_hashes(hashes: &[(bool, String)]) -> String {
     let keys = |snapshot: bool| {
-        let keys: Vec<String> = carried
+        let keys: Vec<String> = hashes
             .iter()
-            .filter(|c| (c.status.path.as_str() == services::CEA_SNAPSHOT.path) == snapshot)
-            .flat_map(|c| c.held.hashes())
-            .map(|hash| format!("\"{CHANNEL_KEY_PREFIX}/{}/*\"", hash.as_str()))
+            .filter(|(is_snapshot, _)| *is_snapshot == snapshot)
+            .map(|(_, hash)| format!("\"{CHANNEL_KEY_PREFIX}/{hash}/*\""))
             .collect();
         keys.join(", ")
     };
@@ -544,5 +556,39 @@ impl LinkRole {
         if let Err(e) = self.status.publish(status) {
             tracing::warn!("link: link/status: {e}");
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use zenoh::Wait as _;
+    use zenoh::qos::{CongestionControl, Priority};
+
+    use super::*;
+
+    /// The overwrite reaches a publisher declared on a channel key as the
+    /// carrier forms it (`iox2/v1/channel/<hash>/<fingerprint>`), in a Zenoh
+    /// session of its own that listens and connects nowhere.
+    #[test]
+    fn snapshots_may_drop_and_everything_else_is_sent_ahead_and_never_dropped() {
+        let qos = qos_of_hashes(&[(true, "snapshothash".into()), (false, "eventshash".into())]);
+        let mut config = zenoh::Config::default();
+        for (key, value) in [
+            ("mode", "\"peer\"".to_owned()),
+            ("scouting/multicast/enabled", "false".to_owned()),
+            ("listen/endpoints", "[]".to_owned()),
+            ("connect/endpoints", "[]".to_owned()),
+            ("qos/publication", qos),
+        ] {
+            config.insert_json5(key, &value).unwrap_or_else(|e| panic!("{key} = {value}: {e}"));
+        }
+        let session = zenoh::open(config).wait().expect("a local Zenoh session");
+        let declare = |key: &str| session.declare_publisher(key.to_owned()).wait().expect("a publisher");
+        let snapshot = declare(&format!("{CHANNEL_KEY_PREFIX}/snapshothash/fingerprint1"));
+        let events = declare(&format!("{CHANNEL_KEY_PREFIX}/eventshash/fingerprint2"));
+        let other = declare(&format!("{CHANNEL_KEY_PREFIX}/unknownhash/fingerprint3"));
+        assert_eq!((snapshot.congestion_control(), snapshot.priority()), (CongestionControl::Drop, Priority::DataLow));
+        assert_eq!((events.congestion_control(), events.priority()), (CongestionControl::Block, Priority::Data));
+        assert_eq!(other.congestion_control(), CongestionControl::Drop, "Zenoh's default, for a service not carried");
     }
 }

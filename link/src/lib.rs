@@ -160,7 +160,7 @@ pub struct LinkSummary {
     /// `link/status` samples published.
     pub status_sent: u64,
     /// Services the other host offered with another payload type (another
-    /// schema version), when last looked.
+    /// schema version) at the end.
     pub disputed: Vec<String>,
 }
 
@@ -449,6 +449,8 @@ impl Role for LinkRole {
         }
         drop(guards);
         self.summary.bridged = self.bridged();
+        self.summary.disputed =
+            self.carried.iter().filter(|c| c.status.disputed != 0).map(|c| c.status.path.as_str().to_owned()).collect();
         Ok(self.summary)
     }
 }
@@ -489,28 +491,21 @@ impl LinkRole {
             tracing::debug!("link: listing the other host's offers: {e:?}");
             return;
         }
-        let mut disputed = Vec::new();
         for carried in &mut self.carried {
             let ours = carried.held.payload();
             let theirs = offered.iter().find(|(name, t)| name == carried.held.service() && t != ours);
             let was = carried.status.disputed != 0;
-            match theirs {
-                Some((_, theirs)) => {
-                    if !was {
-                        tracing::warn!(
-                            "link: {} is refused: the other host offers it as {theirs}, this host as {ours} \
-                             (another schema version); no sample of it crosses",
-                            carried.status.path
-                        );
-                    }
-                    disputed.push(carried.status.path.as_str().to_owned());
-                }
-                None if was => tracing::warn!("link: {} is no longer disputed", carried.status.path),
-                None => {}
+            match (theirs, was) {
+                (Some((_, theirs)), false) => tracing::warn!(
+                    "link: {} is refused: the other host offers it as {theirs}, this host as {ours} \
+                     (another schema version); no sample of it crosses",
+                    carried.status.path
+                ),
+                (None, true) => tracing::warn!("link: {} is no longer disputed", carried.status.path),
+                _ => {}
             }
             carried.status.disputed = u32::from(theirs.is_some());
         }
-        self.summary.disputed = disputed;
     }
 
     /// Allowed services bridged to the other host now.

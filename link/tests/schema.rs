@@ -21,7 +21,7 @@ use iceoryx2_link::Link;
 use iceoryx2_link_tunnel::Tunnel;
 use serde_json::Value as Json;
 use spoac_ipc_schema::{LtmAbout, Role, Transport, services};
-use spoac_link::netns::{self, Host, Hosts};
+use spoac_link::netns::{self, Host};
 
 /// Set on the other host's run of [`foreign_peer`]: the group.
 const FOREIGN_PEER: &str = "SPOAC_LINK_TEST_FOREIGN_PEER";
@@ -90,12 +90,8 @@ fn service<'a>(status: &'a Json, path: &str) -> Option<&'a Json> {
 #[test]
 fn another_schema_versions_services_are_refused_and_named() {
     let (link, spoac) = common::binaries();
-    let hosts = match Hosts::make(&format!("s{}", std::process::id() % 10_000)) {
-        Ok(hosts) => hosts,
-        Err(why) => {
-            eprintln!("SKIPPED: the schema test needs network namespaces (run it as root): {why}");
-            return;
-        }
+    let Some(hosts) = common::hosts(&format!("s{}", std::process::id() % 10_000), "the schema test") else {
+        return;
     };
     let group = format!("sv{}", std::process::id());
     let mut robot = hosts

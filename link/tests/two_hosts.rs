@@ -163,12 +163,8 @@ fn log_of(run_dir: &Path, group: &str, process: &str) -> String {
 #[test]
 fn make_drink_reaches_its_goal_across_two_hosts_through_a_link_outage() {
     let (_link, spoac) = common::binaries();
-    let hosts = match Hosts::make(&format!("{}", std::process::id() % 100_000)) {
-        Ok(hosts) => hosts,
-        Err(why) => {
-            eprintln!("SKIPPED: the two-host test needs network namespaces (run it as root): {why}");
-            return;
-        }
+    let Some(hosts) = common::hosts(&format!("{}", std::process::id() % 100_000), "the two-host test") else {
+        return;
     };
     let dir = std::env::temp_dir().join(format!("spoac-two-hosts-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 use std::process::Child;
 use std::sync::mpsc::{Receiver, channel};
 
+use spoac_link::netns::Hosts;
+
 /// `spoac-link` and `spoac`, built side by side in the target directory.
 pub fn binaries() -> (PathBuf, PathBuf) {
     let link = PathBuf::from(env!("CARGO_BIN_EXE_spoac-link"));
@@ -17,6 +19,19 @@ pub fn binaries() -> (PathBuf, PathBuf) {
         spoac.display()
     );
     (link, spoac)
+}
+
+/// The two hosts, tagged `tag`; `None`, saying that `what` skipped and why,
+/// where network namespaces cannot be made (not root).
+#[allow(dead_code, reason = "unreachable.rs needs no namespaces")]
+pub fn hosts(tag: &str, what: &str) -> Option<Hosts> {
+    match Hosts::make(tag) {
+        Ok(hosts) => Some(hosts),
+        Err(why) => {
+            eprintln!("SKIPPED: {what} needs network namespaces (run it as root): {why}");
+            None
+        }
+    }
 }
 
 /// Every line `child` writes on the outputs it was given pipes for, as they come.

@@ -268,6 +268,11 @@ impl IoThread {
         })
     }
 
+    /// The thread's now: the tick being run on virtual time, else `CLOCK_MONOTONIC`.
+    fn now_ns(&self) -> u64 {
+        if self.virtual_time { self.virtual_now_ns } else { monotonic_ns() }
+    }
+
     /// Passes until the loop asks the I/O thread to stop (after one last pass).
     fn run(mut self) {
         self.loan_snapshots();
@@ -630,7 +635,7 @@ impl IoThread {
     /// [`Self::release_held`], holding a command while `wait(sent)` is true and
     /// its answer may still come.
     fn release_held_until(&mut self, wait: impl Fn(&Instant) -> bool) {
-        let now_ns = if self.virtual_time { self.virtual_now_ns } else { monotonic_ns() };
+        let now_ns = self.now_ns();
         while let Some(front) = self.held.front_mut() {
             if let Some((request, sent)) = &front.prefetch {
                 // Before receiving, as in `receive_configs`.
@@ -698,7 +703,7 @@ impl IoThread {
     /// The planner's heartbeat: says when the planner goes silent while its
     /// goal is worked on, and when it is heard again.
     fn watch_planner(&mut self) {
-        let now = if self.virtual_time { self.virtual_now_ns } else { monotonic_ns() };
+        let now = self.now_ns();
         loop {
             match self.ports.planner_alive.receive() {
                 Ok(Some(_)) => {
@@ -728,7 +733,7 @@ impl IoThread {
                     let mut answer = *self.current_info;
                     answer.goal = self.goal.text();
                     answer.goal_active = self.goal.is_active();
-                    let now = if self.virtual_time { self.virtual_now_ns } else { monotonic_ns() };
+                    let now = self.now_ns();
                     answer.planner_silent_ns = self.planner.silent_ns(now);
                     if let Err(e) = respond_in_place(&request, |slot| {
                         slot.write(answer);

@@ -110,6 +110,11 @@ impl Liveness {
         Some(SnapshotChange::Stale { silent_ns, tick })
     }
 
+    /// Times the snapshots went stale.
+    pub fn stale_spells(&self) -> u32 {
+        self.spells
+    }
+
     /// Whether the snapshots are stale now.
     pub fn is_stale(&self) -> bool {
         self.stale

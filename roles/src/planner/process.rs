@@ -405,6 +405,7 @@ impl Role for PlannerRole {
                 .map_err(PlannerError::WaitSetRun)?;
         }
         self.summary.replans = self.core.replans();
+        self.summary.stale_spells = self.liveness.stale_spells();
         Ok(self.summary)
     }
 }
@@ -449,6 +450,7 @@ impl PlannerRole {
             self.clear_wakeups();
         }
         self.summary.replans = self.core.replans();
+        self.summary.stale_spells = self.liveness.stale_spells();
         self.summary
     }
 
@@ -516,7 +518,6 @@ impl PlannerRole {
     /// Says when the snapshots went stale, and sends the heartbeat when it is due.
     fn keep_alive(&mut self, now_ns: u64) {
         if let Some(change) = self.liveness.check(now_ns) {
-            self.summary.stale_spells += 1;
             tracing::warn!("planner: {change}");
         }
         let goal_active = matches!(

@@ -15,11 +15,11 @@ use std::time::{Duration, Instant};
 
 use spoac_episodes::{EpisodeStore, Filter};
 use spoac_ipc_schema::docs::{LtmRequest, LtmResponse, ReliabilityRow, decode, encode};
-use spoac_ipc_schema::services::{CEA_EVENTS, LTM_ABOUT, LTM_ACTION_CONFIG, LTM_QUERY};
+use spoac_ipc_schema::services::{CEA_EVENTS, LTM_ABOUT, LTM_ACTION_CONFIG, LTM_QUERY, PLAN_COMMANDS, PLAN_EVENTS};
 use spoac_ipc_schema::{
     ActionConfigRequest, ActionConfigResponse, ActionOutcome, CeaEvent, CeaEventKind, ConfigStatus, FailureReason,
-    InPlace, LtmAbout, Name, OacInstance, Role, RpcClient, TopicPublisher, Transport, Value, wait_response,
-    wait_response_bytes,
+    InPlace, LtmAbout, Name, OacInstance, PlanCommand, PlanCommandKind, PlannerEvent, PlannerEventKind, Role,
+    RpcClient, TopicPublisher, TopicSubscriber, Transport, Value, wait_response, wait_response_bytes,
 };
 
 /// Every wait gives up (and fails the test) after this long.
@@ -563,12 +563,15 @@ fn replica_planner(group: &str) -> (Child, Receiver<String>) {
 }
 
 /// Lines until one contains `needle` (that one is returned), or panics with all;
-/// the robot's `ltm/about` publisher hands its history to new subscribers meanwhile.
-fn line_with(lines: &Receiver<String>, needle: &str, about: &TopicPublisher<LtmAbout>) -> String {
+/// the robot's `ltm/about` publisher, if there is one, hands its history to new
+/// subscribers meanwhile.
+fn line_with(lines: &Receiver<String>, needle: &str, about: Option<&TopicPublisher<LtmAbout>>) -> String {
     let deadline = Instant::now() + HANG_GUARD;
     let mut seen = Vec::new();
     while Instant::now() < deadline {
-        about.update_connections().unwrap();
+        if let Some(about) = about {
+            about.update_connections().unwrap();
+        }
         match lines.recv_timeout(Duration::from_millis(20)) {
             Ok(line) if line.contains(needle) => return line,
             Ok(line) => seen.push(line),
@@ -579,32 +582,70 @@ fn line_with(lines: &Receiver<String>, needle: &str, about: &TopicPublisher<LtmA
     panic!("no line with {needle:?}; the planner said:\n{}", seen.join("\n"))
 }
 
+/// The planner's `GoalSet` events on `plan/events` within `within`.
+fn goals_set(events: &TopicSubscriber<PlannerEvent>, within: Duration) -> usize {
+    let deadline = Instant::now() + within;
+    let mut set = 0;
+    while Instant::now() < deadline {
+        while let Ok(Some(event)) = events.receive() {
+            set += usize::from(event.kind == PlannerEventKind::GoalSet);
+        }
+        if set > 0 {
+            return set;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    set
+}
+
 #[test]
-fn a_planner_on_a_replica_refuses_another_library_than_the_robots() {
+fn a_planner_on_a_replica_waits_for_the_robots_library_and_refuses_another() {
     let group = unique_group("replica-planner");
     let (_replica, _) = LtmProcess::serving_with(&group, &["--replica"]);
     let LtmResponse::Digest(served) = Client::open(&group).ask(&LtmRequest::GetDigest) else { panic!() };
     // This test process stands in for the robot's LTM, whose ltm/about a link
-    // would mirror onto the planner's host.
+    // would mirror onto the planner's host, and for the robot's `spoac goal`.
     let robot = Transport::open(&group, Role::Bench).unwrap();
+    let goals: TopicPublisher<PlanCommand> = robot.publisher(&PLAN_COMMANDS).unwrap();
+    let events: TopicSubscriber<PlannerEvent> = robot.subscriber(&PLAN_EVENTS).unwrap();
+
+    // No robot LTM yet (its group is not up): the planner starts and waits.
+    // A goal sent meanwhile waits with it, and is taken once the robot's LTM
+    // says it serves the same library.
+    let (mut child, lines) = replica_planner(&group);
+    line_with(&lines, "no robot LTM has said yet what library it serves", None);
+    line_with(&lines, "planner ready: group", None);
+    let goal = PlanCommand::with_text(1, PlanCommandKind::SetGoal, "K(objLocation(cup1, Sideboard))").unwrap();
+    goals.publish(goal).unwrap();
+    assert_eq!(goals_set(&events, Duration::from_secs(1)), 0, "no goal taken before the library is confirmed");
     let about: TopicPublisher<LtmAbout> = robot.publisher(&LTM_ABOUT).unwrap();
+    about.publish(served).unwrap();
+    line_with(&lines, "serves the same library", Some(&about));
+    assert_eq!(goals_set(&events, HANG_GUARD), 1, "the goal sent while it waited is taken");
+    let _ = child.kill();
+    let _ = child.wait();
+    drop(about);
 
-    // No robot LTM at all: the replica's planner does not start on its own word.
+    // It waits, and the robot's LTM then names another library: it stops.
     let (mut child, lines) = replica_planner(&group);
-    line_with(&lines, "no robot LTM said what library it serves", &about);
-    assert!(!child.wait().unwrap().success());
-
-    // Another library on the robot.
+    line_with(&lines, "planner ready: group", None);
+    let about: TopicPublisher<LtmAbout> = robot.publisher(&LTM_ABOUT).unwrap();
     about.publish(LtmAbout { digest: served.digest ^ 1, ..served }).unwrap();
-    let (mut child, lines) = replica_planner(&group);
-    let line = line_with(&lines, "the robot's LTM", &about);
+    let line = line_with(&lines, "the robot's LTM", Some(&about));
     assert!(line.contains(&format!("serves library {:016x}", served.digest)), "{line}");
     assert!(!child.wait().unwrap().success());
 
-    // The same library: it starts.
+    // Another library already there: it refuses to start.
+    let (mut child, lines) = replica_planner(&group);
+    let line = line_with(&lines, "the robot's LTM", Some(&about));
+    assert!(line.contains(&format!("serves library {:016x}", served.digest)), "{line}");
+    assert!(!child.wait().unwrap().success());
+
+    // The same library already there: it starts without waiting.
     about.publish(served).unwrap();
     let (mut child, lines) = replica_planner(&group);
-    line_with(&lines, "planner ready: group", &about);
+    let ready = line_with(&lines, "planner", Some(&about));
+    assert!(ready.contains("planner ready: group"), "no wait: {ready}");
     let _ = child.kill();
     let _ = child.wait();
 }

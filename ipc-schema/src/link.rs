@@ -10,7 +10,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use crate::Name;
 
 /// Services one [`LinkStatus`] describes (every cross-host service fits).
-pub const LINK_MAX_SERVICES: usize = 8;
+pub const LINK_MAX_SERVICES: usize = 12;
 
 /// One service a link carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]

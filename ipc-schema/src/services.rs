@@ -28,6 +28,7 @@
 //! | [`LTM_ABOUT`] | `ltm/about` | pub/sub, history 1 |
 //! | [`LINK_STATUS`] | `link/status` | pub/sub, history 1 (a host's link, about itself) |
 //! | [`PLAN_ALIVE`] | `plan/alive` | pub/sub, history 1 (the planner's heartbeat) |
+//! | [`CEA_STATE`] | `cea/state` | pub/sub, history 1 (`cea/info`'s answer, for another host) |
 //!
 //! [`CROSS_HOST_PATHS`] are the services a link (`spoac link`) carries between
 //! a robot's host and an offboard planner's: all publish-subscribe. Each has two
@@ -153,6 +154,15 @@ pub const CEA_COMMANDS: Topic<CeaCommand> = Topic::new("cea/commands", 0, 64, 16
 pub const CEA_STATS: Topic<LoopStats> = Topic::new("cea/stats", 1, 4, 2, 16);
 /// CEAInfo.
 pub const CEA_INFO: Rpc<CeaInfoRequest, CeaInfoResponse> = Rpc::new("cea/info", 16, 2);
+/// The executive's state as `cea/info` answers it (the goal it keeps for its
+/// planner, the running OAC, the queue), published when it changes and once a
+/// [`CEA_STATE_PERIOD_NS`]: executive → a planner that starts or restarts on
+/// another host, where no `cea/info` answers, takes the goal up from it.
+/// History 1: a planner that comes later reads the newest.
+pub const CEA_STATE: Topic<CeaInfoResponse> = Topic::new("cea/state", 1, 2, 2, 16);
+/// How often the executive says its state on [`CEA_STATE`] when nothing
+/// changed (a mirror hands its history to a new reader only when it sends).
+pub const CEA_STATE_PERIOD_NS: u64 = 1_000_000_000;
 /// PlanControllerTopic: CLI, executive bridge → planner.
 pub const PLAN_COMMANDS: Topic<PlanCommand> = Topic::new("plan/commands", 0, 64, 16, 4);
 /// PlannerInfoTopic: planner → CLI, monitor (plans, steps, replans, goal reached).
@@ -205,7 +215,7 @@ pub const CLOCK_RECORDER: Topic<ClockAck> = Topic::new("clock/recorder", 0, 4, 2
 pub const CLOCK_HOLD: Topic<ClockHold> = Topic::new("clock/hold", 1, 4, 1, 4);
 
 /// Every service path, for tools that list or clean a group.
-pub const ALL_PATHS: [&str; 22] = [
+pub const ALL_PATHS: [&str; 23] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
@@ -228,18 +238,21 @@ pub const ALL_PATHS: [&str; 22] = [
     LTM_ABOUT.path,
     LINK_STATUS.path,
     PLAN_ALIVE.path,
+    CEA_STATE.path,
 ];
 
 /// The services a link carries between two hosts of one group (`spoac link`'s
 /// default allowlist): what the planner and the executive say to each other, the
-/// loop's statistics, the planner's heartbeat and what library the robot's LTM serves. All are
+/// loop's statistics, the executive's state (for a planner that restarts
+/// there), the planner's heartbeat and what library the robot's LTM serves. All are
 /// publish-subscribe, the one pattern iceoryx2's tunnel carries; the planner's
 /// request-response services stay on its own host (an LTM replica answers there).
-pub const CROSS_HOST_PATHS: [&str; 8] = [
+pub const CROSS_HOST_PATHS: [&str; 9] = [
     CEA_SNAPSHOT.path,
     CEA_EVENTS.path,
     CEA_COMMANDS.path,
     CEA_STATS.path,
+    CEA_STATE.path,
     PLAN_COMMANDS.path,
     PLAN_EVENTS.path,
     PLAN_ALIVE.path,

@@ -37,8 +37,9 @@ pub struct PlannerArgs {
     #[arg(long, value_enum, default_value_t = StepCostsArg::Episodes)]
     step_costs: StepCostsArg,
     /// The LTM on this host is a replica (`spoac ltm --replica`, launch/offboard.toml):
-    /// wait up to --ltm-timeout-s for the robot's `ltm/about` (brought by `spoac
-    /// link`) and refuse to start unless both serve the same library.
+    /// take goals only once the robot's `ltm/about` (brought by `spoac link`)
+    /// says it serves the same library, waiting for it as long as it takes; stop
+    /// when it names another.
     #[arg(long)]
     ltm_replica: bool,
 }

@@ -122,6 +122,7 @@ struct Ports {
     config: RpcClient<ActionConfigRequest, ActionConfigResponse>,
     planner_events: TopicSubscriber<PlannerEvent>,
     planner_alive: TopicSubscriber<PlannerAlive>,
+    state: TopicPublisher<CeaInfoResponse>,
 }
 
 impl Ports {
@@ -154,6 +155,7 @@ impl Ports {
             config: transport.client(&services::LTM_ACTION_CONFIG)?,
             planner_events: transport.subscriber(&services::PLAN_EVENTS)?,
             planner_alive: transport.subscriber(&services::PLAN_ALIVE)?,
+            state: transport.publisher(&services::CEA_STATE)?,
             transport,
         };
         Ok((ports, follower))
@@ -181,6 +183,9 @@ pub(super) struct IoThread {
     goal: GoalRecord,
     /// The planner's heartbeat: whether it is still there.
     planner: PlannerWatch,
+    /// What `cea/state` said last, and when (the thread's now).
+    state_said: Box<CeaInfoResponse>,
+    state_said_ns: Option<u64>,
     pending: Vec<PendingConfig>,
     held: VecDeque<HeldCommand>,
     unsent: VecDeque<(Box<ActionConfigRequest>, Instant)>,
@@ -252,6 +257,8 @@ impl IoThread {
             current_info: Box::new(CeaInfoResponse::EMPTY),
             goal: GoalRecord::default(),
             planner: PlannerWatch::default(),
+            state_said: Box::new(CeaInfoResponse::EMPTY),
+            state_said_ns: None,
             pending: Vec::with_capacity(CONFIG_POOL),
             held: VecDeque::with_capacity(HELD_COMMANDS),
             unsent: VecDeque::with_capacity(CONFIG_POOL),
@@ -289,6 +296,7 @@ impl IoThread {
             self.forward_sensors();
             self.follow_planner();
             self.answer_info();
+            self.say_state();
             self.clean_up_dead_peers();
             if stopping {
                 return;
@@ -322,6 +330,7 @@ impl IoThread {
                 self.ports.snapshot.update_connections();
             }
             self.answer_info();
+            self.say_state();
             self.clean_up_dead_peers();
         }
         // What the last tick produced.
@@ -730,11 +739,7 @@ impl IoThread {
         loop {
             match self.ports.info.receive() {
                 Ok(Some(request)) => {
-                    let mut answer = *self.current_info;
-                    answer.goal = self.goal.text();
-                    answer.goal_active = self.goal.is_active();
-                    let now = self.now_ns();
-                    answer.planner_silent_ns = self.planner.silent_ns(now);
+                    let answer = self.info_answer();
                     if let Err(e) = respond_in_place(&request, |slot| {
                         slot.write(answer);
                         // SAFETY: the whole value was written.
@@ -753,6 +758,35 @@ impl IoThread {
         let _ = self.ports.info.clear_wakeups();
     }
 
+    /// What `cea/info` answers: the loop's newest answer with the goal and the
+    /// planner's silence the I/O thread follows.
+    fn info_answer(&self) -> CeaInfoResponse {
+        let mut answer = *self.current_info;
+        answer.goal = self.goal.text();
+        answer.goal_active = self.goal.is_active();
+        answer.planner_silent_ns = self.planner.silent_ns(self.now_ns());
+        answer
+    }
+
+    /// `cea/state`, for a planner on another host (`cea/info` does not cross):
+    /// the answer `cea/info` would give, when the goal, the running OAC, the
+    /// queue or the pause change, and once a [`CEA_STATE_PERIOD_NS`](services::CEA_STATE_PERIOD_NS) besides.
+    fn say_state(&mut self) {
+        let now = self.now_ns();
+        let answer = self.info_answer();
+        let due = self.state_said_ns.is_none_or(|said| now.saturating_sub(said) >= services::CEA_STATE_PERIOD_NS);
+        if !due && same_state(&answer, &self.state_said) {
+            return;
+        }
+        match self.ports.state.publish(answer) {
+            Ok(_) => {
+                *self.state_said = answer;
+                self.state_said_ns = Some(now);
+            }
+            Err(e) => error(&self.handoff, "publishing cea/state", &e),
+        }
+    }
+
     fn clean_up_dead_peers(&mut self) {
         if self.last_cleanup.elapsed() >= CLEANUP_EVERY {
             let report = self.ports.transport.cleanup_dead_nodes();
@@ -762,6 +796,16 @@ impl IoThread {
             self.last_cleanup = Instant::now();
         }
     }
+}
+
+/// Whether two answers say the same about the goal and the OACs (a planner
+/// taking the goal up needs nothing else; the tick and statistics always move).
+fn same_state(a: &CeaInfoResponse, b: &CeaInfoResponse) -> bool {
+    a.goal == b.goal
+        && a.goal_active == b.goal_active
+        && a.paused == b.paused
+        && a.current.instance_id == b.current.instance_id
+        && a.queue().iter().map(|o| o.instance_id).eq(b.queue().iter().map(|o| o.instance_id))
 }
 
 /// Counts and logs a failed port operation (the thread goes on).

@@ -57,15 +57,53 @@ pub struct PlannerOptions {
     pub ltm_replica: bool,
 }
 
-/// The library the planner's LTM serves against the one `ltm/about` names.
-pub fn check_library(transport: &Transport, replica: bool, timeout: Duration) -> Result<(), PlannerError> {
+/// How long a replica's planner looks for the robot's `ltm/about` before it says
+/// it is ready and waits for it in its serve loop (a link that has just
+/// connected brings it within this).
+pub const ROBOT_LIBRARY_GRACE: Duration = Duration::from_secs(1);
+
+/// Where the check of the planner's LTM against the robot's stands.
+pub enum LibraryCheck {
+    /// Both serve the same library, or there is nothing to check against (no
+    /// replica here, and no robot LTM said what it serves).
+    Confirmed,
+    /// A replica's planner whose robot has not said yet what library it serves
+    /// (the robot's group is not up, or the link is not): goals wait, and
+    /// nothing else is refused.
+    Waiting {
+        /// `ltm/about`, looked at on every pass (boxed: the port is large).
+        about: Box<TopicSubscriber<LtmAbout>>,
+        /// What the LTM on this host serves.
+        local: LtmAbout,
+        /// Since when it waits.
+        since: Instant,
+    },
+}
+
+impl core::fmt::Debug for LibraryCheck {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            LibraryCheck::Confirmed => f.write_str("Confirmed"),
+            LibraryCheck::Waiting { local, since, .. } => {
+                f.debug_struct("Waiting").field("local", local).field("since", since).finish_non_exhaustive()
+            }
+        }
+    }
+}
+
+/// The library the planner's LTM serves against the one `ltm/about` names:
+/// refused when they differ. A replica's planner that sees no robot LTM within
+/// [`ROBOT_LIBRARY_GRACE`] is [`LibraryCheck::Waiting`]; without `replica` the
+/// planner compares the two only when an `ltm/about` is already there.
+pub fn check_library(transport: &Transport, replica: bool, timeout: Duration) -> Result<LibraryCheck, PlannerError> {
     let local = match ask_ltm(transport, &LtmRequest::GetDigest, timeout) {
         Ok(LtmResponse::Digest(about)) => about,
         Ok(other) => return Err(PlannerError::Library(LibraryMismatch::NoDigest(format!("{other:?}")))),
         Err(e) => return Err(PlannerError::Library(LibraryMismatch::NoDigest(crate::error_chain(&e)))),
     };
     let about = transport.subscriber(&services::LTM_ABOUT)?;
-    let deadline = Instant::now() + if replica { timeout } else { Duration::ZERO };
+    let since = Instant::now();
+    let deadline = since + if replica { ROBOT_LIBRARY_GRACE.min(timeout) } else { Duration::ZERO };
     let robot = loop {
         match about.latest() {
             Ok(Some(sample)) => break Some(*sample.payload()),
@@ -74,16 +112,45 @@ pub fn check_library(transport: &Transport, replica: bool, timeout: Duration) ->
         }
     };
     match robot {
-        Some(robot) if robot.digest != local.digest => {
-            Err(PlannerError::Library(LibraryMismatch::Differs { local, robot, service: about.service().to_owned() }))
+        Some(robot) => same_library(local, robot, about.service()).map(|()| LibraryCheck::Confirmed),
+        None if replica => {
+            tracing::warn!(
+                "planner: no robot LTM has said yet what library it serves on {} (is the robot's group up, and the link?); goals wait until it has",
+                about.service()
+            );
+            Ok(LibraryCheck::Waiting { about: Box::new(about), local, since })
         }
-        Some(_) => Ok(()),
-        None if replica => Err(PlannerError::Library(LibraryMismatch::NoRobot {
-            service: about.service().to_owned(),
-            waited: timeout,
-        })),
-        None => Ok(()),
+        None => Ok(LibraryCheck::Confirmed),
     }
+}
+
+impl LibraryCheck {
+    /// Looks for the robot's `ltm/about` once: `Err` when it names another library.
+    pub fn poll(&mut self) -> Result<(), PlannerError> {
+        let LibraryCheck::Waiting { about, local, since } = self else { return Ok(()) };
+        let Ok(Some(sample)) = about.latest() else { return Ok(()) };
+        same_library(*local, *sample.payload(), about.service())?;
+        tracing::warn!(
+            "planner: the robot's LTM said on {} after {:.1} s that it serves the same library ({:016x}): goals are taken now",
+            about.service(),
+            since.elapsed().as_secs_f64(),
+            local.digest
+        );
+        *self = LibraryCheck::Confirmed;
+        Ok(())
+    }
+
+    /// Whether the planner may take goals.
+    pub fn confirmed(&self) -> bool {
+        matches!(self, LibraryCheck::Confirmed)
+    }
+}
+
+fn same_library(local: LtmAbout, robot: LtmAbout, service: &str) -> Result<(), PlannerError> {
+    if robot.digest == local.digest {
+        return Ok(());
+    }
+    Err(PlannerError::Library(LibraryMismatch::Differs { local, robot, service: service.to_owned() }))
 }
 
 /// How often a replica's planner looks for the robot's `ltm/about` at start.
@@ -108,14 +175,6 @@ pub enum LibraryMismatch {
         robot: LtmAbout,
         /// `ltm/about`.
         service: String,
-    },
-    /// A replica's planner saw no robot LTM.
-    #[error("no robot LTM said what library it serves on {service} within {waited:?} (is the link up?)")]
-    NoRobot {
-        /// `ltm/about`.
-        service: String,
-        /// How long the planner waited.
-        waited: Duration,
     },
 }
 
@@ -241,6 +300,25 @@ fn ask_executive(transport: &Transport) -> Result<Option<CeaInfoResponse>, AskEx
     Ok(answer.map(|a| *a))
 }
 
+/// Takes up the goal `info` says the executive keeps, if it is still worked on
+/// (this planner was restarted, or started after the executive), from `service`.
+fn take_up_goal(core: &mut PlannerCore, info: &CeaInfoResponse, service: &str) {
+    if !info.goal_active {
+        return;
+    }
+    let running = (info.current.instance_id != 0).then_some(info.current.instance_id);
+    match core.resume(info.goal.as_str(), running, info.queue()) {
+        // A warning: a planner restarted mid-task is worth a line in the log.
+        Ok(()) => tracing::warn!(
+            "planner: took up the goal the executive keeps ({service}, tick {}): {}{}",
+            info.tick,
+            info.goal.as_str(),
+            running.map(|id| format!("; OAC #{id} is running")).unwrap_or_default()
+        ),
+        Err(e) => report("resuming the executive's goal", &e),
+    }
+}
+
 /// Logs what failed with its causes; the planner goes on.
 fn report(what: &str, error: &dyn std::error::Error) {
     tracing::warn!("planner: {what}: {}", crate::error_chain(error));
@@ -251,6 +329,7 @@ struct Ports {
     snapshots: TopicSubscriber<StmSnapshot>,
     cea_events: TopicSubscriber<CeaEvent>,
     plan_commands: TopicSubscriber<PlanCommand>,
+    cea_state: TopicSubscriber<CeaInfoResponse>,
     cea_commands: TopicPublisher<CeaCommand>,
     plan_events: TopicPublisher<PlannerEvent>,
     alive: TopicPublisher<PlannerAlive>,
@@ -264,6 +343,7 @@ impl Ports {
             snapshots: transport.subscriber(&services::CEA_SNAPSHOT)?,
             cea_events: transport.subscriber(&services::CEA_EVENTS)?,
             plan_commands: transport.subscriber(&services::PLAN_COMMANDS)?,
+            cea_state: transport.subscriber(&services::CEA_STATE)?,
             cea_commands: transport.publisher(&services::CEA_COMMANDS)?,
             plan_events: transport.publisher(&services::PLAN_EVENTS)?,
             alive: transport.publisher(&services::PLAN_ALIVE)?,
@@ -289,6 +369,11 @@ pub struct PlannerRole {
     clock: Option<ClockFollower>,
     /// Whether the snapshots still come; the heartbeat's schedule.
     liveness: Liveness,
+    /// Whether the robot's LTM serves this planner's library: goals wait until it does.
+    library: LibraryCheck,
+    /// No `cea/info` answered at start (the executive is on another host, or
+    /// not up yet): the first `cea/state` says whether there is a goal to take up.
+    take_up: bool,
 }
 
 impl core::fmt::Debug for PlannerRole {
@@ -313,7 +398,7 @@ impl Role for PlannerRole {
     fn open(options: PlannerOptions, transport: &Transport) -> Result<PlannerRole, PlannerError> {
         crate::clock::check_group_clock(transport, "planner", options.clock)?;
         let (scenario, actions) = fetch_scenario(transport, &options.scenario, options.ltm_timeout)?;
-        check_library(transport, options.ltm_replica, options.ltm_timeout)?;
+        let library = check_library(transport, options.ltm_replica, options.ltm_timeout)?;
         let mut core = PlannerCore::new(scenario, actions, options.policy, options.search.clone())?;
         if options.step_costs
             && let Some(costs) = fetch_step_costs(transport, options.ltm_timeout)
@@ -327,17 +412,19 @@ impl Role for PlannerRole {
             ClockKind::Wall => None,
         };
         let ports = Rc::new(Ports::open(transport)?);
-        // The executive kept the goal of the planner before this one.
-        match ask_executive(transport) {
-            Ok(Some(info)) if info.goal_active => {
-                let running = (info.current.instance_id != 0).then_some(info.current.instance_id);
-                if let Err(e) = core.resume(info.goal.as_str(), running, info.queue()) {
-                    report("resuming the executive's goal", &e);
-                }
+        // The executive kept the goal of the planner before this one: asked on
+        // `cea/info` here, else taken from `cea/state` when it comes.
+        let take_up = match ask_executive(transport) {
+            Ok(Some(info)) if library.confirmed() => {
+                take_up_goal(&mut core, &info, services::CEA_INFO.path);
+                false
             }
-            Ok(_) => {}
-            Err(e) => report("asking the executive for its goal", &e),
-        }
+            Ok(_) => true,
+            Err(e) => {
+                report("asking the executive for its goal (it is taken from cea/state when that comes)", &e);
+                true
+            }
+        };
         Ok(PlannerRole {
             core,
             ports,
@@ -349,6 +436,8 @@ impl Role for PlannerRole {
             events: Vec::new(),
             clock,
             liveness: Liveness::new(),
+            library,
+            take_up,
         })
     }
 
@@ -363,7 +452,7 @@ impl Role for PlannerRole {
 
     fn serve(mut self, stop: &AtomicBool) -> Result<PlannerSummary, PlannerError> {
         if let Some(clock) = self.clock.take() {
-            return Ok(self.serve_virtual(&clock, stop));
+            return self.serve_virtual(&clock, stop);
         }
         // One waitset over every listener the planner has: a snapshot, an event,
         // a plan command, a plan/info or definitions request each wakes it at
@@ -392,7 +481,7 @@ impl Role for PlannerRole {
             self.clear_wakeups();
             // Commands first, then the executive's events and snapshots in tick
             // order: a boundary is judged on a snapshot taken after the event.
-            self.take_plan_commands();
+            self.take_goals()?;
             let now = monotonic_ns();
             self.follow_executive(now);
             self.send_outputs();
@@ -415,7 +504,7 @@ impl PlannerRole {
     /// the tick's think phase, and the phase is acked once the commands it
     /// causes are sent. Before the first tick (the clock is held while a
     /// harness sets the goal) commands are taken at once.
-    fn serve_virtual(mut self, clock: &ClockFollower, stop: &AtomicBool) -> PlannerSummary {
+    fn serve_virtual(mut self, clock: &ClockFollower, stop: &AtomicBool) -> Result<PlannerSummary, PlannerError> {
         self.core.follow_virtual_time();
         let mut ticking = false;
         let mut now = 0;
@@ -432,7 +521,7 @@ impl PlannerRole {
             }
             if tick.is_some() || !ticking {
                 ticking |= tick.is_some();
-                self.take_plan_commands();
+                self.take_goals()?;
                 self.follow_executive(now);
                 self.send_outputs();
             }
@@ -451,7 +540,7 @@ impl PlannerRole {
         }
         self.summary.replans = self.core.replans();
         self.summary.stale_spells = self.liveness.stale_spells();
-        self.summary
+        Ok(self.summary)
     }
 
     /// Forgets the wake-ups of the ports other than snapshots (their messages were just read).
@@ -462,8 +551,29 @@ impl PlannerRole {
         let _ = self.ports.definitions.clear_wakeups();
     }
 
+    /// Once the robot's LTM is known to serve this planner's library: the goal
+    /// the executive keeps (once, after a start without `cea/info`), then the
+    /// plan commands. Until then commands wait in their buffer. `Err` when the
+    /// robot's LTM serves another library: the planner stops.
+    fn take_goals(&mut self) -> Result<(), PlannerError> {
+        self.library.poll()?;
+        if !self.library.confirmed() {
+            return Ok(());
+        }
+        if self.take_up
+            && let Ok(Some(state)) = self.ports.cea_state.latest()
+        {
+            self.take_up = false;
+            take_up_goal(&mut self.core, state.payload(), self.ports.cea_state.service());
+        }
+        self.take_plan_commands();
+        Ok(())
+    }
+
     fn take_plan_commands(&mut self) {
         while let Ok(Some(command)) = self.ports.plan_commands.receive() {
+            // A command comes after whatever goal the executive kept.
+            self.take_up = false;
             match self.core.plan_command(&command) {
                 Ok(PlanCommandFollowUp::Done) => {}
                 Ok(PlanCommandFollowUp::LoadScenario(scenario)) => match self.load_scenario(&scenario) {

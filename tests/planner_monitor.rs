@@ -8,7 +8,8 @@ use std::mem::MaybeUninit;
 
 use spoac_ipc_schema::keys::ids;
 use spoac_ipc_schema::{
-    ActionOutcome, CeaCommandKind, FailureReason, Name, PlannerEventKind, PlannerState, StmSnapshot, Value,
+    ActionOutcome, CeaCommandKind, FailureReason, Name, PlanCommand, PlanCommandKind, PlannerEventKind, PlannerState,
+    StmSnapshot, Value,
 };
 use spoac_memory::{DecayTable, Library, Stm, default_library_dir};
 use spoac_planner::SearchConfig;
@@ -74,6 +75,37 @@ fn plans_from_observed_knowledge_and_sends_one_oac_at_a_time() {
     let info = core.info();
     assert_eq!(info.next_actions().len(), 11);
     assert_eq!(info.current.instance_id, sent[0].action.instance_id);
+}
+
+#[test]
+fn a_goal_its_sender_sends_again_is_taken_once() {
+    let mut core = core();
+    let set_goal = PlanCommand::with_text(7, PlanCommandKind::SetGoal, GOAL).unwrap();
+    let start_plan = PlanCommand::simple(8, PlanCommandKind::StartPlan);
+    let count = |core: &spoac_roles::planner::PlannerCore, kind: PlannerEventKind| {
+        core.events.iter().filter(|e| e.kind == kind).count()
+    };
+    core.plan_command(&set_goal).unwrap();
+    core.plan_command(&start_plan).unwrap();
+    core.snapshot(&kitchen("Stove", 1));
+    assert_eq!(core.state(), PlannerState::Executing);
+    let first = core.commands.drain(..).map(|c| c.kind).collect::<Vec<_>>();
+    assert_eq!(first, [CeaCommandKind::StartAction]);
+
+    // `spoac goal` heard no acknowledgement and sends both again: nothing changes.
+    core.plan_command(&set_goal).unwrap();
+    core.plan_command(&start_plan).unwrap();
+    core.snapshot(&kitchen("Stove", 2));
+    assert_eq!(count(&core, PlannerEventKind::GoalSet), 1, "acknowledged once");
+    assert_eq!(count(&core, PlannerEventKind::PlanFound), 1, "planned once");
+    assert!(core.commands.is_empty(), "the running OAC is neither stopped nor sent again: {:?}", core.commands);
+    assert_eq!(core.state(), PlannerState::Executing);
+
+    // The same goal from another sender (another number) is a new goal: the
+    // planner starts over, stopping what runs.
+    core.plan_command(&PlanCommand::with_text(9, PlanCommandKind::SetGoal, GOAL).unwrap()).unwrap();
+    assert_eq!(count(&core, PlannerEventKind::GoalSet), 2);
+    assert!(core.commands.iter().any(|c| c.kind == CeaCommandKind::StopAction), "{:?}", core.commands);
 }
 
 #[test]

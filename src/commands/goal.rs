@@ -37,6 +37,10 @@ pub struct GoalArgs {
     /// A spoken-style command instead of flags, e.g. "bring cup1 and applejuice to the sideboard".
     #[arg(long)]
     pub text: Option<String>,
+    /// A goal formula of its own instead of a template, e.g.
+    /// "K(objLocation(cup1, Stove))"; a malformed one is refused here, with where.
+    #[arg(long, conflicts_with_all = ["goal", "cup", "juice", "bind", "text"])]
+    pub formula: Option<String>,
     /// Wait until the planner says the goal is reached (or unreachable), then
     /// check it in the simulated world when a sim runs on this host; exit 0 only
     /// when it holds there (on two hosts: run it on the robot's).
@@ -91,6 +95,10 @@ pub fn objects_in_text(text: &str) -> anyhow::Result<Vec<String>> {
 
 /// The goal formula for `args` from the scenario's templates.
 pub fn goal_formula(scenario: &ScenarioDefinition, args: &GoalArgs) -> anyhow::Result<String> {
+    if let Some(formula) = &args.formula {
+        spoac_planner::pks::parse_formula(formula).with_context(|| format!("--formula {formula:?}"))?;
+        return Ok(formula.clone());
+    }
     let template = match &args.goal {
         Some(name) => scenario
             .goals
@@ -138,19 +146,40 @@ pub fn goal_formula(scenario: &ScenarioDefinition, args: &GoalArgs) -> anyhow::R
     Ok(substitute_placeholders(&template.formula, &borrowed)?)
 }
 
+/// How long [`send_goal`] waits for the planner's acknowledgement before it
+/// sends the goal again.
+pub const GOAL_RESEND: Duration = Duration::from_secs(1);
+
 /// Sends setGoal (and startPlan) to the group's planner and waits until the
-/// planner acknowledges the goal on `plan/events`. The publisher stays alive until
-/// then: iceoryx2 discards the samples of a dropped publisher that a subscriber
-/// has not taken yet, so a fire-and-forget send can be lost.
+/// planner acknowledges the goal on `plan/events`, sending both again every
+/// [`GOAL_RESEND`] until it does: with the planner on another host, a goal sent
+/// before the link has bridged `plan/commands` is lost (the service keeps no
+/// history). The commands carry this sender's own sequence numbers, so the
+/// planner takes a repeat once. The publisher stays alive until then:
+/// iceoryx2 discards the samples of a dropped publisher that a subscriber has
+/// not taken yet, so a fire-and-forget send can be lost.
 pub fn send_goal(transport: &Transport, formula: &str, start: bool, timeout: Duration) -> anyhow::Result<()> {
     let events = transport.subscriber(&services::PLAN_EVENTS)?;
     let publisher = transport.publisher(&services::PLAN_COMMANDS)?;
-    publisher.publish(PlanCommand::with_text(1, PlanCommandKind::SetGoal, formula)?)?;
-    if start {
-        publisher.publish(PlanCommand::simple(2, PlanCommandKind::StartPlan))?;
-    }
-    let deadline = std::time::Instant::now() + timeout;
+    // Numbered apart from any other sender's: the clock's nanoseconds, odd.
+    let sequence = monotonic_ns() | 1;
+    let set_goal = PlanCommand::with_text(sequence, PlanCommandKind::SetGoal, formula)?;
+    let started = std::time::Instant::now();
+    let deadline = started + timeout;
+    let mut sends = 0u32;
     loop {
+        if started.elapsed() >= GOAL_RESEND * sends {
+            publisher.publish(set_goal)?;
+            if start {
+                publisher.publish(PlanCommand::simple(sequence + 1, PlanCommandKind::StartPlan))?;
+            }
+            if sends == 1 {
+                eprintln!(
+                    "spoac goal: no acknowledgement from the planner within {GOAL_RESEND:?}; sending the goal again until {timeout:?} have passed"
+                );
+            }
+            sends += 1;
+        }
         while let Some(event) = events.receive()? {
             if event.kind == spoac_ipc_schema::PlannerEventKind::GoalSet && event.text.as_str() == formula {
                 // Give startPlan the same chance to be taken before the publisher goes.
@@ -160,7 +189,7 @@ pub fn send_goal(transport: &Transport, formula: &str, start: bool, timeout: Dur
         }
         if std::time::Instant::now() >= deadline {
             bail!(
-                "the planner of group {:?} did not acknowledge the goal within {timeout:?} (is it running?)",
+                "the planner of group {:?} did not acknowledge the goal within {timeout:?}, sent {sends} time(s) (is it running?)",
                 transport.group()
             );
         }
@@ -250,6 +279,37 @@ pub fn run(args: GoalArgs) -> anyhow::Result<ExitCode> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `spoac goal ARGS` as the command line parses it.
+    fn parsed(args: &[&str]) -> Result<GoalArgs, clap::Error> {
+        #[derive(clap::Parser)]
+        struct Goal {
+            #[command(flatten)]
+            args: GoalArgs,
+        }
+        <Goal as clap::Parser>::try_parse_from(std::iter::once("goal").chain(args.iter().copied())).map(|g| g.args)
+    }
+
+    #[test]
+    fn a_formula_of_its_own_is_checked_and_excludes_the_templates_flags() {
+        let library = spoac_memory::Library::load(spoac_memory::default_library_dir()).unwrap().into_clean().unwrap();
+        let scenario = library.scenario("make-drink").unwrap().clone();
+        let own = parsed(&["--formula", "K(objLocation(cup1, Stove))"]).unwrap();
+        assert_eq!(goal_formula(&scenario, &own).unwrap(), "K(objLocation(cup1, Stove))");
+
+        let malformed = parsed(&["--formula", "K(objLocation(cup1, Stove)"]).unwrap();
+        let error = format!("{:#}", goal_formula(&scenario, &malformed).unwrap_err());
+        assert!(error.starts_with("--formula \"K(objLocation(cup1, Stove)\": 1:"), "where: {error}");
+        let empty = parsed(&["--formula", ""]).unwrap();
+        assert!(format!("{:#}", goal_formula(&scenario, &empty).unwrap_err()).contains("1:1"));
+
+        for other in [["--cup", "cup1"], ["--goal", "make-drink"], ["--text", "bring cup1 to the sideboard"]] {
+            let mut args = vec!["--formula", "K(objLocation(cup1, Stove))"];
+            args.extend(other);
+            let error = parsed(&args).err().unwrap_or_else(|| panic!("{other:?} with --formula was taken"));
+            assert_eq!(error.kind(), clap::error::ErrorKind::ArgumentConflict, "{other:?}");
+        }
+    }
 
     #[test]
     fn spoken_commands_name_their_objects() {

@@ -327,6 +327,7 @@ fn task_goal(transport: &Transport, args: &RunArgs, group: &str) -> anyhow::Resu
         juice: Some(args.juice.clone()),
         bind: args.bind.clone(),
         text: None,
+        formula: None,
         wait: false,
         timeout_s: 0.0,
         no_start: false,

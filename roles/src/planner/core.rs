@@ -146,6 +146,11 @@ pub struct PlannerCore {
     numbered: bool,
     /// Step costs from the episodic memory (`None`: every step costs the same).
     costs: Option<StepCosts>,
+    /// The sequence number and text of the last setGoal taken, and the sequence
+    /// number of the last startPlan: a sender that heard no acknowledgement
+    /// sends the same command again, which is taken once.
+    last_set_goal: Option<(u64, Text)>,
+    last_start_plan: Option<u64>,
 }
 
 impl PlannerCore {
@@ -196,6 +201,8 @@ impl PlannerCore {
             numbered_by_snapshot_time: false,
             numbered: false,
             costs: None,
+            last_set_goal: None,
+            last_start_plan: None,
         })
     }
 
@@ -286,7 +293,16 @@ impl PlannerCore {
     /// Carries out a `plan/commands` message, the one mapping from a received
     /// command to the core (the process and the decision replay both use it, so
     /// that a replay decides as the live planner did).
+    ///
+    /// A setGoal or startPlan with the sequence number (not 0) of the last one
+    /// taken of its kind, and for setGoal the same goal, is a sender's repeat
+    /// (`spoac goal` sends again until the goal is acknowledged: across a link
+    /// that is still coming up, the first may be lost): it is not taken again.
     pub fn plan_command(&mut self, command: &PlanCommand) -> Result<PlanCommandFollowUp, PlanCommandError> {
+        if self.is_repeat(command) {
+            tracing::debug!("planner: {:?} #{} again: taken once", command.kind, command.sequence);
+            return Ok(PlanCommandFollowUp::Done);
+        }
         match command.kind {
             PlanCommandKind::SetGoal => self.set_goal(command.text.as_str())?,
             PlanCommandKind::StartPlan => self.start_plan(),
@@ -301,6 +317,25 @@ impl PlannerCore {
             PlanCommandKind::ActionFinished | PlanCommandKind::UpdateState => {}
         }
         Ok(PlanCommandFollowUp::Done)
+    }
+
+    /// Whether `command` repeats the last setGoal or startPlan taken; notes it if not.
+    fn is_repeat(&mut self, command: &PlanCommand) -> bool {
+        let numbered = command.sequence != 0;
+        match command.kind {
+            PlanCommandKind::SetGoal => {
+                let this = (command.sequence, command.text);
+                let repeat = numbered && self.last_set_goal == Some(this);
+                self.last_set_goal = Some(this);
+                repeat
+            }
+            PlanCommandKind::StartPlan => {
+                let repeat = numbered && self.last_start_plan == Some(command.sequence);
+                self.last_start_plan = Some(command.sequence);
+                repeat
+            }
+            _ => false,
+        }
     }
 
     /// Takes a `cea/events` message: the ends of OACs matter, the rest does not.

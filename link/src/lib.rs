@@ -32,7 +32,9 @@
 
 pub mod bench;
 mod endpoint;
+pub mod first_oac;
 pub mod netns;
+pub mod split;
 
 use core::sync::atomic::{AtomicBool, Ordering};
 use core::time::Duration;
@@ -270,6 +272,7 @@ fn hold(transport: &Transport, path: &'static str) -> Result<Carried, LinkError>
         p if p == CEA_EVENTS.path => both(transport, &CEA_EVENTS),
         p if p == CEA_COMMANDS.path => both(transport, &CEA_COMMANDS),
         p if p == CEA_STATS.path => both(transport, &CEA_STATS),
+        p if p == CEA_STATE.path => both(transport, &CEA_STATE),
         p if p == PLAN_COMMANDS.path => both(transport, &PLAN_COMMANDS),
         p if p == PLAN_EVENTS.path => both(transport, &PLAN_EVENTS),
         p if p == PLAN_ALIVE.path => both(transport, &PLAN_ALIVE),

@@ -111,10 +111,30 @@ impl Hosts {
         String::from_utf8_lossy(&output.stdout).trim().parse().map_err(|e| format!("{path}: {e}"))
     }
 
-    /// Kills what still runs in `host`'s network namespace.
-    fn kill_all(&self, host: Host) {
+    /// The host goes as a machine does that loses its power: every process on
+    /// it is killed (SIGKILL), and its shared memory and iceoryx2 directory are
+    /// emptied, as a reboot would. The namespaces stay, so a group can be
+    /// started on it again ("the machine came back", or its replacement).
+    pub fn crash(&self, host: Host) -> Result<(), String> {
+        let holder = self.holders[host as usize].id();
+        self.kill_all_but(host, Some(holder));
+        let output = self
+            .command(host, "sh")
+            .args(["-c", "rm -rf /dev/shm/* /tmp/iceoryx2/*"])
+            .output()
+            .map_err(|e| format!("nsenter: {e}"))?;
+        if output.status.success() {
+            Ok(())
+        } else {
+            Err(format!("emptying /dev/shm: {}", String::from_utf8_lossy(&output.stderr).trim()))
+        }
+    }
+
+    /// Kills what still runs in `host`'s network namespace, but `spare`.
+    fn kill_all_but(&self, host: Host, spare: Option<u32>) {
         if let Ok(pids) = Command::new("ip").args(["netns", "pids", self.namespace(host)]).output() {
-            for pid in String::from_utf8_lossy(&pids.stdout).split_whitespace() {
+            let pids = String::from_utf8_lossy(&pids.stdout);
+            for pid in pids.split_whitespace().filter(|pid| pid.parse::<u32>().ok() != spare) {
                 let _ = Command::new("kill").args(["-KILL", pid]).status();
             }
         }
@@ -124,7 +144,7 @@ impl Hosts {
 impl Drop for Hosts {
     fn drop(&mut self) {
         for host in [Host::Offboard, Host::Robot] {
-            self.kill_all(host);
+            self.kill_all_but(host, None);
         }
         let deadline = Instant::now() + Duration::from_secs(5);
         for holder in &mut self.holders {

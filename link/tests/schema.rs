@@ -100,7 +100,7 @@ fn another_schema_versions_services_are_refused_and_named() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn spoac-link");
-    let said = common::lines(&mut robot);
+    let said = spoac_link::split::lines(&mut robot);
     let mut peer = hosts
         .command(Host::Offboard, std::env::current_exe().unwrap())
         .args(["--ignored", "--exact", "foreign_peer", "--nocapture"])

@@ -25,7 +25,7 @@ fn an_unreachable_peer_is_reported_without_blocking_the_group() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn spoac-link");
-    let lines = common::lines(&mut child);
+    let lines = spoac_link::split::lines(&mut child);
     let deadline = Instant::now() + GUARD;
     let mut said = Vec::new();
     loop {

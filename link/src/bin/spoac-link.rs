@@ -56,6 +56,14 @@ enum Tool {
         /// Their rate, Hz (the executive's is 30).
         #[arg(long, default_value_t = 30.0)]
         rate: f64,
+        /// Then goal → the plan's first OAC started, with the planner on the
+        /// other host and with the whole group on one: this many goals each
+        /// (each a short task in the simulated kitchen; 0: not measured).
+        #[arg(long, default_value_t = 0)]
+        goals: u32,
+        /// The launch files for `--goals` (robot.toml, offboard.toml, default.toml).
+        #[arg(long, default_value = "launch")]
+        launch_dir: PathBuf,
     },
     /// One end of `bench` (internal).
     #[command(hide = true)]
@@ -81,12 +89,27 @@ enum Tool {
 
 fn bench(tool: Tool) -> Result<(), String> {
     match tool {
-        Tool::Bench { samples, rate } => {
+        Tool::Bench { samples, rate, goals, launch_dir } => {
             if samples == 0 || !(rate > 0.0 && rate <= 1000.0) {
                 return Err(format!("--samples {samples} --rate {rate}: need at least one sample at 0 to 1000 Hz"));
             }
             let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+            let spoac = exe.with_file_name("spoac");
+            if goals > 0 {
+                for file in ["robot.toml", "offboard.toml", "default.toml"] {
+                    let path = launch_dir.join(file);
+                    if !path.is_file() {
+                        return Err(format!("--launch-dir {}: no {file} there", launch_dir.display()));
+                    }
+                }
+                if !spoac.is_file() {
+                    return Err(format!("--goals needs the spoac binary next to this one ({})", spoac.display()));
+                }
+            }
             println!("{}", spoac_link::bench::run(&exe, samples, rate)?);
+            if goals > 0 {
+                println!("{}", spoac_link::first_oac::run(&spoac, &launch_dir, goals)?);
+            }
             Ok(())
         }
         Tool::BenchPeer { mode, group, to, at, warmup, samples, rate } => {

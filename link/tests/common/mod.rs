@@ -1,10 +1,6 @@
-//! What the link's integration tests share: the two binaries, and a child's
-//! output as lines.
+//! What the link's integration tests share: the two binaries, and the two hosts.
 
-use std::io::{BufRead, BufReader, Read};
 use std::path::PathBuf;
-use std::process::Child;
-use std::sync::mpsc::{Receiver, channel};
 
 use spoac_link::netns::Hosts;
 
@@ -32,22 +28,4 @@ pub fn hosts(tag: &str, what: &str) -> Option<Hosts> {
             None
         }
     }
-}
-
-/// Every line `child` writes on the outputs it was given pipes for, as they come.
-pub fn lines(child: &mut Child) -> Receiver<String> {
-    let (sender, lines) = channel();
-    let stdout = child.stdout.take().map(|p| Box::new(p) as Box<dyn Read + Send>);
-    let stderr = child.stderr.take().map(|p| Box::new(p) as Box<dyn Read + Send>);
-    for pipe in [stdout, stderr].into_iter().flatten() {
-        let sender = sender.clone();
-        std::thread::spawn(move || {
-            for line in BufReader::new(pipe).lines().map_while(Result::ok) {
-                if sender.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-    }
-    lines
 }

@@ -1,0 +1,132 @@
+//! What the two-host tests share: one host's group under `spoac up`, the
+//! shipped launch files adapted to the test's namespaces, the OAC ledger over
+//! the robot's recording, and waiting for the remote planner's first OAC.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value as Json;
+use spoac_ipc_schema::{CeaCommand, CeaEvent, CeaEventKind, services};
+use spoac_link::netns::{Host, Hosts};
+pub use spoac_link::split::text;
+use spoac_link::split::{self, HostGroup};
+use spoac_record::Recording;
+use spoac_soak::ledger::Ledger;
+
+/// How long a group may take to say it is up.
+pub const UP_GUARD: Duration = Duration::from_secs(120);
+/// How long the task may take end to end (debug build, 2-core machine).
+pub const TASK_GUARD_S: u64 = 400;
+
+/// One host's supervisor (`spoac up FILE`) with its own `/dev/shm` and
+/// `/tmp/iceoryx2`, and its output lines.
+pub struct Group(HostGroup);
+
+impl Group {
+    pub fn up(hosts: &Hosts, host: Host, spoac: &Path, launch: &Path, run_dir: &Path) -> Group {
+        Group(HostGroup::up(hosts, host, spoac, launch, run_dir, UP_GUARD).unwrap_or_else(|e| panic!("{e}")))
+    }
+
+    /// `spoac ARGS` on this group's host.
+    pub fn spoac(&self, hosts: &Hosts, spoac: &Path, args: &[&str]) -> Output {
+        self.0.spoac(hosts, spoac, args).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// `spoac status --format json` on this group's host.
+    pub fn status(&self, hosts: &Hosts, spoac: &Path, group: &str) -> Json {
+        let args = ["status", "--group", group, "--format", "json", "--timeout-s", "0.5"];
+        let output = self.spoac(hosts, spoac, &args);
+        serde_json::from_slice(&output.stdout).unwrap_or_else(|e| panic!("spoac status: {e}:\n{}", text(&output)))
+    }
+
+    /// `spoac down --group group`, which must succeed.
+    pub fn down(&self, hosts: &Hosts, spoac: &Path, group: &str) {
+        self.0.down(hosts, spoac, group).unwrap_or_else(|e| panic!("{e}"));
+    }
+}
+
+/// The shipped launch file `name` for group `group`, with the robot at
+/// [`netns::ROBOT_ADDRESS`](spoac_link::netns::ROBOT_ADDRESS) and a recorder
+/// writing `recording` if given, written into `dir`.
+pub fn launch_file(dir: &Path, name: &str, group: &str, recording: Option<&Path>) -> PathBuf {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch");
+    let recorder = recording.map(|recording| {
+        format!(
+            "\n[[process]]\nname = \"record\"\nrole = \"record\"\nargs = [\"--output\", {:?}]\nready = \"record ready\"\n",
+            recording.display().to_string()
+        )
+    });
+    let path = split::launch_file(&shipped, dir, name, group, &recorder.unwrap_or_default());
+    path.unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The ledger over the robot's recording: every OAC the executive started,
+/// started once and ended once; no event missing. With `run_one_twice`, the
+/// first `actionStarted` is fed twice (the positive control: an OAC run twice
+/// must break the books).
+pub fn ledger_of(recording: &Recording, run_one_twice: bool) -> Ledger {
+    let mut twice = run_one_twice;
+    let mut ledger = Ledger::new();
+    // The recorder started before the goal, with the executive idle.
+    ledger.open_books();
+    let first = recording.messages.first().map_or(0, |m| m.log_ns);
+    let mut last = Duration::ZERO;
+    for (index, message) in recording.messages.iter().enumerate() {
+        last = Duration::from_nanos(message.log_ns.saturating_sub(first));
+        if message.topic == services::CEA_EVENTS.path {
+            let event = recording.decode::<CeaEvent>(index).unwrap();
+            ledger.event(&event);
+            if twice && event.kind == CeaEventKind::ActionStarted {
+                twice = false;
+                ledger.event(&CeaEvent { sequence: event.sequence, ..*event });
+            }
+        } else if message.topic == services::CEA_COMMANDS.path {
+            ledger.command(&recording.decode::<CeaCommand>(index).unwrap(), last);
+        }
+    }
+    ledger.expire_commands(last + spoac_soak::ledger::COMMAND_ACK_TIMEOUT * 2, |_| false);
+    ledger.close_all("the end of the recording");
+    ledger
+}
+
+pub fn log_of(run_dir: &Path, group: &str, process: &str) -> String {
+    let path = run_dir.join(group).join("logs").join(format!("{process}.log"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// Whether `action` (`name(args)#id`, as `spoac status` gives it) is one the
+/// planner sent: its id is below the executive's own.
+pub fn sent_by_the_planner(action: &str) -> Option<u64> {
+    action.rsplit_once('#').and_then(|(_, id)| id.parse::<u64>().ok()).filter(|id| *id < 1 << 62)
+}
+
+/// Waits until the robot runs an OAC the planner sent whose id is above
+/// `after`: its name and id, and the executive's tick then.
+pub fn planner_oac_running(robot: &Group, hosts: &Hosts, spoac: &Path, group: &str, after: u64) -> (String, u64, u64) {
+    let deadline = Instant::now() + Duration::from_secs(TASK_GUARD_S);
+    loop {
+        let status = robot.status(hosts, spoac, group);
+        let action = status["executive"]["current_action"].as_str().unwrap_or_default();
+        if let Some(id) = sent_by_the_planner(action).filter(|id| *id > after) {
+            return (action.to_owned(), id, status["executive"]["tick"].as_u64().unwrap());
+        }
+        assert!(Instant::now() < deadline, "the robot never ran an OAC of the planner's after #{after}:\n{status:#}");
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// `spoac goal … --wait` for make-drink on the robot's host, running.
+pub fn make_drink_goal(hosts: &Hosts, spoac: &Path, group: &str, runs: &Path) -> Child {
+    let timeout = TASK_GUARD_S.to_string();
+    let goal_args =
+        ["goal", "--group", group, "--cup", "cup1", "--juice", "applejuice", "--wait", "--timeout-s", &timeout];
+    hosts
+        .command(Host::Robot, spoac)
+        .args(goal_args)
+        .env("SPOAC_RUN_DIR", runs)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn spoac goal")
+}

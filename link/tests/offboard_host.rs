@@ -22,36 +22,28 @@ mod groups;
 
 use std::time::{Duration, Instant};
 
-use groups::{Group, TASK_GUARD_S, launch_file, ledger_of, log_of, make_drink_goal, planner_oac_running, text};
+use groups::{Group, TASK_GUARD_S, TwoHosts, launch_file, log_of, make_drink_goal, planner_oac_running, text};
 use spoac_link::netns::Host;
-use spoac_record::Recording;
 
 /// How long the robot is watched with no planner host at all.
 const ALONE: Duration = Duration::from_secs(3);
 
 #[test]
 fn a_planner_host_comes_up_first_then_dies_mid_task_and_its_replacement_finishes_the_task() {
-    let (_link, spoac) = common::binaries();
-    let Some(hosts) = common::hosts(&format!("{}", std::process::id() % 100_000), "the offboard-host test") else {
-        return;
-    };
-    let dir = std::env::temp_dir().join(format!("spoac-offboard-host-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let group = format!("oh{}", std::process::id());
+    let Some(test) = TwoHosts::make("offboard-host", "the offboard-host test") else { return };
+    let TwoHosts { hosts, spoac, dir, group, recording } = &test;
     let (robot_runs, offboard_runs, replacement_runs) = (dir.join("robot"), dir.join("offboard"), dir.join("again"));
-    let recording = dir.join("robot.mcap");
-    let offboard_launch = launch_file(&dir, "offboard.toml", &group, None);
+    let offboard_launch = launch_file(dir, "offboard.toml", group, None);
 
     // 1. The planner's host first: up without the robot.
-    let offboard = Group::up(&hosts, Host::Offboard, &spoac, &offboard_launch, &offboard_runs);
-    let planner_log = log_of(&offboard_runs, &group, "planner");
+    let offboard = Group::up(hosts, Host::Offboard, spoac, &offboard_launch, &offboard_runs);
+    let planner_log = log_of(&offboard_runs, group, "planner");
     assert!(planner_log.contains("no robot LTM has said yet what library it serves"), "{planner_log}");
-    let robot_launch = launch_file(&dir, "robot.toml", &group, Some(&recording));
-    let robot = Group::up(&hosts, Host::Robot, &spoac, &robot_launch, &robot_runs);
-    let goal = make_drink_goal(&hosts, &spoac, &group, &robot_runs);
-    let (action, id, _) = planner_oac_running(&robot, &hosts, &spoac, &group, 0);
-    let planner_log = log_of(&offboard_runs, &group, "planner");
+    let robot_launch = launch_file(dir, "robot.toml", group, Some(recording));
+    let robot = Group::up(hosts, Host::Robot, spoac, &robot_launch, &robot_runs);
+    let goal = make_drink_goal(hosts, spoac, group, &robot_runs);
+    let (action, id, _) = planner_oac_running(&robot, hosts, spoac, group, 0);
+    let planner_log = log_of(&offboard_runs, group, "planner");
     assert!(planner_log.contains("serves the same library"), "the planner took goals once it had: {planner_log}");
 
     // 2. The planner's host dies for good while the robot runs its OAC.
@@ -59,7 +51,7 @@ fn a_planner_host_comes_up_first_then_dies_mid_task_and_its_replacement_finishes
     drop(offboard);
     let deadline = Instant::now() + Duration::from_secs(TASK_GUARD_S);
     let silent = loop {
-        let status = robot.status(&hosts, &spoac, &group);
+        let status = robot.status(hosts, spoac, group);
         let executive = &status["executive"];
         let idle = executive["current_action"].as_str().is_none_or(|a| groups::sent_by_the_planner(a).is_none());
         if idle && executive["planner_silent_s"].as_f64().is_some_and(|s| s > 0.0) {
@@ -73,22 +65,22 @@ fn a_planner_host_comes_up_first_then_dies_mid_task_and_its_replacement_finishes
     };
     // Alone, it goes on ticking, runs none of the planner's OACs, and says so.
     std::thread::sleep(ALONE);
-    let alone = robot.status(&hosts, &spoac, &group);
-    let said = text(&robot.spoac(&hosts, &spoac, &["status", "--group", &group]));
+    let alone = robot.status(hosts, spoac, group);
+    let said = text(&robot.spoac(hosts, spoac, &["status", "--group", group]));
     assert!(alone["executive"]["tick"].as_u64() > silent["executive"]["tick"].as_u64(), "it ticks: {alone:#}");
     let now_running = alone["executive"]["current_action"].as_str().unwrap_or_default();
     assert!(groups::sent_by_the_planner(now_running).is_none(), "no OAC of the planner's after {action}: {alone:#}");
     assert!(alone["executive"]["planner_silent_s"].as_f64() > silent["executive"]["planner_silent_s"].as_f64());
     assert!(said.contains("the planner is SILENT"), "{said}");
-    let executive_log = log_of(&robot_runs, &group, "executive");
+    let executive_log = log_of(&robot_runs, group, "executive");
     assert!(executive_log.contains("no heartbeat from the planner for"), "{executive_log}");
     eprintln!("{}", said.lines().find(|l| l.contains("SILENT")).unwrap_or_default());
 
     // 3. A replacement host: its planner takes the goal up and finishes the task.
-    let replacement = Group::up(&hosts, Host::Offboard, &spoac, &offboard_launch, &replacement_runs);
+    let replacement = Group::up(hosts, Host::Offboard, spoac, &offboard_launch, &replacement_runs);
     let goal = goal.wait_with_output().expect("spoac goal");
     let said = text(&goal);
-    let planner_log = log_of(&replacement_runs, &group, "planner");
+    let planner_log = log_of(&replacement_runs, group, "planner");
     assert!(
         goal.status.success() && said.contains("achieved in the simulated world"),
         "the goal, after the planner's host died while #{id} ran and another came:\n{said}\nits planner:\n{planner_log}"
@@ -97,20 +89,12 @@ fn a_planner_host_comes_up_first_then_dies_mid_task_and_its_replacement_finishes
     let took_up = took_up.unwrap_or_else(|| panic!("the replacement did not take the goal up:\n{planner_log}"));
     assert!(took_up.contains("cea/state"), "{took_up}");
     eprintln!("{}", took_up.split_once(" spoac_roles::").map_or(took_up, |(_, rest)| rest));
-    let executive_log = log_of(&robot_runs, &group, "executive");
+    let executive_log = log_of(&robot_runs, group, "executive");
     assert!(executive_log.contains("the planner is heard again after"), "{executive_log}");
 
     for host in [&replacement, &robot] {
-        host.down(&hosts, &spoac, &group);
+        host.down(hosts, spoac, group);
     }
-    drop(hosts);
-
     // No OAC lost or run twice across the two planners.
-    let recording = Recording::open(&recording).unwrap_or_else(|e| panic!("{}: {e}", recording.display()));
-    let ledger = ledger_of(&recording, false);
-    eprintln!("the OAC ledger over the robot's recording: {:?}", ledger.counts);
-    assert!(ledger.counts.started >= 3, "the task ran its OACs: {:?}", ledger.counts);
-    assert_eq!(ledger.counts.breaks(), 0, "{:?}\n{}", ledger.counts, ledger.details.join("\n"));
-    assert_eq!(ledger.counts.event_gap, 0, "no executive event went missing: {:?}", ledger.counts);
-    let _ = std::fs::remove_dir_all(&dir);
+    test.finish();
 }

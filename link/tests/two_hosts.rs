@@ -21,45 +21,37 @@ mod groups;
 
 use std::time::{Duration, Instant};
 
-use groups::{Group, launch_file, ledger_of, log_of, make_drink_goal, planner_oac_running, text};
+use groups::{Group, TwoHosts, launch_file, log_of, make_drink_goal, planner_oac_running, text};
 use spoac_link::netns::Host;
-use spoac_record::Recording;
 
 /// How long the link is down mid-task.
 const OUTAGE: Duration = Duration::from_secs(5);
 
 #[test]
 fn make_drink_reaches_its_goal_across_two_hosts_through_a_link_outage() {
-    let (_link, spoac) = common::binaries();
-    let Some(hosts) = common::hosts(&format!("{}", std::process::id() % 100_000), "the two-host test") else {
-        return;
-    };
-    let dir = std::env::temp_dir().join(format!("spoac-two-hosts-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let group = format!("th{}", std::process::id());
+    let Some(test) = TwoHosts::make("two-hosts", "the two-host test") else { return };
+    let TwoHosts { hosts, spoac, dir, group, recording } = &test;
     let (robot_runs, offboard_runs) = (dir.join("robot"), dir.join("offboard"));
-    let recording = dir.join("robot.mcap");
 
-    let robot_launch = launch_file(&dir, "robot.toml", &group, Some(&recording));
-    let robot = Group::up(&hosts, Host::Robot, &spoac, &robot_launch, &robot_runs);
+    let robot_launch = launch_file(dir, "robot.toml", group, Some(recording));
+    let robot = Group::up(hosts, Host::Robot, spoac, &robot_launch, &robot_runs);
     let offboard =
-        Group::up(&hosts, Host::Offboard, &spoac, &launch_file(&dir, "offboard.toml", &group, None), &offboard_runs);
+        Group::up(hosts, Host::Offboard, spoac, &launch_file(dir, "offboard.toml", group, None), &offboard_runs);
 
     // The planner's host has no sim, no executive; the robot's no planner.
-    let status = text(&robot.spoac(&hosts, &spoac, &["status", "--group", &group]));
+    let status = text(&robot.spoac(hosts, spoac, &["status", "--group", group]));
     assert!(status.contains("planner: no answer on plan/info"), "request-response stays on its host:\n{status}");
 
-    let goal = make_drink_goal(&hosts, &spoac, &group, &robot_runs);
+    let goal = make_drink_goal(hosts, spoac, group, &robot_runs);
 
     // Mid-task: the robot runs an OAC the remote planner sent (not its own exploring).
-    let (action, _, tick) = planner_oac_running(&robot, &hosts, &spoac, &group, 0);
+    let (action, _, tick) = planner_oac_running(&robot, hosts, spoac, group, 0);
     let running = (action, tick);
     hosts.set_link(Host::Robot, false).expect("take the link down");
     let down = Instant::now();
     // The executive goes on without the link.
     std::thread::sleep(Duration::from_secs(1));
-    let during = robot.status(&hosts, &spoac, &group);
+    let during = robot.status(hosts, spoac, group);
     std::thread::sleep(OUTAGE.saturating_sub(down.elapsed()));
     hosts.set_link(Host::Robot, true).expect("bring the link up");
     let tick_during = during["executive"]["tick"].as_u64().expect("the executive answers during the outage");
@@ -67,7 +59,7 @@ fn make_drink_reaches_its_goal_across_two_hosts_through_a_link_outage() {
 
     let goal = goal.wait_with_output().expect("spoac goal");
     let said = text(&goal);
-    let offboard_status = text(&offboard.spoac(&hosts, &spoac, &["status", "--group", &group]));
+    let offboard_status = text(&offboard.spoac(hosts, spoac, &["status", "--group", group]));
     assert!(
         goal.status.success() && said.contains("achieved in the simulated world"),
         "the goal (the link was down for {OUTAGE:?} while {} ran), from the robot's host:\n{said}\n\
@@ -80,11 +72,11 @@ fn make_drink_reaches_its_goal_across_two_hosts_through_a_link_outage() {
     }
 
     // Both sides said what the outage was to them.
-    let heartbeat = &offboard.status(&hosts, &spoac, &group)["planner_heartbeat"];
+    let heartbeat = &offboard.status(hosts, spoac, group)["planner_heartbeat"];
     assert!(heartbeat["stale_spells"].as_u64() >= Some(1), "the planner saw its snapshots go stale: {heartbeat:#}");
     assert_eq!(heartbeat["snapshots_stale"], false, "and come again: {heartbeat:#}");
-    let planner_log = log_of(&offboard_runs, &group, "planner");
-    let executive_log = log_of(&robot_runs, &group, "executive");
+    let planner_log = log_of(&offboard_runs, group, "planner");
+    let executive_log = log_of(&robot_runs, group, "executive");
     for (log, said) in [
         (&planner_log, "no snapshot from the executive for"),
         (&planner_log, "snapshots again after"),
@@ -97,7 +89,7 @@ fn make_drink_reaches_its_goal_across_two_hosts_through_a_link_outage() {
     }
 
     // Each host's status says what its link carries, and what came from the other.
-    let robot_status = text(&robot.spoac(&hosts, &spoac, &["status", "--group", &group]));
+    let robot_status = text(&robot.spoac(hosts, spoac, &["status", "--group", group]));
     assert!(robot_status.contains("planner heartbeat (plan/alive)"), "{robot_status}");
     for (status, remote) in [(&offboard_status, "cea/snapshot"), (&robot_status, "cea/commands")] {
         assert!(status.contains("link: the other host is connected"), "{status}");
@@ -109,19 +101,8 @@ fn make_drink_reaches_its_goal_across_two_hosts_through_a_link_outage() {
     }
 
     for host in [&offboard, &robot] {
-        host.down(&hosts, &spoac, &group);
+        host.down(hosts, spoac, group);
     }
-    drop(hosts);
-
     // No OAC lost or run twice across the outage.
-    let recording = Recording::open(&recording).unwrap_or_else(|e| panic!("{}: {e}", recording.display()));
-    let ledger = ledger_of(&recording, false);
-    eprintln!("the OAC ledger over the robot's recording: {:?}", ledger.counts);
-    assert!(ledger.counts.started >= 3, "the task ran its OACs: {:?}", ledger.counts);
-    assert_eq!(ledger.counts.breaks(), 0, "{:?}\n{}", ledger.counts, ledger.details.join("\n"));
-    assert_eq!(ledger.counts.event_gap, 0, "no executive event went missing: {:?}", ledger.counts);
-    assert!(ledger.counts.began_before_books <= 1, "only what ran as the recorder started: {:?}", ledger.counts);
-    let tampered = ledger_of(&recording, true);
-    assert_eq!(tampered.counts.duplicate_starts, 1, "the ledger sees an OAC started twice: {:?}", tampered.counts);
-    let _ = std::fs::remove_dir_all(&dir);
+    test.finish();
 }

@@ -14,10 +14,57 @@ use spoac_link::split::{self, HostGroup};
 use spoac_record::Recording;
 use spoac_soak::ledger::Ledger;
 
+use crate::common;
+
 /// How long a group may take to say it is up.
 pub const UP_GUARD: Duration = Duration::from_secs(120);
 /// How long the task may take end to end (debug build, 2-core machine).
 pub const TASK_GUARD_S: u64 = 400;
+
+/// What a two-host test starts from: the `spoac` binary, the two hosts, a
+/// temporary directory of its own (a recording of the robot's half goes to
+/// `recording`) and a group name of its own.
+pub struct TwoHosts {
+    pub hosts: Hosts,
+    pub spoac: PathBuf,
+    pub dir: PathBuf,
+    pub group: String,
+    pub recording: PathBuf,
+}
+
+impl TwoHosts {
+    /// `None` (the test `what` says it skipped, and why) where network
+    /// namespaces cannot be made; `tag` names its directory and group.
+    pub fn make(tag: &str, what: &str) -> Option<TwoHosts> {
+        let (_link, spoac) = common::binaries();
+        let hosts = common::hosts(&format!("{}", std::process::id() % 100_000), what)?;
+        let dir = std::env::temp_dir().join(format!("spoac-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let group = format!("{}{}", &tag[..2], std::process::id());
+        let recording = dir.join("robot.mcap");
+        Some(TwoHosts { hosts, spoac, dir, group, recording })
+    }
+
+    /// Both hosts gone, the robot's recording read: no OAC lost, started
+    /// twice or ended twice, and no executive event missing. The positive
+    /// control too: the same recording with one `actionStarted` fed twice
+    /// must show one duplicate start.
+    pub fn finish(self) {
+        let TwoHosts { hosts, dir, recording, .. } = self;
+        drop(hosts);
+        let recording = Recording::open(&recording).unwrap_or_else(|e| panic!("{}: {e}", recording.display()));
+        let ledger = ledger_of(&recording, false);
+        eprintln!("the OAC ledger over the robot's recording: {:?}", ledger.counts);
+        assert!(ledger.counts.started >= 3, "the task ran its OACs: {:?}", ledger.counts);
+        assert_eq!(ledger.counts.breaks(), 0, "{:?}\n{}", ledger.counts, ledger.details.join("\n"));
+        assert_eq!(ledger.counts.event_gap, 0, "no executive event went missing: {:?}", ledger.counts);
+        assert!(ledger.counts.began_before_books <= 1, "only what ran as the recorder started: {:?}", ledger.counts);
+        let tampered = ledger_of(&recording, true);
+        assert_eq!(tampered.counts.duplicate_starts, 1, "the ledger sees an OAC started twice: {:?}", tampered.counts);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
 
 /// One host's supervisor (`spoac up FILE`) with its own `/dev/shm` and
 /// `/tmp/iceoryx2`, and its output lines.
@@ -65,7 +112,7 @@ pub fn launch_file(dir: &Path, name: &str, group: &str, recording: Option<&Path>
 /// started once and ended once; no event missing. With `run_one_twice`, the
 /// first `actionStarted` is fed twice (the positive control: an OAC run twice
 /// must break the books).
-pub fn ledger_of(recording: &Recording, run_one_twice: bool) -> Ledger {
+fn ledger_of(recording: &Recording, run_one_twice: bool) -> Ledger {
     let mut twice = run_one_twice;
     let mut ledger = Ledger::new();
     // The recorder started before the goal, with the executive idle.

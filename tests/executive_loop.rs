@@ -9,7 +9,8 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use spoac_ipc_schema::{
-    CeaCommand, CeaCommandKind, CeaInfoQuery, CeaInfoRequest, OacInstance, Role, Transport, services, wait_response,
+    CeaCommand, CeaCommandKind, CeaInfoQuery, CeaInfoRequest, CeaInfoResponse, OacInstance, PlannerEvent,
+    PlannerEventKind, Role, Text, TopicSubscriber, Transport, services, wait_response,
 };
 
 struct Killed(Child);
@@ -88,6 +89,85 @@ fn the_loop_allocates_nothing_while_peers_join_leave_and_commands_flow() {
     let stats = finished(executive, ticks);
     assert_eq!(stats["loop_allocations"], 0, "the loop thread allocated: {stats:#}");
     assert_eq!(stats["loop_frees"], 0, "the loop thread freed: {stats:#}");
+}
+
+/// `cea/state` samples until one satisfies `wanted` (returned), within a guard.
+fn state_until(
+    states: &TopicSubscriber<CeaInfoResponse>,
+    what: &str,
+    wanted: impl Fn(&CeaInfoResponse) -> bool,
+) -> CeaInfoResponse {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < deadline {
+        while let Ok(Some(state)) = states.receive() {
+            if wanted(&state) {
+                return *state;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    panic!("no cea/state sample {what}")
+}
+
+/// What a planner on another host takes the goal up from: the executive says on
+/// `cea/state` what `cea/info` would answer, when the goal or the OACs change,
+/// and once a second while nothing does (not every tick).
+#[test]
+fn the_executive_says_its_state_on_cea_state_when_it_changes_and_each_second() {
+    let group = format!("t-state-{}", std::process::id());
+    let _ltm = spawn(&["ltm", "--group", &group], "ltm ready");
+    let _sim = spawn(&["sim", "--group", &group], "sim ready");
+    let peer = Transport::open(&group, Role::Monitor).unwrap();
+    let states = peer.subscriber(&services::CEA_STATE).unwrap();
+    let _executive = spawn(&["executive", "--group", &group], "executive ready");
+
+    // Idle, nothing changes: about one a second.
+    let first = state_until(&states, "at start", |_| true);
+    assert!(!first.goal_active && first.current.instance_id == 0, "{first:?}");
+    // (Read every 10 ms: the subscriber keeps only the newest two.)
+    let quiet_since = Instant::now();
+    let mut quiet = 0;
+    while quiet_since.elapsed() < Duration::from_secs(3) {
+        while let Ok(Some(_)) = states.receive() {
+            quiet += 1;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!((2..=6).contains(&quiet), "{quiet} samples in 3 s (90 ticks) with nothing changing");
+
+    // A planner's goal, then an OAC: each is said when it comes, well before
+    // the next of the once-a-second samples (30 ticks after the one before).
+    let before = state_until(&states, "once a second", |_| true);
+    let goal = "K(objLocation(cup1, Sideboard))";
+    let events = peer.publisher(&services::PLAN_EVENTS).unwrap();
+    events
+        .publish(PlannerEvent {
+            sequence: 1,
+            timestamp_ns: 0,
+            kind: PlannerEventKind::GoalSet,
+            step_index: 0,
+            plan_length: 0,
+            replans: 0,
+            search_ns: 0,
+            action: OacInstance::NONE,
+            text: Text::new(goal).unwrap(),
+        })
+        .unwrap();
+    let set = state_until(&states, "with the goal", |s| s.goal_active);
+    assert_eq!(set.goal.as_str(), goal);
+    assert!(
+        set.tick < before.tick + 15,
+        "the goal was said at tick {}, the sample before at {}",
+        set.tick,
+        before.tick
+    );
+    let commands = peer.publisher(&services::CEA_COMMANDS).unwrap();
+    let look = OacInstance::new(7, "look-around", &[]).unwrap();
+    commands.publish(CeaCommand::with_action(1, CeaCommandKind::StartAction, look)).unwrap();
+    let running = state_until(&states, "with the OAC", |s| {
+        s.current.instance_id == 7 || s.queue().iter().any(|o| o.instance_id == 7)
+    });
+    assert!(running.goal_active && running.goal.as_str() == goal, "the goal stays with it: {running:?}");
 }
 
 /// The positive control of the audit: the loop, told to allocate and free one

@@ -312,7 +312,7 @@ fn take_up_goal(core: &mut PlannerCore, info: &CeaInfoResponse, service: &str) {
         Ok(()) => tracing::warn!(
             "planner: took up the goal the executive keeps ({service}, tick {}): {}{}",
             info.tick,
-            info.goal.as_str(),
+            info.goal.as_str().split_whitespace().collect::<Vec<_>>().join(" "),
             running.map(|id| format!("; OAC #{id} is running")).unwrap_or_default()
         ),
         Err(e) => report("resuming the executive's goal", &e),

@@ -67,16 +67,16 @@ impl PathResult {
     }
 }
 
+/// The `q` quantile (0 to 1) of `sorted` by nearest rank; `None` when it is empty.
+pub(crate) fn nearest_rank<T: Copy>(sorted: &[T], q: f64) -> Option<T> {
+    let rank = ((sorted.len() as f64 * q).ceil() as usize).clamp(1, sorted.len().max(1));
+    sorted.get(rank - 1).copied()
+}
+
 /// Latencies as the receivers print them: `result SAMPLES LOST P50 P99 P999 MAX`.
 fn result_line(latencies_ns: &mut [u64], lost: u64) -> String {
     latencies_ns.sort_unstable();
-    let at = |q: f64| {
-        if latencies_ns.is_empty() {
-            return 0.0;
-        }
-        let index = ((latencies_ns.len() as f64 * q).ceil() as usize).clamp(1, latencies_ns.len()) - 1;
-        latencies_ns[index] as f64 / 1000.0
-    };
+    let at = |q: f64| nearest_rank(latencies_ns, q).map_or(0.0, |ns| ns as f64 / 1000.0);
     format!("result {} {lost} {:.1} {:.1} {:.1} {:.1}", latencies_ns.len(), at(0.5), at(0.99), at(0.999), at(1.0))
 }
 

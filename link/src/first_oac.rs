@@ -52,15 +52,11 @@ pub struct FirstOacBench {
     pub local: Arrangement,
 }
 
-/// The `q` quantile of `values` (nearest rank); NaN when there are none.
+/// The `q` quantile of `values` (nearest rank, as the snapshot rows); NaN when there are none.
 fn percentile(values: &[f64], q: f64) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
-    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
+    crate::bench::nearest_rank(&sorted, q).unwrap_or(f64::NAN)
 }
 
 /// The time `spoac goal --wait` printed for the plan's first OAC, ms.

@@ -739,7 +739,7 @@ impl IoThread {
         loop {
             match self.ports.info.receive() {
                 Ok(Some(request)) => {
-                    let answer = self.info_answer();
+                    let answer = self.info_answer(self.now_ns());
                     if let Err(e) = respond_in_place(&request, |slot| {
                         slot.write(answer);
                         // SAFETY: the whole value was written.
@@ -760,11 +760,11 @@ impl IoThread {
 
     /// What `cea/info` answers: the loop's newest answer with the goal and the
     /// planner's silence the I/O thread follows.
-    fn info_answer(&self) -> CeaInfoResponse {
+    fn info_answer(&self, now_ns: u64) -> CeaInfoResponse {
         let mut answer = *self.current_info;
         answer.goal = self.goal.text();
         answer.goal_active = self.goal.is_active();
-        answer.planner_silent_ns = self.planner.silent_ns(self.now_ns());
+        answer.planner_silent_ns = self.planner.silent_ns(now_ns);
         answer
     }
 
@@ -773,7 +773,7 @@ impl IoThread {
     /// queue or the pause change, and once a [`CEA_STATE_PERIOD_NS`](services::CEA_STATE_PERIOD_NS) besides.
     fn say_state(&mut self) {
         let now = self.now_ns();
-        let answer = self.info_answer();
+        let answer = self.info_answer(now);
         let due = self.state_said_ns.is_none_or(|said| now.saturating_sub(said) >= services::CEA_STATE_PERIOD_NS);
         if !due && same_state(&answer, &self.state_said) {
             return;

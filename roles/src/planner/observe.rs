@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use spoac_ipc_schema::call::{CallError, parse_call};
 use spoac_ipc_schema::docs::ScenarioDefinition;
-use spoac_ipc_schema::keys::ids;
+use spoac_ipc_schema::keys::{self, ids};
 use spoac_ipc_schema::{StmSnapshot, Value};
 use spoac_planner::pks::KnowledgeState;
 
@@ -68,7 +68,8 @@ pub fn parse_fact(fact: &str) -> Result<(String, Vec<String>), CallError> {
 /// The observed knowledge in a snapshot: the scenario's predicates (1-ary from
 /// `Bool(true)`, 2-ary from references) and functions (0-ary on `self`), only
 /// while fresh, every object id as a constant, and the background facts whose
-/// predicate perception says nothing about for their first argument.
+/// predicate perception says nothing about for their first argument, as long as
+/// the camera has never seen that argument (`ivt.seen`).
 pub fn observe(snapshot: &StmSnapshot, symbols: &Symbols) -> KnowledgeState {
     observe_with_defaults(snapshot, symbols).0
 }
@@ -114,8 +115,14 @@ pub fn observe_with_defaults(snapshot: &StmSnapshot, symbols: &Symbols) -> (Know
         if symbols.defeated.get(index).copied().unwrap_or(false) {
             continue;
         }
-        let perceived = snapshot.object(first).and_then(|o| o.get(predicate)).is_some_and(|p| p.is_fresh(now));
-        if !perceived {
+        let object = snapshot.object(first);
+        let perceived = object.and_then(|o| o.get(predicate)).is_some_and(|p| p.is_fresh(now));
+        // A default stands in for what the robot has not seen. Once the camera
+        // has seen the object itself, perception speaks for it, also by what it
+        // no longer says: a carton seen on the floor has no location, and the
+        // default must not put it back in the fridge.
+        let seen = object.is_some_and(|o| o.get(keys::IVT_SEEN).is_some());
+        if !perceived && !seen {
             for arg in args {
                 state.add_constant(arg);
             }
@@ -166,5 +173,33 @@ mod tests {
         assert_eq!(symbols.background().len(), 1);
         assert_eq!(symbols.background()[0].1, ["applejuice", "Fridge"]);
         assert_eq!(symbols.defeated.len(), 1);
+    }
+
+    #[test]
+    fn a_default_stands_only_until_the_camera_has_seen_the_object() {
+        let symbols = Symbols::of(&scenario(&["objLocation(applejuice, Fridge)"]));
+        let name = |s: &str| spoac_ipc_schema::Name::new(s).unwrap();
+        let mut snapshot = StmSnapshot::new_boxed();
+        snapshot.timestamp_ns = 10_000_000_000;
+        // Never seen: the scenario's default says where it is.
+        let (state, applied) = observe_with_defaults(&snapshot, &symbols);
+        assert_eq!(state.fact("objLocation", &["applejuice", "Fridge"]), Some(true));
+        assert_eq!(applied, [0]);
+        // Seen in the fridge: perception says so itself.
+        let juice = snapshot.push_object(name("applejuice")).unwrap();
+        juice.set(name(keys::IVT_SEEN), Value::Bool(true), 9_000_000_000, 1000).unwrap();
+        juice.set(name(keys::OBJ_LOCATION), Value::Ref(name("Fridge")), 9_000_000_000, 0).unwrap();
+        let (state, applied) = observe_with_defaults(&snapshot, &symbols);
+        assert_eq!(state.fact("objLocation", &["applejuice", "Fridge"]), Some(true));
+        assert!(applied.is_empty());
+        // Seen on the floor (the perceptor removed its location), a while ago:
+        // the default does not put it back in the fridge.
+        snapshot.object_mut("applejuice").unwrap().remove(keys::OBJ_LOCATION);
+        let (state, applied) = observe_with_defaults(&snapshot, &symbols);
+        assert_ne!(state.fact("objLocation", &["applejuice", "Fridge"]), Some(true));
+        assert!(applied.is_empty());
+        // Control: the same STM without the sighting takes the default again.
+        snapshot.object_mut("applejuice").unwrap().remove(keys::IVT_SEEN);
+        assert_eq!(observe(&snapshot, &symbols).fact("objLocation", &["applejuice", "Fridge"]), Some(true));
     }
 }

@@ -20,7 +20,8 @@ fn make_drink_brings_cup1_and_applejuice_to_the_sideboard_and_closes_the_fridge(
     assert_eq!(object_surface(&summary, "applejuice"), "Sideboard");
     assert!(summary["world"]["fridge_door_angle"].as_f64().unwrap().abs() < 0.1);
     // Found after exploring (the robot first has to see cup1): 11 steps, optimal.
-    let plan = summary["plan"].as_str().unwrap();
+    // (The last plan may be the walk back to look at the sideboard once more.)
+    let plan = summary["plans"][0].as_str().unwrap();
     assert_eq!(plan.split("; ").count(), 11, "{plan}");
     let actions = executed(&summary);
     for oac in ["open-partial(Fridge, rightHand)", "open-complete(Fridge, leftHand)", "close(Fridge, rightHand)"] {

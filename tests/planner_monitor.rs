@@ -143,14 +143,29 @@ fn a_failed_step_is_replanned_a_repeated_failure_is_planned_around_and_then_wait
     let mut left_out = vec![first_step.to_owned()];
 
     // Each way that keeps failing is left out in turn, until no plan is left
-    // without them: then the robot waits.
+    // without them; then, once from this knowledge, a plan does something else
+    // first and tries them again later (from other knowledge); when that fails
+    // too, the robot waits.
     let mut tick = 30;
+    let mut deferring_plans = 0;
     while core.state() == PlannerState::Executing {
         let step = step_of(&running);
         assert!(!left_out.contains(&step), "{step} was left out, and sent again");
-        assert!(core.plan().iter().all(|s| !left_out.contains(&s.to_string())), "{:?}", core.plan());
+        assert!(!left_out.contains(&core.plan()[0].to_string()), "{:?}", core.plan());
+        let deferring = core.plan().iter().any(|s| left_out.contains(&s.to_string()));
+        if deferring {
+            deferring_plans += 1;
+            let cause = core.info().last_replan_cause;
+            assert!(cause.as_str().contains("first, the rest with every step"), "{cause}: {:?}", core.plan());
+        }
+        assert!(deferring_plans <= 1, "put off more than once from the same knowledge: {:?}", core.plan());
         core.action_ended(running.instance_id, tick, ActionOutcome::Failed, FailureReason::Timeout);
         core.snapshot(&kitchen("Stove", tick + 1));
+        if deferring {
+            // Its first step failed from the same knowledge: nothing is left to try.
+            assert!(core.commands.iter().all(|c| c.kind != CeaCommandKind::StartAction), "{:?}", core.plan());
+            break;
+        }
         let again = core.commands.drain(..).next().expect("replanned once").action;
         assert_eq!(step_of(&again), step, "the same knowledge, the same step once more");
         core.action_ended(again.instance_id, tick + 10, ActionOutcome::Failed, FailureReason::Timeout);
@@ -163,6 +178,7 @@ fn a_failed_step_is_replanned_a_repeated_failure_is_planned_around_and_then_wait
         tick += 20;
     }
     assert!(left_out.len() >= 3, "a move and both hands' grasps: {left_out:?}");
+    assert_eq!(deferring_plans, 1, "the left-out steps were put off once before waiting");
     assert_eq!(core.state(), PlannerState::GoalUnreachable, "{left_out:?}");
     assert!(core.commands.is_empty(), "nothing is sent while waiting");
     let waiting = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::GoalUnreachable).expect("unreachable");
@@ -397,4 +413,99 @@ fn a_core_that_replaces_another_keeps_its_clock_and_never_reuses_an_id() {
     new.take_over_from(&old);
     // The replacement numbers on from the old one, even at an earlier snapshot time.
     assert_eq!(first_sent(new, 0), used + 1);
+}
+
+/// After the last step at the fridge: cup1 and the juice on the sideboard, last
+/// seen at `seen_tick` (`None`: the sweep found the cup gone), the fridge closed.
+fn served(tick: u64, robot_at: &str, seen_tick: u64, cup_there: bool) -> Box<StmSnapshot> {
+    snapshot(tick, robot_at, |stm, _| {
+        let seen = seen_tick * 33_333_333;
+        for object in ["cup1", "applejuice"] {
+            stm.set(object, "isObject", Value::Bool(true), seen).unwrap();
+            stm.set(object, "ivt.seen", Value::Bool(true), seen).unwrap();
+            if object == "applejuice" || cup_there {
+                stm.set(object, "objLocation", Value::Ref(name("Sideboard")), seen).unwrap();
+                stm.set(object, "onSurface", Value::Bool(true), seen).unwrap();
+            }
+        }
+    })
+}
+
+#[test]
+fn a_goal_seen_too_long_ago_is_looked_at_again_before_it_is_reported() {
+    let ticks = |s: u64| s * 30;
+    let mut core = core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    // The goal holds in STM, but the robot last saw the sideboard 20 s ago.
+    core.snapshot(&served(ticks(100), "Fridge", ticks(80), true));
+    assert_ne!(core.state(), PlannerState::GoalReached);
+    assert!(core.events.iter().all(|e| e.kind != PlannerEventKind::GoalReached));
+    let sent = started(&mut core);
+    assert_eq!(sent.len(), 1, "{sent:?}");
+    assert_eq!(sent[0].to_string().split('#').next().unwrap(), "move(Fridge, Sideboard)");
+    let why = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::Replanned).unwrap();
+    assert!(why.text.as_str().contains("cup1 was last seen 20.0 s ago"), "{}", why.text.as_str());
+    // Arrived: the executive's sweep has not seen them yet; the planner waits.
+    core.action_ended(sent[0].instance_id, ticks(110), ActionOutcome::Succeeded, FailureReason::None);
+    core.snapshot(&served(ticks(110), "Sideboard", ticks(80), true));
+    assert_eq!(core.state(), PlannerState::Executing);
+    assert!(started(&mut core).is_empty() && core.commands.is_empty(), "waits for the sweep");
+    // The sweep saw both where the goal wants them: now the goal is reached.
+    core.snapshot(&served(ticks(113), "Sideboard", ticks(113), true));
+    assert_eq!(core.state(), PlannerState::GoalReached);
+    assert!(core.events.iter().any(|e| e.kind == PlannerEventKind::GoalReached));
+
+    // The same, but a person had taken the cup away: the sweep removes its
+    // location, the goal no longer holds, and the planner replans instead.
+    let mut core = self::core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&served(ticks(100), "Fridge", ticks(80), true));
+    let sent = started(&mut core);
+    core.action_ended(sent[0].instance_id, ticks(110), ActionOutcome::Succeeded, FailureReason::None);
+    core.snapshot(&served(ticks(110), "Sideboard", ticks(80), true));
+    core.snapshot(&served(ticks(113), "Sideboard", ticks(113), false));
+    assert_ne!(core.state(), PlannerState::GoalReached);
+    assert!(core.events.iter().all(|e| e.kind != PlannerEventKind::GoalReached));
+    let why = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::Replanned).unwrap();
+    assert!(why.text.as_str().contains("not where the goal wants it"), "{}", why.text.as_str());
+
+    // Already at the sideboard (a person took the cup while the robot put the
+    // other one down, looking at its hand): no sweep comes, so the robot looks
+    // itself; what it sees decides.
+    let mut core = self::core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&served(ticks(100), "Sideboard", ticks(80), true));
+    let sent = started(&mut core);
+    assert_eq!(sent.len(), 1, "{sent:?}");
+    assert_eq!(sent[0].to_string().split('#').next().unwrap(), "look-around()");
+    core.action_ended(sent[0].instance_id, ticks(108), ActionOutcome::Succeeded, FailureReason::None);
+    core.snapshot(&served(ticks(108), "Sideboard", ticks(106), false));
+    assert_ne!(core.state(), PlannerState::GoalReached, "the sweep did not find the cup");
+    assert_eq!(core.state(), PlannerState::GoalUnreachable, "where cup1 is, is not known now: it is searched for");
+    // And after a move to look, a sweep that never comes: the robot looks itself.
+    let mut core = self::core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&served(ticks(100), "Fridge", ticks(80), true));
+    let sent = started(&mut core);
+    core.action_ended(sent[0].instance_id, ticks(110), ActionOutcome::Succeeded, FailureReason::None);
+    core.snapshot(&served(ticks(110), "Sideboard", ticks(80), true));
+    assert!(started(&mut core).is_empty());
+    core.snapshot(&served(ticks(126), "Sideboard", ticks(80), true));
+    let sent = started(&mut core);
+    assert_eq!(
+        sent.iter().map(|a| a.to_string().split('#').next().unwrap().to_owned()).collect::<Vec<_>>(),
+        ["look-around()"]
+    );
+
+    // Control: seen 5 s ago, within the horizon: reported at once, nothing sent.
+    let mut core = self::core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&served(ticks(100), "Fridge", ticks(95), true));
+    assert_eq!(core.state(), PlannerState::GoalReached);
+    assert!(started(&mut core).is_empty());
 }

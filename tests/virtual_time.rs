@@ -91,7 +91,12 @@ fn make_drink_repeats_exactly_and_another_seed_decides_otherwise() {
     assert_eq!(object_surface(&summary, "cup1"), "Sideboard");
     assert_eq!(object_surface(&summary, "applejuice"), "Sideboard");
     assert!(summary["world"]["fridge_door_angle"].as_f64().unwrap().abs() < 0.1);
-    assert_eq!(summary["plan"].as_str().unwrap().split("; ").count(), 11, "{}", summary["plan"]);
+    assert_eq!(summary["plans"][0].as_str().unwrap().split("; ").count(), 11, "{}", summary["plans"]);
+    // The task ends at the fridge, 24 s after the robot last saw the sideboard:
+    // before the goal is reported the robot walks back and looks.
+    assert_eq!(summary["plan"], "move(Fridge, Sideboard)", "{}", summary["plans"]);
+    let look = summary["replans"].as_array().unwrap().last().unwrap()["cause"].as_str().unwrap();
+    assert!(look.starts_with("the goal holds, but cup1 was last seen"), "{look}");
     let actions = executed(&summary);
     for oac in ["open-partial(Fridge, rightHand)", "open-complete(Fridge, leftHand)", "close(Fridge, rightHand)"] {
         assert!(actions.iter().any(|a| a == oac), "{oac} not executed: {actions:?}");
@@ -154,6 +159,37 @@ fn a_slipping_grasp_repeats_exactly() {
     assert!(cause.contains("failed: object-slipped"), "cause names the failed step and why: {cause}");
     let failed = summary["actions_executed"].as_array().unwrap().iter().filter(|a| a["outcome"] != "done").count();
     assert!(failed > 0, "the slipped grasp is reported as failed");
+}
+
+#[test]
+fn juice_that_falls_to_the_floor_comes_back_through_the_operator_and_repeats_exactly() {
+    // The carton slips out of the hand as it leaves the fridge and lands on the
+    // floor in front of it, in the door's swing, where no arm reaches.
+    let summary = repeats_exactly(&["--faults", "slip:right:after=17@48s-60s", "--seed", "0"]);
+    assert_eq!(object_surface(&summary, "applejuice"), "Sideboard");
+    assert_eq!(object_surface(&summary, "cup1"), "Sideboard");
+    assert!(summary["world"]["fridge_door_angle"].as_f64().unwrap().abs() < 0.1);
+    let actions = executed(&summary);
+    let outcome_of = |prefix: &str| -> Vec<String> {
+        summary["actions_executed"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|a| a["action"].as_str().unwrap().starts_with(prefix))
+            .map(|a| a["outcome"].as_str().unwrap().to_owned())
+            .collect()
+    };
+    // The grasp that was on its way to the falling carton gave up at once (no
+    // reach to the floor until its timeout), and no remove-from was tried again:
+    // the carton on the floor is in the fridge by no default any more.
+    let removes = outcome_of("remove-from(applejuice");
+    assert!(removes.len() <= 2, "remove-from tried again on the floor: {actions:?}");
+    let causes: Vec<&str> =
+        summary["replans"].as_array().unwrap().iter().map(|r| r["cause"].as_str().unwrap()).collect();
+    assert!(!causes.iter().any(|c| c.contains("remove-from") && c.contains("timeout")), "{causes:?}");
+    // The operator handed it over at the DeliverNode.
+    assert!(actions.iter().any(|a| a.starts_with("receive(applejuice, DeliverNode")), "{actions:?}");
+    assert_eq!(outcome_of("receive(applejuice"), ["done"], "{actions:?}");
 }
 
 #[test]

@@ -258,7 +258,8 @@ impl SearchObjectsController {
         stm.objects().iter().any(|o| o.value(keys::IS_OBJECT) == Some(Value::Bool(true)))
     }
 
-    /// A known object with no location that no hand holds (and that was not handed over).
+    /// A known object with no location that no hand holds (and that was neither
+    /// handed over nor seen on the floor: there, the planner knows where it is).
     fn lost_object(stm: &Stm) -> Option<Name> {
         stm.objects()
             .iter()
@@ -267,6 +268,7 @@ impl SearchObjectsController {
                     && o.get(keys::OBJ_LOCATION).is_none()
                     && o.get(keys::IN_HAND).is_none()
                     && o.value(keys::HANDED_OVER) != Some(Value::Bool(true))
+                    && o.value(keys::ON_FLOOR) != Some(Value::Bool(true))
             })
             .map(|o| *o.id())
     }
@@ -381,8 +383,8 @@ impl ActivityController for SearchObjectsController {
 }
 
 /// OACs during which a hand legitimately opens or closes on nothing.
-const MANIPULATIONS: [&str; 8] =
-    ["grasp", "grasp-from", "remove-from", "put-down", "pass-object", "hand-over", "open-partial", "close"];
+const MANIPULATIONS: [&str; 9] =
+    ["grasp", "grasp-from", "remove-from", "put-down", "pass-object", "hand-over", "receive", "open-partial", "close"];
 
 /// Instinct: notices a dropped object and injects a search for it.
 #[derive(Debug, Default, Clone)]

@@ -41,6 +41,9 @@ pub const OBJ_LOCATION: &str = "objLocation";
 pub const ON_TOP_OF: &str = "onTopOf";
 /// `onSurface(?x)`: the object stands on a counter or shelf (`Bool`).
 pub const ON_SURFACE: &str = "onSurface";
+/// `onFloor(?x)`: the camera saw the object below every surface, where it fell
+/// (`Bool(true)`); it has no workspace then.
+pub const ON_FLOOR: &str = "onFloor";
 /// `handedOver(?x)`: the object was given to the operator (`Bool(true)`).
 pub const HANDED_OVER: &str = "handedOver";
 /// `objOpen(?l)`: the fridge door is fully open (`Bool`).
@@ -124,6 +127,7 @@ pub const STM_KEYS: &[StmKey] = &[
     key(OBJ_LOCATION, ValueKind::Ref, true, false),
     key(ON_TOP_OF, ValueKind::Ref, true, false),
     key(ON_SURFACE, ValueKind::Bool, true, false),
+    key(ON_FLOOR, ValueKind::Bool, true, false),
     key(HANDED_OVER, ValueKind::Bool, true, true),
     key(OBJ_OPEN, ValueKind::Bool, true, true),
     key(OBJ_PARTIAL_OPEN, ValueKind::Bool, true, true),
@@ -222,7 +226,7 @@ pub const SUPER_OAC_ACTION: &str = "SuperOAC";
 
 /// Every action the executive's skills implement; an OAC's `action` and every
 /// `match` rule's `action` must be one of these.
-pub const ACTIONS: [&str; 10] = [
+pub const ACTIONS: [&str; 11] = [
     "GoTo",
     "Grasp",
     "BoxGrasp",
@@ -231,6 +235,7 @@ pub const ACTIONS: [&str; 10] = [
     "CloseDoor",
     "PassObject",
     "HandOverObject",
+    "ReceiveObject",
     "LookAround",
     SUPER_OAC_ACTION,
 ];

@@ -7,8 +7,8 @@
 //! ```
 //! use spoac_ipc_schema::ready::{is_ready_line, ready_line};
 //!
-//! let line = ready_line("ltm", "group g1, library memory/library (12 OACs, 1 scenario(s))");
-//! assert_eq!(line, "ltm ready: group g1, library memory/library (12 OACs, 1 scenario(s))");
+//! let line = ready_line("ltm", "group g1, library memory/library (13 OACs, 1 scenario(s))");
+//! assert_eq!(line, "ltm ready: group g1, library memory/library (13 OACs, 1 scenario(s))");
 //! assert!(is_ready_line(&line, "ltm"));
 //! assert!(!is_ready_line(&line, "sim"));
 //! assert!(!is_ready_line("ltm readying", "ltm"));

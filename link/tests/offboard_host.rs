@@ -109,6 +109,7 @@ fn a_planner_host_comes_up_first_restarts_its_planner_dies_and_its_replacement_f
     let executive_log = log_of(&robot_runs, group, "executive");
     assert!(executive_log.contains("the planner is heard again after"), "{executive_log}");
 
+    robot.wait_idle(hosts, spoac, group);
     for host in [&replacement, &robot] {
         host.down(hosts, spoac, group);
     }

@@ -100,6 +100,7 @@ fn make_drink_reaches_its_goal_across_two_hosts_through_a_link_outage() {
         assert!(line.contains(" bridged ") && line.contains("newest from the other host"), "{line}");
     }
 
+    robot.wait_idle(hosts, spoac, group);
     for host in [&offboard, &robot] {
         host.down(hosts, spoac, group);
     }

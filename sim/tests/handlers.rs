@@ -153,7 +153,7 @@ fn an_object_believed_in_hand_is_not_relocated() {
 }
 
 #[test]
-fn an_object_seen_on_the_floor_loses_its_location_and_its_surface_at_once() {
+fn an_object_seen_on_the_floor_loses_its_location_and_its_surface_at_once_and_is_on_the_floor() {
     let mut stm = Stm::new(DecayTable::default());
     let mut frame = SensorFrame::EMPTY;
     frame.base.pose = Workspace::Sideboard.standing_pose();
@@ -178,6 +178,13 @@ fn an_object_seen_on_the_floor_loses_its_location_and_its_surface_at_once() {
     assert_eq!(stm.value("applejuice", "objLocation"), None, "a fallen object is at no workspace");
     assert_eq!(stm.value("applejuice", "onSurface"), None);
     assert_eq!(stm.value("applejuice", "isObject"), Some(Value::Bool(true)), "still known as an object");
+    assert_eq!(stm.value("applejuice", "onFloor"), Some(Value::Bool(true)), "known to lie on the floor");
+    // Put back (by the operator, say): on a surface again, and no longer on the floor.
+    frame.clear_lists();
+    frame.push_detection(juice(0.90 + 0.1)).unwrap();
+    chain.perceive(&frame, &mut stm, 30).unwrap();
+    assert_eq!(stm.value("applejuice", "onFloor"), None);
+    assert_eq!(stm.reference("applejuice", "objLocation").unwrap().as_str(), "Sideboard");
 }
 
 #[test]

@@ -214,6 +214,57 @@ fn the_operator_pulls_on_an_object_held_out_and_takes_it_when_the_hand_opens() {
 }
 
 #[test]
+fn the_operator_hands_an_object_from_the_floor_to_an_open_empty_hand_held_out() {
+    let mut w = world("holding-cup");
+    assert_eq!(w.held_by(RIGHT_HAND), Some("cup1"));
+    // It falls out of the hand on the way and lies on the floor.
+    w.inject(spoac_sim::Fault::Slip { hand: Some(RIGHT_HAND) }).unwrap();
+    idle(&mut w, 60);
+    let fallen = w.object_position("cup1").unwrap();
+    assert!(fallen[2] < kitchen::OFF_SURFACE_BELOW_M, "on the floor: {fallen:?}");
+    go_to(&mut w, Workspace::DeliverNode);
+    let pose = w.base_pose();
+    let out = [pose[0] + 0.6 * pose[2].cos(), pose[1] + 0.6 * pose[2].sin(), 1.1];
+    // A closed hand held out gets nothing.
+    reach(&mut w, RIGHT_HAND, out);
+    idle(&mut w, 30);
+    assert_eq!(sense(&w).hands[RIGHT_HAND].wrist_force_n, 0.0, "fingers closed: nothing offered");
+    assert!(w.object_position("cup1").unwrap()[2] < kitchen::OFF_SURFACE_BELOW_M, "still on the floor");
+    // Open and empty, held out: the operator picks the cup up and holds it in the palm.
+    grip(&mut w, RIGHT_HAND, false);
+    idle(&mut w, 30);
+    assert!(sense(&w).hands[RIGHT_HAND].wrist_force_n > 1.0, "it rests in the palm");
+    assert!(dist(w.object_position("cup1").unwrap(), w.hand_position(RIGHT_HAND)) < 0.02);
+    assert!(sense(&w).detections().iter().all(|d| d.id != "cup1"), "in the hand, not recognised");
+    grip(&mut w, RIGHT_HAND, true);
+    assert_eq!(w.grip(RIGHT_HAND), GripState::ClosedOnObject);
+    assert_eq!(w.held_by(RIGHT_HAND), Some("cup1"));
+    assert_eq!(sense(&w).hands[RIGHT_HAND].wrist_force_n, 0.0, "the operator let go");
+    // It follows the hand back.
+    let back = [pose[0] + 0.3 * pose[2].cos(), pose[1] + 0.3 * pose[2].sin(), 1.0];
+    reach(&mut w, RIGHT_HAND, back);
+    idle(&mut w, 30);
+    assert!(dist(w.object_position("cup1").unwrap(), w.hand_position(RIGHT_HAND)) < 0.02, "held");
+}
+
+#[test]
+fn a_hand_drawn_back_before_closing_leaves_the_offered_object_at_the_operators_feet() {
+    let mut w = world("holding-cup");
+    w.inject(spoac_sim::Fault::Slip { hand: Some(RIGHT_HAND) }).unwrap();
+    idle(&mut w, 60);
+    go_to(&mut w, Workspace::DeliverNode);
+    let pose = w.base_pose();
+    reach(&mut w, RIGHT_HAND, [pose[0] + 0.6 * pose[2].cos(), pose[1] + 0.6 * pose[2].sin(), 1.1]);
+    grip(&mut w, RIGHT_HAND, false);
+    idle(&mut w, 30);
+    assert!(dist(w.object_position("cup1").unwrap(), w.hand_position(RIGHT_HAND)) < 0.02, "offered");
+    reach(&mut w, RIGHT_HAND, [pose[0] + 0.2 * pose[2].cos(), pose[1] + 0.2 * pose[2].sin(), 0.9]);
+    idle(&mut w, 60);
+    assert_eq!(w.held_by(RIGHT_HAND), None);
+    assert!(w.object_position("cup1").unwrap()[2] < kitchen::OFF_SURFACE_BELOW_M, "fell again");
+}
+
+#[test]
 fn an_object_passed_between_hands_stays_held() {
     let mut w = world("holding-cup");
     let cup = w.object_position("cup1").unwrap();

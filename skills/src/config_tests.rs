@@ -49,6 +49,10 @@ fn fixture(action: &str) -> (Rig, OacInstance) {
             with_cup(Rig::kitchen().standing_at("DeliverNode"), true),
             oac("hand-over", &["cup1", "DeliverNode", "rightHand"]),
         ),
+        "ReceiveObject" => (
+            with_cup(Rig::kitchen().standing_at("DeliverNode"), false),
+            oac("receive", &["cup1", "DeliverNode", "rightHand"]),
+        ),
         "LookAround" => (Rig::kitchen(), oac("look-around", &[])),
         "SuperOAC" => (Rig::kitchen().with_fridge(), oac("open-complete", &["Fridge", "rightHand"])),
         other => panic!("no fixture for action {other}"),

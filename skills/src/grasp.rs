@@ -10,7 +10,8 @@
 //! `ObjectSlipped`) → success, writing `inHand`/`handEmpty` and removing
 //! `objLocation`, `onSurface`, `onTopOf` (and the private `grasp.offset`, where in
 //! the hand the object sits). While servoing, a target not seen for
-//! [`TARGET_LOST_TICKS`] → `TargetNotSeen`.
+//! [`TARGET_LOST_TICKS`] → `TargetNotSeen`; a target perception places on the
+//! floor (`onFloor`: it fell) → `WrongLocation` at once.
 //!
 //! A target STM last saw more than its decay horizon ago is looked at first
 //! (`Verify`: the arm holds, the head turns to the last sighting) for up to
@@ -263,6 +264,7 @@ impl GraspCore {
         ctx.stm.unset(x, keys::OBJ_LOCATION);
         ctx.stm.unset(x, keys::ON_SURFACE);
         ctx.stm.unset(x, keys::ON_TOP_OF);
+        ctx.stm.unset(x, keys::ON_FLOOR);
         Ok(())
     }
 
@@ -294,6 +296,11 @@ impl GraspCore {
             GraspPhase::PreGrasp | GraspPhase::Approach => {
                 if !self.track(ctx) {
                     return self.fail(ctx, FailureReason::TargetNotSeen);
+                }
+                if ctx.stm.bool(self.object.as_str(), keys::ON_FLOOR) == Some(true) {
+                    // It fell while the hand was on its way: it is no longer at
+                    // the grasp's workspace, and the arm does not reach the floor.
+                    return self.fail(ctx, FailureReason::WrongLocation);
                 }
                 body::look_at(ctx, self.target);
                 if elapsed > REACH_TIMEOUT_TICKS {
@@ -525,6 +532,19 @@ mod tests {
             assert!(rig.stm.value("cup1", key).is_none(), "{key} is negative evidence now");
         }
         assert_eq!(rig.stm.bool("cup1", "isObject"), Some(true), "the object is still known (lost)");
+    }
+
+    #[test]
+    fn a_target_that_falls_to_the_floor_fails_the_grasp_at_once() {
+        let (mut rig, _) = rig_with_cup();
+        let mut grasp = Grasp::new();
+        rig.start(&mut grasp, &oac("grasp", &["cup1", "Stove", "rightHand"]), &config()).unwrap();
+        run_until_phase(&mut rig, &mut grasp, GraspPhase::PreGrasp);
+        assert_eq!(rig.run(&mut grasp, 3).0, Status::Running);
+        // Perception saw it below every surface (the IVT perceptor's `onFloor`).
+        rig.stm.set("cup1", "onFloor", Value::Bool(true), rig.now_ns).unwrap();
+        assert_eq!(rig.run(&mut grasp, 1), (Status::Failed(FailureReason::WrongLocation), 1));
+        assert_eq!(rig.stm.bool("rightHand", "handEmpty"), Some(true), "no effect written");
     }
 
     #[test]

@@ -11,7 +11,7 @@
 //!   with no-op defaults. Every call gets an [`ActionContext`]: the STM (already
 //!   refreshed by the perception handlers this tick), the sensor frame, and the
 //!   [`MotorCommand`](spoac_ipc_schema::MotorCommand) the skill writes in place.
-//! * [`Skill`] holds any of the ten skills by value; [`Skill::for_action`] picks one
+//! * [`Skill`] holds any of the eleven skills by value; [`Skill::for_action`] picks one
 //!   by the LTM action name ([`ACTION_NAMES`], the shared registry's
 //!   `keys::ACTIONS`). A skill reads its configuration only under the keys
 //!   registered for its action in `keys::ACTION_CONFIG_KEYS` (`keys::config::*`),
@@ -19,7 +19,8 @@
 //! * The skills: [`GoTo`], [`Grasp`] / [`BoxGrasp`] (visual servoing on
 //!   `ivt.world_point`), [`Place`], [`OpenDoor`] (partial / complete) and
 //!   [`CloseDoor`] (along the door's arc around `door.hinge`, checked on
-//!   `door.angle`), [`PassObject`], [`HandOverObject`] (wrist force), [`LookAround`]
+//!   `door.angle`), [`PassObject`], [`HandOverObject`] and [`ReceiveObject`] (wrist
+//!   force), [`LookAround`]
 //!   and [`SuperOac`] (yields its sub-OACs in order).
 //!
 //! Skills read perceived state and write the thesis's assumption-only effects
@@ -65,6 +66,7 @@ mod handover;
 mod look;
 mod pass;
 mod place;
+mod receive;
 mod skill;
 mod super_oac;
 
@@ -105,5 +107,6 @@ pub use place::{
     PLACE_ABOVE_M, PLACE_CLEARANCE_M, PLACE_LATERAL_OFFSET_M, PLACE_LOWER_TOLERANCE_M, PLACE_RETRACT_BACK_M,
     PLACE_RETRACT_UP_M, Place, PlacePhase,
 };
+pub use receive::{RECEIVE_WEIGHT_N, ReceiveObject, ReceivePhase};
 pub use skill::{ACTION_NAMES, Skill};
 pub use super_oac::SuperOac;

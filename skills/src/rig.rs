@@ -75,6 +75,8 @@ pub struct Rig {
     pub slip_at_tick: Option<u64>,
     /// The operator pulls a held, still hand after this many still ticks.
     pub operator_pulls_after: Option<u32>,
+    /// The operator puts this object into an open, empty hand held out to them.
+    pub operator_offers: Option<usize>,
     still_ticks: [u32; 2],
     /// Workspaces: id and base pose.
     pub workspaces: Vec<(&'static str, Point)>,
@@ -107,6 +109,7 @@ impl Rig {
             fingers: [Finger::Still(GripState::Open); 2],
             slip_at_tick: None,
             operator_pulls_after: None,
+            operator_offers: None,
             still_ticks: [0; 2],
             workspaces: vec![("Stove", [0.0, 0.0, 0.0]), ("Sideboard", [3.0, 1.0, 1.5707964])],
             base_blocked_at: None,
@@ -370,6 +373,20 @@ impl Rig {
                 if held_out && self.operator_pulls_after.is_some_and(|n| self.still_ticks[hand] > n) {
                     force += 10.0;
                 }
+            }
+            // The operator puts the object they offer into an open, empty hand
+            // held out to them, still; it weighs on the wrist until the fingers close.
+            if let Some(i) = self.operator_offers
+                && self.held[hand].is_none()
+                && self.fingers[hand] == Finger::Still(GripState::Open)
+                && geom::dist_xy(at, self.sensors.base.pose) >= 0.45
+                && self.still_ticks[hand] > 10
+            {
+                self.objects[i].pos = at;
+                force = OBJECT_WEIGHT_N;
+            }
+            if matches!((self.operator_offers, self.held[hand]), (Some(i), Some(Held::Object(j, _))) if i == j) {
+                self.operator_offers = None;
             }
             self.sensors.hands[hand].wrist_force_n = force;
             // An operator who pulls takes the object once the fingers open.

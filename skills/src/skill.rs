@@ -5,13 +5,15 @@
 use spoac_ipc_schema::{ActionConfigResponse, ActionOutcome, FailureReason, OacInstance, keys};
 
 use crate::action::{Action, ActionContext, Status};
-use crate::{BoxGrasp, CloseDoor, GoTo, Grasp, HandOverObject, LookAround, OpenDoor, PassObject, Place, SuperOac};
+use crate::{
+    BoxGrasp, CloseDoor, GoTo, Grasp, HandOverObject, LookAround, OpenDoor, PassObject, Place, ReceiveObject, SuperOac,
+};
 
 /// The LTM action names the skills implement, in [`Skill`] order: the shared
 /// registry's [`keys::ACTIONS`], which the LTM loader checks OACs against.
-pub const ACTION_NAMES: [&str; 10] = keys::ACTIONS;
+pub const ACTION_NAMES: [&str; 11] = keys::ACTIONS;
 
-/// One of the ten skills, ready to start.
+/// One of the eleven skills, ready to start.
 #[derive(Debug, Clone, Copy)]
 #[allow(clippy::large_enum_variant)] // held in place by the executive, never moved per tick
 pub enum Skill {
@@ -31,6 +33,8 @@ pub enum Skill {
     PassObject(PassObject),
     /// `hand-over(x, l, h)`.
     HandOverObject(HandOverObject),
+    /// `receive(x, l, h)`.
+    ReceiveObject(ReceiveObject),
     /// `look-around()`.
     LookAround(LookAround),
     /// `open-complete(l, h)` and any other super-OAC.
@@ -48,6 +52,7 @@ static UNSTARTED: [Skill; ACTION_NAMES.len()] = [
     Skill::CloseDoor(CloseDoor::new()),
     Skill::PassObject(PassObject::new()),
     Skill::HandOverObject(HandOverObject::new()),
+    Skill::ReceiveObject(ReceiveObject::new()),
     Skill::LookAround(LookAround::new()),
     Skill::SuperOac(SuperOac::new()),
 ];
@@ -75,8 +80,9 @@ impl Skill {
             Skill::CloseDoor(_) => 5,
             Skill::PassObject(_) => 6,
             Skill::HandOverObject(_) => 7,
-            Skill::LookAround(_) => 8,
-            Skill::SuperOac(_) => 9,
+            Skill::ReceiveObject(_) => 8,
+            Skill::LookAround(_) => 9,
+            Skill::SuperOac(_) => 10,
         }
     }
 }
@@ -92,6 +98,7 @@ macro_rules! delegate {
             Skill::CloseDoor($skill) => $call,
             Skill::PassObject($skill) => $call,
             Skill::HandOverObject($skill) => $call,
+            Skill::ReceiveObject($skill) => $call,
             Skill::LookAround($skill) => $call,
             Skill::SuperOac($skill) => $call,
         }

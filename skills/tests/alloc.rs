@@ -42,7 +42,7 @@ fn ticking_every_skill_through_the_make_drink_plan_allocates_nothing() {
 }
 
 #[test]
-fn failing_pausing_aborting_and_handing_over_allocate_nothing() {
+fn failing_pausing_aborting_handing_over_and_receiving_allocate_nothing() {
     let mut k = Kitchen::with(Layout::make_drink(), "block-door@0s");
     k.must("move", &["Sideboard", "Fridge"]);
     assert_eq!(k.run("open-partial", &["Fridge", "rightHand"], 1500), failed(FailureReason::DoorDidNotOpen));
@@ -64,5 +64,16 @@ fn failing_pausing_aborting_and_handing_over_allocate_nothing() {
     h.stm.set("rightHand", "handEmpty", Value::Bool(false), now).unwrap();
     h.must("move", &["Sideboard", "DeliverNode"]);
     h.must("hand-over", &["cup1", "DeliverNode", "rightHand"]);
-    assert_eq!(k.skill_allocations + h.skill_allocations, 0);
+
+    // A cup that fell to the floor, taken back from the operator.
+    let mut r = Kitchen::preset("holding-cup");
+    r.world.inject(Fault::Slip { hand: Some(spoac_ipc_schema::RIGHT_HAND) }).unwrap();
+    r.idle(60);
+    let now = r.world.time_ns();
+    r.stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
+    r.stm.set("cup1", "onFloor", Value::Bool(true), now).unwrap();
+    r.must("move", &["Sideboard", "DeliverNode"]);
+    r.must("receive", &["cup1", "DeliverNode", "rightHand"]);
+    assert!(r.skill_calls > 100, "receive was ticked ({} calls)", r.skill_calls);
+    assert_eq!(k.skill_allocations + h.skill_allocations + r.skill_allocations, 0);
 }

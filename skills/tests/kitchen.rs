@@ -239,6 +239,48 @@ fn hand_over_at_the_deliver_node_lets_the_operator_take_the_cup() {
     assert_eq!(k.stm.value("cup1", "inHand"), None);
 }
 
+/// The cup slipped out of the hand and lies on the floor, where no arm reaches;
+/// STM knows the hand is empty and the cup on the floor.
+fn cup_on_the_floor() -> Kitchen {
+    let mut k = Kitchen::preset("holding-cup");
+    believe_cup_in_right_hand(&mut k);
+    k.world.inject(Fault::Slip { hand: Some(RIGHT_HAND) }).unwrap();
+    k.idle(60);
+    assert!(k.world.object_position("cup1").unwrap()[2] < spoac_sim::kitchen::OFF_SURFACE_BELOW_M);
+    let now = k.world.time_ns();
+    k.stm.unset("cup1", "inHand");
+    k.stm.set("rightHand", "handEmpty", Value::Bool(true), now).unwrap();
+    k.stm.set("cup1", "onFloor", Value::Bool(true), now).unwrap();
+    k
+}
+
+#[test]
+fn receive_at_the_deliver_node_takes_the_cup_the_operator_picked_up_from_the_floor() {
+    let mut k = cup_on_the_floor();
+    k.must("move", &["Sideboard", "DeliverNode"]);
+    k.must("receive", &["cup1", "DeliverNode", "rightHand"]);
+    assert_eq!(k.world.held_by(RIGHT_HAND), Some("cup1"));
+    assert_eq!(k.world.grip(RIGHT_HAND), GripState::ClosedOnObject);
+    assert_eq!(k.stm.reference("cup1", "inHand").unwrap().as_str(), "rightHand");
+    assert_eq!(k.stm.bool("rightHand", "handEmpty"), Some(false));
+    assert_eq!(k.stm.value("cup1", "onFloor"), None);
+    // And it goes on as any held cup: put down on the sideboard.
+    k.must("move", &["DeliverNode", "Sideboard"]);
+    k.must("put-down", &["cup1", "Sideboard", "rightHand"]);
+    assert_eq!(k.world.object_on("cup1"), Some(Surface::Sideboard));
+}
+
+#[test]
+fn receive_waits_in_vain_when_nothing_lies_on_the_floor() {
+    let mut k = Kitchen::preset("make-drink");
+    let now = k.world.time_ns();
+    k.stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
+    k.must("move", &["Sideboard", "DeliverNode"]);
+    assert_eq!(k.run("receive", &["cup1", "DeliverNode", "rightHand"], 900), failed(FailureReason::NotTakenOver));
+    assert_eq!(k.world.held_by(RIGHT_HAND), None);
+    assert_eq!(k.stm.value("cup1", "inHand"), None);
+}
+
 #[test]
 fn hand_over_refuses_outside_the_deliver_node() {
     let mut k = Kitchen::preset("holding-cup");

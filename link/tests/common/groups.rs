@@ -87,6 +87,23 @@ impl Group {
         serde_json::from_slice(&output.stdout).unwrap_or_else(|e| panic!("spoac status: {e}:\n{}", text(&output)))
     }
 
+    /// Waits (at most 30 s) until the executive of this group's host runs no
+    /// OAC: the task's goal may be reported while the sweep the executive
+    /// starts on arriving somewhere still runs, and a group taken down then
+    /// would leave that OAC without an end in the recording.
+    pub fn wait_idle(&self, hosts: &Hosts, spoac: &Path, group: &str) {
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+        loop {
+            let status = self.status(hosts, spoac, group);
+            let running = status["executive"]["current_action"].as_str().unwrap_or_default().to_owned();
+            if running.is_empty() || std::time::Instant::now() > deadline {
+                assert!(running.is_empty(), "the executive still runs {running} after 30 s: {status:#}");
+                return;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(200));
+        }
+    }
+
     /// `spoac down --group group`, which must succeed.
     pub fn down(&self, hosts: &Hosts, spoac: &Path, group: &str) {
         self.0.down(hosts, spoac, group).unwrap_or_else(|e| panic!("{e}"));

@@ -270,7 +270,7 @@ impl Report {
         self.problems.is_empty()
     }
 
-    /// The one-line summary: `library DIR: 12 OACs, 1 scenario, 0 problems`.
+    /// The one-line summary: `library DIR: 13 OACs, 1 scenario, 0 problems`.
     pub fn summary(&self) -> String {
         let plural = |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
         format!(

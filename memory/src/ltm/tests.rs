@@ -65,6 +65,8 @@ pub(super) fn only_problem<'a>(report: &'a Report, file: &str, text: &str, needl
 // ---------------------------------------------------------------------------
 // The shipped ARMAR-III library (thesis 5.1–5.3)
 
+/// The OACs of thesis section 5.2, and `receive` (an object that fell to the
+/// floor, taken back from the operator: not in the thesis).
 #[test]
 fn shipped_library_has_every_oac_of_section_5_2_with_its_action() {
     let library = shipped();
@@ -80,6 +82,7 @@ fn shipped_library_has_every_oac_of_section_5_2_with_its_action() {
         ("open-partial", &["l", "h"], "OpenDoor", true),
         ("pass-object", &["x", "h1", "h2"], "PassObject", true),
         ("put-down", &["x", "l", "h"], "Place", true),
+        ("receive", &["x", "l", "h"], "ReceiveObject", true),
         ("remove-from", &["x", "l", "h"], "Grasp", true),
     ];
     let names: Vec<&str> = library.oac_names().collect();
@@ -141,13 +144,14 @@ fn make_drink_scenario_is_section_5_3() {
         ("objLocation", 2),
         ("onTopOf", 2),
         ("onSurface", 1),
+        ("onFloor", 1),
         ("handedOver", 1),
         ("objOpen", 1),
         ("objPartialOpen", 1),
     ] {
         assert_eq!(arity(predicate), Some(expected), "{predicate}");
     }
-    assert_eq!(scenario.predicates.len(), 11);
+    assert_eq!(scenario.predicates.len(), 12);
     assert_eq!(scenario.functions.len(), 1);
     assert_eq!((scenario.functions[0].name.as_str(), scenario.functions[0].arity), ("robotLocation", 0));
     let goal = &scenario.goals[0];
@@ -306,7 +310,7 @@ fn ltm_queries_answer_scenarios_actions_and_not_found() {
     );
     assert!(matches!(ask(&LtmRequest::GetAction("fly".into())), LtmResponse::NotFound(what) if what.contains("fly")));
     assert!(
-        matches!(ask(&LtmRequest::ListLibrary), LtmResponse::Library { oacs, scenarios } if oacs.len() == 12 && scenarios == ["make-drink"])
+        matches!(ask(&LtmRequest::ListLibrary), LtmResponse::Library { oacs, scenarios } if oacs.len() == 13 && scenarios == ["make-drink"])
     );
     match decode::<LtmResponse>(&library.answer_bytes(&[0xff, 0xff, 0xff])).unwrap() {
         LtmResponse::Error(message) => assert!(message.contains("not a postcard LtmRequest"), "{message}"),

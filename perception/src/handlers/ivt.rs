@@ -17,8 +17,9 @@ pub const MIN_CONFIDENCE: f32 = 0.5;
 /// be manipulated from). An object STM believes to be in a hand (`inHand`) is not
 /// re-located: IVT cannot recognise held objects, and a stray sighting must not
 /// undo the grasp's assumption. An object seen below every surface (on the
-/// floor: it fell) is at no workspace and loses its `objLocation` at once, so no
-/// goal is believed of it (`kitchen::below_every_surface`).
+/// floor: it fell) is at no workspace: it loses `objLocation`, `onSurface` and
+/// `onTopOf` at once, so no goal is believed of it, and is `onFloor` until it is
+/// seen above a surface again (`kitchen::below_every_surface`).
 #[derive(Debug, Clone, Default)]
 pub struct IVTPerceptor;
 
@@ -59,8 +60,14 @@ impl PerceptionHandler for IVTPerceptor {
             stm.set(id, keys::IVT_SEEN, Value::Bool(true), now_ns)?;
             if kitchen::below_every_surface(detection.world_point, detection.size) {
                 stm.unset(id, keys::OBJ_LOCATION);
-            } else if let Some(workspace) = location {
-                stm.set(id, keys::OBJ_LOCATION, Value::Ref(Name::from_static(workspace.id())), now_ns)?;
+                stm.unset(id, keys::ON_SURFACE);
+                stm.unset(id, keys::ON_TOP_OF);
+                stm.set(id, keys::ON_FLOOR, Value::Bool(true), now_ns)?;
+            } else {
+                stm.unset(id, keys::ON_FLOOR);
+                if let Some(workspace) = location {
+                    stm.set(id, keys::OBJ_LOCATION, Value::Ref(Name::from_static(workspace.id())), now_ns)?;
+                }
             }
         }
         Ok(())

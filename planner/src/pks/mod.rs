@@ -106,6 +106,34 @@ pub fn apply_step_to(domain: &Domain, state: &KnowledgeState, step: &PlanStep) -
     Ok(compile::state_from_atoms(&task, &atoms, state))
 }
 
+/// Every step of `domain` whose preconditions hold in `state`, each once, in
+/// the grounder's order (by action, then arguments): the first steps a plan
+/// from `state` can take.
+///
+/// ```
+/// use spoac_planner::pks::{applicable_steps, parse_domain, parse_task};
+/// let d = parse_domain("action go(?a, ?b)\npre: K(at(?a)) & K(?a != ?b)\neff: add(Kf, at(?b)), del(Kf, at(?a))").unwrap();
+/// let t = parse_task("init: K(at(home))\nconstants shop park\ngoal: K(at(shop))").unwrap();
+/// let steps: Vec<String> = applicable_steps(&d, &t.state).unwrap().iter().map(ToString::to_string).collect();
+/// assert_eq!(steps, ["go(home, park)", "go(home, shop)"]);
+/// ```
+pub fn applicable_steps(domain: &Domain, state: &KnowledgeState) -> Result<Vec<PlanStep>, PlanError> {
+    let task = compile::compile(domain, state, &Formula::True)?;
+    let gt = crate::ground::ground_until(&task, None)?;
+    let mut steps: Vec<PlanStep> = gt
+        .ops
+        .iter()
+        .filter(|op| op.schema != u32::MAX && crate::search::applicable_in(op, &gt.init))
+        .map(|op| PlanStep {
+            action: task.schemas[op.schema as usize].name.clone(),
+            args: op.args.iter().map(|&a| task.objects[a as usize].clone()).collect(),
+        })
+        .collect();
+    steps.sort_by(|a, b| (&a.action, &a.args).cmp(&(&b.action, &b.args)));
+    steps.dedup();
+    Ok(steps)
+}
+
 #[cfg(test)]
 pub(crate) fn compile_for_tests(domain: &Domain, state: &KnowledgeState, goal: &Formula) -> crate::ir::Task {
     compile::compile(domain, state, goal).expect("compiles")

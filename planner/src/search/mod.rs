@@ -35,6 +35,7 @@ mod tests;
 
 use crate::ground::GroundTask;
 use std::time::{Duration, Instant};
+pub(crate) use successor::applicable as applicable_in;
 
 /// Which search to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -7,16 +7,20 @@
 use std::collections::BTreeSet;
 use std::time::Instant;
 
+use spoac_executive::controllers::LOOK_AROUND;
 use spoac_ipc_schema::docs::{
     ActionDefinition, PlannerDefinitionsRequest, PlannerDefinitionsResponse, ScenarioDefinition, SymbolDefinitions,
 };
+use spoac_ipc_schema::keys;
 use spoac_ipc_schema::{
     ActionOutcome, CeaCommand, CeaCommandKind, CeaEvent, CeaEventKind, FailureReason, Name, OacInstance, PlanCommand,
     PlanCommandKind, PlannerEvent, PlannerEventKind, PlannerInfoResponse, PlannerState, StmSnapshot, Text,
 };
 use spoac_planner::monitor::{Comparison, Policy, UnknownPolicy, judge};
-use spoac_planner::pks::{self, ActionDef, ActionError, Domain, Formula, KnowledgeState, ParseError, parse_formula};
-use spoac_planner::{PlanOutcome, PlanStep, SearchConfig};
+use spoac_planner::pks::{
+    self, ActionDef, ActionError, Domain, Formula, KnowledgeState, Lit, ParseError, Term, parse_formula,
+};
+use spoac_planner::{Plan, PlanOutcome, PlanStep, SearchConfig};
 
 use super::costs::StepCosts;
 use super::observe::{Symbols, observe_with_defaults};
@@ -37,6 +41,15 @@ pub struct DomainError {
     #[source]
     pub source: ActionError,
 }
+
+/// A goal object counts as seen where the goal wants it when the camera saw it
+/// within this long (ns) of the snapshot that shows the goal holding.
+pub const GOAL_SEEN_HORIZON_NS: u64 = 10_000_000_000;
+/// At the workspace of a goal object seen too long ago, the planner waits this
+/// long (ns) for the executive's sweep to see it again (a sweep takes 7.5 s).
+pub const GOAL_LOOK_WAIT_NS: u64 = 15_000_000_000;
+/// Looks again per goal at most: then a goal that holds is reported reached.
+pub const GOAL_LOOK_ROUNDS: u32 = 3;
 
 /// A goal that is not a PKS formula.
 #[derive(Debug, thiserror::Error)]
@@ -91,6 +104,34 @@ struct Boundary {
     reason: FailureReason,
 }
 
+/// A goal conjunct `K(objLocation(x, l))` and when `x` was last seen.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct GoalPlace {
+    object: String,
+    location: String,
+    seen_ns: Option<u64>,
+}
+
+impl GoalPlace {
+    /// The `K(objLocation(x, l))` conjuncts of `goal` with names for `x` and `l`.
+    fn of(goal: &Formula) -> Vec<GoalPlace> {
+        let mut places = Vec::new();
+        let mut todo = vec![goal];
+        while let Some(f) = todo.pop() {
+            match f {
+                Formula::And(parts) => todo.extend(parts.iter().rev()),
+                Formula::K(Lit::Pos(atom)) if atom.pred == keys::OBJ_LOCATION => {
+                    if let [Term::Name(object), Term::Name(location)] = atom.args.as_slice() {
+                        places.push(GoalPlace { object: object.clone(), location: location.clone(), seen_ns: None });
+                    }
+                }
+                _ => {}
+            }
+        }
+        places
+    }
+}
+
 /// The planner's state machine, without IPC (the process feeds it).
 pub struct PlannerCore {
     scenario: ScenarioDefinition,
@@ -123,9 +164,25 @@ pub struct PlannerCore {
     /// The last failed step, its reason and the knowledge it failed in.
     last_failure: Option<(PlanStep, FailureReason, BTreeSet<String>)>,
     /// Steps that failed twice the same way from the same knowledge in this
-    /// task: the planner plans without them (another hand, another way) until
-    /// no plan is left without them.
-    avoided: Vec<PlanStep>,
+    /// task, with that knowledge: from it, the planner plans without them
+    /// (another hand, another way), or does something else first
+    /// ([`PlannerCore::plan_deferring`]); from other knowledge they are steps
+    /// like any other.
+    avoided: Vec<(PlanStep, BTreeSet<String>)>,
+    /// The knowledge in which a plan last put its avoided steps off (see
+    /// [`PlannerCore::plan_deferring`]); from the same knowledge again the
+    /// planner waits for new observations instead.
+    deferred_at: Option<BTreeSet<String>>,
+    /// The goal's `objLocation(x, l)` conjuncts, and when the camera last saw
+    /// each `x` (its `ivt.seen` stamp in the newest snapshot).
+    goal_places: Vec<GoalPlace>,
+    /// Waiting at a goal object's workspace since this snapshot time (ns) for a
+    /// sighting of it (see [`PlannerCore::finish`]).
+    looking_since: Option<u64>,
+    /// Looks again taken for this goal.
+    look_rounds: u32,
+    /// The plan being executed only takes the robot where it looks again.
+    look_plan: bool,
     next_instance: u64,
     /// An OAC that was already running when this planner took the task up (after a
     /// restart); planning waits until it has ended and its effects are observed.
@@ -189,6 +246,11 @@ impl PlannerCore {
             last_cause: String::new(),
             last_failure: None,
             avoided: Vec::new(),
+            deferred_at: None,
+            goal_places: Vec::new(),
+            looking_since: None,
+            look_rounds: 0,
+            look_plan: false,
             next_instance: instance_base(),
             awaiting: None,
             resume_after_tick: None,
@@ -377,12 +439,17 @@ impl PlannerCore {
         let goal = parse_formula(text).map_err(|source| GoalError { text: text.to_owned(), source })?;
         self.stop_plan();
         self.goal_text = text.to_owned();
+        self.goal_places = GoalPlace::of(&goal);
+        self.looking_since = None;
+        self.look_rounds = 0;
+        self.look_plan = false;
         self.goal = Some(goal);
         self.replans = 0;
         self.transient_retries = 0;
         self.retry_at_ns = None;
         self.last_failure = None;
         self.avoided.clear();
+        self.deferred_at = None;
         if self.symbols.defeated.iter().any(|d| *d) {
             // What was observed was derived without the retracted defaults: plan
             // from the next snapshot instead.
@@ -440,6 +507,7 @@ impl PlannerCore {
         self.plan.clear();
         self.predicted.clear();
         self.boundary = None;
+        self.looking_since = None;
         self.state = PlannerState::Idle;
         if was_running {
             self.event(PlannerEventKind::PlanStopped, OacInstance::NONE, "stopPlan");
@@ -502,6 +570,9 @@ impl PlannerCore {
         if let Some(costs) = self.costs.as_mut() {
             costs.snapshot(snapshot);
         }
+        for place in &mut self.goal_places {
+            place.seen_ns = snapshot.object(&place.object).and_then(|o| o.get(keys::IVT_SEEN)).map(|p| p.stamp_ns);
+        }
         let (observed, defaults) = observe_with_defaults(snapshot, &self.symbols);
         self.observed = Some(observed);
         self.defaults_applied = defaults;
@@ -530,14 +601,16 @@ impl PlannerCore {
                         self.boundary = None;
                         self.at_boundary(boundary);
                     }
-                } else if self.in_flight.is_some() && self.goal_holds() {
+                } else if let Some(since) = self.looking_since {
+                    self.keep_looking(since);
+                } else if self.in_flight.is_some() && !self.look_plan && self.goal_holds() {
                     // The plan changed under the running OAC: someone else finished
                     // the task. Stop the OAC; nothing is left to do.
                     let step = self.in_flight.map(|(_, i)| self.plan[i].to_string()).unwrap_or_default();
                     self.stop_in_flight();
                     self.last_cause = format!("the goal holds while {step} was running: stopped it");
                     tracing::info!("{}", self.last_cause);
-                    self.reach_goal();
+                    self.finish();
                 }
             }
             _ => {}
@@ -565,6 +638,111 @@ impl PlannerCore {
         }
     }
 
+    /// The goal holds in what the robot knows. Before saying so, every object
+    /// the goal places must have been seen within [`GOAL_SEEN_HORIZON_NS`]: a
+    /// person may have carried it off since the robot last looked. For the
+    /// first that was not, the robot goes to the goal's workspace for it (the
+    /// executive sweeps the workspace on arrival) and the planner waits there
+    /// for a sighting ([`GOAL_LOOK_WAIT_NS`]); a sweep that does not find it
+    /// removes its location, the goal no longer holds and the planner replans.
+    /// At most [`GOAL_LOOK_ROUNDS`] looks per goal; a workspace no plan reaches
+    /// cannot be looked at, and the goal is then reported as it is known. An
+    /// object the camera never saw is known from elsewhere (told by `spoac
+    /// tell`, a scenario default) and is taken as known.
+    fn finish(&mut self) {
+        let now = self.observed_ns;
+        let stale = self
+            .goal_places
+            .iter()
+            .find(|p| p.seen_ns.is_some_and(|seen| now.saturating_sub(seen) > GOAL_SEEN_HORIZON_NS))
+            .cloned();
+        let Some(place) = stale.filter(|_| self.look_rounds < GOAL_LOOK_ROUNDS) else {
+            self.reach_goal();
+            return;
+        };
+        let Some(observed) = self.observed.clone() else { return };
+        self.look_rounds += 1;
+        let age = format!("last seen {:.1} s ago", now.saturating_sub(place.seen_ns.unwrap_or(0)) as f64 / 1e9);
+        if observed.function(keys::ROBOT_LOCATION, &[]).is_some_and(|at| at == place.location) {
+            if self.look_plan && self.looking_since.is_none() {
+                // Just arrived to look: the executive sweeps the workspace on
+                // arrival; wait for it.
+                self.plan.clear();
+                self.predicted.clear();
+                self.next_step = 0;
+                self.state = PlannerState::Executing;
+                self.looking_since = Some(now);
+                self.last_cause =
+                    format!("the goal holds; {} ({age}) is looked for at {}", place.object, place.location);
+                tracing::info!("{}", self.last_cause);
+            } else {
+                self.look_here(&observed, &format!("the goal holds, but {} was {age}: looking again", place.object));
+            }
+            return;
+        }
+        let there = parse_formula(&format!("K({} = {})", keys::ROBOT_LOCATION, place.location));
+        let outcome = there.as_ref().ok().map(|there| pks::plan(&self.domain, &observed, there, &self.search));
+        let (Ok(there), Some(Ok(PlanOutcome::Solved { plan, .. }))) = (there, outcome) else {
+            tracing::info!(
+                "the goal holds; {} ({age}) cannot be looked at: no plan reaches {}",
+                place.object,
+                place.location
+            );
+            self.reach_goal();
+            return;
+        };
+        let cause = format!("the goal holds, but {} was {age}: going back to {} to look", place.object, place.location);
+        tracing::info!("{cause}");
+        self.replans += 1;
+        self.last_cause = cause.clone();
+        self.event(PlannerEventKind::Replanned, OacInstance::NONE, &cause);
+        self.look_plan = true;
+        if let Err(why) = self.adopt(plan, &observed, &there) {
+            tracing::info!("{why}");
+            self.look_plan = false;
+            self.reach_goal();
+        }
+    }
+
+    /// Waiting at a goal object's workspace (since `since`, ns) for the sweep to see it.
+    fn keep_looking(&mut self, since: u64) {
+        if !self.goal_holds() {
+            // The sweep did not find an object where the goal wants it.
+            self.looking_since = None;
+            self.replan("a goal object was not where the goal wants it when the robot looked again");
+            return;
+        }
+        let seen = self.goal_places.iter().all(|p| p.seen_ns.is_none_or(|seen| seen >= since));
+        if seen {
+            self.looking_since = None;
+            self.finish();
+        } else if self.observed_ns.saturating_sub(since) > GOAL_LOOK_WAIT_NS {
+            // No sweep came (or it did not see them all): the robot looks itself.
+            self.looking_since = None;
+            if let Some(observed) = self.observed.clone() {
+                self.look_here(&observed, "no sweep saw the goal's objects again: looking again");
+            }
+        }
+    }
+
+    /// Sends `look-around()` (an OAC the planning domain does not model: it
+    /// changes no planned fact) as a one-step plan predicted to change nothing,
+    /// so that its end is judged like any step's: a sweep that does not find an
+    /// object where STM places it removes its location, and the monitor replans.
+    fn look_here(&mut self, observed: &KnowledgeState, cause: &str) {
+        tracing::info!("{cause}");
+        self.replans += 1;
+        self.last_cause = cause.to_owned();
+        self.event(PlannerEventKind::Replanned, OacInstance::NONE, cause);
+        self.plan = vec![PlanStep { action: LOOK_AROUND.to_owned(), args: Vec::new() }];
+        self.predicted = vec![observed.clone(), observed.clone()];
+        self.next_step = 0;
+        self.state = PlannerState::Executing;
+        self.look_plan = true;
+        self.event(PlannerEventKind::PlanFound, OacInstance::NONE, LOOK_AROUND);
+        self.send_next();
+    }
+
     fn reach_goal(&mut self) {
         self.state = PlannerState::GoalReached;
         self.plan_done();
@@ -583,7 +761,7 @@ impl PlannerCore {
     fn at_boundary(&mut self, boundary: Boundary) {
         let Some((_, index)) = self.in_flight.take() else { return };
         if self.goal_holds() {
-            self.reach_goal();
+            self.finish();
             return;
         }
         if boundary.outcome != ActionOutcome::Succeeded {
@@ -654,7 +832,7 @@ impl PlannerCore {
             // way); when no plan is left without it, the planner waits for new
             // knowledge (`plan_now`).
             tracing::warn!("{cause} twice from the same knowledge; planning without {step}");
-            self.avoided.push(step.clone());
+            self.avoided.push((step.clone(), known));
             self.last_failure = None;
             self.replan(&format!("{cause} twice from the same knowledge; planning without {step}"));
             return;
@@ -693,13 +871,17 @@ impl PlannerCore {
     fn plan_now(&mut self) {
         let (Some(goal), Some(observed)) = (self.goal.clone(), self.observed.clone()) else { return };
         if observed.holds(&goal).unwrap_or(false) {
-            self.reach_goal();
+            self.finish();
             return;
         }
+        self.look_plan = false;
         let started = Instant::now();
         let costs = self.costs.as_ref().filter(|c| !c.is_empty());
-        let outcome = if costs.is_some() || !self.avoided.is_empty() {
-            let penalty = TaskPenalty { costs, avoided: &self.avoided };
+        let known = self.observed_literals();
+        let avoided: Vec<PlanStep> =
+            self.avoided.iter().filter(|(_, k)| *k == known).map(|(step, _)| step.clone()).collect();
+        let outcome = if costs.is_some() || !avoided.is_empty() {
+            let penalty = TaskPenalty { costs, avoided: &avoided };
             pks::plan_with_penalties(&self.domain, &observed, &goal, &self.search, &penalty)
         } else {
             pks::plan(&self.domain, &observed, &goal, &self.search)
@@ -718,32 +900,43 @@ impl PlannerCore {
         };
         match outcome {
             Ok(PlanOutcome::Solved { plan, .. }) => {
-                let steps = plan.steps.clone();
-                match pks::replay(&self.domain, &observed, &goal, &plan) {
-                    Ok(predicted) => {
-                        self.plan = steps;
-                        self.predicted = predicted;
-                        self.next_step = 0;
-                        self.state = PlannerState::Executing;
-                        let text: Vec<String> = self.plan.iter().map(ToString::to_string).collect();
-                        self.event(PlannerEventKind::PlanFound, OacInstance::NONE, &text.join("; "));
-                        if self.plan.is_empty() {
-                            self.reach_goal();
-                        } else {
-                            self.send_next();
-                        }
-                    }
-                    Err(e) => unreachable(self, format!("the plan found does not replay: {e}")),
+                if let Err(why) = self.adopt(plan, &observed, &goal) {
+                    unreachable(self, why);
                 }
             }
-            Ok(PlanOutcome::Unsolvable { .. }) if !self.avoided.is_empty() => {
-                // Nothing is left without the steps that kept failing: wait for
-                // new knowledge, then plan with every step again.
-                let avoided: Vec<String> = self.avoided.drain(..).map(|s| s.to_string()).collect();
-                unreachable(
-                    self,
-                    format!("no plan reaches the goal without {}; waiting for new observations", avoided.join(", ")),
-                )
+            Ok(PlanOutcome::Unsolvable { .. }) if !avoided.is_empty() => {
+                let deferring = if self.deferred_at.as_ref() == Some(&known) {
+                    None
+                } else {
+                    self.plan_deferring(&observed, &goal, &avoided)
+                };
+                let avoided: Vec<String> = avoided.iter().map(ToString::to_string).collect();
+                if let Some(plan) = deferring {
+                    // Do something else first; the steps that kept failing may
+                    // come later, from other knowledge (the fridge door closes
+                    // once the carton that blocked it is picked up).
+                    self.deferred_at = Some(known);
+                    let first = plan.steps.first().map(ToString::to_string).unwrap_or_default();
+                    self.last_cause = format!(
+                        "no plan reaches the goal without {}: {first} first, the rest with every step",
+                        avoided.join(", ")
+                    );
+                    tracing::info!("{}", self.last_cause);
+                    if let Err(why) = self.adopt(plan, &observed, &goal) {
+                        unreachable(self, why);
+                    }
+                } else {
+                    // Nothing is left without the steps that kept failing, not
+                    // even by doing something else first: wait for new
+                    // knowledge, then plan with every step again.
+                    unreachable(
+                        self,
+                        format!(
+                            "no plan reaches the goal without {}; waiting for new observations",
+                            avoided.join(", ")
+                        ),
+                    )
+                }
             }
             Ok(PlanOutcome::Unsolvable { .. }) => {
                 let known: Vec<String> = self.observed_literals().into_iter().collect();
@@ -753,6 +946,64 @@ impl PlannerCore {
             Ok(other) => unreachable(self, format!("the planner gave no plan: {other:?}")),
             Err(e) => unreachable(self, format!("planning failed: {e}")),
         }
+    }
+
+    /// Takes `plan` (found from `observed`) as the plan to execute: replays it
+    /// for the monitor's predictions and sends its first step; `Err` says why
+    /// it cannot be taken.
+    fn adopt(&mut self, plan: Plan, observed: &KnowledgeState, goal: &Formula) -> Result<(), String> {
+        let predicted = pks::replay(&self.domain, observed, goal, &plan)
+            .map_err(|e| format!("the plan found does not replay: {e}"))?;
+        self.plan = plan.steps;
+        self.predicted = predicted;
+        self.next_step = 0;
+        self.state = PlannerState::Executing;
+        let text: Vec<String> = self.plan.iter().map(ToString::to_string).collect();
+        self.event(PlannerEventKind::PlanFound, OacInstance::NONE, &text.join("; "));
+        if self.plan.is_empty() {
+            self.finish();
+        } else {
+            self.send_next();
+        }
+        Ok(())
+    }
+
+    /// A plan for when no plan is left without the avoided steps: one first
+    /// step that is not avoided and changes what the robot knows, then the
+    /// shortest plan from there with every step allowed — the steps that kept
+    /// failing are tried again only from other knowledge. The shortest such
+    /// plan over every applicable first step (the first in the grounder's order
+    /// among equals); `None` when there is none.
+    fn plan_deferring(&self, observed: &KnowledgeState, goal: &Formula, avoided: &[PlanStep]) -> Option<Plan> {
+        let names = self.symbols.names();
+        let here = spoac_planner::monitor::literals(observed, &names);
+        let costs = self.costs.as_ref().filter(|c| !c.is_empty());
+        let mut best: Option<Plan> = None;
+        for first in pks::applicable_steps(&self.domain, observed).ok()? {
+            if avoided.contains(&first) {
+                continue;
+            }
+            let Ok(next) = pks::apply_step_to(&self.domain, observed, &first) else { continue };
+            if spoac_planner::monitor::literals(&next, &names) == here {
+                continue;
+            }
+            let outcome = match costs {
+                Some(costs) => {
+                    let penalty = TaskPenalty { costs: Some(costs), avoided: &[] };
+                    pks::plan_with_penalties(&self.domain, &next, goal, &self.search, &penalty)
+                }
+                None => pks::plan(&self.domain, &next, goal, &self.search),
+            };
+            let Ok(PlanOutcome::Solved { plan: rest, .. }) = outcome else { continue };
+            if rest.branch.is_some() || best.as_ref().is_some_and(|b| b.steps.len() <= rest.steps.len() + 1) {
+                continue;
+            }
+            let mut steps = Vec::with_capacity(rest.steps.len() + 1);
+            steps.push(first);
+            steps.extend(rest.steps);
+            best = Some(Plan { steps, branch: None });
+        }
+        best
     }
 
     fn send_next(&mut self) {

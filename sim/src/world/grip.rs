@@ -141,7 +141,7 @@ impl World {
         self.hands[h].holding = Holding::Nothing;
     }
 
-    fn drop_object(&mut self, i: usize) {
+    pub(super) fn drop_object(&mut self, i: usize) {
         let object = &mut self.objects[i];
         object.primary = None;
         object.holders = [false; HAND_COUNT];

@@ -21,7 +21,11 @@
 //!   [`RIGHT_ARM_DOOR_LIMIT`](crate::kitchen::RIGHT_ARM_DOOR_LIMIT); the left can push
 //!   it to the hinge limit;
 //! * the operator at `DeliverNode` takes hold of an object held out to them and
-//!   pulls (wrist force); opening the hand then hands the object over;
+//!   pulls (wrist force); opening the hand then hands the object over. To an open,
+//!   empty hand held out to them for [`OPERATOR_REACH_TICKS`] they hand an object
+//!   that lies on the floor (one that fell: they pick it up wherever it lies) and
+//!   hold it in the palm, pressing with [`OPERATOR_OFFER_N`], until the fingers
+//!   close on it; a hand drawn back first leaves it at their feet;
 //! * faults ([`Fault`](crate::Fault)) from the schedule or [`World::inject`]; a
 //!   weak grip ([`Fault::WeakGrip`](crate::Fault::WeakGrip)) draws, each time the
 //!   fingers close on an object of its class, whether the object slips
@@ -107,6 +111,8 @@ pub const CAMERA_RANGE: f32 = 1.6;
 pub const OPERATOR_REACH_TICKS: u32 = 20;
 /// Force (N) the operator pulls with once they hold the object.
 pub const OPERATOR_PULL_N: f32 = 15.0;
+/// Force (N) at the wrist while the operator holds an object in an open palm.
+pub const OPERATOR_OFFER_N: f32 = 3.0;
 /// Base collision radius (m).
 pub const BASE_RADIUS: f32 = 0.3;
 /// Ticks between the fingers closing on an object and a weak grip
@@ -329,6 +335,11 @@ struct Door {
 struct Operator {
     hand: Option<usize>,
     reach_ticks: u32,
+    /// The open, empty hand held out to the operator, and for how many ticks.
+    open_hand: Option<usize>,
+    open_ticks: u32,
+    /// (hand, object): the object the operator holds in that hand's palm.
+    offering: Option<(usize, usize)>,
 }
 
 /// The simulated kitchen with ARMAR-III in it. See the module docs.

@@ -2,14 +2,15 @@
 //! arms, the fridge door, the operator's pull, then rapier's substeps.
 
 use rapier3d::dynamics::JointAxis;
+use rapier3d::dynamics::RigidBodyType;
 use rapier3d::math::{Pose, Rotation, Vector};
-use spoac_ipc_schema::{ArmMode, BaseMode, HAND_COUNT, HandCommand, MotorCommand, RIGHT_HAND};
+use spoac_ipc_schema::{ArmMode, BaseMode, GripState, HAND_COUNT, HandCommand, MotorCommand, RIGHT_HAND};
 
 use super::geometry::{base_to_world, finite3, pose_of, v, world_to_base, wrap_angle};
 use super::{
     ARM_REACH, BASE_DEFAULT_SPEED, BASE_MAX_SPEED, BASE_TURN_RATE, DOOR_MOTOR_DAMPING, DOOR_MOTOR_STIFFNESS,
     HAND_DEFAULT_SPEED, HAND_MAX_SPEED, HAND_RADIUS, HEAD_PAN_LIMITS, HEAD_RATE, HEAD_TILT_LIMITS, Holding,
-    OPERATOR_PULL_N, OPERATOR_REACH_TICKS, Operator, PHYSICS_SUBSTEPS, REST_POSES, SHOULDERS, TICK_HZ, World,
+    OPERATOR_OFFER_N, OPERATOR_PULL_N, OPERATOR_REACH_TICKS, PHYSICS_SUBSTEPS, REST_POSES, SHOULDERS, TICK_HZ, World,
 };
 use crate::layout::MAX_OBJECTS;
 use spoac_perception::kitchen::{
@@ -166,14 +167,73 @@ impl World {
             Some(h) if self.operator.hand == Some(h) => {
                 self.operator.reach_ticks = (self.operator.reach_ticks + 1).min(OPERATOR_REACH_TICKS);
             }
-            Some(h) => self.operator = Operator { hand: Some(h), reach_ticks: 1 },
-            None => self.operator = Operator::default(),
+            Some(h) => (self.operator.hand, self.operator.reach_ticks) = (Some(h), 1),
+            None => (self.operator.hand, self.operator.reach_ticks) = (None, 0),
         }
         if let Some(h) = self.operator.hand
             && self.operator.reach_ticks >= OPERATOR_REACH_TICKS
         {
             self.hands[h].wrist_force_n = OPERATOR_PULL_N;
         }
+        self.step_offer();
+    }
+
+    /// The operator hands an object that lies on the floor to an open, empty hand
+    /// held out to them, and holds it in the palm until the fingers close on it.
+    fn step_offer(&mut self) {
+        let at_node = self.robot_location() == Some(Workspace::DeliverNode);
+        let open_out = (0..HAND_COUNT).find(|&h| {
+            let hand = &self.hands[h];
+            at_node
+                && hand.holding == Holding::Nothing
+                && !hand.closed
+                && hand.grip == GripState::Open
+                && hand.position.x >= 0.45
+                && hand.position.z >= 0.8
+        });
+        if let Some((h, i)) = self.operator.offering {
+            if self.objects[i].holders[h] {
+                // The fingers closed on it: the robot has it.
+                self.operator.offering = None;
+            } else if open_out == Some(h) || self.hands[h].closed {
+                self.hands[h].wrist_force_n = OPERATOR_OFFER_N;
+            } else {
+                // Drawn back before closing: the operator puts it down.
+                self.operator.offering = None;
+                self.drop_object(i);
+            }
+            return;
+        }
+        match open_out {
+            Some(h) if self.operator.open_hand == Some(h) => self.operator.open_ticks += 1,
+            Some(h) => (self.operator.open_hand, self.operator.open_ticks) = (Some(h), 1),
+            None => (self.operator.open_hand, self.operator.open_ticks) = (None, 0),
+        }
+        let Some(h) = self.operator.open_hand.filter(|_| self.operator.open_ticks >= OPERATOR_REACH_TICKS) else {
+            return;
+        };
+        let Some(i) = self.objects.iter().position(|o| {
+            let centre = self.physics.bodies[o.body].translation();
+            o.primary.is_none()
+                && !o.hidden
+                && !o.handed_over
+                && centre.z - o.spec.size[2] / 2.0 < kitchen::OFF_SURFACE_BELOW_M
+        }) else {
+            return;
+        };
+        // Upright, its centre at the tool point.
+        let centre = self.hand_world(h);
+        let object = &mut self.objects[i];
+        object.primary = Some(h);
+        object.grasp_offset = Vector::ZERO;
+        object.grasp_rotation = Rotation::IDENTITY;
+        let body = &mut self.physics.bodies[object.body];
+        body.set_body_type(RigidBodyType::KinematicPositionBased, true);
+        body.set_position(Pose::from_parts(centre, Rotation::from_rotation_z(self.base_pose[2])), true);
+        self.operator.offering = Some((h, i));
+        self.operator.open_hand = None;
+        self.operator.open_ticks = 0;
+        self.hands[h].wrist_force_n = OPERATOR_OFFER_N;
     }
 
     /// Moves the kinematic bodies from where they are to where this tick put them,

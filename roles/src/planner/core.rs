@@ -681,7 +681,9 @@ impl PlannerCore {
             return;
         }
         let there = parse_formula(&format!("K({} = {})", keys::ROBOT_LOCATION, place.location));
+        let started = Instant::now();
         let outcome = there.as_ref().ok().map(|there| pks::plan(&self.domain, &observed, there, &self.search));
+        self.last_search_ns = started.elapsed().as_nanos() as u64;
         let (Ok(there), Some(Ok(PlanOutcome::Solved { plan, .. }))) = (there, outcome) else {
             tracing::info!(
                 "the goal holds; {} ({age}) cannot be looked at: no plan reaches {}",
@@ -908,7 +910,10 @@ impl PlannerCore {
                 let deferring = if self.deferred_at.as_ref() == Some(&known) {
                     None
                 } else {
-                    self.plan_deferring(&observed, &goal, &avoided)
+                    // Its searches count into the time this plan took.
+                    let plan = self.plan_deferring(&observed, &goal, &avoided);
+                    self.last_search_ns = started.elapsed().as_nanos() as u64;
+                    plan
                 };
                 let avoided: Vec<String> = avoided.iter().map(ToString::to_string).collect();
                 if let Some(plan) = deferring {

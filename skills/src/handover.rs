@@ -35,6 +35,20 @@ pub const HANDOVER_WAIT_TICKS: u32 = 20 * TICK_HZ;
 /// Withdraw distance toward the body after letting go (m).
 pub const HANDOVER_WITHDRAW_M: f32 = 0.25;
 
+/// The hand-over point of `hand` ([`HANDOVER_REACH_M`] in front of the base at
+/// [`HANDOVER_HEIGHT_M`], [`HANDOVER_SIDE_M`] toward the hand's own side) and the
+/// point [`HANDOVER_WITHDRAW_M`] back toward the body the hand withdraws to:
+/// where the operator takes an object from the robot or gives one to it.
+pub(crate) fn handover_points(ctx: &ActionContext<'_>, hand: usize) -> (Vec3, Vec3) {
+    let pose = body::base_pose(ctx);
+    let forward = geom::heading_dir(pose[2]);
+    let right = geom::right_of(forward);
+    let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
+    let front = Vec3::new(pose[0], pose[1], HANDOVER_HEIGHT_M) + forward * HANDOVER_REACH_M;
+    let offer = front + right * (side * HANDOVER_SIDE_M);
+    (offer, offer + forward * -HANDOVER_WITHDRAW_M)
+}
+
 /// Where a hand-over is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum HandOverPhase {
@@ -133,20 +147,8 @@ impl Action for HandOverObject {
         {
             return Err(FailureReason::NotHolding);
         }
-        let pose = body::base_pose(ctx);
-        let forward = geom::heading_dir(pose[2]);
-        let right = geom::right_of(forward);
-        let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
-        let front = Vec3::new(pose[0], pose[1], HANDOVER_HEIGHT_M) + forward * HANDOVER_REACH_M;
-        let offer = front + right * (side * HANDOVER_SIDE_M);
-        *self = HandOverObject {
-            object,
-            hand,
-            offer,
-            withdraw: offer + forward * -HANDOVER_WITHDRAW_M,
-            phase: HandOverPhase::Settle,
-            ..HandOverObject::new()
-        };
+        let (offer, withdraw) = handover_points(ctx, hand);
+        *self = HandOverObject { object, hand, offer, withdraw, phase: HandOverPhase::Settle, ..HandOverObject::new() };
         Ok(())
     }
 

@@ -19,10 +19,7 @@ use spoac_ipc_schema::{ActionConfigResponse, FailureReason, GripCommand, GripSta
 use crate::action::{Action, ActionContext, Status};
 use crate::body::{self, ARM_SPEED_M_S, GRIP_TIMEOUT_TICKS, REACH_TIMEOUT_TICKS, Ticks};
 use crate::geom::{self, Vec3};
-use crate::handover::{
-    HANDOVER_BASELINE_TICKS, HANDOVER_HEIGHT_M, HANDOVER_PULL_TICKS, HANDOVER_REACH_M, HANDOVER_SIDE_M,
-    HANDOVER_WAIT_TICKS, HANDOVER_WITHDRAW_M,
-};
+use crate::handover::{HANDOVER_BASELINE_TICKS, HANDOVER_PULL_TICKS, HANDOVER_WAIT_TICKS, handover_points};
 
 /// Change of the wrist force from the empty hand's that counts as an object put
 /// into it (N): less than a full cup weighs, more than the sensor's noise.
@@ -120,20 +117,8 @@ impl Action for ReceiveObject {
         if body::hand_busy(ctx, hand) {
             return Err(FailureReason::HandNotEmpty);
         }
-        let pose = body::base_pose(ctx);
-        let forward = geom::heading_dir(pose[2]);
-        let right = geom::right_of(forward);
-        let side = if hand == spoac_ipc_schema::LEFT_HAND { -1.0 } else { 1.0 };
-        let front = Vec3::new(pose[0], pose[1], HANDOVER_HEIGHT_M) + forward * HANDOVER_REACH_M;
-        let offer = front + right * (side * HANDOVER_SIDE_M);
-        *self = ReceiveObject {
-            object,
-            hand,
-            offer,
-            withdraw: offer + forward * -HANDOVER_WITHDRAW_M,
-            phase: ReceivePhase::Extend,
-            ..ReceiveObject::new()
-        };
+        let (offer, withdraw) = handover_points(ctx, hand);
+        *self = ReceiveObject { object, hand, offer, withdraw, phase: ReceivePhase::Extend, ..ReceiveObject::new() };
         Ok(())
     }
 

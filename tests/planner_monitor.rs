@@ -8,8 +8,8 @@ use std::mem::MaybeUninit;
 
 use spoac_ipc_schema::keys::ids;
 use spoac_ipc_schema::{
-    ActionOutcome, CeaCommandKind, FailureReason, Name, PlanCommand, PlanCommandKind, PlannerEventKind, PlannerState,
-    StmSnapshot, Value,
+    ActionOutcome, CeaCommandKind, CeaEvent, CeaEventKind, FailureReason, Name, OacInstance, PlanCommand,
+    PlanCommandKind, PlannerEventKind, PlannerState, StmSnapshot, Value,
 };
 use spoac_memory::{DecayTable, Library, Stm, default_library_dir};
 use spoac_planner::SearchConfig;
@@ -415,6 +415,21 @@ fn a_core_that_replaces_another_keeps_its_clock_and_never_reuses_an_id() {
     assert_eq!(first_sent(new, 0), used + 1);
 }
 
+/// The executive's arrival sweep ended at `tick`.
+fn sweep_ended(tick: u64) -> CeaEvent {
+    CeaEvent {
+        sequence: tick,
+        tick,
+        timestamp_ns: tick * 33_333_333,
+        kind: CeaEventKind::ActionFinished,
+        outcome: ActionOutcome::Succeeded,
+        reason: FailureReason::None,
+        queue_len: 0,
+        action: OacInstance::new(tick, "look-around", &[]).unwrap(),
+        detail: Name::EMPTY,
+    }
+}
+
 /// After the last step at the fridge: cup1 and the juice on the sideboard, last
 /// seen at `seen_tick` (`None`: the sweep found the cup gone), the fridge closed.
 fn served(tick: u64, robot_at: &str, seen_tick: u64, cup_there: bool) -> Box<StmSnapshot> {
@@ -451,10 +466,35 @@ fn a_goal_seen_too_long_ago_is_looked_at_again_before_it_is_reported() {
     core.snapshot(&served(ticks(110), "Sideboard", ticks(80), true));
     assert_eq!(core.state(), PlannerState::Executing);
     assert!(started(&mut core).is_empty() && core.commands.is_empty(), "waits for the sweep");
-    // The sweep saw both where the goal wants them: now the goal is reached.
+    // The sweep saw both where the goal wants them; the planner waits for its
+    // end (it speaks for its end: a person may take the cup meanwhile)...
     core.snapshot(&served(ticks(113), "Sideboard", ticks(113), true));
+    assert_eq!(core.state(), PlannerState::Executing, "the sweep has not ended");
+    // ...which left both where the goal wants them: now the goal is reached.
+    core.cea_event(&sweep_ended(ticks(118)));
+    assert_eq!(core.state(), PlannerState::Executing, "judged on the first snapshot after the sweep's end");
+    core.snapshot(&served(ticks(118), "Sideboard", ticks(118), true));
     assert_eq!(core.state(), PlannerState::GoalReached);
     assert!(core.events.iter().any(|e| e.kind == PlannerEventKind::GoalReached));
+
+    // The sweep saw both early, then a person carried the cup off while the
+    // head looked elsewhere: the sweep's end forgot it (soak: the goal reported
+    // while the cup was on the stove). Not reached: replanned.
+    let mut core = self::core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&served(ticks(100), "Fridge", ticks(80), true));
+    let sent = started(&mut core);
+    core.action_ended(sent[0].instance_id, ticks(110), ActionOutcome::Succeeded, FailureReason::None);
+    core.snapshot(&served(ticks(110), "Sideboard", ticks(80), true));
+    core.snapshot(&served(ticks(112), "Sideboard", ticks(112), true));
+    assert_eq!(core.state(), PlannerState::Executing);
+    core.cea_event(&sweep_ended(ticks(118)));
+    core.snapshot(&served(ticks(118), "Sideboard", ticks(112), false));
+    assert_ne!(core.state(), PlannerState::GoalReached);
+    assert!(core.events.iter().all(|e| e.kind != PlannerEventKind::GoalReached));
+    let why = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::Replanned).unwrap();
+    assert!(why.text.as_str().contains("not where the goal wants it"), "{}", why.text.as_str());
 
     // The same, but a person had taken the cup away: the sweep removes its
     // location, the goal no longer holds, and the planner replans instead.

@@ -4,22 +4,30 @@
 //!
 //! State machine: for each of the [`SWEEP_POINTS`] (pan, tilt) waypoints, `Turn`
 //! (head toward it until within [`HEAD_TOLERANCE_RAD`] and still) → `Dwell`
-//! ([`DWELL_TICKS`], so perception gets frames) → next; after the last, the head
-//! returns to the centre → success. A waypoint not reached within
-//! [`HEAD_TURN_TIMEOUT_TICKS`] → `Timeout`. LTM configuration `pan` and `tilt`
-//! (Float, rad) scale the sweep (a developer tunes the trajectory, thesis 3.2.2).
+//! ([`DWELL_TICKS`], so perception gets frames) → next; the last waypoint is the
+//! centre. A waypoint not reached within [`HEAD_TURN_TIMEOUT_TICKS`] → `Timeout`.
+//! LTM configuration `pan` and `tilt` (Float, rad) scale the sweep (a developer
+//! tunes the trajectory, thesis 3.2.2).
 //!
-//! A finished sweep is also negative evidence: an object STM places at this
-//! workspace (`objLocation`) that the camera did not see during the whole sweep is
-//! no longer believed to be here — its `objLocation`, `onSurface` and `onTopOf`
-//! are removed (a person moved it), so the planner stops planning with a stale
-//! location and the robot searches for it instead.
+//! A finished sweep is also negative evidence, and it speaks for the moment it
+//! ends, not for the moment it saw an object: a person may take a cup while the
+//! head looks elsewhere. After the centre, `Confirm` glances (turn, then
+//! [`DWELL_TICKS`]) at the last sighting of each object STM places at this
+//! workspace (`objLocation`) that the camera did not see at the centre, at most
+//! [`MAX_MISSING_PER_SWEEP`]. An object not seen during its glance, or (with no
+//! point to glance at, or a glance the head cannot reach within
+//! [`GLANCE_TURN_TIMEOUT_TICKS`]) not seen during the whole sweep, is no longer
+//! believed to be here: its `objLocation`, `onSurface` and `onTopOf` are removed,
+//! so the planner stops planning with a stale location and the robot searches for
+//! it instead. Every object the sweep leaves placed here was seen in its last
+//! second or so → success.
 
 use spoac_ipc_schema::keys::{self, ids};
 use spoac_ipc_schema::{ActionConfigResponse, FailureReason, Name, OacInstance, Value};
 
 use crate::action::{Action, ActionContext, Status};
 use crate::body::{self, TICK_HZ, Ticks};
+use crate::geom::Vec3;
 
 /// Default pan amplitude of the sweep (rad).
 pub const DEFAULT_PAN_RAD: f32 = 0.6;
@@ -40,6 +48,9 @@ pub const HEAD_TURN_TIMEOUT_TICKS: u32 = 3 * TICK_HZ;
 pub const MAX_MISSING_PER_SWEEP: usize = 8;
 /// The facts a sweep removes from an object that was not where STM placed it.
 pub const LOCATION_FACTS: [&str; 3] = [keys::OBJ_LOCATION, keys::ON_SURFACE, keys::ON_TOP_OF];
+/// Ticks to turn the head to one object's last sighting in `Confirm` (1 s): a
+/// glance the head cannot reach is given up, and the whole sweep judges.
+pub const GLANCE_TURN_TIMEOUT_TICKS: u32 = TICK_HZ;
 
 /// Sweeps the head over the workspace.
 #[derive(Debug, Clone, Copy, Default)]
@@ -51,6 +62,15 @@ pub struct LookAround {
     phase_ticks: Ticks,
     started: bool,
     started_ns: u64,
+    /// When the dwell at the current waypoint or glance began (ns).
+    dwell_ns: u64,
+    /// `Confirm`: the objects to glance at (those the centre did not see).
+    confirm: [Name; MAX_MISSING_PER_SWEEP],
+    confirm_count: usize,
+    /// The glance being made (`confirm_count` once all are made).
+    confirm_index: usize,
+    /// Whether the sweep is in `Confirm`.
+    confirming: bool,
 }
 
 impl LookAround {
@@ -64,6 +84,11 @@ impl LookAround {
             phase_ticks: Ticks(0),
             started: false,
             started_ns: 0,
+            dwell_ns: 0,
+            confirm: [Name::EMPTY; MAX_MISSING_PER_SWEEP],
+            confirm_count: 0,
+            confirm_index: 0,
+            confirming: false,
         }
     }
 
@@ -76,6 +101,89 @@ impl LookAround {
     /// Index of the waypoint being approached.
     pub fn index(&self) -> usize {
         self.index
+    }
+
+    /// Whether the sweep is glancing at objects the centre did not see.
+    pub fn confirming(&self) -> bool {
+        self.confirming
+    }
+
+    /// The objects placed here that the camera did not see during the centre's
+    /// dwell: `Confirm` glances at them.
+    fn enter_confirm(&mut self, ctx: &ActionContext<'_>) {
+        self.confirming = true;
+        self.confirm_index = 0;
+        self.confirm_count = 0;
+        self.dwelling = false;
+        self.phase_ticks = Ticks(0);
+        let Some(here) = ctx.stm.reference(ids::SELF, keys::ROBOT_LOCATION) else { return };
+        for object in ctx.stm.objects() {
+            if self.confirm_count == MAX_MISSING_PER_SWEEP {
+                break;
+            }
+            let placed_here = object.value(keys::OBJ_LOCATION) == Some(Value::Ref(here));
+            let held = object.get(keys::IN_HAND).is_some();
+            let seen_at_centre = object.get(keys::IVT_SEEN).is_some_and(|p| p.stamp_ns >= self.dwell_ns);
+            if placed_here && !held && !seen_at_centre {
+                self.confirm[self.confirm_count] = *object.id();
+                self.confirm_count += 1;
+            }
+        }
+    }
+
+    /// One tick of `Confirm`; `true` once every glance is made.
+    fn confirm_tick(&mut self, ctx: &mut ActionContext<'_>) -> bool {
+        while self.confirm_index < self.confirm_count {
+            let id = self.confirm[self.confirm_index];
+            let Some(point) = last_sighting(ctx, id.as_str()) else {
+                // Nothing to glance at: the whole sweep judges it.
+                self.confirm_index += 1;
+                continue;
+            };
+            let goal = body::gaze_at(ctx, point);
+            ctx.motor.head = goal;
+            let elapsed = self.phase_ticks.bump();
+            if self.dwelling {
+                let seen = ctx.stm.object(id.as_str()).and_then(|o| o.get(keys::IVT_SEEN)).map(|p| p.stamp_ns);
+                if seen.is_some_and(|s| s >= self.dwell_ns) {
+                    self.next_glance();
+                } else if elapsed >= DWELL_TICKS {
+                    // Looked where it was and did not see it: it is not here.
+                    for key in LOCATION_FACTS {
+                        ctx.stm.unset(id.as_str(), key);
+                    }
+                    self.next_glance();
+                }
+                return false;
+            }
+            let head = ctx.sensors.head;
+            let close =
+                (head[0] - goal[0]).abs() <= HEAD_TOLERANCE_RAD && (head[1] - goal[1]).abs() <= HEAD_TOLERANCE_RAD;
+            if close && !ctx.sensors.head_moving {
+                self.dwelling = true;
+                self.dwell_ns = ctx.now_ns;
+                self.phase_ticks = Ticks(0);
+            } else if elapsed > GLANCE_TURN_TIMEOUT_TICKS {
+                self.next_glance();
+                continue;
+            }
+            return false;
+        }
+        true
+    }
+
+    fn next_glance(&mut self) {
+        self.confirm_index += 1;
+        self.dwelling = false;
+        self.phase_ticks = Ticks(0);
+    }
+}
+
+/// Where the camera last saw `id` (any age).
+fn last_sighting(ctx: &ActionContext<'_>, id: &str) -> Option<Vec3> {
+    match ctx.stm.object(id)?.get(keys::IVT_WORLD_POINT)?.value {
+        Value::Vec3(v) => Some(Vec3::from(v)),
+        _ => None,
     }
 }
 
@@ -133,9 +241,17 @@ impl Action for LookAround {
         body::hold_base(ctx);
         body::hold_arm(ctx, spoac_ipc_schema::RIGHT_HAND);
         body::hold_arm(ctx, spoac_ipc_schema::LEFT_HAND);
-        if !self.started || self.index >= SWEEP_POINTS.len() {
+        if !self.started {
             body::hold_head(ctx);
             return Status::Failed(FailureReason::InvalidCommand);
+        }
+        if self.confirming {
+            if self.confirm_tick(ctx) {
+                body::hold_head(ctx);
+                forget_unseen(ctx, self.started_ns);
+                return Status::Succeeded;
+            }
+            return Status::Running;
         }
         let goal = self.waypoint(self.index);
         ctx.motor.head = goal;
@@ -146,8 +262,8 @@ impl Action for LookAround {
                 self.dwelling = false;
                 self.phase_ticks = Ticks(0);
                 if self.index == SWEEP_POINTS.len() {
-                    forget_unseen(ctx, self.started_ns);
-                    return Status::Succeeded;
+                    self.enter_confirm(ctx);
+                    return Status::Running;
                 }
                 ctx.motor.head = self.waypoint(self.index);
             }
@@ -157,6 +273,7 @@ impl Action for LookAround {
         let close = (head[0] - goal[0]).abs() <= HEAD_TOLERANCE_RAD && (head[1] - goal[1]).abs() <= HEAD_TOLERANCE_RAD;
         if close && !ctx.sensors.head_moving {
             self.dwelling = true;
+            self.dwell_ns = ctx.now_ns;
             self.phase_ticks = Ticks(0);
         } else if elapsed > HEAD_TURN_TIMEOUT_TICKS {
             body::hold_head(ctx);

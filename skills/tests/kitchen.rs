@@ -327,6 +327,41 @@ fn a_sweep_that_misses_a_moved_cup_forgets_where_it_was() {
     assert_eq!(k.reference("cup1", "objLocation").as_deref(), Some("Sideboard"), "found where the person put it");
 }
 
+/// A sweep speaks for its end: a cup the camera saw at the start of the sweep
+/// and a person carried off while the head looked elsewhere is not believed
+/// where it was (soak: the goal reported while the cup was gone).
+#[test]
+fn a_cup_carried_off_during_the_sweep_after_the_camera_saw_it_is_forgotten() {
+    let mut k = Kitchen::preset("make-drink");
+    k.must("move", &["Sideboard", "Stove"]);
+    let start_ns = k.world.time_ns();
+    let mut look = k.start("look-around", &[]).unwrap();
+    let index = |s: &Skill| match s {
+        Skill::LookAround(l) => l.index(),
+        other => panic!("not a sweep: {}", other.action_name()),
+    };
+    k.tick_until(&mut look, 600, |s| index(s) >= 2);
+    let seen_ns = k.stm.object("cup1").and_then(|o| o.get("ivt.seen")).map(|p| p.stamp_ns);
+    assert!(seen_ns.is_some_and(|t| t >= start_ns), "the sweep saw the cup: {seen_ns:?} vs {start_ns}");
+    assert_eq!(k.reference("cup1", "objLocation").as_deref(), Some("Stove"));
+    k.world.inject(Fault::MoveObject { object: Name::new("cup1").unwrap(), to: Workspace::Sideboard }).unwrap();
+    assert_eq!(k.finish(&mut look, 900), Outcome::Ended(spoac_skills::Status::Succeeded));
+    assert_eq!(k.reference("cup1", "objLocation"), None, "the glance at its last sighting found nothing");
+    assert!(!k.believes("cup1", "onSurface"));
+    // Control: a cup that stays is still believed where it is, and seen lately.
+    let mut k = Kitchen::preset("make-drink");
+    k.must("move", &["Sideboard", "Stove"]);
+    k.must("look-around", &[]);
+    let end_ns = k.world.time_ns();
+    assert_eq!(k.reference("cup1", "objLocation").as_deref(), Some("Stove"));
+    let seen_ns = k.stm.object("cup1").and_then(|o| o.get("ivt.seen")).map(|p| p.stamp_ns).unwrap();
+    assert!(
+        end_ns - seen_ns <= 1_000_000_000,
+        "seen in the sweep's last second: {} ns before its end",
+        end_ns - seen_ns
+    );
+}
+
 /// Regression (issue 7): the same hand put a second object down on the first
 /// one's place point, and physics flung the first one off the sideboard.
 #[test]

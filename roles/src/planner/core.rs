@@ -179,6 +179,9 @@ pub struct PlannerCore {
     /// Waiting at a goal object's workspace since this snapshot time (ns) for a
     /// sighting of it (see [`PlannerCore::finish`]).
     looking_since: Option<u64>,
+    /// While looking: the tick a `look-around` ended (the sweep's verdict is in
+    /// the first snapshot from then on).
+    swept_tick: Option<u64>,
     /// Looks again taken for this goal.
     look_rounds: u32,
     /// The plan being executed only takes the robot where it looks again.
@@ -249,6 +252,7 @@ impl PlannerCore {
             deferred_at: None,
             goal_places: Vec::new(),
             looking_since: None,
+            swept_tick: None,
             look_rounds: 0,
             look_plan: false,
             next_instance: instance_base(),
@@ -407,6 +411,9 @@ impl PlannerCore {
             costs.cea_event(event);
         }
         if matches!(event.kind, CeaEventKind::ActionFinished | CeaEventKind::ActionStopped) {
+            if self.looking_since.is_some() && event.action.name == LOOK_AROUND {
+                self.swept_tick = Some(event.tick);
+            }
             self.action_ended(event.action.instance_id, event.tick, event.outcome, event.reason);
         }
     }
@@ -672,6 +679,7 @@ impl PlannerCore {
                 self.next_step = 0;
                 self.state = PlannerState::Executing;
                 self.looking_since = Some(now);
+                self.swept_tick = None;
                 self.last_cause =
                     format!("the goal holds; {} ({age}) is looked for at {}", place.object, place.location);
                 tracing::info!("{}", self.last_cause);
@@ -706,7 +714,11 @@ impl PlannerCore {
         }
     }
 
-    /// Waiting at a goal object's workspace (since `since`, ns) for the sweep to see it.
+    /// Waiting at a goal object's workspace (since `since`, ns) for the sweep to
+    /// see it. The sweep's end is awaited, not its first sighting: a sweep speaks
+    /// for the moment it ends (it glances again at what it saw before its last
+    /// waypoint and forgets what is gone), and a person may carry a cup off while
+    /// the head looks elsewhere.
     fn keep_looking(&mut self, since: u64) {
         if !self.goal_holds() {
             // The sweep did not find an object where the goal wants it.
@@ -714,11 +726,12 @@ impl PlannerCore {
             self.replan("a goal object was not where the goal wants it when the robot looked again");
             return;
         }
+        let swept = self.swept_tick.is_some_and(|tick| self.observed_tick >= tick);
         let seen = self.goal_places.iter().all(|p| p.seen_ns.is_none_or(|seen| seen >= since));
-        if seen {
+        if swept && seen {
             self.looking_since = None;
             self.finish();
-        } else if self.observed_ns.saturating_sub(since) > GOAL_LOOK_WAIT_NS {
+        } else if swept || self.observed_ns.saturating_sub(since) > GOAL_LOOK_WAIT_NS {
             // No sweep came (or it did not see them all): the robot looks itself.
             self.looking_since = None;
             if let Some(observed) = self.observed.clone() {

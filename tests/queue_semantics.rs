@@ -498,6 +498,56 @@ fn drop_recovery_instinct_notices_a_dropped_object_and_injects_a_search() {
     assert_eq!(recoveries, Some(1));
 }
 
+/// A cup that falls out of the hand on the way between workspaces lands on the
+/// floor, where the head camera cannot see it from a workspace: the instinct
+/// takes it to be on the floor (and the planner can have the operator hand it
+/// back). One that falls with the hand above a counter is left to the sweep.
+#[test]
+fn a_cup_dropped_on_the_way_is_believed_on_the_floor_and_one_dropped_over_a_counter_is_not() {
+    for (drive, expect_floor) in [(true, true), (false, false)] {
+        let mut rig = Rig::new("holding-cup", &["DropRecoveryController"]);
+        for _ in 0..5 {
+            rig.step(&[]);
+        }
+        let hand = spoac_ipc_schema::Name::new("rightHand").unwrap();
+        rig.cea.stm_mut().set("cup1", "inHand", spoac_ipc_schema::Value::Ref(hand), rig.now_ns).unwrap();
+        rig.cea.stm_mut().set("rightHand", "handEmpty", spoac_ipc_schema::Value::Bool(false), rig.now_ns).unwrap();
+        if drive {
+            let go = rig.oac("move", &["Sideboard", "Stove"]);
+            rig.command(CeaCommandKind::StartAction, go);
+            for _ in 0..40 {
+                rig.step(&[]);
+            }
+            assert_eq!(rig.cea.stm().reference("self", "robotLocation"), None, "on the way");
+        } else {
+            // At the sideboard, the hand held out above the counter top.
+            let over = [0.0, 1.9, 1.1];
+            assert!(spoac_perception::Surface::Sideboard.contains_xy(over[0], over[1], 0.0));
+            let hand_at = rig.world.hand_position(spoac_ipc_schema::RIGHT_HAND);
+            let mut command = *rig.cea.motor();
+            command.hands[spoac_ipc_schema::RIGHT_HAND].mode = spoac_ipc_schema::ArmMode::Reach;
+            command.hands[spoac_ipc_schema::RIGHT_HAND].target = over;
+            for _ in 0..90 {
+                rig.world.step(&command);
+            }
+            rig.step(&[]);
+            assert_ne!(rig.world.hand_position(spoac_ipc_schema::RIGHT_HAND), hand_at);
+        }
+        rig.world.inject(spoac_sim::Fault::Slip { hand: Some(spoac_ipc_schema::RIGHT_HAND) }).unwrap();
+        rig.run_until(30, "an injected look-around", |e| {
+            e.kind == CeaEventKind::ActionQueued && e.action.name == "look-around"
+        });
+        assert!(rig.cea.stm().value("cup1", "inHand").is_none());
+        let on_floor = rig.cea.stm().bool("cup1", "onFloor") == Some(true);
+        assert_eq!(
+            on_floor,
+            expect_floor,
+            "driving: {drive}, hand at {:?}",
+            rig.cea.stm().value("rightHand", "hand.position")
+        );
+    }
+}
+
 #[test]
 fn a_lost_object_is_searched_for_over_the_workspaces_until_it_is_seen() {
     let mut rig = Rig::new("make-drink", &["SearchObjectsController"]);

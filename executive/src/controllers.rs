@@ -11,6 +11,9 @@
 //! * [`DropRecoveryController`] — an instinct: a held object that the hand no
 //!   longer holds (the fingers opened or closed on nothing outside a manipulation)
 //!   is taken out of the hand in STM and a `look-around` is injected to find it.
+//!   Dropped where no surface is under the hand (on the way between workspaces),
+//!   it is on the floor (`onFloor`): the head camera cannot see the floor at the
+//!   robot's feet, and no sweep at a workspace would find it.
 //!
 //! Controllers run inside the 30 Hz loop: bounded work, no allocation; their
 //! outputs go into a fixed [`Instructions`] buffer that the executive applies.
@@ -21,6 +24,7 @@ use spoac_ipc_schema::{
     ActionOutcome, CeaEvent, CeaEventKind, FailureReason, Name, OacInstance, PlanCommand, PlanCommandKind, Value,
 };
 use spoac_memory::Stm;
+use spoac_perception::kitchen::Surface;
 
 use crate::fixed::FixedVec;
 use crate::queue::OacQueue;
@@ -386,6 +390,11 @@ impl ActivityController for SearchObjectsController {
 const MANIPULATIONS: [&str; 9] =
     ["grasp", "grasp-from", "remove-from", "put-down", "pass-object", "hand-over", "receive", "open-partial", "close"];
 
+/// A hand this close (m) outside a surface's footprint may still drop an object
+/// onto it (the object's own size, a tumble): only a drop farther from every
+/// surface is taken to land on the floor.
+pub const DROP_SURFACE_MARGIN_M: f32 = 0.1;
+
 /// Instinct: notices a dropped object and injects a search for it.
 #[derive(Debug, Default, Clone)]
 pub struct DropRecoveryController {
@@ -415,6 +424,16 @@ impl ActivityController for DropRecoveryController {
         let Some((object, hand)) = dropped else { return };
         stm.unset(object.as_str(), keys::IN_HAND);
         if stm.set(hand.as_str(), keys::HAND_EMPTY, Value::Bool(true), now_ns).is_err() {
+            out.overflows += 1;
+        }
+        let over_a_surface = match stm.value(hand.as_str(), keys::HAND_POSITION) {
+            Some(Value::Vec3([x, y, _])) => {
+                Surface::ALL.iter().any(|s| *s != Surface::Floor && s.contains_xy(x, y, -DROP_SURFACE_MARGIN_M))
+            }
+            // Where the hand was is not known: a sweep decides.
+            _ => true,
+        };
+        if !over_a_surface && stm.set(object.as_str(), keys::ON_FLOOR, Value::Bool(true), now_ns).is_err() {
             out.overflows += 1;
         }
         self.recoveries += 1;

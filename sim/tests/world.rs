@@ -213,6 +213,42 @@ fn the_operator_pulls_on_an_object_held_out_and_takes_it_when_the_hand_opens() {
     assert_eq!(sense(&w).hands[RIGHT_HAND].wrist_force_n, 0.0);
 }
 
+/// A cup that falls out of the hand while the base drives lands on its side
+/// more often than not, and rapier has no rolling resistance: a soak found one
+/// 9 m from the kitchen a minute later. Each of these slips (along the drives of
+/// a task, at the times that rolled away before `OBJECT_ANGULAR_DAMPING`) leaves
+/// it at rest on the floor within a metre or so of where it fell (the base may push it).
+#[test]
+fn a_cup_that_falls_out_of_the_hand_while_driving_comes_to_rest_near_where_it_fell() {
+    let drives = [
+        (Workspace::Stove, 35),
+        (Workspace::Stove, 50),
+        (Workspace::Stove, 95),
+        (Workspace::DeliverNode, 50),
+        (Workspace::DeliverNode, 80),
+        (Workspace::DeliverNode, 215),
+    ];
+    for (to, after) in drives {
+        let mut w = world("holding-cup");
+        let mut cmd = hold(&w);
+        cmd.base.mode = BaseMode::GoTo;
+        cmd.base.target = to.standing_pose();
+        cmd.base.max_speed = 0.4;
+        run(&mut w, &cmd, after);
+        let fell_from = w.hand_position(RIGHT_HAND);
+        w.inject(spoac_sim::Fault::Slip { hand: Some(RIGHT_HAND) }).unwrap();
+        run(&mut w, &cmd, 450);
+        let rest = w.object_position("cup1").unwrap();
+        run(&mut w, &cmd, 150);
+        let later = w.object_position("cup1").unwrap();
+        let case = format!("to {to:?}, slipped after {after} ticks at {fell_from:?}");
+        assert!(rest[2] < kitchen::OFF_SURFACE_BELOW_M, "{case}: on the floor, {rest:?}");
+        assert!(dist(rest, later) < 0.01, "{case}: still rolling, {rest:?} → {later:?}");
+        let (dx, dy) = (rest[0] - fell_from[0], rest[1] - fell_from[1]);
+        assert!(dx.hypot(dy) < 1.5, "{case}: rests {:.2} m from where it fell, {rest:?}", dx.hypot(dy));
+    }
+}
+
 #[test]
 fn the_operator_hands_an_object_from_the_floor_to_an_open_empty_hand_held_out() {
     let mut w = world("holding-cup");

@@ -8,7 +8,9 @@
 //! (hand still: measure the empty hand's wrist force over
 //! [`HANDOVER_BASELINE_TICKS`]) → `Wait` (wrist force off it by
 //! [`RECEIVE_WEIGHT_N`] for [`HANDOVER_PULL_TICKS`] = an object rests in the palm;
-//! none within [`HANDOVER_WAIT_TICKS`] → `NotTakenOver`, the hand still empty) →
+//! none within [`HANDOVER_WAIT_TICKS`] → `NotTakenOver`, the hand still empty,
+//! and `onFloor` removed: nobody had it to hand over, so where it is is not known
+//! and the search controller looks for it) →
 //! `Close` (`closed-on-object` → on, `closed-empty` → `GraspMissed`) → `Withdraw`
 //! → success, writing `inHand(x, h)`, `handEmpty(h)` false and removing `onFloor`,
 //! `objLocation`, `onSurface` and `onTopOf`.
@@ -164,6 +166,7 @@ impl Action for ReceiveObject {
                     self.weighed = Ticks(0);
                 }
                 if self.phase == ReceivePhase::Wait && elapsed > HANDOVER_WAIT_TICKS {
+                    ctx.stm.unset(self.object.as_str(), keys::ON_FLOOR);
                     return self.fail(ctx, FailureReason::NotTakenOver);
                 }
             }
@@ -256,7 +259,7 @@ mod tests {
         assert!(ticks > HANDOVER_WAIT_TICKS, "waited {ticks} ticks");
         assert_eq!(rig.stm.bool("rightHand", "handEmpty"), Some(true));
         assert_eq!(rig.stm.value("applejuice", "inHand"), None);
-        assert_eq!(rig.stm.bool("applejuice", "onFloor"), Some(true), "still believed on the floor");
+        assert_eq!(rig.stm.value("applejuice", "onFloor"), None, "nobody had it: not believed on the floor any more");
     }
 
     #[test]

@@ -12,8 +12,8 @@ use spoac_ipc_schema::{GripState, HAND_COUNT, Name};
 use super::faults::WeakGrips;
 use super::geometry::v;
 use super::{
-    BASE_RADIUS, DOOR_MOTOR_DAMPING, DOOR_MOTOR_STIFFNESS, Door, Hand, Holding, Operator, PHYSICS_SUBSTEPS, REST_POSES,
-    SimObject, TICK_HZ, World, WorldConfig, WorldError,
+    BASE_RADIUS, DOOR_MOTOR_DAMPING, DOOR_MOTOR_STIFFNESS, Door, Hand, Holding, OBJECT_ANGULAR_DAMPING, Operator,
+    PHYSICS_SUBSTEPS, REST_POSES, SimObject, TICK_HZ, World, WorldConfig, WorldError,
 };
 use crate::fault::{Fault, FaultSchedule};
 use crate::layout::{Layout, MAX_OBJECTS, ObjectSpec, Placement, Shape};
@@ -154,7 +154,10 @@ impl World {
         };
         let builder =
             if held_by.is_some() { RigidBodyBuilder::kinematic_position_based() } else { RigidBodyBuilder::dynamic() };
-        let body = self.physics.bodies.insert(builder.translation(centre).ccd_enabled(true));
+        let body = self
+            .physics
+            .bodies
+            .insert(builder.translation(centre).ccd_enabled(true).angular_damping(OBJECT_ANGULAR_DAMPING));
         let collider = match spec.shape {
             Shape::Cylinder => {
                 ColliderBuilder::cylinder(sz / 2.0, sx.max(sy) / 2.0).rotation(Vector::new(FRAC_PI_2, 0.0, 0.0))

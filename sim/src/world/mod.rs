@@ -68,6 +68,11 @@ pub use sense::look_at;
 pub use spoac_ipc_schema::keys::TICK_HZ;
 /// Physics substeps per tick (rapier steps at 60 Hz for stable stacking).
 pub const PHYSICS_SUBSTEPS: usize = 2;
+/// Angular damping of every object (1/s): rapier has no rolling resistance, so
+/// a cup that falls on its side would roll across the floor for ever (a soak
+/// found one 9 m from the kitchen a minute after it fell); with this it comes
+/// to rest within a few seconds, near where it fell, as a real one does.
+pub const OBJECT_ANGULAR_DAMPING: f32 = 8.0;
 /// Default base speed limit (m/s) when a command gives none.
 pub const BASE_DEFAULT_SPEED: f32 = 0.4;
 /// Largest base speed (m/s) whatever the command says.

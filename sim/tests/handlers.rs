@@ -125,6 +125,50 @@ fn stacked_cups_give_on_top_of() {
     assert_eq!(r.reference("cup2", "objLocation").as_deref(), Some("Stove"));
 }
 
+/// Soak: cup2 slipped from the hand back onto cup1, a grasp of cup1 then could
+/// not see it under cup2 and forgot where it was, and no plan was left. A cup
+/// seen resting on the top of where cup1 was last seen is held up by cup1:
+/// cup1 is where cup2 is.
+#[test]
+fn a_cup_hidden_under_a_stacked_one_is_where_the_one_on_top_is() {
+    let mut r = Robot::new("stacked");
+    go_to(&mut r.world, Workspace::Stove);
+    let cup = r.world.object_position("cup1").unwrap();
+    look(&mut r.world, cup);
+    for _ in 0..3 {
+        r.world.step(&hold(&r.world));
+        r.perceive();
+    }
+    assert_eq!(r.reference("cup1", "objLocation").as_deref(), Some("Stove"));
+    // The grasp's negative evidence; the camera cannot see cup1 now.
+    for key in ["objLocation", "onSurface", "onTopOf"] {
+        r.stm.unset("cup1", key);
+    }
+    r.world.inject(spoac_sim::Fault::Hide { object: Name::new("cup1").unwrap() }).unwrap();
+    r.world.step(&hold(&r.world));
+    r.perceive();
+    assert!(sense(&r.world).detections().iter().all(|d| d.id != "cup1"), "cup1 is not seen");
+    assert_eq!(r.reference("cup2", "onTopOf").as_deref(), Some("cup1"));
+    assert_eq!(r.reference("cup1", "objLocation").as_deref(), Some("Stove"), "under cup2, at the Stove");
+    assert_eq!(r.stm.bool("cup1", "onSurface"), Some(true), "standing on the stove, as last seen");
+    // Control: with cup2 gone from the top, nothing speaks for cup1.
+    let mut r = Robot::new("stacked");
+    go_to(&mut r.world, Workspace::Stove);
+    look(&mut r.world, cup);
+    for _ in 0..3 {
+        r.world.step(&hold(&r.world));
+        r.perceive();
+    }
+    r.stm.unset("cup1", "objLocation");
+    r.world.inject(spoac_sim::Fault::Hide { object: Name::new("cup1").unwrap() }).unwrap();
+    r.world
+        .inject(spoac_sim::Fault::MoveObject { object: Name::new("cup2").unwrap(), to: Workspace::Sideboard })
+        .unwrap();
+    r.world.step(&hold(&r.world));
+    r.perceive();
+    assert_eq!(r.reference("cup1", "objLocation"), None);
+}
+
 #[test]
 fn an_object_believed_in_hand_is_not_relocated() {
     let mut stm = Stm::new(DecayTable::default());

@@ -534,7 +534,7 @@ fn a_goal_seen_too_long_ago_is_looked_at_again_before_it_is_reported() {
     core.action_ended(sent[0].instance_id, ticks(110), ActionOutcome::Succeeded, FailureReason::None);
     core.snapshot(&served(ticks(110), "Sideboard", ticks(80), true));
     assert!(started(&mut core).is_empty());
-    core.snapshot(&served(ticks(126), "Sideboard", ticks(80), true));
+    core.snapshot(&served(ticks(131), "Sideboard", ticks(80), true));
     let sent = started(&mut core);
     assert_eq!(
         sent.iter().map(|a| a.to_string().split('#').next().unwrap().to_owned()).collect::<Vec<_>>(),

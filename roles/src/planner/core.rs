@@ -46,8 +46,9 @@ pub struct DomainError {
 /// within this long (ns) of the snapshot that shows the goal holding.
 pub const GOAL_SEEN_HORIZON_NS: u64 = 10_000_000_000;
 /// At the workspace of a goal object seen too long ago, the planner waits this
-/// long (ns) for the executive's sweep to see it again (a sweep takes 7.5 s).
-pub const GOAL_LOOK_WAIT_NS: u64 = 15_000_000_000;
+/// long (ns) for the executive's sweep to end (a sweep takes 7.5 s, and its
+/// glances at what the centre did not see up to 8 × 1.4 s more).
+pub const GOAL_LOOK_WAIT_NS: u64 = 20_000_000_000;
 /// Looks again per goal at most: then a goal that holds is reported reached.
 pub const GOAL_LOOK_ROUNDS: u32 = 3;
 

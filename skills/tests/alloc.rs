@@ -1,7 +1,7 @@
 //! The skills allocate nothing in the loop: with a counting global allocator, every
 //! `start`, `tick`, `pause`, `resume`, `abort` and `sub_oac_finished` of every skill
-//! — the whole make-drink plan in the simulated kitchen, plus failures and the
-//! hand-over — is measured on this thread, and the count must be zero.
+//! — the whole make-drink plan in the simulated kitchen, plus failures, the
+//! hand-over, the receive and a sweep's closing glance — is measured on this thread, and the count must be zero.
 //!
 //! (The world, the perception chain and the LTM lookup run between the skill calls
 //! and are not what this test audits.)
@@ -12,6 +12,7 @@ use common::{Kitchen, failed};
 use spoac_ipc_schema::alloc_audit::{self, CountingAllocator};
 use spoac_ipc_schema::{FailureReason, Name, Value};
 use spoac_sim::{Fault, Layout};
+use spoac_skills::Skill;
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
@@ -75,5 +76,18 @@ fn failing_pausing_aborting_handing_over_and_receiving_allocate_nothing() {
     r.must("move", &["Sideboard", "DeliverNode"]);
     r.must("receive", &["cup1", "DeliverNode", "rightHand"]);
     assert!(r.skill_calls > 100, "receive was ticked ({} calls)", r.skill_calls);
-    assert_eq!(k.skill_allocations + h.skill_allocations + r.skill_allocations, 0);
+
+    // A sweep whose end glances at a cup the centre did not see (a person took it).
+    let mut g = Kitchen::preset("make-drink");
+    g.must("move", &["Sideboard", "Stove"]);
+    let mut look = g.start("look-around", &[]).unwrap();
+    let past_two = |s: &Skill| matches!(s, Skill::LookAround(l) if l.index() >= 2);
+    g.tick_until(&mut look, 600, past_two);
+    let moved = Fault::MoveObject { object: Name::new("cup1").unwrap(), to: spoac_sim::Workspace::Sideboard };
+    g.world.inject(moved).unwrap();
+    g.tick_until(&mut look, 600, |s| matches!(s, Skill::LookAround(l) if l.confirming()));
+    assert_eq!(g.stm.reference("cup1", "objLocation").map(|n| n.as_str().to_owned()).as_deref(), Some("Stove"));
+    assert_eq!(g.finish(&mut look, 600), common::Outcome::Ended(spoac_skills::Status::Succeeded));
+    assert_eq!(g.stm.value("cup1", "objLocation"), None, "the glance found it gone");
+    assert_eq!(k.skill_allocations + h.skill_allocations + r.skill_allocations + g.skill_allocations, 0);
 }

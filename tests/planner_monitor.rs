@@ -511,6 +511,24 @@ fn a_goal_seen_too_long_ago_is_looked_at_again_before_it_is_reported() {
     let why = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::Replanned).unwrap();
     assert!(why.text.as_str().contains("not where the goal wants it"), "{}", why.text.as_str());
 
+    // The approach saw both on arrival; a person took the cup before the
+    // arrival sweep ended (soak: the goal reported 2 s before the juice was
+    // carried to the stove). The planner waits for the sweep's end all the same.
+    let mut core = self::core();
+    core.set_goal(GOAL).unwrap();
+    core.start_plan();
+    core.snapshot(&served(ticks(100), "Fridge", ticks(80), true));
+    let sent = started(&mut core);
+    core.action_ended(sent[0].instance_id, ticks(110), ActionOutcome::Succeeded, FailureReason::None);
+    core.snapshot(&served(ticks(110), "Sideboard", ticks(110), true));
+    assert_eq!(core.state(), PlannerState::Executing, "seen on arrival, but the sweep is to come");
+    assert!(started(&mut core).is_empty() && core.commands.is_empty());
+    core.cea_event(&sweep_ended(ticks(118)));
+    core.snapshot(&served(ticks(118), "Sideboard", ticks(110), false));
+    assert!(core.events.iter().all(|e| e.kind != PlannerEventKind::GoalReached));
+    let why = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::Replanned).unwrap();
+    assert!(why.text.as_str().contains("not where the goal wants it"), "{}", why.text.as_str());
+
     // Already at the sideboard (a person took the cup while the robot put the
     // other one down, looking at its hand): no sweep comes, so the robot looks
     // itself; what it sees decides.

@@ -183,6 +183,10 @@ pub struct PlannerCore {
     /// While looking: the tick a `look-around` ended (the sweep's verdict is in
     /// the first snapshot from then on).
     swept_tick: Option<u64>,
+    /// A look plan (the walk back to a goal workspace) was adopted: on arrival
+    /// the planner waits for the executive's sweep there, whatever the
+    /// approach saw.
+    arriving_to_look: bool,
     /// Looks again taken for this goal.
     look_rounds: u32,
     /// The plan being executed only takes the robot where it looks again.
@@ -254,6 +258,7 @@ impl PlannerCore {
             goal_places: Vec::new(),
             looking_since: None,
             swept_tick: None,
+            arriving_to_look: false,
             look_rounds: 0,
             look_plan: false,
             next_instance: instance_base(),
@@ -451,6 +456,7 @@ impl PlannerCore {
         self.looking_since = None;
         self.look_rounds = 0;
         self.look_plan = false;
+        self.arriving_to_look = false;
         self.goal = Some(goal);
         self.replans = 0;
         self.transient_retries = 0;
@@ -651,7 +657,8 @@ impl PlannerCore {
     /// person may have carried it off since the robot last looked. For the
     /// first that was not, the robot goes to the goal's workspace for it (the
     /// executive sweeps the workspace on arrival) and the planner waits there
-    /// for a sighting ([`GOAL_LOOK_WAIT_NS`]); a sweep that does not find it
+    /// for the sweep's end ([`GOAL_LOOK_WAIT_NS`]), even when the approach saw
+    /// everything (a person may take a cup meanwhile); a sweep that does not find it
     /// removes its location, the goal no longer holds and the planner replans.
     /// At most [`GOAL_LOOK_ROUNDS`] looks per goal; a workspace no plan reaches
     /// cannot be looked at, and the goal is then reported as it is known. An
@@ -659,6 +666,18 @@ impl PlannerCore {
     /// tell`, a scenario default) and is taken as known.
     fn finish(&mut self) {
         let now = self.observed_ns;
+        if std::mem::take(&mut self.arriving_to_look) {
+            let at = self.observed.as_ref().and_then(|o| o.function(keys::ROBOT_LOCATION, &[]));
+            if let Some(place) = self.goal_places.iter().find(|p| at.is_some_and(|at| at == p.location)).cloned() {
+                // Arrived to look: the look is the arrival sweep's end, not what
+                // the approach saw (a person may take a cup meanwhile).
+                self.wait_for_sweep(
+                    now,
+                    &format!("the goal holds; {} is looked for at {}", place.object, place.location),
+                );
+                return;
+            }
+        }
         let stale = self
             .goal_places
             .iter()
@@ -672,21 +691,7 @@ impl PlannerCore {
         self.look_rounds += 1;
         let age = format!("last seen {:.1} s ago", now.saturating_sub(place.seen_ns.unwrap_or(0)) as f64 / 1e9);
         if observed.function(keys::ROBOT_LOCATION, &[]).is_some_and(|at| at == place.location) {
-            if self.look_plan && self.looking_since.is_none() {
-                // Just arrived to look: the executive sweeps the workspace on
-                // arrival; wait for it.
-                self.plan.clear();
-                self.predicted.clear();
-                self.next_step = 0;
-                self.state = PlannerState::Executing;
-                self.looking_since = Some(now);
-                self.swept_tick = None;
-                self.last_cause =
-                    format!("the goal holds; {} ({age}) is looked for at {}", place.object, place.location);
-                tracing::info!("{}", self.last_cause);
-            } else {
-                self.look_here(&observed, &format!("the goal holds, but {} was {age}: looking again", place.object));
-            }
+            self.look_here(&observed, &format!("the goal holds, but {} was {age}: looking again", place.object));
             return;
         }
         let there = parse_formula(&format!("K({} = {})", keys::ROBOT_LOCATION, place.location));
@@ -708,11 +713,25 @@ impl PlannerCore {
         self.last_cause = cause.clone();
         self.event(PlannerEventKind::Replanned, OacInstance::NONE, &cause);
         self.look_plan = true;
+        self.arriving_to_look = true;
         if let Err(why) = self.adopt(plan, &observed, &there) {
             tracing::info!("{why}");
             self.look_plan = false;
+            self.arriving_to_look = false;
             self.reach_goal();
         }
+    }
+
+    /// Waits (from `now`, ns) at a goal workspace for the executive's sweep to end.
+    fn wait_for_sweep(&mut self, now: u64, cause: &str) {
+        self.plan.clear();
+        self.predicted.clear();
+        self.next_step = 0;
+        self.state = PlannerState::Executing;
+        self.looking_since = Some(now);
+        self.swept_tick = None;
+        self.last_cause = cause.to_owned();
+        tracing::info!("{cause}");
     }
 
     /// Waiting at a goal object's workspace (since `since`, ns) for the sweep to

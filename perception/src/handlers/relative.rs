@@ -28,9 +28,9 @@ const NO_CANDIDATE: Candidate = Candidate { id: Name::EMPTY, point: [0.0; 3], si
 /// it; every other one is `onSurface` (sideboard, stove or fridge shelf: the thesis
 /// does not tell surfaces apart) unless it lies below every surface (the floor),
 /// where it is neither. An object hidden beneath a fresh one it holds up is
-/// where that one is ([`hidden_beneath`]). Non-graspable objects never take part. Only
-/// objects seen this tick are re-classified, so the relations decay with the
-/// sightings they come from.
+/// where that one is (`objLocation`), and stands as it was last seen.
+/// Non-graspable objects never take part. Only objects seen this tick are
+/// re-classified, so the relations decay with the sightings they come from.
 #[derive(Debug, Clone, Default)]
 pub struct RelativePositionPerceptor;
 

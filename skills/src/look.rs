@@ -156,20 +156,26 @@ impl LookAround {
                 }
                 return false;
             }
-            let head = ctx.sensors.head;
-            let close =
-                (head[0] - goal[0]).abs() <= HEAD_TOLERANCE_RAD && (head[1] - goal[1]).abs() <= HEAD_TOLERANCE_RAD;
-            if close && !ctx.sensors.head_moving {
-                self.dwelling = true;
-                self.dwell_ns = ctx.now_ns;
-                self.phase_ticks = Ticks(0);
-            } else if elapsed > GLANCE_TURN_TIMEOUT_TICKS {
+            if !self.dwell_if_there(ctx, goal) && elapsed > GLANCE_TURN_TIMEOUT_TICKS {
                 self.next_glance();
                 continue;
             }
             return false;
         }
         true
+    }
+
+    /// Starts the dwell when the head is at `goal` (within [`HEAD_TOLERANCE_RAD`])
+    /// and still; whether it did.
+    fn dwell_if_there(&mut self, ctx: &ActionContext<'_>, goal: [f32; 2]) -> bool {
+        let head = ctx.sensors.head;
+        let there = (head[0] - goal[0]).abs() <= HEAD_TOLERANCE_RAD && (head[1] - goal[1]).abs() <= HEAD_TOLERANCE_RAD;
+        if there && !ctx.sensors.head_moving {
+            self.dwelling = true;
+            self.dwell_ns = ctx.now_ns;
+            self.phase_ticks = Ticks(0);
+        }
+        self.dwelling
     }
 
     fn next_glance(&mut self) {
@@ -269,13 +275,7 @@ impl Action for LookAround {
             }
             return Status::Running;
         }
-        let head = ctx.sensors.head;
-        let close = (head[0] - goal[0]).abs() <= HEAD_TOLERANCE_RAD && (head[1] - goal[1]).abs() <= HEAD_TOLERANCE_RAD;
-        if close && !ctx.sensors.head_moving {
-            self.dwelling = true;
-            self.dwell_ns = ctx.now_ns;
-            self.phase_ticks = Ticks(0);
-        } else if elapsed > HEAD_TURN_TIMEOUT_TICKS {
+        if !self.dwell_if_there(ctx, goal) && elapsed > HEAD_TURN_TIMEOUT_TICKS {
             body::hold_head(ctx);
             return Status::Failed(FailureReason::Timeout);
         }

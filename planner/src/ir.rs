@@ -62,6 +62,9 @@ pub(crate) enum LEff {
     /// Sensing: the positive atom and, unless the predicate is closed-world, its
     /// negative twin. The outcome is unknown at plan time.
     Sense(LAtom, Option<LAtom>),
+    /// Sensing a function's value (`add(Kv, f)`): the function's atom
+    /// predicate and its arguments without the value; one outcome per object.
+    SenseValue(PredId, Vec<LTerm>),
     Cost(CostExpr),
 }
 
@@ -146,6 +149,9 @@ pub(crate) struct Task {
     pub exclusive: Vec<Vec<(GAtom, Option<GAtom>)>>,
     /// Action costs are taken from `Cost` effects (otherwise unit cost).
     pub use_costs: bool,
+    /// The values each sensed function (`LEff::SenseValue`) can take, sorted:
+    /// filled by [`crate::ground::value_domains`] once the task is complete.
+    pub value_domains: HashMap<PredId, Vec<ObjId>>,
 }
 
 impl Task {
@@ -165,6 +171,7 @@ impl Task {
             goal_vars: 0,
             exclusive: Vec::new(),
             use_costs: false,
+            value_domains: HashMap::new(),
         }
     }
 
@@ -249,6 +256,13 @@ pub(crate) fn resolve(t: LTerm, binding: &[ObjId]) -> ObjId {
         LTerm::Obj(o) => o,
         LTerm::Var(v) => binding[v as usize],
     }
+}
+
+/// The atoms `f(args, v)` of a sensed function value, one per value `v` of
+/// its domain.
+pub(crate) fn value_atoms(domain: &[ObjId], pred: PredId, args: &[LTerm], binding: &[ObjId]) -> Vec<GAtom> {
+    let args: Vec<ObjId> = args.iter().map(|&t| resolve(t, binding)).collect();
+    domain.iter().map(|&v| GAtom { pred, args: args.iter().copied().chain([v]).collect() }).collect()
 }
 
 pub(crate) fn ground_atom(a: &LAtom, binding: &[ObjId]) -> GAtom {
@@ -352,6 +366,8 @@ pub(crate) struct Delta {
     pub adds: Vec<GAtom>,
     pub dels: Vec<GAtom>,
     pub senses: Vec<(GAtom, Option<GAtom>)>,
+    /// Sensed function values: the atom for each possible value.
+    pub sense_values: Vec<Vec<GAtom>>,
     pub cost: i64,
 }
 
@@ -373,6 +389,10 @@ pub(crate) fn collect_effects(task: &Task, effs: &[LEff], binding: &mut Vec<ObjI
             }
             LEff::Sense(p, n) => {
                 out.senses.push((ground_atom(p, binding), n.as_ref().map(|n| ground_atom(n, binding))))
+            }
+            LEff::SenseValue(pred, args) => {
+                let domain = task.value_domains.get(pred).map_or(&[][..], Vec::as_slice);
+                out.sense_values.push(value_atoms(domain, *pred, args, binding))
             }
             LEff::Cost(c) => {
                 out.cost += match c {

@@ -16,8 +16,9 @@
 //!   [`pddl::validate`] (names the first failing precondition or unmet goal).
 //! * Search ([`SearchConfig`]): optimal A* with LM-cut (h^max on tiny
 //!   tasks), or satisficing lazy greedy best-first search with FF and
-//!   preferred operators; sensing (`Kw`) effects give branching plans via
-//!   AND-OR search. Every run is bounded by time, node and memory limits and
+//!   preferred operators; sensing (`add(Kw, p)`, `add(Kv, f)`) effects and
+//!   initial `Kw` facts give branching plans via AND-OR search, every branch
+//!   as short as what is known there allows. Every run is bounded by time, node and memory limits and
 //!   returns a [`PlanOutcome`]: solved, unsolvable, or limit reached.
 //! * [`parse_plan`] reads a plan back (PKS form `name(a, b)` or PDDL form
 //!   `(name a b)`, errors with line:column); [`monitor`] holds the execution

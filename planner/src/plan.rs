@@ -40,21 +40,35 @@ impl fmt::Display for PlanStep {
     }
 }
 
-/// A sensed fact a contingent plan branches on.
+/// A sensed fact a contingent plan branches on: `pred(args)`, or for a
+/// sensed function value (`add(Kv, f)`) the equality `pred(args) = value`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SensedFact {
-    /// Predicate.
+    /// Predicate (or function).
     pub pred: String,
     /// Arguments.
     pub args: Vec<String>,
+    /// For a function: the value the branch's true side has.
+    pub value: Option<String>,
+}
+
+impl SensedFact {
+    /// The fact `pred(args)`.
+    pub fn fact(pred: &str, args: &[&str]) -> Self {
+        SensedFact { pred: pred.into(), args: args.iter().map(|a| a.to_string()).collect(), value: None }
+    }
 }
 
 impl fmt::Display for SensedFact {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.args.is_empty() {
-            f.write_str(&self.pred)
+            f.write_str(&self.pred)?;
         } else {
-            write!(f, "{}({})", self.pred, self.args.join(", "))
+            write!(f, "{}({})", self.pred, self.args.join(", "))?;
+        }
+        match &self.value {
+            Some(v) => write!(f, " = {v}"),
+            None => Ok(()),
         }
     }
 }
@@ -210,9 +224,10 @@ pub(crate) fn to_plan(task: &Task, gt: &GroundTask, raw: &RawPlan) -> (Plan, i64
         let (pf, cf) = to_plan(task, gt, f);
         cost += ct.max(cf);
         plan.branch = Some(Box::new(PlanBranch {
-            sensed: SensedFact {
-                pred: info.name.clone(),
-                args: a.args.iter().map(|&o| task.objects[o as usize].clone()).collect(),
+            sensed: {
+                let mut args: Vec<String> = a.args.iter().map(|&o| task.objects[o as usize].clone()).collect();
+                let value = (info.kind == crate::ir::PredKind::PksFn).then(|| args.pop()).flatten();
+                SensedFact { pred: info.name.clone(), args, value }
             },
             if_true: pt,
             if_false: pf,

@@ -1,7 +1,7 @@
 //! Plan validation by direct replay on the lifted task (independent of the
 //! grounder and the search, so it catches their mistakes).
 
-use crate::ir::{AtomSet, Delta, GAtom, ObjId, Task, apply_delta, apply_rules, collect_effects, first_failure};
+use crate::ir::{AtomSet, Delta, GAtom, ObjId, PredId, Task, apply_delta, apply_rules, collect_effects, first_failure};
 use crate::plan::{Plan, PlanStep};
 
 /// A plan does not work.
@@ -64,6 +64,17 @@ pub enum ValidationError {
         /// Action.
         action: String,
         /// The sensed fact.
+        fact: String,
+    },
+    /// The plan branches on a fact that the step before did not sense and that
+    /// was not known whether (`Kw`) at that point.
+    #[error(
+        "after step {step}: the plan branches on {fact}, which the step before did not sense and which is not known whether"
+    )]
+    UnsensedBranch {
+        /// 1-based index of the step before the branch (0: the start).
+        step: usize,
+        /// The fact branched on.
         fact: String,
     },
 }
@@ -161,7 +172,7 @@ pub(crate) fn validate(task: &Task, plan: &Plan) -> Result<Replay, ValidationErr
     let mut replay = Replay { cost: 0, states: vec![] };
     let state = initial_atoms(task);
     replay.states.push(state.clone());
-    replay.cost = run(task, plan, state, 0, &mut Some(&mut replay.states))?;
+    replay.cost = run(task, plan, state, 0, &mut Some(&mut replay.states), Vec::new())?;
     Ok(replay)
 }
 
@@ -171,46 +182,93 @@ fn run(
     mut state: AtomSet,
     offset: usize,
     trace: &mut Option<&mut Vec<AtomSet>>,
+    // What the step before `plan` sensed and an enclosing branch left open.
+    mut pending: Vec<Open>,
 ) -> Result<i64, ValidationError> {
     let mut cost = 0;
-    let mut pending: Vec<(GAtom, Option<GAtom>)> = Vec::new();
     for (i, step) in plan.steps.iter().enumerate() {
         let index = offset + i + 1;
-        if let Some((p, _)) = pending.first() {
+        if let Some(open) = pending.first() {
             return Err(ValidationError::UnhandledSensing {
                 step: index - 1,
-                action: plan.steps[i - 1].action.clone(),
-                fact: task.render(p.pred, &p.args, true),
+                action: plan
+                    .steps
+                    .get(i.wrapping_sub(1))
+                    .map_or_else(|| "the step before".into(), |s| s.action.clone()),
+                fact: open.describe(task),
             });
         }
         let (si, mut binding) = check_step(task, &state, step, index)?;
         let d = apply_step(task, &mut state, si, &mut binding);
         cost += d.cost;
-        pending = d
-            .senses
-            .into_iter()
-            .filter(|(p, n)| !state.contains(p) && !n.as_ref().is_some_and(|n| state.contains(n)))
-            .collect();
+        let facts =
+            d.senses.into_iter().filter(|(p, n)| !state.contains(p) && !n.as_ref().is_some_and(|n| state.contains(n)));
+        let values = d.sense_values.into_iter().filter(|v| !v.iter().any(|a| state.contains(a)));
+        pending = facts.map(|(p, _)| Open::Fact(p)).chain(values.map(Open::Value)).collect();
         if let Some(t) = trace.as_deref_mut() {
             t.push(state.clone());
         }
     }
     match &plan.branch {
         None => {
-            if let Some((p, _)) = pending.first() {
-                // Sensing at the very end is harmless only if the goal holds anyway.
-                let _ = p;
-            }
+            // Sensing at the very end is harmless: the goal must hold anyway.
             let mut binding = vec![0; task.goal_vars];
             if let Some(unmet) = first_failure(task, &task.goal, &mut binding, &state) {
                 return Err(ValidationError::GoalNotReached { unmet });
             }
             Ok(cost)
         }
+        Some(b) if b.sensed.value.is_some() => {
+            // A sensed function value: f(args) = value, or one of the others.
+            let pred = task.pred_index.get(&format!("fn:{}", b.sensed.pred)).copied();
+            let args: Vec<ObjId> =
+                b.sensed.args.iter().chain(&b.sensed.value).filter_map(|a| task.object_index.get(a).copied()).collect();
+            let at = offset + plan.steps.len();
+            let atom = pred.map(|pred| GAtom { pred, args });
+            let group = pending
+                .iter()
+                .position(|o| matches!(o, Open::Value(v) if atom.as_ref().is_some_and(|a| v.contains(a))));
+            let (Some(atom), Some(gi)) = (atom, group) else {
+                return Err(ValidationError::UnsensedBranch { step: at, fact: b.sensed.to_string() });
+            };
+            let Open::Value(mut others) = pending.remove(gi) else { unreachable!("a value group") };
+            others.retain(|a| *a != atom);
+            let mut yes = state.clone();
+            yes.insert(atom);
+            apply_rules(task, &mut yes);
+            let mut no = state;
+            let mut no_pending = pending.clone();
+            match others.as_slice() {
+                [only] => {
+                    no.insert(only.clone());
+                    apply_rules(task, &mut no);
+                }
+                _ => no_pending.insert(0, Open::Value(others)),
+            }
+            let ct = run(task, &b.if_true, yes, at, &mut None, pending)?;
+            let cf = run(task, &b.if_false, no, at, &mut None, no_pending)?;
+            Ok(cost + ct.max(cf))
+        }
         Some(b) => {
             let pos = task.pred_index.get(&b.sensed.pred).copied();
             let neg = task.pred_index.get(&format!("!{}", b.sensed.pred)).copied();
             let args: Vec<ObjId> = b.sensed.args.iter().filter_map(|a| task.object_index.get(a).copied()).collect();
+            let at = offset + plan.steps.len();
+            let sensed =
+                pending.iter().position(|o| matches!(o, Open::Fact(p) if Some(p.pred) == pos && p.args == args));
+            let known_whether = task.pred_index.get(&format!("kw:{}", b.sensed.pred)).is_some_and(|&kw| {
+                let atom = |p: Option<PredId>| p.map(|pred| GAtom { pred, args: args.clone() });
+                state.contains(&GAtom { pred: kw, args: args.clone() })
+                    && !atom(pos).is_some_and(|a| state.contains(&a))
+                    && !atom(neg).is_some_and(|a| state.contains(&a))
+            });
+            match sensed {
+                Some(i) => {
+                    pending.remove(i);
+                }
+                None if known_whether => {}
+                None => return Err(ValidationError::UnsensedBranch { step: at, fact: b.sensed.to_string() }),
+            }
             let mut yes = state.clone();
             let mut no = state;
             if let Some(p) = pos {
@@ -225,10 +283,36 @@ fn run(
             }
             apply_rules(task, &mut yes);
             apply_rules(task, &mut no);
-            let at = offset + plan.steps.len();
-            let ct = run(task, &b.if_true, yes, at, &mut None)?;
-            let cf = run(task, &b.if_false, no, at, &mut None)?;
+            let ct = run(task, &b.if_true, yes, at, &mut None, pending.clone())?;
+            let cf = run(task, &b.if_false, no, at, &mut None, pending)?;
             Ok(cost + ct.max(cf))
+        }
+    }
+}
+
+/// Something a sensing step left for the plan to branch on.
+#[derive(Debug, Clone)]
+enum Open {
+    /// A fact (its negative twin is not needed: the branch sets both).
+    Fact(GAtom),
+    /// A function's value: the atom of every possible value.
+    Value(Vec<GAtom>),
+}
+
+impl Open {
+    fn describe(&self, task: &Task) -> String {
+        match self {
+            Open::Fact(p) => task.render(p.pred, &p.args, true),
+            Open::Value(values) => values.first().map_or_else(String::new, |a| {
+                let args: Vec<&str> =
+                    a.args[..a.args.len() - 1].iter().map(|&o| task.objects[o as usize].as_str()).collect();
+                let name = &task.preds[a.pred as usize].name;
+                if args.is_empty() {
+                    format!("the value of {name}")
+                } else {
+                    format!("the value of {name}({})", args.join(", "))
+                }
+            }),
         }
     }
 }

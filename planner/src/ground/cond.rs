@@ -3,7 +3,9 @@
 //! accumulated `when` guard.
 
 use super::{CondEff, DNF_LIMIT, GLit, GroundError};
-use crate::ir::{Cond, CostExpr, GAtom, LEff, ObjId, PredKind, Task, TypeId, ground_atom, resolve};
+use crate::ir::{
+    Cond, CostExpr, GAtom, LEff, ObjId, PredId, PredKind, Task, TypeId, ground_atom, resolve, value_atoms,
+};
 use std::collections::{HashMap, HashSet};
 
 /// A ground condition (only fluent atoms left).
@@ -63,6 +65,10 @@ pub(super) struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    fn domain(&self, pred: PredId) -> &[ObjId] {
+        self.task.value_domains.get(&pred).map_or(&[], Vec::as_slice)
+    }
+
     /// Fails once the deadline has passed.
     pub(super) fn check_deadline(&self) -> Result<(), super::GroundError> {
         match self.deadline {
@@ -190,6 +196,7 @@ impl Ctx<'_> {
                         out.push(ground_atom(n, binding));
                     }
                 }
+                LEff::SenseValue(pred, args) => out.extend(value_atoms(self.domain(*pred), *pred, args, binding)),
                 LEff::When(c, inner) => {
                     if !matches!(self.simplify(c, binding), GCond::False) {
                         self.relaxed_adds(inner, binding, out);
@@ -269,6 +276,7 @@ pub(super) struct EffOut {
     pub(super) del: Vec<u32>,
     pub(super) cond: Vec<CondEff>,
     pub(super) sense: Vec<(u32, Option<u32>)>,
+    pub(super) sense_values: Vec<Vec<u32>>,
     pub(super) cost: i64,
 }
 
@@ -316,6 +324,15 @@ impl Ctx<'_> {
                     if let Some(&pid) = index.get(&gp) {
                         let nid = n.as_ref().and_then(|n| index.get(&ground_atom(n, binding)).copied());
                         out.sense.push((pid, nid));
+                    }
+                }
+                LEff::SenseValue(pred, args) => {
+                    let values: Vec<u32> = value_atoms(self.domain(*pred), *pred, args, binding)
+                        .iter()
+                        .filter_map(|a| index.get(a).copied())
+                        .collect();
+                    if !values.is_empty() {
+                        out.sense_values.push(values);
                     }
                 }
                 LEff::When(c, inner) => {

@@ -8,10 +8,10 @@ use super::GroundTask;
 /// respects delete effects for pairs. Operators whose preconditions contain an
 /// unreachable pair are removed; an unreachable goal pair marks the task
 /// unsolvable. Skipped (returns `false`) for tasks with conditional effects,
-/// sensing or update rules, and abandoned when `max_work` is exceeded; negative
+/// sensing (initial branches included) or update rules, and abandoned when `max_work` is exceeded; negative
 /// preconditions are ignored (a sound relaxation).
 pub(crate) fn h2_prune(gt: &mut GroundTask, max_work: u64) -> bool {
-    if !gt.rules.is_empty() || gt.ops.iter().any(|o| !o.cond.is_empty() || !o.sense.is_empty()) {
+    if !gt.rules.is_empty() || !gt.init_senses.is_empty() || gt.ops.iter().any(|o| !o.cond.is_empty() || o.senses()) {
         return false;
     }
     let n = gt.atoms.len();

@@ -41,7 +41,8 @@ impl Ctx<'_> {
             if disjuncts.is_empty() {
                 continue;
             }
-            let mut eo = EffOut { add: vec![], del: vec![], cond: vec![], sense: vec![], cost: 0 };
+            let mut eo =
+                EffOut { add: vec![], del: vec![], cond: vec![], sense: vec![], sense_values: vec![], cost: 0 };
             self.ground_effects(&schema.eff, &mut binding, &GCond::True, atom_index, &mut eo, &schema.name)?;
             add_exclusive_effects(task, atom_index, &mut eo);
             eo.add.sort_unstable();
@@ -80,6 +81,7 @@ impl Ctx<'_> {
                         del: eo.del.clone(),
                         cond: eo.cond.clone(),
                         sense: eo.sense.clone(),
+                        sense_values: eo.sense_values.clone(),
                         cost: if task.use_costs { eo.cost } else { 1 },
                     });
                 }

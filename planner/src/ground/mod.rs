@@ -19,7 +19,7 @@ mod reach;
 
 pub(crate) use h2::h2_prune;
 
-use crate::ir::{GAtom, LEff, ObjId, PredId, Task};
+use crate::ir::{GAtom, LEff, ObjId, PredId, PredKind, Task};
 use cond::{Ctx, dnf};
 use reach::{Reach, schema_infos};
 use std::collections::{HashMap, HashSet};
@@ -50,7 +50,16 @@ pub(crate) struct GOp {
     pub cond: Vec<CondEff>,
     /// Sensed facts: positive atom and its negative twin, if any.
     pub sense: Vec<(u32, Option<u32>)>,
+    /// Sensed function values: the atom of each reachable value.
+    pub sense_values: Vec<Vec<u32>>,
     pub cost: i64,
+}
+
+impl GOp {
+    /// Whether the operator senses anything (a fact or a function's value).
+    pub fn senses(&self) -> bool {
+        !self.sense.is_empty() || !self.sense_values.is_empty()
+    }
 }
 
 /// The grounded task the search works on.
@@ -67,6 +76,10 @@ pub(crate) struct GroundTask {
     /// The goal needs an atom no action can reach: unsolvable.
     pub goal_unreachable: bool,
     pub has_sensing: bool,
+    /// Facts known at execution but not at plan time (initial `Kw` facts whose
+    /// value is unknown and that a precondition or the goal asks about), as
+    /// sensed facts: the plan branches on them before its first step.
+    pub init_senses: Vec<(u32, Option<u32>)>,
     pub unit_cost: bool,
     /// Step costs are `STEP_COST + penalty` ([`crate::pks::plan_with_penalties`]
     /// with some penalty non-zero): satisficing search then uses the costs in
@@ -114,12 +127,24 @@ pub(crate) fn ground(task: &Task) -> Result<GroundTask, GroundError> {
 
 /// Grounds a lifted task; gives up with [`GroundError::TimeLimit`] at `deadline`.
 pub(crate) fn ground_until(task: &Task, deadline: Option<std::time::Instant>) -> Result<GroundTask, GroundError> {
-    let fluent = fluent_predicates(task);
+    let mut fluent = fluent_predicates(task);
+    let known_whether = initial_kw(task);
+    for (p, n) in &known_whether {
+        fluent[p.pred as usize] = true;
+        if let Some(n) = n {
+            fluent[n.pred as usize] = true;
+        }
+    }
     let init_atoms = initial_atoms(task);
     let init_static: HashSet<GAtom> = init_atoms.iter().filter(|a| !fluent[a.pred as usize]).cloned().collect();
     let ctx = Ctx { task, fluent, init_static, reached: None, deadline };
     let infos = schema_infos(task);
-    let (reached, inst_order) = Reach::new(&ctx, &infos).run(init_atoms)?;
+    // Either value of a fact known whether may hold once the plan branches on it.
+    let reach_from = init_atoms
+        .into_iter()
+        .chain(known_whether.iter().flat_map(|(p, n)| [Some(p.clone()), n.clone()]).flatten())
+        .collect();
+    let (reached, inst_order) = Reach::new(&ctx, &infos).run(reach_from)?;
 
     // Intern reachable fluent atoms.
     let mut atoms: Vec<GAtom> = reached.iter().filter(|a| ctx.fluent[a.pred as usize]).cloned().collect();
@@ -133,7 +158,8 @@ pub(crate) fn ground_until(task: &Task, deadline: Option<std::time::Instant>) ->
     let mut gt = GroundTask {
         atoms,
         atom_index,
-        has_sensing: ops.iter().any(|o| !o.sense.is_empty()),
+        has_sensing: ops.iter().any(GOp::senses),
+        init_senses: vec![],
         unit_cost: ops.iter().all(|o| o.cost == 1),
         penalised: false,
         ops,
@@ -145,7 +171,138 @@ pub(crate) fn ground_until(task: &Task, deadline: Option<std::time::Instant>) ->
         goal_unreachable: false,
     };
     final_ctx.set_goal(&mut gt)?;
+    gt.init_senses = initial_senses(&gt, &known_whether);
+    gt.has_sensing |= !gt.init_senses.is_empty();
     Ok(gt)
+}
+
+/// The values each sensed function can take, from the task's constants: every
+/// value an action or the initial state can give the function (for any
+/// arguments), found by relaxed reachability with sensed values left out,
+/// and every constant a condition or the goal compares it with. A sensing
+/// step's plan branches over exactly these. Empty if nothing senses a value.
+pub(crate) fn value_domains(task: &Task) -> Result<HashMap<PredId, Vec<ObjId>>, GroundError> {
+    fn sensed(effs: &[LEff], out: &mut HashSet<PredId>) {
+        for e in effs {
+            match e {
+                LEff::SenseValue(pred, _) => {
+                    out.insert(*pred);
+                }
+                LEff::When(_, inner) | LEff::Forall(_, inner) => sensed(inner, out),
+                _ => {}
+            }
+        }
+    }
+    fn compared(c: &crate::ir::Cond, preds: &HashSet<PredId>, out: &mut HashMap<PredId, Vec<ObjId>>) {
+        use crate::ir::{Cond, LTerm};
+        match c {
+            Cond::Lit(a, _) if preds.contains(&a.pred) => {
+                if let Some(&LTerm::Obj(v)) = a.args.last() {
+                    out.entry(a.pred).or_default().push(v);
+                }
+            }
+            Cond::And(items) | Cond::Or(items) => items.iter().for_each(|i| compared(i, preds, out)),
+            Cond::Exists(_, inner) | Cond::Forall(_, inner) => compared(inner, preds, out),
+            _ => {}
+        }
+    }
+    fn conditions<'a>(effs: &'a [LEff], out: &mut Vec<&'a crate::ir::Cond>) {
+        for e in effs {
+            match e {
+                LEff::When(c, inner) => {
+                    out.push(c);
+                    conditions(inner, out);
+                }
+                LEff::Forall(_, inner) => conditions(inner, out),
+                _ => {}
+            }
+        }
+    }
+    let mut preds = HashSet::new();
+    for s in task.schemas.iter().chain(&task.rules) {
+        sensed(&s.eff, &mut preds);
+    }
+    let mut domains: HashMap<PredId, Vec<ObjId>> = HashMap::new();
+    if preds.is_empty() {
+        return Ok(domains);
+    }
+    let mut conds = vec![&task.goal];
+    for s in task.schemas.iter().chain(&task.rules) {
+        conds.push(&s.pre);
+        conditions(&s.eff, &mut conds);
+    }
+    for c in conds {
+        compared(c, &preds, &mut domains);
+    }
+    // With `task.value_domains` still empty, sensing adds nothing here.
+    let fluent = fluent_predicates(task);
+    let init_atoms = initial_atoms(task);
+    let init_static: HashSet<GAtom> = init_atoms.iter().filter(|a| !fluent[a.pred as usize]).cloned().collect();
+    let ctx = Ctx { task, fluent, init_static, reached: None, deadline: None };
+    let infos = schema_infos(task);
+    let (reached, _) = Reach::new(&ctx, &infos).run(init_atoms)?;
+    for a in reached.iter().filter(|a| preds.contains(&a.pred)) {
+        if let Some(&v) = a.args.last() {
+            domains.entry(a.pred).or_default().push(v);
+        }
+    }
+    for values in domains.values_mut() {
+        values.sort_unstable();
+        values.dedup();
+    }
+    Ok(domains)
+}
+
+/// At most this many initial `Kw` facts are branched on (the first, in atom
+/// order); the plan treats any others as unknown, which is sound but may find
+/// no plan where one exists.
+pub(crate) const MAX_INITIAL_BRANCHES: usize = 6;
+
+/// Every initial `Kw(p)` as the pair of atoms `K(p)` and `K(!p)` (none for a
+/// closed-world predicate).
+fn initial_kw(task: &Task) -> Vec<(GAtom, Option<GAtom>)> {
+    let twin = |kw: PredId, kind: PredKind| {
+        let info = &task.preds[kw as usize];
+        task.preds
+            .iter()
+            .position(|p| p.kind == kind && p.name == info.name && p.arity == info.arity)
+            .map(|i| i as PredId)
+    };
+    task.init
+        .iter()
+        .filter(|a| task.preds[a.pred as usize].kind == PredKind::PksKw)
+        .filter_map(|a| {
+            let pos = twin(a.pred, PredKind::PksPos)?;
+            let neg = twin(a.pred, PredKind::PksNeg);
+            Some((GAtom { pred: pos, args: a.args.clone() }, neg.map(|n| GAtom { pred: n, args: a.args.clone() })))
+        })
+        .collect()
+}
+
+/// The initial `Kw` facts the plan can branch on: value unknown in the initial
+/// state, and asked about by a precondition, an effect's condition, an update
+/// rule or the goal (a fact nothing asks about cannot change the plan).
+fn initial_senses(gt: &GroundTask, known_whether: &[(GAtom, Option<GAtom>)]) -> Vec<(u32, Option<u32>)> {
+    let mut asked = vec![false; gt.atoms.len()];
+    let conds = gt.ops.iter().flat_map(|o| &o.cond).chain(&gt.rules);
+    let pres = gt.ops.iter().flat_map(|o| o.pre_pos.iter().chain(&o.pre_neg));
+    for &a in pres.chain(conds.flat_map(|c| c.pos.iter().chain(&c.neg))).chain(&gt.goal_pos).chain(&gt.goal_neg) {
+        asked[a as usize] = true;
+    }
+    let holds = |a: u32| gt.init[a as usize / 64] >> (a % 64) & 1 == 1;
+    let mut senses: Vec<(u32, Option<u32>)> = known_whether
+        .iter()
+        .filter_map(|(p, n)| {
+            let p = *gt.atom_index.get(p)?;
+            let n = n.as_ref().and_then(|n| gt.atom_index.get(n).copied());
+            let unknown = !holds(p) && !n.is_some_and(holds);
+            (unknown && (asked[p as usize] || n.is_some_and(|n| asked[n as usize]))).then_some((p, n))
+        })
+        .collect();
+    senses.sort_unstable();
+    senses.dedup();
+    senses.truncate(MAX_INITIAL_BRANCHES);
+    senses
 }
 
 /// Predicates some effect (or an exclusive set) can change; all others are
@@ -176,6 +333,7 @@ fn collect_fluent(effs: &[LEff], fluent: &mut [bool]) {
                     fluent[n.pred as usize] = true;
                 }
             }
+            LEff::SenseValue(pred, _) => fluent[*pred as usize] = true,
             LEff::When(_, inner) | LEff::Forall(_, inner) => collect_fluent(inner, fluent),
             LEff::Cost(_) => {}
         }
@@ -257,6 +415,7 @@ impl Ctx<'_> {
                         del: vec![],
                         cond: vec![],
                         sense: vec![],
+                        sense_values: vec![],
                         cost: 0,
                     });
                 }

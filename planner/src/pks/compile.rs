@@ -4,7 +4,9 @@
 //! `K(p)` → `p`; `K(!p)` → `!p` (or "not `p`" under LCW); `!K(p)` → not `p`;
 //! `Kw(p)` → `p ∨ !p ∨ kw:p`; `K(f = c)` → `f(c)`; `Kv(f)` → `kv:f ∨ ∃c f(c)`.
 //! `add(Kf, p)` adds `p` and deletes `!p` and `kw:p`; `add(Kf, f = c)` also
-//! deletes every other value; `add(Kw, p)` is a sensing effect (two outcomes).
+//! deletes every other value; `add(Kw, p)` is a sensing effect (two outcomes);
+//! `add(Kv, f)` adds `kv:f` and senses the value (one outcome per value of the
+//! function's domain, [`crate::ground::value_domains`]).
 
 use super::ast::{Atom, Db, Effect, EffectLit, Formula, Lit, Term};
 use super::domain::Domain;
@@ -400,7 +402,15 @@ impl<'a> Compiler<'a> {
                     }
                     (Db::Kv, EffectLit::Function(t)) => {
                         let at = self.fn_atom(PredKind::PksKv, t, None, sc)?;
-                        out.push(if add { LEff::Add(at) } else { LEff::Del(at) });
+                        if add {
+                            out.push(LEff::Add(at));
+                            // The value is sensed: one outcome per object.
+                            let mut value = self.fn_atom(PredKind::PksFn, t, Some(LTerm::Var(u32::MAX)), sc)?;
+                            value.args.pop();
+                            out.push(LEff::SenseValue(value.pred, value.args));
+                        } else {
+                            out.push(LEff::Del(at));
+                        }
                     }
                     (Db::Kx, _) => {
                         return Err(CompileError::Unsupported {
@@ -587,6 +597,9 @@ pub(crate) fn compile(domain: &Domain, state: &KnowledgeState, goal: &Formula) -
     // Objects created while compiling (e.g. constants only in the state) join the universe.
     let all: Vec<ObjId> = (0..c.task.objects.len() as ObjId).collect();
     c.task.types[0].objects = all;
+    // A reach that fails here (too many operators) fails the same way when
+    // the task is grounded, which reports it.
+    c.task.value_domains = crate::ground::value_domains(&c.task).unwrap_or_default();
     Ok(c.task)
 }
 

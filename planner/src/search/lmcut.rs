@@ -49,6 +49,7 @@ impl LmCut {
                 a.push(*p);
                 a.extend(n);
             }
+            a.extend(op.sense_values.iter().flatten());
             if !a.is_empty() {
                 push(op.pre_pos.clone(), a, c);
             }

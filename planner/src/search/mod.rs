@@ -3,8 +3,12 @@
 //! * Optimal: A* with LM-cut (h^max on tiny tasks), reopening on cheaper paths.
 //! * Satisficing: lazy greedy best-first search with the FF heuristic and
 //!   preferred operators in a boosted alternation queue (as in LAMA/Fast Downward).
-//! * Tasks with sensing (`Kw` effects): AND-OR iterative-deepening search over
-//!   both outcomes, giving a branching plan; depth-optimal in optimal mode.
+//! * Tasks with sensing (`add(Kw, p)`: two outcomes; `add(Kv, f)`: one per
+//!   value of `f`'s domain; initial `Kw` facts: branched on before the first
+//!   step): AND-OR iterative-deepening search, giving a branching plan whose
+//!   longest branch is as short as possible and each of whose branches is
+//!   then re-planned as short as possible from its own outcome (in either
+//!   mode). Outcomes that take the same plan are no branch.
 //!
 //! Step penalties ([`crate::pks::plan_with_penalties`]) only change operator
 //! costs (`STEP_COST + penalty`, flagged by `GroundTask::penalised`): A* then

@@ -63,6 +63,7 @@ impl Relaxed {
                 add.push(*p);
                 add.extend(n);
             }
+            add.extend(op.sense_values.iter().flatten());
             if !add.is_empty() {
                 acts.push(RAct { pre: pre.clone(), add, cost: cost_of(op), op: i as u32 });
             }

@@ -88,9 +88,20 @@ pub(super) fn apply_rules(gt: &GroundTask, s: &mut [u64]) {
     }
 }
 
-/// Outcomes of sensing after `apply`: the unresolved sensed facts.
-pub(super) fn unresolved_senses(op: &GOp, s: &[u64]) -> Vec<(u32, Option<u32>)> {
-    op.sense.iter().filter(|(p, n)| !get(s, *p) && !n.is_some_and(|n| get(s, n))).copied().collect()
+/// What a sensing step leaves for the plan to branch on.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(super) enum Pending {
+    /// A fact (its atom and its negative twin, if any): true or false.
+    Fact(u32, Option<u32>),
+    /// A function's value: exactly one of these atoms holds.
+    Value(Vec<u32>),
+}
+
+/// Outcomes of sensing after `apply`: the unresolved sensed facts and values.
+pub(super) fn unresolved_senses(op: &GOp, s: &[u64]) -> Vec<Pending> {
+    let facts = op.sense.iter().filter(|(p, n)| !get(s, *p) && !n.is_some_and(|n| get(s, n)));
+    let values = op.sense_values.iter().filter(|v| !v.iter().any(|&a| get(s, a)));
+    facts.map(|&(p, n)| Pending::Fact(p, n)).chain(values.map(|v| Pending::Value(v.clone()))).collect()
 }
 
 /// Successor generator: each operator is filed under one positive precondition

@@ -213,6 +213,7 @@ fn penalised_costs_keep_the_heuristics_admissible_and_astar_optimal() {
                 del: vec![],
                 cond: vec![],
                 sense: vec![],
+                sense_values: vec![],
                 cost: step,
             };
             gt.ops.extend(std::iter::repeat_n(filler, super::astar::SMALL_TASK_OPS));

@@ -567,3 +567,101 @@ fn a_goal_seen_too_long_ago_is_looked_at_again_before_it_is_reported() {
     assert_eq!(core.state(), PlannerState::GoalReached);
     assert!(started(&mut core).is_empty());
 }
+
+/// The shipped kitchen with a sensing OAC: `check-door(l)` finds out whether
+/// the fridge door is open (`add(Kw, objOpen(?l))`), and opening needs the
+/// door known shut (the shipped `!K(objOpen(?l))` lets an unknown door be
+/// opened, so looking would never pay).
+fn door_sensing_core() -> PlannerCore {
+    use spoac_ipc_schema::docs::ActionDefinition;
+    let library = Library::load(default_library_dir()).unwrap().into_clean().unwrap();
+    let scenario = library.scenario("make-drink").unwrap().clone();
+    let mut actions = library.scenario_actions("make-drink").unwrap();
+    let open = actions.iter_mut().find(|a| a.name == "open-partial").unwrap();
+    assert_eq!(open.precondition.matches("!K(objOpen(?l))").count(), 1, "{}", open.precondition);
+    open.precondition = open.precondition.replace("!K(objOpen(?l))", "K(!objOpen(?l))");
+    actions.push(ActionDefinition {
+        name: "check-door".into(),
+        params: vec!["l".into()],
+        precondition: "K(isLocation(?l)) & K(?l = Fridge) & K(robotLocation = ?l) & !Kw(objOpen(?l))".into(),
+        effect: "add(Kw, objOpen(?l))".into(),
+        plannable: true,
+    });
+    PlannerCore::new(scenario, actions, Policy::PrecondsTrue, SearchConfig::default()).unwrap()
+}
+
+/// The robot at the fridge, hands empty, cup1 on the sideboard, the juice in
+/// the fridge (the scenario's default); the door as `door` says (`None`: STM
+/// says nothing of it).
+fn at_fridge(tick: u64, door: Option<bool>) -> Box<StmSnapshot> {
+    snapshot(tick, "Fridge", |stm, now| {
+        stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
+        stm.set("cup1", "objLocation", Value::Ref(name("Sideboard")), now).unwrap();
+        stm.set("cup1", "onSurface", Value::Bool(true), now).unwrap();
+        if let Some(open) = door {
+            stm.set("Fridge", "objOpen", Value::Bool(open), now).unwrap();
+        }
+    })
+}
+
+#[test]
+fn a_contingent_plan_goes_on_with_the_branch_for_what_the_sensing_oac_found() {
+    let goal = "K(objLocation(applejuice, Sideboard)) & !K(objOpen(Fridge)) & !K(objPartialOpen(Fridge))";
+    let step = |oac: &OacInstance| oac.to_string().split('#').next().unwrap().to_owned();
+    // The shortest plan once the door is known, planned from there (optimal A*).
+    let shortest_from = |open: bool| {
+        let mut core = door_sensing_core();
+        core.set_goal(goal).unwrap();
+        core.start_plan();
+        core.snapshot(&at_fridge(1, Some(open)));
+        core.plan().to_vec()
+    };
+    for open in [true, false] {
+        let mut core = door_sensing_core();
+        core.set_goal(goal).unwrap();
+        core.start_plan();
+        core.snapshot(&at_fridge(1, None));
+        let first = started(&mut core);
+        assert_eq!(first.iter().map(step).collect::<Vec<_>>(), ["check-door(Fridge)"], "the door is looked at first");
+        let found = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::PlanFound).unwrap();
+        assert!(found.text.as_str().ends_with("then on what it senses of objOpen(Fridge)"), "{}", found.text);
+
+        // The look ends; the next snapshot says what the door is.
+        core.events.clear();
+        core.action_ended(first[0].instance_id, 10, ActionOutcome::Succeeded, FailureReason::None);
+        core.snapshot(&at_fridge(11, Some(open)));
+        assert!(
+            !core.events.iter().any(|e| e.kind == PlannerEventKind::Replanned),
+            "door open = {open}: the plan goes on, no replan: {:?}",
+            core.events.iter().map(|e| e.text.to_string()).collect::<Vec<_>>()
+        );
+        let branch = core.plan().to_vec();
+        let shortest = shortest_from(open);
+        assert_eq!(
+            branch.len(),
+            shortest.len(),
+            "door open = {open}: the branch is as short as a plan from there: {branch:?} vs {shortest:?}"
+        );
+        let next = started(&mut core);
+        assert_eq!(next.iter().map(step).collect::<Vec<_>>(), [branch[0].to_string()], "door open = {open}");
+        let expected =
+            if open { "remove-from(applejuice, Fridge, rightHand)" } else { "open-partial(Fridge, rightHand)" };
+        assert_eq!(branch[0].to_string(), expected);
+        assert_eq!(
+            core.info().last_replan_cause.as_str(),
+            format!("sensed objOpen(Fridge) {open}: following its branch")
+        );
+    }
+
+    // A look that leaves the door unknown is a replan, and the new plan looks again.
+    let mut core = door_sensing_core();
+    core.set_goal(goal).unwrap();
+    core.start_plan();
+    core.snapshot(&at_fridge(1, None));
+    let first = started(&mut core);
+    core.action_ended(first[0].instance_id, 10, ActionOutcome::Succeeded, FailureReason::None);
+    core.snapshot(&at_fridge(11, None));
+    let why = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::Replanned).expect("a replan");
+    assert_eq!(why.text.as_str(), "check-door(Fridge) ended but objOpen(Fridge) is still not known");
+    assert_eq!(started(&mut core).iter().map(step).collect::<Vec<_>>(), ["check-door(Fridge)"]);
+}

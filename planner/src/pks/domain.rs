@@ -23,7 +23,7 @@
 //! goal: K(objLocation($CUP, Sideboard))
 //! ```
 
-use super::ast::{Effect, Formula, Lit, Term};
+use super::ast::{Db, Effect, EffectLit, Formula, Lit, Term};
 use super::parser::{ParseError, parse_effects, parse_formula, parse_signature, substitute_placeholders};
 use super::state::{Ground, KnowledgeState};
 use std::collections::BTreeSet;
@@ -134,6 +134,33 @@ impl Domain {
     /// The action called `name`.
     pub fn action(&self, name: &str) -> Option<&ActionDef> {
         self.actions.iter().find(|a| a.name == name)
+    }
+
+    /// The predicates some action senses (`add(Kw, p(…))`, also inside a
+    /// conditional or `forallK` effect): what a robot observes of them, false
+    /// included, is knowledge a contingent plan branches on.
+    ///
+    /// ```
+    /// use spoac_planner::pks::parse_domain;
+    /// let d = parse_domain("action look(?d)\npre: K(door(?d))\neff: add(Kw, open(?d))").unwrap();
+    /// assert_eq!(d.sensed_predicates().into_iter().collect::<Vec<_>>(), ["open"]);
+    /// ```
+    pub fn sensed_predicates(&self) -> BTreeSet<&str> {
+        fn walk<'a>(effect: &'a Effect, into: &mut BTreeSet<&'a str>) {
+            match effect {
+                Effect::Add(Db::Kw, EffectLit::Atom(a)) => {
+                    into.insert(a.pred.as_str());
+                }
+                Effect::When(_, effects) => effects.iter().for_each(|e| walk(e, into)),
+                Effect::ForallK(_, effect) => walk(effect, into),
+                _ => {}
+            }
+        }
+        let mut sensed = BTreeSet::new();
+        for effect in self.actions.iter().flat_map(|a| &a.effects) {
+            walk(effect, &mut sensed);
+        }
+        sensed
     }
 }
 

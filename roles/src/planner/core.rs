@@ -20,7 +20,7 @@ use spoac_planner::monitor::{Comparison, Policy, UnknownPolicy, judge};
 use spoac_planner::pks::{
     self, ActionDef, ActionError, Domain, Formula, KnowledgeState, Lit, ParseError, Term, parse_formula,
 };
-use spoac_planner::{Plan, PlanOutcome, PlanStep, SearchConfig};
+use spoac_planner::{Plan, PlanBranch, PlanOutcome, PlanStep, SearchConfig, SensedFact};
 
 use super::costs::StepCosts;
 use super::observe::{Symbols, observe_with_defaults};
@@ -145,6 +145,9 @@ pub struct PlannerCore {
     goal_text: String,
     goal: Option<Formula>,
     plan: Vec<PlanStep>,
+    /// A contingent plan's continuations after the last step of `plan` (a
+    /// sensing OAC): followed once its end is observed ([`PlannerCore::follow_branch`]).
+    branch: Option<Box<PlanBranch>>,
     predicted: Vec<KnowledgeState>,
     next_step: usize,
     in_flight: Option<(u64, usize)>,
@@ -227,7 +230,7 @@ impl PlannerCore {
         search: SearchConfig,
     ) -> Result<PlannerCore, DomainError> {
         let domain = build_domain(&scenario.name, &actions)?;
-        let symbols = Symbols::of(&scenario);
+        let symbols = Symbols::of(&scenario).sensing(&domain);
         Ok(PlannerCore {
             scenario,
             actions,
@@ -239,6 +242,7 @@ impl PlannerCore {
             goal_text: String::new(),
             goal: None,
             plan: Vec::new(),
+            branch: None,
             predicted: Vec::new(),
             next_step: 0,
             in_flight: None,
@@ -518,8 +522,7 @@ impl PlannerCore {
     pub fn stop_plan(&mut self) {
         self.stop_in_flight();
         let was_running = matches!(self.state, PlannerState::Executing | PlannerState::Planning);
-        self.plan.clear();
-        self.predicted.clear();
+        self.clear_plan();
         self.boundary = None;
         self.looking_since = None;
         self.state = PlannerState::Idle;
@@ -724,8 +727,7 @@ impl PlannerCore {
 
     /// Waits (from `now`, ns) at a goal workspace for the executive's sweep to end.
     fn wait_for_sweep(&mut self, now: u64, cause: &str) {
-        self.plan.clear();
-        self.predicted.clear();
+        self.clear_plan();
         self.next_step = 0;
         self.state = PlannerState::Executing;
         self.looking_since = Some(now);
@@ -770,6 +772,7 @@ impl PlannerCore {
         self.last_cause = cause.to_owned();
         self.event(PlannerEventKind::Replanned, OacInstance::NONE, cause);
         self.plan = vec![PlanStep { action: LOOK_AROUND.to_owned(), args: Vec::new() }];
+        self.branch = None;
         self.predicted = vec![observed.clone(), observed.clone()];
         self.next_step = 0;
         self.state = PlannerState::Executing;
@@ -821,7 +824,11 @@ impl PlannerCore {
             symbols: &names,
         };
         let verdict = judge(self.policy, &comparison);
-        if verdict.matched && self.next_step < self.plan.len() {
+        if self.next_step == self.plan.len()
+            && let Some(branch) = self.branch.take()
+        {
+            self.follow_branch(*branch, &observed, &goal);
+        } else if verdict.matched && self.next_step < self.plan.len() {
             self.send_next();
         } else if verdict.matched {
             self.replan(&format!("plan exhausted but the goal does not hold ({})", verdict.cause()));
@@ -841,8 +848,7 @@ impl PlannerCore {
             // Nothing learnt about the world: the same plan, a little later.
             self.transient_retries += 1;
             self.replans += 1;
-            self.plan.clear();
-            self.predicted.clear();
+            self.clear_plan();
             self.state = PlannerState::Planning;
             self.retry_at_ns = Some(self.observed_ns.saturating_add(TRANSIENT_RETRY_DELAY_NS));
             self.last_cause = format!(
@@ -923,8 +929,7 @@ impl PlannerCore {
         };
         self.last_search_ns = started.elapsed().as_nanos() as u64;
         let unreachable = |core: &mut PlannerCore, why: String| {
-            core.plan.clear();
-            core.predicted.clear();
+            core.clear_plan();
             core.state = PlannerState::GoalUnreachable;
             core.unreachable_at = Some(core.observed_literals());
             core.last_cause = why.clone();
@@ -990,13 +995,20 @@ impl PlannerCore {
     /// for the monitor's predictions and sends its first step; `Err` says why
     /// it cannot be taken.
     fn adopt(&mut self, plan: Plan, observed: &KnowledgeState, goal: &Formula) -> Result<(), String> {
+        // A branch before any step (on what is known whether at the start, or
+        // a value's further cases) is decided by what is observed now.
+        let plan = resolve_known(plan, observed)?;
         let predicted = pks::replay(&self.domain, observed, goal, &plan)
             .map_err(|e| format!("the plan found does not replay: {e}"))?;
         self.plan = plan.steps;
+        self.branch = plan.branch;
         self.predicted = predicted;
         self.next_step = 0;
         self.state = PlannerState::Executing;
-        let text: Vec<String> = self.plan.iter().map(ToString::to_string).collect();
+        let mut text: Vec<String> = self.plan.iter().map(ToString::to_string).collect();
+        if let Some(b) = &self.branch {
+            text.push(format!("then on what it senses of {}", b.sensed));
+        }
         self.event(PlannerEventKind::PlanFound, OacInstance::NONE, &text.join("; "));
         if self.plan.is_empty() {
             self.finish();
@@ -1004,6 +1016,33 @@ impl PlannerCore {
             self.send_next();
         }
         Ok(())
+    }
+
+    /// Forgets the plan, its predictions and its branches.
+    fn clear_plan(&mut self) {
+        self.plan.clear();
+        self.branch = None;
+        self.predicted.clear();
+    }
+
+    /// The sensing OAC at the end of the plan ended and its effects are
+    /// observed: the plan goes on with the continuation for what it sensed,
+    /// judged from here on against that branch (replayed from what is
+    /// observed). A fact the sensing left unknown, or a continuation that does
+    /// not apply to what is observed, is a replan.
+    fn follow_branch(&mut self, branch: PlanBranch, observed: &KnowledgeState, goal: &Formula) {
+        let Some(outcome) = sensed_outcome(observed, &branch.sensed) else {
+            let sensor = self.plan.last().map(ToString::to_string).unwrap_or_default();
+            self.replan(&format!("{sensor} ended but {} is still not known", branch.sensed));
+            return;
+        };
+        let (side, chosen) = if outcome { ("true", branch.if_true) } else { ("false", branch.if_false) };
+        let cause = format!("sensed {} {side}: following its branch", branch.sensed);
+        tracing::info!("{cause}");
+        self.last_cause = cause;
+        if let Err(why) = self.adopt(chosen, observed, goal) {
+            self.replan(&format!("the branch for {} {side} cannot be followed: {why}", branch.sensed));
+        }
     }
 
     /// A plan for when no plan is left without the avoided steps: one first
@@ -1097,6 +1136,30 @@ impl PlannerCore {
             },
         }
     }
+}
+
+/// Whether the true side of a branch on `sensed` holds in `observed` (`None`:
+/// it is not known).
+fn sensed_outcome(observed: &KnowledgeState, sensed: &SensedFact) -> Option<bool> {
+    let args: Vec<&str> = sensed.args.iter().map(String::as_str).collect();
+    match &sensed.value {
+        None => observed.fact(&sensed.pred, &args),
+        Some(value) => observed.function(&sensed.pred, &args).map(|v| v == value),
+    }
+}
+
+/// `plan` with every branch that comes before its first step decided by
+/// `observed` (an initial `Kw` fact, the remaining cases of a sensed value).
+fn resolve_known(mut plan: Plan, observed: &KnowledgeState) -> Result<Plan, String> {
+    while plan.steps.is_empty()
+        && let Some(branch) = plan.branch.take()
+    {
+        let Some(outcome) = sensed_outcome(observed, &branch.sensed) else {
+            return Err(format!("the plan branches on {} first, which is not known", branch.sensed));
+        };
+        plan = if outcome { branch.if_true } else { branch.if_false };
+    }
+    Ok(plan)
 }
 
 fn outcome_word(outcome: ActionOutcome) -> &'static str {

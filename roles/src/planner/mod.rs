@@ -14,6 +14,11 @@
 //!   knowledge with the policy in force and continues, or replans from the
 //!   observed state and says why on `plan/events`. An unreachable goal is
 //!   reported once and the planner sends nothing until the observed knowledge changes.
+//! * Contingent plans (an OAC with `add(Kw, p)`) are kept whole: when the sensing
+//!   OAC at a branch point has ended, the snapshot after it says what was sensed
+//!   (for a sensed predicate `Bool(false)` is known false), the plan goes on with
+//!   that branch, replayed from what is observed, and the monitor judges its
+//!   steps; a fact the sensing left unknown is a replan.
 //! * `plan/info` and `plan/definitions` answer late joiners.
 //! * [`Liveness`]: the planner says when the executive's snapshots go stale
 //!   (a robot or a link gone) and come again, and sends its heartbeat on

@@ -1,7 +1,7 @@
 //! What the planner knows: the scenario's planning symbols ([`Symbols`]) and the
 //! observed knowledge a snapshot of the executive's STM gives ([`observe`]).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use spoac_ipc_schema::call::{CallError, parse_call};
 use spoac_ipc_schema::docs::ScenarioDefinition;
@@ -19,6 +19,11 @@ pub struct Symbols {
     /// retracts a default the robot did not find true); they no longer apply until
     /// the next goal.
     pub(super) defeated: Vec<bool>,
+    /// The 1-ary predicates some OAC senses (`add(Kw, p)`): perception's
+    /// `Bool(false)` of them is the knowledge `K(!p)` a contingent plan
+    /// branches on. For every other predicate `false` stays "not known true",
+    /// as the thesis domain's `!K(p)` preconditions read it.
+    pub(super) sensed: BTreeSet<String>,
 }
 
 impl Symbols {
@@ -39,7 +44,15 @@ impl Symbols {
             functions: scenario.functions.iter().map(|s| (s.name.clone(), s.arity)).collect(),
             defeated: vec![false; background.len()],
             background,
+            sensed: BTreeSet::new(),
         }
+    }
+
+    /// The same symbols, knowing which predicates `domain`'s actions sense
+    /// (their `Bool(false)` is observed as known false).
+    pub fn sensing(mut self, domain: &spoac_planner::pks::Domain) -> Symbols {
+        self.sensed = domain.sensed_predicates().into_iter().map(str::to_owned).collect();
+        self
     }
 
     /// Every background fact applies again (a new goal, a reset).
@@ -66,7 +79,8 @@ pub fn parse_fact(fact: &str) -> Result<(String, Vec<String>), CallError> {
 }
 
 /// The observed knowledge in a snapshot: the scenario's predicates (1-ary from
-/// `Bool(true)`, 2-ary from references) and functions (0-ary on `self`), only
+/// `Bool(true)`, and `Bool(false)` as known false for a predicate an OAC senses;
+/// 2-ary from references) and functions (0-ary on `self`), only
 /// while fresh, every object id as a constant, and the background facts whose
 /// predicate perception says nothing about for their first argument, as long as
 /// the camera has never seen that argument (`ivt.seen`).
@@ -95,6 +109,7 @@ pub fn observe_with_defaults(snapshot: &StmSnapshot, symbols: &Symbols) -> (Know
             if let Some(&arity) = symbols.predicates.get(key) {
                 match (arity, property.value) {
                     (1, Value::Bool(true)) => state.set_fact(key, &[id], true),
+                    (1, Value::Bool(false)) if symbols.sensed.contains(key) => state.set_fact(key, &[id], false),
                     (2, Value::Ref(target)) => {
                         state.add_constant(target.as_str());
                         state.set_fact(key, &[id, target.as_str()], true);
@@ -173,6 +188,27 @@ mod tests {
         assert_eq!(symbols.background().len(), 1);
         assert_eq!(symbols.background()[0].1, ["applejuice", "Fridge"]);
         assert_eq!(symbols.defeated.len(), 1);
+    }
+
+    #[test]
+    fn false_is_known_false_only_for_a_predicate_an_oac_senses() {
+        let mut with = scenario(&[]);
+        with.predicates.push(SymbolArity { name: "objOpen".into(), arity: 1 });
+        with.predicates.push(SymbolArity { name: "handEmpty".into(), arity: 1 });
+        let domain =
+            spoac_planner::pks::parse_domain("action look(?d)\npre: K(isLocation(?d))\neff: add(Kw, objOpen(?d))")
+                .unwrap();
+        let name = |s: &str| spoac_ipc_schema::Name::new(s).unwrap();
+        let mut snapshot = StmSnapshot::new_boxed();
+        snapshot.timestamp_ns = 10_000_000_000;
+        let fridge = snapshot.push_object(name("Fridge")).unwrap();
+        fridge.set(name("objOpen"), Value::Bool(false), 9_000_000_000, 0).unwrap();
+        fridge.set(name("handEmpty"), Value::Bool(false), 9_000_000_000, 0).unwrap();
+        let sensing = Symbols::of(&with).sensing(&domain);
+        assert_eq!(observe(&snapshot, &sensing).fact("objOpen", &["Fridge"]), Some(false));
+        assert_eq!(observe(&snapshot, &sensing).fact("handEmpty", &["Fridge"]), None, "not sensed: not known true");
+        // Control: without the domain's sensing, false says nothing.
+        assert_eq!(observe(&snapshot, &Symbols::of(&with)).fact("objOpen", &["Fridge"]), None);
     }
 
     #[test]

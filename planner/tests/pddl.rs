@@ -234,3 +234,59 @@ fn the_time_limit_also_stops_grounding() {
     let outcome = plan(&task, &roomy).unwrap();
     assert!(outcome.stats().operators > 1000, "{outcome:?}");
 }
+
+/// Anytime search improves the greedy plan with weighted A* restarts: every
+/// plan it returns is valid and no costlier than the greedy one, and when a
+/// restart proves nothing cheaper exists, its cost is the optimal A*'s.
+#[test]
+fn anytime_search_improves_the_greedy_plan_down_to_the_optimum_when_it_can_prove_it() {
+    let root = bench_dir();
+    let mut improved = 0;
+    for (domain, problem) in [
+        ("gripper", "prob01.pddl"),
+        ("gripper", "prob02.pddl"),
+        ("blocks", "probBLOCKS-5-2.pddl"),
+        ("driverlog", "p02.pddl"),
+        ("movie", "prob01.pddl"),
+        ("depot", "p01.pddl"),
+    ] {
+        let dir = root.join(domain);
+        let name = format!("{domain}/{problem}");
+        let (_, greedy) = solve_and_validate(&dir.join("domain.pddl"), &dir.join(problem), SearchMode::Satisficing);
+        let (_, optimum) = solve_and_validate(&dir.join("domain.pddl"), &dir.join(problem), SearchMode::Optimal);
+        let (_, anytime) = solve_and_validate(&dir.join("domain.pddl"), &dir.join(problem), SearchMode::Anytime);
+        let task = PddlTask::from_files(&dir.join("domain.pddl"), &dir.join(problem)).unwrap();
+        let stats = plan(&task, &config(SearchMode::Anytime)).unwrap().stats().clone();
+        assert!(anytime <= greedy, "{name}: anytime {anytime} > greedy {greedy}");
+        assert_eq!(stats.plan_costs.first(), Some(&greedy), "{name}: the first plan is the greedy one: {stats:?}");
+        assert_eq!(stats.plan_costs.last(), Some(&anytime), "{name}: {stats:?}");
+        assert!(stats.plan_costs.windows(2).all(|w| w[1] < w[0]), "{name}: each plan cheaper: {stats:?}");
+        assert!(stats.proved_best, "{name}: these small tasks are searched out: {stats:?}");
+        assert_eq!(anytime, optimum, "{name}: proved best, so optimal");
+        improved += usize::from(anytime < greedy);
+    }
+    // The greedy plans of gripper, blocks, driverlog and movie are longer than
+    // the optimum: the restarts must have done something.
+    assert!(improved >= 4, "anytime improved {improved} of 6 greedy plans");
+}
+
+#[test]
+fn an_anytime_search_stopped_by_a_limit_returns_its_best_plan() {
+    let dir = bench_dir().join("gripper");
+    let task = PddlTask::from_files(&dir.join("domain.pddl"), &dir.join("prob02.pddl")).unwrap();
+    // The greedy search alone stores this many states; the restarts need more.
+    let greedy = plan(&task, &config(SearchMode::Satisficing)).unwrap();
+    let stored = greedy.stats().generated;
+    let limited = SearchConfig { node_limit: Some(stored), ..config(SearchMode::Anytime) };
+    match plan(&task, &limited).unwrap() {
+        PlanOutcome::Solved { plan: found, cost, stats } => {
+            assert!(!stats.proved_best, "{stats:?}");
+            assert_eq!(validate(&task, &found.steps).unwrap(), cost);
+            assert_eq!(stats.plan_costs.last(), Some(&cost), "{stats:?}");
+        }
+        other => panic!("expected the best plan so far, got {other:?}"),
+    }
+    // Control: the same limit on plain A* is a failure, not a plan.
+    let optimal = SearchConfig { node_limit: Some(stored), ..config(SearchMode::Optimal) };
+    assert!(matches!(plan(&task, &optimal).unwrap(), PlanOutcome::LimitReached { .. }));
+}

@@ -35,9 +35,14 @@ pub struct PlanArgs {
     pub domain: PathBuf,
     /// PDDL problem file (with --pks: a PKS task file).
     pub problem: PathBuf,
-    /// Cost-optimal search (A* with h^max) instead of greedy best-first with FF.
+    /// Cost-optimal search (A* with LM-cut; h^max on tasks of at most 128
+    /// operators) instead of greedy best-first with FF.
     #[arg(long)]
     pub optimal: bool,
+    /// After the first (greedy) plan, improve it with weighted A* restarts
+    /// (w = 5, 3, 2, 1) until the time limit, and print the best plan found.
+    #[arg(long, conflicts_with = "optimal")]
+    pub anytime: bool,
     /// Read a PKS domain and task file (format in `spoac_planner::pks`) instead of PDDL.
     #[arg(long)]
     pub pks: bool,
@@ -61,7 +66,11 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
         anyhow::bail!("--time-limit must be a positive number of seconds");
     }
     let config = SearchConfig {
-        mode: if args.optimal { SearchMode::Optimal } else { SearchMode::Satisficing },
+        mode: match (args.optimal, args.anytime) {
+            (true, _) => SearchMode::Optimal,
+            (false, true) => SearchMode::Anytime,
+            (false, false) => SearchMode::Satisficing,
+        },
         time_limit: Some(Duration::from_secs_f64(args.time_limit)),
         node_limit: args.node_limit,
         memory_limit_bytes: Some(args.memory_limit_mb.saturating_mul(1 << 20)),
@@ -145,6 +154,11 @@ fn report(
                 plan.total_steps()
             ));
             line(&format!("; cost = {cost}"));
+            if !stats.plan_costs.is_empty() {
+                let costs: Vec<String> = stats.plan_costs.iter().map(ToString::to_string).collect();
+                let last = if stats.proved_best { "the last proved optimal" } else { "stopped by the limits" };
+                line(&format!("; anytime: plans of cost {} ({last})", costs.join(", ")));
+            }
             line(&stats_lines(stats, started));
             match validation {
                 Some(Ok(msg)) => {

@@ -12,6 +12,7 @@ fn mode_name(mode: spoac_planner::SearchMode) -> &'static str {
     match mode {
         spoac_planner::SearchMode::Optimal => "optimal",
         spoac_planner::SearchMode::Satisficing => "satisficing",
+        spoac_planner::SearchMode::Anytime => "anytime",
     }
 }
 

@@ -3,6 +3,8 @@
 //! * Optimal: A* with LM-cut (h^max on tiny tasks), reopening on cheaper paths.
 //! * Satisficing: lazy greedy best-first search with the FF heuristic and
 //!   preferred operators in a boosted alternation queue (as in LAMA/Fast Downward).
+//! * Anytime: the satisficing plan, then weighted A* restarts with FF
+//!   (w = 5, 3, 2, 1) bounded by the best plan's cost, while time remains.
 //! * Tasks with sensing (`add(Kw, p)`: two outcomes; `add(Kv, f)`: one per
 //!   value of `f`'s domain; initial `Kw` facts: branched on before the first
 //!   step): AND-OR iterative-deepening search, giving a branching plan whose
@@ -25,9 +27,10 @@
 //! Layout: `successor` (bitset states, operator application, successor
 //! generation), `registry` (the hash set of visited states), `relaxed`
 //! (h^max and FF), `lmcut` (LM-cut), and one module per search:
-//! `astar`, `gbfs`, `andor`.
+//! `astar`, `gbfs`, `anytime`, `andor`.
 
 mod andor;
+mod anytime;
 mod astar;
 mod gbfs;
 mod lmcut;
@@ -49,6 +52,10 @@ pub enum SearchMode {
     Optimal,
     /// Greedy best-first with FF and preferred operators: fast, not optimal.
     Satisficing,
+    /// Satisficing, then weighted A* restarts (w = 5, 3, 2, 1) that keep the
+    /// best plan while the limits allow (LAMA's anytime phase): a limit ends it
+    /// with the best plan so far, not with a failure.
+    Anytime,
 }
 
 /// Search bounds and mode.
@@ -122,6 +129,12 @@ pub struct SearchStats {
     pub search_time: Duration,
     /// Approximate peak memory of the search, in bytes.
     pub memory_bytes: u64,
+    /// Anytime search: the cost of each plan found, in order (the last is the
+    /// plan returned).
+    pub plan_costs: Vec<i64>,
+    /// Anytime search: a restart found nothing cheaper than the plan returned,
+    /// which is therefore optimal.
+    pub proved_best: bool,
 }
 
 /// A plan over ground operator indices.
@@ -206,6 +219,7 @@ pub(crate) fn search(gt: &GroundTask, config: &SearchConfig, started: Instant, s
         match config.mode {
             SearchMode::Optimal => astar::astar(gt, &mut budget, stats),
             SearchMode::Satisficing => gbfs::lazy_gbfs(gt, &mut budget, stats),
+            SearchMode::Anytime => anytime::anytime(gt, &mut budget, stats),
         }
     };
     stats.search_time = t0.elapsed();

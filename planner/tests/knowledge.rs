@@ -436,3 +436,38 @@ fn a_value_nobody_asks_about_gives_no_branch() {
     assert!(plan.is_linear(), "{plan}");
     pks::replay(&d, &t.state, &t.goal, &plan).expect("valid without a branch");
 }
+
+/// A domain that has a sensing action plans a task that never needs it as a
+/// linear task: when every effect on the sensed fact keeps it known (closing
+/// the door adds `K(!objOpen)` instead of deleting `K(objOpen)`) and it is
+/// known at the start, the search is the linear one, step for step.
+#[test]
+fn a_sensing_action_for_a_fact_that_is_never_unknown_leaves_the_search_linear() {
+    let fixtures = format!("{}/fixtures/armar3", env!("CARGO_MANIFEST_DIR"));
+    let thesis = std::fs::read_to_string(format!("{fixtures}/domain.pks")).unwrap();
+    let forgets = "    del(Kf, objOpen(?l)),\n    del(Kf, objPartialOpen(?l))";
+    assert_eq!(thesis.matches(forgets).count(), 1, "close's effects in domain.pks");
+    let keeps = thesis.replace(forgets, "    add(Kf, !objOpen(?l)),\n    add(Kf, !objPartialOpen(?l))");
+    let check_door = "\naction check-door(?l)\npre:\n    K(isLocation(?l)) & K(?l = Fridge) & K(robotLocation = ?l) & !Kw(objOpen(?l))\n\
+                      eff:\n    add(Kw, objOpen(?l))\n";
+    let task = parse_task(&std::fs::read_to_string(format!("{fixtures}/task-combined.pks")).unwrap()).unwrap();
+    let plan = |domain: &str| {
+        let d = parse_domain(domain).unwrap();
+        let outcome = pks::plan(&d, &task.state, &task.goal, &SearchConfig::default()).unwrap();
+        pks::replay(&d, &task.state, &task.goal, outcome.plan().unwrap()).expect("valid");
+        outcome
+    };
+    let linear = plan(&keeps);
+    let with_sensing = plan(&(keeps.clone() + check_door));
+    let (a, b) = (linear.plan().unwrap(), with_sensing.plan().unwrap());
+    assert!(b.is_linear() && b.steps.len() == 14, "{b}");
+    assert_eq!(a, b);
+    let stats = |o: &PlanOutcome| (o.stats().expanded, o.stats().evaluated);
+    assert_eq!(stats(&with_sensing), stats(&linear), "the same A* search, not an AND-OR one");
+    // Control: where closing forgets the door (the thesis's del(Kf, …)), the
+    // door may be unknown after it, so the sensing action counts: the plan is
+    // as long, but an AND-OR search found it.
+    let forgetting = plan(&(thesis.clone() + check_door));
+    assert_eq!(forgetting.plan().unwrap().steps.len(), 14);
+    assert_ne!(stats(&forgetting), stats(&plan(&thesis)), "AND-OR search where the door can be unknown");
+}

@@ -153,8 +153,9 @@ pub(crate) fn ground_until(task: &Task, deadline: Option<std::time::Instant>) ->
     let words = atoms.len().div_ceil(64).max(1);
     let final_ctx = Ctx { reached: Some(&reached), ..ctx };
 
-    let (ops, rules) = final_ctx.instantiate(inst_order, &atom_index)?;
+    let (mut ops, rules) = final_ctx.instantiate(inst_order, &atom_index)?;
     let init = initial_state(task, &atom_index, words);
+    drop_sensing_of_known_facts(&mut ops, &rules, &init);
     let mut gt = GroundTask {
         atoms,
         atom_index,
@@ -174,6 +175,43 @@ pub(crate) fn ground_until(task: &Task, deadline: Option<std::time::Instant>) ->
     gt.init_senses = initial_senses(&gt, &known_whether);
     gt.has_sensing |= !gt.init_senses.is_empty();
     Ok(gt)
+}
+
+/// Sensing a fact that no reachable state leaves unknown tells nothing: it is
+/// known (true or false) at the start, and every effect that deletes one side
+/// (`K(p)` or `K(!p)`) adds the other, as `add(Kf, p)` and `add(Kf, !p)` do and
+/// `del(Kf, p)` does not. Such facts are taken out of the operators' sensed
+/// facts, so that a domain with a sensing action plans a task in which it never
+/// needs it with the linear searches (A*, GBFS) instead of AND-OR search. A fact
+/// with no negative twin (`K(!p)` appears nowhere) can always be unknown.
+fn drop_sensing_of_known_facts(ops: &mut [GOp], rules: &[CondEff], init: &[u64]) {
+    let holds = |a: u32| init[a as usize / 64] >> (a % 64) & 1 == 1;
+    let sensed: Vec<(u32, u32)> = ops.iter().flat_map(|o| o.sense.iter().filter_map(|&(p, n)| Some((p, n?)))).collect();
+    if sensed.is_empty() {
+        return;
+    }
+    // Whether an effect (its adds and deletes) can leave the pair (p, n) unknown.
+    let forgets = |add: &[u32], del: &[u32], p: u32, n: u32| {
+        (del.contains(&p) && !add.contains(&n)) || (del.contains(&n) && !add.contains(&p))
+    };
+    let always_known = |&(p, n): &(u32, u32)| {
+        (holds(p) || holds(n))
+            && ops.iter().all(|o| {
+                !forgets(&o.add, &o.del, p, n)
+                    && o.cond.iter().all(|c| {
+                        let add: Vec<u32> = o.add.iter().chain(&c.add).copied().collect();
+                        !forgets(&add, &c.del, p, n)
+                    })
+            })
+            && rules.iter().all(|r| !forgets(&r.add, &r.del, p, n))
+    };
+    let known: Vec<(u32, u32)> = sensed.iter().filter(|pair| always_known(pair)).copied().collect();
+    if known.is_empty() {
+        return;
+    }
+    for op in ops {
+        op.sense.retain(|&(p, n)| !n.is_some_and(|n| known.contains(&(p, n))));
+    }
 }
 
 /// The values each sensed function can take, from the task's constants: every

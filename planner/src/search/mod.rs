@@ -10,7 +10,9 @@
 //!   step): AND-OR iterative-deepening search, giving a branching plan whose
 //!   longest branch is as short as possible and each of whose branches is
 //!   then re-planned as short as possible from its own outcome (in either
-//!   mode). Outcomes that take the same plan are no branch.
+//!   mode). Outcomes that take the same plan are no branch. A fact no
+//!   reachable state leaves unknown is not sensed (grounding drops it), so a
+//!   domain with a sensing action searches linearly where it is never needed.
 //!
 //! Step penalties ([`crate::pks::plan_with_penalties`]) only change operator
 //! costs (`STEP_COST + penalty`, flagged by `GroundTask::penalised`): A* then

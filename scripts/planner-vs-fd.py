@@ -50,10 +50,12 @@ def fd_script():
     return Path(up_fast_downward.__file__).parent / "downward" / "fast-downward.py"
 
 
-def run_ours(binary, domain, problem, limit, optimal):
+def run_ours(binary, domain, problem, limit, optimal, anytime=False):
     cmd = [str(binary), "plan", str(domain), str(problem), "--time-limit", str(limit)]
     if optimal:
         cmd.append("--optimal")
+    if anytime:
+        cmd.append("--anytime")
     t0 = time.monotonic()
     try:
         p = subprocess.run(cmd, capture_output=True, text=True, timeout=limit + 10)
@@ -128,6 +130,8 @@ def main():
     ap.add_argument("--domains", default="", help="comma-separated subset of domain folders")
     ap.add_argument("--jobs", type=int, default=1, help="instances run in parallel (timing gets noisier)")
     ap.add_argument("--optimal-subset", type=int, default=3, help="smallest N instances per domain for the optimal comparison (0: skip)")
+    ap.add_argument("--anytime", action="store_true",
+                    help="also run ours with --anytime (same time limit) and compare its plan lengths with lama-first's")
     ap.add_argument("--no-validate", action="store_true")
     ap.add_argument("--skip-build", action="store_true")
     args = ap.parse_args()
@@ -155,11 +159,15 @@ def main():
         r = {"domain": d.name, "problem": p.name}
         r["ours"] = run_ours(binary, dom, p, args.time_limit, False)
         r["lama"] = run_fd(dom, p, args.time_limit, "lama-first")
+        if args.anytime:
+            r["ours_any"] = run_ours(binary, dom, p, args.time_limit, False, anytime=True)
         if do_opt:
             r["ours_opt"] = run_ours(binary, dom, p, args.time_limit, True)
             r["lmcut"] = run_fd(dom, p, args.time_limit, "astar(lmcut())")
         if not args.no_validate and r["ours"]["status"] == "solved":
             r["valid"] = validate_up(dom, p, r["ours"]["plan"])
+        if not args.no_validate and r.get("ours_any", {}).get("status") == "solved":
+            r["valid_any"] = validate_up(dom, p, r["ours_any"]["plan"])
         if not args.no_validate and r.get("ours_opt", {}).get("status") == "solved":
             r["valid_opt"] = validate_up(dom, p, r["ours_opt"]["plan"])
         return r
@@ -173,6 +181,9 @@ def main():
                 f"len {len(o.get('plan', [])) if o['status'] == 'solved' else '-':>4} | lama {l['status']:<10} {l['time']:6.2f}s "
                 f"len {len(l.get('plan', [])) if l['status'] == 'solved' else '-':>4}"
             )
+            if "ours_any" in r:
+                a = r["ours_any"]
+                line += f" | anytime {a['status']:<10} len {len(a.get('plan', [])) if a['status'] == 'solved' else '-':>4}"
             if "ours_opt" in r:
                 oo, lm = r["ours_opt"], r["lmcut"]
                 line += f" | opt {oo['status']:<10} {oo['time']:6.2f}s c {oo.get('cost')} | lmcut {lm['status']:<10} {lm['time']:6.2f}s c {lm.get('cost')}"
@@ -180,6 +191,8 @@ def main():
                 line += f" | {r['valid']}"
             if "valid_opt" in r:
                 line += f" / {r['valid_opt']}"
+            if "valid_any" in r:
+                line += f" / anytime {r['valid_any']}"
             print(line, flush=True)
             results.append(r)
 
@@ -202,7 +215,13 @@ def main():
         tot = [tot[0] + len(rs), tot[1] + co, tot[2] + cl]
         print(f"{d:<26} {len(rs):>3} {co:>5} {cl:>5} {median(lr):>9.2f} {median(tr):>10.2f}")
     print(f"{'TOTAL':<26} {tot[0]:>3} {tot[1]:>5} {tot[2]:>5} {median(all_l):>9.2f} {median(all_t):>10.2f}")
-    invalid = [r for r in results if r.get("valid", "").startswith("INVALID") or r.get("valid_opt", "").startswith("INVALID")]
+    anytime = [r for r in results if "ours_any" in r]
+    if anytime:
+        both = [r for r in anytime if r["ours_any"]["status"] == "solved" and r["lama"]["status"] == "solved"]
+        lr = [len(r["ours_any"]["plan"]) / max(len(r["lama"]["plan"]), 1) for r in both if r["lama"]["plan"]]
+        co = sum(answered(r["ours_any"]) for r in anytime)
+        print(f"anytime: {len(anytime)} instances, ours --anytime answered {co}, median plan-length ratio ours --anytime / lama-first {median(lr):.2f} over {len(lr)} both solved")
+    invalid = [r for r in results if any(r.get(k, "").startswith("INVALID") for k in ("valid", "valid_opt", "valid_any"))]
     checked = [r for r in results if r.get("valid") == "valid" or r.get("valid_opt") == "valid"]
     na = [r for r in results if r.get("valid", "").startswith("n/a")]
     print(f"validation (unified-planning): {len(checked)} valid, {len(invalid)} invalid, {len(na)} not checkable")
@@ -215,7 +234,7 @@ def main():
         tr = [r["ours_opt"]["time"] / max(r["lmcut"]["time"], 1e-3) for r in both]
         print(f"optimal: {len(opt)} instances, ours {co}, astar(lmcut) {cl}, equal cost on {same}/{len(both)} both solved, median time ratio {median(tr):.2f}")
     for r in invalid:
-        print(f"INVALID: {r['domain']}/{r['problem']}: {r.get('valid')} {r.get('valid_opt', '')}")
+        print(f"INVALID: {r['domain']}/{r['problem']}: {r.get('valid')} {r.get('valid_opt', '')} {r.get('valid_any', '')}")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
 //! Runs the planner on every instance under a benchmark folder and prints one
-//! line per instance: `cargo run --release -p spoac-planner --example ipc_sweep -- [DIR] [SECONDS] [opt]`.
+//! line per instance: `cargo run --release -p spoac-planner --example ipc_sweep -- [DIR] [SECONDS] [opt|anytime]`.
 //! `DIR` defaults to `$SPOAC_BENCHMARKS`, else `shared/benchmarks/pddl` beside the repository.
 
 use spoac_planner::pddl::{PddlTask, plan, validate};
@@ -16,8 +16,11 @@ fn main() {
             .unwrap_or_else(|_| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/pddl")),
     };
     let secs: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10.0);
-    let mode =
-        if args.get(3).map(String::as_str) == Some("opt") { SearchMode::Optimal } else { SearchMode::Satisficing };
+    let mode = match args.get(3).map(String::as_str) {
+        Some("opt") => SearchMode::Optimal,
+        Some("anytime") => SearchMode::Anytime,
+        _ => SearchMode::Satisficing,
+    };
     let mut dirs: Vec<PathBuf> =
         std::fs::read_dir(&root).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
     dirs.sort();

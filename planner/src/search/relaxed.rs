@@ -22,10 +22,45 @@ struct RAct {
     op: u32,
 }
 
+/// Lists of atom or action indices, one per index, in one flat array (each
+/// list is `items[start[i]..start[i + 1]]`): the heuristic's inner loops walk
+/// them without a pointer per list.
+struct Lists {
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Lists {
+    fn new<'a>(lists: impl IntoIterator<Item = &'a [u32]>) -> Self {
+        let mut start = vec![0];
+        let mut items = Vec::new();
+        for list in lists {
+            items.extend_from_slice(list);
+            start.push(items.len() as u32);
+        }
+        Lists { start, items }
+    }
+
+    #[inline]
+    fn range(&self, i: usize) -> std::ops::Range<usize> {
+        self.start[i] as usize..self.start[i + 1] as usize
+    }
+
+    #[inline]
+    fn get(&self, i: usize) -> &[u32] {
+        &self.items[self.range(i)]
+    }
+}
+
 /// Delete-relaxation heuristics (h^max, FF with preferred operators).
 pub(crate) struct Relaxed {
-    acts: Vec<RAct>,
-    pre_of: Vec<Vec<u32>>,
+    /// Each relaxed action's preconditions, add effects, cost and operator.
+    act_pre: Lists,
+    act_add: Lists,
+    act_cost: Vec<i64>,
+    act_op: Vec<u32>,
+    /// The relaxed actions each atom is a precondition of.
+    pre_of: Lists,
     no_pre: Vec<u32>,
     goal: Vec<u32>,
     atom_cost: Vec<i64>,
@@ -86,7 +121,7 @@ impl Relaxed {
             }
         }
         let n = gt.atoms.len();
-        let mut pre_of = vec![Vec::new(); n];
+        let mut pre_of: Vec<Vec<u32>> = vec![Vec::new(); n];
         let mut no_pre = Vec::new();
         for (i, a) in acts.iter().enumerate() {
             if a.pre.is_empty() {
@@ -111,8 +146,11 @@ impl Relaxed {
             use_buckets,
             init_unsat,
             is_goal,
-            acts,
-            pre_of,
+            act_pre: Lists::new(acts.iter().map(|a| a.pre.as_slice())),
+            act_add: Lists::new(acts.iter().map(|a| a.add.as_slice())),
+            act_cost: acts.iter().map(|a| a.cost).collect(),
+            act_op: acts.iter().map(|a| a.op).collect(),
+            pre_of: Lists::new(pre_of.iter().map(Vec::as_slice)),
             no_pre,
             goal,
             atom_cost: vec![INF; n],
@@ -184,8 +222,8 @@ impl Relaxed {
                     break;
                 }
             }
-            for k in 0..self.pre_of[atom as usize].len() {
-                let ai = self.pre_of[atom as usize][k] as usize;
+            for k in self.pre_of.range(atom as usize) {
+                let ai = self.pre_of.items[k] as usize;
                 self.unsat[ai] -= 1;
                 // h^add can grow exponentially with the depth: capped so that
                 // sums of many large costs never overflow (nor reach INF).
@@ -225,15 +263,16 @@ impl Relaxed {
                 continue;
             }
             self.act_marked[sup as usize] = true;
-            let act = &self.acts[sup as usize];
-            total += act.cost;
+            let pre = self.act_pre.get(sup as usize);
+            total += self.act_cost[sup as usize];
+            let op = self.act_op[sup as usize];
             if let Some(p) = preferred.as_deref_mut()
-                && act.op != u32::MAX
-                && act.pre.iter().all(|&q| self.atom_cost[q as usize] == 0)
+                && op != u32::MAX
+                && pre.iter().all(|&q| self.atom_cost[q as usize] == 0)
             {
-                p.push(act.op);
+                p.push(op);
             }
-            stack.extend_from_slice(&act.pre);
+            stack.extend_from_slice(pre);
         }
         Some(total)
     }
@@ -252,9 +291,9 @@ impl Relaxed {
     }
 
     fn fire(&mut self, ai: u32, base: i64) {
-        let cand = base + self.acts[ai as usize].cost;
-        for k in 0..self.acts[ai as usize].add.len() {
-            let a = self.acts[ai as usize].add[k];
+        let cand = base + self.act_cost[ai as usize];
+        for k in self.act_add.range(ai as usize) {
+            let a = self.act_add.items[k];
             if cand < self.atom_cost[a as usize] {
                 self.atom_cost[a as usize] = cand;
                 self.supporter[a as usize] = ai;

@@ -56,14 +56,20 @@ fn local_closed_world_turns_unknown_into_false() {
     assert!(holds(&s, "K(!inFridge(orangeJuice)) & K(inFridge(milk)) & Kw(inFridge(orangeJuice))"));
 }
 
-#[test]
-fn sensing_gives_a_branching_plan_that_validates_on_both_branches() {
-    let d = parse_domain(
+/// A cup that may be full: `look` senses it, `fill` fills a cup known empty,
+/// `drink` needs it full.
+fn look_drink_fill() -> Domain {
+    parse_domain(
         "action look(?c)\npre: K(isCup(?c)) & !Kw(full(?c))\neff: add(Kw, full(?c))\n\
          action drink(?c)\npre: K(full(?c))\neff: add(Kf, satisfied)\n\
          action fill(?c)\npre: K(isCup(?c)) & K(!full(?c))\neff: add(Kf, full(?c))\n",
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn sensing_gives_a_branching_plan_that_validates_on_both_branches() {
+    let d = look_drink_fill();
     let t = parse_task("init: K(isCup(c1))\ngoal: K(satisfied)").unwrap();
     for mode in [SearchMode::Optimal, SearchMode::Satisficing] {
         let outcome = pks::plan(&d, &t.state, &t.goal, &SearchConfig { mode, ..Default::default() }).unwrap();
@@ -343,12 +349,7 @@ fn a_fact_known_whether_that_the_plan_does_not_depend_on_gives_no_branch() {
 #[test]
 fn a_plan_may_branch_only_on_a_fact_just_sensed_or_known_whether() {
     use spoac_planner::{Plan, PlanBranch, SensedFact, ValidationError};
-    let d = parse_domain(
-        "action look(?c)\npre: K(isCup(?c)) & !Kw(full(?c))\neff: add(Kw, full(?c))\n\
-         action drink(?c)\npre: K(full(?c))\neff: add(Kf, satisfied)\n\
-         action fill(?c)\npre: K(isCup(?c)) & K(!full(?c))\neff: add(Kf, full(?c))\n",
-    )
-    .unwrap();
+    let d = look_drink_fill();
     let branch = |steps: Vec<PlanStep>| Plan {
         steps,
         branch: Some(Box::new(PlanBranch {

@@ -185,7 +185,7 @@ pub(crate) fn ground_until(task: &Task, deadline: Option<std::time::Instant>) ->
 /// needs it with the linear searches (A*, GBFS) instead of AND-OR search. A fact
 /// with no negative twin (`K(!p)` appears nowhere) can always be unknown.
 fn drop_sensing_of_known_facts(ops: &mut [GOp], rules: &[CondEff], init: &[u64]) {
-    let holds = |a: u32| init[a as usize / 64] >> (a % 64) & 1 == 1;
+    let holds = |a: u32| holds(init, a);
     let sensed: Vec<(u32, u32)> = ops.iter().flat_map(|o| o.sense.iter().filter_map(|&(p, n)| Some((p, n?)))).collect();
     if sensed.is_empty() {
         return;
@@ -291,6 +291,11 @@ pub(crate) fn value_domains(task: &Task) -> Result<HashMap<PredId, Vec<ObjId>>, 
     Ok(domains)
 }
 
+/// Whether atom `a` is set in the bitset state `s`.
+fn holds(s: &[u64], a: u32) -> bool {
+    s[a as usize / 64] >> (a % 64) & 1 == 1
+}
+
 /// At most this many initial `Kw` facts are branched on (the first, in atom
 /// order); the plan treats any others as unknown, which is sound but may find
 /// no plan where one exists.
@@ -327,7 +332,7 @@ fn initial_senses(gt: &GroundTask, known_whether: &[(GAtom, Option<GAtom>)]) -> 
     for &a in pres.chain(conds.flat_map(|c| c.pos.iter().chain(&c.neg))).chain(&gt.goal_pos).chain(&gt.goal_neg) {
         asked[a as usize] = true;
     }
-    let holds = |a: u32| gt.init[a as usize / 64] >> (a % 64) & 1 == 1;
+    let holds = |a: u32| holds(&gt.init, a);
     let mut senses: Vec<(u32, Option<u32>)> = known_whether
         .iter()
         .filter_map(|(p, n)| {
@@ -399,9 +404,7 @@ fn initial_state(task: &Task, atom_index: &HashMap<GAtom, u32>, words: usize) ->
     }
     // Exclusive-set closure on the initial state.
     for group in &task.exclusive {
-        if let Some((p, _)) =
-            group.iter().find(|(p, _)| atom_index.get(p).is_some_and(|&i| init[i as usize / 64] >> (i % 64) & 1 == 1))
-        {
+        if let Some((p, _)) = group.iter().find(|(p, _)| atom_index.get(p).is_some_and(|&i| holds(&init, i))) {
             for (q, n) in group {
                 if q != p {
                     if let Some(&i) = atom_index.get(q) {

@@ -810,6 +810,13 @@ impl PlannerCore {
         self.last_failure = None;
         self.transient_retries = 0;
         let (Some(goal), Some(observed)) = (self.goal.clone(), self.observed.clone()) else { return };
+        if self.next_step == self.plan.len()
+            && let Some(branch) = self.branch.take()
+        {
+            // The sensing step ended: the branch taken is judged from here on.
+            self.follow_branch(*branch, &observed, &goal);
+            return;
+        }
         let Some(predicted) = self.predicted.get(self.next_step) else {
             self.replan("no predicted state for the step");
             return;
@@ -824,11 +831,7 @@ impl PlannerCore {
             symbols: &names,
         };
         let verdict = judge(self.policy, &comparison);
-        if self.next_step == self.plan.len()
-            && let Some(branch) = self.branch.take()
-        {
-            self.follow_branch(*branch, &observed, &goal);
-        } else if verdict.matched && self.next_step < self.plan.len() {
+        if verdict.matched && self.next_step < self.plan.len() {
             self.send_next();
         } else if verdict.matched {
             self.replan(&format!("plan exhausted but the goal does not hold ({})", verdict.cause()));

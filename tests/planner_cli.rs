@@ -110,16 +110,16 @@ fn a_contingent_plan_is_counted_per_branch() {
 
 #[test]
 fn anytime_prints_the_improved_plan_and_its_costs_and_refuses_optimal() {
-    let dir = format!("{}/gripper", bench());
-    let (domain, problem) = (format!("{dir}/domain.pddl"), format!("{dir}/prob02.pddl"));
+    let dir = format!("{}/driverlog", bench());
+    let (domain, problem) = (format!("{dir}/domain.pddl"), format!("{dir}/p02.pddl"));
     let (code, out, err) = spoac(&[&domain, &problem, "--anytime", "--validate"]);
     assert_eq!(code, 0, "{out}{err}");
-    assert!(out.contains("; anytime: plans of cost 21, 19, 17 (the last proved optimal)"), "{out}");
-    assert!(out.contains("; cost = 17") && out.contains("; validation: valid, cost 17"), "{out}");
-    assert_eq!(out.lines().filter(|l| l.starts_with('(')).count(), 17, "{out}");
+    assert!(out.contains("; anytime: plans of cost 24, 21, 20, 19 (the last proved optimal)"), "{out}");
+    assert!(out.contains("; cost = 19") && out.contains("; validation: valid, cost 19"), "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with('(')).count(), 19, "{out}");
     // Control: without --anytime the greedy plan stands, and says nothing of restarts.
     let (_, greedy, _) = spoac(&[&domain, &problem]);
-    assert!(greedy.contains("; cost = 21") && !greedy.contains("anytime"), "{greedy}");
+    assert!(greedy.contains("; cost = 24") && !greedy.contains("anytime"), "{greedy}");
     // An optimal search has nothing to improve: both together are bad input, named.
     let (code, out, err) = spoac(&[&domain, &problem, "--anytime", "--optimal"]);
     assert_eq!(code, 2, "{out}{err}");

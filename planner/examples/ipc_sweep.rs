@@ -56,13 +56,14 @@ fn main() {
                     let v = validate(&task, &plan.steps);
                     solved += 1;
                     println!(
-                        "{name} solved len={} cost={cost} time={:.3} ground={:.3} atoms={} ops={} exp={} valid={}",
+                        "{name} solved len={} cost={cost} time={:.3} ground={:.3} atoms={} ops={} exp={} landmarks={} valid={}",
                         plan.steps.len(),
                         t0.elapsed().as_secs_f64(),
                         stats.grounding_time.as_secs_f64(),
                         stats.atoms,
                         stats.operators,
                         stats.expanded,
+                        stats.landmarks,
                         match v {
                             Ok(c) => format!("ok({c})"),
                             Err(e) => format!("INVALID {e}"),
@@ -73,11 +74,12 @@ fn main() {
                     println!("{name} unsolvable time={:.3} exp={}", t0.elapsed().as_secs_f64(), stats.expanded)
                 }
                 Ok(PlanOutcome::LimitReached { limit, stats }) => println!(
-                    "{name} limit={limit} time={:.3} ground={:.3} ops={} exp={}",
+                    "{name} limit={limit} time={:.3} ground={:.3} ops={} exp={} landmarks={}",
                     t0.elapsed().as_secs_f64(),
                     stats.grounding_time.as_secs_f64(),
                     stats.operators,
-                    stats.expanded
+                    stats.expanded,
+                    stats.landmarks
                 ),
                 Ok(_) => println!("{name} ?"),
                 Err(e) => println!("{name} GROUND-ERROR {e}"),

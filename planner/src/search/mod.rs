@@ -1,8 +1,9 @@
 //! Forward heuristic search over grounded knowledge states.
 //!
 //! * Optimal: A* with LM-cut (h^max on tiny tasks), reopening on cheaper paths.
-//! * Satisficing: lazy greedy best-first search with the FF heuristic and
-//!   preferred operators in a boosted alternation queue (as in LAMA/Fast Downward).
+//! * Satisficing: lazy greedy best-first search with FF (and its preferred
+//!   operators) and the landmark-count heuristic in boosted alternating open
+//!   lists, as in LAMA's first iteration, plus a type-based exploration list.
 //! * Anytime: the satisficing plan, then weighted A* restarts with FF
 //!   (w = 5, 3, 2, 1) bounded by the best plan's cost, while time remains.
 //! * Tasks with sensing (`add(Kw, p)`: two outcomes; `add(Kv, f)`: one per
@@ -28,13 +29,15 @@
 //!
 //! Layout: `successor` (bitset states, operator application, successor
 //! generation), `registry` (the hash set of visited states), `relaxed`
-//! (h^max and FF), `lmcut` (LM-cut), and one module per search:
+//! (h^max and FF), `landmarks` (the landmark graph and landmark count),
+//! `lmcut` (LM-cut), and one module per search:
 //! `astar`, `gbfs`, `anytime`, `andor`.
 
 mod andor;
 mod anytime;
 mod astar;
 mod gbfs;
+mod landmarks;
 mod lmcut;
 mod registry;
 mod relaxed;
@@ -125,6 +128,8 @@ pub struct SearchStats {
     pub generated: u64,
     /// Heuristic evaluations.
     pub evaluated: u64,
+    /// Satisficing search: landmarks found (0 when none were looked for).
+    pub landmarks: usize,
     /// Time spent grounding.
     pub grounding_time: Duration,
     /// Time spent searching.

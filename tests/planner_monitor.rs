@@ -568,25 +568,19 @@ fn a_goal_seen_too_long_ago_is_looked_at_again_before_it_is_reported() {
     assert!(started(&mut core).is_empty());
 }
 
-/// The shipped kitchen with a sensing OAC: `check-door(l)` finds out whether
-/// the fridge door is open (`add(Kw, objOpen(?l))`), and opening needs the
-/// door known shut (the shipped `!K(objOpen(?l))` lets an unknown door be
-/// opened, so looking would never pay).
+/// The shipped kitchen with the library's sensing OAC: `check-door(l)` finds
+/// out whether the fridge door is open (`add(Kw, objOpen(?l))`), and opening
+/// needs the door known shut (the shipped `!K(objOpen(?l))` lets an unknown
+/// door be opened, so looking would never pay).
 fn door_sensing_core() -> PlannerCore {
-    use spoac_ipc_schema::docs::ActionDefinition;
     let library = Library::load(default_library_dir()).unwrap().into_clean().unwrap();
     let scenario = library.scenario("make-drink").unwrap().clone();
     let mut actions = library.scenario_actions("make-drink").unwrap();
     let open = actions.iter_mut().find(|a| a.name == "open-partial").unwrap();
     assert_eq!(open.precondition.matches("!K(objOpen(?l))").count(), 1, "{}", open.precondition);
     open.precondition = open.precondition.replace("!K(objOpen(?l))", "K(!objOpen(?l))");
-    actions.push(ActionDefinition {
-        name: "check-door".into(),
-        params: vec!["l".into()],
-        precondition: "K(isLocation(?l)) & K(?l = Fridge) & K(robotLocation = ?l) & !Kw(objOpen(?l))".into(),
-        effect: "add(Kw, objOpen(?l))".into(),
-        plannable: true,
-    });
+    assert!(actions.iter().all(|a| a.name != "check-door"), "make-drink itself does not sense the door (yet)");
+    actions.push(library.action("check-door").unwrap().clone());
     PlannerCore::new(scenario, actions, Policy::PrecondsTrue, SearchConfig::default()).unwrap()
 }
 

@@ -226,7 +226,7 @@ pub const SUPER_OAC_ACTION: &str = "SuperOAC";
 
 /// Every action the executive's skills implement; an OAC's `action` and every
 /// `match` rule's `action` must be one of these.
-pub const ACTIONS: [&str; 11] = [
+pub const ACTIONS: [&str; 12] = [
     "GoTo",
     "Grasp",
     "BoxGrasp",
@@ -237,13 +237,21 @@ pub const ACTIONS: [&str; 11] = [
     "HandOverObject",
     "ReceiveObject",
     "LookAround",
+    "CheckDoor",
     SUPER_OAC_ACTION,
 ];
 
-/// Every perception handler a scenario may chain, in thesis order. `PlannerExport`
-/// is the thesis's `PlanNetworkPerceptionHandler`.
-pub const HANDLERS: [&str; 5] =
-    ["SelfPerceptor", "LocationPerceptor", "IVTPerceptor", "RelativePositionPerceptor", "PlannerExport"];
+/// Every perception handler a scenario may chain: the thesis's, in its order,
+/// then `DoorPerceptor` (a door's state from the camera, for the sensing OAC
+/// `check-door`). `PlannerExport` is the thesis's `PlanNetworkPerceptionHandler`.
+pub const HANDLERS: [&str; 6] = [
+    "SelfPerceptor",
+    "LocationPerceptor",
+    "IVTPerceptor",
+    "RelativePositionPerceptor",
+    "PlannerExport",
+    "DoorPerceptor",
+];
 
 /// The thesis's name of the export handler (section 5.3), accepted as an alias of `PlannerExport`.
 pub const PLAN_NETWORK_ALIAS: &str = "PlanNetworkPerceptionHandler";

@@ -263,6 +263,82 @@ pub fn handle_position(angle: f32) -> [f32; 3] {
     [DOOR_HINGE[0] + HANDLE_RADIUS * ux - offset * nx, DOOR_HINGE[1] + HANDLE_RADIUS * uy - offset * ny, HANDLE_Z]
 }
 
+/// The door's opening (rad) at which it counts as partially open: room for the
+/// left hand to get behind it (`objPartialOpen`).
+pub const PARTIAL_OPEN_RAD: f32 = 0.5;
+/// The door's opening (rad) at which it counts as completely open (`objOpen`).
+pub const COMPLETE_OPEN_RAD: f32 = 1.4;
+/// Below this opening (rad) the door counts as closed.
+pub const CLOSED_RAD: f32 = 0.05;
+
+/// What a door's opening says of the thesis's door facts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DoorOpening {
+    /// Below [`CLOSED_RAD`]: `objOpen` and `objPartialOpen` are false.
+    Closed,
+    /// From [`PARTIAL_OPEN_RAD`] to [`COMPLETE_OPEN_RAD`]: `objPartialOpen`.
+    Partial,
+    /// From [`COMPLETE_OPEN_RAD`]: `objOpen`.
+    Complete,
+    /// Between closed and partially open: neither state a plan knows.
+    Ajar,
+}
+
+impl DoorOpening {
+    /// The state of a door open by `angle` rad.
+    pub fn of(angle: f32) -> DoorOpening {
+        if angle < CLOSED_RAD {
+            DoorOpening::Closed
+        } else if angle >= COMPLETE_OPEN_RAD {
+            DoorOpening::Complete
+        } else if angle >= PARTIAL_OPEN_RAD {
+            DoorOpening::Partial
+        } else {
+            DoorOpening::Ajar
+        }
+    }
+}
+
+/// The robot's camera: position in the base frame (forward, left, up).
+pub const CAMERA_OFFSET: [f32; 3] = [0.05, 0.0, 1.55];
+/// Half-angle of the camera's field-of-view cone (rad).
+pub const CAMERA_HALF_ANGLE: f32 = 0.6;
+/// Farthest distance at which the camera recognises something (m). Shorter than
+/// the distance between workspaces (about 2 m), so an object is only recognised
+/// from the workspace it is at — which is what `objLocation` assumes (thesis 5.1).
+pub const CAMERA_RANGE: f32 = 1.6;
+
+/// The camera's position (world) on a base at `base_pose` (x, y, yaw).
+pub fn camera_position(base_pose: [f32; 3]) -> [f32; 3] {
+    let (s, c) = base_pose[2].sin_cos();
+    let [fx, ly, up] = CAMERA_OFFSET;
+    [base_pose[0] + c * fx - s * ly, base_pose[1] + s * fx + c * ly, up]
+}
+
+/// The camera's unit viewing direction (world) for a base at `base_pose` and the
+/// head at `head` (pan, tilt; positive tilt looks down).
+pub fn camera_direction(base_pose: [f32; 3], head: [f32; 2]) -> [f32; 3] {
+    let yaw = base_pose[2] + head[0];
+    let pitch = head[1];
+    [pitch.cos() * yaw.cos(), pitch.cos() * yaw.sin(), -pitch.sin()]
+}
+
+/// How far off the camera's axis (rad) `point` lies, if it is within the
+/// camera's range and cone (no occlusion test: callers that need one have the
+/// world to test against).
+pub fn off_camera_axis(base_pose: [f32; 3], head: [f32; 2], point: [f32; 3]) -> Option<f32> {
+    let camera = camera_position(base_pose);
+    let view = camera_direction(base_pose, head);
+    let to = [point[0] - camera[0], point[1] - camera[1], point[2] - camera[2]];
+    let distance = (to[0] * to[0] + to[1] * to[1] + to[2] * to[2]).sqrt();
+    if !(0.05..=CAMERA_RANGE).contains(&distance) {
+        return None;
+    }
+    let cos = (to[0] * view[0] + to[1] * view[1] + to[2] * view[2]) / distance;
+    let off_axis = cos.clamp(-1.0, 1.0).acos();
+    (off_axis <= CAMERA_HALF_ANGLE).then_some(off_axis)
+}
+
 /// Polar coordinates of `(x, y)` around the door hinge, in the door's angle
 /// convention: `(radius, angle)` where a point on the door at opening θ has angle θ.
 pub fn around_hinge(x: f32, y: f32) -> (f32, f32) {

@@ -7,7 +7,8 @@
 //!
 //! * [`PerceptionChain`] of [`PerceptionHandler`]s: [`SelfPerceptor`],
 //!   [`LocationPerceptor`], [`IVTPerceptor`], [`RelativePositionPerceptor`],
-//!   [`PlannerExport`]. Built from a scenario's handler names
+//!   [`PlannerExport`] (the thesis's), and [`DoorPerceptor`] (a looked-at
+//!   door's state, for the sensing OAC `check-door`). Built from a scenario's handler names
 //!   ([`PerceptionChain::from_names`], `Name:off`, `Name:every=N`); allocation-free
 //!   per tick (proved in the sim crate's `tests/handlers_alloc.rs`, which feeds it
 //!   simulated frames).
@@ -56,8 +57,8 @@ mod handlers;
 pub mod kitchen;
 
 pub use handlers::{
-    ChainError, ExportSink, HANDLER_NAMES, HandlerError, IVTPerceptor, LocationPerceptor, MAX_HANDLERS, MIN_CONFIDENCE,
-    PLAN_NETWORK_ALIAS, PerceptionChain, PerceptionHandler, PlannerExport, RelativePositionPerceptor,
+    ChainError, DoorPerceptor, ExportSink, HANDLER_NAMES, HandlerError, IVTPerceptor, LocationPerceptor, MAX_HANDLERS,
+    MIN_CONFIDENCE, PLAN_NETWORK_ALIAS, PerceptionChain, PerceptionHandler, PlannerExport, RelativePositionPerceptor,
     STACK_TOLERANCE_M, SelfPerceptor,
 };
 pub use kitchen::{Surface, Workspace};

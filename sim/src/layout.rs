@@ -72,6 +72,9 @@ pub struct Layout {
     pub robot_pose: [f32; 3],
     /// Objects, at most [`MAX_OBJECTS`].
     pub objects: Vec<ObjectSpec>,
+    /// How far the fridge door stands open at the start (rad; 0 = closed, at
+    /// most `DOOR_MAX_ANGLE`): someone may have left it open.
+    pub door_rad: f32,
 }
 
 /// A layout name is not a preset, or a variant spec is malformed.
@@ -152,7 +155,7 @@ impl Layout {
             "combined" => ("combined", vec![cup1(on_stove()), cup2(Placement::OnTopOf(0)), applejuice()]),
             other => return Err(LayoutError::UnknownPreset { name: other.to_owned() }),
         };
-        Ok(Layout { name, robot_pose, objects })
+        Ok(Layout { name, robot_pose, objects, door_rad: 0.0 })
     }
 
     /// A preset name, or a variant spec ([`Variant::parse`]: any text with `=` or

@@ -79,7 +79,7 @@ pub use rng::SplitMix64;
 pub use spoac_perception::kitchen::{self, Surface, Workspace};
 pub use truth::{DOOR_CLOSED_RAD, DOOR_OPEN_RAD, FRIDGE_HANDLE_ID, GroundTruth, HandTruth, ObjectTruth, WorldFact};
 pub use variant::{
-    Cup, MAX_VARIANT_JITTER_M, RANDOM_JITTER_M, SECOND_CUP_OFFSET_M, SIDEBOARD_CUP_OFFSET_M, Variant, VariantSpecError,
-    VariantSpecErrorKind, VariantTask,
+    Cup, DoorStart, MAX_VARIANT_JITTER_M, RANDOM_JITTER_M, SECOND_CUP_OFFSET_M, SIDEBOARD_CUP_OFFSET_M, Variant,
+    VariantSpecError, VariantSpecErrorKind, VariantTask,
 };
 pub use world::*;

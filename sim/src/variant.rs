@@ -15,9 +15,11 @@
 //!       | 'at=' workspace              the robot starts there: Sideboard, Stove or Fridge
 //!       | 'jitter=' metres             seeded displacement on the surfaces, 0 to 0.08
 //!       | 'seed=' number               seed of the displacement
+//!       | 'door=' ('closed' | 'partial' | 'open')   the fridge door at the start: shut, open
+//!                                      by `PARTIAL_OPEN_RAD` + 0.1 or by `COMPLETE_OPEN_RAD` + 0.1
 //! ```
 //!
-//! Defaults: `cups=1,juice=yes,at=Sideboard,jitter=0,seed=0`, cup2 on the Stove.
+//! Defaults: `cups=1,juice=yes,at=Sideboard,jitter=0,seed=0,door=closed`, cup2 on the Stove.
 //! Example: `cups=2,stacked,juice=no,at=Stove,jitter=0.05,seed=7`. Errors name the
 //! 1-based character column of the offending item.
 //!
@@ -82,6 +84,41 @@ pub struct Variant {
     pub jitter_m: f32,
     /// Seed of the displacement.
     pub seed: u64,
+    /// How the fridge door stands at the start.
+    pub door: DoorStart,
+}
+
+/// How a variant's fridge door stands at the start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DoorStart {
+    /// Shut (the thesis's kitchen).
+    #[default]
+    Closed,
+    /// Open a little past partially (`PARTIAL_OPEN_RAD` + 0.1 rad).
+    Partial,
+    /// Open a little past completely (`COMPLETE_OPEN_RAD` + 0.1 rad).
+    Open,
+}
+
+impl DoorStart {
+    /// The spec word.
+    pub const fn word(self) -> &'static str {
+        match self {
+            DoorStart::Closed => "closed",
+            DoorStart::Partial => "partial",
+            DoorStart::Open => "open",
+        }
+    }
+
+    /// The door's opening (rad).
+    pub fn angle_rad(self) -> f32 {
+        use spoac_perception::kitchen::{COMPLETE_OPEN_RAD, PARTIAL_OPEN_RAD};
+        match self {
+            DoorStart::Closed => 0.0,
+            DoorStart::Partial => PARTIAL_OPEN_RAD + 0.1,
+            DoorStart::Open => COMPLETE_OPEN_RAD + 0.1,
+        }
+    }
 }
 
 impl Default for Variant {
@@ -97,6 +134,7 @@ impl Default for Variant {
             robot_at: Workspace::Sideboard,
             jitter_m: 0.0,
             seed: 0,
+            door: DoorStart::Closed,
         }
     }
 }
@@ -133,7 +171,7 @@ pub enum VariantSpecErrorKind {
     #[error("empty item (two commas in a row, or a trailing comma)")]
     EmptyItem,
     /// The key is not one of the grammar's.
-    #[error("unknown item `{key}`: expected cups=, stacked, cup2=, juice=, hold=, at=, jitter= or seed=")]
+    #[error("unknown item `{key}`: expected cups=, stacked, cup2=, juice=, hold=, at=, jitter=, seed= or door=")]
     UnknownKey {
         /// The key.
         key: String,
@@ -188,6 +226,9 @@ impl Variant {
             robot_at,
             jitter_m: RANDOM_JITTER_M,
             seed: rng.next_u64() % 1_000_000,
+            // The soak's robot knows the fridge is shut (the thesis's kitchen):
+            // a door left open is a variant of its own, asked for by `door=`.
+            door: DoorStart::Closed,
         }
     }
 
@@ -249,7 +290,12 @@ impl Variant {
         if self.juice {
             objects.push(applejuice());
         }
-        let layout = Layout { name: "variant", robot_pose: self.robot_at.standing_pose(), objects };
+        let layout = Layout {
+            name: "variant",
+            robot_pose: self.robot_at.standing_pose(),
+            objects,
+            door_rad: self.door.angle_rad(),
+        };
         if self.jitter_m > 0.0 { layout.jittered(self.seed, self.jitter_m) } else { layout }
     }
 
@@ -360,8 +406,14 @@ impl Variant {
                 ("seed", Some(v)) => {
                     variant.seed = v.parse::<u64>().map_err(|_| bad("seed", "a whole number"))?;
                 }
+                ("door", Some(v)) => {
+                    variant.door = [DoorStart::Closed, DoorStart::Partial, DoorStart::Open]
+                        .into_iter()
+                        .find(|d| d.word() == v)
+                        .ok_or_else(|| bad("door", "closed, partial or open"))?;
+                }
                 ("stacked", Some(_)) => return Err(bad("stacked", "no value (`stacked` alone)")),
-                ("cups" | "cup2" | "juice" | "hold" | "at" | "jitter" | "seed", None) => {
+                ("cups" | "cup2" | "juice" | "hold" | "at" | "jitter" | "seed" | "door", None) => {
                     return Err(err(VariantSpecErrorKind::BadValue {
                         key: known_key(key),
                         text: String::new(),
@@ -382,7 +434,7 @@ impl Variant {
 }
 
 fn known_key(key: &str) -> &'static str {
-    ["cups", "cup2", "juice", "hold", "at", "jitter", "seed"].into_iter().find(|k| *k == key).unwrap_or("item")
+    ["cups", "cup2", "juice", "hold", "at", "jitter", "seed", "door"].into_iter().find(|k| *k == key).unwrap_or("item")
 }
 
 impl fmt::Display for Variant {
@@ -398,7 +450,11 @@ impl fmt::Display for Variant {
         if let Some((cup, hand)) = self.hold {
             write!(f, ",hold={}:{}", cup.id(), if hand == RIGHT_HAND { "right" } else { "left" })?;
         }
-        write!(f, ",at={},jitter={},seed={}", self.robot_at, self.jitter_m, self.seed)
+        write!(f, ",at={},jitter={},seed={}", self.robot_at, self.jitter_m, self.seed)?;
+        if self.door != DoorStart::Closed {
+            write!(f, ",door={}", self.door.word())?;
+        }
+        Ok(())
     }
 }
 
@@ -423,6 +479,21 @@ mod tests {
         assert!(variants.iter().any(|v| v.hold.is_some_and(|(c, _)| c == Cup::Cup2)));
         assert!(variants.iter().any(|v| v.robot_at == Workspace::Stove));
         assert!(variants.iter().any(|v| v.cups == 2 && !v.stacked && v.cup2_at == Workspace::Sideboard));
+    }
+
+    /// A door left open stays where it was left: its motor holds it there,
+    /// and the frame reports that angle.
+    #[test]
+    fn a_door_left_open_stands_open_in_the_world() {
+        for door in [DoorStart::Closed, DoorStart::Partial, DoorStart::Open] {
+            let variant = Variant { door, ..Variant::default() };
+            let mut world = World::new(WorldConfig::with_layout(variant.layout())).unwrap();
+            for _ in 0..60 {
+                world.step(&spoac_ipc_schema::MotorCommand::HOLD);
+            }
+            let angle = world.fridge_door_angle();
+            assert!((angle - door.angle_rad()).abs() < 0.02, "{door:?}: {angle}");
+        }
     }
 
     #[test]
@@ -465,7 +536,8 @@ mod tests {
     #[test]
     fn a_full_spec_parses() {
         let v =
-            Variant::parse(" cups=2 , cup2=sideboard,juice=no,hold=cup2:left,at=Fridge,jitter=0.03,seed=11").unwrap();
+            Variant::parse(" cups=2 , cup2=sideboard,juice=no,hold=cup2:left,at=Fridge,jitter=0.03,seed=11,door=open")
+                .unwrap();
         assert_eq!(
             v,
             Variant {
@@ -477,8 +549,10 @@ mod tests {
                 robot_at: Workspace::Fridge,
                 jitter_m: 0.03,
                 seed: 11,
+                door: DoorStart::Open,
             }
         );
+        assert_eq!(Variant::parse(&v.to_string()).unwrap(), v, "{v}");
         assert_eq!(Variant::parse("").unwrap(), Variant::default());
     }
 
@@ -501,6 +575,8 @@ mod tests {
             ("jitter=0.5", 1, "metres, 0 to 0.08"),
             ("jitter=-0.01", 1, "metres, 0 to 0.08"),
             ("seed=x", 1, "a whole number"),
+            ("door=ajar", 1, "bad value `ajar` for `door`: expected closed, partial or open"),
+            ("cups=1,door", 8, "`key=value`"),
             ("cup2=Fridge", 1, "Stove or Sideboard"),
             ("stacked", 1, "`stacked` needs cups=2"),
             ("juice=no", 1, "needs the juice"),

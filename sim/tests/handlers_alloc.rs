@@ -46,6 +46,8 @@ fn the_thesis_chain_allocates_nothing_per_tick() {
     let frames = frames();
     assert!(frames.iter().any(|f| f.detections().len() >= 2), "frames with detections");
     let mut chain = PerceptionChain::thesis();
+    // The handler only the sensing scenario chains, audited with the thesis's.
+    chain.push(PerceptionChain::builtin("DoorPerceptor").unwrap()).unwrap();
     let exported = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     let counter = exported.clone();
     chain.handler_mut::<PlannerExport>().unwrap().set_sink(Box::new(move |_, _| {

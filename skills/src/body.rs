@@ -223,7 +223,8 @@ pub fn hold_all(ctx: &mut ActionContext<'_>) {
     hold_head(ctx);
 }
 
-/// Head camera: distance in front of the base centre (m).
+/// Head camera: distance in front of the base centre (m; the camera model is
+/// also perception's, `tests/kitchen.rs` checks that they agree).
 pub const CAMERA_FORWARD_M: f32 = 0.05;
 /// Head camera: height above the floor (m).
 pub const CAMERA_HEIGHT_M: f32 = 1.55;
@@ -239,6 +240,12 @@ pub fn gaze_at(ctx: &ActionContext<'_>, target: Vec3) -> [f32; 2] {
     let pan = geom::wrap_angle(dy.atan2(dx) - pose[2]);
     let tilt = (camera.z - target.z).atan2(dx.hypot(dy).max(0.05));
     [pan, tilt]
+}
+
+/// The head is within `tolerance` rad of `goal` (pan and tilt) and still.
+pub fn head_at(ctx: &ActionContext<'_>, goal: [f32; 2], tolerance: f32) -> bool {
+    let head = ctx.sensors.head;
+    (head[0] - goal[0]).abs() <= tolerance && (head[1] - goal[1]).abs() <= tolerance && !ctx.sensors.head_moving
 }
 
 /// Point the head at `target`.

@@ -54,6 +54,7 @@ fn fixture(action: &str) -> (Rig, OacInstance) {
             oac("receive", &["cup1", "DeliverNode", "rightHand"]),
         ),
         "LookAround" => (Rig::kitchen(), oac("look-around", &[])),
+        "CheckDoor" => (Rig::kitchen().with_fridge(), oac("check-door", &["Fridge"])),
         "SuperOAC" => (Rig::kitchen().with_fridge(), oac("open-complete", &["Fridge", "rightHand"])),
         other => panic!("no fixture for action {other}"),
     }

@@ -35,6 +35,9 @@ use crate::action::{Action, ActionContext, Status};
 use crate::body::{self, ARM_SPEED_M_S, FINE_SPEED_M_S, GRIP_TIMEOUT_TICKS, REACH_TIMEOUT_TICKS, TICK_HZ, Ticks};
 use crate::geom::{self, Vec3};
 
+// The three angles below are also perception's (`spoac_perception::kitchen`):
+// its DoorPerceptor reads a door's state by them. Skills do not link
+// perception; `tests/kitchen.rs` checks that the two agree.
 /// Partial opening goal (rad): room for the left hand to get behind the door.
 pub const PARTIAL_OPEN_RAD: f32 = 0.5;
 /// Complete opening goal (rad).

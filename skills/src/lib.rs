@@ -20,7 +20,8 @@
 //!   `ivt.world_point`), [`Place`], [`OpenDoor`] (partial / complete) and
 //!   [`CloseDoor`] (along the door's arc around `door.hinge`, checked on
 //!   `door.angle`), [`PassObject`], [`HandOverObject`] and [`ReceiveObject`] (wrist
-//!   force), [`LookAround`]
+//!   force), [`LookAround`], [`CheckDoor`] (the head on a door's handle until
+//!   perception's `DoorPerceptor` says whether it is open: a sensing OAC)
 //!   and [`SuperOac`] (yields its sub-OACs in order).
 //!
 //! Skills read perceived state and write the thesis's assumption-only effects
@@ -58,6 +59,7 @@
 
 mod action;
 pub mod body;
+mod check;
 mod door;
 pub mod geom;
 mod goto;
@@ -77,6 +79,7 @@ mod rig;
 mod config_tests;
 
 pub use action::{Action, ActionContext, Status};
+pub use check::{CHECK_DWELL_TICKS, CheckDoor};
 pub use door::{
     CLOSED_RAD, COMPLETE_MIN_START_RAD, COMPLETE_OPEN_RAD, CloseDoor, DOOR_BACK_OFF_M, DOOR_HANDLE_STANDOFF_M,
     DOOR_LEAD_RAD, DOOR_MOVE_TIMEOUT_TICKS, DOOR_OVERSHOOT_RAD, DOOR_PRE_CONTACT_M, DOOR_PROGRESS_RAD,

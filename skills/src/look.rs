@@ -168,9 +168,7 @@ impl LookAround {
     /// Starts the dwell when the head is at `goal` (within [`HEAD_TOLERANCE_RAD`])
     /// and still; whether it did.
     fn dwell_if_there(&mut self, ctx: &ActionContext<'_>, goal: [f32; 2]) -> bool {
-        let head = ctx.sensors.head;
-        let there = (head[0] - goal[0]).abs() <= HEAD_TOLERANCE_RAD && (head[1] - goal[1]).abs() <= HEAD_TOLERANCE_RAD;
-        if there && !ctx.sensors.head_moving {
+        if body::head_at(ctx, goal, HEAD_TOLERANCE_RAD) {
             self.dwelling = true;
             self.dwell_ns = ctx.now_ns;
             self.phase_ticks = Ticks(0);

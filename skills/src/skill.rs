@@ -6,14 +6,15 @@ use spoac_ipc_schema::{ActionConfigResponse, ActionOutcome, FailureReason, OacIn
 
 use crate::action::{Action, ActionContext, Status};
 use crate::{
-    BoxGrasp, CloseDoor, GoTo, Grasp, HandOverObject, LookAround, OpenDoor, PassObject, Place, ReceiveObject, SuperOac,
+    BoxGrasp, CheckDoor, CloseDoor, GoTo, Grasp, HandOverObject, LookAround, OpenDoor, PassObject, Place,
+    ReceiveObject, SuperOac,
 };
 
 /// The LTM action names the skills implement, in [`Skill`] order: the shared
 /// registry's [`keys::ACTIONS`], which the LTM loader checks OACs against.
-pub const ACTION_NAMES: [&str; 11] = keys::ACTIONS;
+pub const ACTION_NAMES: [&str; 12] = keys::ACTIONS;
 
-/// One of the eleven skills, ready to start.
+/// One of the twelve skills, ready to start.
 #[derive(Debug, Clone, Copy)]
 #[allow(clippy::large_enum_variant)] // held in place by the executive, never moved per tick
 pub enum Skill {
@@ -37,6 +38,8 @@ pub enum Skill {
     ReceiveObject(ReceiveObject),
     /// `look-around()`.
     LookAround(LookAround),
+    /// `check-door(l)`.
+    CheckDoor(CheckDoor),
     /// `open-complete(l, h)` and any other super-OAC.
     SuperOac(SuperOac),
 }
@@ -54,6 +57,7 @@ static UNSTARTED: [Skill; ACTION_NAMES.len()] = [
     Skill::HandOverObject(HandOverObject::new()),
     Skill::ReceiveObject(ReceiveObject::new()),
     Skill::LookAround(LookAround::new()),
+    Skill::CheckDoor(CheckDoor::new()),
     Skill::SuperOac(SuperOac::new()),
 ];
 
@@ -82,7 +86,8 @@ impl Skill {
             Skill::HandOverObject(_) => 7,
             Skill::ReceiveObject(_) => 8,
             Skill::LookAround(_) => 9,
-            Skill::SuperOac(_) => 10,
+            Skill::CheckDoor(_) => 10,
+            Skill::SuperOac(_) => 11,
         }
     }
 }
@@ -100,6 +105,7 @@ macro_rules! delegate {
             Skill::HandOverObject($skill) => $call,
             Skill::ReceiveObject($skill) => $call,
             Skill::LookAround($skill) => $call,
+            Skill::CheckDoor($skill) => $call,
             Skill::SuperOac($skill) => $call,
         }
     };

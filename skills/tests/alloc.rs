@@ -21,8 +21,11 @@ static ALLOCATOR: CountingAllocator = CountingAllocator;
 fn ticking_every_skill_through_the_make_drink_plan_allocates_nothing() {
     assert!(alloc_audit::is_installed(), "the counting allocator must be the global allocator here");
     let mut k = Kitchen::preset("make-drink");
-    let plan: [(&str, &[&str]); 12] = [
+    // With the door perceptor, so that the sensing OAC check-door is audited too.
+    k.chain.push(spoac_perception::PerceptionChain::builtin("DoorPerceptor").unwrap()).unwrap();
+    let plan: [(&str, &[&str]); 13] = [
         ("move", &["Sideboard", "Fridge"]),
+        ("check-door", &["Fridge"]),
         ("open-partial", &["Fridge", "rightHand"]),
         ("open-complete", &["Fridge", "leftHand"]),
         ("remove-from", &["applejuice", "Fridge", "rightHand"]),

@@ -383,3 +383,43 @@ fn two_objects_put_down_by_the_same_hand_stand_side_by_side() {
     let apart = ((a[0] - c[0]).powi(2) + (a[1] - c[1]).powi(2)).sqrt();
     assert!(apart > 0.09, "side by side, not in one place: {apart} m apart ({c:?}, {a:?})");
 }
+
+/// check-door: at the fridge the head turns to the handle, and the
+/// DoorPerceptor says how the door stands — shut, partially or completely open.
+/// Positive control: without the DoorPerceptor in the chain nothing says so, and
+/// the check fails with `TargetNotSeen` instead of guessing.
+#[test]
+fn check_door_finds_out_how_the_fridge_door_stands() {
+    let door_perceptor = || spoac_perception::PerceptionChain::builtin("DoorPerceptor").unwrap();
+    for (door, open, partial) in [("closed", false, false), ("partial", false, true), ("open", true, false)] {
+        let layout = Layout::from_spec(&format!("at=Fridge,door={door}")).unwrap();
+        let mut k = Kitchen::with(layout, "");
+        k.chain.push(door_perceptor()).unwrap();
+        k.idle(10);
+        // Standing still with the head straight ahead, the camera has not seen the handle.
+        k.stm.unset("Fridge", "objOpen");
+        k.stm.unset("Fridge", "objPartialOpen");
+        k.must("check-door", &["Fridge"]);
+        assert_eq!(k.stm.bool("Fridge", "objOpen"), Some(open), "door {door}");
+        assert_eq!(k.stm.bool("Fridge", "objPartialOpen"), Some(partial), "door {door}");
+        let angle = k.world.fridge_door_angle();
+        assert!((angle - Layout::from_spec(&format!("door={door}")).unwrap().door_rad).abs() < 0.05, "{angle}");
+    }
+    let mut k = Kitchen::with(Layout::from_spec("at=Fridge,door=open").unwrap(), "");
+    assert_eq!(k.run("check-door", &["Fridge"], 300), failed(FailureReason::TargetNotSeen));
+    assert_eq!(k.stm.value("Fridge", "objOpen"), None);
+}
+
+/// The door angles and the camera the skills work with are perception's: the
+/// DoorPerceptor reads a door's state by the same angles the door skills open
+/// and close it to, and CheckDoor aims the camera perception sees with.
+#[test]
+fn the_skills_and_perception_share_door_angles_and_camera() {
+    use spoac_perception::kitchen;
+    assert_eq!(spoac_skills::PARTIAL_OPEN_RAD, kitchen::PARTIAL_OPEN_RAD);
+    assert_eq!(spoac_skills::COMPLETE_OPEN_RAD, kitchen::COMPLETE_OPEN_RAD);
+    assert_eq!(spoac_skills::CLOSED_RAD, kitchen::CLOSED_RAD);
+    assert_eq!(spoac_skills::body::CAMERA_FORWARD_M, kitchen::CAMERA_OFFSET[0]);
+    assert_eq!(spoac_skills::body::CAMERA_HEIGHT_M, kitchen::CAMERA_OFFSET[2]);
+    assert_eq!(kitchen::CAMERA_OFFSET[1], 0.0, "CheckDoor's gaze assumes a camera on the base's centre line");
+}

@@ -70,8 +70,11 @@ pub(super) fn only_problem<'a>(report: &'a Report, file: &str, text: &str, needl
 #[test]
 fn shipped_library_has_every_oac_of_section_5_2_with_its_action() {
     let library = shipped();
+    // Section 5.2's OACs, and check-door (the sensing OAC a contingent plan
+    // branches on; not in the thesis).
     let expected = [
-        ("close", &["l", "h"][..], "CloseDoor", true),
+        ("check-door", &["l"][..], "CheckDoor", true),
+        ("close", &["l", "h"], "CloseDoor", true),
         ("grasp", &["x", "l", "h"], "Grasp", true),
         ("grasp-from", &["x", "l", "h"], "Grasp", true),
         ("hand-over", &["x", "l", "h"], "HandOverObject", true),
@@ -310,7 +313,7 @@ fn ltm_queries_answer_scenarios_actions_and_not_found() {
     );
     assert!(matches!(ask(&LtmRequest::GetAction("fly".into())), LtmResponse::NotFound(what) if what.contains("fly")));
     assert!(
-        matches!(ask(&LtmRequest::ListLibrary), LtmResponse::Library { oacs, scenarios } if oacs.len() == 13 && scenarios == ["make-drink"])
+        matches!(ask(&LtmRequest::ListLibrary), LtmResponse::Library { oacs, scenarios } if oacs.len() == 14 && scenarios == ["make-drink"])
     );
     match decode::<LtmResponse>(&library.answer_bytes(&[0xff, 0xff, 0xff])).unwrap() {
         LtmResponse::Error(message) => assert!(message.contains("not a postcard LtmRequest"), "{message}"),

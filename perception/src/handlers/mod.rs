@@ -21,24 +21,30 @@ use core::any::Any;
 use spoac_ipc_schema::{SensorFrame, keys};
 use spoac_memory::{Stm, StmError};
 
+mod door;
 mod export;
 mod ivt;
 mod location;
 mod relative;
 mod self_perceptor;
 
+pub use door::DoorPerceptor;
 pub use export::{ExportSink, PlannerExport};
 pub use ivt::{IVTPerceptor, MIN_CONFIDENCE};
 pub use location::LocationPerceptor;
 pub use relative::{RelativePositionPerceptor, STACK_TOLERANCE_M};
 pub use self_perceptor::SelfPerceptor;
 
+/// How many of [`keys::HANDLERS`] are the thesis's (the first ones):
+/// [`PerceptionChain::thesis`] chains them.
+pub const THESIS_HANDLERS: usize = 5;
+
 /// Handlers one chain holds.
 pub const MAX_HANDLERS: usize = 8;
 
 /// Names [`PerceptionChain::from_names`] knows, in thesis order: the registry's
 /// [`keys::HANDLERS`] (a test checks that each one builds).
-pub const HANDLER_NAMES: [&str; 5] = keys::HANDLERS;
+pub const HANDLER_NAMES: [&str; 6] = keys::HANDLERS;
 
 /// The thesis's name of the export handler (section 5.3), accepted as an alias of
 /// `PlannerExport`.
@@ -162,7 +168,7 @@ impl PerceptionChain {
 
     /// The five handlers of the thesis's `make-drink` scenario, in order.
     pub fn thesis() -> PerceptionChain {
-        PerceptionChain::from_names(&keys::HANDLERS).expect("the registered names are built in")
+        PerceptionChain::from_names(&keys::HANDLERS[..THESIS_HANDLERS]).expect("the registered names are built in")
     }
 
     /// A built-in handler by name (`PlanNetworkPerceptionHandler` is `PlannerExport`).
@@ -173,6 +179,7 @@ impl PerceptionChain {
             IVTPerceptor::NAME => Box::new(IVTPerceptor::new()),
             RelativePositionPerceptor::NAME => Box::new(RelativePositionPerceptor::new()),
             PlannerExport::NAME | PLAN_NETWORK_ALIAS => Box::new(PlannerExport::new()),
+            DoorPerceptor::NAME => Box::new(DoorPerceptor::new()),
             _ => return None,
         })
     }

@@ -51,7 +51,7 @@ impl World {
         let kitchen_body = physics.bodies.insert(RigidBodyBuilder::fixed());
         build_kitchen(&mut physics, kitchen_body);
 
-        let door = build_door(&mut physics, kitchen_body);
+        let door = build_door(&mut physics, kitchen_body, layout.door_rad.clamp(0.0, DOOR_MAX_ANGLE));
 
         let base_pose = layout.robot_pose;
         let base_body = physics.bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(Pose::from_parts(
@@ -311,10 +311,15 @@ fn build_kitchen(physics: &mut PhysicsWorld, body: RigidBodyHandle) {
     }
 }
 
-fn build_door(physics: &mut PhysicsWorld, kitchen_body: RigidBodyHandle) -> Door {
+/// The fridge door on its hinge, standing open by `angle` rad (its motor holds it there).
+fn build_door(physics: &mut PhysicsWorld, kitchen_body: RigidBodyHandle, angle: f32) -> Door {
     let hinge = Vector::new(DOOR_HINGE[0], DOOR_HINGE[1], (DOOR_Z[0] + DOOR_Z[1]) / 2.0);
     let body = physics.bodies.insert(
-        RigidBodyBuilder::dynamic().translation(hinge).angular_damping(2.0).linear_damping(1.0).can_sleep(false),
+        RigidBodyBuilder::dynamic()
+            .pose(Pose::from_parts(hinge, Rotation::from_rotation_z(angle)))
+            .angular_damping(2.0)
+            .linear_damping(1.0)
+            .can_sleep(false),
     );
     physics.colliders.insert_with_parent(
         ColliderBuilder::cuboid(DOOR_WIDTH / 2.0, DOOR_THICKNESS / 2.0, (DOOR_Z[1] - DOOR_Z[0]) / 2.0)
@@ -327,9 +332,9 @@ fn build_door(physics: &mut PhysicsWorld, kitchen_body: RigidBodyHandle) -> Door
         .local_anchor1(hinge)
         .local_anchor2(Vector::ZERO)
         .limits([0.0, DOOR_MAX_ANGLE])
-        .motor_position(0.0, DOOR_MOTOR_STIFFNESS, DOOR_MOTOR_DAMPING)
+        .motor_position(angle, DOOR_MOTOR_STIFFNESS, DOOR_MOTOR_DAMPING)
         // The door never collides with the cabinet it is hinged to.
         .contacts_enabled(false);
     let joint = physics.impulse_joints.insert(kitchen_body, body, joint, true);
-    Door { body, joint, target: 0.0, held_by: None, blocked_at: None }
+    Door { body, joint, target: angle, held_by: None, blocked_at: None }
 }

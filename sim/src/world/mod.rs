@@ -104,14 +104,9 @@ pub const HEAD_RATE: f32 = 1.0;
 pub const HEAD_PAN_LIMITS: [f32; 2] = [-1.5, 1.5];
 /// Head tilt limits (rad, positive = down).
 pub const HEAD_TILT_LIMITS: [f32; 2] = [-0.5, 1.2];
-/// Camera position in the base frame (forward, left, up).
-pub const CAMERA_OFFSET: [f32; 3] = [0.05, 0.0, 1.55];
-/// Half-angle of the camera's field-of-view cone (rad).
-pub const CAMERA_HALF_ANGLE: f32 = 0.6;
-/// Farthest distance at which objects are recognised (m). Shorter than the
-/// distance between workspaces (about 2 m), so an object is only recognised from
-/// the workspace it is at — which is what `objLocation` assumes (thesis 5.1).
-pub const CAMERA_RANGE: f32 = 1.6;
+// The camera model is the robot's, shared with perception (which tells from it
+// what the camera sees without the world to test against).
+pub use spoac_perception::kitchen::{CAMERA_HALF_ANGLE, CAMERA_OFFSET, CAMERA_RANGE};
 /// Ticks the operator needs to take hold of an object held out to them.
 pub const OPERATOR_REACH_TICKS: u32 = 20;
 /// Force (N) the operator pulls with once they hold the object.

@@ -738,7 +738,7 @@ fn background_facts_must_be_ground_pks_atoms() {
     let scenario = std::fs::read_to_string(dir.join("scenarios/make-drink.json")).unwrap();
     let bad = scenario.replace(
         r#""background": ["isObject(applejuice)", "objLocation(applejuice, Fridge)"]"#,
-        r#""background": ["isObject(applejuice)", "objLocation(?x, Fridge)", "K(x) &"]"#,
+        r#""background": ["isObject(applejuice)", "objLocation(?x, Fridge)", "K(x) &", "!objOpen(Fridge)", "!!x(a)"]"#,
     );
     assert_ne!(bad, scenario, "the fixture must contain the background line");
     files.push(("scenarios/make-drink.json".into(), bad));
@@ -747,6 +747,8 @@ fn background_facts_must_be_ground_pks_atoms() {
     assert!(report.contains("background fact 2"), "{report}");
     assert!(report.contains("background fact 3"), "{report}");
     assert!(!report.contains("background fact 1"), "the good fact is accepted: {report}");
+    assert!(!report.contains("background fact 4"), "a fact assumed false is accepted: {report}");
+    assert!(report.contains("background fact 5"), "{report}");
 }
 
 #[test]

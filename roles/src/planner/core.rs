@@ -23,7 +23,7 @@ use spoac_planner::pks::{
 use spoac_planner::{Plan, PlanBranch, PlanOutcome, PlanStep, SearchConfig, SensedFact};
 
 use super::costs::StepCosts;
-use super::observe::{Symbols, observe_with_defaults};
+use super::observe::{DefaultFact, Symbols, observe_with_defaults};
 use super::{
     PLANNER_INSTANCE_BASE, PLANNER_INSTANCE_LIMIT, TRANSIENT_FAILURES, TRANSIENT_RETRIES, TRANSIENT_RETRY_DELAY_NS,
     instance_base, instance_base_at,
@@ -892,7 +892,7 @@ impl PlannerCore {
     fn defeat_defaults(&mut self, step: &PlanStep) {
         let Some(observed) = self.observed.as_mut() else { return };
         for &index in &self.defaults_applied {
-            let Some((predicate, args)) = self.symbols.background.get(index) else { continue };
+            let Some(DefaultFact { predicate, args, .. }) = self.symbols.background.get(index) else { continue };
             if args.len() >= 2 && args.iter().all(|a| step.args.contains(a)) {
                 let parts: Vec<&str> = args.iter().map(String::as_str).collect();
                 observed.forget_fact(predicate, &parts);

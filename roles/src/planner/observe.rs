@@ -14,7 +14,7 @@ use spoac_planner::pks::KnowledgeState;
 pub struct Symbols {
     pub(super) predicates: BTreeMap<String, u8>,
     pub(super) functions: BTreeMap<String, u8>,
-    pub(super) background: Vec<(String, Vec<String>)>,
+    pub(super) background: Vec<DefaultFact>,
     /// Background facts a failure contradicted ([`PlannerCore`](super::PlannerCore)
     /// retracts a default the robot did not find true); they no longer apply until
     /// the next goal.
@@ -26,15 +26,46 @@ pub struct Symbols {
     pub(super) sensed: BTreeSet<String>,
 }
 
+/// A scenario's background fact: what the robot assumes until perception says
+/// otherwise (`objLocation(applejuice, Fridge)`, or `!objOpen(Fridge)`: the
+/// fridge is shut).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DefaultFact {
+    /// Predicate name.
+    pub predicate: String,
+    /// Arguments.
+    pub args: Vec<String>,
+    /// `false` for a fact written `!p(a)`: assumed known false.
+    pub holds: bool,
+}
+
+impl DefaultFact {
+    /// Parses `p(a, b)` or `!p(a, b)`.
+    pub fn parse(fact: &str) -> Result<DefaultFact, CallError> {
+        let trimmed = fact.trim_start();
+        let (holds, rest, skipped) = match trimmed.strip_prefix('!') {
+            Some(rest) => (false, rest, fact.len() - rest.len()),
+            None => (true, trimmed, fact.len() - trimmed.len()),
+        };
+        let (predicate, args) = parse_fact(rest).map_err(|mut e| {
+            // Columns count in the text as written.
+            e.column += fact[..skipped].chars().count();
+            e
+        })?;
+        Ok(DefaultFact { predicate, args, holds })
+    }
+}
+
 impl Symbols {
-    /// From a scenario. A background fact that is not a call `p(a, b)` is left
-    /// out (the LTM loader refuses such a library; this is for hand-made scenarios).
+    /// From a scenario. A background fact that is not a call `p(a, b)` or
+    /// `!p(a, b)` is left out (the LTM loader refuses such a library; this is
+    /// for hand-made scenarios).
     pub fn of(scenario: &ScenarioDefinition) -> Symbols {
         let background: Vec<_> = scenario
             .background
             .iter()
             .filter_map(|fact| {
-                parse_fact(fact)
+                DefaultFact::parse(fact)
                     .inspect_err(|e| tracing::warn!(scenario = %scenario.name, "background fact left out: {e}"))
                     .ok()
             })
@@ -65,9 +96,8 @@ impl Symbols {
         self.predicates.keys().chain(self.functions.keys()).map(String::as_str).collect()
     }
 
-    /// The background facts, parsed (`objLocation(applejuice, Fridge)` →
-    /// `("objLocation", ["applejuice", "Fridge"])`).
-    pub fn background(&self) -> &[(String, Vec<String>)] {
+    /// The background facts, parsed.
+    pub fn background(&self) -> &[DefaultFact] {
         &self.background
     }
 }
@@ -125,7 +155,7 @@ pub fn observe_with_defaults(snapshot: &StmSnapshot, symbols: &Symbols) -> (Know
         }
     }
     let mut applied = Vec::new();
-    for (index, (predicate, args)) in symbols.background.iter().enumerate() {
+    for (index, DefaultFact { predicate, args, holds }) in symbols.background.iter().enumerate() {
         let Some(first) = args.first() else { continue };
         if symbols.defeated.get(index).copied().unwrap_or(false) {
             continue;
@@ -142,7 +172,7 @@ pub fn observe_with_defaults(snapshot: &StmSnapshot, symbols: &Symbols) -> (Know
                 state.add_constant(arg);
             }
             let args: Vec<&str> = args.iter().map(String::as_str).collect();
-            state.set_fact(predicate, &args, true);
+            state.set_fact(predicate, &args, *holds);
             applied.push(index);
         }
     }
@@ -186,8 +216,37 @@ mod tests {
         }
         let symbols = Symbols::of(&scenario(&["objLocation(applejuice, Fridge)", "objLocation(cup1,", "x y(z)"]));
         assert_eq!(symbols.background().len(), 1);
-        assert_eq!(symbols.background()[0].1, ["applejuice", "Fridge"]);
+        assert_eq!(symbols.background()[0].args, ["applejuice", "Fridge"]);
         assert_eq!(symbols.defeated.len(), 1);
+        for (fact, column) in [("!", 2), (" !!objOpen(Fridge)", 3), ("!objOpen(Fridge", 16)] {
+            assert_eq!(DefaultFact::parse(fact).unwrap_err().column, column, "{fact}");
+        }
+    }
+
+    /// `!p(a)` assumes `p(a)` known false until perception says something of
+    /// `p` for `a`; then what perception says stands.
+    #[test]
+    fn a_negative_background_fact_is_known_false_until_perception_speaks() {
+        let mut with = scenario(&["!objOpen(Fridge)"]);
+        with.predicates.push(SymbolArity { name: "objOpen".into(), arity: 1 });
+        let symbols = Symbols::of(&with);
+        assert_eq!(
+            symbols.background(),
+            [DefaultFact { predicate: "objOpen".into(), args: vec!["Fridge".into()], holds: false }]
+        );
+        let name = |s: &str| spoac_ipc_schema::Name::new(s).unwrap();
+        let mut snapshot = StmSnapshot::new_boxed();
+        snapshot.timestamp_ns = 10_000_000_000;
+        let (state, applied) = observe_with_defaults(&snapshot, &symbols);
+        assert_eq!((state.fact("objOpen", &["Fridge"]), applied), (Some(false), vec![0]));
+        // The camera saw it open: that stands, and the default is not applied.
+        let fridge = snapshot.push_object(name("Fridge")).unwrap();
+        fridge.set(name("objOpen"), Value::Bool(true), 9_000_000_000, 0).unwrap();
+        let (state, applied) = observe_with_defaults(&snapshot, &symbols);
+        assert_eq!((state.fact("objOpen", &["Fridge"]), applied), (Some(true), vec![]));
+        // Control: the same text without `!` assumes it open.
+        let positive = Symbols::of(&ScenarioDefinition { background: vec!["objOpen(Fridge)".into()], ..with });
+        assert_eq!(observe(&StmSnapshot::new_boxed(), &positive).fact("objOpen", &["Fridge"]), Some(true));
     }
 
     #[test]

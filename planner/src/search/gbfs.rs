@@ -27,8 +27,16 @@ use std::collections::BinaryHeap;
 /// Turns given to the preferred lists on progress (as in Fast Downward).
 const BOOST: i64 = 1000;
 
-/// Lazy open-list entry: (the parent's value, insertion counter, parent, operator).
-type LazyEntry = (i64, u64, u32, u32);
+/// Lazy open-list entry: (the parent's value, insertion counter, parent,
+/// operator), 16 bytes: a big task's lists hold millions. Values above
+/// `i32::MAX` (only penalised costs reach them) tie there; the counter only
+/// breaks ties (first in, first out) and wraps after 2^32 insertions.
+type LazyEntry = (i32, u32, u32, u32);
+
+/// A heuristic value as a list key.
+fn key(v: i64) -> i32 {
+    v.clamp(0, i64::from(i32::MAX)) as i32
+}
 
 /// Type-based exploration (Xie, Müller, Holte and Imai, AAAI 2014): entries in
 /// buckets by their type (the parent's FF value and depth); a turn takes a
@@ -123,7 +131,7 @@ pub(super) fn lazy_gbfs_with(
     // List 4: type-based exploration.
     let mut typed = TypeBuckets::new();
     let mut priority = [0i64; 5];
-    let mut counter = 0u64;
+    let mut counter = 0u32;
     let mut best = [INF; 2];
     let mut app = Vec::new();
     let mut pref = Vec::new();
@@ -176,26 +184,28 @@ pub(super) fn lazy_gbfs_with(
             pref.sort_unstable();
             pref.dedup();
             let depth = nodes[current as usize].g;
+            let (hk, lk) = (key(hv), key(lv));
             for &o in &app {
                 typed.push((hv, depth), current, o);
-                counter += 1;
+                counter = counter.wrapping_add(1);
                 let is_pref = pref.binary_search(&o).is_ok();
-                open[0].push(Reverse((hv, counter, current, o)));
+                open[0].push(Reverse((hk, counter, current, o)));
                 if is_pref {
-                    open[1].push(Reverse((hv, counter, current, o)));
+                    open[1].push(Reverse((hk, counter, current, o)));
                 }
                 if lists == 4 {
-                    open[2].push(Reverse((lv, counter, current, o)));
+                    open[2].push(Reverse((lk, counter, current, o)));
                     if is_pref {
-                        open[3].push(Reverse((lv, counter, current, o)));
+                        open[3].push(Reverse((lk, counter, current, o)));
                     }
                 }
             }
         }
         // Pick the next unseen successor.
         loop {
-            let queued: usize = open.iter().map(BinaryHeap::len).sum::<usize>() + typed.len;
-            let mem = reg.bytes() + (nodes.len() * 32 + accepted.capacity() * 8 + queued * 32) as u64;
+            // What the lists hold, by capacity (a heap's buffer doubles as it grows).
+            let queued = open.iter().map(|h| h.capacity() * size_of::<LazyEntry>()).sum::<usize>() + typed.len * 8;
+            let mem = reg.bytes() + (nodes.capacity() * size_of::<Node>() + accepted.capacity() * 8 + queued) as u64;
             stats.memory_bytes = stats.memory_bytes.max(mem);
             if let Some(l) = budget.check(reg.len() as u64, mem) {
                 stats.generated = reg.len() as u64;

@@ -22,6 +22,7 @@
 //!
 //! No preferred operators come from here (see [`super::gbfs`] for why).
 
+use super::relaxed::{RAct, relaxed_actions};
 use super::successor::get;
 use crate::ground::GroundTask;
 use std::collections::{HashMap, VecDeque};
@@ -47,48 +48,6 @@ pub(crate) struct LandmarkGraph {
     of_atom: Vec<Vec<u32>>,
     /// Words of a landmark bitset.
     pub words: usize,
-}
-
-/// A relaxed action: preconditions, add effects.
-struct RAct {
-    pre: Vec<u32>,
-    add: Vec<u32>,
-}
-
-fn relaxed_actions(gt: &GroundTask) -> Vec<RAct> {
-    let mut acts = Vec::new();
-    for op in &gt.ops {
-        let mut pre = op.pre_pos.clone();
-        pre.sort_unstable();
-        pre.dedup();
-        let mut add = op.add.clone();
-        for (p, n) in &op.sense {
-            add.push(*p);
-            add.extend(n);
-        }
-        add.extend(op.sense_values.iter().flatten());
-        for ce in &op.cond {
-            let mut p = pre.clone();
-            p.extend(&ce.pos);
-            p.sort_unstable();
-            p.dedup();
-            if !ce.add.is_empty() {
-                acts.push(RAct { pre: p, add: ce.add.clone() });
-            }
-        }
-        if !add.is_empty() {
-            acts.push(RAct { pre, add });
-        }
-    }
-    for r in &gt.rules {
-        let mut p = r.pos.clone();
-        p.sort_unstable();
-        p.dedup();
-        if !r.add.is_empty() {
-            acts.push(RAct { pre: p, add: r.add.clone() });
-        }
-    }
-    acts
 }
 
 /// Relaxed reachability from the initial state that never uses `excluded`
@@ -160,7 +119,7 @@ impl LandmarkGraph {
     /// [`MAX_LANDMARKS`]; every landmark kept is sound either way).
     pub fn new(gt: &GroundTask, deadline: Option<Instant>) -> Self {
         let n = gt.atoms.len();
-        let acts = relaxed_actions(gt);
+        let acts = relaxed_actions(gt, true);
         let mut achievers: Vec<Vec<u32>> = vec![Vec::new(); n];
         for (i, a) in acts.iter().enumerate() {
             for &p in &a.add {

@@ -15,11 +15,63 @@ pub(crate) enum HKind {
     Ff,
 }
 
-struct RAct {
-    pre: Vec<u32>,
-    add: Vec<u32>,
-    cost: i64,
-    op: u32,
+/// A relaxed action: an operator (or one of its conditional effects, or an
+/// update rule) with its delete effects and negative preconditions dropped.
+pub(super) struct RAct {
+    pub pre: Vec<u32>,
+    pub add: Vec<u32>,
+    pub cost: i64,
+    /// The operator, `u32::MAX` for an update rule.
+    pub op: u32,
+}
+
+/// The delete relaxation of `gt`: per operator one action for its
+/// unconditional adds (sensed facts and values count as added) and one per
+/// conditional effect (its condition joins the preconditions), and one per
+/// update rule (cost 0). `unit`: every operator costs 1 (the goal operator 0).
+pub(super) fn relaxed_actions(gt: &GroundTask, unit: bool) -> Vec<RAct> {
+    let cost_of = |op: &GOp| {
+        if op.schema == u32::MAX {
+            0
+        } else if unit {
+            1
+        } else {
+            op.cost
+        }
+    };
+    let mut acts = Vec::new();
+    for (i, op) in gt.ops.iter().enumerate() {
+        let mut pre = op.pre_pos.clone();
+        pre.sort_unstable();
+        pre.dedup();
+        let mut add = op.add.clone();
+        for (p, n) in &op.sense {
+            add.push(*p);
+            add.extend(n);
+        }
+        add.extend(op.sense_values.iter().flatten());
+        if !add.is_empty() {
+            acts.push(RAct { pre: pre.clone(), add, cost: cost_of(op), op: i as u32 });
+        }
+        for ce in &op.cond {
+            let mut p = pre.clone();
+            p.extend(&ce.pos);
+            p.sort_unstable();
+            p.dedup();
+            if !ce.add.is_empty() {
+                acts.push(RAct { pre: p, add: ce.add.clone(), cost: cost_of(op), op: i as u32 });
+            }
+        }
+    }
+    for r in &gt.rules {
+        let mut p = r.pos.clone();
+        p.sort_unstable();
+        p.dedup();
+        if !r.add.is_empty() {
+            acts.push(RAct { pre: p, add: r.add.clone(), cost: 0, op: u32::MAX });
+        }
+    }
+    acts
 }
 
 /// Lists of atom or action indices, one per index, in one flat array (each
@@ -79,47 +131,7 @@ pub(crate) struct Relaxed {
 
 impl Relaxed {
     pub fn new(gt: &GroundTask, unit: bool) -> Self {
-        let mut acts = Vec::new();
-        let cost_of = |op: &GOp| {
-            if op.schema == u32::MAX {
-                0
-            } else if unit {
-                1
-            } else {
-                op.cost
-            }
-        };
-        for (i, op) in gt.ops.iter().enumerate() {
-            let mut pre = op.pre_pos.clone();
-            pre.sort_unstable();
-            pre.dedup();
-            let mut add = op.add.clone();
-            for (p, n) in &op.sense {
-                add.push(*p);
-                add.extend(n);
-            }
-            add.extend(op.sense_values.iter().flatten());
-            if !add.is_empty() {
-                acts.push(RAct { pre: pre.clone(), add, cost: cost_of(op), op: i as u32 });
-            }
-            for ce in &op.cond {
-                let mut p = pre.clone();
-                p.extend(&ce.pos);
-                p.sort_unstable();
-                p.dedup();
-                if !ce.add.is_empty() {
-                    acts.push(RAct { pre: p, add: ce.add.clone(), cost: cost_of(op), op: i as u32 });
-                }
-            }
-        }
-        for r in &gt.rules {
-            let mut p = r.pos.clone();
-            p.sort_unstable();
-            p.dedup();
-            if !r.add.is_empty() {
-                acts.push(RAct { pre: p, add: r.add.clone(), cost: 0, op: u32::MAX });
-            }
-        }
+        let acts = relaxed_actions(gt, unit);
         let n = gt.atoms.len();
         let mut pre_of: Vec<Vec<u32>> = vec![Vec::new(); n];
         let mut no_pre = Vec::new();

@@ -14,7 +14,7 @@ use spoac_ipc_schema::{
 use spoac_memory::{DecayTable, Library, Stm, default_library_dir};
 use spoac_planner::SearchConfig;
 use spoac_planner::monitor::Policy;
-use spoac_roles::planner::PlannerCore;
+use spoac_roles::planner::{PlannerCore, forget_defaults};
 
 fn name(s: &str) -> Name {
     Name::new(s).unwrap()
@@ -568,34 +568,48 @@ fn a_goal_seen_too_long_ago_is_looked_at_again_before_it_is_reported() {
     assert!(started(&mut core).is_empty());
 }
 
-/// The shipped kitchen with the library's sensing OAC: `check-door(l)` finds
-/// out whether the fridge door is open (`add(Kw, objOpen(?l))`), and opening
-/// needs the door known shut (the shipped `!K(objOpen(?l))` lets an unknown
-/// door be opened, so looking would never pay).
+/// The shipped kitchen with the library's sensing OAC `check-door(l)`
+/// (`add(Kw, objOpen(?l))`), told it may not assume the fridge shut (`spoac run
+/// --unknown 'objOpen(Fridge)'`): opening needs the door known shut, so the
+/// plan looks first.
 fn door_sensing_core() -> PlannerCore {
+    door_core(&["objOpen(Fridge)"])
+}
+
+/// The shipped make-drink scenario without the background facts `unknown`.
+fn door_core(unknown: &[&str]) -> PlannerCore {
     let library = Library::load(default_library_dir()).unwrap().into_clean().unwrap();
     let scenario = library.scenario("make-drink").unwrap().clone();
-    let mut actions = library.scenario_actions("make-drink").unwrap();
-    let open = actions.iter_mut().find(|a| a.name == "open-partial").unwrap();
-    assert_eq!(open.precondition.matches("!K(objOpen(?l))").count(), 1, "{}", open.precondition);
-    open.precondition = open.precondition.replace("!K(objOpen(?l))", "K(!objOpen(?l))");
-    assert!(actions.iter().all(|a| a.name != "check-door"), "make-drink itself does not sense the door (yet)");
-    actions.push(library.action("check-door").unwrap().clone());
+    let unknown: Vec<String> = unknown.iter().map(|f| (*f).to_owned()).collect();
+    let scenario = forget_defaults(scenario, &unknown).unwrap();
+    let actions = library.scenario_actions("make-drink").unwrap();
+    assert!(actions.iter().any(|a| a.name == "check-door"), "make-drink can look at the door");
     PlannerCore::new(scenario, actions, Policy::PrecondsTrue, SearchConfig::default()).unwrap()
+}
+
+#[test]
+fn assuming_the_fridge_shut_the_plan_does_not_look_and_told_otherwise_it_does() {
+    let goal = "K(objLocation(applejuice, Sideboard)) & !K(objOpen(Fridge)) & !K(objPartialOpen(Fridge))";
+    let step = |oac: &OacInstance| oac.to_string().split('#').next().unwrap().to_owned();
+    let mut assumes = door_core(&[]);
+    assumes.set_goal(goal).unwrap();
+    assumes.start_plan();
+    assumes.snapshot(&at_fridge(1, None));
+    assert_eq!(started(&mut assumes).iter().map(step).collect::<Vec<_>>(), ["open-partial(Fridge, rightHand)"]);
+    assert!(assumes.plan().iter().all(|s| s.action != "check-door"), "{:?}", assumes.plan());
+    // Control: without the default the door is unknown and the plan looks.
+    let mut told = door_sensing_core();
+    told.set_goal(goal).unwrap();
+    told.start_plan();
+    told.snapshot(&at_fridge(1, None));
+    assert_eq!(started(&mut told).iter().map(step).collect::<Vec<_>>(), ["check-door(Fridge)"]);
 }
 
 /// The robot at the fridge, hands empty, cup1 on the sideboard, the juice in
 /// the fridge (the scenario's default); the door as `door` says (`None`: STM
 /// says nothing of it).
 fn at_fridge(tick: u64, door: Option<bool>) -> Box<StmSnapshot> {
-    snapshot(tick, "Fridge", |stm, now| {
-        stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
-        stm.set("cup1", "objLocation", Value::Ref(name("Sideboard")), now).unwrap();
-        stm.set("cup1", "onSurface", Value::Bool(true), now).unwrap();
-        if let Some(open) = door {
-            stm.set("Fridge", "objOpen", Value::Bool(open), now).unwrap();
-        }
-    })
+    at_with_door(tick, "Fridge", door)
 }
 
 #[test]
@@ -658,4 +672,45 @@ fn a_contingent_plan_goes_on_with_the_branch_for_what_the_sensing_oac_found() {
     let why = core.events.iter().rev().find(|e| e.kind == PlannerEventKind::Replanned).expect("a replan");
     assert_eq!(why.text.as_str(), "check-door(Fridge) ended but objOpen(Fridge) is still not known");
     assert_eq!(started(&mut core).iter().map(step).collect::<Vec<_>>(), ["check-door(Fridge)"]);
+}
+
+/// The robot at `at`, hands empty, cup1 on the sideboard; the door as `door`
+/// says (`None`: STM says nothing of it).
+fn at_with_door(tick: u64, at: &str, door: Option<bool>) -> Box<StmSnapshot> {
+    snapshot(tick, at, |stm, now| {
+        stm.set("cup1", "isObject", Value::Bool(true), now).unwrap();
+        stm.set("cup1", "objLocation", Value::Ref(name("Sideboard")), now).unwrap();
+        stm.set("cup1", "onSurface", Value::Bool(true), now).unwrap();
+        if let Some(open) = door {
+            stm.set("Fridge", "objOpen", Value::Bool(open), now).unwrap();
+        }
+    })
+}
+
+#[test]
+fn a_door_seen_before_the_look_takes_its_branch_without_looking() {
+    let goal = "K(objLocation(applejuice, Sideboard)) & !K(objOpen(Fridge)) & !K(objPartialOpen(Fridge))";
+    let step = |oac: &OacInstance| oac.to_string().split('#').next().unwrap().to_owned();
+    for open in [true, false] {
+        let mut core = door_sensing_core();
+        core.set_goal(goal).unwrap();
+        core.start_plan();
+        core.snapshot(&at_with_door(1, "Sideboard", None));
+        let first = started(&mut core);
+        assert_eq!(first.iter().map(step).collect::<Vec<_>>(), ["move(Sideboard, Fridge)"]);
+        assert_eq!(core.plan().last().map(ToString::to_string).as_deref(), Some("check-door(Fridge)"));
+        // On the way the camera saw the door: the look is left out.
+        core.events.clear();
+        core.action_ended(first[0].instance_id, 10, ActionOutcome::Succeeded, FailureReason::None);
+        core.snapshot(&at_with_door(11, "Fridge", Some(open)));
+        let texts: Vec<String> = core.events.iter().map(|e| e.text.to_string()).collect();
+        assert!(!core.events.iter().any(|e| e.kind == PlannerEventKind::Replanned), "door open = {open}: {texts:?}");
+        let expected =
+            if open { "remove-from(applejuice, Fridge, rightHand)" } else { "open-partial(Fridge, rightHand)" };
+        assert_eq!(started(&mut core).iter().map(step).collect::<Vec<_>>(), [expected], "door open = {open}");
+        assert_eq!(
+            core.info().last_replan_cause.as_str(),
+            format!("objOpen(Fridge) {open} already known before check-door(Fridge): following its branch")
+        );
+    }
 }

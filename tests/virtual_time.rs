@@ -110,6 +110,44 @@ fn make_drink_repeats_exactly_and_another_seed_decides_otherwise() {
     assert_ne!(summary["digest"]["decisions"], other["digest"]["decisions"], "the seed's noise changes the run");
 }
 
+/// Someone may have left the fridge open (`--unknown 'objOpen(Fridge)'`): the
+/// plan goes to the fridge and branches on what `check-door` finds. An open
+/// door is out of the camera's view as the robot arrives, so the robot looks
+/// and takes the branch that goes straight to the juice; a shut door it sees as
+/// it arrives, and takes the branch that opens it without looking. Both reach
+/// the goal with no replan but the last look at the sideboard, and repeat
+/// exactly.
+#[test]
+fn a_fridge_that_may_have_been_left_open_is_looked_at_and_each_door_takes_its_branch() {
+    let unknown = ["--unknown", "objOpen(Fridge)"];
+    let prefix = "grasp(cup1, Stove, leftHand); move(Stove, Sideboard); put-down(cup1, Sideboard, leftHand); \
+                  move(Sideboard, Fridge); check-door(Fridge); then on what it senses of objOpen(Fridge)";
+    for (door, looked, branch) in [
+        ("open", true, "remove-from(applejuice, Fridge, rightHand); move(Fridge, Sideboard)"),
+        ("closed", false, "open-partial(Fridge, rightHand); open-complete(Fridge, leftHand)"),
+    ] {
+        let layout = format!("door={door}");
+        let args: Vec<&str> = ["--layout", layout.as_str()].into_iter().chain(unknown).collect();
+        let summary = repeats_exactly(&args);
+        let plans: Vec<&str> = summary["plans"].as_array().unwrap().iter().map(|p| p.as_str().unwrap()).collect();
+        assert_eq!(plans[0], prefix, "door {door}");
+        assert!(plans[1].starts_with(branch), "door {door}: the branch followed: {plans:?}");
+        let replans = summary["replans"].as_array().unwrap();
+        assert_eq!(replans.len(), 1, "door {door}: only the last look: {replans:?}");
+        let actions = executed(&summary);
+        assert_eq!(actions.iter().any(|a| a == "check-door(Fridge)"), looked, "door {door}: {actions:?}");
+        assert_eq!(actions.iter().any(|a| a == "open-partial(Fridge, rightHand)"), !looked, "door {door}: {actions:?}");
+        assert_eq!(object_surface(&summary, "applejuice"), "Sideboard");
+        assert!(summary["world"]["fridge_door_angle"].as_f64().unwrap().abs() < 0.1, "door {door}: shut at the end");
+    }
+    // Control: assuming the fridge shut (the scenario's default), the plan
+    // never looks, and the open door defeats it.
+    let (assumed, _) = virtual_run(&["--layout", "door=open"]);
+    let first = assumed["plans"][0].as_str().unwrap();
+    assert!(!first.contains("check-door") && first.contains("open-partial(Fridge, rightHand)"), "{first}");
+    assert_eq!(assumed["goal_achieved"], false, "{:#}", assumed["actions_executed"]);
+}
+
 #[test]
 fn stacked_cups_repeat_exactly() {
     let summary =
@@ -202,6 +240,27 @@ fn a_cup_moved_by_a_person_repeats_exactly() {
     assert!(summary["plans"].as_array().unwrap().len() >= 2, "replanned: {summary:#}");
     let actions = executed(&summary);
     assert!(!actions.iter().any(|a| a.starts_with("put-down(cup1")), "the cup is where it belongs: {actions:?}");
+}
+
+#[test]
+fn a_malformed_unknown_fact_is_refused_before_anything_runs_and_one_not_assumed_by_the_planner() {
+    let output = spoac(&["run", "--clock", "virtual", "--unknown", "objOpen(Fridge"]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("unknown fact \"objOpen(Fridge\", column 15"), "{stderr}");
+    assert!(!String::from_utf8_lossy(&output.stdout).contains("spoac run: group"), "nothing started");
+    // Well formed, but not something the scenario assumes: the planner names what it does assume.
+    let _one = ONE_GROUP.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let output = spoac(&["run", "--clock", "virtual", "--unknown", "objOpen(Stove)"]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains(
+            "unknown fact \"objOpen(Stove)\": scenario make-drink assumes nothing of it (its background facts: \
+             isObject(applejuice), objLocation(applejuice, Fridge), !objOpen(Fridge))"
+        ),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -42,6 +42,11 @@ pub struct PlannerArgs {
     /// when it names another.
     #[arg(long)]
     ltm_replica: bool,
+    /// A background fact of the scenario the robot may not assume (repeatable),
+    /// e.g. `objOpen(Fridge)`: someone may have left the fridge open, so a plan
+    /// looks at the door first and branches on what it finds.
+    #[arg(long = "unknown", value_name = "FACT")]
+    unknown: Vec<String>,
 }
 
 /// `--step-costs`.
@@ -66,6 +71,7 @@ pub fn run(args: PlannerArgs) -> anyhow::Result<ExitCode> {
         clock: args.clock.clock,
         step_costs: args.step_costs == StepCostsArg::Episodes,
         ltm_replica: args.ltm_replica,
+        unknown: args.unknown,
     };
     spoac_roles::run::<PlannerRole>(&args.group.group, options)?;
     Ok(ExitCode::SUCCESS)

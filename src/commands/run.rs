@@ -84,6 +84,12 @@ pub struct RunArgs {
     /// `isObject(cup1)`): nothing it senses says which object that is.
     #[arg(long = "assume", value_name = "FACT")]
     pub assume: Vec<String>,
+    /// A background fact of the scenario the robot may not assume (repeatable),
+    /// e.g. `objOpen(Fridge)` with `--layout door=open`: the robot does not know
+    /// whether the fridge was left open, looks (`check-door`) and follows the
+    /// plan's branch for what it sees.
+    #[arg(long = "unknown", value_name = "FACT")]
+    pub unknown: Vec<String>,
     /// Baseline for the handoff figures: the executive does not fetch configurations ahead.
     #[arg(long)]
     pub no_prefetch: bool,
@@ -135,6 +141,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     for fact in &assumptions {
         // Checked here so that a typo is reported before any process starts.
         spoac_executive::assume::parse_assumption(fact)?;
+    }
+    for fact in &args.unknown {
+        // The syntax here; whether the scenario assumes it, in the planner.
+        spoac_roles::planner::DefaultFact::parse(fact).map_err(spoac_roles::planner::UnknownFactError::Malformed)?;
     }
     let started = Instant::now();
     let mut group_processes = GroupProcesses::start(&args, &group, &assumptions)?;
@@ -270,6 +280,9 @@ impl GroupProcesses {
         planner_args.extend(["--policy".into(), args.policy.0.name().into()]);
         if args.step_costs == super::planner::StepCostsArg::Off {
             planner_args.extend(["--step-costs".into(), "off".into()]);
+        }
+        for fact in &args.unknown {
+            planner_args.extend(["--unknown".into(), fact.clone()]);
         }
         let planner = start_role("planner", &planner_args)?;
         Ok(GroupProcesses { recorder, ltm, sim, executive, planner })

@@ -133,9 +133,18 @@ fn make_drink_scenario_is_section_5_3() {
     let library = shipped();
     let scenario = library.scenario("make-drink").unwrap();
     assert_eq!(scenario.activity_controllers, ["PlannerBridge", "SearchObjectsController", "DropRecoveryController"]);
+    // The thesis's chain, and the DoorPerceptor for the sensing OAC check-door
+    // (not the thesis's) before the export.
     assert_eq!(
         scenario.perception_handlers,
-        ["SelfPerceptor", "LocationPerceptor", "IVTPerceptor", "RelativePositionPerceptor", "PlannerExport"]
+        [
+            "SelfPerceptor",
+            "LocationPerceptor",
+            "IVTPerceptor",
+            "RelativePositionPerceptor",
+            "DoorPerceptor",
+            "PlannerExport"
+        ]
     );
     let arity = |name: &str| scenario.predicates.iter().find(|p| p.name == name).map(|p| p.arity);
     for (predicate, expected) in [
@@ -157,6 +166,8 @@ fn make_drink_scenario_is_section_5_3() {
     assert_eq!(scenario.predicates.len(), 12);
     assert_eq!(scenario.functions.len(), 1);
     assert_eq!((scenario.functions[0].name.as_str(), scenario.functions[0].arity), ("robotLocation", 0));
+    // Beyond the thesis: the fridge is assumed shut until perception says otherwise.
+    assert_eq!(scenario.background, ["isObject(applejuice)", "objLocation(applejuice, Fridge)", "!objOpen(Fridge)"]);
     let goal = &scenario.goals[0];
     assert_eq!(goal.name, "make-drink");
     assert_eq!(goal.placeholders, ["CUP", "JUICE"]);
@@ -737,7 +748,7 @@ fn background_facts_must_be_ground_pks_atoms() {
     }
     let scenario = std::fs::read_to_string(dir.join("scenarios/make-drink.json")).unwrap();
     let bad = scenario.replace(
-        r#""background": ["isObject(applejuice)", "objLocation(applejuice, Fridge)"]"#,
+        r#""background": ["isObject(applejuice)", "objLocation(applejuice, Fridge)", "!objOpen(Fridge)"]"#,
         r#""background": ["isObject(applejuice)", "objLocation(?x, Fridge)", "K(x) &", "!objOpen(Fridge)", "!!x(a)"]"#,
     );
     assert_ne!(bad, scenario, "the fixture must contain the background line");

@@ -42,7 +42,9 @@ use spoac_ipc_schema::FailureReason;
 pub use self::core::{DomainError, GoalError, PlanCommandError, PlanCommandFollowUp, PlannerCore, build_domain};
 pub use alive::{Liveness, SNAPSHOTS_STALE_AFTER_NS, SnapshotChange};
 pub use costs::StepCosts;
-pub use observe::{DefaultFact, Symbols, observe, observe_with_defaults, parse_fact};
+pub use observe::{
+    DefaultFact, Symbols, UnknownFactError, forget_defaults, observe, observe_with_defaults, parse_fact,
+};
 pub use process::{
     AskExecutiveError, EXECUTIVE_INFO_TIMEOUT, PlannerError, PlannerOptions, PlannerRole, PlannerSummary,
     fetch_scenario,

@@ -102,6 +102,61 @@ impl Symbols {
     }
 }
 
+/// A fact given as unknown names no background fact of the scenario, or is not
+/// a fact at all.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum UnknownFactError {
+    /// Not `p(a, b)` (or `!p(a, b)`).
+    #[error("unknown fact {0}")]
+    Malformed(CallError),
+    /// The scenario assumes nothing of it.
+    #[error("unknown fact {fact:?}: scenario {scenario} assumes nothing of it (its background facts: {defaults})")]
+    NotAssumed {
+        /// The fact as given.
+        fact: String,
+        /// The scenario.
+        scenario: String,
+        /// The scenario's background facts, comma-separated.
+        defaults: String,
+    },
+}
+
+/// `scenario` without the background facts of `unknown`: what the operator says
+/// the robot cannot assume (`objOpen(Fridge)`: someone may have left the fridge
+/// open). Each entry names a background fact by predicate and arguments, of
+/// either sign (`!objOpen(Fridge)` works too); one the scenario does not assume
+/// is refused, and the scenario is returned unchanged only when all are known.
+pub fn forget_defaults(
+    mut scenario: ScenarioDefinition,
+    unknown: &[String],
+) -> Result<ScenarioDefinition, UnknownFactError> {
+    let same = |a: &DefaultFact, b: &DefaultFact| a.predicate == b.predicate && a.args == b.args;
+    let mut forgotten = vec![false; scenario.background.len()];
+    for fact in unknown {
+        let wanted = DefaultFact::parse(fact).map_err(UnknownFactError::Malformed)?;
+        let mut found = false;
+        for (index, background) in scenario.background.iter().enumerate() {
+            if DefaultFact::parse(background).is_ok_and(|b| same(&b, &wanted)) {
+                forgotten[index] = true;
+                found = true;
+            }
+        }
+        if !found {
+            return Err(UnknownFactError::NotAssumed {
+                fact: fact.clone(),
+                scenario: scenario.name.clone(),
+                defaults: scenario.background.join(", "),
+            });
+        }
+    }
+    let mut index = 0;
+    scenario.background.retain(|_| {
+        index += 1;
+        !forgotten[index - 1]
+    });
+    Ok(scenario)
+}
+
 /// A ground fact `name(a, b)` as its predicate and arguments.
 pub fn parse_fact(fact: &str) -> Result<(String, Vec<String>), CallError> {
     let call = parse_call(fact)?;
@@ -197,6 +252,34 @@ mod tests {
             update_rules: vec![],
             decay_horizons: vec![],
             background: background.iter().map(|f| (*f).to_owned()).collect(),
+        }
+    }
+
+    #[test]
+    fn a_fact_given_as_unknown_drops_its_default_of_either_sign_and_nothing_else() {
+        let background = ["objLocation(applejuice, Fridge)", "!objOpen(Fridge)"];
+        let unknown = |facts: &[&str]| {
+            let facts: Vec<String> = facts.iter().map(|f| (*f).to_owned()).collect();
+            forget_defaults(scenario(&background), &facts).map(|s| s.background)
+        };
+        assert_eq!(unknown(&["objOpen(Fridge)"]).unwrap(), ["objLocation(applejuice, Fridge)"]);
+        assert_eq!(unknown(&[" !objOpen( Fridge )"]).unwrap(), ["objLocation(applejuice, Fridge)"]);
+        assert_eq!(unknown(&[]).unwrap(), background);
+        assert!(unknown(&["objOpen(Fridge)", "objLocation(applejuice, Fridge)"]).unwrap().is_empty());
+        // Another door, a fact of another arity, a typo: refused, naming what it assumes.
+        for wrong in ["objOpen(Stove)", "objOpen(Fridge, Stove)", "objOpn(Fridge)"] {
+            let error = unknown(&[wrong]).unwrap_err();
+            assert_eq!(
+                error.to_string(),
+                format!(
+                    "unknown fact {wrong:?}: scenario t assumes nothing of it (its background facts: \
+                     objLocation(applejuice, Fridge), !objOpen(Fridge))"
+                )
+            );
+        }
+        match unknown(&["objOpen(Fridge"]).unwrap_err() {
+            UnknownFactError::Malformed(e) => assert_eq!(e.column, 15, "{e}"),
+            other => panic!("{other}"),
         }
     }
 

@@ -27,6 +27,7 @@ use super::WAKE_TIMEOUT;
 use super::alive::Liveness;
 use super::core::{DomainError, PlanCommandFollowUp, PlannerCore};
 use super::costs::StepCosts;
+use super::observe::{UnknownFactError, forget_defaults};
 use crate::clock::ClockFollower;
 use crate::role::Role;
 
@@ -55,6 +56,9 @@ pub struct PlannerOptions {
     /// replica serves the same library. Without it the planner still compares
     /// the two when an `ltm/about` is already there.
     pub ltm_replica: bool,
+    /// Background facts of the scenario the robot may not assume
+    /// (`objOpen(Fridge)`), for this scenario and any it loads later.
+    pub unknown: Vec<String>,
 }
 
 /// How long a replica's planner looks for the robot's `ltm/about` before it says
@@ -213,6 +217,9 @@ pub enum PlannerError {
     /// The scenario's OACs do not make a planning domain.
     #[error(transparent)]
     Domain(#[from] DomainError),
+    /// A fact given as unknown is not one the scenario assumes.
+    #[error(transparent)]
+    Unknown(#[from] UnknownFactError),
     /// The group runs on another clock.
     #[error(transparent)]
     Clock(#[from] ClockMismatch),
@@ -362,6 +369,8 @@ pub struct PlannerRole {
     scenario: String,
     search: SearchConfig,
     ltm_timeout: Duration,
+    /// [`PlannerOptions::unknown`].
+    unknown: Vec<String>,
     summary: PlannerSummary,
     /// The executive's events of one wake-up (kept to reuse its allocation).
     events: Vec<CeaEvent>,
@@ -398,6 +407,7 @@ impl Role for PlannerRole {
     fn open(options: PlannerOptions, transport: &Transport) -> Result<PlannerRole, PlannerError> {
         crate::clock::check_group_clock(transport, "planner", options.clock)?;
         let (scenario, actions) = fetch_scenario(transport, &options.scenario, options.ltm_timeout)?;
+        let scenario = forget_defaults(scenario, &options.unknown)?;
         let library = check_library(transport, options.ltm_replica, options.ltm_timeout)?;
         let mut core = PlannerCore::new(scenario, actions, options.policy, options.search.clone())?;
         if options.step_costs
@@ -432,6 +442,7 @@ impl Role for PlannerRole {
             scenario: options.scenario,
             search: options.search,
             ltm_timeout: options.ltm_timeout,
+            unknown: options.unknown,
             summary: PlannerSummary::default(),
             events: Vec::new(),
             clock,
@@ -594,6 +605,7 @@ impl PlannerRole {
     fn load_scenario(&self, scenario: &str) -> Result<PlannerCore, PlannerError> {
         let transport = Transport::open(&self.group, spoac_ipc_schema::Role::Planner)?;
         let (definition, actions) = fetch_scenario(&transport, scenario, self.ltm_timeout)?;
+        let definition = forget_defaults(definition, &self.unknown)?;
         Ok(PlannerCore::new(definition, actions, self.core.policy(), self.search.clone())?)
     }
 

@@ -8,7 +8,12 @@
 //! any action that adds `L`. A fact every first achiever needs is a landmark
 //! ordered greedy-necessarily before `L`; facts of one predicate of which every
 //! first achiever needs at least one form a disjunctive landmark (at most
-//! [`MAX_DISJUNCTION`] facts). Negative preconditions and delete effects are
+//! [`MAX_DISJUNCTION`] facts). A fact only some first achievers need is a
+//! landmark too when the landmark is not reachable at all without it (no
+//! relaxed plan reaches the landmark without an action that adds the fact:
+//! a place every road there passes), ordered naturally before it; these
+//! tests explore the relaxation once each, at most [`MAX_NECESSITY_WORK`] in
+//! all. Negative preconditions and delete effects are
 //! ignored, conditional effects count as actions whose preconditions include
 //! the condition, update rules as actions: every real plan is a relaxed plan,
 //! so every landmark found is one of the real task.
@@ -17,7 +22,8 @@
 //! *accepted* on the path to it plus those accepted but needed again (false
 //! now, and a goal or greedy-necessarily before a landmark not yet accepted).
 //! A landmark is accepted when it is true and every landmark ordered before it
-//! was accepted before. The accepted set depends on the path, so the search
+//! (greedy-necessarily or naturally) was accepted before; only greedy-necessary
+//! orders make a landmark needed again. The accepted set depends on the path, so the search
 //! stores it with each state ([`LmSet`] words per state).
 //!
 //! No preferred operators come from here (see [`super::gbfs`] for why).
@@ -32,6 +38,10 @@ use std::time::Instant;
 pub(crate) const MAX_DISJUNCTION: usize = 4;
 /// Most landmarks kept (each costs a bit per stored state).
 pub(crate) const MAX_LANDMARKS: usize = 2048;
+/// Most work the necessity tests of landmark generation may do, in relaxed
+/// actions visited (one test explores every action once): bounds generation
+/// on big tasks to a fraction of a second.
+pub(crate) const MAX_NECESSITY_WORK: u64 = 50_000_000;
 
 /// The words of one landmark bitset.
 pub(crate) type LmSet = [u64];
@@ -43,6 +53,10 @@ pub(crate) struct LandmarkGraph {
     /// Greedy-necessary predecessors and successors of each landmark.
     parents: Vec<Vec<u32>>,
     children: Vec<Vec<u32>>,
+    /// Natural predecessors and successors of each landmark (true at some
+    /// point before it first holds, or when it does; not needed again after).
+    natural_parents: Vec<Vec<u32>>,
+    natural_children: Vec<Vec<u32>>,
     is_goal: Vec<bool>,
     /// The landmarks each atom belongs to.
     of_atom: Vec<Vec<u32>>,
@@ -135,6 +149,8 @@ impl LandmarkGraph {
             facts: Vec::new(),
             parents: Vec::new(),
             children: Vec::new(),
+            natural_parents: Vec::new(),
+            natural_children: Vec::new(),
             is_goal: Vec::new(),
             of_atom: vec![Vec::new(); n],
             words: 0,
@@ -150,6 +166,9 @@ impl LandmarkGraph {
             queue.push_back(id);
         }
         let mut groups: HashMap<u32, (u32, Vec<u32>)> = HashMap::new();
+        // Relaxed explorations of the necessity tests so far, in actions.
+        let mut work = 0u64;
+        let mut necessary: Vec<Vec<u32>> = Vec::new();
         while let Some(l) = queue.pop_front() {
             if deadline.is_some_and(|d| Instant::now() > d) {
                 break;
@@ -216,14 +235,46 @@ impl LandmarkGraph {
                     found.push(set);
                 }
             }
-            for f in found {
+            // Facts only some first achievers need, without which the
+            // landmark is not reached at all (every way to it passes through
+            // them: a place on the only road there): landmarks naturally
+            // ordered before it.
+            let mut candidates: Vec<u32> = first.iter().flat_map(|&i| acts[i as usize].pre.iter().copied()).collect();
+            candidates.sort_unstable();
+            candidates.dedup();
+            // (One that an achiever adds together with the landmark holds at
+            // the latest when the landmark first does: the order is not
+            // strict, and the landmark is accepted a step later.)
+            candidates.retain(|p| shared.binary_search(p).is_err() && !get(&gt.init, *p));
+            for q in candidates {
+                if work > MAX_NECESSITY_WORK || deadline.is_some_and(|d| Instant::now() > d) {
+                    break;
+                }
+                work += acts.len() as u64;
+                for &i in &achievers[q as usize] {
+                    excluded[i as usize] = true;
+                }
+                ex.explore(&gt.init, &excluded);
+                for &i in &achievers[q as usize] {
+                    excluded[i as usize] = false;
+                }
+                if !facts.iter().any(|&a| ex.reached[a as usize]) {
+                    necessary.push(vec![q]);
+                }
+            }
+            for (f, natural) in necessary.drain(..).map(|f| (f, true)).chain(found.into_iter().map(|f| (f, false))) {
                 if g.facts.len() >= MAX_LANDMARKS && !index.contains_key(&f) {
                     continue;
                 }
                 let (id, new) = g.add(f, &mut index);
                 if id != l && !g.reaches(l, id) {
-                    g.parents[l as usize].push(id);
-                    g.children[id as usize].push(l);
+                    let (parents, children) = if natural {
+                        (&mut g.natural_parents, &mut g.natural_children)
+                    } else {
+                        (&mut g.parents, &mut g.children)
+                    };
+                    parents[l as usize].push(id);
+                    children[id as usize].push(l);
                 }
                 if new {
                     queue.push_back(id);
@@ -246,6 +297,8 @@ impl LandmarkGraph {
         self.facts.push(facts);
         self.parents.push(Vec::new());
         self.children.push(Vec::new());
+        self.natural_parents.push(Vec::new());
+        self.natural_children.push(Vec::new());
         self.is_goal.push(false);
         (id, true)
     }
@@ -263,6 +316,7 @@ impl LandmarkGraph {
                 continue;
             }
             stack.extend(&self.children[x as usize]);
+            stack.extend(&self.natural_children[x as usize]);
         }
         false
     }
@@ -272,10 +326,10 @@ impl LandmarkGraph {
         self.facts.len()
     }
 
-    /// Number of greedy-necessary orderings.
+    /// Number of orderings, greedy-necessary and natural.
     #[cfg(test)]
     pub fn orderings(&self) -> usize {
-        self.parents.iter().map(Vec::len).sum()
+        self.parents.iter().chain(&self.natural_parents).map(Vec::len).sum()
     }
 
     /// Whether landmark `l` holds in `s`.
@@ -311,7 +365,9 @@ impl LandmarkGraph {
                 let Some(lms) = self.of_atom.get(a) else { continue };
                 for &l in lms {
                     let l = l as usize;
-                    if !is_in(parent, l) && self.parents[l].iter().all(|&p| is_in(parent, p as usize)) {
+                    if !is_in(parent, l)
+                        && self.parents[l].iter().chain(&self.natural_parents[l]).all(|&p| is_in(parent, p as usize))
+                    {
                         out[l / 64] |= 1 << (l % 64);
                     }
                 }
@@ -393,13 +449,15 @@ mod tests {
     }
 
     /// Every landmark holds somewhere on an (optimal) plan, every ordering
-    /// `p` → `l` finds `p` true just before `l` first holds, and the
+    /// `p` → `l` finds `p` true just before `l` first holds (a natural one:
+    /// some time before, or with it), and the
     /// landmark-count value falls to 0 at the goal with every landmark
     /// accepted.
     #[test]
     fn landmarks_and_their_orders_hold_on_plans() {
         let mut disjunctive = 0;
         let mut orderings = 0;
+        let mut natural = 0;
         for (name, gt) in tasks() {
             let g = LandmarkGraph::new(&gt, None);
             assert!(g.len() >= gt.goal_pos.len().min(1), "{name}: no landmarks");
@@ -413,6 +471,15 @@ mod tests {
                     assert!(
                         first > 0 && g.holds(p as usize, &states[first - 1]),
                         "{name}: {:?} is ordered before {:?} but does not hold before it",
+                        g.facts(p as usize),
+                        g.facts(l)
+                    );
+                }
+                for &p in &g.natural_parents[l] {
+                    natural += 1;
+                    assert!(
+                        states[..=first].iter().any(|s| g.holds(p as usize, s)),
+                        "{name}: {:?} is naturally before {:?} but does not hold before it or with it",
                         g.facts(p as usize),
                         g.facts(l)
                     );
@@ -431,6 +498,7 @@ mod tests {
         }
         assert!(disjunctive > 0, "no disjunctive landmark found anywhere");
         assert!(orderings > 0, "no ordering found anywhere");
+        assert!(natural > 0, "no natural ordering found anywhere");
     }
 
     /// The initial value counts more than the goals not yet true, and the

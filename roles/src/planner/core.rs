@@ -818,13 +818,13 @@ impl PlannerCore {
             return;
         }
         if self.next_step + 1 == self.plan.len()
-            && self.branch.as_ref().is_some_and(|b| sensed_outcome(&observed, &b.sensed).is_some())
+            && let Some(outcome) = self.branch.as_ref().and_then(|b| sensed_outcome(&observed, &b.sensed))
             && let Some(branch) = self.branch.take()
         {
             // What the sensing step would find out is known before it runs (the
             // camera saw the door shut on the way): no need to look.
             let sensing = self.plan.pop().map(|step| step.to_string()).unwrap_or_default();
-            self.take_branch(*branch, &observed, &goal, Some(&sensing));
+            self.take_branch(*branch, outcome, &observed, &goal, Some(&sensing));
             return;
         }
         let Some(predicted) = self.predicted.get(self.next_step) else {
@@ -1044,18 +1044,25 @@ impl PlannerCore {
     /// observed). A fact the sensing left unknown, or a continuation that does
     /// not apply to what is observed, is a replan.
     fn follow_branch(&mut self, branch: PlanBranch, observed: &KnowledgeState, goal: &Formula) {
-        if sensed_outcome(observed, &branch.sensed).is_none() {
+        let Some(outcome) = sensed_outcome(observed, &branch.sensed) else {
             let sensor = self.plan.last().map(ToString::to_string).unwrap_or_default();
             self.replan(&format!("{sensor} ended but {} is still not known", branch.sensed));
             return;
-        }
-        self.take_branch(branch, observed, goal, None);
+        };
+        self.take_branch(branch, outcome, observed, goal, None);
     }
 
-    /// Goes on with `branch`'s continuation for what `observed` says of its
-    /// fact (known): sensed, or known before the sensing step `skipped` ran.
-    fn take_branch(&mut self, branch: PlanBranch, observed: &KnowledgeState, goal: &Formula, skipped: Option<&str>) {
-        let outcome = sensed_outcome(observed, &branch.sensed).unwrap_or(false);
+    /// Goes on with `branch`'s continuation for `outcome`, the value
+    /// `observed` holds of its fact: sensed, or known before the sensing step
+    /// `skipped` ran.
+    fn take_branch(
+        &mut self,
+        branch: PlanBranch,
+        outcome: bool,
+        observed: &KnowledgeState,
+        goal: &Formula,
+        skipped: Option<&str>,
+    ) {
         let (side, chosen) = if outcome { ("true", branch.if_true) } else { ("false", branch.if_false) };
         let cause = match skipped {
             None => format!("sensed {} {side}: following its branch", branch.sensed),

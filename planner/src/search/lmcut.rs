@@ -33,8 +33,6 @@ impl LmCut {
         let mut base_cost = Vec::new();
         let mut push = |p: Vec<u32>, a: Vec<u32>, c: i64| {
             let mut p = p;
-            p.sort_unstable();
-            p.dedup();
             if p.is_empty() {
                 p.push(init_atom);
             }
@@ -42,27 +40,15 @@ impl LmCut {
             add.push(a);
             base_cost.push(c);
         };
-        for op in &gt.ops {
-            let c = if op.schema == u32::MAX { 0 } else { op.cost };
-            let mut a = op.add.clone();
-            for (p, n) in &op.sense {
-                a.push(*p);
-                a.extend(n);
-            }
-            a.extend(op.sense_values.iter().flatten());
-            if !a.is_empty() {
-                push(op.pre_pos.clone(), a, c);
-            }
-            for ce in &op.cond {
-                let mut p = op.pre_pos.clone();
-                p.extend(&ce.pos);
-                push(p, ce.add.clone(), c);
-            }
+        // The delete relaxation with the task's costs (actions that add
+        // nothing are left out: they are never in a cut), then the goal.
+        for act in super::relaxed::relaxed_actions(gt, false) {
+            push(act.pre, act.add, act.cost);
         }
-        for r in &gt.rules {
-            push(r.pos.clone(), r.add.clone(), 0);
-        }
-        push(gt.goal_pos.clone(), vec![goal_atom], 0);
+        let mut goal = gt.goal_pos.clone();
+        goal.sort_unstable();
+        goal.dedup();
+        push(goal, vec![goal_atom], 0);
         let na = pre.len();
         let mut pre_of = vec![Vec::new(); n];
         let mut achievers = vec![Vec::new(); n];

@@ -249,6 +249,7 @@ fn a_malformed_unknown_fact_is_refused_before_anything_runs_and_one_not_assumed_
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("unknown fact \"objOpen(Fridge\", column 15"), "{stderr}");
     assert!(!String::from_utf8_lossy(&output.stdout).contains("spoac run: group"), "nothing started");
+    assert!(!stderr.contains("planner: cannot start"), "refused by spoac run, not by a planner it started: {stderr}");
     // Well formed, but not something the scenario assumes: the planner names what it does assume.
     let _one = ONE_GROUP.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let output = spoac(&["run", "--clock", "virtual", "--unknown", "objOpen(Stove)"]);

@@ -1,6 +1,6 @@
 //! AND-OR search over both outcomes of sensing actions, giving branching plans.
 
-use super::relaxed::{HKind, Relaxed};
+use super::relaxed::MaxH;
 use super::successor::{Pending, SuccessorGen, apply, apply_rules, clear, is_goal, set, unresolved_senses};
 use super::{Budget, Limit, RawOutcome, RawPlan, SearchConfig, SearchStats};
 use crate::ground::GroundTask;
@@ -28,7 +28,7 @@ pub(super) fn and_or(
     stats: &mut SearchStats,
 ) -> RawOutcome {
     let succ = SuccessorGen::new(gt);
-    let mut h = Relaxed::new(gt, true);
+    let mut h = MaxH::new(gt, true);
     let mut failed: HashMap<Vec<u64>, i64> = HashMap::new();
     let _ = config;
     let mut ctx = AoCtx { gt, succ: &succ, h: &mut h, failed: &mut failed, budget, stats, limit: None };
@@ -55,7 +55,7 @@ pub(super) fn and_or(
 struct AoCtx<'a> {
     gt: &'a GroundTask,
     succ: &'a SuccessorGen,
-    h: &'a mut Relaxed,
+    h: &'a mut MaxH,
     failed: &'a mut HashMap<Vec<u64>, i64>,
     budget: &'a mut Budget,
     stats: &'a mut SearchStats,
@@ -67,7 +67,7 @@ impl AoCtx<'_> {
     /// outcome. `Ok(None)`: h^max proves that no plan exists; no plan within
     /// [`MAX_DEPTH`] steps is [`Limit::Nodes`].
     fn shortest(&mut self, s: &[u64]) -> Result<Option<RawPlan>, Limit> {
-        let Some(h0) = self.h.eval(s, HKind::Max, None) else { return Ok(None) };
+        let Some(h0) = self.h.eval(s) else { return Ok(None) };
         let mut bound = h0;
         let plan = loop {
             if bound > MAX_DEPTH {
@@ -133,7 +133,7 @@ impl AoCtx<'_> {
             return None;
         }
         self.stats.evaluated += 1;
-        match self.h.eval(s, HKind::Max, None) {
+        match self.h.eval(s) {
             Some(hv) if hv <= bound => {}
             _ => return None,
         }

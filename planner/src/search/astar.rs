@@ -3,7 +3,7 @@
 
 use super::lmcut::LmCut;
 use super::registry::StateRegistry;
-use super::relaxed::{HKind, Relaxed};
+use super::relaxed::MaxH;
 use super::successor::{SuccessorGen, apply, is_goal};
 use super::{Budget, INF, Limit, Node, RawOutcome, RawPlan, SearchStats, extract};
 use crate::ground::{GOp, GroundTask};
@@ -18,14 +18,14 @@ pub(super) const SMALL_TASK_OPS: usize = 128;
 
 /// The admissible heuristic of optimal search.
 enum OptimalH {
-    Max(Relaxed),
+    Max(MaxH),
     LmCut(LmCut),
 }
 
 impl OptimalH {
     fn new(gt: &GroundTask) -> Self {
         if gt.ops.len() <= SMALL_TASK_OPS {
-            OptimalH::Max(Relaxed::new(gt, gt.unit_cost))
+            OptimalH::Max(MaxH::new(gt, gt.unit_cost))
         } else {
             OptimalH::LmCut(LmCut::new(gt))
         }
@@ -33,7 +33,7 @@ impl OptimalH {
 
     fn eval(&mut self, s: &[u64]) -> Option<i64> {
         match self {
-            OptimalH::Max(r) => r.eval(s, HKind::Max, None),
+            OptimalH::Max(r) => r.eval(s),
             OptimalH::LmCut(l) => l.eval(s),
         }
     }

@@ -314,3 +314,149 @@ impl Relaxed {
         }
     }
 }
+
+/// Operator count up to which h^max is computed by [`LayeredMax`] (when every
+/// relaxed action costs 0 or 1) instead of the cost-ordered exploration of
+/// [`Relaxed`]: a layer is a pass over every action, so the layered form pays
+/// off only while passes are short.
+pub(super) const LAYERED_MAX_OPS: usize = 128;
+
+/// h^max when every relaxed action costs 0 or 1, computed on bitsets layer by
+/// layer: layer k holds the atoms whose h^max cost is at most k (the
+/// unit-cost actions applicable in layer k − 1 add to it, and the cost-0
+/// actions, update rules and the goal operator, are applied within it until
+/// nothing changes); h^max is the first layer holding every goal atom, and a
+/// layer that adds nothing is a relaxed dead end. Each action's
+/// preconditions and adds are word masks, so on a small task a layer is a
+/// few hundred word operations: the same values as [`Relaxed`] with
+/// [`HKind::Max`], several times faster on tasks of a few dozen operators.
+pub(super) struct LayeredMax {
+    words: usize,
+    /// The unit-cost actions, each as its precondition mask followed by its
+    /// add mask (`2 * words` words an action).
+    units: Vec<u64>,
+    /// The cost-0 actions, likewise.
+    zeros: Vec<u64>,
+    goal: Vec<u64>,
+    reached: Vec<u64>,
+    next: Vec<u64>,
+}
+
+/// Adds to `into` what every action of `acts` (masks as in [`LayeredMax`])
+/// whose preconditions lie within `from` adds. Applying an action twice
+/// changes nothing, so there is no record of which ones were applied; on a
+/// one-word task this is a branch-free pass.
+#[inline]
+fn apply_layer(acts: &[u64], w: usize, from: &[u64], into: &mut [u64]) {
+    if w == 1 {
+        let (r, mut n) = (from[0], into[0]);
+        for pa in acts.chunks_exact(2) {
+            let fits = u64::from(pa[0] & !r == 0).wrapping_neg();
+            n |= pa[1] & fits;
+        }
+        into[0] = n;
+        return;
+    }
+    for act in acts.chunks_exact(2 * w) {
+        let (pre, add) = act.split_at(w);
+        if pre.iter().zip(from).all(|(p, f)| p & !f == 0) {
+            for (i, &a) in into.iter_mut().zip(add) {
+                *i |= a;
+            }
+        }
+    }
+}
+
+impl LayeredMax {
+    /// `None` unless every relaxed action of `gt` costs 0 or 1 (with `unit`,
+    /// every operator counts 1) and `gt` has at most [`LAYERED_MAX_OPS`] operators.
+    pub fn new(gt: &GroundTask, unit: bool) -> Option<Self> {
+        if gt.ops.len() > LAYERED_MAX_OPS {
+            return None;
+        }
+        let acts = relaxed_actions(gt, unit);
+        if acts.iter().any(|a| a.cost != 0 && a.cost != 1) {
+            return None;
+        }
+        let words = gt.words;
+        let mask = |atoms: &[u32]| {
+            let mut m = vec![0u64; words];
+            for &a in atoms {
+                m[a as usize / 64] |= 1 << (a % 64);
+            }
+            m
+        };
+        let masks = |cost: i64| -> Vec<u64> {
+            acts.iter().filter(|a| a.cost == cost).flat_map(|a| mask(&a.pre).into_iter().chain(mask(&a.add))).collect()
+        };
+        Some(LayeredMax {
+            words,
+            units: masks(1),
+            zeros: masks(0),
+            goal: mask(&gt.goal_pos),
+            reached: vec![0; words],
+            next: vec![0; words],
+        })
+    }
+
+    /// h^max of `s`, `None` for a relaxed dead end.
+    pub fn eval(&mut self, s: &[u64]) -> Option<i64> {
+        let w = self.words;
+        self.reached.copy_from_slice(&s[..w]);
+        self.close_at_no_cost();
+        let mut layer = 0;
+        loop {
+            if self.goal.iter().zip(&self.reached).all(|(g, r)| g & !r == 0) {
+                return Some(layer);
+            }
+            layer += 1;
+            // The unit-cost actions applicable in the last layer, applied to a copy of it.
+            self.next.copy_from_slice(&self.reached);
+            apply_layer(&self.units, w, &self.reached, &mut self.next);
+            if self.next == self.reached {
+                return None;
+            }
+            std::mem::swap(&mut self.reached, &mut self.next);
+            self.close_at_no_cost();
+        }
+    }
+
+    /// Applies the cost-0 actions to `reached` until none adds anything.
+    fn close_at_no_cost(&mut self) {
+        if self.zeros.is_empty() {
+            return;
+        }
+        let w = self.words;
+        loop {
+            self.next.copy_from_slice(&self.reached);
+            apply_layer(&self.zeros, w, &self.next, &mut self.reached);
+            if self.next == self.reached {
+                return;
+            }
+        }
+    }
+}
+
+/// h^max by [`LayeredMax`] where it applies, else by [`Relaxed`].
+pub(super) enum MaxH {
+    Layered(LayeredMax),
+    Explored(Box<Relaxed>),
+}
+
+impl MaxH {
+    /// `unit`: every operator counts 1.
+    pub fn new(gt: &GroundTask, unit: bool) -> Self {
+        match LayeredMax::new(gt, unit) {
+            Some(l) => MaxH::Layered(l),
+            None => MaxH::Explored(Box::new(Relaxed::new(gt, unit))),
+        }
+    }
+
+    /// h^max of `s`, `None` for a relaxed dead end.
+    pub fn eval(&mut self, s: &[u64]) -> Option<i64> {
+        match self {
+            MaxH::Layered(l) => l.eval(s),
+            MaxH::Explored(r) => r.eval(s, HKind::Max, None),
+        }
+    }
+}

@@ -221,3 +221,109 @@ fn penalised_costs_keep_the_heuristics_admissible_and_astar_optimal() {
         }
     }
 }
+
+/// A domain with what the relaxed actions are built from besides plain
+/// operators: a conditional effect, an update rule (cost 0) and an action
+/// that needs nothing; a cup once dropped cannot be picked up again, so the
+/// task has dead ends.
+const RULES_DOMAIN: &str = "domain rules-and-whens
+action drop(?x)
+pre:
+    K(holding(?x))
+eff:
+    add(Kf, dropped(?x)), del(Kf, holding(?x)), (K(glass(?x)) => add(Kf, broken(?x)))
+action pick(?x)
+pre:
+    K(onFloor(?x))
+eff:
+    add(Kf, holding(?x)), del(Kf, onFloor(?x))
+action sweep()
+eff:
+    add(Kf, swept)
+action glaze(?x)
+pre:
+    K(onFloor(?x))
+eff:
+    add(Kf, glass(?x))
+rule fragile
+eff:
+    (K(dropped(?x)) & K(broken(?x)) => add(Kf, shards(?x)))
+";
+
+const RULES_TASK: &str = "task shards
+init:
+    K(onFloor(cup)) & K(onFloor(vase)) & K(glass(vase))
+goal:
+    K(shards(vase)) & K(swept) & K(holding(cup))
+";
+
+/// Every state reachable from `gt`'s initial state, breadth first, up to `limit`.
+fn reachable_states(gt: &GroundTask, limit: usize) -> Vec<Vec<u64>> {
+    use super::successor::{applicable, apply};
+    let mut seen = std::collections::HashSet::from([gt.init.clone()]);
+    let mut states = vec![gt.init.clone()];
+    let mut next = Vec::new();
+    let mut i = 0;
+    while i < states.len() && states.len() < limit {
+        let s = states[i].clone();
+        i += 1;
+        for op in gt.ops.iter().filter(|op| applicable(op, &s)) {
+            apply(gt, op, &s, &mut next);
+            if seen.insert(next.clone()) {
+                states.push(next.clone());
+            }
+        }
+    }
+    states
+}
+
+#[test]
+fn layered_hmax_agrees_with_the_explored_one_on_every_reachable_state() {
+    use super::relaxed::LayeredMax;
+    let ipc = |domain: &str, problem: &str| {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/ipc").join(domain);
+        let task = crate::pddl::PddlTask::from_files(&dir.join("domain.pddl"), &dir.join(problem)).unwrap();
+        (format!("{domain}/{problem}"), crate::ground::ground(&task.task).unwrap())
+    };
+    let pks = |name: &str, domain: &str, task: &str| {
+        let (d, t) = (parse_domain(domain).unwrap(), parse_task(task).unwrap());
+        (name.to_string(), crate::ground::ground(&crate::pks::compile_for_tests(&d, &t.state, &t.goal)).unwrap())
+    };
+    let mut tasks: Vec<(String, GroundTask)> = THESIS_OPTIMA.iter().map(|(t, _)| (t.to_string(), armar(t))).collect();
+    tasks.push(pks("rules-and-whens", RULES_DOMAIN, RULES_TASK));
+    tasks.push(pks("kx-order", KX_DOMAIN, KX_TASK));
+    for (d, p) in [
+        ("gripper", "prob01.pddl"),
+        ("blocks", "probBLOCKS-4-0.pddl"),
+        ("miconic", "s1-0.pddl"),
+        ("logistics00", "probLOGISTICS-4-0.pddl"),
+    ] {
+        tasks.push(ipc(d, p));
+    }
+    let (mut compared, mut dead_ends) = (0, 0);
+    for (name, gt) in &tasks {
+        if name == "rules-and-whens" {
+            assert!(
+                !gt.rules.is_empty() && gt.ops.iter().any(|o| !o.cond.is_empty()),
+                "{name}: a rule and a `when`: {} rules, {:?}",
+                gt.rules.len(),
+                gt.ops.iter().map(|o| o.cond.len()).collect::<Vec<_>>()
+            );
+        }
+        for unit in [true, false] {
+            let Some(mut layered) = LayeredMax::new(gt, unit) else {
+                assert!(!unit && !gt.unit_cost, "{name}: a unit-cost task");
+                continue;
+            };
+            let mut explored = Relaxed::new(gt, unit);
+            for s in reachable_states(gt, 3000) {
+                let want = explored.eval(&s, HKind::Max, None);
+                assert_eq!(layered.eval(&s), want, "{name} (unit {unit}): state {s:?}");
+                compared += 1;
+                dead_ends += usize::from(want.is_none());
+            }
+        }
+    }
+    // The comparison covered relaxed dead ends too (the dropped cup).
+    assert!(compared > 10_000 && dead_ends > 0, "{compared} states compared, {dead_ends} dead ends");
+}

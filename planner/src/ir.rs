@@ -7,7 +7,7 @@
 //! and `kv:f` marks Kv. Everything downstream (grounding, search, validation)
 //! only sees atoms, which keeps the search state a plain bitset.
 
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap, FxHashSet};
 
 /// Predicate index.
 pub(crate) type PredId = u32;
@@ -31,7 +31,7 @@ pub(crate) struct LAtom {
 }
 
 /// A ground atom.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub(crate) struct GAtom {
     pub pred: PredId,
     pub args: Vec<ObjId>,
@@ -134,15 +134,15 @@ pub(crate) enum Dialect {
 pub(crate) struct Task {
     pub dialect: Dialect,
     pub preds: Vec<PredInfo>,
-    pub pred_index: HashMap<String, PredId>,
+    pub pred_index: FxHashMap<String, PredId>,
     pub objects: Vec<String>,
-    pub object_index: HashMap<String, ObjId>,
+    pub object_index: FxHashMap<String, ObjId>,
     pub types: Vec<TypeInfo>,
     pub schemas: Vec<Schema>,
     /// Domain update rules: applied after every action until nothing changes.
     pub rules: Vec<Schema>,
     pub init: Vec<GAtom>,
-    pub numeric: HashMap<(String, Vec<ObjId>), i64>,
+    pub numeric: FxHashMap<(String, Vec<ObjId>), i64>,
     pub goal: Cond,
     pub goal_vars: usize,
     /// Exclusive sets (Kx): (positive atom, negative twin if not closed-world).
@@ -151,7 +151,7 @@ pub(crate) struct Task {
     pub use_costs: bool,
     /// The values each sensed function (`LEff::SenseValue`) can take, sorted:
     /// filled by [`crate::ground::value_domains`] once the task is complete.
-    pub value_domains: HashMap<PredId, Vec<ObjId>>,
+    pub value_domains: FxHashMap<PredId, Vec<ObjId>>,
 }
 
 impl Task {
@@ -159,19 +159,19 @@ impl Task {
         Task {
             dialect,
             preds: Vec::new(),
-            pred_index: HashMap::new(),
+            pred_index: FxHashMap::default(),
             objects: Vec::new(),
-            object_index: HashMap::new(),
+            object_index: FxHashMap::default(),
             types: Vec::new(),
             schemas: Vec::new(),
             rules: Vec::new(),
             init: Vec::new(),
-            numeric: HashMap::new(),
+            numeric: FxHashMap::default(),
             goal: Cond::True,
             goal_vars: 0,
             exclusive: Vec::new(),
             use_costs: false,
-            value_domains: HashMap::new(),
+            value_domains: FxHashMap::default(),
         }
     }
 
@@ -270,7 +270,7 @@ pub(crate) fn ground_atom(a: &LAtom, binding: &[ObjId]) -> GAtom {
 }
 
 /// A set-of-atoms state for direct (ungrounded) evaluation.
-pub(crate) type AtomSet = HashSet<GAtom>;
+pub(crate) type AtomSet = FxHashSet<GAtom>;
 
 /// Enumerates every assignment of `vars` (over their types) and calls `f`; stops
 /// early when `f` returns `true`, and returns whether it did.

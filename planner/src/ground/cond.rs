@@ -6,7 +6,7 @@ use super::{CondEff, DNF_LIMIT, GLit, GroundError};
 use crate::ir::{
     Cond, CostExpr, GAtom, LEff, ObjId, PredId, PredKind, Task, TypeId, ground_atom, resolve, value_atoms,
 };
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap, FxHashSet};
 
 /// A ground condition (only fluent atoms left).
 #[derive(Debug, Clone)]
@@ -57,11 +57,14 @@ pub(super) fn or(items: Vec<GCond>) -> GCond {
 pub(super) struct Ctx<'a> {
     pub(super) task: &'a Task,
     pub(super) fluent: Vec<bool>,
-    pub(super) init_static: HashSet<GAtom>,
+    pub(super) init_static: FxHashSet<GAtom>,
     /// `None` while reaching (fluent atoms unknown), `Some` in the final pass.
-    pub(super) reached: Option<&'a HashSet<GAtom>>,
+    pub(super) reached: Option<&'a FxHashSet<GAtom>>,
     /// When grounding gives up ([`super::GroundError::TimeLimit`]).
     pub(super) deadline: Option<std::time::Instant>,
+    /// The atom a literal is ground into to look it up; cloned only when the
+    /// literal stays in the condition (most are decided by static atoms).
+    pub(super) scratch: std::cell::RefCell<GAtom>,
 }
 
 impl Ctx<'_> {
@@ -95,7 +98,10 @@ impl Ctx<'_> {
             Cond::True => GCond::True,
             Cond::False => GCond::False,
             Cond::Lit(a, pol) => {
-                let g = ground_atom(a, binding);
+                let mut g = self.scratch.borrow_mut();
+                g.pred = a.pred;
+                g.args.clear();
+                g.args.extend(a.args.iter().map(|&t| resolve(t, binding)));
                 match self.atom_value(&g) {
                     Some(v) => {
                         if v == *pol {
@@ -104,7 +110,7 @@ impl Ctx<'_> {
                             GCond::False
                         }
                     }
-                    None => GCond::Lit(g, *pol),
+                    None => GCond::Lit(g.clone(), *pol),
                 }
             }
             Cond::Eq(a, b, pol) => {
@@ -214,8 +220,8 @@ impl Ctx<'_> {
     }
 }
 
-pub(super) fn dnf(c: &GCond, index: &HashMap<GAtom, u32>) -> Option<Vec<Vec<GLit>>> {
-    fn go(c: &GCond, index: &HashMap<GAtom, u32>) -> Option<Vec<Vec<GLit>>> {
+pub(super) fn dnf(c: &GCond, index: &FxHashMap<GAtom, u32>) -> Option<Vec<Vec<GLit>>> {
+    fn go(c: &GCond, index: &FxHashMap<GAtom, u32>) -> Option<Vec<Vec<GLit>>> {
         Some(match c {
             GCond::True => vec![vec![]],
             GCond::False => vec![],
@@ -287,7 +293,7 @@ impl Ctx<'_> {
         effs: &[LEff],
         binding: &mut Vec<ObjId>,
         guard: &GCond,
-        index: &HashMap<GAtom, u32>,
+        index: &FxHashMap<GAtom, u32>,
         out: &mut EffOut,
         name: &str,
     ) -> Result<(), GroundError> {

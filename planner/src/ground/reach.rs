@@ -4,7 +4,8 @@
 use super::cond::{Ctx, GCond};
 use super::{GroundError, OP_LIMIT};
 use crate::ir::{Cond, GAtom, LAtom, LEff, LTerm, ObjId, Task};
-use std::collections::{HashMap, HashSet, VecDeque};
+use rustc_hash::{FxHashMap, FxHashSet};
+use std::collections::VecDeque;
 
 fn top_level_atoms(c: &Cond, nparams: usize, out: &mut Vec<LAtom>) {
     match c {
@@ -55,8 +56,8 @@ pub(super) fn schema_infos(task: &Task) -> Vec<SchemaInfo<'_>> {
 }
 
 /// Exclusive-set membership: positive atom -> negative twins of the others.
-fn exclusive_implications(task: &Task) -> HashMap<GAtom, Vec<GAtom>> {
-    let mut kx_implied: HashMap<GAtom, Vec<GAtom>> = HashMap::new();
+fn exclusive_implications(task: &Task) -> FxHashMap<GAtom, Vec<GAtom>> {
+    let mut kx_implied: FxHashMap<GAtom, Vec<GAtom>> = FxHashMap::default();
     for group in &task.exclusive {
         for (p, _) in group {
             let others: Vec<GAtom> = group.iter().filter(|(q, _)| q != p).filter_map(|(_, n)| n.clone()).collect();
@@ -75,12 +76,13 @@ pub(super) type Instantiation = (usize, Vec<ObjId>);
 pub(super) struct Reach<'a> {
     ctx: &'a Ctx<'a>,
     infos: &'a [SchemaInfo<'a>],
-    kx_implied: HashMap<GAtom, Vec<GAtom>>,
+    kx_implied: FxHashMap<GAtom, Vec<GAtom>>,
     all_objects: Vec<ObjId>,
-    reached: HashSet<GAtom>,
+    reached: FxHashSet<GAtom>,
     by_pred: Vec<Vec<Vec<ObjId>>>,
     queue: VecDeque<GAtom>,
-    instantiated: HashSet<Instantiation>,
+    /// Per schema, the bindings already handled.
+    instantiated: Vec<FxHashSet<Vec<ObjId>>>,
     inst_order: Vec<Instantiation>,
 }
 
@@ -92,17 +94,17 @@ impl<'a> Reach<'a> {
             infos,
             kx_implied: exclusive_implications(task),
             all_objects: (0..task.objects.len() as ObjId).collect(),
-            reached: HashSet::new(),
+            reached: FxHashSet::default(),
             by_pred: vec![Vec::new(); task.preds.len()],
             queue: VecDeque::new(),
-            instantiated: HashSet::new(),
+            instantiated: vec![FxHashSet::default(); infos.len()],
             inst_order: Vec::new(),
         }
     }
 
     /// Runs the fixpoint from `init_atoms`; returns every reached atom and the
     /// instantiations to ground, in order.
-    pub(super) fn run(mut self, init_atoms: Vec<GAtom>) -> Result<(HashSet<GAtom>, Vec<Instantiation>), GroundError> {
+    pub(super) fn run(mut self, init_atoms: Vec<GAtom>) -> Result<(FxHashSet<GAtom>, Vec<Instantiation>), GroundError> {
         let infos = self.infos;
         let mut triggers: Vec<Vec<(usize, usize)>> = vec![Vec::new(); self.ctx.task.preds.len()];
         for (si, info) in infos.iter().enumerate() {
@@ -113,12 +115,13 @@ impl<'a> Reach<'a> {
         for a in init_atoms {
             self.push(a);
         }
+        let mut probe = GAtom::default();
         for (si, info) in infos.iter().enumerate() {
             if info.reach.is_empty() {
                 // Nothing to trigger on: instantiate over every object once.
                 let mut found = Vec::new();
                 let mut binding: Vec<Option<ObjId>> = vec![None; info.params];
-                join(&info.reach, 0, &mut binding, &self.by_pred, &self.reached, &self.all_objects, &mut found);
+                self.join(&info.reach, 0, &mut binding, &mut probe, &mut found);
                 for b in found {
                     self.handle(si, b)?;
                 }
@@ -132,6 +135,7 @@ impl<'a> Reach<'a> {
             self.push_implied(&a);
         }
         let mut found = Vec::new();
+        let mut binding: Vec<Option<ObjId>> = Vec::new();
         let mut popped = 0usize;
         while let Some(a) = self.queue.pop_front() {
             popped += 1;
@@ -141,7 +145,8 @@ impl<'a> Reach<'a> {
             for &(si, ai) in &triggers[a.pred as usize] {
                 let info = &infos[si];
                 let lit = &info.reach[ai];
-                let mut binding: Vec<Option<ObjId>> = vec![None; info.params];
+                binding.clear();
+                binding.resize(info.params, None);
                 let mut ok = true;
                 for (t, &val) in lit.args.iter().zip(&a.args) {
                     match *t {
@@ -156,7 +161,7 @@ impl<'a> Reach<'a> {
                     continue;
                 }
                 found.clear();
-                join(&info.reach, 1 << ai, &mut binding, &self.by_pred, &self.reached, &self.all_objects, &mut found);
+                self.join(&info.reach, 1 << ai, &mut binding, &mut probe, &mut found);
                 for b in found.drain(..) {
                     self.handle(si, b)?;
                 }
@@ -165,8 +170,22 @@ impl<'a> Reach<'a> {
         Ok((self.reached, self.inst_order))
     }
 
+    /// The bindings of `atoms` that the reached atoms allow, the atoms in
+    /// `used` already matched, into `found` ([`join`]).
+    fn join(
+        &self,
+        atoms: &[LAtom],
+        used: u64,
+        binding: &mut Vec<Option<ObjId>>,
+        probe: &mut GAtom,
+        found: &mut Vec<Vec<ObjId>>,
+    ) {
+        join(atoms, used, binding, &self.by_pred, &self.reached, &self.all_objects, probe, found);
+    }
+
     fn push(&mut self, a: GAtom) {
-        if self.reached.insert(a.clone()) {
+        if !self.reached.contains(&a) {
+            self.reached.insert(a.clone());
             self.by_pred[a.pred as usize].push(a.args.clone());
             self.queue.push_back(a);
         }
@@ -184,7 +203,7 @@ impl<'a> Reach<'a> {
     /// Records instantiation `b` of schema `si` (once) and reaches its relaxed
     /// add effects, unless its precondition is false on static atoms.
     fn handle(&mut self, si: usize, b: Vec<ObjId>) -> Result<(), GroundError> {
-        if self.instantiated.contains(&(si, b.clone())) {
+        if self.instantiated[si].contains(b.as_slice()) {
             return Ok(());
         }
         let task = self.ctx.task;
@@ -197,7 +216,7 @@ impl<'a> Reach<'a> {
         };
         binding.resize(nv.max(info.params), 0);
         if matches!(self.ctx.simplify(info.pre, &mut binding), GCond::False) {
-            self.instantiated.insert((si, b));
+            self.instantiated[si].insert(b);
             return Ok(());
         }
         let mut adds = Vec::new();
@@ -206,7 +225,7 @@ impl<'a> Reach<'a> {
             self.push_implied(&a);
             self.push(a);
         }
-        self.instantiated.insert((si, b.clone()));
+        self.instantiated[si].insert(b.clone());
         self.inst_order.push((si, b));
         if self.inst_order.len() > OP_LIMIT {
             return Err(GroundError::TooManyOperators { limit: OP_LIMIT });
@@ -221,8 +240,9 @@ fn join(
     used: u64,
     binding: &mut Vec<Option<ObjId>>,
     by_pred: &[Vec<Vec<ObjId>>],
-    reached: &HashSet<GAtom>,
+    reached: &FxHashSet<GAtom>,
     all_objects: &[ObjId],
+    probe: &mut GAtom,
     out: &mut Vec<Vec<ObjId>>,
 ) {
     // Choose the unused atom with the most bound arguments (fewest tuples on ties).
@@ -255,7 +275,7 @@ fn join(
             Some(v) => {
                 for &o in all_objects {
                     binding[v] = Some(o);
-                    join(atoms, used, binding, by_pred, reached, all_objects, out);
+                    join(atoms, used, binding, by_pred, reached, all_objects, probe, out);
                 }
                 binding[v] = None;
             }
@@ -265,19 +285,14 @@ fn join(
     let a = &atoms[i];
     if bound == a.args.len() {
         // Fully bound: a membership test instead of a scan.
-        let g = GAtom {
-            pred: a.pred,
-            args: a
-                .args
-                .iter()
-                .map(|t| match *t {
-                    LTerm::Obj(o) => o,
-                    LTerm::Var(v) => binding[v as usize].unwrap_or(0),
-                })
-                .collect(),
-        };
-        if reached.contains(&g) {
-            join(atoms, used | (1 << i), binding, by_pred, reached, all_objects, out);
+        probe.pred = a.pred;
+        probe.args.clear();
+        probe.args.extend(a.args.iter().map(|t| match *t {
+            LTerm::Obj(o) => o,
+            LTerm::Var(v) => binding[v as usize].unwrap_or(0),
+        }));
+        if reached.contains(probe) {
+            join(atoms, used | (1 << i), binding, by_pred, reached, all_objects, probe, out);
         }
         return;
     }
@@ -309,7 +324,7 @@ fn join(
                 },
             }
         }
-        join(atoms, used | (1 << i), binding, by_pred, reached, all_objects, out);
+        join(atoms, used | (1 << i), binding, by_pred, reached, all_objects, probe, out);
         for &v in &newly {
             binding[v] = None;
         }

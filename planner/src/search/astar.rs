@@ -12,8 +12,8 @@ use std::collections::BinaryHeap;
 
 /// Operator count up to which A* uses h^max instead of LM-cut: on tiny tasks
 /// (the make-drink domain has ~50 ground operators) a cheap evaluation beats
-/// fewer expansions (benchmarked: combined make-drink 2.1 ms with h^max,
-/// 6.6 ms with LM-cut).
+/// fewer expansions (measured, combined make-drink: 0.55 ms with h^max on
+/// bitset layers and 694 expansions, 5.0 ms with LM-cut and 241).
 pub(super) const SMALL_TASK_OPS: usize = 128;
 
 /// The admissible heuristic of optimal search.

@@ -31,7 +31,8 @@
 use super::relaxed::{RAct, relaxed_actions};
 use super::successor::get;
 use crate::ground::GroundTask;
-use std::collections::{HashMap, VecDeque};
+use rustc_hash::FxHashMap;
+use std::collections::VecDeque;
 use std::time::Instant;
 
 /// Most facts in a disjunctive landmark (larger disjunctions say little).
@@ -155,7 +156,7 @@ impl LandmarkGraph {
             of_atom: vec![Vec::new(); n],
             words: 0,
         };
-        let mut index: HashMap<Vec<u32>, u32> = HashMap::new();
+        let mut index: FxHashMap<Vec<u32>, u32> = FxHashMap::default();
         let mut queue: VecDeque<u32> = VecDeque::new();
         let mut goal = gt.goal_pos.clone();
         goal.sort_unstable();
@@ -165,7 +166,7 @@ impl LandmarkGraph {
             g.is_goal[id as usize] = true;
             queue.push_back(id);
         }
-        let mut groups: HashMap<u32, (u32, Vec<u32>)> = HashMap::new();
+        let mut groups: FxHashMap<u32, (u32, Vec<u32>)> = FxHashMap::default();
         // Relaxed explorations of the necessity tests so far, in actions.
         let mut work = 0u64;
         let mut necessary: Vec<Vec<u32>> = Vec::new();
@@ -285,7 +286,7 @@ impl LandmarkGraph {
         g
     }
 
-    fn add(&mut self, facts: Vec<u32>, index: &mut HashMap<Vec<u32>, u32>) -> (u32, bool) {
+    fn add(&mut self, facts: Vec<u32>, index: &mut FxHashMap<Vec<u32>, u32>) -> (u32, bool) {
         if let Some(&id) = index.get(&facts) {
             return (id, false);
         }

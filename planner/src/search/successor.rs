@@ -2,7 +2,7 @@
 //! conditional effects and update rules, and the successor generator.
 
 use crate::ground::{GOp, GroundTask};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 #[inline]
 pub(super) fn get(s: &[u64], a: u32) -> bool {
@@ -113,7 +113,7 @@ pub(crate) struct SuccessorGen {
 
 impl SuccessorGen {
     pub fn new(gt: &GroundTask) -> Self {
-        let mut pred_size: HashMap<u32, usize> = HashMap::new();
+        let mut pred_size: FxHashMap<u32, usize> = FxHashMap::default();
         for a in &gt.atoms {
             *pred_size.entry(a.pred).or_default() += 1;
         }

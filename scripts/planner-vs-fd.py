@@ -8,7 +8,9 @@ instance (default 10 s each):
   * ours, satisficing   vs  Fast Downward `--alias lama-first`
   * ours, --optimal     vs  Fast Downward `astar(lmcut())`   (--optimal-subset N per domain)
 
-validates our plans with unified-planning's sequential plan validator, and
+validates every plan of ours twice, with our own validator (`spoac plan
+--validate`, whose rejection counts as not answered) and with
+unified-planning's sequential plan validator where it reads the domain, and
 prints coverage, plan length and wall time side by side with the median ratio
 ours/FD. Times are end-to-end wall clock of each process (FD includes its
 Python translator, ours includes parsing and grounding).
@@ -51,7 +53,8 @@ def fd_script():
 
 
 def run_ours(binary, domain, problem, limit, optimal, anytime=False):
-    cmd = [str(binary), "plan", str(domain), str(problem), "--time-limit", str(limit)]
+    # --validate: our own validator replays every plan (exit 5 if it rejects it).
+    cmd = [str(binary), "plan", str(domain), str(problem), "--time-limit", str(limit), "--validate"]
     if optimal:
         cmd.append("--optimal")
     if anytime:
@@ -62,13 +65,15 @@ def run_ours(binary, domain, problem, limit, optimal, anytime=False):
     except subprocess.TimeoutExpired:
         return {"status": "timeout", "time": time.monotonic() - t0}
     dt = time.monotonic() - t0
-    status = {0: "solved", 3: "unsolvable", 4: "timeout"}.get(p.returncode, f"error({p.returncode})")
+    status = {0: "solved", 3: "unsolvable", 4: "timeout", 5: "rejected"}.get(p.returncode, f"error({p.returncode})")
     plan = [l for l in p.stdout.splitlines() if l.startswith("(")]
     cost = None
     m = re.search(r"^; cost = (-?\d+)", p.stdout, re.M)
     if m:
         cost = int(m.group(1))
-    return {"status": status, "time": dt, "plan": plan, "cost": cost, "stderr": p.stderr[-300:]}
+    v = re.search(r"^; validation: (\S+)", p.stdout, re.M)
+    own = v.group(1).rstrip(",") if v else None
+    return {"status": status, "time": dt, "plan": plan, "cost": cost, "own": own, "stderr": p.stderr[-300:]}
 
 
 def run_fd(domain, problem, limit, search):
@@ -132,7 +137,7 @@ def main():
     ap.add_argument("--optimal-subset", type=int, default=3, help="smallest N instances per domain for the optimal comparison (0: skip)")
     ap.add_argument("--anytime", action="store_true",
                     help="also run ours with --anytime (same time limit) and compare its plan lengths with lama-first's")
-    ap.add_argument("--no-validate", action="store_true")
+    ap.add_argument("--no-validate", action="store_true", help="skip unified-planning's validation (ours always runs)")
     ap.add_argument("--skip-build", action="store_true")
     args = ap.parse_args()
     ensure_venv()
@@ -225,6 +230,12 @@ def main():
     checked = [r for r in results if r.get("valid") == "valid" or r.get("valid_opt") == "valid"]
     na = [r for r in results if r.get("valid", "").startswith("n/a")]
     print(f"validation (unified-planning): {len(checked)} valid, {len(invalid)} invalid, {len(na)} not checkable")
+    # Our validator ran on every plan of ours (--validate); a rejected plan
+    # exits 5 and counts as not answered above.
+    runs = [r[k] for r in results for k in ("ours", "ours_any", "ours_opt") if k in r]
+    own_valid = sum(x.get("own") == "valid" for x in runs)
+    own_rejected = [x for x in runs if x["status"] == "rejected" or (x["status"] == "solved" and x.get("own") != "valid")]
+    print(f"validation (ours, every plan of ours): {own_valid} valid, {len(own_rejected)} rejected or unchecked")
     opt = [r for r in results if "ours_opt" in r]
     if opt:
         co = sum(answered(r["ours_opt"]) for r in opt)

@@ -119,14 +119,13 @@ pub(crate) struct Relaxed {
     unsat: Vec<u32>,
     acc: Vec<i64>,
     supporter: Vec<u32>,
-    heap: BinaryHeap<Reverse<(i64, u32)>>,
-    /// Bucket queue used instead of the heap when costs are small integers.
-    buckets: Vec<Vec<u32>>,
-    use_buckets: bool,
+    queue: Queue,
     init_unsat: Vec<u32>,
     is_goal: Vec<bool>,
     marked: Vec<bool>,
     act_marked: Vec<bool>,
+    /// The atoms still to trace back while extracting the relaxed plan.
+    stack: Vec<u32>,
 }
 
 impl Relaxed {
@@ -154,8 +153,7 @@ impl Relaxed {
         }
         let use_buckets = unit;
         Relaxed {
-            buckets: Vec::new(),
-            use_buckets,
+            queue: Queue::new(use_buckets),
             init_unsat,
             is_goal,
             act_pre: Lists::new(acts.iter().map(|a| a.pre.as_slice())),
@@ -169,83 +167,16 @@ impl Relaxed {
             unsat: vec![0; na],
             acc: vec![0; na],
             supporter: vec![u32::MAX; n],
-            heap: BinaryHeap::new(),
             marked: vec![false; n],
             act_marked: vec![false; na],
+            stack: Vec::new(),
         }
     }
 
     /// Heuristic value of `s`, `None` for a (relaxed) dead end. With FF,
     /// `preferred` receives the operators of the relaxed plan applicable in `s`.
     pub fn eval(&mut self, s: &[u64], kind: HKind, mut preferred: Option<&mut Vec<u32>>) -> Option<i64> {
-        let combine_max = kind == HKind::Max;
-        self.atom_cost.fill(INF);
-        self.supporter.fill(u32::MAX);
-        self.heap.clear();
-        for b in &mut self.buckets {
-            b.clear();
-        }
-        self.unsat.copy_from_slice(&self.init_unsat);
-        self.acc.fill(0);
-        for (w, &word) in s.iter().enumerate() {
-            let mut bits = word;
-            while bits != 0 {
-                let a = (w * 64) as u32 + bits.trailing_zeros();
-                bits &= bits - 1;
-                if (a as usize) < self.atom_cost.len() {
-                    self.atom_cost[a as usize] = 0;
-                    self.push(0, a);
-                }
-            }
-        }
-        for i in 0..self.no_pre.len() {
-            let ai = self.no_pre[i];
-            self.fire(ai, 0);
-        }
-        let mut goals_left = self.goal.iter().filter(|&&g| self.atom_cost[g as usize] != 0).count();
-        let mut bucket = 0usize;
-        let mut cursor = 0usize;
-        loop {
-            let (c, atom) = if self.use_buckets {
-                // FIFO within a bucket: ties go to the earliest achiever.
-                while bucket < self.buckets.len() && cursor >= self.buckets[bucket].len() {
-                    bucket += 1;
-                    cursor = 0;
-                }
-                match self.buckets.get(bucket).and_then(|b| b.get(cursor)) {
-                    Some(&a) => {
-                        cursor += 1;
-                        (bucket as i64, a)
-                    }
-                    None => break,
-                }
-            } else {
-                match self.heap.pop() {
-                    Some(Reverse(x)) => x,
-                    None => break,
-                }
-            };
-            if c > self.atom_cost[atom as usize] {
-                continue;
-            }
-            if c > 0 && self.is_goal[atom as usize] {
-                goals_left -= 1;
-                if goals_left == 0 {
-                    break;
-                }
-            }
-            for k in self.pre_of.range(atom as usize) {
-                let ai = self.pre_of.items[k] as usize;
-                self.unsat[ai] -= 1;
-                // h^add can grow exponentially with the depth: capped so that
-                // sums of many large costs never overflow (nor reach INF).
-                self.acc[ai] = if combine_max { self.acc[ai].max(c) } else { (self.acc[ai] + c).min(ADD_CAP) };
-                if self.unsat[ai] == 0 {
-                    let base = self.acc[ai];
-                    self.fire(ai as u32, base);
-                }
-            }
-        }
+        self.explore(s, kind == HKind::Max);
         let mut h = 0i64;
         for &g in &self.goal {
             let c = self.atom_cost[g as usize];
@@ -260,7 +191,8 @@ impl Relaxed {
         // FF: extract a relaxed plan from best supporters.
         self.marked.fill(false);
         self.act_marked.fill(false);
-        let mut stack: Vec<u32> = self.goal.clone();
+        let mut stack = std::mem::take(&mut self.stack);
+        stack.clone_from(&self.goal);
         let mut total = 0i64;
         while let Some(a) = stack.pop() {
             if self.marked[a as usize] {
@@ -286,7 +218,107 @@ impl Relaxed {
             }
             stack.extend_from_slice(pre);
         }
+        self.stack = stack;
         Some(total)
+    }
+
+    /// The cost of every atom from `s` (h^max costs with `max`, else h^add),
+    /// and each atom's best supporter; stops once every goal atom has its cost.
+    fn explore(&mut self, s: &[u64], max: bool) {
+        // The fields as locals: the loops below then keep them in registers.
+        let Relaxed {
+            act_add,
+            act_cost,
+            pre_of,
+            no_pre,
+            goal,
+            atom_cost,
+            unsat,
+            acc,
+            supporter,
+            queue,
+            init_unsat,
+            is_goal,
+            ..
+        } = self;
+        atom_cost.fill(INF);
+        supporter.fill(u32::MAX);
+        queue.clear();
+        unsat.copy_from_slice(init_unsat);
+        acc.fill(0);
+        for (w, &word) in s.iter().enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                let a = (w * 64) as u32 + bits.trailing_zeros();
+                bits &= bits - 1;
+                if (a as usize) < atom_cost.len() {
+                    atom_cost[a as usize] = 0;
+                    queue.push(0, a);
+                }
+            }
+        }
+        let mut fire = |ai: u32, base: i64, atom_cost: &mut [i64], queue: &mut Queue| {
+            let cand = base + act_cost[ai as usize];
+            for &a in act_add.get(ai as usize) {
+                if cand < atom_cost[a as usize] {
+                    atom_cost[a as usize] = cand;
+                    supporter[a as usize] = ai;
+                    queue.push(cand, a);
+                }
+            }
+        };
+        for &ai in no_pre.iter() {
+            fire(ai, 0, atom_cost, queue);
+        }
+        let mut goals_left = goal.iter().filter(|&&g| atom_cost[g as usize] != 0).count();
+        while let Some((c, atom)) = queue.pop() {
+            if c > atom_cost[atom as usize] {
+                continue;
+            }
+            if c > 0 && is_goal[atom as usize] {
+                goals_left -= 1;
+                if goals_left == 0 {
+                    break;
+                }
+            }
+            for &ai in pre_of.get(atom as usize) {
+                let ai = ai as usize;
+                unsat[ai] -= 1;
+                // h^add can grow exponentially with the depth: capped so that
+                // sums of many large costs never overflow (nor reach INF).
+                acc[ai] = if max { acc[ai].max(c) } else { (acc[ai] + c).min(ADD_CAP) };
+                if unsat[ai] == 0 {
+                    fire(ai as u32, acc[ai], atom_cost, queue);
+                }
+            }
+        }
+    }
+}
+
+/// The open list of the relaxed exploration: a bucket queue (first in, first
+/// out within a bucket: ties go to the earliest achiever) when costs are small
+/// integers, else a binary heap.
+struct Queue {
+    heap: BinaryHeap<Reverse<(i64, u32)>>,
+    buckets: Vec<Vec<u32>>,
+    use_buckets: bool,
+    /// The bucket being taken from, and the next entry in it.
+    bucket: usize,
+    cursor: usize,
+}
+
+impl Queue {
+    fn new(use_buckets: bool) -> Self {
+        Queue { heap: BinaryHeap::new(), buckets: Vec::new(), use_buckets, bucket: 0, cursor: 0 }
+    }
+
+    fn clear(&mut self) {
+        self.heap.clear();
+        for b in &mut self.buckets {
+            b.clear();
+        }
+        self.bucket = 0;
+        self.cursor = 0;
     }
 
     #[inline]
@@ -302,16 +334,18 @@ impl Relaxed {
         }
     }
 
-    fn fire(&mut self, ai: u32, base: i64) {
-        let cand = base + self.act_cost[ai as usize];
-        for k in self.act_add.range(ai as usize) {
-            let a = self.act_add.items[k];
-            if cand < self.atom_cost[a as usize] {
-                self.atom_cost[a as usize] = cand;
-                self.supporter[a as usize] = ai;
-                self.push(cand, a);
-            }
+    #[inline]
+    fn pop(&mut self) -> Option<(i64, u32)> {
+        if !self.use_buckets {
+            return self.heap.pop().map(|Reverse(x)| x);
         }
+        while self.bucket < self.buckets.len() && self.cursor >= self.buckets[self.bucket].len() {
+            self.bucket += 1;
+            self.cursor = 0;
+        }
+        let a = *self.buckets.get(self.bucket)?.get(self.cursor)?;
+        self.cursor += 1;
+        Some((self.bucket as i64, a))
     }
 }
 

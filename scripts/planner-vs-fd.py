@@ -27,6 +27,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -102,8 +103,20 @@ def run_fd(domain, problem, limit, search):
         return {"status": status, "time": dt}
 
 
+# unified-planning keeps global state (its environment, expression managers)
+# that is not safe across threads: two validations at once (--jobs 2) gave
+# spurious INAPPLICABLE_ACTION verdicts and KeyErrors on plans it accepts when
+# run one at a time. One validation at a time, then.
+_UP_LOCK = threading.Lock()
+
+
 def validate_up(domain, problem, plan_lines):
     """Independent check with unified-planning; returns 'valid', 'INVALID …' or 'n/a …'."""
+    with _UP_LOCK:
+        return _validate_up(domain, problem, plan_lines)
+
+
+def _validate_up(domain, problem, plan_lines):
     try:
         from unified_planning.engines import SequentialPlanValidator
         from unified_planning.engines.results import ValidationResultStatus

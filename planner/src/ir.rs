@@ -7,7 +7,7 @@
 //! and `kv:f` marks Kv. Everything downstream (grounding, search, validation)
 //! only sees atoms, which keeps the search state a plain bitset.
 
-use rustc_hash::{FxHashMap, FxHashSet};
+use crate::hash::{Map, Set};
 
 /// Predicate index.
 pub(crate) type PredId = u32;
@@ -134,15 +134,15 @@ pub(crate) enum Dialect {
 pub(crate) struct Task {
     pub dialect: Dialect,
     pub preds: Vec<PredInfo>,
-    pub pred_index: FxHashMap<String, PredId>,
+    pub pred_index: Map<String, PredId>,
     pub objects: Vec<String>,
-    pub object_index: FxHashMap<String, ObjId>,
+    pub object_index: Map<String, ObjId>,
     pub types: Vec<TypeInfo>,
     pub schemas: Vec<Schema>,
     /// Domain update rules: applied after every action until nothing changes.
     pub rules: Vec<Schema>,
     pub init: Vec<GAtom>,
-    pub numeric: FxHashMap<(String, Vec<ObjId>), i64>,
+    pub numeric: Map<(String, Vec<ObjId>), i64>,
     pub goal: Cond,
     pub goal_vars: usize,
     /// Exclusive sets (Kx): (positive atom, negative twin if not closed-world).
@@ -151,7 +151,7 @@ pub(crate) struct Task {
     pub use_costs: bool,
     /// The values each sensed function (`LEff::SenseValue`) can take, sorted:
     /// filled by [`crate::ground::value_domains`] once the task is complete.
-    pub value_domains: FxHashMap<PredId, Vec<ObjId>>,
+    pub value_domains: Map<PredId, Vec<ObjId>>,
 }
 
 impl Task {
@@ -159,19 +159,19 @@ impl Task {
         Task {
             dialect,
             preds: Vec::new(),
-            pred_index: FxHashMap::default(),
+            pred_index: Map::default(),
             objects: Vec::new(),
-            object_index: FxHashMap::default(),
+            object_index: Map::default(),
             types: Vec::new(),
             schemas: Vec::new(),
             rules: Vec::new(),
             init: Vec::new(),
-            numeric: FxHashMap::default(),
+            numeric: Map::default(),
             goal: Cond::True,
             goal_vars: 0,
             exclusive: Vec::new(),
             use_costs: false,
-            value_domains: FxHashMap::default(),
+            value_domains: Map::default(),
         }
     }
 
@@ -270,7 +270,7 @@ pub(crate) fn ground_atom(a: &LAtom, binding: &[ObjId]) -> GAtom {
 }
 
 /// A set-of-atoms state for direct (ungrounded) evaluation.
-pub(crate) type AtomSet = FxHashSet<GAtom>;
+pub(crate) type AtomSet = Set<GAtom>;
 
 /// Enumerates every assignment of `vars` (over their types) and calls `f`; stops
 /// early when `f` returns `true`, and returns whether it did.

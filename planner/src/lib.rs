@@ -66,6 +66,7 @@
 #![warn(missing_docs)]
 
 mod ground;
+mod hash;
 mod ir;
 pub mod monitor;
 pub mod pddl;

@@ -3,10 +3,10 @@
 //! accumulated `when` guard.
 
 use super::{CondEff, DNF_LIMIT, GLit, GroundError};
+use crate::hash::{Map, Set};
 use crate::ir::{
     Cond, CostExpr, GAtom, LEff, ObjId, PredId, PredKind, Task, TypeId, ground_atom, resolve, value_atoms,
 };
-use rustc_hash::{FxHashMap, FxHashSet};
 
 /// A ground condition (only fluent atoms left).
 #[derive(Debug, Clone)]
@@ -57,9 +57,9 @@ pub(super) fn or(items: Vec<GCond>) -> GCond {
 pub(super) struct Ctx<'a> {
     pub(super) task: &'a Task,
     pub(super) fluent: Vec<bool>,
-    pub(super) init_static: FxHashSet<GAtom>,
+    pub(super) init_static: Set<GAtom>,
     /// `None` while reaching (fluent atoms unknown), `Some` in the final pass.
-    pub(super) reached: Option<&'a FxHashSet<GAtom>>,
+    pub(super) reached: Option<&'a Set<GAtom>>,
     /// When grounding gives up ([`super::GroundError::TimeLimit`]).
     pub(super) deadline: Option<std::time::Instant>,
     /// The atom a literal is ground into to look it up; cloned only when the
@@ -220,8 +220,8 @@ impl Ctx<'_> {
     }
 }
 
-pub(super) fn dnf(c: &GCond, index: &FxHashMap<GAtom, u32>) -> Option<Vec<Vec<GLit>>> {
-    fn go(c: &GCond, index: &FxHashMap<GAtom, u32>) -> Option<Vec<Vec<GLit>>> {
+pub(super) fn dnf(c: &GCond, index: &Map<GAtom, u32>) -> Option<Vec<Vec<GLit>>> {
+    fn go(c: &GCond, index: &Map<GAtom, u32>) -> Option<Vec<Vec<GLit>>> {
         Some(match c {
             GCond::True => vec![vec![]],
             GCond::False => vec![],
@@ -293,7 +293,7 @@ impl Ctx<'_> {
         effs: &[LEff],
         binding: &mut Vec<ObjId>,
         guard: &GCond,
-        index: &FxHashMap<GAtom, u32>,
+        index: &Map<GAtom, u32>,
         out: &mut EffOut,
         name: &str,
     ) -> Result<(), GroundError> {

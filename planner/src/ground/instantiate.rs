@@ -3,8 +3,8 @@
 use super::cond::{Ctx, EffOut, GCond, dnf};
 use super::reach::Instantiation;
 use super::{CondEff, DNF_LIMIT, GOp, GroundError};
+use crate::hash::Map;
 use crate::ir::{GAtom, Task};
-use rustc_hash::FxHashMap;
 
 impl Ctx<'_> {
     /// One ground operator per precondition disjunct of every instantiation
@@ -13,7 +13,7 @@ impl Ctx<'_> {
     pub(super) fn instantiate(
         &self,
         inst_order: Vec<Instantiation>,
-        atom_index: &FxHashMap<GAtom, u32>,
+        atom_index: &Map<GAtom, u32>,
     ) -> Result<(Vec<GOp>, Vec<CondEff>), GroundError> {
         let task = self.task;
         let mut ops = Vec::new();
@@ -91,11 +91,11 @@ impl Ctx<'_> {
     }
 }
 
-fn add_exclusive_effects(task: &Task, index: &FxHashMap<GAtom, u32>, eo: &mut EffOut) {
+fn add_exclusive_effects(task: &Task, index: &Map<GAtom, u32>, eo: &mut EffOut) {
     if task.exclusive.is_empty() {
         return;
     }
-    let atom_of: FxHashMap<u32, &GAtom> = index.iter().map(|(a, &i)| (i, a)).collect();
+    let atom_of: Map<u32, &GAtom> = index.iter().map(|(a, &i)| (i, a)).collect();
     let implied = |id: u32, add: &mut Vec<u32>, del: &mut Vec<u32>| {
         let Some(a) = atom_of.get(&id) else { return };
         for group in &task.exclusive {

@@ -19,10 +19,10 @@ mod reach;
 
 pub(crate) use h2::h2_prune;
 
+use crate::hash::{Map, Set};
 use crate::ir::{GAtom, LEff, ObjId, PredId, PredKind, Task};
 use cond::{Ctx, dnf};
 use reach::{Reach, schema_infos};
-use rustc_hash::{FxHashMap, FxHashSet};
 
 /// A ground literal: atom id and polarity.
 pub(crate) type GLit = (u32, bool);
@@ -66,7 +66,7 @@ impl GOp {
 #[derive(Debug, Clone)]
 pub(crate) struct GroundTask {
     pub atoms: Vec<GAtom>,
-    pub atom_index: FxHashMap<GAtom, u32>,
+    pub atom_index: Map<GAtom, u32>,
     pub ops: Vec<GOp>,
     pub rules: Vec<CondEff>,
     pub init: Vec<u64>,
@@ -136,7 +136,7 @@ pub(crate) fn ground_until(task: &Task, deadline: Option<std::time::Instant>) ->
         }
     }
     let init_atoms = initial_atoms(task);
-    let init_static: FxHashSet<GAtom> = init_atoms.iter().filter(|a| !fluent[a.pred as usize]).cloned().collect();
+    let init_static: Set<GAtom> = init_atoms.iter().filter(|a| !fluent[a.pred as usize]).cloned().collect();
     let ctx = Ctx { task, fluent, init_static, reached: None, deadline, scratch: Default::default() };
     let infos = schema_infos(task);
     // Either value of a fact known whether may hold once the plan branches on it.
@@ -149,7 +149,7 @@ pub(crate) fn ground_until(task: &Task, deadline: Option<std::time::Instant>) ->
     // Intern reachable fluent atoms.
     let mut atoms: Vec<GAtom> = reached.iter().filter(|a| ctx.fluent[a.pred as usize]).cloned().collect();
     atoms.sort();
-    let atom_index: FxHashMap<GAtom, u32> = atoms.iter().enumerate().map(|(i, a)| (a.clone(), i as u32)).collect();
+    let atom_index: Map<GAtom, u32> = atoms.iter().enumerate().map(|(i, a)| (a.clone(), i as u32)).collect();
     let words = atoms.len().div_ceil(64).max(1);
     let final_ctx = Ctx { reached: Some(&reached), ..ctx };
 
@@ -219,8 +219,8 @@ fn drop_sensing_of_known_facts(ops: &mut [GOp], rules: &[CondEff], init: &[u64])
 /// arguments), found by relaxed reachability with sensed values left out,
 /// and every constant a condition or the goal compares it with. A sensing
 /// step's plan branches over exactly these. Empty if nothing senses a value.
-pub(crate) fn value_domains(task: &Task) -> Result<FxHashMap<PredId, Vec<ObjId>>, GroundError> {
-    fn sensed(effs: &[LEff], out: &mut FxHashSet<PredId>) {
+pub(crate) fn value_domains(task: &Task) -> Result<Map<PredId, Vec<ObjId>>, GroundError> {
+    fn sensed(effs: &[LEff], out: &mut Set<PredId>) {
         for e in effs {
             match e {
                 LEff::SenseValue(pred, _) => {
@@ -231,7 +231,7 @@ pub(crate) fn value_domains(task: &Task) -> Result<FxHashMap<PredId, Vec<ObjId>>
             }
         }
     }
-    fn compared(c: &crate::ir::Cond, preds: &FxHashSet<PredId>, out: &mut FxHashMap<PredId, Vec<ObjId>>) {
+    fn compared(c: &crate::ir::Cond, preds: &Set<PredId>, out: &mut Map<PredId, Vec<ObjId>>) {
         use crate::ir::{Cond, LTerm};
         match c {
             Cond::Lit(a, _) if preds.contains(&a.pred) => {
@@ -256,11 +256,11 @@ pub(crate) fn value_domains(task: &Task) -> Result<FxHashMap<PredId, Vec<ObjId>>
             }
         }
     }
-    let mut preds = FxHashSet::default();
+    let mut preds = Set::default();
     for s in task.schemas.iter().chain(&task.rules) {
         sensed(&s.eff, &mut preds);
     }
-    let mut domains: FxHashMap<PredId, Vec<ObjId>> = FxHashMap::default();
+    let mut domains: Map<PredId, Vec<ObjId>> = Map::default();
     if preds.is_empty() {
         return Ok(domains);
     }
@@ -275,7 +275,7 @@ pub(crate) fn value_domains(task: &Task) -> Result<FxHashMap<PredId, Vec<ObjId>>
     // With `task.value_domains` still empty, sensing adds nothing here.
     let fluent = fluent_predicates(task);
     let init_atoms = initial_atoms(task);
-    let init_static: FxHashSet<GAtom> = init_atoms.iter().filter(|a| !fluent[a.pred as usize]).cloned().collect();
+    let init_static: Set<GAtom> = init_atoms.iter().filter(|a| !fluent[a.pred as usize]).cloned().collect();
     let ctx = Ctx { task, fluent, init_static, reached: None, deadline: None, scratch: Default::default() };
     let infos = schema_infos(task);
     let (reached, _) = Reach::new(&ctx, &infos).run(init_atoms)?;
@@ -395,7 +395,7 @@ fn initial_atoms(task: &Task) -> Vec<GAtom> {
 }
 
 /// The initial bitset state, closed under the exclusive sets.
-fn initial_state(task: &Task, atom_index: &FxHashMap<GAtom, u32>, words: usize) -> Vec<u64> {
+fn initial_state(task: &Task, atom_index: &Map<GAtom, u32>, words: usize) -> Vec<u64> {
     let mut init = vec![0u64; words];
     for a in &task.init {
         if let Some(&id) = atom_index.get(a) {

@@ -3,8 +3,8 @@
 
 use super::cond::{Ctx, GCond};
 use super::{GroundError, OP_LIMIT};
+use crate::hash::{Map, Set};
 use crate::ir::{Cond, GAtom, LAtom, LEff, LTerm, ObjId, Task};
-use rustc_hash::{FxHashMap, FxHashSet};
 use std::collections::VecDeque;
 
 fn top_level_atoms(c: &Cond, nparams: usize, out: &mut Vec<LAtom>) {
@@ -56,8 +56,8 @@ pub(super) fn schema_infos(task: &Task) -> Vec<SchemaInfo<'_>> {
 }
 
 /// Exclusive-set membership: positive atom -> negative twins of the others.
-fn exclusive_implications(task: &Task) -> FxHashMap<GAtom, Vec<GAtom>> {
-    let mut kx_implied: FxHashMap<GAtom, Vec<GAtom>> = FxHashMap::default();
+fn exclusive_implications(task: &Task) -> Map<GAtom, Vec<GAtom>> {
+    let mut kx_implied: Map<GAtom, Vec<GAtom>> = Map::default();
     for group in &task.exclusive {
         for (p, _) in group {
             let others: Vec<GAtom> = group.iter().filter(|(q, _)| q != p).filter_map(|(_, n)| n.clone()).collect();
@@ -76,13 +76,13 @@ pub(super) type Instantiation = (usize, Vec<ObjId>);
 pub(super) struct Reach<'a> {
     ctx: &'a Ctx<'a>,
     infos: &'a [SchemaInfo<'a>],
-    kx_implied: FxHashMap<GAtom, Vec<GAtom>>,
+    kx_implied: Map<GAtom, Vec<GAtom>>,
     all_objects: Vec<ObjId>,
-    reached: FxHashSet<GAtom>,
+    reached: Set<GAtom>,
     by_pred: Vec<Vec<Vec<ObjId>>>,
     queue: VecDeque<GAtom>,
     /// Per schema, the bindings already handled.
-    instantiated: Vec<FxHashSet<Vec<ObjId>>>,
+    instantiated: Vec<Set<Vec<ObjId>>>,
     inst_order: Vec<Instantiation>,
 }
 
@@ -94,17 +94,17 @@ impl<'a> Reach<'a> {
             infos,
             kx_implied: exclusive_implications(task),
             all_objects: (0..task.objects.len() as ObjId).collect(),
-            reached: FxHashSet::default(),
+            reached: Set::default(),
             by_pred: vec![Vec::new(); task.preds.len()],
             queue: VecDeque::new(),
-            instantiated: vec![FxHashSet::default(); infos.len()],
+            instantiated: vec![Set::default(); infos.len()],
             inst_order: Vec::new(),
         }
     }
 
     /// Runs the fixpoint from `init_atoms`; returns every reached atom and the
     /// instantiations to ground, in order.
-    pub(super) fn run(mut self, init_atoms: Vec<GAtom>) -> Result<(FxHashSet<GAtom>, Vec<Instantiation>), GroundError> {
+    pub(super) fn run(mut self, init_atoms: Vec<GAtom>) -> Result<(Set<GAtom>, Vec<Instantiation>), GroundError> {
         let infos = self.infos;
         let mut triggers: Vec<Vec<(usize, usize)>> = vec![Vec::new(); self.ctx.task.preds.len()];
         for (si, info) in infos.iter().enumerate() {
@@ -240,7 +240,7 @@ fn join(
     used: u64,
     binding: &mut Vec<Option<ObjId>>,
     by_pred: &[Vec<Vec<ObjId>>],
-    reached: &FxHashSet<GAtom>,
+    reached: &Set<GAtom>,
     all_objects: &[ObjId],
     probe: &mut GAtom,
     out: &mut Vec<Vec<ObjId>>,

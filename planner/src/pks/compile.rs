@@ -11,8 +11,8 @@
 use super::ast::{Atom, Db, Effect, EffectLit, Formula, Lit, Term};
 use super::domain::Domain;
 use super::state::KnowledgeState;
+use crate::hash::Map;
 use crate::ir::{Cond, Dialect, GAtom, LAtom, LEff, LTerm, ObjId, PredId, PredKind, Schema, Task};
-use rustc_hash::FxHashMap;
 use std::collections::BTreeSet;
 
 /// The domain, state and goal do not fit together.
@@ -53,7 +53,7 @@ pub(crate) struct Compiler<'a> {
     pub task: Task,
     functions: BTreeSet<String>,
     state: &'a KnowledgeState,
-    arity: FxHashMap<String, usize>,
+    arity: Map<String, usize>,
 }
 
 pub(crate) struct Scope<'s> {

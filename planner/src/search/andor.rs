@@ -4,7 +4,7 @@ use super::relaxed::MaxH;
 use super::successor::{Pending, SuccessorGen, apply, apply_rules, clear, is_goal, set, unresolved_senses};
 use super::{Budget, Limit, RawOutcome, RawPlan, SearchConfig, SearchStats};
 use crate::ground::GroundTask;
-use rustc_hash::FxHashMap;
+use crate::hash::Map;
 
 /// Longest plan branch the search tries, in steps.
 const MAX_DEPTH: i64 = 256;
@@ -29,7 +29,7 @@ pub(super) fn and_or(
 ) -> RawOutcome {
     let succ = SuccessorGen::new(gt);
     let mut h = MaxH::new(gt, true);
-    let mut failed: FxHashMap<Vec<u64>, i64> = FxHashMap::default();
+    let mut failed: Map<Vec<u64>, i64> = Map::default();
     let _ = config;
     let mut ctx = AoCtx { gt, succ: &succ, h: &mut h, failed: &mut failed, budget, stats, limit: None };
     let out = if gt.init_senses.is_empty() {
@@ -56,7 +56,7 @@ struct AoCtx<'a> {
     gt: &'a GroundTask,
     succ: &'a SuccessorGen,
     h: &'a mut MaxH,
-    failed: &'a mut FxHashMap<Vec<u64>, i64>,
+    failed: &'a mut Map<Vec<u64>, i64>,
     budget: &'a mut Budget,
     stats: &'a mut SearchStats,
     limit: Option<Limit>,

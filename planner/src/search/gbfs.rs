@@ -21,7 +21,7 @@ use super::relaxed::{HKind, Relaxed};
 use super::successor::{SuccessorGen, apply, is_goal};
 use super::{Budget, INF, Node, RawOutcome, RawPlan, SearchStats, extract};
 use crate::ground::GroundTask;
-use rustc_hash::FxHashMap;
+use crate::hash::Map;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -50,7 +50,7 @@ type TypeKey = (i64, i64);
 struct TypeBuckets {
     /// Each bucket's type and its (parent, operator) entries.
     buckets: Vec<(TypeKey, Vec<(u32, u32)>)>,
-    index: FxHashMap<TypeKey, usize>,
+    index: Map<TypeKey, usize>,
     rng: u64,
     len: usize,
 }

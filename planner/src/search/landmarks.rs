@@ -31,7 +31,7 @@
 use super::relaxed::{RAct, relaxed_actions};
 use super::successor::get;
 use crate::ground::GroundTask;
-use rustc_hash::FxHashMap;
+use crate::hash::Map;
 use std::collections::VecDeque;
 use std::time::Instant;
 
@@ -156,7 +156,7 @@ impl LandmarkGraph {
             of_atom: vec![Vec::new(); n],
             words: 0,
         };
-        let mut index: FxHashMap<Vec<u32>, u32> = FxHashMap::default();
+        let mut index: Map<Vec<u32>, u32> = Map::default();
         let mut queue: VecDeque<u32> = VecDeque::new();
         let mut goal = gt.goal_pos.clone();
         goal.sort_unstable();
@@ -166,7 +166,7 @@ impl LandmarkGraph {
             g.is_goal[id as usize] = true;
             queue.push_back(id);
         }
-        let mut groups: FxHashMap<u32, (u32, Vec<u32>)> = FxHashMap::default();
+        let mut groups: Map<u32, (u32, Vec<u32>)> = Map::default();
         // Relaxed explorations of the necessity tests so far, in actions.
         let mut work = 0u64;
         let mut necessary: Vec<Vec<u32>> = Vec::new();
@@ -286,7 +286,7 @@ impl LandmarkGraph {
         g
     }
 
-    fn add(&mut self, facts: Vec<u32>, index: &mut FxHashMap<Vec<u32>, u32>) -> (u32, bool) {
+    fn add(&mut self, facts: Vec<u32>, index: &mut Map<Vec<u32>, u32>) -> (u32, bool) {
         if let Some(&id) = index.get(&facts) {
             return (id, false);
         }

@@ -2,7 +2,7 @@
 //! conditional effects and update rules, and the successor generator.
 
 use crate::ground::{GOp, GroundTask};
-use rustc_hash::FxHashMap;
+use crate::hash::Map;
 
 #[inline]
 pub(super) fn get(s: &[u64], a: u32) -> bool {
@@ -113,7 +113,7 @@ pub(crate) struct SuccessorGen {
 
 impl SuccessorGen {
     pub fn new(gt: &GroundTask) -> Self {
-        let mut pred_size: FxHashMap<u32, usize> = FxHashMap::default();
+        let mut pred_size: Map<u32, usize> = Map::default();
         for a in &gt.atoms {
             *pred_size.entry(a.pred).or_default() += 1;
         }

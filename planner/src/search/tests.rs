@@ -138,9 +138,10 @@ goal:
 
 #[test]
 fn grounding_orders_operators_alike_every_time() {
-    // Each grounding's hash sets get other random keys: an order taken from
-    // one would show as a different operator order here (checked: queueing the
-    // initial atoms through a hash set makes this fail).
+    // In unit tests each grounding's hash sets get other random keys
+    // (crate::hash): an order taken from one would show as a different
+    // operator order here (checked: queueing the initial atoms through a hash
+    // set makes this fail; with FxHash in the tests too, it passes).
     let domain = parse_domain(KX_DOMAIN).unwrap();
     let task = parse_task(KX_TASK).unwrap();
     let order = || {

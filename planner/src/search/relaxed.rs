@@ -94,13 +94,8 @@ impl Lists {
     }
 
     #[inline]
-    fn range(&self, i: usize) -> std::ops::Range<usize> {
-        self.start[i] as usize..self.start[i + 1] as usize
-    }
-
-    #[inline]
     fn get(&self, i: usize) -> &[u32] {
-        &self.items[self.range(i)]
+        &self.items[self.start[i] as usize..self.start[i + 1] as usize]
     }
 }
 
@@ -151,9 +146,8 @@ impl Relaxed {
         for &g in &goal {
             is_goal[g as usize] = true;
         }
-        let use_buckets = unit;
         Relaxed {
-            queue: Queue::new(use_buckets),
+            queue: Queue::new(unit),
             init_unsat,
             is_goal,
             act_pre: Lists::new(acts.iter().map(|a| a.pre.as_slice())),
